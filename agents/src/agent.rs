@@ -1,0 +1,419 @@
+//! The agent state machine: one UAV's belief, policy and random streams.
+//!
+//! Both engines drive it through the same four calls:
+//! 1. [`Agent::new`] from the experiment's [`Setup`] (validated into an [`AgentConfig`]);
+//! 2. [`Agent::begin_run`] with a [`RunStart`]: back to the prior, streams reseeded;
+//! 3. [`Agent::deliver`] for every message the channel delivers to this UAV; messages are kept in
+//!    delivery order and applied at the UAV's next decision;
+//! 4. [`Agent::decide`] at `t = 0` (no sample) and at every arrival (with the sample), which
+//!    applies the delivered messages, then the UAV's own sample, then lets the policy choose and
+//!    returns the [`Outbox`]: the evidence to share, the confirmations, and the announced plan
+//!    (the remaining route, the next waypoint first).
+
+use std::collections::VecDeque;
+
+use arson_protocol::agent_to_agent::{Evidence, PeerMessage, Plan};
+use arson_protocol::agent_to_orchestrator::Confirmation;
+use arson_protocol::orchestrator_to_agent::{Observation, PolicyKind, RunStart, Setup, sample};
+use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
+
+use crate::belief::{Belief, SensorModel, UpdateOutcome};
+use crate::fee::FutureEvidence;
+use crate::grid::{Grid, OffsetTable};
+use crate::policy::planned::PsoParams;
+use crate::policy::{DecisionContext, Policy};
+
+/// The validated experiment parameters one agent runs with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentConfig {
+    /// Identifies the experiment; copied into every header.
+    pub experiment_id: u64,
+    /// This UAV's id, `0..agents`.
+    pub uav_id: u32,
+    /// Number of UAVs `M`.
+    pub agents: u32,
+    /// The grid.
+    pub grid: Grid,
+    /// Sensor and belief thresholds.
+    pub model: SensorModel,
+    /// The policy.
+    pub policy: PolicyKind,
+    /// Waypoints per plan `L`, `1..=MAX_PLAN_LEN` (planned policies).
+    pub plan_len: u32,
+    /// Waypoints flown before replanning, `1..=plan_len`.
+    pub replan_every: u32,
+    /// PSO parameters (planned policies).
+    pub pso: PsoParams,
+}
+
+/// Why a [`Setup`] was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// The header's protocol version is not [`PROTOCOL_VERSION`].
+    #[error("protocol version {got} is not supported (this agent speaks {PROTOCOL_VERSION})")]
+    Version {
+        /// The version received.
+        got: u32,
+    },
+    /// The policy code names no policy.
+    #[error("unknown policy code {0}")]
+    UnknownPolicy(u32),
+    /// A parameter is outside its allowed range.
+    #[error("setup parameter {name} = {value} is invalid: {allowed}")]
+    Invalid {
+        /// The parameter.
+        name: &'static str,
+        /// Its value, printed.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+}
+
+fn invalid(name: &'static str, value: impl ToString, allowed: &'static str) -> SetupError {
+    SetupError::Invalid { name, value: value.to_string(), allowed }
+}
+
+impl AgentConfig {
+    /// Validates a setup message.
+    pub fn from_setup(s: &Setup) -> Result<Self, SetupError> {
+        if s.header.version != PROTOCOL_VERSION {
+            return Err(SetupError::Version { got: s.header.version });
+        }
+        let policy = PolicyKind::from_u32(s.policy).ok_or(SetupError::UnknownPolicy(s.policy))?;
+        if s.agents == 0 || s.agents as usize > MAX_AGENTS {
+            return Err(invalid("agents", s.agents, "1..=1024"));
+        }
+        if s.uav_id >= s.agents {
+            return Err(invalid("uav_id", s.uav_id, "below the number of agents"));
+        }
+        if s.grid_a == 0 || s.grid_b == 0 || u64::from(s.grid_a) * u64::from(s.grid_b) > 1 << 31 {
+            return Err(invalid("grid", format!("{}x{}", s.grid_a, s.grid_b), "1..2^31 cells"));
+        }
+        if !(s.cell_m.is_finite() && s.cell_m > 0.0) {
+            return Err(invalid("cell_m", s.cell_m, "a positive finite length"));
+        }
+        let unit = |p: f64| (0.0..=1.0).contains(&p);
+        if !unit(s.p_tp) || !unit(s.p_fp) || s.p_tp <= s.p_fp {
+            return Err(invalid("p_tp/p_fp", format!("{}/{}", s.p_tp, s.p_fp), "0 <= p_fp < p_tp <= 1"));
+        }
+        if !(s.prior > 0.0 && s.prior < 1.0) {
+            return Err(invalid("prior", s.prior, "strictly between 0 and 1"));
+        }
+        if !(s.p_sure > s.prior && s.p_sure < 1.0) {
+            return Err(invalid("p_sure", s.p_sure, "above the prior and below 1"));
+        }
+        if s.plan_len == 0 || s.plan_len as usize > MAX_PLAN_LEN {
+            return Err(invalid("plan_len", s.plan_len, "1..=64"));
+        }
+        if s.replan_every == 0 || s.replan_every > s.plan_len {
+            return Err(invalid("replan_every", s.replan_every, "1..=plan_len"));
+        }
+        if policy == PolicyKind::Coverage && s.agents > s.grid_a {
+            return Err(invalid("agents", s.agents, "at most A for coverage (one strip per UAV)"));
+        }
+        if s.pso_particles == 0 || s.pso_iterations == 0 {
+            return Err(invalid("pso", format!("{}x{}", s.pso_particles, s.pso_iterations), "positive"));
+        }
+        if ![s.pso_w, s.pso_c1, s.pso_c2].iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return Err(invalid("pso coefficients", format!("{} {} {}", s.pso_w, s.pso_c1, s.pso_c2), "finite, >= 0"));
+        }
+        Ok(Self {
+            experiment_id: s.header.experiment_id,
+            uav_id: s.uav_id,
+            agents: s.agents,
+            grid: Grid { a: s.grid_a, b: s.grid_b, cell_m: s.cell_m },
+            model: SensorModel { p_tp: s.p_tp, p_fp: s.p_fp, prior: s.prior, p_sure: s.p_sure },
+            policy,
+            plan_len: s.plan_len,
+            replan_every: s.replan_every,
+            pso: PsoParams {
+                particles: s.pso_particles,
+                iterations: s.pso_iterations,
+                w: s.pso_w,
+                c1: s.pso_c1,
+                c2: s.pso_c2,
+            },
+        })
+    }
+
+    /// The setup message that carries this configuration.
+    pub fn to_setup(&self, sender: u32) -> Setup {
+        Setup {
+            header: Header::new(sender, self.experiment_id, 0, 0),
+            uav_id: self.uav_id,
+            agents: self.agents,
+            grid_a: self.grid.a,
+            grid_b: self.grid.b,
+            cell_m: self.grid.cell_m,
+            p_tp: self.model.p_tp,
+            p_fp: self.model.p_fp,
+            prior: self.model.prior,
+            p_sure: self.model.p_sure,
+            policy: self.policy as u32,
+            plan_len: self.plan_len,
+            replan_every: self.replan_every,
+            pso_particles: self.pso.particles,
+            pso_iterations: self.pso.iterations,
+            reserved: 0,
+            pso_w: self.pso.w,
+            pso_c1: self.pso.c1,
+            pso_c2: self.pso.c2,
+        }
+    }
+}
+
+/// Why a call on a running agent was refused. The agent's state is unchanged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArrivalError {
+    /// No run has begun.
+    #[error("no run has begun")]
+    NotRunning,
+    /// The message belongs to another run.
+    #[error("message of run {got}, the current run is {expected}")]
+    WrongRun {
+        /// The current run.
+        expected: u32,
+        /// The message's run.
+        got: u32,
+    },
+    /// The observation is not of the waypoint the UAV is flying to.
+    #[error("observation of cell {got}, the UAV flies to cell {expected}")]
+    UnexpectedCell {
+        /// The cell the UAV flies to.
+        expected: u32,
+        /// The observed cell.
+        got: u32,
+    },
+    /// The observation's sample code is not one of [`Observation`]'s constants.
+    #[error("sample code {0} is not 0 (none), 1 (negative) or 2 (positive)")]
+    BadSample(u32),
+    /// A decision without a sample is only taken at the start of a run.
+    #[error("the decision without a sample is taken once, at the start of the run")]
+    AlreadyStarted,
+}
+
+/// Why a delivered message was refused (and not applied).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Rejection {
+    /// Another protocol version.
+    #[error("wrong protocol version")]
+    Version,
+    /// Another experiment or run.
+    #[error("wrong experiment or run")]
+    Run,
+    /// A sender that is not another UAV of the experiment.
+    #[error("unknown sender")]
+    Sender,
+    /// A cell outside the grid.
+    #[error("cell out of range")]
+    Cell,
+    /// A plan longer than [`MAX_PLAN_LEN`].
+    #[error("plan too long")]
+    PlanLength,
+}
+
+/// What a decision produced.
+#[derive(Debug, Clone)]
+pub struct Outbox {
+    /// The sample this UAV took at its arrival, to share (none at `t = 0`).
+    pub evidence: Option<Evidence>,
+    /// Cells confirmed by this decision's updates, in the order they were confirmed.
+    pub confirmations: Vec<Confirmation>,
+    /// The announced plan: the remaining route, the next waypoint first.
+    pub plan: Plan,
+}
+
+impl Outbox {
+    /// The waypoint the UAV flies to next.
+    pub fn next_cell(&self) -> u32 {
+        self.plan.cells[0]
+    }
+}
+
+/// One UAV.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    config: AgentConfig,
+    offsets: OffsetTable,
+    belief: Belief,
+    fee: Option<FutureEvidence>,
+    policy: Policy,
+    run: Option<u32>,
+    started: bool,
+    position: u32,
+    route: VecDeque<u32>,
+    inbox: Vec<PeerMessage>,
+    seq: u64,
+    out: Outbox,
+}
+
+impl Agent {
+    /// A UAV with the given configuration, at the start cell, before its first run.
+    pub fn new(config: AgentConfig) -> Self {
+        let belief = Belief::new(config.model, config.grid.cells());
+        let fee = (config.policy.uses_fee()).then(|| FutureEvidence::new(config.agents as usize, &belief));
+        let header = Header::new(config.uav_id, config.experiment_id, 0, 0);
+        Self {
+            offsets: OffsetTable::new(&config.grid),
+            policy: Policy::new(&config),
+            config,
+            belief,
+            fee,
+            run: None,
+            started: false,
+            position: 0,
+            route: VecDeque::new(),
+            inbox: Vec::new(),
+            seq: 0,
+            out: Outbox { evidence: None, confirmations: Vec::new(), plan: Plan::empty(header) },
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AgentConfig {
+        &self.config
+    }
+
+    /// The belief.
+    pub fn belief(&self) -> &Belief {
+        &self.belief
+    }
+
+    /// The cell the UAV is at (its last waypoint).
+    pub fn position(&self) -> u32 {
+        self.position
+    }
+
+    /// Starts a run: prior belief, no plans, policy streams reseeded, at the start cell `W(1,1)`.
+    pub fn begin_run(&mut self, start: &RunStart) {
+        self.belief.reset();
+        if let Some(fee) = &mut self.fee {
+            fee.reset(&self.belief);
+        }
+        self.policy.start_run(start.run_seed, start.fires());
+        self.run = Some(start.header.run);
+        self.started = false;
+        self.position = 0;
+        self.route.clear();
+        self.inbox.clear();
+        self.seq = 0;
+    }
+
+    /// Takes a message the channel delivered to this UAV; it is applied at the next decision.
+    pub fn deliver(&mut self, msg: PeerMessage) -> Result<(), Rejection> {
+        let h = msg.header();
+        if h.version != PROTOCOL_VERSION {
+            return Err(Rejection::Version);
+        }
+        if h.experiment_id != self.config.experiment_id || Some(h.run) != self.run {
+            return Err(Rejection::Run);
+        }
+        if h.sender >= self.config.agents || h.sender == self.config.uav_id {
+            return Err(Rejection::Sender);
+        }
+        let cells = self.config.grid.cells() as u32;
+        match &msg {
+            PeerMessage::Evidence(e) if e.cell >= cells => return Err(Rejection::Cell),
+            PeerMessage::Plan(p) if p.len as usize > MAX_PLAN_LEN => return Err(Rejection::PlanLength),
+            PeerMessage::Plan(p) if p.cells().iter().any(|&c| c >= cells) => return Err(Rejection::Cell),
+            _ => {}
+        }
+        self.inbox.push(msg);
+        Ok(())
+    }
+
+    /// Decides at the start (`obs.sample == sample::NONE`, `t = 0`) or at an arrival.
+    pub fn decide(&mut self, obs: &Observation) -> Result<&Outbox, ArrivalError> {
+        let run = self.run.ok_or(ArrivalError::NotRunning)?;
+        if obs.header.run != run {
+            return Err(ArrivalError::WrongRun { expected: run, got: obs.header.run });
+        }
+        let positive = match obs.sample {
+            sample::NONE if self.started => return Err(ArrivalError::AlreadyStarted),
+            sample::NONE => None,
+            sample::NEGATIVE => Some(false),
+            sample::POSITIVE => Some(true),
+            other => return Err(ArrivalError::BadSample(other)),
+        };
+        let arrived = positive.is_some();
+        if arrived {
+            let expected = self.route.front().copied().ok_or(ArrivalError::AlreadyStarted)?;
+            if obs.cell != expected {
+                return Err(ArrivalError::UnexpectedCell { expected, got: obs.cell });
+            }
+            self.route.pop_front();
+            self.position = obs.cell;
+        }
+        self.started = true;
+        self.out.evidence = None;
+        self.out.confirmations.clear();
+
+        let inbox = std::mem::take(&mut self.inbox);
+        for msg in &inbox {
+            match msg {
+                PeerMessage::Evidence(e) => self.apply_sample(e.cell, e.positive != 0, obs.t_s),
+                PeerMessage::Plan(p) => {
+                    if let Some(fee) = &mut self.fee {
+                        fee.set_plan(p.header.sender, p.cells(), &self.belief);
+                    }
+                }
+            }
+        }
+        self.inbox = inbox;
+        self.inbox.clear();
+
+        if let Some(positive) = positive {
+            self.apply_sample(obs.cell, positive, obs.t_s);
+            self.out.evidence = Some(Evidence {
+                header: self.next_header(run),
+                t_s: obs.t_s,
+                cell: obs.cell,
+                positive: u32::from(positive),
+            });
+        }
+
+        let ctx = DecisionContext {
+            grid: &self.config.grid,
+            offsets: &self.offsets,
+            belief: &self.belief,
+            fee: self.fee.as_ref(),
+            position: self.position,
+            arrived,
+        };
+        self.policy.decide(&ctx, &mut self.route);
+
+        let header = self.next_header(run);
+        let plan = &mut self.out.plan;
+        plan.header = header;
+        plan.t_s = obs.t_s;
+        plan.len = self.route.len().min(MAX_PLAN_LEN) as u32;
+        for (slot, &cell) in plan.cells.iter_mut().zip(self.route.iter()) {
+            *slot = cell;
+        }
+        Ok(&self.out)
+    }
+
+    fn next_header(&mut self, run: u32) -> Header {
+        let h = Header::new(self.config.uav_id, self.config.experiment_id, run, self.seq);
+        self.seq += 1;
+        h
+    }
+
+    fn apply_sample(&mut self, cell: u32, positive: bool, t_s: f64) {
+        let outcome = self.belief.update(cell, positive);
+        if let Some(fee) = &mut self.fee {
+            fee.refresh(cell, &self.belief);
+        }
+        if outcome == UpdateOutcome::Confirmed {
+            let header = Header::new(
+                self.config.uav_id,
+                self.config.experiment_id,
+                self.run.unwrap_or(0),
+                self.seq,
+            );
+            self.seq += 1;
+            self.out.confirmations.push(Confirmation { header, t_s, cell, reserved: 0 });
+        }
+    }
+}

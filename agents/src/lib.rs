@@ -1,0 +1,21 @@
+//! The UAV of ARSOn: one agent state machine that owns a belief grid and a search policy.
+//!
+//! Everything here is pure: no I/O, no wall clock, no global state. The agent is fed messages
+//! (from [`arson_protocol`]) and answers with messages, so the in-process engine and the
+//! multi-process engine drive the very same code.
+//!
+//! - [`grid`]: the cell grid, waypoints and exact distances (SPEC section 1).
+//! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (SPEC section 4).
+//! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
+//! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
+//! - [`agent`]: the state machine that ties them together.
+
+pub mod agent;
+pub mod belief;
+pub mod fee;
+pub mod grid;
+pub mod policy;
+
+pub use agent::{Agent, AgentConfig, ArrivalError, Outbox, SetupError};
+pub use belief::{Belief, SensorModel};
+pub use grid::Grid;

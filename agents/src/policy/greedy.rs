@@ -1,0 +1,161 @@
+//! Greedy (4-3-4) and greedy with future evidence estimation (4-3-6).
+//!
+//! The next waypoint is the unconfirmed cell maximising `(l_max - |W - W_cur|) / l_max * O_W`
+//! (with `O'` in place of `O` for greedy-FEE); ties go to the lowest linear index. Confirmed cells
+//! carry a negative weight, so one pass over the weight array, multiplied row by row with a
+//! precomputed table of distance factors, finds the maximum.
+
+use super::DecisionContext;
+
+/// The greedy policy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Greedy {
+    /// Whether the weights are the FEE posteriors `O'`.
+    pub fee: bool,
+}
+
+impl Greedy {
+    /// The next waypoint; the current cell (a loiter) when every cell is confirmed.
+    pub fn choose(&self, ctx: &DecisionContext<'_>) -> u32 {
+        let weights = match (self.fee, ctx.fee) {
+            (true, Some(fee)) => fee.weights(),
+            _ => ctx.belief.target_weights(),
+        };
+        argmax_weighted(ctx, weights).unwrap_or(ctx.position)
+    }
+}
+
+/// The cell maximising `factor(offset) * weight` over cells of non-negative weight, or `None`.
+pub fn argmax_weighted(ctx: &DecisionContext<'_>, weights: &[f64]) -> Option<u32> {
+    let a = ctx.grid.a as usize;
+    let (px, py) = ctx.grid.coords(ctx.position);
+    let px = px as usize;
+    let mut best_score = f64::NEG_INFINITY;
+    let mut best_cell = 0usize;
+    for (by, row) in weights.chunks_exact(a).enumerate() {
+        let factors = ctx.offsets.greedy_row((by as u32).abs_diff(py));
+        // Left of the UAV the offset falls as the column rises, right of it, it rises.
+        for (ax, &w) in row[..px].iter().enumerate() {
+            let s = factors[px - ax] * w;
+            if s > best_score {
+                best_score = s;
+                best_cell = by * a + ax;
+            }
+        }
+        for (dx, &w) in row[px..].iter().enumerate() {
+            let s = factors[dx] * w;
+            if s > best_score {
+                best_score = s;
+                best_cell = by * a + px + dx;
+            }
+        }
+    }
+    (best_score >= 0.0).then_some(best_cell as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::{Belief, SensorModel};
+    use crate::fee::FutureEvidence;
+    use crate::grid::{Grid, OffsetTable};
+
+    const M: SensorModel = SensorModel { p_tp: 0.9, p_fp: 0.05, prior: 0.01, p_sure: 0.95 };
+
+    fn ctx<'a>(
+        grid: &'a Grid,
+        offsets: &'a OffsetTable,
+        belief: &'a Belief,
+        fee: Option<&'a FutureEvidence>,
+        position: u32,
+    ) -> DecisionContext<'a> {
+        DecisionContext { grid, offsets, belief, fee, position, arrived: true }
+    }
+
+    /// A brute-force reference: the thesis formula evaluated cell by cell.
+    fn reference(grid: &Grid, weights: &[f64], position: u32) -> u32 {
+        let l_max = grid.l_max_m();
+        let mut best = (f64::NEG_INFINITY, 0);
+        for c in 0..grid.cells() as u32 {
+            let s = (l_max - grid.distance_m(position, c)) / l_max * weights[c as usize];
+            if s > best.0 {
+                best = (s, c);
+            }
+        }
+        best.1
+    }
+
+    #[test]
+    fn uniform_belief_loiters_at_current_cell() {
+        let g = Grid { a: 10, b: 10, cell_m: 100.0 };
+        let t = OffsetTable::new(&g);
+        let b = Belief::new(M, 100);
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 0)), 0);
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 57)), 57);
+    }
+
+    #[test]
+    fn tie_breaks_by_lowest_index() {
+        let g = Grid { a: 5, b: 5, cell_m: 100.0 };
+        let t = OffsetTable::new(&g);
+        let mut b = Belief::new(M, 25);
+        // The centre's own cell gets a negative: its four neighbours tie, the lowest index wins.
+        b.update(12, false);
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 12)), 7);
+    }
+
+    #[test]
+    fn confirmed_cells_are_not_targets() {
+        let g = Grid { a: 3, b: 1, cell_m: 100.0 };
+        let t = OffsetTable::new(&g);
+        let mut b = Belief::new(M, 3);
+        for _ in 0..3 {
+            b.update(0, true);
+        }
+        assert!(b.is_confirmed(0));
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 0)), 1);
+        for c in 1..3 {
+            for _ in 0..3 {
+                b.update(c, true);
+            }
+        }
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 2)), 2);
+    }
+
+    #[test]
+    fn fee_avoids_a_cell_another_uav_plans() {
+        let g = Grid { a: 4, b: 4, cell_m: 100.0 };
+        let t = OffsetTable::new(&g);
+        let mut b = Belief::new(M, 16);
+        b.update(5, true);
+        let mut fee = FutureEvidence::new(2, &b);
+        assert_eq!(Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0)), 5);
+        fee.set_plan(1, &[5, 5], &b);
+        // O(5) = 0.154, K = 2: round(0.31) = 0 positives, two negatives: O' = 0.002.
+        assert_eq!(fee.weights()[5], M.posterior(1, 2));
+        let choice = Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0));
+        assert_eq!(choice, reference(&g, fee.weights(), 0));
+        assert_ne!(choice, 5);
+        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, Some(&fee), 0)), 5);
+    }
+
+    #[test]
+    fn matches_brute_force_on_random_beliefs() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for &(a, bb) in &[(1, 1), (1, 7), (7, 1), (10, 10), (13, 6)] {
+            let g = Grid { a, b: bb, cell_m: 37.0 };
+            let t = OffsetTable::new(&g);
+            let mut b = Belief::new(M, g.cells());
+            for _ in 0..200 {
+                let c = rng.random_range(0..g.cells() as u32);
+                b.update(c, rng.random_bool(0.3));
+                let pos = rng.random_range(0..g.cells() as u32);
+                let got = Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, pos));
+                if b.confirmed_count() < g.cells() {
+                    assert_eq!(got, reference(&g, b.target_weights(), pos));
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! Messages from the orchestrator to one agent.
+
+use crate::{Header, MAX_FIRES};
+
+/// The search policy of a UAV (thesis section 4-3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[repr(u32)]
+pub enum PolicyKind {
+    /// Knows the fires: flies to the nearest unfound one and loiters there (4-3-1).
+    Psychic = 0,
+    /// Random walk: N, S, E or W uniformly, a move off the grid is a loiter (4-3-2).
+    Random = 1,
+    /// Ping-pong boustrophedon over the UAV's strip of columns (4-3-3).
+    Coverage = 2,
+    /// One-step greedy on distance and posterior (4-3-4).
+    Greedy = 3,
+    /// Greedy with future evidence estimation from the other UAVs' plans (4-3-6).
+    GreedyFee = 4,
+    /// PSO over `L` waypoints with fitness (4-20) (4-3-5).
+    Planned = 5,
+    /// Planned with future evidence estimation (4-3-6).
+    PlannedFee = 6,
+}
+
+impl PolicyKind {
+    /// Every policy, in the order of their discriminants.
+    pub const ALL: [PolicyKind; 7] = [
+        PolicyKind::Psychic,
+        PolicyKind::Random,
+        PolicyKind::Coverage,
+        PolicyKind::Greedy,
+        PolicyKind::GreedyFee,
+        PolicyKind::Planned,
+        PolicyKind::PlannedFee,
+    ];
+
+    /// The name used on the command line and in every output.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyKind::Psychic => "psychic",
+            PolicyKind::Random => "random",
+            PolicyKind::Coverage => "coverage",
+            PolicyKind::Greedy => "greedy",
+            PolicyKind::GreedyFee => "greedy-fee",
+            PolicyKind::Planned => "planned",
+            PolicyKind::PlannedFee => "planned-fee",
+        }
+    }
+
+    /// Parses a name as printed by [`PolicyKind::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// Decodes a wire discriminant.
+    pub fn from_u32(code: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| *p as u32 == code)
+    }
+
+    /// Whether the policy uses future evidence estimation from announced plans.
+    pub fn uses_fee(self) -> bool {
+        matches!(self, PolicyKind::GreedyFee | PolicyKind::PlannedFee)
+    }
+}
+
+/// Everything an agent needs to know about the experiment, sent once before the first run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct Setup {
+    /// Message header.
+    pub header: Header,
+    /// This agent's UAV id, `0..agents`.
+    pub uav_id: u32,
+    /// Number of UAVs `M` in the experiment.
+    pub agents: u32,
+    /// Cells along x, `A`.
+    pub grid_a: u32,
+    /// Cells along y, `B`.
+    pub grid_b: u32,
+    /// Cell width `d_cell`, metres.
+    pub cell_m: f64,
+    /// Sensor true-positive rate `P_TP`.
+    pub p_tp: f64,
+    /// Sensor false-positive rate `P_FP`.
+    pub p_fp: f64,
+    /// Prior fire probability of every cell `P(H|E_0)`.
+    pub prior: f64,
+    /// Posterior at which a cell is confirmed.
+    pub p_sure: f64,
+    /// The policy, a [`PolicyKind`] discriminant.
+    pub policy: u32,
+    /// Waypoints per plan `L` (planned policies).
+    pub plan_len: u32,
+    /// Waypoints flown before replanning, `1..=plan_len`.
+    pub replan_every: u32,
+    /// PSO particles.
+    pub pso_particles: u32,
+    /// PSO iterations.
+    pub pso_iterations: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// PSO inertia weight `w`.
+    pub pso_w: f64,
+    /// PSO cognitive coefficient `c1`.
+    pub pso_c1: f64,
+    /// PSO social coefficient `c2`.
+    pub pso_c2: f64,
+}
+
+/// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct RunStart {
+    /// Message header.
+    pub header: Header,
+    /// The run's seed, from which every random stream of the run derives.
+    pub run_seed: u64,
+    /// How many entries of `fires` are valid (only the psychic policy is told the fires).
+    pub n_fires: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// Linear indices of the fire cells (oracle, psychic only).
+    pub fires: [u32; MAX_FIRES],
+}
+
+impl RunStart {
+    /// The fire cells carried by this message.
+    pub fn fires(&self) -> &[u32] {
+        &self.fires[..(self.n_fires as usize).min(MAX_FIRES)]
+    }
+}
+
+/// The UAV has arrived at its waypoint `cell` at `t_s` and its sensor returned `sample` (or, at
+/// `t = 0`, takes its first decision without a sample).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct Observation {
+    /// Message header.
+    pub header: Header,
+    /// Simulation time of the arrival, seconds.
+    pub t_s: f64,
+    /// Linear index of the sampled cell (the UAV's waypoint).
+    pub cell: u32,
+    /// One of the [`sample`] codes.
+    pub sample: u32,
+}
+
+/// Sample codes of [`Observation::sample`].
+pub mod sample {
+    /// No sample: the decision at `t = 0`, at the start cell.
+    pub const NONE: u32 = 0;
+    /// A negative sample.
+    pub const NEGATIVE: u32 = 1;
+    /// A positive sample.
+    pub const POSITIVE: u32 = 2;
+}
