@@ -1,0 +1,180 @@
+//! The `arson` command line: parse, validate, then run.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::{Args, Parser, Subcommand};
+
+use crate::config::{ConfigError, RawConfig, validate};
+use crate::experiment::run_experiment;
+use crate::report;
+
+/// Exit code for input that was refused.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+/// ARSOn: multi-UAV search with stochastic sensors.
+#[derive(Debug, Parser)]
+#[command(name = "arson", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run Monte Carlo searches of one configuration and print their statistics.
+    Run(RunArgs),
+}
+
+/// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same
+/// name without dashes; flags override the file.
+#[derive(Debug, Args, Default)]
+pub struct RunArgs {
+    /// TOML file with any of the options below (e.g. `ptp = 0.75`); flags override it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Print one JSON document instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Number of UAVs M [default: 1].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub agents: Option<i64>,
+    /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee [default: greedy].
+    #[arg(long, value_name = "NAME")]
+    pub policy: Option<String>,
+    /// Grid of A x B cells [default: 10x10].
+    #[arg(long, value_name = "AxB")]
+    pub grid: Option<String>,
+    /// Cell width d_cell, metres [default: 100].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub cell_m: Option<f64>,
+    /// UAV speed v, metres per second [default: 22].
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
+    pub speed: Option<f64>,
+    /// Loiter circle length d_circle, metres [default: 100].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub circle_m: Option<f64>,
+    /// Sensor true-positive rate P_TP [default: 0.9].
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    pub ptp: Option<f64>,
+    /// Sensor false-positive rate P_FP [default: 0.05].
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    pub pfp: Option<f64>,
+    /// Prior fire probability of every cell [default: fires / (A B)].
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    pub prior: Option<f64>,
+    /// Posterior that confirms a cell [default: 0.95].
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    pub p_sure: Option<f64>,
+    /// Fires per run [default: 1].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub fires: Option<i64>,
+    /// Waypoints per plan L of the planned policies [default: 5].
+    #[arg(long, value_name = "L", allow_negative_numbers = true)]
+    pub plan_len: Option<i64>,
+    /// Waypoints flown before replanning, 1..=L [default: L].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub replan_every: Option<i64>,
+    /// PSO particles [default: 30].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub pso_particles: Option<i64>,
+    /// PSO iterations [default: 50].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub pso_iterations: Option<i64>,
+    /// PSO inertia weight w [default: 0.72].
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub pso_w: Option<f64>,
+    /// PSO cognitive coefficient c1 [default: 1.49].
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    pub pso_c1: Option<f64>,
+    /// PSO social coefficient c2 [default: 1.49].
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    pub pso_c2: Option<f64>,
+    /// Monte Carlo runs [default: 100].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub runs: Option<i64>,
+    /// Experiment seed; run i is seeded from (seed, i) [default: 0].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Censoring time, hours of simulation time [default: 100].
+    #[arg(long, value_name = "H", allow_negative_numbers = true)]
+    pub max_time_h: Option<f64>,
+    /// Engine: inproc [default: inproc].
+    #[arg(long, value_name = "NAME")]
+    pub transport: Option<String>,
+}
+
+impl RunArgs {
+    fn raw(&self) -> RawConfig {
+        RawConfig {
+            agents: self.agents,
+            policy: self.policy.clone(),
+            grid: self.grid.clone(),
+            cell_m: self.cell_m,
+            speed: self.speed,
+            circle_m: self.circle_m,
+            ptp: self.ptp,
+            pfp: self.pfp,
+            prior: self.prior,
+            p_sure: self.p_sure,
+            fires: self.fires,
+            plan_len: self.plan_len,
+            replan_every: self.replan_every,
+            pso_particles: self.pso_particles,
+            pso_iterations: self.pso_iterations,
+            pso_w: self.pso_w,
+            pso_c1: self.pso_c1,
+            pso_c2: self.pso_c2,
+            runs: self.runs,
+            seed: self.seed,
+            max_time_h: self.max_time_h,
+            transport: self.transport.clone(),
+        }
+    }
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => run_command(&args),
+    }
+}
+
+fn refuse(err: &ConfigError) -> ExitCode {
+    eprintln!("error: {err}");
+    ExitCode::from(EXIT_BAD_INPUT)
+}
+
+fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let file = match &args.config {
+        Some(path) => match RawConfig::from_file(path) {
+            Ok(raw) => raw,
+            Err(e) => return Ok(refuse(&e)),
+        },
+        None => RawConfig::default(),
+    };
+    let cfg = match validate(&file.overlaid_with(&args.raw())) {
+        Ok(cfg) => cfg,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    tracing::info!(policy = cfg.policy.name(), runs = cfg.runs, agents = cfg.agents, "experiment starts");
+    let result = run_experiment(&cfg).context("running the experiment")?;
+    let text = if args.json {
+        let mut s = report::json(&result).context("encoding the results as JSON")?;
+        s.push('\n');
+        s
+    } else {
+        report::human_summary(&result)
+    };
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+        Ok(()) => Ok(ExitCode::SUCCESS),
+        // A closed pipe (e.g. `| head`) is not an error of the experiment.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        Err(e) => Err(e).context("writing the results"),
+    }
+}

@@ -1,0 +1,148 @@
+//! Exact travel time (SPEC section 2).
+//!
+//! A UAV's clock is the sum of its legs: straight moves of integer cell offsets `(dx, dy)`, which
+//! take `d_cell sqrt(dx^2 + dy^2) / v`, and loiter circles, which take `d_circle / v`. Summing
+//! such floats one by one would make the result depend on the order of the legs, so two UAVs that
+//! flew the same legs in another order (or `(2, 2)` against twice `(1, 1)`) could get arrival
+//! times one ulp apart, and the tie rule (by UAV id) would be decided by rounding. A
+//! [`TravelLedger`] instead keeps the exact sum in canonical form, `sum_s c_s sqrt(s)` over
+//! square-free `s` with integer coefficients `c_s`, plus the number of loiters, and evaluates it
+//! the same way every time. Equal exact times give equal floats.
+
+use std::collections::BTreeMap;
+
+/// `n = k^2 s` with `s` square-free: returns `(k, s)`.
+pub fn square_free_split(mut n: u64) -> (u64, u64) {
+    let mut k = 1u64;
+    let mut p = 2u64;
+    while p * p <= n {
+        while n % (p * p) == 0 {
+            n /= p * p;
+            k *= p;
+        }
+        p += 1;
+    }
+    (k, n)
+}
+
+/// The legs a UAV has flown, in canonical exact form.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct TravelLedger {
+    /// Coefficient of `sqrt(s)`, in units of `d_cell`, per square-free `s`.
+    radicals: BTreeMap<u64, u64>,
+    /// Number of loiter circles.
+    loiters: u64,
+}
+
+/// Speeds and lengths the ledger converts with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Cell width `d_cell`, metres.
+    pub cell_m: f64,
+    /// Loiter circle length `d_circle`, metres.
+    pub circle_m: f64,
+    /// Speed `v`, metres per second.
+    pub speed_mps: f64,
+}
+
+impl TravelLedger {
+    /// Adds a straight move by the cell offset `(dx, dy)`, or a loiter when it is `(0, 0)`.
+    pub fn add_leg(&mut self, dx: u32, dy: u32) {
+        let n = u64::from(dx) * u64::from(dx) + u64::from(dy) * u64::from(dy);
+        if n == 0 {
+            self.loiters += 1;
+        } else {
+            let (k, s) = square_free_split(n);
+            *self.radicals.entry(s).or_insert(0) += k;
+        }
+    }
+
+    /// Takes back a leg added by [`TravelLedger::add_leg`] (the one still in flight when a run
+    /// ends). Does nothing if no such leg was added.
+    pub fn remove_leg(&mut self, dx: u32, dy: u32) {
+        let n = u64::from(dx) * u64::from(dx) + u64::from(dy) * u64::from(dy);
+        if n == 0 {
+            self.loiters = self.loiters.saturating_sub(1);
+            return;
+        }
+        let (k, s) = square_free_split(n);
+        if let Some(c) = self.radicals.get_mut(&s) {
+            *c = c.saturating_sub(k);
+            if *c == 0 {
+                self.radicals.remove(&s);
+            }
+        }
+    }
+
+    /// Total distance flown, metres (loiter circles included).
+    pub fn distance_m(&self, kin: &Kinematics) -> f64 {
+        let mut rational = 0.0;
+        let mut irrational = 0.0;
+        for (&s, &c) in &self.radicals {
+            if s == 1 {
+                rational = c as f64;
+            } else {
+                irrational += c as f64 * (s as f64).sqrt();
+            }
+        }
+        (rational * kin.cell_m + self.loiters as f64 * kin.circle_m) + irrational * kin.cell_m
+    }
+
+    /// Time flown, seconds.
+    pub fn time_s(&self, kin: &Kinematics) -> f64 {
+        self.distance_m(kin) / kin.speed_mps
+    }
+
+    /// Forgets every leg.
+    pub fn clear(&mut self) {
+        self.radicals.clear();
+        self.loiters = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const KIN: Kinematics = Kinematics { cell_m: 100.0, circle_m: 100.0, speed_mps: 22.0 };
+
+    #[test]
+    fn square_free_parts() {
+        assert_eq!(square_free_split(1), (1, 1));
+        assert_eq!(square_free_split(8), (2, 2));
+        assert_eq!(square_free_split(72), (6, 2));
+        assert_eq!(square_free_split(13), (1, 13));
+        assert_eq!(square_free_split(4 * 9 * 5), (6, 5));
+    }
+
+    #[test]
+    fn equal_exact_times_are_equal_floats_whatever_the_order() {
+        let mut a = TravelLedger::default();
+        let mut b = TravelLedger::default();
+        // a: (1,1), (1,2), (2,2), (0,1), loiter; b: loiter, (0,1), (1,2), (1,1) x3.
+        for (dx, dy) in [(1, 1), (1, 2), (2, 2), (0, 1), (0, 0)] {
+            a.add_leg(dx, dy);
+        }
+        for (dx, dy) in [(0, 0), (0, 1), (1, 2), (1, 1), (1, 1), (1, 1)] {
+            b.add_leg(dx, dy);
+        }
+        assert_eq!(a, b);
+        assert_eq!(a.time_s(&KIN), b.time_s(&KIN));
+        let exact = (100.0 * (3.0 * 2f64.sqrt() + 5f64.sqrt() + 1.0) + 100.0) / 22.0;
+        assert!((a.time_s(&KIN) - exact).abs() < 1e-12);
+    }
+
+    #[test]
+    fn loiter_and_unit_move_share_the_rational_part() {
+        let mut a = TravelLedger::default();
+        a.add_leg(0, 0);
+        a.add_leg(1, 0);
+        let mut b = TravelLedger::default();
+        b.add_leg(2, 0);
+        assert_eq!(a.time_s(&KIN), b.time_s(&KIN));
+        assert_eq!(a.distance_m(&KIN), 200.0);
+        a.remove_leg(1, 0);
+        a.remove_leg(0, 0);
+        assert_eq!(a, TravelLedger::default());
+    }
+}

@@ -1,0 +1,481 @@
+//! The configuration of an experiment: raw options (flags and TOML file) and their validation
+//! into a [`RunConfig`] before any work starts.
+
+use std::path::{Path, PathBuf};
+
+use arson_agents::agent::AgentConfig;
+use arson_agents::grid::Grid;
+use arson_agents::policy::planned::PsoParams;
+use arson_agents::SensorModel;
+use arson_protocol::orchestrator_to_agent::PolicyKind;
+use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
+use serde::{Deserialize, Serialize};
+
+use crate::clock::Kinematics;
+
+/// Estimated model memory above which a configuration is refused, bytes (8 GiB).
+pub const MODEL_MEMORY_BUDGET_BYTES: u64 = 8 << 30;
+
+/// Largest number of runs of one experiment.
+pub const MAX_RUNS: u64 = 10_000_000;
+
+/// Which engine drives the agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transport {
+    /// Every agent in this process.
+    Inproc,
+}
+
+impl Transport {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Transport::Inproc => "inproc",
+        }
+    }
+}
+
+/// Options as given, before validation: every field optional, from flags or a TOML file.
+///
+/// TOML keys are the flag names without the leading dashes (`cell-m = 100.0`).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawConfig {
+    /// `--agents` (see [`RunConfig`] for units and default).
+    pub agents: Option<i64>,
+    /// `--policy` (see [`RunConfig`] for units and default).
+    pub policy: Option<String>,
+    /// `--grid` (see [`RunConfig`] for units and default).
+    pub grid: Option<String>,
+    /// `--cell-m` (see [`RunConfig`] for units and default).
+    pub cell_m: Option<f64>,
+    /// `--speed` (see [`RunConfig`] for units and default).
+    pub speed: Option<f64>,
+    /// `--circle-m` (see [`RunConfig`] for units and default).
+    pub circle_m: Option<f64>,
+    /// `--ptp` (see [`RunConfig`] for units and default).
+    pub ptp: Option<f64>,
+    /// `--pfp` (see [`RunConfig`] for units and default).
+    pub pfp: Option<f64>,
+    /// `--prior` (see [`RunConfig`] for units and default).
+    pub prior: Option<f64>,
+    /// `--p-sure` (see [`RunConfig`] for units and default).
+    pub p_sure: Option<f64>,
+    /// `--fires` (see [`RunConfig`] for units and default).
+    pub fires: Option<i64>,
+    /// `--plan-len` (see [`RunConfig`] for units and default).
+    pub plan_len: Option<i64>,
+    /// `--replan-every` (see [`RunConfig`] for units and default).
+    pub replan_every: Option<i64>,
+    /// `--pso-particles` (see [`RunConfig`] for units and default).
+    pub pso_particles: Option<i64>,
+    /// `--pso-iterations` (see [`RunConfig`] for units and default).
+    pub pso_iterations: Option<i64>,
+    /// `--pso-w` (see [`RunConfig`] for units and default).
+    pub pso_w: Option<f64>,
+    /// `--pso-c1` (see [`RunConfig`] for units and default).
+    pub pso_c1: Option<f64>,
+    /// `--pso-c2` (see [`RunConfig`] for units and default).
+    pub pso_c2: Option<f64>,
+    /// `--runs` (see [`RunConfig`] for units and default).
+    pub runs: Option<i64>,
+    /// `--seed` (see [`RunConfig`] for units and default).
+    pub seed: Option<u64>,
+    /// `--max-time-h` (see [`RunConfig`] for units and default).
+    pub max_time_h: Option<f64>,
+    /// `--transport` (see [`RunConfig`] for units and default).
+    pub transport: Option<String>,
+}
+
+macro_rules! overlay {
+    ($base:ident, $top:ident, $($field:ident),*) => {
+        $( if $top.$field.is_some() { $base.$field = $top.$field.clone(); } )*
+    };
+}
+
+impl RawConfig {
+    /// `self` with every option that `top` sets replaced by `top`'s value.
+    pub fn overlaid_with(mut self, top: &RawConfig) -> RawConfig {
+        overlay!(
+            self, top, agents, policy, grid, cell_m, speed, circle_m, ptp, pfp, prior, p_sure,
+            fires, plan_len, replan_every, pso_particles, pso_iterations, pso_w, pso_c1, pso_c2,
+            runs, seed, max_time_h, transport
+        );
+        self
+    }
+
+    /// Reads a TOML file of options.
+    pub fn from_file(path: &Path) -> Result<RawConfig, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::Read { path: path.to_path_buf(), message: e.to_string() })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.message().to_string(),
+        })
+    }
+}
+
+/// A configuration that was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A parameter has a value outside what is allowed.
+    #[error("invalid {key} = {value}: {allowed}")]
+    Invalid {
+        /// The parameter's name, as on the command line.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// The configuration file could not be read.
+    #[error("cannot read config file {}: {message}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
+    },
+    /// The configuration file is not valid TOML or has an unknown key or a wrongly typed value.
+    #[error("config file {}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, from the TOML parser.
+        message: String,
+    },
+}
+
+fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid { key, value: value.to_string(), allowed: allowed.into() }
+}
+
+/// A validated experiment: every parameter resolved, units in the names.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunConfig {
+    /// Number of UAVs `M`. Default 1.
+    pub agents: u32,
+    /// The policy of every UAV. Default `greedy`.
+    pub policy: PolicyKind,
+    /// Cells along x `A`. Default 10.
+    pub grid_a: u32,
+    /// Cells along y `B`. Default 10.
+    pub grid_b: u32,
+    /// Cell width `d_cell`, metres. Default 100.
+    pub cell_m: f64,
+    /// Speed `v`, metres per second. Default 22.
+    pub speed_mps: f64,
+    /// Loiter circle length `d_circle`, metres. Default 100.
+    pub circle_m: f64,
+    /// True-positive rate `P_TP`. Default 0.9.
+    pub p_tp: f64,
+    /// False-positive rate `P_FP`. Default 0.05.
+    pub p_fp: f64,
+    /// Prior fire probability of a cell. Default `fires / (A B)`.
+    pub prior: f64,
+    /// Posterior that confirms a cell. Default 0.95.
+    pub p_sure: f64,
+    /// Fires per run. Default 1.
+    pub fires: u32,
+    /// Waypoints per plan `L`. Default 5.
+    pub plan_len: u32,
+    /// Waypoints flown before replanning. Default `plan_len`.
+    pub replan_every: u32,
+    /// PSO particles. Default 30.
+    pub pso_particles: u32,
+    /// PSO iterations. Default 50.
+    pub pso_iterations: u32,
+    /// PSO inertia `w`. Default 0.72.
+    pub pso_w: f64,
+    /// PSO `c1`. Default 1.49.
+    pub pso_c1: f64,
+    /// PSO `c2`. Default 1.49.
+    pub pso_c2: f64,
+    /// Monte Carlo runs. Default 100.
+    pub runs: u64,
+    /// Experiment seed; run `i` is seeded with `keys::run_seed(seed, i)`. Default 0.
+    pub seed: u64,
+    /// Censoring time, hours of simulation time. Default 100.
+    pub max_time_h: f64,
+    /// Engine. Default `inproc`.
+    pub transport: Transport,
+}
+
+impl RunConfig {
+    /// SPEC section 9's defaults.
+    pub fn defaults() -> RunConfig {
+        validate(&RawConfig::default()).unwrap_or_else(|_| unreachable!("the defaults are valid"))
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        Grid { a: self.grid_a, b: self.grid_b, cell_m: self.cell_m }
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.grid().cells()
+    }
+
+    /// Speeds and lengths of the clock.
+    pub fn kinematics(&self) -> Kinematics {
+        Kinematics { cell_m: self.cell_m, circle_m: self.circle_m, speed_mps: self.speed_mps }
+    }
+
+    /// Censoring time, seconds.
+    pub fn max_time_s(&self) -> f64 {
+        self.max_time_h * 3600.0
+    }
+
+    /// The agent configuration of UAV `uav_id`.
+    pub fn agent_config(&self, uav_id: u32, experiment_id: u64) -> AgentConfig {
+        AgentConfig {
+            experiment_id,
+            uav_id,
+            agents: self.agents,
+            grid: self.grid(),
+            model: SensorModel { p_tp: self.p_tp, p_fp: self.p_fp, prior: self.prior, p_sure: self.p_sure },
+            policy: self.policy,
+            plan_len: self.plan_len,
+            replan_every: self.replan_every,
+            pso: PsoParams {
+                particles: self.pso_particles,
+                iterations: self.pso_iterations,
+                w: self.pso_w,
+                c1: self.pso_c1,
+                c2: self.pso_c2,
+            },
+        }
+    }
+
+    /// A short name for the experiment id of the headers: a hash of the configuration.
+    pub fn experiment_id(&self) -> u64 {
+        arson_protocol::keys::mix64(self.seed ^ 0x4152_534f_6e00_0001)
+    }
+}
+
+/// Parses `AxB` (e.g. `10x10`) into `(A, B)`.
+pub fn parse_grid(text: &str) -> Result<(u32, u32), ConfigError> {
+    let bad = || invalid("grid", format!("{text:?}"), "AxB with whole numbers A, B >= 1, e.g. 10x10");
+    let (a, b) = text.trim().split_once(['x', 'X']).ok_or_else(bad)?;
+    let a: u32 = a.trim().parse().map_err(|_| bad())?;
+    let b: u32 = b.trim().parse().map_err(|_| bad())?;
+    if a == 0 || b == 0 {
+        return Err(bad());
+    }
+    Ok((a, b))
+}
+
+fn count(key: &'static str, v: Option<i64>, default: u64, max: u64) -> Result<u64, ConfigError> {
+    let v = v.unwrap_or(default as i64);
+    if v < 1 || v as u64 > max {
+        return Err(invalid(key, v, format!("a whole number from 1 to {max}")));
+    }
+    Ok(v as u64)
+}
+
+fn positive(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+    let v = v.unwrap_or(default);
+    if !(v.is_finite() && v > 0.0) {
+        return Err(invalid(key, v, "a positive finite number"));
+    }
+    Ok(v)
+}
+
+fn probability(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+    let v = v.unwrap_or(default);
+    if !(0.0..=1.0).contains(&v) {
+        return Err(invalid(key, v, "a probability in [0, 1]"));
+    }
+    Ok(v)
+}
+
+fn coefficient(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+    let v = v.unwrap_or(default);
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(invalid(key, v, "a finite number >= 0"));
+    }
+    Ok(v)
+}
+
+/// Bytes of model state an experiment holds at once: every worker thread's fleet.
+pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
+    // Per agent and cell: counts 8, posterior 8, weight 8, confirmed 1, offset tables 16, FEE 12.
+    const AGENT_BYTES_PER_CELL: u64 = 53;
+    // Per run and cell: fire flag 1, sample counter 8.
+    const WORLD_BYTES_PER_CELL: u64 = 9;
+    cells.saturating_mul(agents.saturating_mul(AGENT_BYTES_PER_CELL) + WORLD_BYTES_PER_CELL)
+        .saturating_mul(threads)
+}
+
+/// Validates raw options into a configuration, or names the first parameter that is wrong.
+pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
+    let agents = count("agents", raw.agents, 1, MAX_AGENTS as u64)? as u32;
+    let policy_name = raw.policy.as_deref().unwrap_or("greedy");
+    let policy = PolicyKind::from_name(policy_name).ok_or_else(|| {
+        let names: Vec<&str> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
+        invalid("policy", format!("{policy_name:?}"), format!("one of {}", names.join(", ")))
+    })?;
+    let (grid_a, grid_b) = parse_grid(raw.grid.as_deref().unwrap_or("10x10"))?;
+    let cells = u64::from(grid_a) * u64::from(grid_b);
+    if cells > 1 << 31 {
+        return Err(invalid("grid", format!("{grid_a}x{grid_b}"), "at most 2^31 cells"));
+    }
+    let threads = rayon::current_num_threads() as u64;
+    let bytes = estimated_model_bytes(cells, u64::from(agents), threads);
+    if bytes > MODEL_MEMORY_BUDGET_BYTES {
+        return Err(invalid(
+            "grid",
+            format!("{grid_a}x{grid_b}"),
+            format!(
+                "a grid whose model fits in {} GiB; {} cells x {agents} UAVs x {threads} threads needs about {} GiB",
+                MODEL_MEMORY_BUDGET_BYTES >> 30,
+                cells,
+                bytes >> 30
+            ),
+        ));
+    }
+    let cell_m = positive("cell-m", raw.cell_m, 100.0)?;
+    let speed_mps = positive("speed", raw.speed, 22.0)?;
+    let circle_m = positive("circle-m", raw.circle_m, 100.0)?;
+    let p_tp = probability("ptp", raw.ptp, 0.9)?;
+    let p_fp = probability("pfp", raw.pfp, 0.05)?;
+    if p_tp <= p_fp {
+        return Err(invalid("ptp", p_tp, format!("above pfp = {p_fp} (a sensor must be informative)")));
+    }
+    let fires = count("fires", raw.fires, 1, cells.min(MAX_FIRES as u64))? as u32;
+    let prior = raw.prior.unwrap_or(f64::from(fires) / cells as f64);
+    if !(prior > 0.0 && prior < 1.0) {
+        return Err(invalid("prior", prior, "strictly between 0 and 1"));
+    }
+    let p_sure = raw.p_sure.unwrap_or(0.95);
+    if !(p_sure > prior && p_sure < 1.0) {
+        return Err(invalid("p-sure", p_sure, format!("above the prior ({prior}) and below 1")));
+    }
+    let plan_len = count("plan-len", raw.plan_len, 5, MAX_PLAN_LEN as u64)? as u32;
+    let replan_every =
+        count("replan-every", raw.replan_every, u64::from(plan_len), u64::from(plan_len))? as u32;
+    let pso_particles = count("pso-particles", raw.pso_particles, 30, 100_000)? as u32;
+    let pso_iterations = count("pso-iterations", raw.pso_iterations, 50, 100_000)? as u32;
+    let pso_w = coefficient("pso-w", raw.pso_w, 0.72)?;
+    let pso_c1 = coefficient("pso-c1", raw.pso_c1, 1.49)?;
+    let pso_c2 = coefficient("pso-c2", raw.pso_c2, 1.49)?;
+    let runs = count("runs", raw.runs, 100, MAX_RUNS)?;
+    let seed = raw.seed.unwrap_or(0);
+    let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
+    let transport = match raw.transport.as_deref().unwrap_or("inproc") {
+        "inproc" => Transport::Inproc,
+        other => return Err(invalid("transport", format!("{other:?}"), "inproc")),
+    };
+    if policy == PolicyKind::Coverage && agents > grid_a {
+        return Err(invalid(
+            "agents",
+            agents,
+            format!("at most A = {grid_a} for coverage, which gives each UAV a strip of columns"),
+        ));
+    }
+    Ok(RunConfig {
+        agents,
+        policy,
+        grid_a,
+        grid_b,
+        cell_m,
+        speed_mps,
+        circle_m,
+        p_tp,
+        p_fp,
+        prior,
+        p_sure,
+        fires,
+        plan_len,
+        replan_every,
+        pso_particles,
+        pso_iterations,
+        pso_w,
+        pso_c1,
+        pso_c2,
+        runs,
+        seed,
+        max_time_h,
+        transport,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw() -> RawConfig {
+        RawConfig::default()
+    }
+
+    fn key_of(r: Result<RunConfig, ConfigError>) -> &'static str {
+        match r {
+            Err(ConfigError::Invalid { key, .. }) => key,
+            other => panic!("expected an invalid parameter, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn defaults_follow_spec_section_9() {
+        let c = RunConfig::defaults();
+        assert_eq!((c.grid_a, c.grid_b, c.agents, c.fires), (10, 10, 1, 1));
+        assert_eq!((c.cell_m, c.speed_mps, c.circle_m), (100.0, 22.0, 100.0));
+        assert_eq!((c.p_tp, c.p_fp, c.prior, c.p_sure), (0.9, 0.05, 0.01, 0.95));
+        assert_eq!((c.runs, c.plan_len, c.replan_every, c.max_time_h), (100, 5, 5, 100.0));
+    }
+
+    #[test]
+    fn every_bad_value_names_its_parameter() {
+        let cases: Vec<(RawConfig, &str)> = vec![
+            (RawConfig { ptp: Some(1.5), ..raw() }, "ptp"),
+            (RawConfig { ptp: Some(f64::NAN), ..raw() }, "ptp"),
+            (RawConfig { pfp: Some(-0.1), ..raw() }, "pfp"),
+            (RawConfig { ptp: Some(0.3), pfp: Some(0.3), ..raw() }, "ptp"),
+            (RawConfig { prior: Some(0.0), ..raw() }, "prior"),
+            (RawConfig { prior: Some(1.0), ..raw() }, "prior"),
+            (RawConfig { p_sure: Some(1.0), ..raw() }, "p-sure"),
+            (RawConfig { p_sure: Some(0.005), ..raw() }, "p-sure"),
+            (RawConfig { grid: Some("10by10".into()), ..raw() }, "grid"),
+            (RawConfig { grid: Some("0x10".into()), ..raw() }, "grid"),
+            (RawConfig { grid: Some("-3x10".into()), ..raw() }, "grid"),
+            (RawConfig { grid: Some("100000x100000".into()), ..raw() }, "grid"),
+            (RawConfig { cell_m: Some(0.0), ..raw() }, "cell-m"),
+            (RawConfig { speed: Some(-22.0), ..raw() }, "speed"),
+            (RawConfig { circle_m: Some(f64::INFINITY), ..raw() }, "circle-m"),
+            (RawConfig { agents: Some(0), ..raw() }, "agents"),
+            (RawConfig { runs: Some(-1), ..raw() }, "runs"),
+            (RawConfig { fires: Some(101), ..raw() }, "fires"),
+            (RawConfig { plan_len: Some(0), ..raw() }, "plan-len"),
+            (RawConfig { plan_len: Some(65), ..raw() }, "plan-len"),
+            (RawConfig { replan_every: Some(6), ..raw() }, "replan-every"),
+            (RawConfig { max_time_h: Some(0.0), ..raw() }, "max-time-h"),
+            (RawConfig { policy: Some("smart".into()), ..raw() }, "policy"),
+            (RawConfig { transport: Some("tcp".into()), ..raw() }, "transport"),
+            (RawConfig { policy: Some("coverage".into()), agents: Some(11), ..raw() }, "agents"),
+        ];
+        for (cfg, key) in cases {
+            assert_eq!(key_of(validate(&cfg)), key, "{cfg:?}");
+        }
+    }
+
+    #[test]
+    fn prior_defaults_to_fires_over_cells_and_file_is_overridden_by_flags() {
+        let c = validate(&RawConfig { grid: Some("20x5".into()), fires: Some(4), ..raw() });
+        assert_eq!(c.map(|c| c.prior).ok(), Some(0.04));
+        let file = RawConfig { ptp: Some(0.75), runs: Some(7), ..raw() };
+        let flags = RawConfig { ptp: Some(0.5), ..raw() };
+        let merged = file.overlaid_with(&flags);
+        assert_eq!((merged.ptp, merged.runs), (Some(0.5), Some(7)));
+    }
+
+    #[test]
+    fn grid_parsing() {
+        assert_eq!(parse_grid("10x12").ok(), Some((10, 12)));
+        assert_eq!(parse_grid(" 3X4 ").ok(), Some((3, 4)));
+        for bad in ["", "10", "x", "10x", "ax3", "1.5x2", "3x4x5"] {
+            assert!(parse_grid(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,211 @@
+//! Scoring (SPEC section 8): what one run found and when, and the statistics of an experiment.
+
+use std::collections::BTreeSet;
+
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+use crate::world::World;
+
+/// A UAV lost during a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LostUav {
+    /// The UAV.
+    pub uav: u32,
+    /// Simulation time of the loss, seconds.
+    pub t_s: f64,
+}
+
+/// The result of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunRecord {
+    /// Index of the run in the experiment.
+    pub run: u64,
+    /// The run's seed.
+    pub seed: u64,
+    /// The fire cells, 1-based `[a, b]` as in the thesis.
+    pub fires: Vec<[u32; 2]>,
+    /// Whether every fire was found.
+    pub found: bool,
+    /// How many fires were found.
+    pub fires_found: u32,
+    /// Whether the run was censored (at `max_time`, or with no UAV left).
+    pub censored: bool,
+    /// Time of the sample that confirmed the last fire, or the censoring time, seconds.
+    pub search_time_s: f64,
+    /// Distinct cells falsely confirmed by any UAV.
+    pub errors: u32,
+    /// Samples taken by all UAVs.
+    pub samples: u64,
+    /// Distance flown by each UAV up to its last arrival, loiter circles included, metres.
+    pub distance_m: Vec<f64>,
+    /// UAVs lost during the run.
+    pub lost: Vec<LostUav>,
+}
+
+/// Tracks the confirmations of one run.
+#[derive(Debug, Clone)]
+pub struct Score {
+    found: Vec<bool>,
+    fires: Vec<u32>,
+    n_found: usize,
+    false_confirmations: BTreeSet<u32>,
+    last_found_t_s: f64,
+}
+
+impl Score {
+    /// A score for the fires of `world`, none found yet.
+    pub fn new(world: &World) -> Self {
+        Self {
+            found: vec![false; world.fires().len()],
+            fires: world.fires().to_vec(),
+            n_found: 0,
+            false_confirmations: BTreeSet::new(),
+            last_found_t_s: 0.0,
+        }
+    }
+
+    /// Some UAV confirmed `cell` at `t_s`.
+    pub fn confirm(&mut self, cell: u32, t_s: f64) {
+        match self.fires.binary_search(&cell) {
+            Ok(i) if !self.found[i] => {
+                self.found[i] = true;
+                self.n_found += 1;
+                self.last_found_t_s = t_s;
+            }
+            Ok(_) => {}
+            Err(_) => {
+                self.false_confirmations.insert(cell);
+            }
+        }
+    }
+
+    /// Whether every fire has been found.
+    pub fn all_found(&self) -> bool {
+        self.n_found == self.fires.len()
+    }
+
+    /// Fires found so far.
+    pub fn fires_found(&self) -> u32 {
+        self.n_found as u32
+    }
+
+    /// Time the last fire was found, seconds.
+    pub fn last_found_t_s(&self) -> f64 {
+        self.last_found_t_s
+    }
+
+    /// Distinct falsely confirmed cells.
+    pub fn errors(&self) -> u32 {
+        self.false_confirmations.len() as u32
+    }
+}
+
+/// Statistics of an experiment's search times. Censored runs count at their censoring time, so
+/// with censored runs the mean and quantiles are lower bounds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Runs.
+    pub runs: u64,
+    /// Runs that found every fire.
+    pub found: u64,
+    /// Runs censored.
+    pub censored: u64,
+    /// Mean search time, seconds.
+    pub mean_search_time_s: f64,
+    /// Median search time, seconds.
+    pub median_search_time_s: f64,
+    /// 95% confidence interval of the mean (Student's t), seconds; `null` for fewer than 2 runs.
+    pub ci95_mean_s: Option<[f64; 2]>,
+    /// First quartile, seconds (linear interpolation between order statistics).
+    pub q1_s: f64,
+    /// Third quartile, seconds.
+    pub q3_s: f64,
+    /// False confirmations per run (the thesis's error ratio, 4-4-2).
+    pub error_ratio: f64,
+}
+
+/// The `p`-quantile of ascending `sorted` by linear interpolation (Hyndman-Fan type 7).
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = (sorted.len() - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// Mean and 95% confidence interval of the mean (Student's t) of `values`.
+pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
+    let n = values.len();
+    if n == 0 {
+        return (f64::NAN, None);
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, None);
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let se = (var / n as f64).sqrt();
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map(|d| d.inverse_cdf(0.975)).unwrap_or(1.96);
+    (mean, Some([mean - t * se, mean + t * se]))
+}
+
+/// Summarises the runs of an experiment.
+pub fn summarize(records: &[RunRecord]) -> Summary {
+    let mut times: Vec<f64> = records.iter().map(|r| r.search_time_s).collect();
+    let (mean, ci) = mean_ci95(&times);
+    times.sort_by(f64::total_cmp);
+    let errors: u64 = records.iter().map(|r| u64::from(r.errors)).sum();
+    Summary {
+        runs: records.len() as u64,
+        found: records.iter().filter(|r| r.found).count() as u64,
+        censored: records.iter().filter(|r| r.censored).count() as u64,
+        mean_search_time_s: mean,
+        median_search_time_s: quantile(&times, 0.5),
+        ci95_mean_s: ci,
+        q1_s: quantile(&times, 0.25),
+        q3_s: quantile(&times, 0.75),
+        error_ratio: if records.is_empty() { 0.0 } else { errors as f64 / records.len() as f64 },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_interpolate() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile(&v, 0.5), 2.5);
+        assert_eq!(quantile(&v, 0.25), 1.75);
+        assert_eq!(quantile(&v, 1.0), 4.0);
+        assert_eq!(quantile(&[7.0], 0.25), 7.0);
+    }
+
+    #[test]
+    fn confidence_interval_uses_student_t() {
+        let (m, ci) = mean_ci95(&[1.0, 2.0, 3.0]);
+        assert_eq!(m, 2.0);
+        let [lo, hi] = ci.unwrap_or([0.0, 0.0]);
+        // t(0.975, 2) = 4.3027, s = 1, se = 1/sqrt(3).
+        assert!((hi - 2.0 - 4.302_652_7 / 3f64.sqrt()).abs() < 1e-6, "{hi}");
+        assert!((2.0 - lo - (hi - 2.0)).abs() < 1e-12);
+        assert_eq!(mean_ci95(&[5.0]), (5.0, None));
+    }
+
+    #[test]
+    fn score_counts_fires_once_and_distinct_errors() {
+        let w = World::with_fires(10, vec![3, 7]);
+        let mut s = Score::new(&w);
+        s.confirm(3, 10.0);
+        s.confirm(3, 11.0);
+        s.confirm(5, 12.0);
+        s.confirm(5, 13.0);
+        assert!(!s.all_found());
+        s.confirm(7, 20.0);
+        assert!(s.all_found());
+        assert_eq!((s.fires_found(), s.errors(), s.last_found_t_s()), (2, 1, 20.0));
+    }
+}
