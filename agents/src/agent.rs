@@ -71,14 +71,20 @@ pub enum SetupError {
 }
 
 fn invalid(name: &'static str, value: impl ToString, allowed: &'static str) -> SetupError {
-    SetupError::Invalid { name, value: value.to_string(), allowed }
+    SetupError::Invalid {
+        name,
+        value: value.to_string(),
+        allowed,
+    }
 }
 
 impl AgentConfig {
     /// Validates a setup message.
     pub fn from_setup(s: &Setup) -> Result<Self, SetupError> {
         if s.header.version != PROTOCOL_VERSION {
-            return Err(SetupError::Version { got: s.header.version });
+            return Err(SetupError::Version {
+                got: s.header.version,
+            });
         }
         let policy = PolicyKind::from_u32(s.policy).ok_or(SetupError::UnknownPolicy(s.policy))?;
         if s.agents == 0 || s.agents as usize > MAX_AGENTS {
@@ -88,14 +94,22 @@ impl AgentConfig {
             return Err(invalid("uav_id", s.uav_id, "below the number of agents"));
         }
         if s.grid_a == 0 || s.grid_b == 0 || u64::from(s.grid_a) * u64::from(s.grid_b) > 1 << 31 {
-            return Err(invalid("grid", format!("{}x{}", s.grid_a, s.grid_b), "1..2^31 cells"));
+            return Err(invalid(
+                "grid",
+                format!("{}x{}", s.grid_a, s.grid_b),
+                "1..2^31 cells",
+            ));
         }
         if !(s.cell_m.is_finite() && s.cell_m > 0.0) {
             return Err(invalid("cell_m", s.cell_m, "a positive finite length"));
         }
         let unit = |p: f64| (0.0..=1.0).contains(&p);
         if !unit(s.p_tp) || !unit(s.p_fp) || s.p_tp <= s.p_fp {
-            return Err(invalid("p_tp/p_fp", format!("{}/{}", s.p_tp, s.p_fp), "0 <= p_fp < p_tp <= 1"));
+            return Err(invalid(
+                "p_tp/p_fp",
+                format!("{}/{}", s.p_tp, s.p_fp),
+                "0 <= p_fp < p_tp <= 1",
+            ));
         }
         if !(s.prior > 0.0 && s.prior < 1.0) {
             return Err(invalid("prior", s.prior, "strictly between 0 and 1"));
@@ -110,20 +124,44 @@ impl AgentConfig {
             return Err(invalid("replan_every", s.replan_every, "1..=plan_len"));
         }
         if policy == PolicyKind::Coverage && s.agents > s.grid_a {
-            return Err(invalid("agents", s.agents, "at most A for coverage (one strip per UAV)"));
+            return Err(invalid(
+                "agents",
+                s.agents,
+                "at most A for coverage (one strip per UAV)",
+            ));
         }
         if s.pso_particles == 0 || s.pso_iterations == 0 {
-            return Err(invalid("pso", format!("{}x{}", s.pso_particles, s.pso_iterations), "positive"));
+            return Err(invalid(
+                "pso",
+                format!("{}x{}", s.pso_particles, s.pso_iterations),
+                "positive",
+            ));
         }
-        if ![s.pso_w, s.pso_c1, s.pso_c2].iter().all(|v| v.is_finite() && *v >= 0.0) {
-            return Err(invalid("pso coefficients", format!("{} {} {}", s.pso_w, s.pso_c1, s.pso_c2), "finite, >= 0"));
+        if ![s.pso_w, s.pso_c1, s.pso_c2]
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0)
+        {
+            return Err(invalid(
+                "pso coefficients",
+                format!("{} {} {}", s.pso_w, s.pso_c1, s.pso_c2),
+                "finite, >= 0",
+            ));
         }
         Ok(Self {
             experiment_id: s.header.experiment_id,
             uav_id: s.uav_id,
             agents: s.agents,
-            grid: Grid { a: s.grid_a, b: s.grid_b, cell_m: s.cell_m },
-            model: SensorModel { p_tp: s.p_tp, p_fp: s.p_fp, prior: s.prior, p_sure: s.p_sure },
+            grid: Grid {
+                a: s.grid_a,
+                b: s.grid_b,
+                cell_m: s.cell_m,
+            },
+            model: SensorModel {
+                p_tp: s.p_tp,
+                p_fp: s.p_fp,
+                prior: s.prior,
+                p_sure: s.p_sure,
+            },
             policy,
             plan_len: s.plan_len,
             replan_every: s.replan_every,
@@ -252,7 +290,8 @@ impl Agent {
     /// A UAV with the given configuration, at the start cell, before its first run.
     pub fn new(config: AgentConfig) -> Self {
         let belief = Belief::new(config.model, config.grid.cells());
-        let fee = (config.policy.uses_fee()).then(|| FutureEvidence::new(config.agents as usize, &belief));
+        let fee = (config.policy.uses_fee())
+            .then(|| FutureEvidence::new(config.agents as usize, &belief));
         let header = Header::new(config.uav_id, config.experiment_id, 0, 0);
         Self {
             offsets: OffsetTable::new(&config.grid),
@@ -266,7 +305,11 @@ impl Agent {
             route: VecDeque::new(),
             inbox: Vec::new(),
             seq: 0,
-            out: Outbox { evidence: None, confirmations: Vec::new(), plan: Plan::empty(header) },
+            out: Outbox {
+                evidence: None,
+                confirmations: Vec::new(),
+                plan: Plan::empty(header),
+            },
         }
     }
 
@@ -315,8 +358,12 @@ impl Agent {
         let cells = self.config.grid.cells() as u32;
         match &msg {
             PeerMessage::Evidence(e) if e.cell >= cells => return Err(Rejection::Cell),
-            PeerMessage::Plan(p) if p.len as usize > MAX_PLAN_LEN => return Err(Rejection::PlanLength),
-            PeerMessage::Plan(p) if p.cells().iter().any(|&c| c >= cells) => return Err(Rejection::Cell),
+            PeerMessage::Plan(p) if p.len as usize > MAX_PLAN_LEN => {
+                return Err(Rejection::PlanLength);
+            }
+            PeerMessage::Plan(p) if p.cells().iter().any(|&c| c >= cells) => {
+                return Err(Rejection::Cell);
+            }
             _ => {}
         }
         self.inbox.push(msg);
@@ -327,7 +374,10 @@ impl Agent {
     pub fn decide(&mut self, obs: &Observation) -> Result<&Outbox, ArrivalError> {
         let run = self.run.ok_or(ArrivalError::NotRunning)?;
         if obs.header.run != run {
-            return Err(ArrivalError::WrongRun { expected: run, got: obs.header.run });
+            return Err(ArrivalError::WrongRun {
+                expected: run,
+                got: obs.header.run,
+            });
         }
         let positive = match obs.sample {
             sample::NONE if self.started => return Err(ArrivalError::AlreadyStarted),
@@ -338,9 +388,16 @@ impl Agent {
         };
         let arrived = positive.is_some();
         if arrived {
-            let expected = self.route.front().copied().ok_or(ArrivalError::AlreadyStarted)?;
+            let expected = self
+                .route
+                .front()
+                .copied()
+                .ok_or(ArrivalError::AlreadyStarted)?;
             if obs.cell != expected {
-                return Err(ArrivalError::UnexpectedCell { expected, got: obs.cell });
+                return Err(ArrivalError::UnexpectedCell {
+                    expected,
+                    got: obs.cell,
+                });
             }
             self.route.pop_front();
             self.position = obs.cell;
@@ -413,7 +470,12 @@ impl Agent {
                 self.seq,
             );
             self.seq += 1;
-            self.out.confirmations.push(Confirmation { header, t_s, cell, reserved: 0 });
+            self.out.confirmations.push(Confirmation {
+                header,
+                t_s,
+                cell,
+                reserved: 0,
+            });
         }
     }
 }

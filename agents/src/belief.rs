@@ -191,8 +191,10 @@ impl Belief {
         }
         let est_pos = (self.posterior[i] * f64::from(k)).round() as u32;
         let [n_pos, n_neg] = self.counts[i];
-        self.model
-            .posterior(n_pos.saturating_add(est_pos), n_neg.saturating_add(k - est_pos))
+        self.model.posterior(
+            n_pos.saturating_add(est_pos),
+            n_neg.saturating_add(k - est_pos),
+        )
     }
 }
 
@@ -200,7 +202,12 @@ impl Belief {
 mod tests {
     use super::*;
 
-    const DEFAULT: SensorModel = SensorModel { p_tp: 0.9, p_fp: 0.05, prior: 0.01, p_sure: 0.95 };
+    const DEFAULT: SensorModel = SensorModel {
+        p_tp: 0.9,
+        p_fp: 0.05,
+        prior: 0.01,
+        p_sure: 0.95,
+    };
 
     fn bayes(o: f64, positive: bool, m: &SensorModel) -> f64 {
         if positive {
@@ -262,7 +269,7 @@ mod tests {
         }
         assert_eq!(b.counts(0), [0, 100_000]);
         let p = b.posterior(0);
-        assert!(p >= 0.0 && p < 1e-300, "{p}");
+        assert!((0.0..1e-300).contains(&p), "{p}");
         // The log-odds are still exact: as many positives as needed to cancel bring it back.
         let ratio = -DEFAULT.llr_negative() / DEFAULT.llr_positive();
         let n_pos = (100_000.0 * ratio).ceil() as u32;
@@ -278,13 +285,23 @@ mod tests {
 
     #[test]
     fn deterministic_sensors_give_certainty() {
-        let perfect = SensorModel { p_tp: 1.0, p_fp: 0.0, prior: 0.01, p_sure: 0.95 };
+        let perfect = SensorModel {
+            p_tp: 1.0,
+            p_fp: 0.0,
+            prior: 0.01,
+            p_sure: 0.95,
+        };
         let mut b = Belief::new(perfect, 2);
         assert_eq!(b.update(0, true), UpdateOutcome::Confirmed);
         assert_eq!(b.posterior(0), 1.0);
         b.update(1, false);
         assert_eq!(b.posterior(1), 0.0);
-        let no_fp = SensorModel { p_tp: 0.5, p_fp: 0.0, prior: 0.01, p_sure: 0.95 };
+        let no_fp = SensorModel {
+            p_tp: 0.5,
+            p_fp: 0.0,
+            prior: 0.01,
+            p_sure: 0.95,
+        };
         let mut b = Belief::new(no_fp, 1);
         b.update(0, false);
         assert!(b.posterior(0) > 0.0 && b.posterior(0) < 0.01);

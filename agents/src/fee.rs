@@ -85,7 +85,12 @@ mod tests {
     use super::*;
     use crate::belief::SensorModel;
 
-    const M: SensorModel = SensorModel { p_tp: 0.9, p_fp: 0.05, prior: 0.01, p_sure: 0.95 };
+    const M: SensorModel = SensorModel {
+        p_tp: 0.9,
+        p_fp: 0.05,
+        prior: 0.01,
+        p_sure: 0.95,
+    };
 
     #[test]
     fn plans_add_and_replace_pseudo_evidence() {

@@ -42,7 +42,10 @@ impl Grid {
     /// The waypoint of `cell`: its centre, metres.
     pub fn centre_m(&self, cell: u32) -> Point2<f64> {
         let (ax, by) = self.coords(cell);
-        Point2::new((f64::from(ax) + 0.5) * self.cell_m, (f64::from(by) + 0.5) * self.cell_m)
+        Point2::new(
+            (f64::from(ax) + 0.5) * self.cell_m,
+            (f64::from(by) + 0.5) * self.cell_m,
+        )
     }
 
     /// Absolute column and row offsets between two cells.
@@ -101,7 +104,11 @@ impl OffsetTable {
             }
         }
         let greedy_factor = distance_m.iter().map(|d| (l_max - d) / l_max).collect();
-        Self { a: grid.a as usize, distance_m, greedy_factor }
+        Self {
+            a: grid.a as usize,
+            distance_m,
+            greedy_factor,
+        }
     }
 
     /// Distance of offset `(dx, dy)`, metres.
@@ -122,7 +129,11 @@ mod tests {
 
     #[test]
     fn index_and_coords_round_trip_with_thesis_convention() {
-        let g = Grid { a: 5, b: 3, cell_m: 100.0 };
+        let g = Grid {
+            a: 5,
+            b: 3,
+            cell_m: 100.0,
+        };
         assert_eq!(g.index(0, 0), 0);
         assert_eq!(g.index(4, 0), 4);
         assert_eq!(g.index(0, 1), 5);
@@ -136,7 +147,11 @@ mod tests {
 
     #[test]
     fn distances_and_steps() {
-        let g = Grid { a: 10, b: 10, cell_m: 100.0 };
+        let g = Grid {
+            a: 10,
+            b: 10,
+            cell_m: 100.0,
+        };
         assert_eq!(g.distance_m(0, 0), 0.0);
         assert_eq!(g.distance_m(0, 1), 100.0);
         assert_eq!(g.distance_m(0, 11), 2f64.sqrt() * 100.0);

@@ -161,7 +161,12 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(cfg) => cfg,
         Err(e) => return Ok(refuse(&e)),
     };
-    tracing::info!(policy = cfg.policy.name(), runs = cfg.runs, agents = cfg.agents, "experiment starts");
+    tracing::info!(
+        policy = cfg.policy.name(),
+        runs = cfg.runs,
+        agents = cfg.agents,
+        "experiment starts"
+    );
     let result = run_experiment(&cfg).context("running the experiment")?;
     let text = if args.json {
         let mut s = report::json(&result).context("encoding the results as JSON")?;
@@ -171,7 +176,10 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         report::human_summary(&result)
     };
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         Ok(()) => Ok(ExitCode::SUCCESS),
         // A closed pipe (e.g. `| head`) is not an error of the experiment.
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),

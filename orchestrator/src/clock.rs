@@ -16,7 +16,7 @@ pub fn square_free_split(mut n: u64) -> (u64, u64) {
     let mut k = 1u64;
     let mut p = 2u64;
     while p * p <= n {
-        while n % (p * p) == 0 {
+        while n.is_multiple_of(p * p) {
             n /= p * p;
             k *= p;
         }
@@ -104,7 +104,11 @@ impl TravelLedger {
 mod tests {
     use super::*;
 
-    const KIN: Kinematics = Kinematics { cell_m: 100.0, circle_m: 100.0, speed_mps: 22.0 };
+    const KIN: Kinematics = Kinematics {
+        cell_m: 100.0,
+        circle_m: 100.0,
+        speed_mps: 22.0,
+    };
 
     #[test]
     fn square_free_parts() {

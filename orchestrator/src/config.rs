@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use arson_agents::SensorModel;
 use arson_agents::agent::AgentConfig;
 use arson_agents::grid::Grid;
 use arson_agents::policy::planned::PsoParams;
-use arson_agents::SensorModel;
 use arson_protocol::orchestrator_to_agent::PolicyKind;
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
@@ -98,21 +98,61 @@ impl RawConfig {
     /// `self` with every option that `top` sets replaced by `top`'s value.
     pub fn overlaid_with(mut self, top: &RawConfig) -> RawConfig {
         overlay!(
-            self, top, agents, policy, grid, cell_m, speed, circle_m, ptp, pfp, prior, p_sure,
-            fires, plan_len, replan_every, pso_particles, pso_iterations, pso_w, pso_c1, pso_c2,
-            runs, seed, max_time_h, transport
+            self,
+            top,
+            agents,
+            policy,
+            grid,
+            cell_m,
+            speed,
+            circle_m,
+            ptp,
+            pfp,
+            prior,
+            p_sure,
+            fires,
+            plan_len,
+            replan_every,
+            pso_particles,
+            pso_iterations,
+            pso_w,
+            pso_c1,
+            pso_c2,
+            runs,
+            seed,
+            max_time_h,
+            transport
         );
         self
     }
 
     /// Reads a TOML file of options.
     pub fn from_file(path: &Path) -> Result<RawConfig, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::Read { path: path.to_path_buf(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
         toml::from_str(&text).map_err(|e| ConfigError::Parse {
             path: path.to_path_buf(),
-            message: e.message().to_string(),
+            message: describe_toml_error(&text, &e),
         })
+    }
+}
+
+/// The TOML parser's message, with the line and the key it is about.
+fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else {
+        return e.message().to_string();
+    };
+    let start = span.start.min(text.len());
+    let line_no = text[..start].matches('\n').count() + 1;
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    match line.split_once('=') {
+        Some((key, _)) if !key.trim().is_empty() && !key.contains('[') => {
+            format!("line {line_no}, key `{}`: {}", key.trim(), e.message())
+        }
+        _ => format!("line {line_no}: {}", e.message()),
     }
 }
 
@@ -147,8 +187,16 @@ pub enum ConfigError {
     },
 }
 
-fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: impl Into<String>) -> ConfigError {
-    ConfigError::Invalid { key, value: value.to_string(), allowed: allowed.into() }
+fn invalid(
+    key: &'static str,
+    value: impl std::fmt::Display,
+    allowed: impl Into<String>,
+) -> ConfigError {
+    ConfigError::Invalid {
+        key,
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
 }
 
 /// A validated experiment: every parameter resolved, units in the names.
@@ -210,7 +258,11 @@ impl RunConfig {
 
     /// The grid.
     pub fn grid(&self) -> Grid {
-        Grid { a: self.grid_a, b: self.grid_b, cell_m: self.cell_m }
+        Grid {
+            a: self.grid_a,
+            b: self.grid_b,
+            cell_m: self.cell_m,
+        }
     }
 
     /// Number of cells.
@@ -220,7 +272,11 @@ impl RunConfig {
 
     /// Speeds and lengths of the clock.
     pub fn kinematics(&self) -> Kinematics {
-        Kinematics { cell_m: self.cell_m, circle_m: self.circle_m, speed_mps: self.speed_mps }
+        Kinematics {
+            cell_m: self.cell_m,
+            circle_m: self.circle_m,
+            speed_mps: self.speed_mps,
+        }
     }
 
     /// Censoring time, seconds.
@@ -235,7 +291,12 @@ impl RunConfig {
             uav_id,
             agents: self.agents,
             grid: self.grid(),
-            model: SensorModel { p_tp: self.p_tp, p_fp: self.p_fp, prior: self.prior, p_sure: self.p_sure },
+            model: SensorModel {
+                p_tp: self.p_tp,
+                p_fp: self.p_fp,
+                prior: self.prior,
+                p_sure: self.p_sure,
+            },
             policy: self.policy,
             plan_len: self.plan_len,
             replan_every: self.replan_every,
@@ -257,7 +318,13 @@ impl RunConfig {
 
 /// Parses `AxB` (e.g. `10x10`) into `(A, B)`.
 pub fn parse_grid(text: &str) -> Result<(u32, u32), ConfigError> {
-    let bad = || invalid("grid", format!("{text:?}"), "AxB with whole numbers A, B >= 1, e.g. 10x10");
+    let bad = || {
+        invalid(
+            "grid",
+            format!("{text:?}"),
+            "AxB with whole numbers A, B >= 1, e.g. 10x10",
+        )
+    };
     let (a, b) = text.trim().split_once(['x', 'X']).ok_or_else(bad)?;
     let a: u32 = a.trim().parse().map_err(|_| bad())?;
     let b: u32 = b.trim().parse().map_err(|_| bad())?;
@@ -305,7 +372,8 @@ pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
     const AGENT_BYTES_PER_CELL: u64 = 53;
     // Per run and cell: fire flag 1, sample counter 8.
     const WORLD_BYTES_PER_CELL: u64 = 9;
-    cells.saturating_mul(agents.saturating_mul(AGENT_BYTES_PER_CELL) + WORLD_BYTES_PER_CELL)
+    cells
+        .saturating_mul(agents.saturating_mul(AGENT_BYTES_PER_CELL) + WORLD_BYTES_PER_CELL)
         .saturating_mul(threads)
 }
 
@@ -315,12 +383,20 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let policy_name = raw.policy.as_deref().unwrap_or("greedy");
     let policy = PolicyKind::from_name(policy_name).ok_or_else(|| {
         let names: Vec<&str> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
-        invalid("policy", format!("{policy_name:?}"), format!("one of {}", names.join(", ")))
+        invalid(
+            "policy",
+            format!("{policy_name:?}"),
+            format!("one of {}", names.join(", ")),
+        )
     })?;
     let (grid_a, grid_b) = parse_grid(raw.grid.as_deref().unwrap_or("10x10"))?;
     let cells = u64::from(grid_a) * u64::from(grid_b);
     if cells > 1 << 31 {
-        return Err(invalid("grid", format!("{grid_a}x{grid_b}"), "at most 2^31 cells"));
+        return Err(invalid(
+            "grid",
+            format!("{grid_a}x{grid_b}"),
+            "at most 2^31 cells",
+        ));
     }
     let threads = rayon::current_num_threads() as u64;
     let bytes = estimated_model_bytes(cells, u64::from(agents), threads);
@@ -342,7 +418,11 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let p_tp = probability("ptp", raw.ptp, 0.9)?;
     let p_fp = probability("pfp", raw.pfp, 0.05)?;
     if p_tp <= p_fp {
-        return Err(invalid("ptp", p_tp, format!("above pfp = {p_fp} (a sensor must be informative)")));
+        return Err(invalid(
+            "ptp",
+            p_tp,
+            format!("above pfp = {p_fp} (a sensor must be informative)"),
+        ));
     }
     let fires = count("fires", raw.fires, 1, cells.min(MAX_FIRES as u64))? as u32;
     let prior = raw.prior.unwrap_or(f64::from(fires) / cells as f64);
@@ -351,11 +431,19 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     }
     let p_sure = raw.p_sure.unwrap_or(0.95);
     if !(p_sure > prior && p_sure < 1.0) {
-        return Err(invalid("p-sure", p_sure, format!("above the prior ({prior}) and below 1")));
+        return Err(invalid(
+            "p-sure",
+            p_sure,
+            format!("above the prior ({prior}) and below 1"),
+        ));
     }
     let plan_len = count("plan-len", raw.plan_len, 5, MAX_PLAN_LEN as u64)? as u32;
-    let replan_every =
-        count("replan-every", raw.replan_every, u64::from(plan_len), u64::from(plan_len))? as u32;
+    let replan_every = count(
+        "replan-every",
+        raw.replan_every,
+        u64::from(plan_len),
+        u64::from(plan_len),
+    )? as u32;
     let pso_particles = count("pso-particles", raw.pso_particles, 30, 100_000)? as u32;
     let pso_iterations = count("pso-iterations", raw.pso_iterations, 50, 100_000)? as u32;
     let pso_w = coefficient("pso-w", raw.pso_w, 0.72)?;
@@ -423,37 +511,192 @@ mod tests {
         assert_eq!((c.grid_a, c.grid_b, c.agents, c.fires), (10, 10, 1, 1));
         assert_eq!((c.cell_m, c.speed_mps, c.circle_m), (100.0, 22.0, 100.0));
         assert_eq!((c.p_tp, c.p_fp, c.prior, c.p_sure), (0.9, 0.05, 0.01, 0.95));
-        assert_eq!((c.runs, c.plan_len, c.replan_every, c.max_time_h), (100, 5, 5, 100.0));
+        assert_eq!(
+            (c.runs, c.plan_len, c.replan_every, c.max_time_h),
+            (100, 5, 5, 100.0)
+        );
     }
 
     #[test]
     fn every_bad_value_names_its_parameter() {
         let cases: Vec<(RawConfig, &str)> = vec![
-            (RawConfig { ptp: Some(1.5), ..raw() }, "ptp"),
-            (RawConfig { ptp: Some(f64::NAN), ..raw() }, "ptp"),
-            (RawConfig { pfp: Some(-0.1), ..raw() }, "pfp"),
-            (RawConfig { ptp: Some(0.3), pfp: Some(0.3), ..raw() }, "ptp"),
-            (RawConfig { prior: Some(0.0), ..raw() }, "prior"),
-            (RawConfig { prior: Some(1.0), ..raw() }, "prior"),
-            (RawConfig { p_sure: Some(1.0), ..raw() }, "p-sure"),
-            (RawConfig { p_sure: Some(0.005), ..raw() }, "p-sure"),
-            (RawConfig { grid: Some("10by10".into()), ..raw() }, "grid"),
-            (RawConfig { grid: Some("0x10".into()), ..raw() }, "grid"),
-            (RawConfig { grid: Some("-3x10".into()), ..raw() }, "grid"),
-            (RawConfig { grid: Some("100000x100000".into()), ..raw() }, "grid"),
-            (RawConfig { cell_m: Some(0.0), ..raw() }, "cell-m"),
-            (RawConfig { speed: Some(-22.0), ..raw() }, "speed"),
-            (RawConfig { circle_m: Some(f64::INFINITY), ..raw() }, "circle-m"),
-            (RawConfig { agents: Some(0), ..raw() }, "agents"),
-            (RawConfig { runs: Some(-1), ..raw() }, "runs"),
-            (RawConfig { fires: Some(101), ..raw() }, "fires"),
-            (RawConfig { plan_len: Some(0), ..raw() }, "plan-len"),
-            (RawConfig { plan_len: Some(65), ..raw() }, "plan-len"),
-            (RawConfig { replan_every: Some(6), ..raw() }, "replan-every"),
-            (RawConfig { max_time_h: Some(0.0), ..raw() }, "max-time-h"),
-            (RawConfig { policy: Some("smart".into()), ..raw() }, "policy"),
-            (RawConfig { transport: Some("tcp".into()), ..raw() }, "transport"),
-            (RawConfig { policy: Some("coverage".into()), agents: Some(11), ..raw() }, "agents"),
+            (
+                RawConfig {
+                    ptp: Some(1.5),
+                    ..raw()
+                },
+                "ptp",
+            ),
+            (
+                RawConfig {
+                    ptp: Some(f64::NAN),
+                    ..raw()
+                },
+                "ptp",
+            ),
+            (
+                RawConfig {
+                    pfp: Some(-0.1),
+                    ..raw()
+                },
+                "pfp",
+            ),
+            (
+                RawConfig {
+                    ptp: Some(0.3),
+                    pfp: Some(0.3),
+                    ..raw()
+                },
+                "ptp",
+            ),
+            (
+                RawConfig {
+                    prior: Some(0.0),
+                    ..raw()
+                },
+                "prior",
+            ),
+            (
+                RawConfig {
+                    prior: Some(1.0),
+                    ..raw()
+                },
+                "prior",
+            ),
+            (
+                RawConfig {
+                    p_sure: Some(1.0),
+                    ..raw()
+                },
+                "p-sure",
+            ),
+            (
+                RawConfig {
+                    p_sure: Some(0.005),
+                    ..raw()
+                },
+                "p-sure",
+            ),
+            (
+                RawConfig {
+                    grid: Some("10by10".into()),
+                    ..raw()
+                },
+                "grid",
+            ),
+            (
+                RawConfig {
+                    grid: Some("0x10".into()),
+                    ..raw()
+                },
+                "grid",
+            ),
+            (
+                RawConfig {
+                    grid: Some("-3x10".into()),
+                    ..raw()
+                },
+                "grid",
+            ),
+            (
+                RawConfig {
+                    grid: Some("100000x100000".into()),
+                    ..raw()
+                },
+                "grid",
+            ),
+            (
+                RawConfig {
+                    cell_m: Some(0.0),
+                    ..raw()
+                },
+                "cell-m",
+            ),
+            (
+                RawConfig {
+                    speed: Some(-22.0),
+                    ..raw()
+                },
+                "speed",
+            ),
+            (
+                RawConfig {
+                    circle_m: Some(f64::INFINITY),
+                    ..raw()
+                },
+                "circle-m",
+            ),
+            (
+                RawConfig {
+                    agents: Some(0),
+                    ..raw()
+                },
+                "agents",
+            ),
+            (
+                RawConfig {
+                    runs: Some(-1),
+                    ..raw()
+                },
+                "runs",
+            ),
+            (
+                RawConfig {
+                    fires: Some(101),
+                    ..raw()
+                },
+                "fires",
+            ),
+            (
+                RawConfig {
+                    plan_len: Some(0),
+                    ..raw()
+                },
+                "plan-len",
+            ),
+            (
+                RawConfig {
+                    plan_len: Some(65),
+                    ..raw()
+                },
+                "plan-len",
+            ),
+            (
+                RawConfig {
+                    replan_every: Some(6),
+                    ..raw()
+                },
+                "replan-every",
+            ),
+            (
+                RawConfig {
+                    max_time_h: Some(0.0),
+                    ..raw()
+                },
+                "max-time-h",
+            ),
+            (
+                RawConfig {
+                    policy: Some("smart".into()),
+                    ..raw()
+                },
+                "policy",
+            ),
+            (
+                RawConfig {
+                    transport: Some("tcp".into()),
+                    ..raw()
+                },
+                "transport",
+            ),
+            (
+                RawConfig {
+                    policy: Some("coverage".into()),
+                    agents: Some(11),
+                    ..raw()
+                },
+                "agents",
+            ),
         ];
         for (cfg, key) in cases {
             assert_eq!(key_of(validate(&cfg)), key, "{cfg:?}");
@@ -462,10 +705,21 @@ mod tests {
 
     #[test]
     fn prior_defaults_to_fires_over_cells_and_file_is_overridden_by_flags() {
-        let c = validate(&RawConfig { grid: Some("20x5".into()), fires: Some(4), ..raw() });
+        let c = validate(&RawConfig {
+            grid: Some("20x5".into()),
+            fires: Some(4),
+            ..raw()
+        });
         assert_eq!(c.map(|c| c.prior).ok(), Some(0.04));
-        let file = RawConfig { ptp: Some(0.75), runs: Some(7), ..raw() };
-        let flags = RawConfig { ptp: Some(0.5), ..raw() };
+        let file = RawConfig {
+            ptp: Some(0.75),
+            runs: Some(7),
+            ..raw()
+        };
+        let flags = RawConfig {
+            ptp: Some(0.5),
+            ..raw()
+        };
         let merged = file.overlaid_with(&flags);
         assert_eq!((merged.ptp, merged.runs), (Some(0.5), Some(7)));
     }

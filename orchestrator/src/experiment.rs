@@ -35,13 +35,20 @@ pub fn run_experiment(cfg: &RunConfig) -> Result<ExperimentResult, ExperimentErr
         Transport::Inproc => run_inproc(cfg)?,
     };
     let summary = summarize(&runs);
-    Ok(ExperimentResult { config: cfg.clone(), runs, summary })
+    Ok(ExperimentResult {
+        config: cfg.clone(),
+        runs,
+        summary,
+    })
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.
 pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
     (0..cfg.runs)
         .into_par_iter()
-        .map_init(|| InprocFleet::new(cfg), |fleet, run| run_one(cfg, fleet, run))
+        .map_init(
+            || InprocFleet::new(cfg),
+            |fleet, run| run_one(cfg, fleet, run),
+        )
         .collect()
 }

@@ -49,7 +49,11 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         h(s.q3_s)
     );
     let lost: usize = result.runs.iter().map(|r| r.lost.len()).sum();
-    let _ = writeln!(out, "error ratio {:.3} (false confirmations per run)   UAVs lost {lost}", s.error_ratio);
+    let _ = writeln!(
+        out,
+        "error ratio {:.3} (false confirmations per run)   UAVs lost {lost}",
+        s.error_ratio
+    );
     if s.censored > 0 {
         let _ = writeln!(
             out,

@@ -148,7 +148,9 @@ pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
     }
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     let se = (var / n as f64).sqrt();
-    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map(|d| d.inverse_cdf(0.975)).unwrap_or(1.96);
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .unwrap_or(1.96);
     (mean, Some([mean - t * se, mean + t * se]))
 }
 
@@ -167,7 +169,11 @@ pub fn summarize(records: &[RunRecord]) -> Summary {
         ci95_mean_s: ci,
         q1_s: quantile(&times, 0.25),
         q3_s: quantile(&times, 0.75),
-        error_ratio: if records.is_empty() { 0.0 } else { errors as f64 / records.len() as f64 },
+        error_ratio: if records.is_empty() {
+            0.0
+        } else {
+            errors as f64 / records.len() as f64
+        },
     }
 }
 
@@ -206,6 +212,9 @@ mod tests {
         assert!(!s.all_found());
         s.confirm(7, 20.0);
         assert!(s.all_found());
-        assert_eq!((s.fires_found(), s.errors(), s.last_found_t_s()), (2, 1, 20.0));
+        assert_eq!(
+            (s.fires_found(), s.errors(), s.last_found_t_s()),
+            (2, 1, 20.0)
+        );
     }
 }

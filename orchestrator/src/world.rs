@@ -23,8 +23,10 @@ impl World {
     /// `n_fires` must be at most `cells` (the configuration guarantees it).
     pub fn draw(run_seed: u64, cells: usize, n_fires: usize) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(derive(run_seed, Purpose::Fires, &[]));
-        let mut fires: Vec<u32> =
-            sample(&mut rng, cells, n_fires.min(cells)).into_iter().map(|i| i as u32).collect();
+        let mut fires: Vec<u32> = sample(&mut rng, cells, n_fires.min(cells))
+            .into_iter()
+            .map(|i| i as u32)
+            .collect();
         fires.sort_unstable();
         Self::with_fires(cells, fires)
     }
@@ -64,7 +66,13 @@ pub struct Sensor {
 impl Sensor {
     /// A sensor with rates `p_tp`, `p_fp` over `cells` cells.
     pub fn new(run_seed: u64, p_tp: f64, p_fp: f64, cells: usize) -> Self {
-        Self { run_seed, p_tp, p_fp, taken: vec![0; cells], total: 0 }
+        Self {
+            run_seed,
+            p_tp,
+            p_fp,
+            taken: vec![0; cells],
+            total: 0,
+        }
     }
 
     /// Takes the next sample of `cell`: positive with probability `P_TP` on a fire, `P_FP` else.
@@ -73,7 +81,11 @@ impl Sensor {
         let u = sensor_uniform(self.run_seed, cell, *k);
         *k += 1;
         self.total += 1;
-        u < if world.is_fire(cell) { self.p_tp } else { self.p_fp }
+        u < if world.is_fire(cell) {
+            self.p_tp
+        } else {
+            self.p_fp
+        }
     }
 
     /// Samples taken so far in the run.

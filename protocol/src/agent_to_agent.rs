@@ -35,7 +35,13 @@ pub struct Plan {
 impl Plan {
     /// An empty plan from `header`.
     pub fn empty(header: Header) -> Self {
-        Self { header, t_s: 0.0, len: 0, reserved: 0, cells: [0; MAX_PLAN_LEN] }
+        Self {
+            header,
+            t_s: 0.0,
+            len: 0,
+            reserved: 0,
+            cells: [0; MAX_PLAN_LEN],
+        }
     }
 
     /// The planned cells.
@@ -45,7 +51,10 @@ impl Plan {
 }
 
 /// Any message between agents.
+///
+/// Plain fixed-size data on purpose (no heap, as on the wire), so the plan variant is larger.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum PeerMessage {
     /// A shared sample.
     Evidence(Evidence),

@@ -20,8 +20,11 @@ pub struct ChannelParams {
 
 impl ChannelParams {
     /// The thesis's channel: every message reaches every UAV at once.
-    pub const PERFECT: ChannelParams =
-        ChannelParams { drop_p: 0.0, range_m: f64::INFINITY, latency_s: 0.0 };
+    pub const PERFECT: ChannelParams = ChannelParams {
+        drop_p: 0.0,
+        range_m: f64::INFINITY,
+        latency_s: 0.0,
+    };
 
     /// Whether this is the perfect channel.
     pub fn is_perfect(&self) -> bool {
@@ -75,24 +78,50 @@ mod tests {
     use super::*;
 
     fn tx(seq: u64, receiver: u32) -> Transmission {
-        Transmission { run_seed: 9, sender: 1, seq, receiver, distance_m: 50.0, t_send_s: 10.0 }
+        Transmission {
+            run_seed: 9,
+            sender: 1,
+            seq,
+            receiver,
+            distance_m: 50.0,
+            t_send_s: 10.0,
+        }
     }
 
     #[test]
     fn perfect_channel_delivers_at_send_time() {
-        assert_eq!(delivery_time(&ChannelParams::PERFECT, &tx(0, 2)), Some(10.0));
+        assert_eq!(
+            delivery_time(&ChannelParams::PERFECT, &tx(0, 2)),
+            Some(10.0)
+        );
     }
 
     #[test]
     fn range_latency_and_drop_apply() {
-        let p = ChannelParams { drop_p: 0.0, range_m: 40.0, latency_s: 0.0 };
+        let p = ChannelParams {
+            drop_p: 0.0,
+            range_m: 40.0,
+            latency_s: 0.0,
+        };
         assert_eq!(delivery_time(&p, &tx(0, 2)), None);
-        let p = ChannelParams { drop_p: 0.0, range_m: 60.0, latency_s: 2.5 };
+        let p = ChannelParams {
+            drop_p: 0.0,
+            range_m: 60.0,
+            latency_s: 2.5,
+        };
         assert_eq!(delivery_time(&p, &tx(0, 2)), Some(12.5));
-        let p = ChannelParams { drop_p: 1.0, ..ChannelParams::PERFECT };
+        let p = ChannelParams {
+            drop_p: 1.0,
+            ..ChannelParams::PERFECT
+        };
         assert_eq!(delivery_time(&p, &tx(0, 2)), None);
-        let p = ChannelParams { drop_p: 0.3, ..ChannelParams::PERFECT };
-        let delivered = (0..10_000).filter(|&s| delivery_time(&p, &tx(s, 2)).is_some()).count();
+        let p = ChannelParams {
+            drop_p: 0.3,
+            ..ChannelParams::PERFECT
+        };
+        let delivered = (0..10_000)
+            .filter(|&s| delivery_time(&p, &tx(s, 2)).is_some())
+            .count();
         assert!((6_700..7_300).contains(&delivered), "{delivered}");
     }
 }

@@ -50,6 +50,13 @@ pub const ORCHESTRATOR_ID: u32 = u32::MAX;
 impl Header {
     /// A header of the current protocol version.
     pub fn new(sender: u32, experiment_id: u64, run: u32, seq: u64) -> Self {
-        Self { version: PROTOCOL_VERSION, sender, experiment_id, run, reserved: 0, seq }
+        Self {
+            version: PROTOCOL_VERSION,
+            sender,
+            experiment_id,
+            run,
+            reserved: 0,
+            seq,
+        }
     }
 }

@@ -3,7 +3,9 @@
 use crate::{Header, MAX_FIRES};
 
 /// The search policy of a UAV (thesis section 4-3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 #[repr(u32)]
 pub enum PolicyKind {

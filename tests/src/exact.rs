@@ -91,7 +91,11 @@ fn leg_s(s: &Setting, from: u32, to: u32) -> f64 {
     let (ta, tb) = (to % s.a, to / s.a);
     let dx = f64::from(fa.abs_diff(ta));
     let dy = f64::from(fb.abs_diff(tb));
-    if from == to { s.circle_m / s.speed } else { (dx * dx + dy * dy).sqrt() * s.cell_m / s.speed }
+    if from == to {
+        s.circle_m / s.speed
+    } else {
+        (dx * dx + dy * dy).sqrt() * s.cell_m / s.speed
+    }
 }
 
 /// Psychic: every UAV flies straight to the fire and loiters; the k-th sample of the fire is taken
@@ -162,7 +166,11 @@ pub fn coverage_mean_s(s: &Setting) -> f64 {
             step += 1;
         }
         for &cell in &order {
-            total += pmf.iter().zip(&visits[cell as usize]).map(|(p, tau)| p * tau).sum::<f64>();
+            total += pmf
+                .iter()
+                .zip(&visits[cell as usize])
+                .map(|(p, tau)| p * tau)
+                .sum::<f64>();
         }
     }
     total / f64::from(cells)
@@ -193,13 +201,21 @@ mod tests {
         assert_eq!(pmf[0], 0.0);
         assert_eq!(pmf[1], 0.0);
         assert!((pmf[2] - 0.9f64.powi(3)).abs() < 1e-15);
-        let perfect = Setting { p_tp: 1.0, p_fp: 0.0, ..DEFAULT };
+        let perfect = Setting {
+            p_tp: 1.0,
+            p_fp: 0.0,
+            ..DEFAULT
+        };
         assert_eq!(confirmation_index_pmf(&perfect), vec![1.0]);
     }
 
     #[test]
     fn perfect_sensor_means_by_hand() {
-        let perfect = Setting { p_tp: 1.0, p_fp: 0.0, ..DEFAULT };
+        let perfect = Setting {
+            p_tp: 1.0,
+            p_fp: 0.0,
+            ..DEFAULT
+        };
         // Coverage: cell at ox position p (0-based) is reached at step p; step 0 is a loiter.
         // Mean over p of (100/22 + p * 100/22) = 100/22 * (1 + 49.5).
         let expect = 100.0 / 22.0 * 50.5;

@@ -7,7 +7,15 @@ use arson_orchestrator::config::{RawConfig, RunConfig, validate};
 use arson_orchestrator::experiment::run_experiment;
 use arson_tests::exact::{Setting, coverage_mean_s, psychic_mean_s};
 
-fn config(policy: &str, agents: i64, grid: &str, ptp: f64, pfp: f64, runs: i64, seed: u64) -> RunConfig {
+fn config(
+    policy: &str,
+    agents: i64,
+    grid: &str,
+    ptp: f64,
+    pfp: f64,
+    runs: i64,
+    seed: u64,
+) -> RunConfig {
     let raw = RawConfig {
         policy: Some(policy.into()),
         agents: Some(agents),
@@ -57,7 +65,10 @@ fn check(c: &RunConfig, exact_s: f64) {
         c.p_tp,
         c.p_fp
     );
-    assert!(z.abs() < 4.0, "Monte Carlo mean {mean} s is {z:.2} standard errors from exact {exact_s} s");
+    assert!(
+        z.abs() < 4.0,
+        "Monte Carlo mean {mean} s is {z:.2} standard errors from exact {exact_s} s"
+    );
 }
 
 #[test]
@@ -94,7 +105,11 @@ fn perfect_sensor_coverage_is_exact_for_every_run() {
     for r in &result.runs {
         let [a, b] = r.fires[0];
         let row = b - 1;
-        let pos = if row % 2 == 0 { row * 10 + (a - 1) } else { row * 10 + (10 - a) };
+        let pos = if row.is_multiple_of(2) {
+            row * 10 + (a - 1)
+        } else {
+            row * 10 + (10 - a)
+        };
         let expect = 100.0 / 22.0 * f64::from(pos + 1);
         assert!((r.search_time_s - expect).abs() < 1e-9, "{r:?}");
         assert_eq!(r.errors, 0);

@@ -24,7 +24,7 @@ pub fn ox_order(grid: &Grid, first_col: u32, width: u32) -> Vec<u32> {
     let mut order = Vec::with_capacity(width as usize * grid.b as usize);
     for by in 0..grid.b {
         let cols = first_col..first_col + width;
-        if by % 2 == 0 {
+        if by.is_multiple_of(2) {
             order.extend(cols.map(|ax| grid.index(ax, by)));
         } else {
             order.extend(cols.rev().map(|ax| grid.index(ax, by)));
@@ -53,7 +53,10 @@ pub struct Coverage {
 impl Coverage {
     pub(crate) fn new(grid: &Grid, uav_id: u32, agents: u32) -> Self {
         let (first, width) = strip_columns(grid.a, uav_id, agents);
-        Self { order: ox_order(grid, first, width), step: 0 }
+        Self {
+            order: ox_order(grid, first, width),
+            step: 0,
+        }
     }
 
     pub(crate) fn start_run(&mut self) {
@@ -62,7 +65,10 @@ impl Coverage {
 
     pub(crate) fn decide(&mut self, route: &mut VecDeque<u32>) {
         route.clear();
-        if let Some(&cell) = self.order.get(ping_pong(self.step, self.order.len() as u64) as usize) {
+        if let Some(&cell) = self
+            .order
+            .get(ping_pong(self.step, self.order.len() as u64) as usize)
+        {
             route.push_back(cell);
         }
         self.step += 1;
@@ -78,12 +84,19 @@ mod tests {
         let seq: Vec<u64> = (0..10).map(|k| ping_pong(k, 4)).collect();
         assert_eq!(seq, [0, 1, 2, 3, 2, 1, 0, 1, 2, 3]);
         assert_eq!(ping_pong(5, 1), 0);
-        assert_eq!((0..4).map(|k| ping_pong(k, 2)).collect::<Vec<_>>(), [0, 1, 0, 1]);
+        assert_eq!(
+            (0..4).map(|k| ping_pong(k, 2)).collect::<Vec<_>>(),
+            [0, 1, 0, 1]
+        );
     }
 
     #[test]
     fn ox_order_snakes_through_rows() {
-        let g = Grid { a: 3, b: 3, cell_m: 1.0 };
+        let g = Grid {
+            a: 3,
+            b: 3,
+            cell_m: 1.0,
+        };
         assert_eq!(ox_order(&g, 0, 3), [0, 1, 2, 5, 4, 3, 6, 7, 8]);
         assert_eq!(ox_order(&g, 1, 2), [1, 2, 5, 4, 7, 8]);
     }
@@ -100,7 +113,11 @@ mod tests {
 
     #[test]
     fn first_decision_is_a_loiter_at_the_start_for_uav_zero() {
-        let g = Grid { a: 4, b: 2, cell_m: 1.0 };
+        let g = Grid {
+            a: 4,
+            b: 2,
+            cell_m: 1.0,
+        };
         let mut c = Coverage::new(&g, 0, 1);
         let mut route = VecDeque::new();
         let mut seen = Vec::new();

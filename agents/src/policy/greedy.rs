@@ -60,7 +60,12 @@ mod tests {
     use crate::fee::FutureEvidence;
     use crate::grid::{Grid, OffsetTable};
 
-    const M: SensorModel = SensorModel { p_tp: 0.9, p_fp: 0.05, prior: 0.01, p_sure: 0.95 };
+    const M: SensorModel = SensorModel {
+        p_tp: 0.9,
+        p_fp: 0.05,
+        prior: 0.01,
+        p_sure: 0.95,
+    };
 
     fn ctx<'a>(
         grid: &'a Grid,
@@ -69,7 +74,14 @@ mod tests {
         fee: Option<&'a FutureEvidence>,
         position: u32,
     ) -> DecisionContext<'a> {
-        DecisionContext { grid, offsets, belief, fee, position, arrived: true }
+        DecisionContext {
+            grid,
+            offsets,
+            belief,
+            fee,
+            position,
+            arrived: true,
+        }
     }
 
     /// A brute-force reference: the thesis formula evaluated cell by cell.
@@ -87,7 +99,11 @@ mod tests {
 
     #[test]
     fn uniform_belief_loiters_at_current_cell() {
-        let g = Grid { a: 10, b: 10, cell_m: 100.0 };
+        let g = Grid {
+            a: 10,
+            b: 10,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let b = Belief::new(M, 100);
         assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 0)), 0);
@@ -96,7 +112,11 @@ mod tests {
 
     #[test]
     fn tie_breaks_by_lowest_index() {
-        let g = Grid { a: 5, b: 5, cell_m: 100.0 };
+        let g = Grid {
+            a: 5,
+            b: 5,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let mut b = Belief::new(M, 25);
         // The centre's own cell gets a negative: its four neighbours tie, the lowest index wins.
@@ -106,7 +126,11 @@ mod tests {
 
     #[test]
     fn confirmed_cells_are_not_targets() {
-        let g = Grid { a: 3, b: 1, cell_m: 100.0 };
+        let g = Grid {
+            a: 3,
+            b: 1,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let mut b = Belief::new(M, 3);
         for _ in 0..3 {
@@ -124,19 +148,29 @@ mod tests {
 
     #[test]
     fn fee_avoids_a_cell_another_uav_plans() {
-        let g = Grid { a: 4, b: 4, cell_m: 100.0 };
+        let g = Grid {
+            a: 4,
+            b: 4,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let mut b = Belief::new(M, 16);
         b.update(5, true);
         let mut fee = FutureEvidence::new(2, &b);
-        assert_eq!(Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0)), 5);
+        assert_eq!(
+            Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0)),
+            5
+        );
         fee.set_plan(1, &[5, 5], &b);
         // O(5) = 0.154, K = 2: round(0.31) = 0 positives, two negatives: O' = 0.002.
         assert_eq!(fee.weights()[5], M.posterior(1, 2));
         let choice = Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0));
         assert_eq!(choice, reference(&g, fee.weights(), 0));
         assert_ne!(choice, 5);
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, Some(&fee), 0)), 5);
+        assert_eq!(
+            Greedy { fee: false }.choose(&ctx(&g, &t, &b, Some(&fee), 0)),
+            5
+        );
     }
 
     #[test]
@@ -144,7 +178,11 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for &(a, bb) in &[(1, 1), (1, 7), (7, 1), (10, 10), (13, 6)] {
-            let g = Grid { a, b: bb, cell_m: 37.0 };
+            let g = Grid {
+                a,
+                b: bb,
+                cell_m: 37.0,
+            };
             let t = OffsetTable::new(&g);
             let mut b = Belief::new(M, g.cells());
             for _ in 0..200 {

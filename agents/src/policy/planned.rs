@@ -37,7 +37,13 @@ pub struct PsoParams {
 
 impl Default for PsoParams {
     fn default() -> Self {
-        Self { particles: 30, iterations: 50, w: 0.72, c1: 1.49, c2: 1.49 }
+        Self {
+            particles: 30,
+            iterations: 50,
+            w: 0.72,
+            c1: 1.49,
+            c2: 1.49,
+        }
     }
 }
 
@@ -64,7 +70,8 @@ struct Swarm {
 }
 
 impl Planned {
-    pub(crate) fn new(
+    /// A planner for UAV `uav_id`; with `fee`, posteriors account for other UAVs' plans.
+    pub fn new(
         uav_id: u32,
         fee: bool,
         plan_len: u32,
@@ -83,8 +90,10 @@ impl Planned {
         }
     }
 
-    pub(crate) fn start_run(&mut self, run_seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(agent_stream_seed(run_seed, self.uav_id, Purpose::Pso));
+    /// Reseeds the swarm's stream for a run.
+    pub fn start_run(&mut self, run_seed: u64) {
+        self.rng =
+            ChaCha8Rng::seed_from_u64(agent_stream_seed(run_seed, self.uav_id, Purpose::Pso));
         self.reached_since_plan = 0;
     }
 
@@ -107,7 +116,13 @@ impl Planned {
         let n = self.params.particles as usize;
         let (lo_x, hi_x) = (-0.5, f64::from(ctx.grid.a) - 0.5);
         let (lo_y, hi_y) = (-0.5, f64::from(ctx.grid.b) - 0.5);
-        let bounds = |d: usize| if d % 2 == 0 { (lo_x, hi_x) } else { (lo_y, hi_y) };
+        let bounds = |d: usize| {
+            if d.is_multiple_of(2) {
+                (lo_x, hi_x)
+            } else {
+                (lo_y, hi_y)
+            }
+        };
         let fee = self.fee;
         let sw = &mut self.swarm;
         let rng = &mut self.rng;
@@ -207,7 +222,13 @@ pub fn path_fitness(ctx: &DecisionContext<'_>, cells: &[u32], fee: bool) -> f64 
     (l_max * len - distance_m) / (l_max * len) * posterior_sum / len
 }
 
-fn waypoint_weight(ctx: &DecisionContext<'_>, cells: &[u32], l: usize, cell: u32, fee: bool) -> f64 {
+fn waypoint_weight(
+    ctx: &DecisionContext<'_>,
+    cells: &[u32],
+    l: usize,
+    cell: u32,
+    fee: bool,
+) -> f64 {
     if ctx.belief.is_confirmed(cell) {
         return 0.0;
     }
@@ -217,7 +238,8 @@ fn waypoint_weight(ctx: &DecisionContext<'_>, cells: &[u32], l: usize, cell: u32
             if earlier == 0 {
                 tracker.weights()[cell as usize]
             } else {
-                ctx.belief.posterior_after_estimate(cell, tracker.pending(cell) + earlier)
+                ctx.belief
+                    .posterior_after_estimate(cell, tracker.pending(cell) + earlier)
             }
         }
         (true, None) => {
@@ -235,11 +257,20 @@ mod tests {
     use crate::fee::FutureEvidence;
     use crate::grid::{Grid, OffsetTable};
 
-    const M: SensorModel = SensorModel { p_tp: 0.9, p_fp: 0.05, prior: 0.01, p_sure: 0.95 };
+    const M: SensorModel = SensorModel {
+        p_tp: 0.9,
+        p_fp: 0.05,
+        prior: 0.01,
+        p_sure: 0.95,
+    };
 
     #[test]
     fn fitness_matches_formula_4_20() {
-        let g = Grid { a: 10, b: 10, cell_m: 100.0 };
+        let g = Grid {
+            a: 10,
+            b: 10,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let mut b = Belief::new(M, 100);
         b.update(22, true);
@@ -262,13 +293,20 @@ mod tests {
         let expect_fee = (l_max * 3.0 - dist) / (l_max * 3.0) * osum_fee / 3.0;
         assert!((path_fitness(&ctx, &cells, true) - expect_fee).abs() < 1e-15);
         let fee = FutureEvidence::new(1, &b);
-        let ctx = DecisionContext { fee: Some(&fee), ..ctx };
+        let ctx = DecisionContext {
+            fee: Some(&fee),
+            ..ctx
+        };
         assert!((path_fitness(&ctx, &cells, true) - expect_fee).abs() < 1e-15);
     }
 
     #[test]
     fn rounding_goes_to_the_nearest_valid_waypoint() {
-        let g = Grid { a: 4, b: 3, cell_m: 100.0 };
+        let g = Grid {
+            a: 4,
+            b: 3,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let b = Belief::new(M, 12);
         let ctx = DecisionContext {
@@ -287,7 +325,11 @@ mod tests {
 
     #[test]
     fn swarm_finds_a_strong_cell_and_stays_on_the_grid() {
-        let g = Grid { a: 10, b: 10, cell_m: 100.0 };
+        let g = Grid {
+            a: 10,
+            b: 10,
+            cell_m: 100.0,
+        };
         let t = OffsetTable::new(&g);
         let mut b = Belief::new(M, 100);
         for _ in 0..2 {

@@ -21,7 +21,10 @@ pub struct RandomWalk {
 
 impl RandomWalk {
     pub(crate) fn new(uav_id: u32) -> Self {
-        Self { uav_id, rng: ChaCha8Rng::seed_from_u64(0) }
+        Self {
+            uav_id,
+            rng: ChaCha8Rng::seed_from_u64(0),
+        }
     }
 
     pub(crate) fn start_run(&mut self, run_seed: u64) {

@@ -39,7 +39,11 @@ impl InprocFleet {
     /// The agents of experiment `cfg`.
     pub fn new(cfg: &RunConfig) -> Self {
         let id = cfg.experiment_id();
-        Self { agents: (0..cfg.agents).map(|u| Agent::new(cfg.agent_config(u, id))).collect() }
+        Self {
+            agents: (0..cfg.agents)
+                .map(|u| Agent::new(cfg.agent_config(u, id)))
+                .collect(),
+        }
     }
 
     /// The agents.
@@ -59,7 +63,10 @@ impl Fleet for InprocFleet {
     fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
         self.agents[receiver as usize]
             .deliver(*msg)
-            .map_err(|source| InprocError::Deliver { uav: receiver, source })
+            .map_err(|source| InprocError::Deliver {
+                uav: receiver,
+                source,
+            })
     }
 
     fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), InprocError> {

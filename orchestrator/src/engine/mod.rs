@@ -148,14 +148,26 @@ pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<Run
     };
 
     for uav in 0..m {
-        turn(uav, 0.0, sample::NONE, fleet, &mut flights, &mut queues, &mut score, &mut out)?;
+        turn(
+            uav,
+            0.0,
+            sample::NONE,
+            fleet,
+            &mut flights,
+            &mut queues,
+            &mut score,
+            &mut out,
+        )?;
     }
 
     let max_time_s = cfg.max_time_s();
     let mut censored = false;
     while !score.all_found() {
         let next = (0..m).min_by(|&i, &j| {
-            flights[i].arrival_t_s.total_cmp(&flights[j].arrival_t_s).then(i.cmp(&j))
+            flights[i]
+                .arrival_t_s
+                .total_cmp(&flights[j].arrival_t_s)
+                .then(i.cmp(&j))
         });
         let Some(uav) = next else {
             censored = true;
@@ -169,8 +181,21 @@ pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<Run
         let cell = flights[uav].target;
         flights[uav].position = cell;
         let positive = sensor.sample(&world, cell);
-        let code = if positive { sample::POSITIVE } else { sample::NEGATIVE };
-        turn(uav, t_s, code, fleet, &mut flights, &mut queues, &mut score, &mut out)?;
+        let code = if positive {
+            sample::POSITIVE
+        } else {
+            sample::NEGATIVE
+        };
+        turn(
+            uav,
+            t_s,
+            code,
+            fleet,
+            &mut flights,
+            &mut queues,
+            &mut score,
+            &mut out,
+        )?;
     }
 
     let distance_m = flights
@@ -188,10 +213,146 @@ pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<Run
         found: score.all_found(),
         fires_found: score.fires_found(),
         censored,
-        search_time_s: if censored { max_time_s } else { score.last_found_t_s() },
+        search_time_s: if censored {
+            max_time_s
+        } else {
+            score.last_found_t_s()
+        },
         errors: score.errors(),
         samples: sensor.total(),
         distance_m,
         lost: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::inproc::{InprocError, InprocFleet};
+    use super::*;
+    use crate::config::{RawConfig, validate};
+
+    /// Records every call the event loop makes, and checks perfect sharing as it goes.
+    struct Recorder {
+        inner: InprocFleet,
+        decisions: Vec<(u32, f64, u32)>,
+        samples_so_far: u64,
+    }
+
+    impl Fleet for Recorder {
+        type Error = InprocError;
+        fn begin_run(&mut self, start: &RunStart) -> Result<(), InprocError> {
+            self.decisions.clear();
+            self.samples_so_far = 0;
+            self.inner.begin_run(start)
+        }
+        fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
+            self.inner.deliver(receiver, msg)
+        }
+        fn decide(
+            &mut self,
+            uav: u32,
+            obs: &Observation,
+            out: &mut Outbox,
+        ) -> Result<(), InprocError> {
+            self.inner.decide(uav, obs, out)?;
+            if obs.sample != sample::NONE {
+                self.samples_so_far += 1;
+            }
+            // Perfect channel: at its decision a UAV has applied every sample taken so far.
+            let belief = self.inner.agents()[uav as usize].belief();
+            let seen: u64 = (0..belief.cells() as u32)
+                .map(|c| belief.counts(c).iter().map(|&n| u64::from(n)).sum::<u64>())
+                .sum();
+            assert_eq!(seen, self.samples_so_far, "UAV {uav} at t = {}", obs.t_s);
+            self.decisions.push((uav, obs.t_s, obs.sample));
+            Ok(())
+        }
+    }
+
+    fn cfg(policy: &str, agents: i64) -> RunConfig {
+        let raw = RawConfig {
+            policy: Some(policy.into()),
+            agents: Some(agents),
+            runs: Some(1),
+            ..RawConfig::default()
+        };
+        validate(&raw).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn record(c: &RunConfig, run: u64) -> (RunRecord, Vec<(u32, f64, u32)>) {
+        let mut fleet = Recorder {
+            inner: InprocFleet::new(c),
+            decisions: Vec::new(),
+            samples_so_far: 0,
+        };
+        let rec = run_one(c, &mut fleet, run).unwrap_or_else(|e| panic!("{e}"));
+        (rec, fleet.decisions)
+    }
+
+    #[test]
+    fn first_decisions_at_zero_in_id_order_then_time_order_ties_by_id() {
+        for policy in ["greedy", "greedy-fee", "random", "planned-fee", "coverage"] {
+            let c = cfg(policy, 4);
+            for run in 0..5 {
+                let (rec, d) = record(&c, run);
+                assert!(d.len() >= 4);
+                for (i, &(uav, t, s)) in d[..4].iter().enumerate() {
+                    assert_eq!((uav, t, s), (i as u32, 0.0, sample::NONE));
+                }
+                for w in d[4..].windows(2) {
+                    let ((u0, t0, _), (u1, t1, _)) = (w[0], w[1]);
+                    assert!(
+                        t0 < t1 || (t0 == t1 && u0 < u1),
+                        "{policy}: {:?} then {:?}",
+                        w[0],
+                        w[1]
+                    );
+                }
+                assert!(d[4..].iter().all(|&(_, _, s)| s != sample::NONE));
+                assert_eq!(rec.samples as usize, d.len() - 4);
+                if rec.found {
+                    assert_eq!(rec.search_time_s, d[d.len() - 1].1);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn psychic_uavs_arrive_together_and_take_turns_by_id() {
+        let c = cfg("psychic", 3);
+        let (rec, d) = record(&c, 2);
+        let ids: Vec<u32> = d[3..].iter().map(|x| x.0).collect();
+        for (k, &id) in ids.iter().enumerate() {
+            assert_eq!(id, (k % 3) as u32);
+        }
+        for chunk in d[3..].chunks(3) {
+            assert!(chunk.iter().all(|x| x.1 == chunk[0].1));
+        }
+        // Every UAV flew the same legs; the run ends in a round, so lower ids may have one more.
+        let d_m = &rec.distance_m;
+        assert!(
+            d_m[0] >= d_m[1] && d_m[1] >= d_m[2] && d_m[0] - d_m[2] <= 100.0,
+            "{d_m:?}"
+        );
+    }
+
+    #[test]
+    fn censoring_at_max_time() {
+        let raw = RawConfig {
+            policy: Some("coverage".into()),
+            ptp: Some(0.3),
+            pfp: Some(0.29),
+            max_time_h: Some(0.05),
+            runs: Some(1),
+            ..RawConfig::default()
+        };
+        let c = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let (rec, d) = record(&c, 0);
+        assert!(rec.censored && !rec.found);
+        assert_eq!(rec.search_time_s, 180.0);
+        assert!(d.iter().all(|x| x.1 <= 180.0));
+        // Coverage moves one cell (or loiters 100 m) per 100/22 s: 39 arrivals fit in 180 s.
+        assert_eq!(rec.samples, 39);
+        assert_eq!(rec.distance_m, vec![3900.0]);
+    }
 }

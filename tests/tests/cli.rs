@@ -1,0 +1,291 @@
+//! `arson run` as a user calls it: the real binary, its JSON schema, its refusals, determinism.
+
+use std::process::{Command, Output};
+
+use arson_tests::arson_bin;
+use serde_json::Value;
+
+fn arson(args: &[&str], threads: Option<usize>) -> Output {
+    let mut cmd = Command::new(arson_bin());
+    cmd.args(args);
+    if let Some(n) = threads {
+        cmd.env("RAYON_NUM_THREADS", n.to_string());
+    }
+    cmd.output()
+        .unwrap_or_else(|e| panic!("cannot start arson: {e}"))
+}
+
+fn json_of(args: &[&str]) -> Value {
+    let out = arson(args, None);
+    assert!(
+        out.status.success(),
+        "arson {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON: {e}"))
+}
+
+fn keys(v: &Value) -> Vec<String> {
+    let mut k: Vec<String> = v
+        .as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    k.sort();
+    k
+}
+
+#[test]
+fn json_follows_the_schema_for_every_policy() {
+    for policy in [
+        "psychic",
+        "random",
+        "coverage",
+        "greedy",
+        "greedy-fee",
+        "planned",
+        "planned-fee",
+    ] {
+        let v = json_of(&[
+            "run", "--policy", policy, "--agents", "3", "--runs", "6", "--json", "--seed", "4",
+        ]);
+        assert_eq!(keys(&v), ["config", "runs", "summary"], "{policy}");
+        let config = &v["config"];
+        assert_eq!(config["policy"], policy);
+        assert_eq!(config["agents"], 3);
+        for key in [
+            "grid_a",
+            "grid_b",
+            "cell_m",
+            "speed_mps",
+            "circle_m",
+            "p_tp",
+            "p_fp",
+            "prior",
+            "p_sure",
+            "fires",
+            "plan_len",
+            "runs",
+            "seed",
+            "max_time_h",
+            "transport",
+        ] {
+            assert!(config.get(key).is_some(), "config lacks {key}");
+        }
+        let runs = v["runs"]
+            .as_array()
+            .unwrap_or_else(|| panic!("runs is not an array"));
+        assert_eq!(runs.len(), 6);
+        for (i, r) in runs.iter().enumerate() {
+            for key in [
+                "run",
+                "seed",
+                "fires",
+                "found",
+                "censored",
+                "search_time_s",
+                "errors",
+                "samples",
+                "distance_m",
+                "lost",
+            ] {
+                assert!(r.get(key).is_some(), "{policy} run lacks {key}");
+            }
+            assert_eq!(r["run"], i);
+            let fires = r["fires"].as_array().unwrap_or_else(|| panic!("fires"));
+            assert_eq!(fires.len(), 1);
+            let ab: Vec<u64> = fires[0]
+                .as_array()
+                .unwrap_or_else(|| panic!("fire"))
+                .iter()
+                .map(|x| x.as_u64().unwrap_or(0))
+                .collect();
+            assert!(
+                ab.len() == 2 && (1..=10).contains(&ab[0]) && (1..=10).contains(&ab[1]),
+                "{ab:?}"
+            );
+            assert_eq!(r["distance_m"].as_array().map(Vec::len), Some(3));
+            assert_eq!(
+                r["found"].as_bool(),
+                Some(!r["censored"].as_bool().unwrap_or(true))
+            );
+            assert!(r["search_time_s"].as_f64().unwrap_or(-1.0) > 0.0);
+            assert_eq!(r["lost"], Value::Array(vec![]));
+        }
+        let s = &v["summary"];
+        assert_eq!(
+            keys(s),
+            [
+                "censored",
+                "ci95_mean_s",
+                "error_ratio",
+                "found",
+                "mean_search_time_s",
+                "median_search_time_s",
+                "q1_s",
+                "q3_s",
+                "runs"
+            ]
+        );
+        assert_eq!(s["runs"], 6);
+        let ci = s["ci95_mean_s"].as_array().unwrap_or_else(|| panic!("ci"));
+        let mean = s["mean_search_time_s"].as_f64().unwrap_or(f64::NAN);
+        assert!(
+            ci[0].as_f64().unwrap_or(f64::NAN) <= mean
+                && mean <= ci[1].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+}
+
+#[test]
+fn no_flags_runs_the_defaults_and_prints_a_summary() {
+    let out = arson(&["run"], None);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "greedy",
+        "runs 100",
+        "found",
+        "censored",
+        "mean",
+        "median",
+        "95% CI",
+        "error ratio",
+    ] {
+        assert!(text.contains(needle), "summary lacks {needle:?}:\n{text}");
+    }
+}
+
+#[test]
+fn runs_are_byte_identical_whatever_the_thread_count() {
+    for policy in ["random", "greedy-fee", "planned"] {
+        let args = [
+            "run", "--policy", policy, "--agents", "2", "--runs", "24", "--seed", "77", "--json",
+        ];
+        let one = arson(&args, Some(1));
+        let two = arson(&args, Some(2));
+        assert!(one.status.success() && two.status.success());
+        assert_eq!(one.stdout, two.stdout, "{policy}: 1 and 2 threads differ");
+        let other_seed = arson(
+            &[
+                "run", "--policy", policy, "--agents", "2", "--runs", "24", "--seed", "78",
+                "--json",
+            ],
+            Some(2),
+        );
+        assert_ne!(
+            one.stdout, other_seed.stdout,
+            "{policy}: the seed changes nothing"
+        );
+    }
+}
+
+#[test]
+fn run_seed_is_a_function_of_seed_and_index_only() {
+    let a = json_of(&["run", "--runs", "5", "--seed", "3", "--json"]);
+    let b = json_of(&[
+        "run", "--runs", "9", "--seed", "3", "--json", "--policy", "random",
+    ]);
+    for i in 0..5 {
+        assert_eq!(a["runs"][i]["seed"], b["runs"][i]["seed"]);
+        assert_eq!(
+            a["runs"][i]["fires"], b["runs"][i]["fires"],
+            "same seed, same fires, any policy"
+        );
+    }
+}
+
+fn refused(args: &[&str], names: &str) {
+    let out = arson(args, None);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "arson {args:?} should be refused; stderr: {err}"
+    );
+    assert!(!err.contains("panicked"), "arson {args:?} panicked: {err}");
+    assert!(
+        err.contains(names),
+        "arson {args:?}: message does not name {names:?}: {err}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "arson {args:?} printed results although refused"
+    );
+}
+
+#[test]
+fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["--ptp", "1.5"], "ptp"),
+        (&["--ptp", "NaN"], "ptp"),
+        (&["--pfp", "-0.1"], "pfp"),
+        (&["--ptp", "0.4", "--pfp", "0.4"], "ptp"),
+        (&["--prior", "0"], "prior"),
+        (&["--prior", "1"], "prior"),
+        (&["--p-sure", "1"], "p-sure"),
+        (&["--prior", "0.5", "--p-sure", "0.4"], "p-sure"),
+        (&["--grid", "10"], "grid"),
+        (&["--grid", "0x5"], "grid"),
+        (&["--grid", "axb"], "grid"),
+        (&["--grid", "100000x100000"], "grid"),
+        (&["--cell-m", "0"], "cell-m"),
+        (&["--speed", "-1"], "speed"),
+        (&["--circle-m", "inf"], "circle-m"),
+        (&["--agents", "0"], "agents"),
+        (&["--agents", "-2"], "agents"),
+        (&["--runs", "0"], "runs"),
+        (&["--fires", "101"], "fires"),
+        (&["--fires", "0"], "fires"),
+        (&["--plan-len", "0"], "plan-len"),
+        (&["--max-time-h", "-5"], "max-time-h"),
+        (&["--policy", "clever"], "policy"),
+        (&["--transport", "carrier-pigeon"], "transport"),
+        (&["--policy", "coverage", "--agents", "11"], "agents"),
+        (&["--ptp", "abc"], "--ptp"),
+        (&["--agents", "1.5"], "--agents"),
+        (&["--no-such-flag"], "--no-such-flag"),
+    ];
+    for (extra, names) in cases {
+        let mut args = vec!["run"];
+        args.extend_from_slice(extra);
+        refused(&args, names);
+    }
+}
+
+#[test]
+fn config_file_keys_match_the_flags_and_flags_override_the_file() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.path().join("exp.toml");
+    std::fs::write(&path, "policy = \"coverage\"\nptp = 0.75\nruns = 3\ngrid = \"6x4\"\ncell-m = 50.0\nmax-time-h = 10.0\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let p = path.to_str().unwrap_or_default();
+    let v = json_of(&["run", "--config", p, "--ptp", "0.6", "--json"]);
+    let c = &v["config"];
+    assert_eq!(c["policy"], "coverage");
+    assert_eq!(c["p_tp"], 0.6);
+    assert_eq!(
+        (
+            c["runs"].as_u64(),
+            c["grid_a"].as_u64(),
+            c["grid_b"].as_u64()
+        ),
+        (Some(3), Some(6), Some(4))
+    );
+    assert_eq!(c["cell_m"], 50.0);
+    assert_eq!(c["max_time_h"], 10.0);
+
+    let bad = |name: &str, text: &str, names: &str| {
+        let f = dir.path().join(name);
+        std::fs::write(&f, text).unwrap_or_else(|e| panic!("{e}"));
+        refused(&["run", "--config", f.to_str().unwrap_or_default()], names);
+    };
+    bad("unknown.toml", "ptp = 0.9\nspeeed = 3.0\n", "speeed");
+    bad("malformed.toml", "ptp = = 0.9\n", "malformed.toml");
+    bad("wrongtype.toml", "runs = \"many\"\n", "runs");
+    bad("badvalue.toml", "pfp = 2.0\n", "pfp");
+    let missing = dir.path().join("missing.toml");
+    refused(
+        &["run", "--config", missing.to_str().unwrap_or_default()],
+        "missing.toml",
+    );
+}
