@@ -83,13 +83,15 @@ pub fn offset_distance_m(dx: u32, dy: u32, cell_m: f64) -> f64 {
     (sq as f64).sqrt() * cell_m
 }
 
-/// Per-offset tables of a grid, indexed by `dy * A + dx` with absolute offsets.
+/// Per-offset tables of a grid.
 #[derive(Debug, Clone)]
 pub struct OffsetTable {
     a: usize,
-    /// Distance of each offset, metres.
+    /// Distance of each absolute offset, metres, indexed by `dy * A + dx`.
     distance_m: Vec<f64>,
-    /// The greedy distance factor `(l_max - d) / l_max` of each offset (4-18).
+    /// The greedy distance factor `(l_max - d) / l_max` (4-18) of the signed column offsets
+    /// `-(A-1)..=A-1`, one row of `2A - 1` per absolute row offset `dy`. The factors of a whole
+    /// grid row seen from column `px` are then one contiguous slice.
     greedy_factor: Vec<f64>,
 }
 
@@ -103,9 +105,16 @@ impl OffsetTable {
                 distance_m.push(offset_distance_m(dx, dy, grid.cell_m));
             }
         }
-        let greedy_factor = distance_m.iter().map(|d| (l_max - d) / l_max).collect();
+        let a = grid.a as usize;
+        let mut greedy_factor = Vec::with_capacity((2 * a - 1) * grid.b as usize);
+        for dy in 0..grid.b as usize {
+            for k in 0..2 * a - 1 {
+                let dx = k.abs_diff(a - 1);
+                greedy_factor.push((l_max - distance_m[dy * a + dx]) / l_max);
+            }
+        }
         Self {
-            a: grid.a as usize,
+            a,
             distance_m,
             greedy_factor,
         }
@@ -116,9 +125,10 @@ impl OffsetTable {
         self.distance_m[dy as usize * self.a + dx as usize]
     }
 
-    /// The row of greedy factors for row offset `dy`, indexed by `dx`.
-    pub fn greedy_row(&self, dy: u32) -> &[f64] {
-        let start = dy as usize * self.a;
+    /// The greedy factors of the cells of a grid row at row offset `dy`, seen from column `px`:
+    /// entry `ax` is the factor of offset `(|ax - px|, dy)`.
+    pub fn greedy_row(&self, dy: u32, px: u32) -> &[f64] {
+        let start = dy as usize * (2 * self.a - 1) + (self.a - 1 - px as usize);
         &self.greedy_factor[start..start + self.a]
     }
 }
@@ -163,6 +173,14 @@ mod tests {
         assert_eq!(g.step(0, 0, 1), Some(10));
         let t = OffsetTable::new(&g);
         assert_eq!(t.distance_m(3, 4), 500.0);
-        assert_eq!(t.greedy_row(0)[0], 1.0);
+        assert_eq!(t.greedy_row(0, 0)[0], 1.0);
+        let l_max = g.l_max_m();
+        for (dy, px) in [(0, 0), (3, 9), (9, 4)] {
+            let row = t.greedy_row(dy, px);
+            for ax in 0..10u32 {
+                let d = offset_distance_m(ax.abs_diff(px), dy, 100.0);
+                assert_eq!(row[ax as usize], (l_max - d) / l_max);
+            }
+        }
     }
 }

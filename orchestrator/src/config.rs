@@ -413,6 +413,14 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         ));
     }
     let cell_m = positive("cell-m", raw.cell_m, 100.0)?;
+    let diagonal_m = (f64::from(grid_a) * cell_m).hypot(f64::from(grid_b) * cell_m);
+    if !diagonal_m.is_finite() {
+        return Err(invalid(
+            "cell-m",
+            cell_m,
+            "small enough that the area's diagonal is finite",
+        ));
+    }
     let speed_mps = positive("speed", raw.speed, 22.0)?;
     let circle_m = positive("circle-m", raw.circle_m, 100.0)?;
     let p_tp = probability("ptp", raw.ptp, 0.9)?;

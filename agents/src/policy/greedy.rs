@@ -26,31 +26,52 @@ impl Greedy {
 }
 
 /// The cell maximising `factor(offset) * weight` over cells of non-negative weight, or `None`.
+///
+/// The first pass finds each row's largest score with four independent lanes (so it vectorises)
+/// and keeps the first row that holds the overall maximum; the second finds the first cell of that
+/// row with exactly that score. Together: the lowest index among the maxima.
 pub fn argmax_weighted(ctx: &DecisionContext<'_>, weights: &[f64]) -> Option<u32> {
     let a = ctx.grid.a as usize;
     let (px, py) = ctx.grid.coords(ctx.position);
-    let px = px as usize;
     let mut best_score = f64::NEG_INFINITY;
-    let mut best_cell = 0usize;
+    let mut best_row = 0usize;
     for (by, row) in weights.chunks_exact(a).enumerate() {
-        let factors = ctx.offsets.greedy_row((by as u32).abs_diff(py));
-        // Left of the UAV the offset falls as the column rises, right of it, it rises.
-        for (ax, &w) in row[..px].iter().enumerate() {
-            let s = factors[px - ax] * w;
-            if s > best_score {
-                best_score = s;
-                best_cell = by * a + ax;
-            }
-        }
-        for (dx, &w) in row[px..].iter().enumerate() {
-            let s = factors[dx] * w;
-            if s > best_score {
-                best_score = s;
-                best_cell = by * a + px + dx;
-            }
+        let factors = ctx.offsets.greedy_row((by as u32).abs_diff(py), px);
+        let m = row_max(factors, row);
+        if m > best_score {
+            best_score = m;
+            best_row = by;
         }
     }
-    (best_score >= 0.0).then_some(best_cell as u32)
+    if best_score < 0.0 {
+        return None;
+    }
+    let factors = ctx.offsets.greedy_row((best_row as u32).abs_diff(py), px);
+    let row = &weights[best_row * a..(best_row + 1) * a];
+    let ax = factors
+        .iter()
+        .zip(row)
+        .position(|(f, w)| f * w == best_score)?;
+    Some((best_row * a + ax) as u32)
+}
+
+/// `max_i f[i] * w[i]`.
+fn row_max(f: &[f64], w: &[f64]) -> f64 {
+    let (f4, f_rest) = f.as_chunks::<4>();
+    let (w4, w_rest) = w.as_chunks::<4>();
+    let mut lanes = [f64::NEG_INFINITY; 4];
+    for (fc, wc) in f4.iter().zip(w4) {
+        for i in 0..4 {
+            let s = fc[i] * wc[i];
+            lanes[i] = if s > lanes[i] { s } else { lanes[i] };
+        }
+    }
+    let mut m = lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]));
+    for (fi, wi) in f_rest.iter().zip(w_rest) {
+        let s = fi * wi;
+        m = if s > m { s } else { m };
+    }
+    m
 }
 
 #[cfg(test)]

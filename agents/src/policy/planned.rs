@@ -20,6 +20,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::DecisionContext;
 
+const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
+
 /// Parameters of the particle swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PsoParams {
@@ -152,20 +154,25 @@ impl Planned {
             sw.v.push(v);
         }
         let p = self.params;
+        let lo: Vec<f64> = (0..dims).map(|d| bounds(d).0).collect();
+        let hi: Vec<f64> = (0..dims).map(|d| bounds(d).1).collect();
         for _ in 0..p.iterations {
             for i in 0..n {
+                let x = sw.x[i].as_mut_slice();
+                let v = sw.v[i].as_mut_slice();
+                let best = sw.best_x[i].as_slice();
+                let global = g_best.as_slice();
                 for d in 0..dims {
-                    let (lo, hi) = bounds(d);
-                    let span = hi - lo;
-                    let r1: f64 = rng.random();
-                    let r2: f64 = rng.random();
-                    let xd = sw.x[i][d];
-                    let vd = p.w * sw.v[i][d]
-                        + p.c1 * r1 * (sw.best_x[i][d] - xd)
-                        + p.c2 * r2 * (g_best[d] - xd);
+                    // One 64-bit draw gives both coefficients, 32 bits of resolution each.
+                    let bits: u64 = rng.random();
+                    let r1 = (bits >> 32) as f64 * TWO_POW_MINUS_32;
+                    let r2 = (bits & 0xFFFF_FFFF) as f64 * TWO_POW_MINUS_32;
+                    let span = hi[d] - lo[d];
+                    let vd =
+                        p.w * v[d] + p.c1 * r1 * (best[d] - x[d]) + p.c2 * r2 * (global[d] - x[d]);
                     let vd = vd.clamp(-span, span);
-                    sw.v[i][d] = vd;
-                    sw.x[i][d] = (xd + vd).clamp(lo, hi);
+                    v[d] = vd;
+                    x[d] = (x[d] + vd).clamp(lo[d], hi[d]);
                 }
             }
             for i in 0..n {
@@ -189,21 +196,47 @@ impl Planned {
     }
 }
 
+/// The nearest whole coordinate in `0..=max` to `x` (halves round up): the column or row of the
+/// nearest valid waypoint. `x + 0.5` truncated is the rounding for `x >= -0.5`, and the clamp
+/// covers the rest, without a call to `round`.
+fn nearest(x: f64, max: f64) -> u32 {
+    (x + 0.5).clamp(0.0, max) as u32
+}
+
 /// Rounds a particle to the nearest valid waypoints.
 fn round_to_cells(ctx: &DecisionContext<'_>, x: &DVector<f64>, out: &mut Vec<u32>) {
     out.clear();
     let max_a = f64::from(ctx.grid.a - 1);
     let max_b = f64::from(ctx.grid.b - 1);
     for pair in x.as_slice().chunks_exact(2) {
-        let ax = pair[0].round().clamp(0.0, max_a) as u32;
-        let by = pair[1].round().clamp(0.0, max_b) as u32;
-        out.push(ctx.grid.index(ax, by));
+        out.push(
+            ctx.grid
+                .index(nearest(pair[0], max_a), nearest(pair[1], max_b)),
+        );
     }
 }
 
+/// Fitness (4-20) of the particle `x`, rounded; `cells` is scratch space.
+///
+/// Works on the rounded column and row directly, so no cell index is divided back into them.
 fn fitness_of(ctx: &DecisionContext<'_>, x: &DVector<f64>, fee: bool, cells: &mut Vec<u32>) -> f64 {
-    round_to_cells(ctx, x, cells);
-    path_fitness(ctx, cells, fee)
+    let max_a = f64::from(ctx.grid.a - 1);
+    let max_b = f64::from(ctx.grid.b - 1);
+    let (mut pa, mut pb) = ctx.grid.coords(ctx.position);
+    let mut distance_m = 0.0;
+    let mut posterior_sum = 0.0;
+    cells.clear();
+    for (l, pair) in x.as_slice().chunks_exact(2).enumerate() {
+        let (ax, by) = (nearest(pair[0], max_a), nearest(pair[1], max_b));
+        distance_m += ctx.offsets.distance_m(ax.abs_diff(pa), by.abs_diff(pb));
+        (pa, pb) = (ax, by);
+        let cell = ctx.grid.index(ax, by);
+        cells.push(cell);
+        posterior_sum += waypoint_weight(ctx, cells, l, cell, fee);
+    }
+    let len = cells.len() as f64;
+    let l_max = ctx.grid.l_max_m();
+    (l_max * len - distance_m) / (l_max * len) * posterior_sum / len
 }
 
 /// Fitness (4-20) of flying `cells` from the UAV's position.
@@ -298,6 +331,50 @@ mod tests {
             ..ctx
         };
         assert!((path_fitness(&ctx, &cells, true) - expect_fee).abs() < 1e-15);
+    }
+
+    #[test]
+    fn particle_fitness_equals_path_fitness_of_its_rounded_cells() {
+        use rand::{Rng, SeedableRng};
+        let g = Grid {
+            a: 7,
+            b: 5,
+            cell_m: 80.0,
+        };
+        let t = OffsetTable::new(&g);
+        let mut b = Belief::new(M, 35);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..60 {
+            b.update(rng.random_range(0..35), rng.random_bool(0.4));
+        }
+        let mut fee = FutureEvidence::new(3, &b);
+        fee.set_plan(1, &[3, 3, 20], &b);
+        fee.set_plan(2, &[20, 34], &b);
+        for &with_fee in &[false, true] {
+            let ctx = DecisionContext {
+                grid: &g,
+                offsets: &t,
+                belief: &b,
+                fee: with_fee.then_some(&fee),
+                position: 17,
+                arrived: true,
+            };
+            let mut scratch = Vec::new();
+            let mut cells = Vec::new();
+            for _ in 0..200 {
+                let x = DVector::from_fn(8, |d, _| {
+                    if d % 2 == 0 {
+                        rng.random_range(-1.0..7.5)
+                    } else {
+                        rng.random_range(-1.0..5.5)
+                    }
+                });
+                round_to_cells(&ctx, &x, &mut cells);
+                let f = fitness_of(&ctx, &x, with_fee, &mut scratch);
+                assert_eq!(f, path_fitness(&ctx, &cells, with_fee));
+                assert_eq!(scratch, cells);
+            }
+        }
     }
 
     #[test]
