@@ -68,6 +68,23 @@ fn belief_pass(bencher: Bencher, side: u32) {
     });
 }
 
+/// The same pass written like greedy's inner loop (four independent lanes), a stricter baseline.
+#[divan::bench(args = SIDES)]
+fn belief_pass_lanes(bencher: Bencher, side: u32) {
+    let (_, _, belief, _) = setup(side);
+    bencher.bench_local(|| {
+        let (chunks, rest) = black_box(belief.posteriors()).as_chunks::<4>();
+        let mut lanes = [f64::NEG_INFINITY; 4];
+        for c in chunks {
+            for i in 0..4 {
+                lanes[i] = if c[i] > lanes[i] { c[i] } else { lanes[i] };
+            }
+        }
+        let m = lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]));
+        rest.iter().copied().fold(m, f64::max)
+    });
+}
+
 #[divan::bench(args = SIDES)]
 fn greedy_decision(bencher: Bencher, side: u32) {
     let (grid, offsets, belief, _) = setup(side);

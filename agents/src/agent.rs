@@ -479,3 +479,196 @@ impl Agent {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arson_protocol::MAX_FIRES;
+
+    fn config(policy: PolicyKind, agents: u32) -> AgentConfig {
+        AgentConfig {
+            experiment_id: 7,
+            uav_id: 0,
+            agents,
+            grid: Grid {
+                a: 5,
+                b: 4,
+                cell_m: 100.0,
+            },
+            model: SensorModel {
+                p_tp: 0.9,
+                p_fp: 0.05,
+                prior: 0.05,
+                p_sure: 0.95,
+            },
+            policy,
+            plan_len: 4,
+            replan_every: 2,
+            pso: PsoParams {
+                particles: 10,
+                iterations: 10,
+                ..PsoParams::default()
+            },
+        }
+    }
+
+    fn start(run: u32) -> RunStart {
+        RunStart {
+            header: Header::new(arson_protocol::ORCHESTRATOR_ID, 7, run, 0),
+            run_seed: 11,
+            n_fires: 0,
+            reserved: 0,
+            fires: [0; MAX_FIRES],
+        }
+    }
+
+    fn obs(run: u32, t_s: f64, cell: u32, sample: u32) -> Observation {
+        Observation {
+            header: Header::new(arson_protocol::ORCHESTRATOR_ID, 7, run, 1),
+            t_s,
+            cell,
+            sample,
+        }
+    }
+
+    #[test]
+    fn setup_round_trips_and_bad_setups_are_refused() {
+        let c = config(PolicyKind::GreedyFee, 3);
+        let s = c.to_setup(arson_protocol::ORCHESTRATOR_ID);
+        assert_eq!(AgentConfig::from_setup(&s), Ok(c));
+        let bad = [
+            Setup { policy: 99, ..s },
+            Setup { uav_id: 3, ..s },
+            Setup { p_tp: 0.01, ..s },
+            Setup { prior: 0.0, ..s },
+            Setup {
+                p_sure: f64::NAN,
+                ..s
+            },
+            Setup { plan_len: 65, ..s },
+            Setup {
+                replan_every: 5,
+                ..s
+            },
+            Setup { grid_a: 0, ..s },
+            Setup {
+                header: Header {
+                    version: 9,
+                    ..s.header
+                },
+                ..s
+            },
+        ];
+        for b in bad {
+            assert!(AgentConfig::from_setup(&b).is_err(), "{b:?}");
+        }
+    }
+
+    #[test]
+    fn decisions_follow_the_protocol() {
+        let mut a = Agent::new(config(PolicyKind::Greedy, 2));
+        assert_eq!(
+            a.decide(&obs(0, 0.0, 0, sample::NONE)).err(),
+            Some(ArrivalError::NotRunning)
+        );
+        a.begin_run(&start(3));
+        assert_eq!(
+            a.decide(&obs(2, 0.0, 0, sample::NONE)).err(),
+            Some(ArrivalError::WrongRun {
+                expected: 3,
+                got: 2
+            })
+        );
+        let first = a
+            .decide(&obs(3, 0.0, 0, sample::NONE))
+            .map(|o| (o.next_cell(), o.evidence));
+        // Uniform prior: the greedy factor is largest at the current cell, a loiter.
+        assert_eq!(first, Ok((0, None)));
+        assert_eq!(
+            a.decide(&obs(3, 0.0, 0, sample::NONE)).err(),
+            Some(ArrivalError::AlreadyStarted)
+        );
+        assert_eq!(
+            a.decide(&obs(3, 4.5, 1, sample::NEGATIVE)).err(),
+            Some(ArrivalError::UnexpectedCell {
+                expected: 0,
+                got: 1
+            })
+        );
+        assert_eq!(
+            a.decide(&obs(3, 4.5, 0, 7)).err(),
+            Some(ArrivalError::BadSample(7))
+        );
+        let out = a
+            .decide(&obs(3, 4.5, 0, sample::NEGATIVE))
+            .map(|o| (o.next_cell(), o.evidence.map(|e| e.cell)));
+        assert_eq!(out, Ok((1, Some(0))));
+        assert_eq!(a.belief().counts(0), [0, 1]);
+    }
+
+    #[test]
+    fn delivered_messages_are_checked_and_applied_at_the_next_decision() {
+        let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+        a.begin_run(&start(0));
+        let ev = |sender, run, cell| {
+            PeerMessage::Evidence(Evidence {
+                header: Header::new(sender, 7, run, 0),
+                t_s: 0.0,
+                cell,
+                positive: 1,
+            })
+        };
+        assert_eq!(a.deliver(ev(0, 0, 3)), Err(Rejection::Sender));
+        assert_eq!(a.deliver(ev(5, 0, 3)), Err(Rejection::Sender));
+        assert_eq!(a.deliver(ev(1, 1, 3)), Err(Rejection::Run));
+        assert_eq!(a.deliver(ev(1, 0, 20)), Err(Rejection::Cell));
+        let mut wrong_version = ev(1, 0, 3);
+        if let PeerMessage::Evidence(e) = &mut wrong_version {
+            e.header.version = 0;
+        }
+        assert_eq!(a.deliver(wrong_version), Err(Rejection::Version));
+        let mut long_plan = Plan::empty(Header::new(2, 7, 0, 0));
+        long_plan.len = 65;
+        assert_eq!(
+            a.deliver(PeerMessage::Plan(long_plan)),
+            Err(Rejection::PlanLength)
+        );
+        assert_eq!(a.deliver(ev(1, 0, 3)), Ok(()));
+        assert_eq!(
+            a.belief().counts(3),
+            [0, 0],
+            "applied only at the next decision"
+        );
+        let mut plan = Plan::empty(Header::new(2, 7, 0, 1));
+        plan.len = 1;
+        plan.cells[0] = 3;
+        assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(()));
+        let next = a
+            .decide(&obs(0, 0.0, 0, sample::NONE))
+            .map(|o| o.next_cell());
+        assert_eq!(a.belief().counts(3), [1, 0]);
+        // Cell 3 holds a positive, but UAV 2 plans to sample it: FEE looks elsewhere.
+        assert_eq!(next, Ok(0));
+    }
+
+    #[test]
+    fn planned_announces_its_remaining_route_and_replans_every_n() {
+        let mut a = Agent::new(config(PolicyKind::Planned, 1));
+        a.begin_run(&start(0));
+        let plan0: Vec<u32> = a
+            .decide(&obs(0, 0.0, 0, sample::NONE))
+            .map(|o| o.plan.cells().to_vec())
+            .unwrap_or_default();
+        assert_eq!(plan0.len(), 4);
+        let plan1: Vec<u32> = a
+            .decide(&obs(0, 1.0, plan0[0], sample::NEGATIVE))
+            .map(|o| o.plan.cells().to_vec())
+            .unwrap_or_default();
+        assert_eq!(plan1, plan0[1..], "after one waypoint the rest of the plan");
+        let plan2: Vec<u32> = a
+            .decide(&obs(0, 2.0, plan0[1], sample::NEGATIVE))
+            .map(|o| o.plan.cells().to_vec())
+            .unwrap_or_default();
+        assert_eq!(plan2.len(), 4, "replanned after replan_every = 2 waypoints");
+    }
+}

@@ -93,7 +93,13 @@ pub struct OffsetTable {
     /// `-(A-1)..=A-1`, one row of `2A - 1` per absolute row offset `dy`. The factors of a whole
     /// grid row seen from column `px` are then one contiguous slice.
     greedy_factor: Vec<f64>,
+    /// On grids of at most [`FULL_TABLE_MAX_CELLS`] cells: the factor of every cell seen from
+    /// every cell, `N` rows of `N`, so that greedy is one pass over two contiguous arrays.
+    full_factor: Option<Vec<f64>>,
 }
+
+/// Largest grid, in cells, whose full `N x N` greedy factor table is kept (0.5 MiB).
+pub const FULL_TABLE_MAX_CELLS: usize = 256;
 
 impl OffsetTable {
     /// Builds the tables of `grid`.
@@ -113,16 +119,36 @@ impl OffsetTable {
                 greedy_factor.push((l_max - distance_m[dy * a + dx]) / l_max);
             }
         }
-        Self {
+        let mut table = Self {
             a,
             distance_m,
             greedy_factor,
+            full_factor: None,
+        };
+        if grid.cells() <= FULL_TABLE_MAX_CELLS {
+            let mut full = Vec::with_capacity(grid.cells() * grid.cells());
+            for from in 0..grid.cells() as u32 {
+                let (px, py) = grid.coords(from);
+                for by in 0..grid.b {
+                    full.extend_from_slice(table.greedy_row(by.abs_diff(py), px));
+                }
+            }
+            table.full_factor = Some(full);
         }
+        table
     }
 
     /// Distance of offset `(dx, dy)`, metres.
     pub fn distance_m(&self, dx: u32, dy: u32) -> f64 {
         self.distance_m[dy as usize * self.a + dx as usize]
+    }
+
+    /// Every cell's greedy factor seen from `from`, by linear index, on small grids.
+    pub fn greedy_factors_from(&self, from: u32) -> Option<&[f64]> {
+        let n = self.distance_m.len();
+        let full = self.full_factor.as_ref()?;
+        let start = from as usize * n;
+        Some(&full[start..start + n])
     }
 
     /// The greedy factors of the cells of a grid row at row offset `dy`, seen from column `px`:

@@ -372,8 +372,16 @@ pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
     const AGENT_BYTES_PER_CELL: u64 = 53;
     // Per run and cell: fire flag 1, sample counter 8.
     const WORLD_BYTES_PER_CELL: u64 = 9;
-    cells
-        .saturating_mul(agents.saturating_mul(AGENT_BYTES_PER_CELL) + WORLD_BYTES_PER_CELL)
+    // Small grids also keep every cell's greedy factor from every cell (`OffsetTable`).
+    let full_table = if cells <= arson_agents::grid::FULL_TABLE_MAX_CELLS as u64 {
+        cells * 8
+    } else {
+        0
+    };
+    let per_agent = cells.saturating_mul(AGENT_BYTES_PER_CELL + full_table);
+    per_agent
+        .saturating_mul(agents)
+        .saturating_add(cells.saturating_mul(WORLD_BYTES_PER_CELL))
         .saturating_mul(threads)
 }
 

@@ -27,36 +27,59 @@ impl Greedy {
 
 /// The cell maximising `factor(offset) * weight` over cells of non-negative weight, or `None`.
 ///
-/// The first pass finds each row's largest score with four independent lanes (so it vectorises)
-/// and keeps the first row that holds the overall maximum; the second finds the first cell of that
-/// row with exactly that score. Together: the lowest index among the maxima.
+/// On small grids the offset table holds every cell's factor as seen from every cell, so the
+/// factors are one contiguous array, scanned in segments of [`SEGMENT`] cells; on larger grids
+/// each grid row is a segment, its factors a contiguous slice of the table. The first pass finds
+/// each segment's largest score with four independent lanes (so it vectorises) and keeps the first
+/// segment that holds the overall maximum; a second pass finds the first cell of that segment with
+/// exactly that score. Together: the lowest index among the maxima.
 pub fn argmax_weighted(ctx: &DecisionContext<'_>, weights: &[f64]) -> Option<u32> {
-    let a = ctx.grid.a as usize;
-    let (px, py) = ctx.grid.coords(ctx.position);
-    let mut best_score = f64::NEG_INFINITY;
-    let mut best_row = 0usize;
-    for (by, row) in weights.chunks_exact(a).enumerate() {
-        let factors = ctx.offsets.greedy_row((by as u32).abs_diff(py), px);
-        let m = row_max(factors, row);
-        if m > best_score {
-            best_score = m;
-            best_row = by;
+    let (score, cell) = match ctx.offsets.greedy_factors_from(ctx.position) {
+        Some(factors) => {
+            let mut best = (f64::NEG_INFINITY, 0usize);
+            for (k, (f, w)) in factors
+                .chunks(SEGMENT)
+                .zip(weights.chunks(SEGMENT))
+                .enumerate()
+            {
+                let m = segment_max(f, w);
+                if m > best.0 {
+                    best = (m, k);
+                }
+            }
+            let start = best.1 * SEGMENT;
+            let end = (start + SEGMENT).min(weights.len());
+            (
+                best.0,
+                start + locate(&factors[start..end], &weights[start..end], best.0),
+            )
         }
-    }
-    if best_score < 0.0 {
-        return None;
-    }
-    let factors = ctx.offsets.greedy_row((best_row as u32).abs_diff(py), px);
-    let row = &weights[best_row * a..(best_row + 1) * a];
-    let ax = factors
-        .iter()
-        .zip(row)
-        .position(|(f, w)| f * w == best_score)?;
-    Some((best_row * a + ax) as u32)
+        None => {
+            let a = ctx.grid.a as usize;
+            let (px, py) = ctx.grid.coords(ctx.position);
+            let mut best = (f64::NEG_INFINITY, 0usize);
+            for (by, row) in weights.chunks_exact(a).enumerate() {
+                let m = segment_max(ctx.offsets.greedy_row((by as u32).abs_diff(py), px), row);
+                if m > best.0 {
+                    best = (m, by);
+                }
+            }
+            let by = best.1;
+            let factors = ctx.offsets.greedy_row((by as u32).abs_diff(py), px);
+            (
+                best.0,
+                by * a + locate(factors, &weights[by * a..(by + 1) * a], best.0),
+            )
+        }
+    };
+    (score >= 0.0).then_some(cell as u32)
 }
 
-/// `max_i f[i] * w[i]`.
-fn row_max(f: &[f64], w: &[f64]) -> f64 {
+/// Cells per segment of the one-array scan on small grids.
+pub const SEGMENT: usize = 32;
+
+/// `max_i f[i] * w[i]` (`-inf` when empty).
+fn segment_max(f: &[f64], w: &[f64]) -> f64 {
     let (f4, f_rest) = f.as_chunks::<4>();
     let (w4, w_rest) = w.as_chunks::<4>();
     let mut lanes = [f64::NEG_INFINITY; 4];
@@ -72,6 +95,14 @@ fn row_max(f: &[f64], w: &[f64]) -> f64 {
         m = if s > m { s } else { m };
     }
     m
+}
+
+/// The first `i` with `f[i] * w[i] == score` (0 if none, which cannot happen for a segment's max).
+fn locate(f: &[f64], w: &[f64], score: f64) -> usize {
+    f.iter()
+        .zip(w)
+        .position(|(fi, wi)| fi * wi == score)
+        .unwrap_or(0)
 }
 
 #[cfg(test)]
@@ -116,6 +147,16 @@ mod tests {
             }
         }
         best.1
+    }
+
+    #[test]
+    fn segment_max_and_locate() {
+        let f = [1.0; 11];
+        let w = [0.1, 0.5, 0.2, 0.9, 0.5, 0.0, 0.0, 0.9, 0.0, 0.0, 0.95];
+        assert_eq!(segment_max(&f, &w), 0.95);
+        assert_eq!(segment_max(&f[..10], &w[..10]), 0.9);
+        assert_eq!(locate(&f, &w, 0.9), 3);
+        assert_eq!(segment_max(&[], &[]), f64::NEG_INFINITY);
     }
 
     #[test]
@@ -198,7 +239,17 @@ mod tests {
     fn matches_brute_force_on_random_beliefs() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for &(a, bb) in &[(1, 1), (1, 7), (7, 1), (10, 10), (13, 6)] {
+        for &(a, bb) in &[
+            (1, 1),
+            (1, 7),
+            (7, 1),
+            (10, 10),
+            (13, 6),
+            (16, 16),
+            (17, 31),
+            (40, 3),
+            (5, 33),
+        ] {
             let g = Grid {
                 a,
                 b: bb,

@@ -38,3 +38,103 @@ impl RandomWalk {
         route.push_back(ctx.grid.step(ctx.position, dx, dy).unwrap_or(ctx.position));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::{Belief, SensorModel};
+    use crate::grid::{Grid, OffsetTable};
+
+    #[test]
+    fn off_grid_steps_are_loiters_and_steps_are_uniform() {
+        let g = Grid {
+            a: 4,
+            b: 3,
+            cell_m: 100.0,
+        };
+        let t = OffsetTable::new(&g);
+        let b = Belief::new(
+            SensorModel {
+                p_tp: 0.9,
+                p_fp: 0.05,
+                prior: 0.1,
+                p_sure: 0.95,
+            },
+            12,
+        );
+        let mut walk = RandomWalk::new(2);
+        walk.start_run(99);
+        let mut route = VecDeque::new();
+        let mut at_corner = [0u32; 12];
+        let mut at_interior = [0u32; 12];
+        let n = 20_000;
+        for (position, counts) in [(0u32, &mut at_corner), (g.index(1, 1), &mut at_interior)] {
+            let ctx = DecisionContext {
+                grid: &g,
+                offsets: &t,
+                belief: &b,
+                fee: None,
+                position,
+                arrived: true,
+            };
+            for _ in 0..n {
+                walk.decide(&ctx, &mut route);
+                counts[route[0] as usize] += 1;
+            }
+        }
+        // From (1,1): N -> (1,2), E -> (2,1); S and W leave the grid and stay put.
+        let near = |c: u32, p: f64| (f64::from(c) / f64::from(n) - p).abs() < 0.015;
+        assert!(near(at_corner[0], 0.5), "{at_corner:?}");
+        assert!(
+            near(at_corner[1], 0.25) && near(at_corner[4], 0.25),
+            "{at_corner:?}"
+        );
+        assert_eq!(at_corner[0] + at_corner[1] + at_corner[4], n);
+        // From (2,2) the four neighbours, never a loiter.
+        assert_eq!(at_interior[5], 0);
+        for c in [1, 4, 6, 9] {
+            assert!(near(at_interior[c], 0.25), "{at_interior:?}");
+        }
+    }
+
+    #[test]
+    fn each_uav_and_run_has_its_own_stream() {
+        let g = Grid {
+            a: 9,
+            b: 9,
+            cell_m: 100.0,
+        };
+        let t = OffsetTable::new(&g);
+        let b = Belief::new(
+            SensorModel {
+                p_tp: 0.9,
+                p_fp: 0.05,
+                prior: 0.1,
+                p_sure: 0.95,
+            },
+            81,
+        );
+        let ctx = DecisionContext {
+            grid: &g,
+            offsets: &t,
+            belief: &b,
+            fee: None,
+            position: 40,
+            arrived: true,
+        };
+        let walk_of = |uav: u32, seed: u64| {
+            let mut w = RandomWalk::new(uav);
+            w.start_run(seed);
+            let mut route = VecDeque::new();
+            (0..32)
+                .map(|_| {
+                    w.decide(&ctx, &mut route);
+                    route[0]
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(walk_of(0, 1), walk_of(0, 1));
+        assert_ne!(walk_of(0, 1), walk_of(1, 1));
+        assert_ne!(walk_of(0, 1), walk_of(0, 2));
+    }
+}
