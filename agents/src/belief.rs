@@ -321,3 +321,39 @@ mod tests {
         assert_eq!(b.posterior_after_estimate(0, 0), b.posterior(0));
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The posterior is a function of the evidence counts only, and agrees with Bayes' rule
+        /// applied one sample at a time.
+        #[test]
+        fn order_independent_and_equal_to_sequential_bayes(
+            samples in prop::collection::vec(any::<bool>(), 0..80),
+            p_fp in 0.01f64..0.4,
+            gap in 0.05f64..0.59,
+            prior in 0.001f64..0.5,
+        ) {
+            let model = SensorModel { p_tp: p_fp + gap, p_fp, prior, p_sure: 0.99 };
+            let mut forward = Belief::new(model, 1);
+            let mut o = prior;
+            for &s in &samples {
+                forward.update(0, s);
+                o = if s {
+                    model.p_tp * o / (model.p_tp * o + model.p_fp * (1.0 - o))
+                } else {
+                    (1.0 - model.p_tp) * o / ((1.0 - model.p_tp) * o + (1.0 - model.p_fp) * (1.0 - o))
+                };
+            }
+            let mut backward = Belief::new(model, 1);
+            for &s in samples.iter().rev() {
+                backward.update(0, s);
+            }
+            prop_assert_eq!(forward.posterior(0), backward.posterior(0));
+            prop_assert!((forward.posterior(0) - o).abs() < 1e-9, "{} vs {}", forward.posterior(0), o);
+        }
+    }
+}

@@ -150,3 +150,37 @@ mod tests {
         assert_eq!(a, TravelLedger::default());
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The time of a set of legs does not depend on the order they were flown in.
+        #[test]
+        fn time_is_independent_of_leg_order(legs in prop::collection::vec((0u32..30, 0u32..30), 0..60), seed in any::<u64>()) {
+            let kin = Kinematics { cell_m: 73.0, circle_m: 41.0, speed_mps: 17.0 };
+            let mut forward = TravelLedger::default();
+            for &(dx, dy) in &legs {
+                forward.add_leg(dx, dy);
+            }
+            let mut shuffled = legs.clone();
+            // A seeded Fisher-Yates shuffle.
+            let mut state = seed;
+            for i in (1..shuffled.len()).rev() {
+                state = arson_protocol::keys::mix64(state);
+                shuffled.swap(i, (state % (i as u64 + 1)) as usize);
+            }
+            let mut backward = TravelLedger::default();
+            for &(dx, dy) in &shuffled {
+                backward.add_leg(dx, dy);
+            }
+            prop_assert_eq!(forward.time_s(&kin), backward.time_s(&kin));
+            let naive: f64 = legs.iter().map(|&(dx, dy)| {
+                if dx == 0 && dy == 0 { 41.0 } else { f64::from(dx * dx + dy * dy).sqrt() * 73.0 }
+            }).sum::<f64>() / 17.0;
+            prop_assert!((forward.time_s(&kin) - naive).abs() <= 1e-9 * naive.max(1.0));
+        }
+    }
+}
