@@ -7,8 +7,9 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 
-use crate::config::{ConfigError, RawConfig, validate};
-use crate::experiment::run_experiment;
+use crate::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
+use crate::engine::ipc::{AgentCommand, IpcError, IpcOptions};
+use crate::experiment::{ExperimentError, run_experiment};
 use crate::report;
 
 /// Exit code for input that was refused.
@@ -28,6 +29,9 @@ pub struct Cli {
 pub enum Command {
     /// Run Monte Carlo searches of one configuration and print their statistics.
     Run(RunArgs),
+    /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
+    #[command(hide = true)]
+    Agent(arson_agents::process::AgentArgs),
 }
 
 /// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same
@@ -103,9 +107,20 @@ pub struct RunArgs {
     /// Censoring time, hours of simulation time [default: 100].
     #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub max_time_h: Option<f64>,
-    /// Engine: inproc [default: inproc].
+    /// Engine: ipc (one process per UAV) or inproc [default: ipc].
     #[arg(long, value_name = "NAME")]
     pub transport: Option<String>,
+    /// Agent program for --transport ipc [default: $ARSON_AGENT_BIN, else arson-agent beside
+    /// this executable, else this executable in agent mode].
+    #[arg(long, value_name = "PATH")]
+    pub agent_bin: Option<PathBuf>,
+    /// Experiment name for --transport ipc, instead of a free slot arson0..arson63 (letters,
+    /// digits, '-', '_').
+    #[arg(long, value_name = "NAME")]
+    pub ipc_name: Option<String>,
+    /// Longest wait for one agent reply under --transport ipc, seconds [default: 30].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub ipc_timeout_s: Option<f64>,
 }
 
 impl RunArgs {
@@ -141,7 +156,36 @@ impl RunArgs {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run_command(&args),
+        Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
+}
+
+/// Exit code after Ctrl-C.
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigError> {
+    let mut options = IpcOptions::new(AgentCommand::resolve(args.agent_bin.clone()), cfg.agents);
+    if let Some(name) = &args.ipc_name {
+        if !arson_protocol::services::is_valid_experiment_name(name) {
+            return Err(ConfigError::Invalid {
+                key: "ipc-name",
+                value: format!("{name:?}"),
+                allowed: "1 to 40 ASCII letters, digits, '-' or '_'".into(),
+            });
+        }
+        options.experiment = Some(name.clone());
+    }
+    if let Some(t) = args.ipc_timeout_s {
+        if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
+            return Err(ConfigError::Invalid {
+                key: "ipc-timeout-s",
+                value: t.to_string(),
+                allowed: "a positive number of seconds, at most 86400".into(),
+            });
+        }
+        options.timeout = std::time::Duration::from_secs_f64(t);
+    }
+    Ok(options)
 }
 
 fn refuse(err: &ConfigError) -> ExitCode {
@@ -161,13 +205,25 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(cfg) => cfg,
         Err(e) => return Ok(refuse(&e)),
     };
-    tracing::info!(
-        policy = cfg.policy.name(),
-        runs = cfg.runs,
-        agents = cfg.agents,
-        "experiment starts"
-    );
-    let result = run_experiment(&cfg).context("running the experiment")?;
+    let options = match ipc_options(args, &cfg) {
+        Ok(o) => o,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    if cfg.transport == Transport::Ipc {
+        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        if let Err(e) = ctrlc::set_handler(crate::engine::ipc::interrupt) {
+            tracing::warn!("cannot install the Ctrl-C handler: {e}");
+        }
+    }
+    tracing::info!(policy = cfg.policy.name(), runs = cfg.runs, agents = cfg.agents, "experiment starts");
+    let result = match run_experiment(&cfg, &options) {
+        Ok(r) => r,
+        Err(ExperimentError::Ipc(IpcError::Interrupted)) => {
+            eprintln!("interrupted: agent processes shut down");
+            return Ok(ExitCode::from(EXIT_INTERRUPTED));
+        }
+        Err(e) => return Err(e).context("running the experiment"),
+    };
     let text = if args.json {
         let mut s = report::json(&result).context("encoding the results as JSON")?;
         s.push('\n');

@@ -25,6 +25,8 @@ pub const MAX_RUNS: u64 = 10_000_000;
 pub enum Transport {
     /// Every agent in this process.
     Inproc,
+    /// One `arson-agent` process per UAV, over iceoryx2.
+    Ipc,
 }
 
 impl Transport {
@@ -32,6 +34,7 @@ impl Transport {
     pub fn name(self) -> &'static str {
         match self {
             Transport::Inproc => "inproc",
+            Transport::Ipc => "ipc",
         }
     }
 }
@@ -246,7 +249,7 @@ pub struct RunConfig {
     pub seed: u64,
     /// Censoring time, hours of simulation time. Default 100.
     pub max_time_h: f64,
-    /// Engine. Default `inproc`.
+    /// Engine. Default `ipc`.
     pub transport: Transport,
 }
 
@@ -468,10 +471,18 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let runs = count("runs", raw.runs, 100, MAX_RUNS)?;
     let seed = raw.seed.unwrap_or(0);
     let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
-    let transport = match raw.transport.as_deref().unwrap_or("inproc") {
+    let transport = match raw.transport.as_deref().unwrap_or("ipc") {
         "inproc" => Transport::Inproc,
-        other => return Err(invalid("transport", format!("{other:?}"), "inproc")),
+        "ipc" => Transport::Ipc,
+        other => return Err(invalid("transport", format!("{other:?}"), "ipc or inproc")),
     };
+    if transport == Transport::Ipc && agents > crate::engine::ipc::MAX_IPC_AGENTS {
+        return Err(invalid(
+            "agents",
+            agents,
+            format!("at most {} with --transport ipc (use inproc for more)", crate::engine::ipc::MAX_IPC_AGENTS),
+        ));
+    }
     if policy == PolicyKind::Coverage && agents > grid_a {
         return Err(invalid(
             "agents",
@@ -479,7 +490,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("at most A = {grid_a} for coverage, which gives each UAV a strip of columns"),
         ));
     }
-    Ok(RunConfig {
+    let cfg = RunConfig {
         agents,
         policy,
         grid_a,
@@ -503,7 +514,16 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         seed,
         max_time_h,
         transport,
-    })
+    };
+    if transport == Transport::Ipc && crate::engine::ipc::peer_buffer(&cfg) > crate::engine::ipc::MAX_PEER_BUFFER {
+        return Err(invalid(
+            "circle-m",
+            circle_m,
+            "with --transport ipc, a loiter circle and cell not so small against the area that one UAV \
+             could decide over 4096 times during another's longest flight (use inproc)",
+        ));
+    }
+    Ok(cfg)
 }
 
 #[cfg(test)]

@@ -1,12 +1,16 @@
-//! An experiment: `runs` independent Monte Carlo runs of one configuration, spread over all
-//! cores. Run `i` is a pure function of the configuration and `keys::run_seed(seed, i)`, and the
-//! records are collected in run order, so the result does not depend on the thread count.
+//! An experiment: `runs` independent Monte Carlo runs of one configuration.
+//!
+//! Run `i` is a pure function of the configuration and `keys::run_seed(seed, i)`. The in-process
+//! engine spreads runs over all cores and collects them in run order, so the result does not
+//! depend on the thread count; the multi-process engine runs them one after the other on one
+//! fleet of agent processes. Both give identical `runs`.
 
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::{RunConfig, Transport};
 use crate::engine::inproc::{InprocError, InprocFleet};
+use crate::engine::ipc::{IpcError, IpcFleet, IpcOptions};
 use crate::engine::run_one;
 use crate::scoring::{RunRecord, Summary, summarize};
 
@@ -27,28 +31,31 @@ pub enum ExperimentError {
     /// The in-process engine failed (a bug).
     #[error(transparent)]
     Inproc(#[from] InprocError),
+    /// The multi-process engine failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
 }
 
-/// Runs the experiment on the engine `cfg.transport` names.
-pub fn run_experiment(cfg: &RunConfig) -> Result<ExperimentResult, ExperimentError> {
+/// Runs the experiment on the engine `cfg.transport` names (`ipc` uses `ipc_options`).
+pub fn run_experiment(cfg: &RunConfig, ipc_options: &IpcOptions) -> Result<ExperimentResult, ExperimentError> {
     let runs = match cfg.transport {
         Transport::Inproc => run_inproc(cfg)?,
+        Transport::Ipc => run_ipc(cfg, ipc_options)?,
     };
     let summary = summarize(&runs);
-    Ok(ExperimentResult {
-        config: cfg.clone(),
-        runs,
-        summary,
-    })
+    Ok(ExperimentResult { config: cfg.clone(), runs, summary })
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.
 pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
     (0..cfg.runs)
         .into_par_iter()
-        .map_init(
-            || InprocFleet::new(cfg),
-            |fleet, run| run_one(cfg, fleet, run),
-        )
+        .map_init(|| InprocFleet::new(cfg), |fleet, run| run_one(cfg, fleet, run))
         .collect()
+}
+
+/// Every run of `cfg` on one fleet of agent processes, in run order.
+pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<Vec<RunRecord>, IpcError> {
+    let mut fleet = IpcFleet::start(cfg, options.clone())?;
+    (0..cfg.runs).map(|run| run_one(cfg, &mut fleet, run)).collect()
 }

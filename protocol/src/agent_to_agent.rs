@@ -1,9 +1,11 @@
 //! Messages one agent publishes for the other agents.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::{Header, MAX_PLAN_LEN};
 
 /// One sample a UAV took: the evidence it shares.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Evidence {
     /// Message header (sender = the sampling UAV).
@@ -17,7 +19,7 @@ pub struct Evidence {
 }
 
 /// The waypoints a UAV still means to visit, the one it is flying to first.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Plan {
     /// Message header (sender = the planning UAV).
@@ -69,5 +71,39 @@ impl PeerMessage {
             PeerMessage::Evidence(e) => &e.header,
             PeerMessage::Plan(p) => &p.header,
         }
+    }
+}
+
+/// What one decision of a UAV publishes on the peer topic: its sample (none at `t = 0`) and its
+/// plan, two messages with their own sequence numbers in one packet.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct PeerPacket {
+    /// 1 when `evidence` is valid.
+    pub has_evidence: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// The sample, when `has_evidence == 1`.
+    pub evidence: Evidence,
+    /// The announced plan.
+    pub plan: Plan,
+}
+
+impl PeerPacket {
+    /// The packet of a decision.
+    pub fn new(evidence: Option<Evidence>, plan: Plan) -> Self {
+        let empty = Evidence { header: plan.header, t_s: 0.0, cell: 0, positive: 0 };
+        Self {
+            has_evidence: u32::from(evidence.is_some()),
+            reserved: 0,
+            evidence: evidence.unwrap_or(empty),
+            plan,
+        }
+    }
+
+    /// The messages of the packet, evidence first.
+    pub fn messages(&self) -> impl Iterator<Item = PeerMessage> + '_ {
+        let evidence = (self.has_evidence == 1).then_some(PeerMessage::Evidence(self.evidence));
+        evidence.into_iter().chain(std::iter::once(PeerMessage::Plan(self.plan)))
     }
 }

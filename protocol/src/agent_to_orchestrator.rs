@@ -1,9 +1,11 @@
 //! Messages an agent sends to the orchestrator.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::Header;
 
 /// The UAV's belief reached `p_sure` for `cell` at `t_s`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Confirmation {
     /// Message header (sender = the confirming UAV).
@@ -14,4 +16,79 @@ pub struct Confirmation {
     pub cell: u32,
     /// Reserved, zero.
     pub reserved: u32,
+}
+
+/// What a [`Reply`] reports.
+pub mod reply {
+    /// The agent's ports are up; it waits for its setup.
+    pub const READY: u32 = 1;
+    /// The setup was accepted.
+    pub const SETUP_OK: u32 = 2;
+    /// A decision (or one chunk of its confirmations, see [`super::Reply::more`]).
+    pub const DECISION: u32 = 3;
+    /// The agent refused a command; [`super::Reply::error`] says why.
+    pub const ERROR: u32 = 4;
+}
+
+/// Why an agent refused a command ([`Reply::error`]).
+pub mod error {
+    /// The setup was invalid.
+    pub const BAD_SETUP: u32 = 1;
+    /// A command came before the setup, or named another run.
+    pub const OUT_OF_ORDER: u32 = 2;
+    /// The observation was refused by the agent state machine.
+    pub const BAD_OBSERVATION: u32 = 3;
+    /// The agent drained another number of peer messages than the channel delivered.
+    pub const LOST_MESSAGES: u32 = 4;
+    /// An unknown command kind.
+    pub const UNKNOWN_COMMAND: u32 = 5;
+}
+
+/// Confirmations one [`Reply`] carries; more go in further replies.
+pub const MAX_CONFIRMATIONS_PER_REPLY: usize = 64;
+
+/// The one payload of the reply topic.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct Reply {
+    /// Message header (sender = the UAV).
+    pub header: Header,
+    /// One of the [`reply`] codes.
+    pub kind: u32,
+    /// With `ERROR`: one of the [`error`] codes.
+    pub error: u32,
+    /// With `DECISION`: the waypoint the UAV flies to next.
+    pub next_cell: u32,
+    /// With `DECISION`: 1 if further replies carry more confirmations of this decision.
+    pub more: u32,
+    /// With `DECISION`: simulation time of the decision, seconds.
+    pub t_s: f64,
+    /// With `DECISION`: valid entries of `confirmed`.
+    pub n_confirmed: u32,
+    /// With `ERROR`: a detail, e.g. the number of messages drained.
+    pub detail: u32,
+    /// With `DECISION`: cells confirmed by this decision.
+    pub confirmed: [u32; MAX_CONFIRMATIONS_PER_REPLY],
+}
+
+impl Reply {
+    /// A reply of `kind` with nothing else set.
+    pub fn new(header: Header, kind: u32) -> Self {
+        Self {
+            header,
+            kind,
+            error: 0,
+            next_cell: 0,
+            more: 0,
+            t_s: 0.0,
+            n_confirmed: 0,
+            detail: 0,
+            confirmed: [0; MAX_CONFIRMATIONS_PER_REPLY],
+        }
+    }
+
+    /// The confirmed cells carried.
+    pub fn confirmed(&self) -> &[u32] {
+        &self.confirmed[..(self.n_confirmed as usize).min(MAX_CONFIRMATIONS_PER_REPLY)]
+    }
 }

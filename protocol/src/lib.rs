@@ -13,6 +13,10 @@ pub mod agent_to_orchestrator;
 pub mod channel;
 pub mod keys;
 pub mod orchestrator_to_agent;
+pub mod services;
+pub mod transport;
+
+use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -27,7 +31,7 @@ pub const MAX_FIRES: usize = 256;
 pub const MAX_AGENTS: usize = 1024;
 
 /// The header every message starts with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
 pub struct Header {
     /// Must equal [`PROTOCOL_VERSION`].

@@ -1,5 +1,7 @@
 //! Messages from the orchestrator to one agent.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::{Header, MAX_FIRES};
 
 /// The search policy of a UAV (thesis section 4-3).
@@ -67,7 +69,7 @@ impl PolicyKind {
 }
 
 /// Everything an agent needs to know about the experiment, sent once before the first run.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Setup {
     /// Message header.
@@ -111,7 +113,7 @@ pub struct Setup {
 }
 
 /// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct RunStart {
     /// Message header.
@@ -135,7 +137,7 @@ impl RunStart {
 
 /// The UAV has arrived at its waypoint `cell` at `t_s` and its sensor returned `sample` (or, at
 /// `t = 0`, takes its first decision without a sample).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Observation {
     /// Message header.
@@ -156,4 +158,80 @@ pub mod sample {
     pub const NEGATIVE: u32 = 1;
     /// A positive sample.
     pub const POSITIVE: u32 = 2;
+}
+
+/// What a [`Command`] asks of an agent.
+pub mod command {
+    /// Configure the agent: [`super::Command::setup`] is valid. The agent replies `SETUP_OK`.
+    pub const SETUP: u32 = 1;
+    /// Begin a run: [`super::Command::run_start`] is valid. No reply.
+    pub const RUN_START: u32 = 2;
+    /// Decide: [`super::Command::observation`] is valid. The agent replies with its decision.
+    pub const DECIDE: u32 = 3;
+    /// Exit cleanly.
+    pub const SHUTDOWN: u32 = 4;
+}
+
+/// The one payload of an agent's command topic: `kind` says which part is valid.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct Command {
+    /// Message header (sender = the orchestrator).
+    pub header: Header,
+    /// One of the [`command`] codes.
+    pub kind: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// With `DECIDE`: how many peer messages of this run the channel delivered to the agent since
+    /// its last decision. The agent checks that it drained exactly these, so nothing is lost
+    /// silently.
+    pub expected_messages: u64,
+    /// With `SETUP`.
+    pub setup: Setup,
+    /// With `RUN_START`.
+    pub run_start: RunStart,
+    /// With `DECIDE`.
+    pub observation: Observation,
+}
+
+impl Command {
+    /// A command of `kind` with every part zeroed.
+    pub fn new(header: Header, kind: u32) -> Self {
+        Self {
+            header,
+            kind,
+            reserved: 0,
+            expected_messages: 0,
+            setup: Setup::zeroed(),
+            run_start: RunStart { header, run_seed: 0, n_fires: 0, reserved: 0, fires: [0; MAX_FIRES] },
+            observation: Observation { header, t_s: 0.0, cell: 0, sample: sample::NONE },
+        }
+    }
+}
+
+impl Setup {
+    /// A setup with every field zero (not valid until filled in).
+    pub fn zeroed() -> Self {
+        Self {
+            header: Header::default(),
+            uav_id: 0,
+            agents: 0,
+            grid_a: 0,
+            grid_b: 0,
+            cell_m: 0.0,
+            p_tp: 0.0,
+            p_fp: 0.0,
+            prior: 0.0,
+            p_sure: 0.0,
+            policy: 0,
+            plan_len: 0,
+            replan_every: 0,
+            pso_particles: 0,
+            pso_iterations: 0,
+            reserved: 0,
+            pso_w: 0.0,
+            pso_c1: 0.0,
+            pso_c2: 0.0,
+        }
+    }
 }

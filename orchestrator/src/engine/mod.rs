@@ -11,6 +11,7 @@
 //! belief, shares its evidence and confirmations, decides and announces its plan.
 
 pub mod inproc;
+pub mod ipc;
 
 use std::collections::VecDeque;
 

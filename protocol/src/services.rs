@@ -1,0 +1,61 @@
+//! Every iceoryx2 name of an experiment, made only here.
+//!
+//! An experiment is identified by a short name (e.g. `arson3`, or a test's own prefix). It is the
+//! iceoryx2 file prefix (`arson3_`), the name of its root folder, and the first part of every
+//! service name, so two experiments never share a resource.
+
+/// The longest experiment name.
+pub const MAX_EXPERIMENT_NAME_LEN: usize = 40;
+
+/// Whether `name` can name an experiment: 1 to 40 ASCII letters, digits, `-` or `_`.
+pub fn is_valid_experiment_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= MAX_EXPERIMENT_NAME_LEN
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+}
+
+/// The iceoryx2 file prefix of the experiment's shared memory and files.
+pub fn file_prefix(experiment: &str) -> String {
+    format!("{experiment}_")
+}
+
+/// The command topic (and its event) of one UAV: orchestrator to agent.
+pub fn command(experiment: &str, uav: u32) -> String {
+    format!("arson/{experiment}/uav/{uav}/command")
+}
+
+/// The reply topic (and its event): every agent to the orchestrator.
+pub fn reply(experiment: &str) -> String {
+    format!("arson/{experiment}/reply")
+}
+
+/// The peer topic: every agent's evidence and plans, read by every other agent.
+pub fn peers(experiment: &str) -> String {
+    format!("arson/{experiment}/peers")
+}
+
+/// The orchestrator's node name.
+pub fn orchestrator_node() -> String {
+    "arson-orchestrator".to_string()
+}
+
+/// One agent's node name.
+pub fn agent_node(uav: u32) -> String {
+    format!("arson-uav-{uav}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names() {
+        assert!(is_valid_experiment_name("arson3"));
+        assert!(is_valid_experiment_name("t-ipc_01"));
+        for bad in ["", "a/b", "a b", "x.y", &"a".repeat(41)] {
+            assert!(!is_valid_experiment_name(bad), "{bad}");
+        }
+        assert_eq!(command("e1", 7), "arson/e1/uav/7/command");
+        assert_ne!(peers("e1"), peers("e2"));
+    }
+}

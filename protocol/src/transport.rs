@@ -1,0 +1,360 @@
+//! The only code that touches iceoryx2: an experiment's configuration and cleanup, and the ports of
+//! the orchestrator and of an agent.
+//!
+//! Topology of one experiment with M agents (names from [`crate::services`]):
+//! - `command/<uav>`: pub/sub of [`Command`], orchestrator to one agent, with an event of the same
+//!   name that wakes that agent only;
+//! - `reply`: pub/sub of [`Reply`], every agent to the orchestrator, with an event that wakes it;
+//! - `peers`: pub/sub of [`PeerPacket`], every agent to every other agent and the orchestrator.
+//!   Nobody is woken by it: an agent drains it when it is told to decide.
+//!
+//! The orchestrator creates every service, sized from M, before it starts any agent; agents only
+//! open them. Each experiment has its own file prefix and root folder, so experiments are isolated.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+use crate::agent_to_agent::PeerPacket;
+use crate::agent_to_orchestrator::Reply;
+use crate::orchestrator_to_agent::Command;
+use crate::services;
+
+type Ipc = ipc::Service;
+
+/// A failure of the transport.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransportError {
+    /// The experiment name is not usable as a file prefix.
+    #[error("invalid experiment name {0:?}: use 1 to 40 ASCII letters, digits, '-' or '_'")]
+    Name(String),
+    /// An iceoryx2 call failed.
+    #[error("iceoryx2 {what} failed: {message}")]
+    Iceoryx {
+        /// What was attempted.
+        what: String,
+        /// iceoryx2's error.
+        message: String,
+    },
+}
+
+fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
+    let what = what.into();
+    move |e| TransportError::Iceoryx { what, message: format!("{e:?}") }
+}
+
+/// Root folder of every experiment's iceoryx2 files.
+pub const ROOT_FOLDER: &str = "/tmp/iceoryx2";
+
+/// The iceoryx2 configuration of one experiment.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    name: String,
+    config: Config,
+}
+
+impl Experiment {
+    /// The configuration of experiment `name`: its own file prefix and root folder.
+    pub fn new(name: &str) -> Result<Self, TransportError> {
+        if !services::is_valid_experiment_name(name) {
+            return Err(TransportError::Name(name.to_string()));
+        }
+        let mut config = Config::default();
+        let prefix = services::file_prefix(name);
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(iox("file prefix"))?;
+        let root = format!("{ROOT_FOLDER}/{name}/");
+        config.global.set_root_path(&Path::new(root.as_bytes()).map_err(iox("root path"))?);
+        Ok(Self { name: name.to_string(), config })
+    }
+
+    /// The experiment's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The experiment's root folder.
+    pub fn root_dir(&self) -> PathBuf {
+        PathBuf::from(format!("{ROOT_FOLDER}/{}", self.name))
+    }
+
+    /// Removes what dead processes of this experiment left behind; returns how many nodes.
+    pub fn remove_dead_nodes(&self) -> Result<usize, TransportError> {
+        let mut removed = 0;
+        let mut failures = Vec::new();
+        Node::<Ipc>::list(&self.config, |state| {
+            if let NodeState::Dead(view) = state {
+                match view.try_remove_stale_resources() {
+                    Ok(()) => removed += 1,
+                    Err(e) => failures.push(format!("{e:?}")),
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(iox("listing nodes"))?;
+        if let Some(first) = failures.first() {
+            return Err(TransportError::Iceoryx {
+                what: format!("removing {} dead node(s)", failures.len()),
+                message: first.clone(),
+            });
+        }
+        Ok(removed)
+    }
+
+    /// Files of this experiment in `/dev/shm` and in its root folder, except iceoryx2's persistent
+    /// management file.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let prefix = services::file_prefix(&self.name);
+        let mut found = Vec::new();
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if name.starts_with(&prefix) && !name.ends_with("global_mgmt") {
+                    found.push(e.path());
+                }
+            }
+        }
+        collect_files(&self.root_dir(), &mut found);
+        found
+    }
+
+    /// Removes the root folder if nothing but empty folders is left in it.
+    pub fn remove_empty_root(&self) {
+        remove_empty_dirs(&self.root_dir());
+    }
+}
+
+fn collect_files(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                collect_files(&p, out);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+}
+
+fn remove_empty_dirs(dir: &std::path::Path) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            if e.path().is_dir() {
+                remove_empty_dirs(&e.path());
+            }
+        }
+    }
+    // Fails, as it should, when the folder is not empty.
+    let _ = std::fs::remove_dir(dir);
+}
+
+/// How the orchestrator sizes the services.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizing {
+    /// Number of agents M.
+    pub agents: usize,
+    /// Depth of every peer queue (per sender and receiver): at least the number of decisions
+    /// another UAV can take between two decisions of one UAV.
+    pub peer_buffer: usize,
+}
+
+fn node(config: &Config, name: &str) -> Result<Node<Ipc>, TransportError> {
+    let name = NodeName::new(name).map_err(iox("node name"))?;
+    NodeBuilder::new()
+        .name(&name)
+        .config(config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(iox("creating node"))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(iox("service name"))
+}
+
+/// The orchestrator's ports.
+#[derive(Debug)]
+pub struct OrchestratorPorts {
+    commands: Vec<(Publisher<Ipc, Command, ()>, Notifier<Ipc>)>,
+    reply: Subscriber<Ipc, Reply, ()>,
+    reply_listener: Listener<Ipc>,
+    peers: Subscriber<Ipc, PeerPacket, ()>,
+    node: Node<Ipc>,
+}
+
+impl OrchestratorPorts {
+    /// Creates every service of the experiment, sized for `sizing`, and the orchestrator's ports.
+    pub fn create(exp: &Experiment, sizing: Sizing) -> Result<Self, TransportError> {
+        let m = sizing.agents;
+        let nodes = m + 4;
+        let node = node(&exp.config, &services::orchestrator_node())?;
+        let mut commands = Vec::with_capacity(m);
+        for uav in 0..m as u32 {
+            let name = service_name(&services::command(&exp.name, uav))?;
+            let topic = node
+                .service_builder(&name)
+                .publish_subscribe::<Command>()
+                .max_publishers(1)
+                .max_subscribers(2)
+                .max_nodes(4)
+                .subscriber_max_buffer_size(8)
+                .history_size(0)
+                .create()
+                .map_err(iox(format!("creating service {name}")))?;
+            let event = node
+                .service_builder(&name)
+                .event()
+                .max_notifiers(2)
+                .max_listeners(2)
+                .max_nodes(4)
+                .create()
+                .map_err(iox(format!("creating event {name}")))?;
+            let publisher = topic.publisher_builder().create().map_err(iox("command publisher"))?;
+            let notifier = event.notifier_builder().create().map_err(iox("command notifier"))?;
+            commands.push((publisher, notifier));
+        }
+        let name = service_name(&services::reply(&exp.name))?;
+        let reply_topic = node
+            .service_builder(&name)
+            .publish_subscribe::<Reply>()
+            .max_publishers(m + 2)
+            .max_subscribers(2)
+            .max_nodes(nodes)
+            .subscriber_max_buffer_size(16)
+            .create()
+            .map_err(iox("creating the reply service"))?;
+        let reply_event = node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(m + 2)
+            .max_listeners(2)
+            .max_nodes(nodes)
+            .create()
+            .map_err(iox("creating the reply event"))?;
+        let reply = reply_topic.subscriber_builder().buffer_size(16).create().map_err(iox("reply subscriber"))?;
+        let reply_listener = reply_event.listener_builder().create().map_err(iox("reply listener"))?;
+        let name = service_name(&services::peers(&exp.name))?;
+        let peers_topic = node
+            .service_builder(&name)
+            .publish_subscribe::<PeerPacket>()
+            .max_publishers(m + 2)
+            .max_subscribers(m + 2)
+            .max_nodes(nodes)
+            .subscriber_max_buffer_size(sizing.peer_buffer)
+            .create()
+            .map_err(iox("creating the peer service"))?;
+        let peers =
+            peers_topic.subscriber_builder().buffer_size(sizing.peer_buffer).create().map_err(iox("peer subscriber"))?;
+        Ok(Self { commands, reply, reply_listener, peers, node })
+    }
+
+    /// Sends `cmd` to agent `uav` and wakes it.
+    pub fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
+        let (publisher, notifier) = self
+            .commands
+            .get(uav as usize)
+            .ok_or_else(|| TransportError::Iceoryx { what: "send".into(), message: format!("no UAV {uav}") })?;
+        publisher.send_copy(*cmd).map_err(iox("sending a command"))?;
+        notifier.notify().map_err(iox("waking an agent"))?;
+        Ok(())
+    }
+
+    /// The next reply, if one is queued.
+    pub fn try_reply(&self) -> Result<Option<Reply>, TransportError> {
+        Ok(self.reply.receive().map_err(iox("receiving a reply"))?.map(|s| *s))
+    }
+
+    /// The next peer packet, if one is queued.
+    pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
+        Ok(self.peers.receive().map_err(iox("receiving a peer packet"))?.map(|s| *s))
+    }
+
+    /// Sleeps until an agent signals a reply or `timeout` passes.
+    pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
+        self.reply_listener.timed_wait(|_| {}, timeout).map_err(iox("waiting for a reply"))?;
+        Ok(())
+    }
+
+    /// Removes what dead agents of this experiment left (through this node).
+    pub fn cleanup_dead_nodes(&self) -> usize {
+        self.node.try_cleanup_dead_nodes().cleanups as usize
+    }
+}
+
+/// One agent's ports.
+#[derive(Debug)]
+pub struct AgentPorts {
+    command: Subscriber<Ipc, Command, ()>,
+    command_listener: Listener<Ipc>,
+    reply: Publisher<Ipc, Reply, ()>,
+    reply_notifier: Notifier<Ipc>,
+    peers_out: Publisher<Ipc, PeerPacket, ()>,
+    peers_in: Subscriber<Ipc, PeerPacket, ()>,
+    _node: Node<Ipc>,
+}
+
+impl AgentPorts {
+    /// Opens the experiment's services as agent `uav`.
+    pub fn open(exp: &Experiment, uav: u32) -> Result<Self, TransportError> {
+        let node = node(&exp.config, &services::agent_node(uav))?;
+        let name = service_name(&services::command(&exp.name, uav))?;
+        let topic = node
+            .service_builder(&name)
+            .publish_subscribe::<Command>()
+            .open()
+            .map_err(iox(format!("opening service {name}")))?;
+        let event = node.service_builder(&name).event().open().map_err(iox(format!("opening event {name}")))?;
+        let command = topic.subscriber_builder().create().map_err(iox("command subscriber"))?;
+        let command_listener = event.listener_builder().create().map_err(iox("command listener"))?;
+        let name = service_name(&services::reply(&exp.name))?;
+        let topic =
+            node.service_builder(&name).publish_subscribe::<Reply>().open().map_err(iox("opening the reply service"))?;
+        let event = node.service_builder(&name).event().open().map_err(iox("opening the reply event"))?;
+        let reply = topic.publisher_builder().create().map_err(iox("reply publisher"))?;
+        let reply_notifier = event.notifier_builder().create().map_err(iox("reply notifier"))?;
+        let name = service_name(&services::peers(&exp.name))?;
+        let topic = node
+            .service_builder(&name)
+            .publish_subscribe::<PeerPacket>()
+            .open()
+            .map_err(iox("opening the peer service"))?;
+        let peers_out = topic.publisher_builder().create().map_err(iox("peer publisher"))?;
+        let peers_in = topic.subscriber_builder().create().map_err(iox("peer subscriber"))?;
+        Ok(Self { command, command_listener, reply, reply_notifier, peers_out, peers_in, _node: node })
+    }
+
+    /// The next command, if one is queued.
+    pub fn try_command(&self) -> Result<Option<Command>, TransportError> {
+        Ok(self.command.receive().map_err(iox("receiving a command"))?.map(|s| *s))
+    }
+
+    /// Sleeps until the orchestrator signals a command or `timeout` passes.
+    pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
+        self.command_listener.timed_wait(|_| {}, timeout).map_err(iox("waiting for a command"))?;
+        Ok(())
+    }
+
+    /// Sends a reply to the orchestrator and wakes it.
+    pub fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
+        self.reply.send_copy(*reply).map_err(iox("sending a reply"))?;
+        self.reply_notifier.notify().map_err(iox("waking the orchestrator"))?;
+        Ok(())
+    }
+
+    /// Publishes a packet to the other agents (wakes nobody).
+    pub fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {
+        self.peers_out.send_copy(*packet).map_err(iox("publishing a peer packet"))?;
+        Ok(())
+    }
+
+    /// The next packet from a peer (or this agent's own), if one is queued.
+    pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
+        Ok(self.peers_in.receive().map_err(iox("receiving a peer packet"))?.map(|s| *s))
+    }
+}
