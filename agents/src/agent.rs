@@ -3,8 +3,9 @@
 //! Both engines drive it through the same four calls:
 //! 1. [`Agent::new`] from the experiment's [`Setup`] (validated into an [`AgentConfig`]);
 //! 2. [`Agent::begin_run`] with a [`RunStart`]: back to the prior, streams reseeded;
-//! 3. [`Agent::deliver`] for every message the channel delivers to this UAV; messages are kept in
-//!    delivery order and applied at the UAV's next decision;
+//! 3. [`Agent::deliver`] for every message the channel delivers to this UAV; messages are kept
+//!    and applied at the UAV's next decision in send order (time, sender, sequence number), which
+//!    does not depend on the order a transport delivered them in;
 //! 4. [`Agent::decide`] at `t = 0` (no sample) and at every arrival (with the sample), which
 //!    applies the delivered messages, then the UAV's own sample, then lets the policy choose and
 //!    returns the [`Outbox`]: the evidence to share, the confirmations, and the announced plan
@@ -406,7 +407,11 @@ impl Agent {
         self.out.evidence = None;
         self.out.confirmations.clear();
 
-        let inbox = std::mem::take(&mut self.inbox);
+        // Confirmation is path-dependent (a cell is confirmed when an update lifts it to p_sure),
+        // so the order in which a batch of evidence is applied matters: apply it in send order,
+        // whatever order the transport delivered it in.
+        let mut inbox = std::mem::take(&mut self.inbox);
+        inbox.sort_by(PeerMessage::send_order);
         for msg in &inbox {
             match msg {
                 PeerMessage::Evidence(e) => self.apply_sample(e.cell, e.positive != 0, obs.t_s),
@@ -649,6 +654,44 @@ mod tests {
         assert_eq!(a.belief().counts(3), [1, 0]);
         // Cell 3 holds a positive, but UAV 2 plans to sample it: FEE looks elsewhere.
         assert_eq!(next, Ok(0));
+    }
+
+    /// Regression: the multi-process engine drained peer messages queue by queue, so a batch came
+    /// in another order than it was sent, and a cell that crossed p_sure in send order did not
+    /// (ipc and inproc then disagreed on false confirmations). The agent now sorts each batch.
+    #[test]
+    fn a_batch_is_applied_in_send_order_whatever_the_delivery_order() {
+        let sample = |sender: u32, seq: u64, t_s: f64, positive: u32| {
+            PeerMessage::Evidence(Evidence {
+                header: Header::new(sender, 7, 0, seq),
+                t_s,
+                cell: 3,
+                positive,
+            })
+        };
+        // Sent: three positives by UAV 1 (t = 1, 2, 3), then two negatives by UAV 2 (t = 4, 5).
+        // In that order the posterior reaches 0.997 after the third positive, then falls to 0.77.
+        let sent = [
+            sample(1, 0, 1.0, 1),
+            sample(1, 1, 2.0, 1),
+            sample(1, 2, 3.0, 1),
+            sample(2, 0, 4.0, 0),
+            sample(2, 1, 5.0, 0),
+        ];
+        let mut confirmed = Vec::new();
+        for order in [[0, 1, 2, 3, 4], [3, 4, 0, 1, 2], [4, 2, 3, 0, 1]] {
+            let mut a = Agent::new(config(PolicyKind::Greedy, 3));
+            a.begin_run(&start(0));
+            for i in order {
+                assert_eq!(a.deliver(sent[i]), Ok(()));
+            }
+            let cells: Vec<u32> = a
+                .decide(&obs(0, 6.0, 0, sample::NONE))
+                .map(|o| o.confirmations.iter().map(|c| c.cell).collect())
+                .unwrap_or_default();
+            confirmed.push(cells);
+        }
+        assert_eq!(confirmed, vec![vec![3], vec![3], vec![3]]);
     }
 
     #[test]

@@ -7,11 +7,11 @@
 
 use std::time::{Duration, Instant};
 
+use arson_protocol::Header;
 use arson_protocol::agent_to_agent::PeerPacket;
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, command};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
-use arson_protocol::Header;
 
 use crate::agent::{Agent, AgentConfig};
 
@@ -60,7 +60,13 @@ fn orchestrator_alive(pid: u32) -> bool {
 pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
     let exp = Experiment::new(&args.experiment)?;
     let ports = AgentPorts::open(&exp, args.uav_id)?;
-    let mut host = Host { uav: args.uav_id, agent: None, seq: 0, run: None, stale: 0 };
+    let mut host = Host {
+        uav: args.uav_id,
+        agent: None,
+        seq: 0,
+        run: None,
+        stale: 0,
+    };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let spin = Duration::from_micros(args.spin_us);
     loop {
@@ -77,7 +83,11 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
 
 /// Polls for `spin`, then sleeps on the event in [`LIVENESS_PERIOD`] steps; `None` once the
 /// orchestrator is gone.
-fn next_command(ports: &AgentPorts, spin: Duration, orchestrator: u32) -> Result<Option<Command>, TransportError> {
+fn next_command(
+    ports: &AgentPorts,
+    spin: Duration,
+    orchestrator: u32,
+) -> Result<Option<Command>, TransportError> {
     let start = Instant::now();
     loop {
         if let Some(cmd) = ports.try_command()? {
@@ -172,7 +182,12 @@ impl Host {
             }
         }
         if drained != cmd.expected_messages {
-            tracing::error!(uav = self.uav, drained, expected = cmd.expected_messages, "peer messages lost");
+            tracing::error!(
+                uav = self.uav,
+                drained,
+                expected = cmd.expected_messages,
+                "peer messages lost"
+            );
             return self.refuse(ports, error::LOST_MESSAGES, drained);
         }
         let outbox = match agent.decide(&cmd.observation) {

@@ -28,7 +28,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run Monte Carlo searches of one configuration and print their statistics.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -215,7 +215,12 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             tracing::warn!("cannot install the Ctrl-C handler: {e}");
         }
     }
-    tracing::info!(policy = cfg.policy.name(), runs = cfg.runs, agents = cfg.agents, "experiment starts");
+    tracing::info!(
+        policy = cfg.policy.name(),
+        runs = cfg.runs,
+        agents = cfg.agents,
+        "experiment starts"
+    );
     let result = match run_experiment(&cfg, &options) {
         Ok(r) => r,
         Err(ExperimentError::Ipc(IpcError::Interrupted)) => {

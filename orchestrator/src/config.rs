@@ -480,7 +480,10 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         return Err(invalid(
             "agents",
             agents,
-            format!("at most {} with --transport ipc (use inproc for more)", crate::engine::ipc::MAX_IPC_AGENTS),
+            format!(
+                "at most {} with --transport ipc (use inproc for more)",
+                crate::engine::ipc::MAX_IPC_AGENTS
+            ),
         ));
     }
     if policy == PolicyKind::Coverage && agents > grid_a {
@@ -515,7 +518,9 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         max_time_h,
         transport,
     };
-    if transport == Transport::Ipc && crate::engine::ipc::peer_buffer(&cfg) > crate::engine::ipc::MAX_PEER_BUFFER {
+    if transport == Transport::Ipc
+        && crate::engine::ipc::peer_buffer(&cfg) > crate::engine::ipc::MAX_PEER_BUFFER
+    {
         return Err(invalid(
             "circle-m",
             circle_m,

@@ -37,25 +37,37 @@ pub enum ExperimentError {
 }
 
 /// Runs the experiment on the engine `cfg.transport` names (`ipc` uses `ipc_options`).
-pub fn run_experiment(cfg: &RunConfig, ipc_options: &IpcOptions) -> Result<ExperimentResult, ExperimentError> {
+pub fn run_experiment(
+    cfg: &RunConfig,
+    ipc_options: &IpcOptions,
+) -> Result<ExperimentResult, ExperimentError> {
     let runs = match cfg.transport {
         Transport::Inproc => run_inproc(cfg)?,
         Transport::Ipc => run_ipc(cfg, ipc_options)?,
     };
     let summary = summarize(&runs);
-    Ok(ExperimentResult { config: cfg.clone(), runs, summary })
+    Ok(ExperimentResult {
+        config: cfg.clone(),
+        runs,
+        summary,
+    })
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.
 pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
     (0..cfg.runs)
         .into_par_iter()
-        .map_init(|| InprocFleet::new(cfg), |fleet, run| run_one(cfg, fleet, run))
+        .map_init(
+            || InprocFleet::new(cfg),
+            |fleet, run| run_one(cfg, fleet, run),
+        )
         .collect()
 }
 
 /// Every run of `cfg` on one fleet of agent processes, in run order.
 pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<Vec<RunRecord>, IpcError> {
     let mut fleet = IpcFleet::start(cfg, options.clone())?;
-    (0..cfg.runs).map(|run| run_one(cfg, &mut fleet, run)).collect()
+    (0..cfg.runs)
+        .map(|run| run_one(cfg, &mut fleet, run))
+        .collect()
 }

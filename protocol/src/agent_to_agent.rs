@@ -72,6 +72,23 @@ impl PeerMessage {
             PeerMessage::Plan(p) => &p.header,
         }
     }
+
+    /// Send time of the message, seconds.
+    pub fn t_s(&self) -> f64 {
+        match self {
+            PeerMessage::Evidence(e) => e.t_s,
+            PeerMessage::Plan(p) => p.t_s,
+        }
+    }
+
+    /// Orders messages as they were sent: by send time, then sender (events at one time are
+    /// processed in UAV id order), then the sender's sequence number.
+    pub fn send_order(a: &PeerMessage, b: &PeerMessage) -> std::cmp::Ordering {
+        a.t_s()
+            .total_cmp(&b.t_s())
+            .then(a.header().sender.cmp(&b.header().sender))
+            .then(a.header().seq.cmp(&b.header().seq))
+    }
 }
 
 /// What one decision of a UAV publishes on the peer topic: its sample (none at `t = 0`) and its
@@ -92,7 +109,12 @@ pub struct PeerPacket {
 impl PeerPacket {
     /// The packet of a decision.
     pub fn new(evidence: Option<Evidence>, plan: Plan) -> Self {
-        let empty = Evidence { header: plan.header, t_s: 0.0, cell: 0, positive: 0 };
+        let empty = Evidence {
+            header: plan.header,
+            t_s: 0.0,
+            cell: 0,
+            positive: 0,
+        };
         Self {
             has_evidence: u32::from(evidence.is_some()),
             reserved: 0,
@@ -104,6 +126,8 @@ impl PeerPacket {
     /// The messages of the packet, evidence first.
     pub fn messages(&self) -> impl Iterator<Item = PeerMessage> + '_ {
         let evidence = (self.has_evidence == 1).then_some(PeerMessage::Evidence(self.evidence));
-        evidence.into_iter().chain(std::iter::once(PeerMessage::Plan(self.plan)))
+        evidence
+            .into_iter()
+            .chain(std::iter::once(PeerMessage::Plan(self.plan)))
     }
 }

@@ -203,8 +203,19 @@ impl Command {
             reserved: 0,
             expected_messages: 0,
             setup: Setup::zeroed(),
-            run_start: RunStart { header, run_seed: 0, n_fires: 0, reserved: 0, fires: [0; MAX_FIRES] },
-            observation: Observation { header, t_s: 0.0, cell: 0, sample: sample::NONE },
+            run_start: RunStart {
+                header,
+                run_seed: 0,
+                n_fires: 0,
+                reserved: 0,
+                fires: [0; MAX_FIRES],
+            },
+            observation: Observation {
+                header,
+                t_s: 0.0,
+                cell: 0,
+                sample: sample::NONE,
+            },
         }
     }
 }

@@ -11,7 +11,9 @@ pub const MAX_EXPERIMENT_NAME_LEN: usize = 40;
 pub fn is_valid_experiment_name(name: &str) -> bool {
     !name.is_empty()
         && name.len() <= MAX_EXPERIMENT_NAME_LEN
-        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
 /// The iceoryx2 file prefix of the experiment's shared memory and files.

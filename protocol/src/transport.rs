@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use iceoryx2::config::Config;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -46,7 +46,10 @@ pub enum TransportError {
 
 fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
     let what = what.into();
-    move |e| TransportError::Iceoryx { what, message: format!("{e:?}") }
+    move |e| TransportError::Iceoryx {
+        what,
+        message: format!("{e:?}"),
+    }
 }
 
 /// Root folder of every experiment's iceoryx2 files.
@@ -69,8 +72,13 @@ impl Experiment {
         let prefix = services::file_prefix(name);
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(iox("file prefix"))?;
         let root = format!("{ROOT_FOLDER}/{name}/");
-        config.global.set_root_path(&Path::new(root.as_bytes()).map_err(iox("root path"))?);
-        Ok(Self { name: name.to_string(), config })
+        config
+            .global
+            .set_root_path(&Path::new(root.as_bytes()).map_err(iox("root path"))?);
+        Ok(Self {
+            name: name.to_string(),
+            config,
+        })
     }
 
     /// The experiment's name.
@@ -106,6 +114,34 @@ impl Experiment {
         Ok(removed)
     }
 
+    /// How many nodes of this experiment belong to live processes.
+    pub fn alive_nodes(&self) -> Result<usize, TransportError> {
+        let mut alive = 0;
+        Node::<Ipc>::list(&self.config, |state| {
+            if matches!(state, NodeState::Alive(_)) {
+                alive += 1;
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(iox("listing nodes"))?;
+        Ok(alive)
+    }
+
+    /// Removes every file of this experiment, in `/dev/shm` and its root folder, but iceoryx2's
+    /// persistent management file. Only for when no process of the experiment runs: iceoryx2
+    /// cannot always remove what a process killed in the middle of creating its ports left.
+    pub fn wipe(&self) -> usize {
+        let files = self.leftovers();
+        let mut removed = 0;
+        for f in &files {
+            if std::fs::remove_file(f).is_ok() {
+                removed += 1;
+            }
+        }
+        remove_empty_dirs(&self.root_dir());
+        removed
+    }
+
     /// Files of this experiment in `/dev/shm` and in its root folder, except iceoryx2's persistent
     /// management file.
     pub fn leftovers(&self) -> Vec<PathBuf> {
@@ -121,11 +157,6 @@ impl Experiment {
         }
         collect_files(&self.root_dir(), &mut found);
         found
-    }
-
-    /// Removes the root folder if nothing but empty folders is left in it.
-    pub fn remove_empty_root(&self) {
-        remove_empty_dirs(&self.root_dir());
     }
 }
 
@@ -185,7 +216,7 @@ pub struct OrchestratorPorts {
     reply: Subscriber<Ipc, Reply, ()>,
     reply_listener: Listener<Ipc>,
     peers: Subscriber<Ipc, PeerPacket, ()>,
-    node: Node<Ipc>,
+    _node: Node<Ipc>,
 }
 
 impl OrchestratorPorts {
@@ -215,8 +246,14 @@ impl OrchestratorPorts {
                 .max_nodes(4)
                 .create()
                 .map_err(iox(format!("creating event {name}")))?;
-            let publisher = topic.publisher_builder().create().map_err(iox("command publisher"))?;
-            let notifier = event.notifier_builder().create().map_err(iox("command notifier"))?;
+            let publisher = topic
+                .publisher_builder()
+                .create()
+                .map_err(iox("command publisher"))?;
+            let notifier = event
+                .notifier_builder()
+                .create()
+                .map_err(iox("command notifier"))?;
             commands.push((publisher, notifier));
         }
         let name = service_name(&services::reply(&exp.name))?;
@@ -237,8 +274,15 @@ impl OrchestratorPorts {
             .max_nodes(nodes)
             .create()
             .map_err(iox("creating the reply event"))?;
-        let reply = reply_topic.subscriber_builder().buffer_size(16).create().map_err(iox("reply subscriber"))?;
-        let reply_listener = reply_event.listener_builder().create().map_err(iox("reply listener"))?;
+        let reply = reply_topic
+            .subscriber_builder()
+            .buffer_size(16)
+            .create()
+            .map_err(iox("reply subscriber"))?;
+        let reply_listener = reply_event
+            .listener_builder()
+            .create()
+            .map_err(iox("reply listener"))?;
         let name = service_name(&services::peers(&exp.name))?;
         let peers_topic = node
             .service_builder(&name)
@@ -249,41 +293,61 @@ impl OrchestratorPorts {
             .subscriber_max_buffer_size(sizing.peer_buffer)
             .create()
             .map_err(iox("creating the peer service"))?;
-        let peers =
-            peers_topic.subscriber_builder().buffer_size(sizing.peer_buffer).create().map_err(iox("peer subscriber"))?;
-        Ok(Self { commands, reply, reply_listener, peers, node })
+        let peers = peers_topic
+            .subscriber_builder()
+            .buffer_size(sizing.peer_buffer)
+            .create()
+            .map_err(iox("peer subscriber"))?;
+        Ok(Self {
+            commands,
+            reply,
+            reply_listener,
+            peers,
+            _node: node,
+        })
     }
 
     /// Sends `cmd` to agent `uav` and wakes it.
     pub fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
-        let (publisher, notifier) = self
-            .commands
-            .get(uav as usize)
-            .ok_or_else(|| TransportError::Iceoryx { what: "send".into(), message: format!("no UAV {uav}") })?;
-        publisher.send_copy(*cmd).map_err(iox("sending a command"))?;
+        let (publisher, notifier) =
+            self.commands
+                .get(uav as usize)
+                .ok_or_else(|| TransportError::Iceoryx {
+                    what: "send".into(),
+                    message: format!("no UAV {uav}"),
+                })?;
+        publisher
+            .send_copy(*cmd)
+            .map_err(iox("sending a command"))?;
         notifier.notify().map_err(iox("waking an agent"))?;
         Ok(())
     }
 
     /// The next reply, if one is queued.
     pub fn try_reply(&self) -> Result<Option<Reply>, TransportError> {
-        Ok(self.reply.receive().map_err(iox("receiving a reply"))?.map(|s| *s))
+        Ok(self
+            .reply
+            .receive()
+            .map_err(iox("receiving a reply"))?
+            .map(|s| *s))
     }
 
     /// The next peer packet, if one is queued.
     pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
-        Ok(self.peers.receive().map_err(iox("receiving a peer packet"))?.map(|s| *s))
+        Ok(self
+            .peers
+            .receive()
+            .map_err(iox("receiving a peer packet"))?
+            .map(|s| *s))
     }
 
     /// Sleeps until an agent signals a reply or `timeout` passes.
     pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
-        self.reply_listener.timed_wait(|_| {}, timeout).map_err(iox("waiting for a reply"))?;
-        Ok(())
-    }
-
-    /// Removes what dead agents of this experiment left (through this node).
-    pub fn cleanup_dead_nodes(&self) -> usize {
-        self.node.try_cleanup_dead_nodes().cleanups as usize
+        match self.reply_listener.timed_wait(|_| {}, timeout) {
+            // A signal (e.g. Ctrl-C) ends the wait early; the caller checks why.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(iox("waiting for a reply")(e)),
+        }
     }
 }
 
@@ -309,52 +373,105 @@ impl AgentPorts {
             .publish_subscribe::<Command>()
             .open()
             .map_err(iox(format!("opening service {name}")))?;
-        let event = node.service_builder(&name).event().open().map_err(iox(format!("opening event {name}")))?;
-        let command = topic.subscriber_builder().create().map_err(iox("command subscriber"))?;
-        let command_listener = event.listener_builder().create().map_err(iox("command listener"))?;
+        let event = node
+            .service_builder(&name)
+            .event()
+            .open()
+            .map_err(iox(format!("opening event {name}")))?;
+        let command = topic
+            .subscriber_builder()
+            .create()
+            .map_err(iox("command subscriber"))?;
+        let command_listener = event
+            .listener_builder()
+            .create()
+            .map_err(iox("command listener"))?;
         let name = service_name(&services::reply(&exp.name))?;
-        let topic =
-            node.service_builder(&name).publish_subscribe::<Reply>().open().map_err(iox("opening the reply service"))?;
-        let event = node.service_builder(&name).event().open().map_err(iox("opening the reply event"))?;
-        let reply = topic.publisher_builder().create().map_err(iox("reply publisher"))?;
-        let reply_notifier = event.notifier_builder().create().map_err(iox("reply notifier"))?;
+        let topic = node
+            .service_builder(&name)
+            .publish_subscribe::<Reply>()
+            .open()
+            .map_err(iox("opening the reply service"))?;
+        let event = node
+            .service_builder(&name)
+            .event()
+            .open()
+            .map_err(iox("opening the reply event"))?;
+        let reply = topic
+            .publisher_builder()
+            .create()
+            .map_err(iox("reply publisher"))?;
+        let reply_notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(iox("reply notifier"))?;
         let name = service_name(&services::peers(&exp.name))?;
         let topic = node
             .service_builder(&name)
             .publish_subscribe::<PeerPacket>()
             .open()
             .map_err(iox("opening the peer service"))?;
-        let peers_out = topic.publisher_builder().create().map_err(iox("peer publisher"))?;
-        let peers_in = topic.subscriber_builder().create().map_err(iox("peer subscriber"))?;
-        Ok(Self { command, command_listener, reply, reply_notifier, peers_out, peers_in, _node: node })
+        let peers_out = topic
+            .publisher_builder()
+            .create()
+            .map_err(iox("peer publisher"))?;
+        let peers_in = topic
+            .subscriber_builder()
+            .create()
+            .map_err(iox("peer subscriber"))?;
+        Ok(Self {
+            command,
+            command_listener,
+            reply,
+            reply_notifier,
+            peers_out,
+            peers_in,
+            _node: node,
+        })
     }
 
     /// The next command, if one is queued.
     pub fn try_command(&self) -> Result<Option<Command>, TransportError> {
-        Ok(self.command.receive().map_err(iox("receiving a command"))?.map(|s| *s))
+        Ok(self
+            .command
+            .receive()
+            .map_err(iox("receiving a command"))?
+            .map(|s| *s))
     }
 
     /// Sleeps until the orchestrator signals a command or `timeout` passes.
     pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
-        self.command_listener.timed_wait(|_| {}, timeout).map_err(iox("waiting for a command"))?;
-        Ok(())
+        match self.command_listener.timed_wait(|_| {}, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(iox("waiting for a command")(e)),
+        }
     }
 
     /// Sends a reply to the orchestrator and wakes it.
     pub fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
-        self.reply.send_copy(*reply).map_err(iox("sending a reply"))?;
-        self.reply_notifier.notify().map_err(iox("waking the orchestrator"))?;
+        self.reply
+            .send_copy(*reply)
+            .map_err(iox("sending a reply"))?;
+        self.reply_notifier
+            .notify()
+            .map_err(iox("waking the orchestrator"))?;
         Ok(())
     }
 
     /// Publishes a packet to the other agents (wakes nobody).
     pub fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {
-        self.peers_out.send_copy(*packet).map_err(iox("publishing a peer packet"))?;
+        self.peers_out
+            .send_copy(*packet)
+            .map_err(iox("publishing a peer packet"))?;
         Ok(())
     }
 
     /// The next packet from a peer (or this agent's own), if one is queued.
     pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
-        Ok(self.peers_in.receive().map_err(iox("receiving a peer packet"))?.map(|s| *s))
+        Ok(self
+            .peers_in
+            .receive()
+            .map_err(iox("receiving a peer packet"))?
+            .map(|s| *s))
     }
 }

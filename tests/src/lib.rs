@@ -3,8 +3,10 @@
 //! - [`exact`]: expected search times derived by hand (not by the engine) for the policies whose
 //!   paths are fixed in advance, against which the Monte Carlo means are checked.
 //! - [`arson_bin`], [`agent_bin`]: the binaries under test, built fresh from this checkout.
+//! - [`ipc`]: helpers for tests that start real agent processes.
 
 pub mod exact;
+pub mod ipc;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -14,7 +16,10 @@ use std::sync::OnceLock;
 fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_default();
     // target/<profile>/deps/<test> -> target/<profile>
-    exe.parent().and_then(|d| d.parent()).map(PathBuf::from).unwrap_or_default()
+    exe.parent()
+        .and_then(|d| d.parent())
+        .map(PathBuf::from)
+        .unwrap_or_default()
 }
 
 /// Builds the workspace's binaries once per test process, so a test never runs a stale binary:
@@ -25,7 +30,15 @@ fn build_binaries() -> &'static Result<(), String> {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let dir = profile_dir();
         let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--quiet", "--bins", "-p", "arson-orchestrator"]);
+        cmd.args([
+            "build",
+            "--quiet",
+            "--bins",
+            "-p",
+            "arson-orchestrator",
+            "-p",
+            "arson-agents",
+        ]);
         if dir.file_name().is_some_and(|n| n == "release") {
             cmd.arg("--release");
         }
@@ -34,7 +47,10 @@ fn build_binaries() -> &'static Result<(), String> {
         }
         match cmd.output() {
             Ok(out) if out.status.success() => Ok(()),
-            Ok(out) => Err(format!("cargo build failed: {}", String::from_utf8_lossy(&out.stderr))),
+            Ok(out) => Err(format!(
+                "cargo build failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            )),
             Err(e) => Err(format!("cannot run cargo: {e}")),
         }
     })
@@ -48,11 +64,20 @@ fn binary(env: &str, name: &str) -> PathBuf {
         panic!("building the binaries under test: {e}");
     }
     let bin = profile_dir().join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    assert!(bin.exists(), "{} was not built; set {env} to test another binary", bin.display());
+    assert!(
+        bin.exists(),
+        "{} was not built; set {env} to test another binary",
+        bin.display()
+    );
     bin
 }
 
 /// The `arson` binary: `$ARSON_BIN` if set, else this checkout's, built for this test profile.
 pub fn arson_bin() -> PathBuf {
     binary("ARSON_BIN", "arson")
+}
+
+/// The `arson-agent` binary: `$ARSON_AGENT_BIN` if set, else this checkout's.
+pub fn agent_bin() -> PathBuf {
+    binary("ARSON_AGENT_BIN", "arson-agent")
 }

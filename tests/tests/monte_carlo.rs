@@ -4,7 +4,7 @@
 //! 6e-5 per check; the seeds are fixed, so a pass or a fail is reproducible).
 
 use arson_orchestrator::config::{RawConfig, RunConfig, validate};
-use arson_orchestrator::experiment::run_experiment;
+use arson_orchestrator::experiment::run_inproc;
 use arson_tests::exact::{Setting, coverage_mean_s, psychic_mean_s};
 
 fn config(
@@ -24,6 +24,7 @@ fn config(
         pfp: Some(pfp),
         runs: Some(runs),
         seed: Some(seed),
+        transport: Some("inproc".into()),
         ..RawConfig::default()
     };
     match validate(&raw) {
@@ -48,9 +49,9 @@ fn setting(c: &RunConfig) -> Setting {
 }
 
 fn check(c: &RunConfig, exact_s: f64) {
-    let result = run_experiment(c).unwrap_or_else(|e| panic!("{e}"));
-    let times: Vec<f64> = result.runs.iter().map(|r| r.search_time_s).collect();
-    assert!(result.runs.iter().all(|r| r.found && !r.censored));
+    let runs = run_inproc(c).unwrap_or_else(|e| panic!("{e}"));
+    let times: Vec<f64> = runs.iter().map(|r| r.search_time_s).collect();
+    assert!(runs.iter().all(|r| r.found && !r.censored));
     let n = times.len() as f64;
     let mean = times.iter().sum::<f64>() / n;
     let sd = (times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
@@ -101,8 +102,8 @@ fn coverage_mean_matches_exact_expectation() {
 fn perfect_sensor_coverage_is_exact_for_every_run() {
     // With P_TP = 1, P_FP = 0 the first visit confirms: every run's time is its fire's first visit.
     let c = config("coverage", 1, "10x10", 1.0, 0.0, 200, 9);
-    let result = run_experiment(&c).unwrap_or_else(|e| panic!("{e}"));
-    for r in &result.runs {
+    let runs = run_inproc(&c).unwrap_or_else(|e| panic!("{e}"));
+    for r in &runs {
         let [a, b] = r.fires[0];
         let row = b - 1;
         let pos = if row.is_multiple_of(2) {

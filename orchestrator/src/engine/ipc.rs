@@ -60,14 +60,23 @@ impl AgentCommand {
     pub fn resolve(flag: Option<PathBuf>) -> Self {
         let explicit = flag.or_else(|| std::env::var_os("ARSON_AGENT_BIN").map(PathBuf::from));
         if let Some(program) = explicit {
-            return Self { program, leading_args: Vec::new() };
+            return Self {
+                program,
+                leading_args: Vec::new(),
+            };
         }
         let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("arson"));
         let beside = exe.with_file_name(format!("arson-agent{}", std::env::consts::EXE_SUFFIX));
         if beside.is_file() {
-            return Self { program: beside, leading_args: Vec::new() };
+            return Self {
+                program: beside,
+                leading_args: Vec::new(),
+            };
         }
-        Self { program: exe, leading_args: vec!["agent".to_string()] }
+        Self {
+            program: exe,
+            leading_args: vec!["agent".to_string()],
+        }
     }
 }
 
@@ -180,9 +189,43 @@ pub fn peer_buffer(cfg: &RunConfig) -> usize {
     let grid = cfg.grid();
     let max_offset = f64::from(grid.a - 1).hypot(f64::from(grid.b - 1)) * cfg.cell_m;
     let longest = max_offset.max(cfg.circle_m);
-    let shortest = if grid.cells() > 1 { cfg.cell_m.min(cfg.circle_m) } else { cfg.circle_m };
+    let shortest = if grid.cells() > 1 {
+        cfg.cell_m.min(cfg.circle_m)
+    } else {
+        cfg.circle_m
+    };
     let ratio = (longest / shortest).ceil();
-    if ratio.is_finite() && ratio < MAX_PEER_BUFFER as f64 { ratio as usize + 3 } else { MAX_PEER_BUFFER + 1 }
+    if ratio.is_finite() && ratio < MAX_PEER_BUFFER as f64 {
+        ratio as usize + 3
+    } else {
+        MAX_PEER_BUFFER + 1
+    }
+}
+
+/// Removes what dead processes of `experiment` left: through iceoryx2 first, then whatever files
+/// are still there. Only while no process of the experiment runs (its name is locked by us, and
+/// our own agents are gone).
+fn clean(experiment: &Experiment, what: &str) {
+    match experiment.remove_dead_nodes() {
+        Ok(0) => {}
+        Ok(n) => tracing::info!(
+            experiment = experiment.name(),
+            nodes = n,
+            "removed what {what}"
+        ),
+        Err(e) => tracing::info!(
+            experiment = experiment.name(),
+            "iceoryx2 could not remove what {what}: {e}"
+        ),
+    }
+    let wiped = experiment.wipe();
+    if wiped > 0 {
+        tracing::info!(
+            experiment = experiment.name(),
+            files = wiped,
+            "removed stale files {what}"
+        );
+    }
 }
 
 /// An exclusive claim on an experiment name, held for the fleet's life (released if it dies).
@@ -193,9 +236,17 @@ struct NameLock {
 
 fn lock_name(name: &str) -> Result<Option<NameLock>, IpcError> {
     let path = PathBuf::from(format!("{LOCK_DIR}/{name}.lock"));
-    let lock_err = |e: std::io::Error| IpcError::Lock { path: path.clone(), message: e.to_string() };
+    let lock_err = |e: std::io::Error| IpcError::Lock {
+        path: path.clone(),
+        message: e.to_string(),
+    };
     std::fs::create_dir_all(LOCK_DIR).map_err(lock_err)?;
-    let file = File::options().create(true).truncate(false).write(true).open(&path).map_err(lock_err)?;
+    let file = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(lock_err)?;
     match file.try_lock() {
         Ok(()) => Ok(Some(NameLock { _file: file })),
         Err(std::fs::TryLockError::WouldBlock) => Ok(None),
@@ -239,11 +290,19 @@ impl IpcFleet {
             }
         };
         let experiment = Experiment::new(&name)?;
-        let stale = experiment.remove_dead_nodes()?;
-        if stale > 0 {
-            tracing::info!(experiment = %name, nodes = stale, "removed what a dead earlier run left");
+        // Agents of an orchestrator that was killed live on for up to their liveness period.
+        let deadline = Instant::now() + Duration::from_secs(3);
+        while experiment.alive_nodes()? > 0 {
+            if Instant::now() > deadline {
+                return Err(IpcError::NameInUse(name));
+            }
+            std::thread::sleep(Duration::from_millis(20));
         }
-        let sizing = Sizing { agents: cfg.agents as usize, peer_buffer: peer_buffer(cfg) };
+        clean(&experiment, "a dead earlier run left");
+        let sizing = Sizing {
+            agents: cfg.agents as usize,
+            peer_buffer: peer_buffer(cfg),
+        };
         let ports = OrchestratorPorts::create(&experiment, sizing)?;
         let mut fleet = Self {
             ports: Some(ports),
@@ -260,7 +319,9 @@ impl IpcFleet {
         fleet.await_all(reply::READY, "while starting")?;
         for uav in 0..cfg.agents {
             let mut cmd = Command::new(fleet.header(), command::SETUP);
-            cmd.setup = cfg.agent_config(uav, fleet.experiment_id).to_setup(ORCHESTRATOR_ID);
+            cmd.setup = cfg
+                .agent_config(uav, fleet.experiment_id)
+                .to_setup(ORCHESTRATOR_ID);
             fleet.ports()?.send(uav, &cmd)?;
         }
         fleet.await_all(reply::SETUP_OK, "while configuring")?;
@@ -298,7 +359,10 @@ impl IpcFleet {
                 .args(["--experiment", self.experiment.name()])
                 .args(["--uav-id", &uav.to_string()])
                 .args(["--orchestrator-pid", &pid])
-                .args(["--spin-us", &self.options.agent_spin.as_micros().to_string()])
+                .args([
+                    "--spin-us",
+                    &self.options.agent_spin.as_micros().to_string(),
+                ])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 .stderr(Stdio::inherit())
@@ -306,7 +370,11 @@ impl IpcFleet {
                 // shuts the agents down in order.
                 .process_group(0)
                 .spawn()
-                .map_err(|e| IpcError::Spawn { uav, program: a.program.clone(), message: e.to_string() })?;
+                .map_err(|e| IpcError::Spawn {
+                    uav,
+                    program: a.program.clone(),
+                    message: e.to_string(),
+                })?;
             self.children.push(child);
         }
         Ok(())
@@ -353,7 +421,8 @@ impl IpcFleet {
                     during: during.to_string(),
                 });
             }
-            self.ports()?.wait(STEP.min(self.options.timeout - elapsed))?;
+            self.ports()?
+                .wait(STEP.min(self.options.timeout - elapsed))?;
             if let Some(r) = self.ports()?.try_reply()? {
                 return Ok(r);
             }
@@ -369,7 +438,11 @@ impl IpcFleet {
             let r = self.next_reply(first_missing, during)?;
             let uav = r.header.sender;
             if r.kind == reply::ERROR {
-                return Err(IpcError::Refused { uav, code: r.error, detail: r.detail });
+                return Err(IpcError::Refused {
+                    uav,
+                    code: r.error,
+                    detail: r.detail,
+                });
             }
             match seen.get_mut(uav as usize) {
                 Some(s) if r.kind == kind && !*s => {
@@ -390,7 +463,10 @@ impl IpcFleet {
     fn shutdown(&mut self) {
         if let Some(ports) = &self.ports {
             for uav in 0..self.children.len() as u32 {
-                let cmd = Command::new(Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, 0), command::SHUTDOWN);
+                let cmd = Command::new(
+                    Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, 0),
+                    command::SHUTDOWN,
+                );
                 let _ = ports.send(uav, &cmd);
             }
         }
@@ -399,7 +475,9 @@ impl IpcFleet {
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(2))
+                    }
                     _ => {
                         let _ = child.kill();
                         let _ = child.wait();
@@ -409,13 +487,8 @@ impl IpcFleet {
             }
         }
         self.children.clear();
-        if let Some(ports) = self.ports.take() {
-            ports.cleanup_dead_nodes();
-        }
-        if let Err(e) = self.experiment.remove_dead_nodes() {
-            tracing::warn!("cleaning up after the agents: {e}");
-        }
-        self.experiment.remove_empty_root();
+        drop(self.ports.take());
+        clean(&self.experiment, "dead agents left");
     }
 }
 
@@ -458,23 +531,36 @@ impl Fleet for IpcFleet {
         let next_cell = loop {
             let r = self.next_reply(uav, &during)?;
             if r.header.sender != uav {
-                return Err(IpcError::Protocol { uav: r.header.sender, message: "replied out of turn".into() });
+                return Err(IpcError::Protocol {
+                    uav: r.header.sender,
+                    message: "replied out of turn".into(),
+                });
             }
             match r.kind {
                 reply::DECISION => {
-                    out.confirmations.extend(r.confirmed().iter().map(|&cell| Confirmation {
-                        header: r.header,
-                        t_s: obs.t_s,
-                        cell,
-                        reserved: 0,
-                    }));
+                    out.confirmations
+                        .extend(r.confirmed().iter().map(|&cell| Confirmation {
+                            header: r.header,
+                            t_s: obs.t_s,
+                            cell,
+                            reserved: 0,
+                        }));
                     if r.more == 0 {
                         break r.next_cell;
                     }
                 }
-                reply::ERROR => return Err(IpcError::Refused { uav, code: r.error, detail: r.detail }),
+                reply::ERROR => {
+                    return Err(IpcError::Refused {
+                        uav,
+                        code: r.error,
+                        detail: r.detail,
+                    });
+                }
                 other => {
-                    return Err(IpcError::Protocol { uav, message: format!("reply kind {other} to a decision") });
+                    return Err(IpcError::Protocol {
+                        uav,
+                        message: format!("reply kind {other} to a decision"),
+                    });
                 }
             }
         };
@@ -485,9 +571,15 @@ impl Fleet for IpcFleet {
                 packet = Some(p);
             }
         }
-        let packet = packet.ok_or_else(|| IpcError::Protocol { uav, message: "decided without a peer packet".into() })?;
+        let packet = packet.ok_or_else(|| IpcError::Protocol {
+            uav,
+            message: "decided without a peer packet".into(),
+        })?;
         if packet.plan.len == 0 || packet.plan.cells[0] != next_cell {
-            return Err(IpcError::Protocol { uav, message: "its plan and its reply disagree".into() });
+            return Err(IpcError::Protocol {
+                uav,
+                message: "its plan and its reply disagree".into(),
+            });
         }
         out.evidence = (packet.has_evidence == 1).then_some(packet.evidence);
         out.plan = packet.plan;

@@ -1,0 +1,154 @@
+//! Helpers for tests that start real `arson` and `arson-agent` processes.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Output};
+use std::time::{Duration, Instant};
+
+use crate::{agent_bin, arson_bin};
+
+/// A unique experiment name for one test: its tag, this process's id and a counter.
+pub fn unique_name(tag: &str) -> String {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::SeqCst);
+    let mut name = format!("t{}-{n}-{tag}", std::process::id());
+    name.truncate(40);
+    name
+}
+
+/// `arson` with the real agent binary of this checkout.
+pub fn arson_command() -> Command {
+    let mut cmd = Command::new(arson_bin());
+    cmd.env("ARSON_AGENT_BIN", agent_bin());
+    cmd
+}
+
+/// Runs `arson` to completion and returns its output.
+pub fn arson_output(args: &[&str]) -> Output {
+    arson_command()
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start arson: {e}"))
+}
+
+/// A child process that is killed and reaped when the guard drops.
+#[derive(Debug)]
+pub struct Guard(pub Child);
+
+impl Guard {
+    /// Starts `cmd`.
+    pub fn spawn(mut cmd: Command) -> Self {
+        Guard(
+            cmd.spawn()
+                .unwrap_or_else(|e| panic!("cannot start {cmd:?}: {e}")),
+        )
+    }
+
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.0.id()
+    }
+
+    /// Waits at most `bound` for it to exit.
+    pub fn wait_for(&mut self, bound: Duration) -> Option<ExitStatus> {
+        wait_for_exit(&mut self.0, bound)
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Waits at most `bound` for `child` to exit.
+pub fn wait_for_exit(child: &mut Child, bound: Duration) -> Option<ExitStatus> {
+    let start = Instant::now();
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(status);
+        }
+        if start.elapsed() > bound {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Polls `condition` every 5 ms for at most `bound`; whether it became true.
+pub fn eventually(bound: Duration, mut condition: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() <= bound {
+        if condition() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    condition()
+}
+
+/// Process ids whose parent is `parent` (from `/proc`).
+pub fn children_of(parent: u32) -> Vec<u32> {
+    let mut pids = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return pids;
+    };
+    for e in entries.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...; comm may hold spaces, so split after the last ')'.
+        let after = stat.rsplit_once(')').map(|(_, rest)| rest).unwrap_or("");
+        let mut fields = after.split_whitespace();
+        let state = fields.next();
+        let ppid = fields.next().and_then(|p| p.parse::<u32>().ok());
+        if ppid == Some(parent) && state != Some("Z") {
+            pids.push(pid);
+        }
+    }
+    pids.sort_unstable();
+    pids
+}
+
+/// Whether process `pid` exists and is not a zombie.
+pub fn is_running(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => {
+            stat.rsplit_once(')')
+                .and_then(|(_, r)| r.split_whitespace().next())
+                != Some("Z")
+        }
+        Err(_) => false,
+    }
+}
+
+/// Sends SIGKILL to `pid`.
+pub fn kill_9(pid: u32) {
+    let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+}
+
+/// Files of experiment `name` left in shared memory or its iceoryx2 folder (iceoryx2's
+/// persistent management file aside).
+pub fn leftovers(name: &str) -> Vec<PathBuf> {
+    match arson_protocol::transport::Experiment::new(name) {
+        Ok(exp) => exp.leftovers(),
+        Err(_) => Vec::new(),
+    }
+}
+
+/// The `runs` array of an `arson run --json` output.
+pub fn runs_of(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "arson failed ({}): {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON: {e}"));
+    v["runs"].clone()
+}

@@ -1,0 +1,302 @@
+//! The multi-process engine with real `arson-agent` processes over real iceoryx2: identical
+//! results to the in-process engine, isolation, cleanup, and faults that must not hang.
+//!
+//! Every test uses its own experiment name (or, where it tests slots, none), every wait has a
+//! bound, every started process is killed and reaped on drop, and no test asserts a run time.
+
+use std::process::Stdio;
+use std::time::Duration;
+
+use arson_tests::ipc::{
+    Guard, arson_command, arson_output, children_of, eventually, is_running, kill_9, leftovers,
+    runs_of, unique_name,
+};
+
+fn compare(policy: &str, agents: u32, seed: u64, runs: u32, extra: &[&str]) {
+    let name = unique_name(policy);
+    let (m, s, r) = (agents.to_string(), seed.to_string(), runs.to_string());
+    let mut args = vec![
+        "run", "--policy", policy, "--agents", &m, "--seed", &s, "--runs", &r, "--json",
+    ];
+    args.extend_from_slice(extra);
+    let mut ipc = args.clone();
+    ipc.extend_from_slice(&["--transport", "ipc", "--ipc-name", &name]);
+    let mut inproc = args.clone();
+    inproc.extend_from_slice(&["--transport", "inproc"]);
+    let ipc_runs = runs_of(&arson_output(&ipc));
+    let inproc_runs = runs_of(&arson_output(&inproc));
+    assert_eq!(ipc_runs.as_array().map(Vec::len), Some(runs as usize));
+    assert_eq!(
+        ipc_runs, inproc_runs,
+        "{policy} M={agents} seed={seed}: ipc and inproc differ"
+    );
+    assert_eq!(
+        leftovers(&name),
+        Vec::<std::path::PathBuf>::new(),
+        "{policy} M={agents}: left in shared memory"
+    );
+}
+
+fn determinism(policy: &str) {
+    for agents in [1, 2, 4, 8, 16] {
+        if policy == "coverage" && agents > 10 {
+            continue;
+        }
+        for seed in [11, 12] {
+            compare(policy, agents, seed, 3, &[]);
+        }
+    }
+}
+
+#[test]
+fn ipc_equals_inproc_psychic() {
+    determinism("psychic");
+}
+
+#[test]
+fn ipc_equals_inproc_random() {
+    determinism("random");
+}
+
+#[test]
+fn ipc_equals_inproc_coverage() {
+    determinism("coverage");
+}
+
+#[test]
+fn ipc_equals_inproc_greedy() {
+    determinism("greedy");
+}
+
+#[test]
+fn ipc_equals_inproc_greedy_fee() {
+    determinism("greedy-fee");
+}
+
+#[test]
+fn ipc_equals_inproc_planned() {
+    determinism("planned");
+}
+
+#[test]
+fn ipc_equals_inproc_planned_fee() {
+    determinism("planned-fee");
+}
+
+#[test]
+fn ipc_equals_inproc_with_many_fires_and_confirmations() {
+    // Many fires and a prior near p_sure: decisions confirm many cells at once, more than one
+    // reply carries (64), so the chunked replies are exercised.
+    compare(
+        "greedy",
+        3,
+        5,
+        2,
+        &[
+            "--grid", "12x12", "--fires", "100", "--prior", "0.5", "--p-sure", "0.6",
+        ],
+    );
+}
+
+#[test]
+fn sixty_four_agent_processes_finish_a_50x50_greedy_fee_run() {
+    compare("greedy-fee", 64, 1, 1, &["--grid", "50x50"]);
+}
+
+#[test]
+fn concurrent_experiments_are_isolated_and_give_their_lone_results() {
+    // No names given: each claims a free slot. Started at the same moment.
+    let args = |seed: &str| -> Vec<String> {
+        [
+            "run",
+            "--policy",
+            "greedy-fee",
+            "--agents",
+            "4",
+            "--runs",
+            "8",
+            "--json",
+            "--seed",
+            seed,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let a = std::thread::spawn(move || arson_command().args(args("21")).output());
+    let b = std::thread::spawn(move || arson_command().args(args("22")).output());
+    let a = a
+        .join()
+        .unwrap_or_else(|_| panic!("thread"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let b = b
+        .join()
+        .unwrap_or_else(|_| panic!("thread"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    for (out, seed) in [(&a, "21"), (&b, "22")] {
+        let alone = arson_output(&[
+            "run",
+            "--policy",
+            "greedy-fee",
+            "--agents",
+            "4",
+            "--runs",
+            "8",
+            "--json",
+            "--seed",
+            seed,
+            "--transport",
+            "inproc",
+        ]);
+        assert_eq!(runs_of(out), runs_of(&alone), "seed {seed}");
+    }
+}
+
+fn nodes_of(name: &str) -> usize {
+    std::fs::read_dir(format!("/tmp/iceoryx2/{name}/nodes"))
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().ends_with(".node_monitor"))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+/// Starts a long ipc experiment named `name` with `agents` agents and waits until every process
+/// has its node.
+fn long_experiment(name: &str, agents: u32) -> (Guard, Vec<u32>) {
+    let mut cmd = arson_command();
+    cmd.args([
+        "run",
+        "--agents",
+        &agents.to_string(),
+        "--runs",
+        "10000000",
+        "--ipc-name",
+        name,
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    let up = eventually(Duration::from_secs(20), || {
+        children_of(pid).len() == agents as usize && nodes_of(name) == agents as usize + 1
+    });
+    assert!(
+        up,
+        "the experiment did not come up: {} agents, {} nodes",
+        children_of(pid).len(),
+        nodes_of(name)
+    );
+    let agents = children_of(pid);
+    (orchestrator, agents)
+}
+
+#[test]
+fn agents_exit_by_themselves_when_the_orchestrator_is_killed() {
+    let name = unique_name("killed-orch");
+    let (orchestrator, agents) = long_experiment(&name, 3);
+    kill_9(orchestrator.pid());
+    // Agents notice within their liveness period and exit by themselves.
+    let gone = eventually(Duration::from_secs(2), || {
+        agents.iter().all(|&p| !is_running(p))
+    });
+    assert!(
+        gone,
+        "agents still running 2 s after the orchestrator died: {agents:?}"
+    );
+    drop(orchestrator);
+    // Leaving cleanly, the agents removed what the dead orchestrator left.
+    assert!(
+        eventually(Duration::from_secs(2), || leftovers(&name).is_empty()),
+        "{:?}",
+        leftovers(&name)
+    );
+}
+
+#[test]
+fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
+    let name = unique_name("killed-all");
+    let (orchestrator, agents) = long_experiment(&name, 3);
+    // Every process at once: nobody is left to clean up.
+    let mut pids: Vec<String> = agents.iter().map(u32::to_string).collect();
+    pids.push(orchestrator.pid().to_string());
+    let _ = std::process::Command::new("kill")
+        .arg("-9")
+        .args(&pids)
+        .status();
+    assert!(eventually(Duration::from_secs(5), || agents
+        .iter()
+        .all(|&p| !is_running(p))));
+    drop(orchestrator);
+    assert!(
+        !leftovers(&name).is_empty(),
+        "a SIGKILLed experiment should leave stale resources"
+    );
+    let out = arson_output(&[
+        "run",
+        "--agents",
+        "3",
+        "--runs",
+        "2",
+        "--ipc-name",
+        &name,
+        "--json",
+    ]);
+    assert_eq!(runs_of(&out).as_array().map(Vec::len), Some(2));
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn a_dead_agent_ends_the_experiment_with_an_error_naming_it() {
+    let name = unique_name("dead-agent");
+    let (mut orchestrator, agents) = long_experiment(&name, 3);
+    kill_9(agents[1]);
+    let status = orchestrator.wait_for(Duration::from_secs(30));
+    let status = status.unwrap_or_else(|| panic!("the orchestrator hangs after an agent died"));
+    assert!(!status.success());
+    let mut stderr = String::new();
+    if let Some(mut e) = orchestrator.0.stderr.take() {
+        use std::io::Read as _;
+        let _ = e.read_to_string(&mut stderr);
+    }
+    assert!(
+        stderr.contains("died"),
+        "stderr does not say an agent died: {stderr}"
+    );
+    assert!(
+        agents.iter().all(|&p| !is_running(p)),
+        "agents left running"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn ctrl_c_shuts_the_agents_down_cleanly() {
+    let name = unique_name("ctrl-c");
+    let (mut orchestrator, agents) = long_experiment(&name, 2);
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &orchestrator.pid().to_string()])
+        .status();
+    let status = orchestrator.wait_for(Duration::from_secs(10));
+    assert_eq!(status.and_then(|s| s.code()), Some(130));
+    assert!(agents.iter().all(|&p| !is_running(p)));
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn a_missing_agent_binary_is_an_error_not_a_hang() {
+    let name = unique_name("no-agent");
+    let out = arson_output(&[
+        "run",
+        "--agent-bin",
+        "/nonexistent/arson-agent",
+        "--ipc-name",
+        &name,
+        "--runs",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot start agent process"));
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
