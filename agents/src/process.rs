@@ -7,11 +7,11 @@
 
 use std::time::{Duration, Instant};
 
-use arson_protocol::Header;
 use arson_protocol::agent_to_agent::PeerPacket;
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, command};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
+use arson_protocol::{Header, PROTOCOL_VERSION};
 
 use crate::agent::{Agent, AgentConfig};
 
@@ -133,6 +133,14 @@ impl Host {
     }
 
     fn handle(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), TransportError> {
+        if cmd.header.version != PROTOCOL_VERSION {
+            tracing::error!(
+                uav = self.uav,
+                version = cmd.header.version,
+                "command of another protocol version"
+            );
+            return self.refuse(ports, error::VERSION, u64::from(cmd.header.version));
+        }
         match cmd.kind {
             command::SETUP => match AgentConfig::from_setup(&cmd.setup) {
                 Ok(config) if config.uav_id == self.uav => {
@@ -197,7 +205,8 @@ impl Host {
                 return self.refuse(ports, error::BAD_OBSERVATION, 0);
             }
         };
-        ports.publish(&PeerPacket::new(outbox.evidence, outbox.plan))?;
+        let packet = PeerPacket::new(outbox.evidence, outbox.plan);
+        ports.publish(&packet)?;
         let next_cell = outbox.next_cell();
         let t_s = cmd.observation.t_s;
         let cells: Vec<u32> = outbox.confirmations.iter().map(|c| c.cell).collect();
@@ -210,6 +219,7 @@ impl Host {
             r.n_confirmed = chunk.len() as u32;
             r.confirmed[..chunk.len()].copy_from_slice(chunk);
             r.more = u32::from(chunks.peek().is_some());
+            r.packet = packet;
             ports.send_reply(&r)?;
             if r.more == 0 {
                 return Ok(());

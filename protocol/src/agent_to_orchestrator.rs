@@ -3,6 +3,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::Header;
+use crate::agent_to_agent::{PeerPacket, Plan};
 
 /// The UAV's belief reached `p_sure` for `cell` at `t_s`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -42,6 +43,8 @@ pub mod error {
     pub const LOST_MESSAGES: u32 = 4;
     /// An unknown command kind.
     pub const UNKNOWN_COMMAND: u32 = 5;
+    /// A command of another protocol version.
+    pub const VERSION: u32 = 6;
 }
 
 /// Confirmations one [`Reply`] carries; more go in further replies.
@@ -69,6 +72,9 @@ pub struct Reply {
     pub detail: u32,
     /// With `DECISION`: cells confirmed by this decision.
     pub confirmed: [u32; MAX_CONFIRMATIONS_PER_REPLY],
+    /// With `DECISION`: the packet the agent published to the other UAVs (its evidence and plan),
+    /// so the orchestrator need not read the peer topic.
+    pub packet: PeerPacket,
 }
 
 impl Reply {
@@ -84,6 +90,7 @@ impl Reply {
             n_confirmed: 0,
             detail: 0,
             confirmed: [0; MAX_CONFIRMATIONS_PER_REPLY],
+            packet: PeerPacket::new(None, Plan::empty(header)),
         }
     }
 

@@ -5,8 +5,9 @@
 //! - `command/<uav>`: pub/sub of [`Command`], orchestrator to one agent, with an event of the same
 //!   name that wakes that agent only;
 //! - `reply`: pub/sub of [`Reply`], every agent to the orchestrator, with an event that wakes it;
-//! - `peers`: pub/sub of [`PeerPacket`], every agent to every other agent and the orchestrator.
-//!   Nobody is woken by it: an agent drains it when it is told to decide.
+//! - `peers`: pub/sub of [`PeerPacket`], every agent to every other agent. Nobody is woken by it:
+//!   an agent drains it when it is told to decide. (A decision's reply carries a copy of its
+//!   packet, so the orchestrator does not read this topic.)
 //!
 //! The orchestrator creates every service, sized from M, before it starts any agent; agents only
 //! open them. Each experiment has its own file prefix and root folder, so experiments are isolated.
@@ -27,6 +28,8 @@ use crate::orchestrator_to_agent::Command;
 use crate::services;
 
 type Ipc = ipc::Service;
+type PeerService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PeerPacket, ()>;
 
 /// A failure of the transport.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -215,7 +218,7 @@ pub struct OrchestratorPorts {
     commands: Vec<(Publisher<Ipc, Command, ()>, Notifier<Ipc>)>,
     reply: Subscriber<Ipc, Reply, ()>,
     reply_listener: Listener<Ipc>,
-    peers: Subscriber<Ipc, PeerPacket, ()>,
+    _peers: PeerService,
     _node: Node<Ipc>,
 }
 
@@ -293,16 +296,12 @@ impl OrchestratorPorts {
             .subscriber_max_buffer_size(sizing.peer_buffer)
             .create()
             .map_err(iox("creating the peer service"))?;
-        let peers = peers_topic
-            .subscriber_builder()
-            .buffer_size(sizing.peer_buffer)
-            .create()
-            .map_err(iox("peer subscriber"))?;
+
         Ok(Self {
             commands,
             reply,
             reply_listener,
-            peers,
+            _peers: peers_topic,
             _node: node,
         })
     }
@@ -329,15 +328,6 @@ impl OrchestratorPorts {
             .reply
             .receive()
             .map_err(iox("receiving a reply"))?
-            .map(|s| *s))
-    }
-
-    /// The next peer packet, if one is queued.
-    pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
-        Ok(self
-            .peers
-            .receive()
-            .map_err(iox("receiving a peer packet"))?
             .map(|s| *s))
     }
 

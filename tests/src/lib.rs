@@ -30,15 +30,8 @@ fn build_binaries() -> &'static Result<(), String> {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let dir = profile_dir();
         let mut cmd = Command::new(cargo);
-        cmd.args([
-            "build",
-            "--quiet",
-            "--bins",
-            "-p",
-            "arson-orchestrator",
-            "-p",
-            "arson-agents",
-        ]);
+        // `--workspace --bins`, as `.ci/run` builds them, so CI finds this build done.
+        cmd.args(["build", "--quiet", "--workspace", "--bins"]);
         if dir.file_name().is_some_and(|n| n == "release") {
             cmd.arg("--release");
         }

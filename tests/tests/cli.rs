@@ -159,7 +159,18 @@ fn no_flags_runs_the_defaults_and_prints_a_summary() {
 fn runs_are_byte_identical_whatever_the_thread_count() {
     for policy in ["random", "greedy-fee", "planned"] {
         let args = [
-            "run", "--policy", policy, "--agents", "2", "--runs", "24", "--seed", "77", "--json",
+            "run",
+            "--policy",
+            policy,
+            "--agents",
+            "2",
+            "--runs",
+            "24",
+            "--seed",
+            "77",
+            "--json",
+            "--transport",
+            "inproc",
         ];
         let one = arson(&args, Some(1));
         let two = arson(&args, Some(2));
@@ -167,8 +178,18 @@ fn runs_are_byte_identical_whatever_the_thread_count() {
         assert_eq!(one.stdout, two.stdout, "{policy}: 1 and 2 threads differ");
         let other_seed = arson(
             &[
-                "run", "--policy", policy, "--agents", "2", "--runs", "24", "--seed", "78",
+                "run",
+                "--policy",
+                policy,
+                "--agents",
+                "2",
+                "--runs",
+                "24",
+                "--seed",
+                "78",
                 "--json",
+                "--transport",
+                "inproc",
             ],
             Some(2),
         );
@@ -240,6 +261,12 @@ fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
         (&["--max-time-h", "-5"], "max-time-h"),
         (&["--policy", "clever"], "policy"),
         (&["--transport", "carrier-pigeon"], "transport"),
+        (&["--agents", "129"], "agents"),
+        (&["--ipc-name", "no/slashes"], "ipc-name"),
+        (&["--ipc-name", ""], "ipc-name"),
+        (&["--ipc-timeout-s", "0"], "ipc-timeout-s"),
+        (&["--ipc-timeout-s", "-3"], "ipc-timeout-s"),
+        (&["--circle-m", "0.01", "--grid", "50x50"], "circle-m"),
         (&["--policy", "coverage", "--agents", "11"], "agents"),
         (&["--ptp", "abc"], "--ptp"),
         (&["--agents", "1.5"], "--agents"),

@@ -407,24 +407,26 @@ impl IpcFleet {
             }
             std::hint::spin_loop();
         }
+        // Children and the interrupt flag are checked only when a wait ended without a reply,
+        // so the cost of watching M processes stays off the critical path.
         const STEP: Duration = Duration::from_millis(20);
         loop {
+            let elapsed = start.elapsed();
+            self.ports()?
+                .wait(STEP.min(self.options.timeout.saturating_sub(elapsed)))?;
+            if let Some(r) = self.ports()?.try_reply()? {
+                return Ok(r);
+            }
             if INTERRUPTED.load(Ordering::SeqCst) {
                 return Err(IpcError::Interrupted);
             }
             self.check_children(during)?;
-            let elapsed = start.elapsed();
-            if elapsed >= self.options.timeout {
+            if start.elapsed() >= self.options.timeout {
                 return Err(IpcError::Timeout {
                     uav: waiting_for,
                     timeout: self.options.timeout,
                     during: during.to_string(),
                 });
-            }
-            self.ports()?
-                .wait(STEP.min(self.options.timeout - elapsed))?;
-            if let Some(r) = self.ports()?.try_reply()? {
-                return Ok(r);
             }
         }
     }
@@ -528,6 +530,7 @@ impl Fleet for IpcFleet {
         self.ports()?.send(uav, &cmd)?;
         out.confirmations.clear();
         let during = format!("deciding at t = {} s in run {}", obs.t_s, self.run);
+        let last_packet;
         let next_cell = loop {
             let r = self.next_reply(uav, &during)?;
             if r.header.sender != uav {
@@ -546,6 +549,7 @@ impl Fleet for IpcFleet {
                             reserved: 0,
                         }));
                     if r.more == 0 {
+                        last_packet = r.packet;
                         break r.next_cell;
                     }
                 }
@@ -564,18 +568,11 @@ impl Fleet for IpcFleet {
                 }
             }
         };
-        // The agent published its packet before it replied.
-        let mut packet = None;
-        while let Some(p) = self.ports()?.try_peer()? {
-            if p.plan.header.sender == uav && p.plan.header.run == self.run {
-                packet = Some(p);
-            }
-        }
-        let packet = packet.ok_or_else(|| IpcError::Protocol {
-            uav,
-            message: "decided without a peer packet".into(),
-        })?;
-        if packet.plan.len == 0 || packet.plan.cells[0] != next_cell {
+        let packet = last_packet;
+        if packet.plan.header.sender != uav
+            || packet.plan.len == 0
+            || packet.plan.cells[0] != next_cell
+        {
             return Err(IpcError::Protocol {
                 uav,
                 message: "its plan and its reply disagree".into(),

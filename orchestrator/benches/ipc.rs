@@ -1,0 +1,329 @@
+//! Benchmark of the multi-process engine against the in-process one and against a bare iceoryx2
+//! ping-pong measured in the same run.
+//!
+//! `cargo bench -p arson-orchestrator --bench ipc` prints, for M = 1, 4, 16, 64 (greedy at the
+//! defaults), decisions per second and per-decision latency (median, p99) of both engines, and the
+//! round trip of two processes that bounce a 16-byte message over iceoryx2 pub/sub with event
+//! wake-ups, and with busy polling. The agent binary is `target/release/arson-agent` when it was
+//! built (`cargo build --release`), else this program serves as the agent itself.
+
+use std::process::{Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use arson_agents::Outbox;
+use arson_orchestrator::config::{RawConfig, RunConfig, validate};
+use arson_orchestrator::engine::inproc::InprocFleet;
+use arson_orchestrator::engine::ipc::{AgentCommand, IpcFleet, IpcOptions};
+use arson_orchestrator::engine::{Fleet, run_one};
+use arson_protocol::agent_to_agent::PeerMessage;
+use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use iceoryx2::prelude::*;
+
+/// Times every decision of the wrapped fleet.
+struct Timed<F> {
+    inner: F,
+    decisions_ns: Vec<u64>,
+}
+
+impl<F: Fleet> Fleet for Timed<F> {
+    type Error = F::Error;
+    fn begin_run(&mut self, start: &RunStart) -> Result<(), F::Error> {
+        self.inner.begin_run(start)
+    }
+    fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), F::Error> {
+        self.inner.deliver(receiver, msg)
+    }
+    fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), F::Error> {
+        let t0 = Instant::now();
+        let r = self.inner.decide(uav, obs, out);
+        self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
+        r
+    }
+}
+
+struct Stats {
+    decisions: usize,
+    wall: Duration,
+    median_us: f64,
+    p99_us: f64,
+}
+
+fn stats(mut ns: Vec<u64>, wall: Duration) -> Stats {
+    ns.sort_unstable();
+    let q = |p: f64| {
+        ns.get(((ns.len() as f64 - 1.0) * p).round() as usize)
+            .copied()
+            .unwrap_or(0) as f64
+            / 1e3
+    };
+    Stats {
+        decisions: ns.len(),
+        wall,
+        median_us: q(0.5),
+        p99_us: q(0.99),
+    }
+}
+
+fn run<F: Fleet>(cfg: &RunConfig, fleet: F) -> Stats {
+    let mut timed = Timed {
+        inner: fleet,
+        decisions_ns: Vec::new(),
+    };
+    let t0 = Instant::now();
+    for run in 0..cfg.runs {
+        if let Err(e) = run_one(cfg, &mut timed, run) {
+            panic!("run {run}: {e}");
+        }
+    }
+    stats(timed.decisions_ns, t0.elapsed())
+}
+
+fn config(agents: u32, runs: u32) -> RunConfig {
+    let raw = RawConfig {
+        agents: Some(i64::from(agents)),
+        runs: Some(i64::from(runs)),
+        policy: Some("greedy".into()),
+        ..RawConfig::default()
+    };
+    validate(&raw).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn agent_command() -> AgentCommand {
+    let exe = std::env::current_exe().unwrap_or_default();
+    let built = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .map(|d| d.join("arson-agent"));
+    match built {
+        Some(p) if p.is_file() => AgentCommand {
+            program: p,
+            leading_args: Vec::new(),
+        },
+        _ => AgentCommand {
+            program: exe,
+            leading_args: vec!["agent".into()],
+        },
+    }
+}
+
+// ---- the bare ping-pong ----------------------------------------------------------------------
+
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+struct Ping {
+    seq: u64,
+    pad: u64,
+}
+
+type Ports = (
+    iceoryx2::port::publisher::Publisher<ipc::Service, Ping, ()>,
+    iceoryx2::port::notifier::Notifier<ipc::Service>,
+    iceoryx2::port::subscriber::Subscriber<ipc::Service, Ping, ()>,
+    iceoryx2::port::listener::Listener<ipc::Service>,
+    Node<ipc::Service>,
+);
+
+fn pingpong_config(name: &str) -> iceoryx2::config::Config {
+    let mut cfg = iceoryx2::config::Config::default();
+    cfg.global.prefix =
+        FileName::new(format!("{name}_").as_bytes()).unwrap_or_else(|e| panic!("{e:?}"));
+    cfg
+}
+
+fn ports(name: &str, me: &str, other: &str) -> Ports {
+    let node = NodeBuilder::new()
+        .config(&pingpong_config(name))
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let open = |topic: &str| {
+        let sn = ServiceName::new(&format!("pp/{topic}")).unwrap_or_else(|e| panic!("{e:?}"));
+        let ps = node
+            .service_builder(&sn)
+            .publish_subscribe::<Ping>()
+            .open_or_create()
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        let ev = node
+            .service_builder(&sn)
+            .event()
+            .open_or_create()
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        (ps, ev)
+    };
+    let (out_ps, out_ev) = open(me);
+    let (in_ps, in_ev) = open(other);
+    let publisher = out_ps
+        .publisher_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let notifier = out_ev
+        .notifier_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let subscriber = in_ps
+        .subscriber_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let listener = in_ev
+        .listener_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    (publisher, notifier, subscriber, listener, node)
+}
+
+fn receive(p: &Ports, spin: bool) -> Ping {
+    loop {
+        if let Ok(Some(s)) = p.2.receive() {
+            return *s;
+        }
+        if !spin {
+            let _ = p.3.timed_wait(|_| {}, Duration::from_secs(5));
+        }
+    }
+}
+
+fn send(p: &Ports, v: Ping, spin: bool) {
+    let _ = p.0.send_copy(v);
+    if !spin {
+        let _ = p.1.notify();
+    }
+}
+
+/// The echo side: returns every ping until it gets `u64::MAX`.
+fn pong(name: &str, spin: bool) {
+    let p = ports(name, "pong", "ping");
+    loop {
+        let v = receive(&p, spin);
+        send(&p, v, spin);
+        if v.seq == u64::MAX {
+            return;
+        }
+    }
+}
+
+fn ping(spin: bool) -> (f64, f64) {
+    let name = format!("pp{}{}", std::process::id(), if spin { "s" } else { "e" });
+    let exe = std::env::current_exe().unwrap_or_default();
+    let mut child = Command::new(exe)
+        .args(["pong", &name, if spin { "spin" } else { "event" }])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let p = ports(&name, "ping", "pong");
+    // Wait for the echo side to connect: retry the first ping until it comes back.
+    let mut up = false;
+    for _ in 0..500 {
+        let _ = p.1.notify();
+        send(&p, Ping { seq: 0, pad: 0 }, spin);
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(10) {
+            if let Ok(Some(_)) = p.2.receive() {
+                up = true;
+                break;
+            }
+        }
+        if up {
+            break;
+        }
+    }
+    assert!(up, "the pong process did not answer");
+    while let Ok(Some(_)) = p.2.receive() {}
+    let mut rtt = Vec::with_capacity(20_000);
+    for seq in 1..=22_000u64 {
+        let t0 = Instant::now();
+        send(&p, Ping { seq, pad: 0 }, spin);
+        let v = receive(&p, spin);
+        assert_eq!(v.seq, seq);
+        if seq > 2_000 {
+            rtt.push(t0.elapsed().as_nanos() as u64);
+        }
+    }
+    send(
+        &p,
+        Ping {
+            seq: u64::MAX,
+            pad: 0,
+        },
+        spin,
+    );
+    let _ = receive(&p, spin);
+    let _ = child.wait();
+    let s = stats(rtt, Duration::ZERO);
+    (s.median_us, s.p99_us)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("pong") {
+        pong(&args[2], args.get(3).map(String::as_str) == Some("spin"));
+        return ExitCode::SUCCESS;
+    }
+    if args.get(1).map(String::as_str) == Some("agent") {
+        use clap::Parser as _;
+        #[derive(clap::Parser)]
+        struct A {
+            #[command(flatten)]
+            a: arson_agents::process::AgentArgs,
+        }
+        let a = A::parse_from(&args[1..]);
+        return arson_agents::process::main(&a.a);
+    }
+    if args.iter().any(|a| a == "--list") {
+        return ExitCode::SUCCESS;
+    }
+    iceoryx2::prelude::set_log_level(LogLevel::Error);
+    let (event_med, event_p99) = ping(false);
+    let (spin_med, spin_p99) = ping(true);
+    println!("bare iceoryx2 ping-pong, 16 B, 20000 round trips:");
+    println!("  event wake-up   median {event_med:7.2} us   p99 {event_p99:7.2} us");
+    println!("  busy polling    median {spin_med:7.2} us   p99 {spin_p99:7.2} us");
+    println!();
+    println!(
+        "lockstep decisions, greedy, 10x10 defaults (per decision: decide() round trip incl. the agent's work):"
+    );
+    println!(
+        "{:>4} {:>8} {:>10} {:>14} {:>12} {:>10} {:>10}",
+        "M", "engine", "spin", "decisions/s", "decisions", "median us", "p99 us"
+    );
+    let agent = agent_command();
+    // ARSON_BENCH_M=16 (comma-separated) measures only those M.
+    let ms: Vec<u32> = std::env::var("ARSON_BENCH_M")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 4, 16, 64]);
+    for m in ms {
+        let runs = match m {
+            1 => 400,
+            4 => 200,
+            16 => 60,
+            _ => 20,
+        };
+        let cfg = config(m, runs);
+        let s = run(&cfg, InprocFleet::new(&cfg));
+        let row = |engine: &str, spin: &str, s: &Stats| {
+            println!(
+                "{m:>4} {engine:>8} {spin:>10} {:>14.0} {:>12} {:>10.2} {:>10.2}",
+                s.decisions as f64 / s.wall.as_secs_f64(),
+                s.decisions,
+                s.median_us,
+                s.p99_us
+            );
+        };
+        row("inproc", "-", &s);
+        for (label, orch_us, agent_us) in [("none", 0, 0), ("orch 50", 50, 0), ("both 50", 50, 50)]
+        {
+            let mut options = IpcOptions::new(agent.clone(), m);
+            options.orchestrator_spin = Duration::from_micros(orch_us);
+            options.agent_spin = Duration::from_micros(agent_us);
+            let fleet = IpcFleet::start(&cfg, options).unwrap_or_else(|e| panic!("{e}"));
+            let s = run(&cfg, fleet);
+            row("ipc", label, &s);
+        }
+    }
+    println!();
+    println!(
+        "target: an ipc decision at most 1.5 x the bare event round trip ({:.1} us)",
+        1.5 * event_med
+    );
+    ExitCode::SUCCESS
+}
