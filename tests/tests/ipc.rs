@@ -272,16 +272,25 @@ fn a_dead_agent_ends_the_experiment_with_an_error_naming_it() {
 }
 
 #[test]
-fn ctrl_c_shuts_the_agents_down_cleanly() {
-    let name = unique_name("ctrl-c");
-    let (mut orchestrator, agents) = long_experiment(&name, 2);
-    let _ = std::process::Command::new("kill")
-        .args(["-INT", &orchestrator.pid().to_string()])
-        .status();
-    let status = orchestrator.wait_for(Duration::from_secs(10));
-    assert_eq!(status.and_then(|s| s.code()), Some(130));
-    assert!(agents.iter().all(|&p| !is_running(p)));
-    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+fn ctrl_c_and_sigterm_shut_the_agents_down_cleanly() {
+    for signal in ["-INT", "-TERM"] {
+        let name = unique_name("signal");
+        let (mut orchestrator, agents) = long_experiment(&name, 2);
+        let _ = std::process::Command::new("kill")
+            .args([signal, &orchestrator.pid().to_string()])
+            .status();
+        let status = orchestrator.wait_for(Duration::from_secs(10));
+        assert_eq!(status.and_then(|s| s.code()), Some(130), "{signal}");
+        assert!(
+            agents.iter().all(|&p| !is_running(p)),
+            "{signal}: agents left running"
+        );
+        assert_eq!(
+            leftovers(&name),
+            Vec::<std::path::PathBuf>::new(),
+            "{signal}"
+        );
+    }
 }
 
 #[test]

@@ -524,6 +524,10 @@ impl Fleet for IpcFleet {
     }
 
     fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), IpcError> {
+        // Once per decision, so a Ctrl-C is noticed even when no wait ever runs out.
+        if INTERRUPTED.load(Ordering::Relaxed) {
+            return Err(IpcError::Interrupted);
+        }
         let mut cmd = Command::new(self.header(), command::DECIDE);
         cmd.observation = *obs;
         cmd.expected_messages = std::mem::take(&mut self.expected[uav as usize]);
