@@ -15,13 +15,13 @@ pub mod ipc;
 
 use std::collections::VecDeque;
 
-use arson_agents::Outbox;
-use arson_protocol::agent_to_agent::PeerMessage;
+use arson_agents::{Grid, Outbox};
+use arson_protocol::agent_to_agent::{PeerMessage, Plan};
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
-use arson_protocol::orchestrator_to_agent::{Observation, RunStart, sample};
+use arson_protocol::orchestrator_to_agent::{Observation, PolicyKind, RunStart, sample};
 use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
 
-use crate::clock::TravelLedger;
+use crate::clock::{Kinematics, TravelLedger};
 use crate::config::RunConfig;
 use crate::scoring::{RunRecord, Score};
 use crate::world::{Sensor, World};
@@ -50,180 +50,219 @@ struct Flight {
     arrival_t_s: f64,
 }
 
-/// Runs run number `run` of the experiment `cfg` on `fleet`.
-pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<RunRecord, F::Error> {
-    let grid = cfg.grid();
-    let kin = cfg.kinematics();
-    let experiment_id = cfg.experiment_id();
-    let run_seed = arson_protocol::keys::run_seed(cfg.seed, run);
-    let run_u32 = run as u32;
-    let world = World::draw(run_seed, grid.cells(), cfg.fires as usize);
-    let mut sensor = Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, grid.cells());
-    let mut score = Score::new(&world);
-    let channel = ChannelParams::PERFECT;
-    let m = cfg.agents as usize;
-    let mut orchestrator_seq = 0u64;
-    let header = |seq: &mut u64| {
-        let h = Header::new(ORCHESTRATOR_ID, experiment_id, run_u32, *seq);
-        *seq += 1;
-        h
-    };
+/// The orchestrator's state during one run: the world, the sensor, the clocks, the channel's
+/// queues and the score. The agents' state lives in the fleet.
+struct Run<'c> {
+    cfg: &'c RunConfig,
+    grid: Grid,
+    kin: Kinematics,
+    channel: ChannelParams,
+    run: u32,
+    run_seed: u64,
+    experiment_id: u64,
+    world: World,
+    sensor: Sensor,
+    score: Score,
+    flights: Vec<Flight>,
+    /// Messages on their way to each UAV, with their delivery times, in send order.
+    queues: Vec<VecDeque<(f64, PeerMessage)>>,
+    out: Outbox,
+    seq: u64,
+}
 
-    let mut start = RunStart {
-        header: header(&mut orchestrator_seq),
-        run_seed,
-        n_fires: 0,
-        reserved: 0,
-        fires: [0; MAX_FIRES],
-    };
-    if cfg.policy == arson_protocol::orchestrator_to_agent::PolicyKind::Psychic {
-        start.n_fires = world.fires().len() as u32;
-        start.fires[..world.fires().len()].copy_from_slice(world.fires());
+impl<'c> Run<'c> {
+    fn new(cfg: &'c RunConfig, run: u64) -> Self {
+        let grid = cfg.grid();
+        let run_seed = arson_protocol::keys::run_seed(cfg.seed, run);
+        let world = World::draw(run_seed, grid.cells(), cfg.fires as usize);
+        let m = cfg.agents as usize;
+        Self {
+            cfg,
+            grid,
+            kin: cfg.kinematics(),
+            channel: ChannelParams::PERFECT,
+            run: run as u32,
+            run_seed,
+            experiment_id: cfg.experiment_id(),
+            sensor: Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, grid.cells()),
+            score: Score::new(&world),
+            world,
+            flights: vec![Flight::default(); m],
+            queues: vec![VecDeque::new(); m],
+            out: Outbox {
+                evidence: None,
+                confirmations: Vec::new(),
+                plan: Plan::empty(Header::default()),
+            },
+            seq: 0,
+        }
     }
-    fleet.begin_run(&start)?;
 
-    let mut flights = vec![Flight::default(); m];
-    let mut queues: Vec<VecDeque<(f64, PeerMessage)>> = vec![VecDeque::new(); m];
-    let mut out = Outbox {
-        evidence: None,
-        confirmations: Vec::new(),
-        plan: arson_protocol::agent_to_agent::Plan::empty(Header::default()),
-    };
+    fn header(&mut self) -> Header {
+        let h = Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, self.seq);
+        self.seq += 1;
+        h
+    }
 
-    // One UAV's turn: deliver what is due, decide, score, share, schedule the next arrival.
-    let mut turn = |uav: usize,
-                    t_s: f64,
-                    sample_code: u32,
-                    fleet: &mut F,
-                    flights: &mut [Flight],
-                    queues: &mut [VecDeque<(f64, PeerMessage)>],
-                    score: &mut Score,
-                    out: &mut Outbox|
-     -> Result<(), F::Error> {
-        while queues[uav].front().is_some_and(|(t_d, _)| *t_d <= t_s) {
-            if let Some((_, msg)) = queues[uav].pop_front() {
+    fn start_message(&mut self) -> RunStart {
+        let mut start = RunStart {
+            header: self.header(),
+            run_seed: self.run_seed,
+            n_fires: 0,
+            reserved: 0,
+            fires: [0; MAX_FIRES],
+        };
+        // Only the psychic is told where the fires are.
+        if self.cfg.policy == PolicyKind::Psychic {
+            let fires = self.world.fires();
+            start.n_fires = fires.len() as u32;
+            start.fires[..fires.len()].copy_from_slice(fires);
+        }
+        start
+    }
+
+    /// The next arrival: earliest time, ties by UAV id.
+    fn next_arrival(&self) -> Option<usize> {
+        (0..self.flights.len()).min_by(|&i, &j| {
+            self.flights[i]
+                .arrival_t_s
+                .total_cmp(&self.flights[j].arrival_t_s)
+                .then(i.cmp(&j))
+        })
+    }
+
+    /// One UAV's turn: deliver what is due, decide, score, share, schedule its next arrival.
+    fn turn<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        uav: usize,
+        t_s: f64,
+        sample_code: u32,
+    ) -> Result<(), F::Error> {
+        while self.queues[uav].front().is_some_and(|(t_d, _)| *t_d <= t_s) {
+            if let Some((_, msg)) = self.queues[uav].pop_front() {
                 fleet.deliver(uav as u32, &msg)?;
             }
         }
         let obs = Observation {
-            header: header(&mut orchestrator_seq),
+            header: self.header(),
             t_s,
-            cell: flights[uav].position,
+            cell: self.flights[uav].position,
             sample: sample_code,
         };
-        fleet.decide(uav as u32, &obs, out)?;
-        for c in &out.confirmations {
-            score.confirm(c.cell, c.t_s);
+        fleet.decide(uav as u32, &obs, &mut self.out)?;
+        for c in &self.out.confirmations {
+            self.score.confirm(c.cell, c.t_s);
         }
-        if m > 1 {
-            let sender_pos = grid.centre_m(flights[uav].position);
-            let mut share = |msg: PeerMessage| {
-                for (receiver, queue) in queues.iter_mut().enumerate() {
-                    if receiver == uav {
-                        continue;
-                    }
-                    let tx = Transmission {
-                        run_seed,
-                        sender: uav as u32,
-                        seq: msg.header().seq,
-                        receiver: receiver as u32,
-                        distance_m: (grid.centre_m(flights[receiver].position) - sender_pos).norm(),
-                        t_send_s: t_s,
-                    };
-                    if let Some(t_d) = delivery_time(&channel, &tx) {
-                        queue.push_back((t_d, msg));
-                    }
-                }
-            };
-            if let Some(e) = out.evidence {
-                share(PeerMessage::Evidence(e));
+        if self.flights.len() > 1 {
+            if let Some(e) = self.out.evidence {
+                self.share(uav, t_s, PeerMessage::Evidence(e));
             }
-            share(PeerMessage::Plan(out.plan));
+            self.share(uav, t_s, PeerMessage::Plan(self.out.plan));
         }
-        let f = &mut flights[uav];
-        f.target = out.next_cell();
-        let (dx, dy) = grid.offset(f.position, f.target);
+        let f = &mut self.flights[uav];
+        f.target = self.out.next_cell();
+        let (dx, dy) = self.grid.offset(f.position, f.target);
         f.ledger.add_leg(dx, dy);
-        f.arrival_t_s = f.ledger.time_s(&kin);
+        f.arrival_t_s = f.ledger.time_s(&self.kin);
         Ok(())
-    };
-
-    for uav in 0..m {
-        turn(
-            uav,
-            0.0,
-            sample::NONE,
-            fleet,
-            &mut flights,
-            &mut queues,
-            &mut score,
-            &mut out,
-        )?;
     }
 
+    /// Puts `msg` from `sender` on its way to every other UAV the channel delivers it to.
+    fn share(&mut self, sender: usize, t_s: f64, msg: PeerMessage) {
+        let sender_pos = self.grid.centre_m(self.flights[sender].position);
+        for receiver in 0..self.queues.len() {
+            if receiver == sender {
+                continue;
+            }
+            let tx = Transmission {
+                run_seed: self.run_seed,
+                sender: sender as u32,
+                seq: msg.header().seq,
+                receiver: receiver as u32,
+                distance_m: (self.grid.centre_m(self.flights[receiver].position) - sender_pos)
+                    .norm(),
+                t_send_s: t_s,
+            };
+            if let Some(t_d) = delivery_time(&self.channel, &tx) {
+                self.queues[receiver].push_back((t_d, msg));
+            }
+        }
+    }
+
+    fn record(mut self, censored: bool) -> RunRecord {
+        let grid = self.grid;
+        let kin = self.kin;
+        let distance_m = self
+            .flights
+            .iter_mut()
+            .map(|f| {
+                // The leg still in flight does not count.
+                let (dx, dy) = grid.offset(f.position, f.target);
+                f.ledger.remove_leg(dx, dy);
+                f.ledger.distance_m(&kin)
+            })
+            .collect();
+        RunRecord {
+            run: u64::from(self.run),
+            seed: self.run_seed,
+            fires: self
+                .world
+                .fires()
+                .iter()
+                .map(|&c| grid.one_based(c))
+                .collect(),
+            found: self.score.all_found(),
+            fires_found: self.score.fires_found(),
+            censored,
+            search_time_s: if censored {
+                self.cfg.max_time_s()
+            } else {
+                self.score.last_found_t_s()
+            },
+            errors: self.score.errors(),
+            samples: self.sensor.total(),
+            distance_m,
+            lost: Vec::new(),
+        }
+    }
+}
+
+/// Runs run number `run` of the experiment `cfg` on `fleet`.
+pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<RunRecord, F::Error> {
+    let mut r = Run::new(cfg, run);
+    let start = r.start_message();
+    fleet.begin_run(&start)?;
+    for uav in 0..r.flights.len() {
+        r.turn(fleet, uav, 0.0, sample::NONE)?;
+    }
     let max_time_s = cfg.max_time_s();
     let mut censored = false;
-    while !score.all_found() {
-        let next = (0..m).min_by(|&i, &j| {
-            flights[i]
-                .arrival_t_s
-                .total_cmp(&flights[j].arrival_t_s)
-                .then(i.cmp(&j))
-        });
-        let Some(uav) = next else {
+    while !r.score.all_found() {
+        let Some(uav) = r.next_arrival() else {
             censored = true;
             break;
         };
-        let t_s = flights[uav].arrival_t_s;
+        let t_s = r.flights[uav].arrival_t_s;
         if t_s > max_time_s {
             censored = true;
             break;
         }
-        let cell = flights[uav].target;
-        flights[uav].position = cell;
-        let positive = sensor.sample(&world, cell);
-        let code = if positive {
-            sample::POSITIVE
-        } else {
-            sample::NEGATIVE
-        };
-        turn(
+        let cell = r.flights[uav].target;
+        r.flights[uav].position = cell;
+        let positive = r.sensor.sample(&r.world, cell);
+        r.turn(
+            fleet,
             uav,
             t_s,
-            code,
-            fleet,
-            &mut flights,
-            &mut queues,
-            &mut score,
-            &mut out,
+            if positive {
+                sample::POSITIVE
+            } else {
+                sample::NEGATIVE
+            },
         )?;
     }
-
-    let distance_m = flights
-        .iter_mut()
-        .map(|f| {
-            let (dx, dy) = grid.offset(f.position, f.target);
-            f.ledger.remove_leg(dx, dy);
-            f.ledger.distance_m(&kin)
-        })
-        .collect();
-    Ok(RunRecord {
-        run,
-        seed: run_seed,
-        fires: world.fires().iter().map(|&c| grid.one_based(c)).collect(),
-        found: score.all_found(),
-        fires_found: score.fires_found(),
-        censored,
-        search_time_s: if censored {
-            max_time_s
-        } else {
-            score.last_found_t_s()
-        },
-        errors: score.errors(),
-        samples: sensor.total(),
-        distance_m,
-        lost: Vec::new(),
-    })
+    Ok(r.record(censored))
 }
 
 #[cfg(test)]
