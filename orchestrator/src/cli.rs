@@ -29,9 +29,50 @@ pub struct Cli {
 pub enum Command {
     /// Run Monte Carlo searches of one configuration and print their statistics.
     Run(Box<RunArgs>),
+    /// Run a sweep file: every cell of its axes for every policy, into an output folder.
+    Sweep(SweepArgs),
+    /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
+    Merge(MergeArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true)]
     Agent(arson_agents::process::AgentArgs),
+}
+
+/// Options of `arson sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep file (TOML): `runs`, `seed`, `policies`, `[base]`, `[axes]`.
+    #[arg(value_name = "FILE.toml")]
+    pub file: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Engine for every job: inproc or ipc [default: the file's, else inproc].
+    #[arg(long, value_name = "NAME")]
+    pub transport: Option<String>,
+    /// Run only the jobs not yet complete in DIR.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only shard i of n (jobs whose number is i modulo n), e.g. 0/4.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Agent program for ipc jobs (as for `arson run`).
+    #[arg(long, value_name = "PATH")]
+    pub agent_bin: Option<PathBuf>,
+}
+
+/// Options of `arson merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shards' output folders.
+    #[arg(value_name = "DIR", required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// The merged output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 /// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same
@@ -156,6 +197,8 @@ impl RunArgs {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run_command(&args),
+        Command::Sweep(args) => crate::cli_sweep::sweep_command(&args),
+        Command::Merge(args) => crate::cli_sweep::merge_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }
@@ -188,7 +231,7 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
     Ok(options)
 }
 
-fn refuse(err: &ConfigError) -> ExitCode {
+pub(crate) fn refuse(err: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("error: {err}");
     ExitCode::from(EXIT_BAD_INPUT)
 }

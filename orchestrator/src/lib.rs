@@ -8,15 +8,18 @@
 //!   every agent in this process.
 //! - [`scoring`]: per-run records and experiment statistics.
 //! - [`experiment`]: Monte Carlo runs in parallel.
+//! - [`sweep`]: sweeps over axes of configurations, their output folder, shards and merges.
 //! - [`report`], [`cli`]: what `arson` prints and how it is called.
 //!
 //! Everything but `cli` and `report` is pure: no I/O, no wall clock.
 
 pub mod cli;
+mod cli_sweep;
 pub mod clock;
 pub mod config;
 pub mod engine;
 pub mod experiment;
 pub mod report;
 pub mod scoring;
+pub mod sweep;
 pub mod world;

@@ -2,13 +2,13 @@
 
 use std::collections::BTreeSet;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use crate::world::World;
 
 /// A UAV lost during a run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LostUav {
     /// The UAV.
     pub uav: u32,
@@ -17,7 +17,7 @@ pub struct LostUav {
 }
 
 /// The result of one run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     /// Index of the run in the experiment.
     pub run: u64,
@@ -103,7 +103,7 @@ impl Score {
 
 /// Statistics of an experiment's search times. Censored runs count at their censoring time, so
 /// with censored runs the mean and quantiles are lower bounds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Runs.
     pub runs: u64,

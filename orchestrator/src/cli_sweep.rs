@@ -1,0 +1,177 @@
+//! `arson sweep` and `arson merge`: the parts of the command line that write an output folder.
+
+use std::io::IsTerminal as _;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use serde_json::json;
+
+use crate::cli::{MergeArgs, SweepArgs, refuse};
+use crate::config::Transport;
+use crate::engine::ipc::{AgentCommand, IpcOptions};
+use crate::experiment::{run_inproc, run_ipc};
+use crate::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
+use crate::sweep::{Sweep, parse_shard};
+
+fn unix_s() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+fn git_commit() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn machine() -> serde_json::Value {
+    let hostname = std::fs::read_to_string("/etc/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default();
+    json!({
+        "hostname": hostname,
+        "cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        "os": std::env::consts::OS,
+        "arch": std::env::consts::ARCH,
+    })
+}
+
+/// Runs `arson sweep`.
+pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
+    let transport = match args.transport.as_deref() {
+        None => None,
+        Some("inproc") => Some(Transport::Inproc),
+        Some("ipc") => Some(Transport::Ipc),
+        Some(other) => {
+            return Ok(refuse(&format!(
+                "invalid transport = {other:?}: ipc or inproc"
+            )));
+        }
+    };
+    let sweep = match Sweep::from_file(&args.file, transport) {
+        Ok(s) => s,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let (shard, shards) = match args.shard.as_deref().map(parse_shard).transpose() {
+        Ok(s) => s.unwrap_or((0, 1)),
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let done = match completed(out, &sweep) {
+        Ok(d) => d,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    if !done.is_empty() && !args.resume {
+        return Ok(refuse(&format!(
+            "{} already holds {} finished job(s) of this sweep: add --resume to complete it, or use another --out",
+            out.display(),
+            done.len()
+        )));
+    }
+    let todo: Vec<_> = sweep
+        .shard(shard, shards)
+        .filter(|j| !done.contains(&j.id))
+        .collect();
+    let total_runs: u64 = todo.iter().map(|j| j.config.runs).sum();
+    let started = unix_s();
+    let clock = Instant::now();
+    let bar = if args.quiet || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let bar = indicatif::ProgressBar::new(total_runs);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, job {msg}, ETA {eta}",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    };
+    tracing::info!(jobs = todo.len(), runs = total_runs, "sweep starts");
+    for job in &todo {
+        bar.set_message(job.id.to_string());
+        let runs = match job.config.transport {
+            Transport::Inproc => run_inproc(&job.config).context("in-process engine")?,
+            Transport::Ipc => {
+                let options = IpcOptions::new(
+                    AgentCommand::resolve(args.agent_bin.clone()),
+                    job.config.agents,
+                );
+                run_ipc(&job.config, &options).with_context(|| format!("job {}", job.id))?
+            }
+        };
+        write_job(out, &JobResult::new(&sweep, job, runs)).context("writing a job file")?;
+        bar.inc(job.config.runs);
+        tracing::debug!(job = job.id, "job done");
+    }
+    bar.finish_and_clear();
+    let jobs = read_jobs(out).context("reading the job files")?;
+    write_tables(out, &jobs).context("writing the tables")?;
+    let manifest = json!({
+        "arson_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git_commit(),
+        "command": std::env::args().collect::<Vec<_>>(),
+        "sweep_file": args.file.display().to_string(),
+        "sweep_source": sweep.source,
+        "fingerprint": sweep.fingerprint,
+        "shard": [shard, shards],
+        "jobs_in_sweep": sweep.jobs.len(),
+        "jobs_in_folder": jobs.len(),
+        "jobs_run_now": todo.len(),
+        "configs": sweep.jobs.iter().map(|j| json!({"job": j.id, "config": j.config})).collect::<Vec<_>>(),
+        "start_unix_s": started,
+        "end_unix_s": unix_s(),
+        "wall_s": clock.elapsed().as_secs_f64(),
+        "machine": machine(),
+    });
+    write_manifest(out, &manifest)?;
+    eprintln!(
+        "sweep: ran {} job(s), {} runs in {:.2} s; {} of {} jobs complete in {}",
+        todo.len(),
+        total_runs,
+        clock.elapsed().as_secs_f64(),
+        jobs.len(),
+        sweep.jobs.len(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_manifest(out: &Path, manifest: &serde_json::Value) -> anyhow::Result<()> {
+    let path = out.join("manifest.json");
+    let text = serde_json::to_string_pretty(manifest).context("encoding the manifest")?;
+    std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs `arson merge`.
+pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
+    for dir in &args.inputs {
+        if !dir.is_dir() {
+            return Ok(refuse(&format!("{} is not a folder", dir.display())));
+        }
+    }
+    let jobs = match merge(&args.inputs, &args.out) {
+        Ok(j) => j,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let manifest = json!({
+        "arson_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git_commit(),
+        "command": std::env::args().collect::<Vec<_>>(),
+        "merged_from": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "jobs_in_folder": jobs.len(),
+        "end_unix_s": unix_s(),
+        "machine": machine(),
+    });
+    write_manifest(&args.out, &manifest)?;
+    eprintln!("merge: {} job(s) into {}", jobs.len(), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,357 @@
+//! Sweeps: the cartesian product of axes over a base configuration, for several policies.
+//!
+//! A sweep file (TOML) holds `runs`, `seed`, `policies`, a `[base]` table with any `arson run` key
+//! and an `[axes]` table whose keys are `arson run` keys and whose values are lists. Every cell of
+//! the product, for every policy, is one *job*: an experiment of `runs` runs seeded with `seed`
+//! (so every cell and policy sees the same fires, run by run). Jobs are numbered cell-major in
+//! the order the axes are written (first axis slowest), policies fastest. Every job's
+//! configuration is validated before any run, and a bad one is refused naming its key.
+
+pub mod store;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::{Table, Value};
+
+use crate::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
+
+/// A sweep file as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    runs: Option<i64>,
+    seed: Option<u64>,
+    policies: Option<Vec<String>>,
+    base: Option<Table>,
+    axes: Option<Table>,
+}
+
+/// Why a sweep file was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// The file could not be read.
+    #[error("cannot read sweep file {}: {message}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
+    },
+    /// The file is not valid TOML, or has an unknown top-level key or a wrongly typed value.
+    #[error("sweep file {}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A key of `[base]` or `[axes]`, or a value of an axis, is not allowed.
+    #[error("sweep file {}: {what}: {message}", path.display())]
+    Key {
+        /// The file.
+        path: PathBuf,
+        /// Where (e.g. "axis `ptp`").
+        what: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// One cell of the product is an impossible configuration.
+    #[error("sweep file {}: the cell {cell} is invalid: {source}", path.display())]
+    Cell {
+        /// The file.
+        path: PathBuf,
+        /// The cell, as `key = value` pairs.
+        cell: String,
+        /// Why.
+        source: ConfigError,
+    },
+}
+
+/// One axis of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The `arson run` key.
+    pub key: String,
+    /// Its values, in the order written.
+    pub values: Vec<Value>,
+}
+
+/// One experiment of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// The job's number, `cell * policies + policy`.
+    pub id: usize,
+    /// Index of the cell of the product.
+    pub cell: usize,
+    /// The value of every axis in this cell, as written (in axis order).
+    pub axis_values: Vec<Value>,
+    /// The validated configuration.
+    pub config: RunConfig,
+}
+
+/// A validated sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// The axes, in the order written.
+    pub axes: Vec<Axis>,
+    /// Every job, by id.
+    pub jobs: Vec<Job>,
+    /// The file's text (recorded in the manifest).
+    pub source: String,
+    /// A hash of the file's text: job files of another sweep are never mixed in.
+    pub fingerprint: u64,
+}
+
+/// The text of a TOML value as a CSV cell or label (strings without quotes).
+pub fn value_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn fingerprint(text: &str) -> u64 {
+    // FNV-1a over the bytes, then the project's mixer: stable across platforms and versions.
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in text.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    arson_protocol::keys::mix64(h)
+}
+
+fn raw_from(table: Table) -> Result<RawConfig, String> {
+    RawConfig::deserialize(Value::Table(table)).map_err(|e| e.message().to_string())
+}
+
+impl Sweep {
+    /// Reads and validates a sweep file; `transport` overrides the file's (sweeps default to
+    /// `inproc`).
+    pub fn from_file(path: &Path, transport: Option<Transport>) -> Result<Sweep, SweepError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SweepError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Self::parse(path, &text, transport)
+    }
+
+    /// Validates the text of a sweep file (`path` only names it in errors).
+    pub fn parse(
+        path: &Path,
+        text: &str,
+        transport: Option<Transport>,
+    ) -> Result<Sweep, SweepError> {
+        let p = || path.to_path_buf();
+        let file: SweepFile = toml::from_str(text).map_err(|e| SweepError::Parse {
+            path: p(),
+            message: e.message().to_string(),
+        })?;
+        let key_err = |what: String, message: String| SweepError::Key {
+            path: p(),
+            what,
+            message,
+        };
+
+        let base = file.base.unwrap_or_default();
+        for reserved in ["policy", "runs", "seed"] {
+            if base.contains_key(reserved) {
+                return Err(key_err(
+                    format!("[base] key `{reserved}`"),
+                    format!(
+                        "set `{}` at the top level of the sweep file",
+                        if reserved == "policy" {
+                            "policies"
+                        } else {
+                            reserved
+                        }
+                    ),
+                ));
+            }
+        }
+        raw_from(base.clone()).map_err(|m| key_err("[base]".into(), m))?;
+
+        let mut axes = Vec::new();
+        for (key, value) in file.axes.unwrap_or_default() {
+            let Value::Array(values) = value else {
+                return Err(key_err(
+                    format!("axis `{key}`"),
+                    "an axis is a list of values, e.g. [0.9, 0.75]".into(),
+                ));
+            };
+            if values.is_empty() {
+                return Err(key_err(
+                    format!("axis `{key}`"),
+                    "an axis needs at least one value".into(),
+                ));
+            }
+            if ["policy", "runs", "seed"].contains(&key.as_str()) {
+                return Err(key_err(
+                    format!("axis `{key}`"),
+                    "policies, runs and seed are set at the top level".into(),
+                ));
+            }
+            for v in &values {
+                let mut t = Table::new();
+                t.insert(key.clone(), v.clone());
+                raw_from(t).map_err(|m| key_err(format!("axis `{key}` value {v}"), m))?;
+            }
+            axes.push(Axis { key, values });
+        }
+
+        let policies = file.policies.unwrap_or_else(|| vec!["greedy".to_string()]);
+        if policies.is_empty() {
+            return Err(key_err(
+                "`policies`".into(),
+                "name at least one policy".into(),
+            ));
+        }
+        let runs = file.runs.unwrap_or(100);
+        let seed = file.seed.unwrap_or(0);
+
+        let cells: usize = axes.iter().map(|a| a.values.len()).product();
+        let mut jobs = Vec::with_capacity(cells * policies.len());
+        for cell in 0..cells {
+            // Mixed radix, first axis slowest.
+            let mut rest = cell;
+            let mut axis_values = vec![Value::Boolean(false); axes.len()];
+            for (i, axis) in axes.iter().enumerate().rev() {
+                axis_values[i] = axis.values[rest % axis.values.len()].clone();
+                rest /= axis.values.len();
+            }
+            for policy in &policies {
+                let mut table = base.clone();
+                for (axis, v) in axes.iter().zip(&axis_values) {
+                    table.insert(axis.key.clone(), v.clone());
+                }
+                table.insert("policy".into(), Value::String(policy.clone()));
+                let describe = || {
+                    let mut parts: Vec<String> = axes
+                        .iter()
+                        .zip(&axis_values)
+                        .map(|(a, v)| format!("{} = {v}", a.key))
+                        .collect();
+                    parts.push(format!("policy = {policy:?}"));
+                    parts.join(", ")
+                };
+                let mut raw = raw_from(table).map_err(|m| key_err("a cell".into(), m))?;
+                raw.runs = Some(runs);
+                raw.seed = Some(seed);
+                if let Some(t) = transport {
+                    raw.transport = Some(t.name().to_string());
+                } else if raw.transport.is_none() {
+                    raw.transport = Some("inproc".into());
+                }
+                let config = validate(&raw).map_err(|source| SweepError::Cell {
+                    path: p(),
+                    cell: describe(),
+                    source,
+                })?;
+                jobs.push(Job {
+                    id: jobs.len(),
+                    cell,
+                    axis_values: axis_values.clone(),
+                    config,
+                });
+            }
+        }
+        Ok(Sweep {
+            axes,
+            jobs,
+            source: text.to_string(),
+            fingerprint: fingerprint(text),
+        })
+    }
+
+    /// The jobs of shard `index` of `count` (job ids congruent to `index` modulo `count`).
+    pub fn shard(&self, index: usize, count: usize) -> impl Iterator<Item = &Job> {
+        self.jobs.iter().filter(move |j| j.id % count == index)
+    }
+}
+
+/// Parses `i/n` (0 <= i < n).
+pub fn parse_shard(text: &str) -> Result<(usize, usize), ConfigError> {
+    let bad = || ConfigError::Invalid {
+        key: "shard",
+        value: format!("{text:?}"),
+        allowed: "i/n with whole numbers 0 <= i < n, e.g. 0/4".into(),
+    };
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let i: usize = i.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Sweep, SweepError> {
+        Sweep::parse(Path::new("t.toml"), text, None)
+    }
+
+    #[test]
+    fn product_in_written_order_first_axis_slowest_policies_fastest() {
+        let s = parse("runs = 3\nseed = 9\npolicies = [\"greedy\", \"coverage\"]\n[base]\ngrid = \"6x6\"\n[axes]\nptp = [0.9, 0.75]\npfp = [0.0, 0.05, 0.1]\n")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            s.axes.iter().map(|a| a.key.as_str()).collect::<Vec<_>>(),
+            ["ptp", "pfp"]
+        );
+        assert_eq!(s.jobs.len(), 12);
+        let j = &s.jobs[3];
+        assert_eq!((j.id, j.cell), (3, 1));
+        assert_eq!(j.axis_values, vec![Value::Float(0.9), Value::Float(0.05)]);
+        assert_eq!(j.config.policy.name(), "coverage");
+        assert_eq!(
+            (j.config.p_tp, j.config.p_fp, j.config.runs, j.config.seed),
+            (0.9, 0.05, 3, 9)
+        );
+        assert_eq!(j.config.grid_a, 6);
+        assert_eq!(j.config.transport, Transport::Inproc);
+        assert_eq!(s.shard(1, 5).map(|j| j.id).collect::<Vec<_>>(), [1, 6, 11]);
+    }
+
+    #[test]
+    fn bad_sweeps_are_refused_naming_the_key() {
+        let cases = [
+            ("[axes]\nptpp = [0.9]\n", "ptpp"),
+            ("[axes]\nptp = []\n", "ptp"),
+            ("[axes]\nptp = 0.9\n", "ptp"),
+            ("[axes]\nptp = [\"high\"]\n", "ptp"),
+            ("[base]\nspeed = \"fast\"\n", "[base]"),
+            ("[base]\npolicy = \"greedy\"\n", "policy"),
+            ("policies = []\n", "policies"),
+            ("policies = [\"clever\"]\n", "policy"),
+            ("runz = 3\n", "runz"),
+            ("[axes]\nptp = [0.9, 0.05]\npfp = [0.1]\n", "ptp = 0.05"),
+            (
+                "[axes]\nagents = [1, 20]\n[base]\ngrid = \"10x10\"\n",
+                "agents",
+            ),
+        ];
+        for (text, needle) in cases {
+            let full = format!("policies = [\"coverage\"]\n{text}");
+            let text = if text.starts_with("policies") {
+                text.to_string()
+            } else {
+                full
+            };
+            match parse(&text) {
+                Ok(_) => panic!("accepted: {text}"),
+                Err(e) => assert!(e.to_string().contains(needle), "{text}: {e}"),
+            }
+        }
+    }
+
+    #[test]
+    fn shards() {
+        assert_eq!(parse_shard("0/4").ok(), Some((0, 4)));
+        assert_eq!(parse_shard("3/4").ok(), Some((3, 4)));
+        for bad in ["4/4", "1/0", "a/b", "1", "-1/3"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+}

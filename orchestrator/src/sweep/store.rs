@@ -1,0 +1,278 @@
+//! A sweep's output folder.
+//!
+//! Every finished job is one file `jobs/job-NNNNNN.json`, written to a temporary name and renamed,
+//! so an interrupted sweep leaves only whole job files: `--resume` runs exactly the jobs that have
+//! none, and no row is lost or written twice. `runs.csv` and `summary.csv` are always derived from
+//! the job files, in job order, so a sharded sweep merged with `arson merge` writes the very bytes
+//! an unsharded one writes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{Job, Sweep, value_text};
+use crate::scoring::{RunRecord, Summary, summarize};
+
+/// The result of one job, as stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobResult {
+    /// The sweep file's fingerprint: job files of another sweep are never mixed in.
+    pub fingerprint: u64,
+    /// The job's number.
+    pub job: usize,
+    /// The cell of the product.
+    pub cell: usize,
+    /// The policy.
+    pub policy: String,
+    /// `(axis key, value)` of the cell, in axis order.
+    pub axes: Vec<(String, String)>,
+    /// The runs.
+    pub runs: Vec<RunRecord>,
+    /// Their statistics.
+    pub summary: Summary,
+}
+
+impl JobResult {
+    /// The result of `job` of `sweep` from its runs.
+    pub fn new(sweep: &Sweep, job: &Job, runs: Vec<RunRecord>) -> Self {
+        Self {
+            fingerprint: sweep.fingerprint,
+            job: job.id,
+            cell: job.cell,
+            policy: job.config.policy.name().to_string(),
+            axes: sweep
+                .axes
+                .iter()
+                .zip(&job.axis_values)
+                .map(|(a, v)| (a.key.clone(), value_text(v)))
+                .collect(),
+            summary: summarize(&runs),
+            runs,
+        }
+    }
+}
+
+/// A failure reading or writing the output folder.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// An I/O error on a file.
+    #[error("{}: {message}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// Job files that do not belong together.
+    #[error("{0}")]
+    Mismatch(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |e| StoreError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The folder of job files.
+pub fn jobs_dir(out: &Path) -> PathBuf {
+    out.join("jobs")
+}
+
+/// The file of job `id`.
+pub fn job_path(out: &Path, id: usize) -> PathBuf {
+    jobs_dir(out).join(format!("job-{id:06}.json"))
+}
+
+/// Writes a job's result atomically (temporary file, then rename).
+pub fn write_job(out: &Path, result: &JobResult) -> Result<(), StoreError> {
+    let dir = jobs_dir(out);
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let path = job_path(out, result.job);
+    let tmp = path.with_extension("json.tmp");
+    let text = serde_json::to_string(result).map_err(|e| StoreError::Mismatch(e.to_string()))?;
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    Ok(())
+}
+
+/// Every whole job file in `out`, by job id (temporary files of an interrupted write are ignored).
+pub fn read_jobs(out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
+    let mut jobs = BTreeMap::new();
+    let dir = jobs_dir(out);
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Ok(jobs);
+    };
+    for e in entries.flatten() {
+        let path = e.path();
+        if path.extension().and_then(|x| x.to_str()) != Some("json") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let result: JobResult = serde_json::from_str(&text).map_err(|err| StoreError::Io {
+            path: path.clone(),
+            message: format!("not a job file: {err}"),
+        })?;
+        jobs.insert(result.job, result);
+    }
+    Ok(jobs)
+}
+
+/// Ids of the jobs of `sweep` already complete in `out`; a job file of another sweep is an error.
+pub fn completed(out: &Path, sweep: &Sweep) -> Result<Vec<usize>, StoreError> {
+    let jobs = read_jobs(out)?;
+    if let Some(other) = jobs.values().find(|j| j.fingerprint != sweep.fingerprint) {
+        return Err(StoreError::Mismatch(format!(
+            "{} holds job {} of another sweep file; use another --out folder",
+            out.display(),
+            other.job
+        )));
+    }
+    Ok(jobs.keys().copied().collect())
+}
+
+fn csv_err(path: &Path) -> impl Fn(csv::Error) -> StoreError + '_ {
+    move |e| StoreError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes `runs.csv` and `summary.csv` from `jobs` (in job order).
+pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(), StoreError> {
+    let axis_keys: Vec<String> = jobs
+        .values()
+        .next()
+        .map(|j| j.axes.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    if let Some(j) = jobs
+        .values()
+        .find(|j| j.axes.iter().map(|(k, _)| k).ne(axis_keys.iter()))
+    {
+        return Err(StoreError::Mismatch(format!(
+            "job {} has other axes than the others",
+            j.job
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(io(out))?;
+
+    let path = out.join("runs.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
+    header.extend(axis_keys.iter().cloned());
+    header.extend(
+        [
+            "run",
+            "seed",
+            "found",
+            "censored",
+            "search_time_s",
+            "errors",
+            "samples",
+            "fires_found",
+            "distance_m_total",
+        ]
+        .map(String::from),
+    );
+    w.write_record(&header).map_err(csv_err(&path))?;
+    for j in jobs.values() {
+        for r in &j.runs {
+            let mut row = vec![j.job.to_string(), j.cell.to_string(), j.policy.clone()];
+            row.extend(j.axes.iter().map(|(_, v)| v.clone()));
+            row.extend([
+                r.run.to_string(),
+                r.seed.to_string(),
+                r.found.to_string(),
+                r.censored.to_string(),
+                r.search_time_s.to_string(),
+                r.errors.to_string(),
+                r.samples.to_string(),
+                r.fires_found.to_string(),
+                r.distance_m.iter().sum::<f64>().to_string(),
+            ]);
+            w.write_record(&row).map_err(csv_err(&path))?;
+        }
+    }
+    w.flush().map_err(io(&path))?;
+
+    let path = out.join("summary.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
+    header.extend(axis_keys.iter().cloned());
+    header.extend(
+        [
+            "n",
+            "found",
+            "censored",
+            "mean_s",
+            "median_s",
+            "q1_s",
+            "q3_s",
+            "ci95_lo_s",
+            "ci95_hi_s",
+            "error_ratio",
+        ]
+        .map(String::from),
+    );
+    w.write_record(&header).map_err(csv_err(&path))?;
+    for j in jobs.values() {
+        let s = &j.summary;
+        let (lo, hi) = s
+            .ci95_mean_s
+            .map_or((String::new(), String::new()), |[a, b]| {
+                (a.to_string(), b.to_string())
+            });
+        let mut row = vec![j.job.to_string(), j.cell.to_string(), j.policy.clone()];
+        row.extend(j.axes.iter().map(|(_, v)| v.clone()));
+        row.extend([
+            s.runs.to_string(),
+            s.found.to_string(),
+            s.censored.to_string(),
+            s.mean_search_time_s.to_string(),
+            s.median_search_time_s.to_string(),
+            s.q1_s.to_string(),
+            s.q3_s.to_string(),
+            lo,
+            hi,
+            s.error_ratio.to_string(),
+        ]);
+        w.write_record(&row).map_err(csv_err(&path))?;
+    }
+    w.flush().map_err(io(&path))?;
+    Ok(())
+}
+
+/// Joins the job files of shard folders into `out` and writes its tables; every job must come
+/// from the same sweep file, and a job found twice must be the same.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
+    let mut all: BTreeMap<usize, JobResult> = BTreeMap::new();
+    for dir in inputs {
+        for (id, job) in read_jobs(dir)? {
+            if let Some(first) = all.values().next()
+                && first.fingerprint != job.fingerprint
+            {
+                return Err(StoreError::Mismatch(format!(
+                    "{} holds job {id} of another sweep file than the other folders",
+                    dir.display()
+                )));
+            }
+            match all.get(&id) {
+                Some(existing) if *existing != job => {
+                    return Err(StoreError::Mismatch(format!(
+                        "job {id} differs between two folders"
+                    )));
+                }
+                _ => {
+                    all.insert(id, job);
+                }
+            }
+        }
+    }
+    for job in all.values() {
+        write_job(out, job)?;
+    }
+    write_tables(out, &all)?;
+    Ok(all)
+}

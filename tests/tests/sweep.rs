@@ -1,0 +1,177 @@
+//! `arson sweep` and `arson merge` with the real binary: sharded and merged output equals an
+//! unsharded sweep byte for byte, an interrupted sweep is completed by `--resume` without lost or
+//! duplicated rows, and bad sweep files are refused before any run.
+
+use std::path::Path;
+use std::process::Output;
+
+use arson_tests::ipc::arson_output;
+
+const SWEEP: &str = "runs = 7\nseed = 3\npolicies = [\"coverage\", \"greedy\", \"random\"]\n[base]\ngrid = \"6x5\"\n[axes]\nptp = [0.9, 0.6]\npfp = [0.0, 0.1]\n";
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display()))
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap_or_default()
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_sweep() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("s.toml");
+    std::fs::write(&file, SWEEP).unwrap_or_else(|e| panic!("{e}"));
+    let whole = tmp.path().join("whole");
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&whole),
+        "--quiet",
+    ]));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let dir = tmp.path().join(format!("shard{i}"));
+        ok(&arson_output(&[
+            "sweep",
+            path(&file),
+            "--out",
+            path(&dir),
+            "--shard",
+            &format!("{i}/3"),
+            "--quiet",
+        ]));
+        shards.push(dir);
+    }
+    let merged = tmp.path().join("merged");
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(|d| path(d)));
+    args.extend(["--out", path(&merged)]);
+    ok(&arson_output(&args));
+    for name in ["runs.csv", "summary.csv"] {
+        assert_eq!(read(&whole, name), read(&merged, name), "{name}");
+    }
+    // 2 x 2 cells x 3 policies = 12 jobs, 7 runs each, plus the header.
+    assert_eq!(read(&whole, "runs.csv").lines().count(), 12 * 7 + 1);
+    assert_eq!(read(&whole, "summary.csv").lines().count(), 12 + 1);
+    let header = read(&whole, "runs.csv")
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        header.starts_with("job,cell,policy,ptp,pfp,run,seed,found,censored,search_time_s"),
+        "{header}"
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&read(&whole, "manifest.json")).unwrap_or_else(|e| panic!("{e}"));
+    for key in [
+        "arson_version",
+        "command",
+        "sweep_source",
+        "configs",
+        "start_unix_s",
+        "end_unix_s",
+        "machine",
+    ] {
+        assert!(manifest.get(key).is_some(), "manifest lacks {key}");
+    }
+}
+
+#[test]
+fn an_interrupted_sweep_is_completed_by_resume() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("s.toml");
+    std::fs::write(&file, SWEEP).unwrap_or_else(|e| panic!("{e}"));
+    let whole = tmp.path().join("whole");
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&whole),
+        "--quiet",
+    ]));
+    // An interrupted sweep: some jobs done, one torn temporary file, stale tables.
+    let part = tmp.path().join("part");
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&part),
+        "--shard",
+        "0/2",
+        "--quiet",
+    ]));
+    std::fs::write(part.join("jobs/job-000001.json.tmp"), "{\"torn")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let refused = arson_output(&["sweep", path(&file), "--out", path(&part), "--quiet"]);
+    assert_eq!(
+        refused.status.code(),
+        Some(2),
+        "rerunning into a used folder needs --resume"
+    );
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&part),
+        "--resume",
+        "--quiet",
+    ]));
+    for name in ["runs.csv", "summary.csv"] {
+        assert_eq!(read(&whole, name), read(&part, name), "{name}");
+    }
+}
+
+#[test]
+fn bad_sweep_files_are_refused_before_any_run() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    for (i, (text, names)) in [
+        ("[axes]\nptpp = [0.9]\n", "ptpp"),
+        ("[axes]\nptp = []\n", "ptp"),
+        ("[axes]\nruns = [3]\n", "runs"),
+        ("[axes]\nptp = [\"high\"]\n", "ptp"),
+        ("[axes]\nptp = [0.9, 0.05]\npfp = [0.1]\n", "ptp"),
+        ("policies = [\"clever\"]\n", "policy"),
+        ("colour = \"red\"\n", "colour"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let file = tmp.path().join(format!("bad{i}.toml"));
+        std::fs::write(&file, text).unwrap_or_else(|e| panic!("{e}"));
+        let out_dir = tmp.path().join(format!("out{i}"));
+        let out = arson_output(&["sweep", path(&file), "--out", path(&out_dir), "--quiet"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(names), "{text}: {err}");
+        assert!(!out_dir.join("jobs").exists(), "{text}: ran something");
+    }
+    let out = arson_output(&[
+        "sweep",
+        "/nonexistent.toml",
+        "--out",
+        path(tmp.path()),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = arson_output(&[
+        "sweep",
+        path(&tmp.path().join("bad0.toml")),
+        "--out",
+        path(tmp.path()),
+        "--shard",
+        "3/3",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}
