@@ -12,6 +12,7 @@ use crate::cli::{MergeArgs, SweepArgs, refuse};
 use crate::config::Transport;
 use crate::engine::ipc::{AgentCommand, IpcOptions};
 use crate::experiment::{run_inproc, run_ipc};
+use crate::sweep::plots::write_figures;
 use crate::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
 use crate::sweep::{Sweep, parse_shard};
 
@@ -115,7 +116,14 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let jobs = read_jobs(out).context("reading the job files")?;
     write_tables(out, &jobs).context("writing the tables")?;
+    let title = args
+        .file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let figures = write_figures(out, &jobs, &title).context("drawing the figures")?;
     let manifest = json!({
+        "figures": figures,
         "arson_version": env!("CARGO_PKG_VERSION"),
         "git_commit": git_commit(),
         "command": std::env::args().collect::<Vec<_>>(),
@@ -162,6 +170,12 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
+    let title = args
+        .out
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    write_figures(&args.out, &jobs, &title).context("drawing the figures")?;
     let manifest = json!({
         "arson_version": env!("CARGO_PKG_VERSION"),
         "git_commit": git_commit(),

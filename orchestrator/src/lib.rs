@@ -8,6 +8,7 @@
 //!   every agent in this process.
 //! - [`scoring`]: per-run records and experiment statistics.
 //! - [`experiment`]: Monte Carlo runs in parallel.
+//! - [`figures`]: boxplots and mean plots of a sweep (SVG).
 //! - [`sweep`]: sweeps over axes of configurations, their output folder, shards and merges.
 //! - [`report`], [`cli`]: what `arson` prints and how it is called.
 //!
@@ -19,6 +20,7 @@ pub mod clock;
 pub mod config;
 pub mod engine;
 pub mod experiment;
+pub mod figures;
 pub mod report;
 pub mod scoring;
 pub mod sweep;

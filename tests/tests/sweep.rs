@@ -58,9 +58,10 @@ fn shards_merged_equal_the_unsharded_sweep() {
     args.extend(shards.iter().map(|d| path(d)));
     args.extend(["--out", path(&merged)]);
     ok(&arson_output(&args));
-    for name in ["runs.csv", "summary.csv"] {
+    for name in ["runs.csv", "summary.csv", "figures/boxplots.svg"] {
         assert_eq!(read(&whole, name), read(&merged, name), "{name}");
     }
+    assert!(read(&whole, "figures/boxplots.svg").contains("search time (h)"));
     // 2 x 2 cells x 3 policies = 12 jobs, 7 runs each, plus the header.
     assert_eq!(read(&whole, "runs.csv").lines().count(), 12 * 7 + 1);
     assert_eq!(read(&whole, "summary.csv").lines().count(), 12 + 1);

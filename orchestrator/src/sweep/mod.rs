@@ -7,6 +7,7 @@
 //! the order the axes are written (first axis slowest), policies fastest. Every job's
 //! configuration is validated before any run, and a bad one is refused naming its key.
 
+pub mod plots;
 pub mod store;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,266 @@
+//! Figures of a sweep, as SVG: boxplots of search time like the thesis's Fig 4-5 to 4-9 (one panel
+//! per cell, one box per policy) and line plots of the mean against a numeric axis with 95%
+//! confidence intervals as error bars.
+//!
+//! Boxes span the quartiles (linear interpolation, as in `summary.csv`), the line is the median,
+//! whiskers reach the most extreme runs within 1.5 IQR of the box, and runs beyond are outliers
+//! (red plus signs), as in the thesis.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::scoring::{mean_ci95, quantile};
+
+/// A failure drawing a figure.
+#[derive(Debug, thiserror::Error)]
+#[error("drawing {path}: {message}")]
+pub struct FigureError {
+    /// The file.
+    pub path: String,
+    /// What failed.
+    pub message: String,
+}
+
+/// One panel of boxplots: a title and, per policy, the search times in hours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    /// Panel title (the cell's axis values).
+    pub title: String,
+    /// `(policy, search times in hours)`, in the sweep's policy order.
+    pub boxes: Vec<(String, Vec<f64>)>,
+}
+
+/// One line of a mean plot: a policy's `(x, mean, ci low, ci high)` points, hours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Line {
+    /// The policy.
+    pub label: String,
+    /// Points in x order.
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+const COLOURS: [RGBColor; 7] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
+    move |message| FigureError {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Box statistics: `(q1, median, q3, whisker low, whisker high, outliers)`.
+pub fn box_stats(values: &[f64]) -> (f64, f64, f64, f64, f64, Vec<f64>) {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
+    let iqr = q3 - q1;
+    let (lo_fence, hi_fence) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
+    let inside: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| *x >= lo_fence && *x <= hi_fence)
+        .collect();
+    let w_lo = inside.first().copied().unwrap_or(q1);
+    let w_hi = inside.last().copied().unwrap_or(q3);
+    let outliers = v
+        .into_iter()
+        .filter(|x| *x < lo_fence || *x > hi_fence)
+        .collect();
+    (q1, med, q3, w_lo, w_hi, outliers)
+}
+
+/// Draws `panels` in a grid of `columns` to `path`.
+pub fn boxplots(
+    path: &Path,
+    title: &str,
+    panels: &[Panel],
+    columns: usize,
+) -> Result<(), FigureError> {
+    let e = err(path);
+    let columns = columns.clamp(1, panels.len().max(1));
+    let rows = panels.len().div_ceil(columns).max(1);
+    let root =
+        SVGBackend::new(path, (320 * columns as u32, 260 * rows as u32 + 40)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|x| e(x.to_string()))?;
+    let areas = root.split_evenly((rows, columns));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let n = panel.boxes.len();
+        let y_max = panel
+            .boxes
+            .iter()
+            .flat_map(|(_, v)| v.iter().copied())
+            .fold(0.0f64, f64::max)
+            .max(1e-6)
+            * 1.05;
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 14))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(48)
+            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), 0f64..y_max)
+            .map_err(|x| e(x.to_string()))?;
+        let labels: Vec<String> = panel.boxes.iter().map(|(p, _)| p.clone()).collect();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-9 && i >= 0.0 {
+                    labels.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("search time (h)")
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        for (i, (_, values)) in panel.boxes.iter().enumerate() {
+            if values.is_empty() {
+                continue;
+            }
+            let c = COLOURS[i % COLOURS.len()];
+            let (q1, med, q3, w_lo, w_hi, outliers) = box_stats(values);
+            let x = i as f64;
+            let w = 0.3;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - w, q1), (x + w, q3)],
+                    c.mix(0.3).filled(),
+                )))
+                .map_err(|x| e(x.to_string()))?;
+            let lines = [
+                vec![
+                    (x - w, q1),
+                    (x + w, q1),
+                    (x + w, q3),
+                    (x - w, q3),
+                    (x - w, q1),
+                ],
+                vec![(x - w, med), (x + w, med)],
+                vec![(x, q3), (x, w_hi)],
+                vec![(x, q1), (x, w_lo)],
+                vec![(x - w / 2.0, w_hi), (x + w / 2.0, w_hi)],
+                vec![(x - w / 2.0, w_lo), (x + w / 2.0, w_lo)],
+            ];
+            for (k, l) in lines.into_iter().enumerate() {
+                let style = if k == 1 {
+                    c.stroke_width(2)
+                } else {
+                    c.stroke_width(1)
+                };
+                chart
+                    .draw_series(std::iter::once(PathElement::new(l, style)))
+                    .map_err(|x| e(x.to_string()))?;
+            }
+            chart
+                .draw_series(
+                    outliers
+                        .iter()
+                        .map(|&y| Cross::new((x, y), 3, RED.stroke_width(1))),
+                )
+                .map_err(|x| e(x.to_string()))?;
+        }
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Draws mean lines with error bars against a numeric x axis to `path`.
+pub fn mean_lines(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    lines: &[Line],
+) -> Result<(), FigureError> {
+    let e = err(path);
+    let xs = lines.iter().flat_map(|l| l.points.iter().map(|p| p.0));
+    let (x_min, x_max) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let (x_min, x_max) = if x_min.is_finite() {
+        (x_min, x_max.max(x_min + 1e-9))
+    } else {
+        (0.0, 1.0)
+    };
+    let pad = (x_max - x_min) * 0.05;
+    let y_max = lines
+        .iter()
+        .flat_map(|l| l.points.iter().map(|p| p.3))
+        .fold(0.0f64, f64::max)
+        .max(1e-6)
+        * 1.1;
+    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d((x_min - pad)..(x_max + pad), 0f64..y_max)
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("mean search time (h), 95% CI")
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    for (i, line) in lines.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                line.points.iter().map(|p| (p.0, p.1)),
+                c.stroke_width(2),
+            ))
+            .map_err(|x| e(x.to_string()))?
+            .label(&line.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(
+                line.points
+                    .iter()
+                    .map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, c.filled(), 6)),
+            )
+            .map_err(|x| e(x.to_string()))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// `(mean, ci low, ci high)` of `values` (the mean itself for the bounds with fewer than 2).
+pub fn mean_with_ci(values: &[f64]) -> (f64, f64, f64) {
+    let (m, ci) = mean_ci95(values);
+    let [lo, hi] = ci.unwrap_or([m, m]);
+    (m, lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_statistics_follow_the_thesis_rule() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 100.0];
+        let (q1, med, q3, lo, hi, out) = box_stats(&v);
+        assert_eq!((q1, med, q3), (3.0, 5.0, 7.0));
+        assert_eq!((lo, hi), (1.0, 8.0));
+        assert_eq!(out, vec![100.0]);
+    }
+}
