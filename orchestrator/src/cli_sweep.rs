@@ -116,12 +116,7 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let jobs = read_jobs(out).context("reading the job files")?;
     write_tables(out, &jobs).context("writing the tables")?;
-    let title = args
-        .file
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let figures = write_figures(out, &jobs, &title).context("drawing the figures")?;
+    let figures = write_figures(out, &jobs).context("drawing the figures")?;
     let manifest = json!({
         "figures": figures,
         "arson_version": env!("CARGO_PKG_VERSION"),
@@ -170,12 +165,7 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
-    let title = args
-        .out
-        .file_name()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
-    write_figures(&args.out, &jobs, &title).context("drawing the figures")?;
+    write_figures(&args.out, &jobs).context("drawing the figures")?;
     let manifest = json!({
         "arson_version": env!("CARGO_PKG_VERSION"),
         "git_commit": git_commit(),

@@ -102,6 +102,8 @@ pub struct Sweep {
     pub source: String,
     /// A hash of the file's text: job files of another sweep are never mixed in.
     pub fingerprint: u64,
+    /// The sweep's name: the file's stem (figure titles).
+    pub name: String,
 }
 
 /// The text of a TOML value as a CSV cell or label (strings without quotes).
@@ -255,11 +257,16 @@ impl Sweep {
                 });
             }
         }
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
         Ok(Sweep {
             axes,
             jobs,
             source: text.to_string(),
             fingerprint: fingerprint(text),
+            name,
         })
     }
 

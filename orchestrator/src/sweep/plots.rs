@@ -20,8 +20,13 @@ fn numeric(value: &str) -> Option<f64> {
 pub fn write_figures(
     out: &Path,
     jobs: &BTreeMap<usize, JobResult>,
-    title: &str,
 ) -> Result<Vec<String>, FigureError> {
+    let title = jobs
+        .values()
+        .next()
+        .map(|j| j.sweep.clone())
+        .unwrap_or_default();
+    let title = title.as_str();
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| FigureError {
         path: dir.display().to_string(),

@@ -19,6 +19,8 @@ use crate::scoring::{RunRecord, Summary, summarize};
 pub struct JobResult {
     /// The sweep file's fingerprint: job files of another sweep are never mixed in.
     pub fingerprint: u64,
+    /// The sweep's name (its file's stem).
+    pub sweep: String,
     /// The job's number.
     pub job: usize,
     /// The cell of the product.
@@ -38,6 +40,7 @@ impl JobResult {
     pub fn new(sweep: &Sweep, job: &Job, runs: Vec<RunRecord>) -> Self {
         Self {
             fingerprint: sweep.fingerprint,
+            sweep: sweep.name.clone(),
             job: job.id,
             cell: job.cell,
             policy: job.config.policy.name().to_string(),
