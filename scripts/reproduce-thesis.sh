@@ -4,7 +4,8 @@
 #
 # Fig 4-8's "theoretical individual" line is made as the thesis made it, from the grid-size data
 # (Fig 4-7): single-UAV greedy on A B / M cells, interpolated linearly in A B between the measured
-# grid sizes; it is written to results/thesis/fig4-8/theoretical_individual.csv.
+# grid sizes; it is written to results/thesis/fig4-8/theoretical_individual.csv and drawn into that
+# figure's mean plot.
 #
 # Usage: scripts/reproduce-thesis.sh [--transport ipc|inproc]   (default inproc: fastest)
 set -euo pipefail
@@ -17,7 +18,7 @@ arson=target/release/arson
 out=results/thesis
 mkdir -p "$out"
 start=$(date +%s.%N)
-for fig in fig4-5 fig4-6 fig4-7 fig4-8 fig4-9; do
+for fig in fig4-5 fig4-6 fig4-7; do
   rm -rf "${out:?}/$fig"
   "$arson" sweep "experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet
 done
@@ -27,7 +28,7 @@ awk -F, '
   FNR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
   $col["policy"] == "greedy" { split($col["grid"], ab, "x"); n++; c[n] = ab[1] * ab[2]; m[n] = $col["mean_s"] }
   END {
-    print "agents,cells_per_uav,theoretical_individual_mean_s"
+    print "agents,cells_per_uav,mean_s"
     for (agents = 1; agents <= 10; agents++) {
       x = 100 / agents
       for (i = 1; i < n; i++) if (c[i] <= x && x <= c[i + 1]) break
@@ -35,7 +36,15 @@ awk -F, '
       printf "%d,%.6g,%.6f\n", agents, x, y
     }
   }
-' "$out/fig4-7/summary.csv" > "$out/fig4-8/theoretical_individual.csv"
+' "$out/fig4-7/summary.csv" > "$out/theoretical_individual.csv"
+
+for fig in fig4-8 fig4-9; do
+  rm -rf "${out:?}/$fig"
+  ref=()
+  if [ "$fig" = fig4-8 ]; then ref=(--reference "theoretical individual=$out/theoretical_individual.csv"); fi
+  "$arson" sweep "experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet "${ref[@]}"
+done
+mv "$out/theoretical_individual.csv" "$out/fig4-8/theoretical_individual.csv"
 
 end=$(date +%s.%N)
 echo "chapter 4 reproduced into $out in $(echo "$end - $start" | bc) s"

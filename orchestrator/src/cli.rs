@@ -62,6 +62,10 @@ pub struct SweepArgs {
     /// Agent program for ipc jobs (as for `arson run`).
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
+    /// An extra line for the mean plot: LABEL=FILE.csv, x in the first column and the mean search
+    /// time in seconds in a column `mean_s` (repeatable).
+    #[arg(long, value_name = "LABEL=FILE.csv")]
+    pub reference: Vec<String>,
 }
 
 /// Options of `arson merge`.
@@ -73,6 +77,9 @@ pub struct MergeArgs {
     /// The merged output folder.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// As for `arson sweep`.
+    #[arg(long, value_name = "LABEL=FILE.csv")]
+    pub reference: Vec<String>,
 }
 
 /// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same

@@ -12,6 +12,7 @@ use crate::cli::{MergeArgs, SweepArgs, refuse};
 use crate::config::Transport;
 use crate::engine::ipc::{AgentCommand, IpcOptions};
 use crate::experiment::{run_inproc, run_ipc};
+use crate::figures::Line;
 use crate::sweep::plots::write_figures;
 use crate::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
 use crate::sweep::{Sweep, parse_shard};
@@ -65,6 +66,10 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         Ok(s) => s.unwrap_or((0, 1)),
         Err(e) => return Ok(refuse(&e)),
     };
+    let references = match read_references(&args.reference) {
+        Ok(r) => r,
+        Err(e) => return Ok(refuse(&e)),
+    };
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let done = match completed(out, &sweep) {
@@ -116,7 +121,7 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let jobs = read_jobs(out).context("reading the job files")?;
     write_tables(out, &jobs).context("writing the tables")?;
-    let figures = write_figures(out, &jobs).context("drawing the figures")?;
+    let figures = write_figures(out, &jobs, &references).context("drawing the figures")?;
     let manifest = json!({
         "figures": figures,
         "arson_version": env!("CARGO_PKG_VERSION"),
@@ -148,6 +153,44 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Reads `LABEL=FILE.csv` reference lines (x in the first column, seconds in `mean_s`).
+fn read_references(specs: &[String]) -> Result<Vec<Line>, String> {
+    let mut lines = Vec::new();
+    for spec in specs {
+        let (label, file) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("invalid reference = {spec:?}: LABEL=FILE.csv"))?;
+        let bad = |m: String| format!("reference {file}: {m}");
+        let mut r = csv::Reader::from_path(file).map_err(|e| bad(e.to_string()))?;
+        let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+        let col = headers
+            .iter()
+            .position(|h| h == "mean_s")
+            .ok_or_else(|| bad("no column mean_s".into()))?;
+        let mut points = Vec::new();
+        for row in r.records() {
+            let row = row.map_err(|e| bad(e.to_string()))?;
+            let x: f64 = row
+                .get(0)
+                .unwrap_or("")
+                .parse()
+                .map_err(|_| bad(format!("bad x in {row:?}")))?;
+            let y: f64 = row
+                .get(col)
+                .unwrap_or("")
+                .parse()
+                .map_err(|_| bad(format!("bad mean_s in {row:?}")))?;
+            let h = y / 3600.0;
+            points.push((x, h, h, h));
+        }
+        lines.push(Line {
+            label: label.to_string(),
+            points,
+        });
+    }
+    Ok(lines)
+}
+
 fn write_manifest(out: &Path, manifest: &serde_json::Value) -> anyhow::Result<()> {
     let path = out.join("manifest.json");
     let text = serde_json::to_string_pretty(manifest).context("encoding the manifest")?;
@@ -156,6 +199,10 @@ fn write_manifest(out: &Path, manifest: &serde_json::Value) -> anyhow::Result<()
 
 /// Runs `arson merge`.
 pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
+    let references = match read_references(&args.reference) {
+        Ok(r) => r,
+        Err(e) => return Ok(refuse(&e)),
+    };
     for dir in &args.inputs {
         if !dir.is_dir() {
             return Ok(refuse(&format!("{} is not a folder", dir.display())));
@@ -165,7 +212,7 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
-    write_figures(&args.out, &jobs).context("drawing the figures")?;
+    write_figures(&args.out, &jobs, &references).context("drawing the figures")?;
     let manifest = json!({
         "arson_version": env!("CARGO_PKG_VERSION"),
         "git_commit": git_commit(),

@@ -1,4 +1,4 @@
-//! Figures of a sweep, as SVG: boxplots of search time like the thesis's Fig 4-5 to 4-9 (one panel
+//! Figures of a sweep, as SVG (drawn with plotters) and PNG (the SVG rendered with resvg): boxplots of search time like the thesis's Fig 4-5 to 4-9 (one panel
 //! per cell, one box per policy) and line plots of the mean against a numeric axis with 95%
 //! confidence intervals as error bars.
 //!
@@ -136,12 +136,16 @@ pub fn boxplots(
             let (q1, med, q3, w_lo, w_hi, outliers) = box_stats(values);
             let x = i as f64;
             let w = 0.3;
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x - w, q1), (x + w, q3)],
-                    c.mix(0.3).filled(),
-                )))
-                .map_err(|x| e(x.to_string()))?;
+            // Degenerate shapes (an empty box, a whisker of length 0) are left out: renderers
+            // refuse them.
+            if q3 > q1 {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x - w, q1), (x + w, q3)],
+                        c.mix(0.3).filled(),
+                    )))
+                    .map_err(|x| e(x.to_string()))?;
+            }
             let lines = [
                 vec![
                     (x - w, q1),
@@ -157,6 +161,9 @@ pub fn boxplots(
                 vec![(x - w / 2.0, w_lo), (x + w / 2.0, w_lo)],
             ];
             for (k, l) in lines.into_iter().enumerate() {
+                if l.windows(2).all(|p| p[0] == p[1]) {
+                    continue;
+                }
                 let style = if k == 1 {
                     c.stroke_width(2)
                 } else {
@@ -178,11 +185,12 @@ pub fn boxplots(
     root.present().map_err(|x| e(x.to_string()))
 }
 
-/// Draws mean lines with error bars against a numeric x axis to `path`.
+/// Draws lines with error bars (`(x, y, low, high)` points) against a numeric x axis to `path`.
 pub fn mean_lines(
     path: &Path,
     title: &str,
     x_desc: &str,
+    y_desc: &str,
     lines: &[Line],
 ) -> Result<(), FigureError> {
     let e = err(path);
@@ -214,7 +222,7 @@ pub fn mean_lines(
     chart
         .configure_mesh()
         .x_desc(x_desc)
-        .y_desc("mean search time (h), 95% CI")
+        .y_desc(y_desc)
         .draw()
         .map_err(|x| e(x.to_string()))?;
     for (i, line) in lines.iter().enumerate() {
@@ -237,11 +245,64 @@ pub fn mean_lines(
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
         .map_err(|x| e(x.to_string()))?;
     root.present().map_err(|x| e(x.to_string()))
+}
+
+/// The system's fonts, loaded once, with `sans-serif` mapped to the first sans family found.
+fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
+    static DB: std::sync::OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> =
+        std::sync::OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_system_fonts();
+        if let Ok(extra) = std::env::var("ARSON_FONT") {
+            let _ = db.load_font_file(extra);
+        }
+        let sans = db
+            .faces()
+            .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
+            .find(|name| name.contains("Sans") && !name.contains("Mono"));
+        if let Some(name) = sans {
+            db.set_sans_serif_family(name);
+        } else {
+            tracing::warn!(
+                "no sans-serif font found: PNG figures will have no text (set ARSON_FONT to a .ttf)"
+            );
+        }
+        std::sync::Arc::new(db)
+    })
+    .clone()
+}
+
+/// Renders the SVG figure `svg` to the PNG `png`, at twice its size.
+pub fn svg_to_png(svg: &Path, png: &Path) -> Result<(), FigureError> {
+    let e = err(png);
+    let text = std::fs::read_to_string(svg).map_err(|x| e(x.to_string()))?;
+    let options = resvg::usvg::Options {
+        fontdb: font_db(),
+        ..resvg::usvg::Options::default()
+    };
+    let tree = resvg::usvg::Tree::from_str(&text, &options).map_err(|x| e(x.to_string()))?;
+    let size = tree.size().to_int_size();
+    let scale = 2.0;
+    let (w, h) = (
+        (size.width() as f32 * scale) as u32,
+        (size.height() as f32 * scale) as u32,
+    );
+    let mut pixmap =
+        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| e(format!("cannot allocate {w}x{h}")))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.save_png(png).map_err(|x| e(x.to_string()))
 }
 
 /// `(mean, ci low, ci high)` of `values` (the mean itself for the bounds with fewer than 2).

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::store::JobResult;
-use crate::figures::{FigureError, Line, Panel, boxplots, mean_lines, mean_with_ci};
+use crate::figures::{FigureError, Line, Panel, boxplots, mean_lines, mean_with_ci, svg_to_png};
 
 /// The number an axis value stands for on a plot: the value itself, or `A B` for a grid `AxB`.
 fn numeric(value: &str) -> Option<f64> {
@@ -15,11 +15,13 @@ fn numeric(value: &str) -> Option<f64> {
     Some(a.trim().parse::<f64>().ok()? * b.trim().parse::<f64>().ok()?)
 }
 
-/// Writes `figures/boxplots.svg` and, for a sweep over one numeric axis, `figures/mean.svg`.
-/// Returns the files written.
+/// Writes `figures/boxplots.svg` and, for a sweep over one numeric axis, `figures/mean.svg` (with
+/// the `references` lines added) and `figures/errors.svg`, each also as PNG. Returns the files
+/// written.
 pub fn write_figures(
     out: &Path,
     jobs: &BTreeMap<usize, JobResult>,
+    references: &[Line],
 ) -> Result<Vec<String>, FigureError> {
     let title = jobs
         .values()
@@ -96,9 +98,48 @@ pub fn write_figures(
         } else {
             key.clone()
         };
+        lines.extend(references.iter().cloned());
         let path = dir.join("mean.svg");
-        mean_lines(&path, title, &x_desc, &lines)?;
+        mean_lines(
+            &path,
+            title,
+            &x_desc,
+            "mean search time (h), 95% CI",
+            &lines,
+        )?;
         written.push(path.display().to_string());
+
+        // False confirmations per run (the thesis's error ratio), per policy.
+        let mut errors: Vec<Line> = Vec::new();
+        for j in jobs.values() {
+            let x = numeric(&j.axes[0].1).unwrap_or(0.0);
+            let r = j.summary.error_ratio;
+            match errors.iter_mut().find(|l| l.label == j.policy) {
+                Some(l) => l.points.push((x, r, r, r)),
+                None => errors.push(Line {
+                    label: j.policy.clone(),
+                    points: vec![(x, r, r, r)],
+                }),
+            }
+        }
+        for l in &mut errors {
+            l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        let path = dir.join("errors.svg");
+        mean_lines(
+            &path,
+            title,
+            &x_desc,
+            "false confirmations per run (error ratio)",
+            &errors,
+        )?;
+        written.push(path.display().to_string());
+    }
+    for svg in written.clone() {
+        let svg = Path::new(&svg).to_path_buf();
+        let png = svg.with_extension("png");
+        svg_to_png(&svg, &png)?;
+        written.push(png.display().to_string());
     }
     Ok(written)
 }
