@@ -261,6 +261,8 @@ pub struct Outbox {
     pub confirmations: Vec<Confirmation>,
     /// The announced plan: the remaining route, the next waypoint first.
     pub plan: Plan,
+    /// The posterior of the observed cell after this decision's updates (none at `t = 0`).
+    pub posterior: Option<f64>,
 }
 
 impl Outbox {
@@ -310,6 +312,7 @@ impl Agent {
                 evidence: None,
                 confirmations: Vec::new(),
                 plan: Plan::empty(header),
+                posterior: None,
             },
         }
     }
@@ -405,6 +408,7 @@ impl Agent {
         }
         self.started = true;
         self.out.evidence = None;
+        self.out.posterior = None;
         self.out.confirmations.clear();
 
         // Confirmation is path-dependent (a cell is confirmed when an update lifts it to p_sure),
@@ -433,6 +437,7 @@ impl Agent {
                 cell: obs.cell,
                 positive: u32::from(positive),
             });
+            self.out.posterior = Some(self.belief.posterior(obs.cell));
         }
 
         let ctx = DecisionContext {

@@ -208,6 +208,7 @@ impl Host {
         let packet = PeerPacket::new(outbox.evidence, outbox.plan);
         ports.publish(&packet)?;
         let next_cell = outbox.next_cell();
+        let outbox_posterior = outbox.posterior;
         let t_s = cmd.observation.t_s;
         let cells: Vec<u32> = outbox.confirmations.iter().map(|c| c.cell).collect();
         let mut chunks = cells.chunks(MAX_CONFIRMATIONS_PER_REPLY).peekable();
@@ -220,6 +221,7 @@ impl Host {
             r.confirmed[..chunk.len()].copy_from_slice(chunk);
             r.more = u32::from(chunks.peek().is_some());
             r.packet = packet;
+            r.posterior = outbox_posterior.unwrap_or(f64::NAN);
             ports.send_reply(&r)?;
             if r.more == 0 {
                 return Ok(());

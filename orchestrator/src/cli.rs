@@ -33,6 +33,9 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
     Merge(MergeArgs),
+    /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
+    /// confirmations.
+    PlotRun(PlotRunArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -66,6 +69,20 @@ pub struct SweepArgs {
     /// time in seconds in a column `mean_s` (repeatable).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
+}
+
+/// Options of `arson plot-run`.
+#[derive(Debug, Args)]
+pub struct PlotRunArgs {
+    /// A trace written by `arson run --trace`.
+    #[arg(value_name = "FILE.jsonl")]
+    pub trace: PathBuf,
+    /// The figure (SVG; a PNG is written beside it).
+    #[arg(long, value_name = "FILE.svg")]
+    pub out: PathBuf,
+    /// Which run of the trace [default: 0].
+    #[arg(long, default_value_t = 0)]
+    pub run: u64,
 }
 
 /// Options of `arson merge`.
@@ -166,6 +183,10 @@ pub struct RunArgs {
     /// digits, '-', '_').
     #[arg(long, value_name = "NAME")]
     pub ipc_name: Option<String>,
+    /// Write every event of every run to FILE.jsonl (one JSON object a line); runs one after the
+    /// other.
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub trace: Option<PathBuf>,
     /// Longest wait for one agent reply under --transport ipc, seconds [default: 30].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub ipc_timeout_s: Option<f64>,
@@ -206,6 +227,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run_command(&args),
         Command::Sweep(args) => crate::cli_sweep::sweep_command(&args),
         Command::Merge(args) => crate::cli_sweep::merge_command(&args),
+        Command::PlotRun(args) => crate::cli_sweep::plot_run_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }
@@ -271,7 +293,31 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         agents = cfg.agents,
         "experiment starts"
     );
-    let result = match run_experiment(&cfg, &options) {
+    let traced = match &args.trace {
+        None => run_experiment(&cfg, &options),
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            let mut w = std::io::BufWriter::new(file);
+            let mut write_error = None;
+            let mut sink = |event: crate::engine::TraceEvent| {
+                if write_error.is_none() {
+                    let line = serde_json::to_string(&event).map_err(std::io::Error::other);
+                    if let Err(e) = line.and_then(|l| writeln!(w, "{l}")) {
+                        write_error = Some(e);
+                    }
+                }
+            };
+            let r = crate::experiment::run_experiment_traced(&cfg, &options, &mut sink);
+            if let Some(e) = write_error {
+                return Err(e).with_context(|| format!("writing {}", path.display()));
+            }
+            w.flush()
+                .with_context(|| format!("writing {}", path.display()))?;
+            r
+        }
+    };
+    let result = match traced {
         Ok(r) => r,
         Err(ExperimentError::Ipc(IpcError::Interrupted)) => {
             eprintln!("interrupted: agent processes shut down");

@@ -8,7 +8,7 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 use anyhow::Context as _;
 use serde_json::json;
 
-use crate::cli::{MergeArgs, SweepArgs, refuse};
+use crate::cli::{MergeArgs, PlotRunArgs, SweepArgs, refuse};
 use crate::config::Transport;
 use crate::engine::ipc::{AgentCommand, IpcOptions};
 use crate::experiment::{run_inproc, run_ipc};
@@ -224,5 +224,128 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
     });
     write_manifest(&args.out, &manifest)?;
     eprintln!("merge: {} job(s) into {}", jobs.len(), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `arson plot-run`: rebuilds one traced run and draws it.
+pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
+    use crate::engine::TraceEvent;
+    let text = match std::fs::read_to_string(&args.trace) {
+        Ok(t) => t,
+        Err(e) => {
+            return Ok(refuse(&format!(
+                "cannot read trace {}: {e}",
+                args.trace.display()
+            )));
+        }
+    };
+    let mut start = None;
+    let mut end = None;
+    let mut decisions = Vec::new();
+    for (n, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let event: TraceEvent = match serde_json::from_str(line) {
+            Ok(ev) => ev,
+            Err(e) => {
+                return Ok(refuse(&format!(
+                    "{} line {}: not a trace event: {e}",
+                    args.trace.display(),
+                    n + 1
+                )));
+            }
+        };
+        match &event {
+            TraceEvent::Start { run, .. } if *run == args.run => start = Some(event),
+            TraceEvent::Decision { run, .. } if *run == args.run => decisions.push(event),
+            TraceEvent::End { run, .. } if *run == args.run => end = Some(event),
+            _ => {}
+        }
+    }
+    let Some(TraceEvent::Start {
+        grid,
+        agents,
+        sensor,
+        fires,
+        ..
+    }) = start
+    else {
+        return Ok(refuse(&format!(
+            "{} holds no run {}",
+            args.trace.display(),
+            args.run
+        )));
+    };
+    // The final shared belief, rebuilt from every sample of the run (exact under the perfect
+    // channel, where every UAV holds every sample).
+    let model = arson_agents::SensorModel {
+        p_tp: sensor[0],
+        p_fp: sensor[1],
+        prior: sensor[2],
+        p_sure: sensor[3],
+    };
+    let cells = grid[0] as usize * grid[1] as usize;
+    let mut counts = vec![[0u32; 2]; cells];
+    let mut paths = vec![Vec::new(); agents as usize];
+    let mut confirmed: Vec<[u32; 2]> = Vec::new();
+    for d in &decisions {
+        if let TraceEvent::Decision {
+            uav,
+            cell,
+            sample,
+            confirmed: c,
+            ..
+        } = d
+        {
+            let i = (cell[1] - 1) as usize * grid[0] as usize + (cell[0] - 1) as usize;
+            match sample {
+                Some(true) => counts[i][0] += 1,
+                Some(false) => counts[i][1] += 1,
+                None => {}
+            }
+            if sample.is_some()
+                && let Some(p) = paths.get_mut(*uav as usize)
+            {
+                p.push(*cell);
+            }
+            for cell in c {
+                if !confirmed.contains(cell) {
+                    confirmed.push(*cell);
+                }
+            }
+        }
+    }
+    let posterior = counts
+        .iter()
+        .map(|[p, n]| model.posterior(*p, *n))
+        .collect();
+    let outcome = match end {
+        Some(TraceEvent::End {
+            found,
+            search_time_s,
+            ..
+        }) => {
+            format!(
+                "{}, {:.3} h",
+                if found { "found" } else { "censored" },
+                search_time_s / 3600.0
+            )
+        }
+        _ => "unfinished".to_string(),
+    };
+    let picture = crate::figures::RunPicture {
+        title: format!("run {} ({} UAVs): {outcome}", args.run, agents),
+        grid,
+        posterior,
+        paths,
+        fires,
+        confirmed,
+    };
+    crate::figures::run_picture(&args.out, &picture).context("drawing the run")?;
+    let png = args.out.with_extension("png");
+    crate::figures::svg_to_png(&args.out, &png).context("rendering the PNG")?;
+    eprintln!("plot-run: {} and {}", args.out.display(), png.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::config::{RunConfig, Transport};
 use crate::engine::inproc::{InprocError, InprocFleet};
 use crate::engine::ipc::{IpcError, IpcFleet, IpcOptions};
-use crate::engine::run_one;
+use crate::engine::{TraceEvent, run_one, run_one_traced};
 use crate::scoring::{RunRecord, Summary, summarize};
 
 /// Everything an experiment produced.
@@ -70,4 +70,34 @@ pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<Vec<RunRecord>, 
     (0..cfg.runs)
         .map(|run| run_one(cfg, &mut fleet, run))
         .collect()
+}
+
+/// Runs the experiment one run after the other, handing every event to `trace` (for
+/// `arson run --trace`). The records are those of [`run_experiment`].
+pub fn run_experiment_traced(
+    cfg: &RunConfig,
+    ipc_options: &IpcOptions,
+    trace: &mut dyn FnMut(TraceEvent),
+) -> Result<ExperimentResult, ExperimentError> {
+    let mut runs = Vec::with_capacity(cfg.runs as usize);
+    match cfg.transport {
+        Transport::Inproc => {
+            let mut fleet = InprocFleet::new(cfg);
+            for run in 0..cfg.runs {
+                runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
+            }
+        }
+        Transport::Ipc => {
+            let mut fleet = IpcFleet::start(cfg, ipc_options.clone())?;
+            for run in 0..cfg.runs {
+                runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
+            }
+        }
+    }
+    let summary = summarize(&runs);
+    Ok(ExperimentResult {
+        config: cfg.clone(),
+        runs,
+        summary,
+    })
 }

@@ -253,6 +253,132 @@ pub fn mean_lines(
     root.present().map_err(|x| e(x.to_string()))
 }
 
+/// One traced run, ready to draw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunPicture {
+    /// Figure title.
+    pub title: String,
+    /// `[A, B]`.
+    pub grid: [u32; 2],
+    /// Final posterior per cell, by linear index (0-based `(a, b)` -> `b * A + a`).
+    pub posterior: Vec<f64>,
+    /// Each UAV's waypoints in order, 1-based cells.
+    pub paths: Vec<Vec<[u32; 2]>>,
+    /// Fire cells, 1-based.
+    pub fires: Vec<[u32; 2]>,
+    /// Cells confirmed by some UAV, 1-based.
+    pub confirmed: Vec<[u32; 2]>,
+}
+
+/// Draws a traced run: the final belief as a heatmap (white 0 to dark red 1), each UAV's path in
+/// its own colour, the fires (red squares), found fires (green circles) and false confirmations
+/// (black crosses).
+pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
+    let e = err(path);
+    let [a, b] = pic.grid;
+    let cell_px = (560 / a.max(b)).clamp(4, 80);
+    let root = SVGBackend::new(path, (a * cell_px + 120, b * cell_px + 90)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&pic.title, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0f64..f64::from(a), 0f64..f64::from(b))
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (cells; cell a spans a-1..a)")
+        .y_desc("y (cells)")
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    let heat = |p: f64| {
+        let p = p.clamp(0.0, 1.0);
+        RGBColor(
+            255 - (p * 120.0) as u8,
+            255 - (p * 235.0) as u8,
+            255 - (p * 235.0) as u8,
+        )
+    };
+    chart
+        .draw_series(
+            (0..b)
+                .flat_map(|by| (0..a).map(move |ax| (ax, by)))
+                .map(|(ax, by)| {
+                    let p = pic
+                        .posterior
+                        .get((by * a + ax) as usize)
+                        .copied()
+                        .unwrap_or(0.0);
+                    let (x, y) = (f64::from(ax), f64::from(by));
+                    Rectangle::new([(x, y), (x + 1.0, y + 1.0)], heat(p).filled())
+                }),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    let centre = |c: [u32; 2]| (f64::from(c[0]) - 0.5, f64::from(c[1]) - 0.5);
+    let m = pic.paths.len().max(1) as f64;
+    for (uav, waypoints) in pic.paths.iter().enumerate() {
+        let colour = COLOURS[uav % COLOURS.len()];
+        // Nudge each UAV's path a little so overlapping paths stay visible.
+        let nudge = if m > 1.0 {
+            (uav as f64 / (m - 1.0) - 0.5) * 0.3
+        } else {
+            0.0
+        };
+        let points: Vec<(f64, f64)> = std::iter::once([1, 1])
+            .chain(waypoints.iter().copied())
+            .map(|c| {
+                let (x, y) = centre(c);
+                (x + nudge, y + nudge)
+            })
+            .collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                points,
+                colour.stroke_width(2),
+            )))
+            .map_err(|x| e(x.to_string()))?
+            .label(format!("UAV {uav}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
+            });
+    }
+    chart
+        .draw_series(pic.fires.iter().map(|&c| {
+            let (x, y) = (f64::from(c[0]) - 1.0, f64::from(c[1]) - 1.0);
+            Rectangle::new(
+                [(x + 0.05, y + 0.05), (x + 0.95, y + 0.95)],
+                RED.stroke_width(3),
+            )
+        }))
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .draw_series(
+            pic.confirmed
+                .iter()
+                .filter(|c| pic.fires.contains(c))
+                .map(|&c| Circle::new(centre(c), (cell_px / 4).max(3), GREEN.stroke_width(3))),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .draw_series(
+            pic.confirmed
+                .iter()
+                .filter(|c| !pic.fires.contains(c))
+                .map(|&c| Cross::new(centre(c), (cell_px / 4).max(3), BLACK.stroke_width(3))),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
 /// The system's fonts, loaded once, with `sans-serif` mapped to the first sans family found.
 fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
     static DB: std::sync::OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> =

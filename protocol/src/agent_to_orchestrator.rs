@@ -75,6 +75,8 @@ pub struct Reply {
     /// With `DECISION`: the packet the agent published to the other UAVs (its evidence and plan),
     /// so the orchestrator need not read the peer topic.
     pub packet: PeerPacket,
+    /// With `DECISION`: the posterior of the observed cell after the decision (NaN at `t = 0`).
+    pub posterior: f64,
 }
 
 impl Reply {
@@ -91,6 +93,7 @@ impl Reply {
             detail: 0,
             confirmed: [0; MAX_CONFIRMATIONS_PER_REPLY],
             packet: PeerPacket::new(None, Plan::empty(header)),
+            posterior: f64::NAN,
         }
     }
 

@@ -316,3 +316,84 @@ fn config_file_keys_match_the_flags_and_flags_override_the_file() {
         "missing.toml",
     );
 }
+
+#[test]
+fn a_traced_run_is_the_same_run_and_can_be_drawn() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = dir.path().join("t.jsonl");
+    let t = trace.to_str().unwrap_or_default();
+    let base = [
+        "run",
+        "--agents",
+        "3",
+        "--policy",
+        "greedy-fee",
+        "--runs",
+        "3",
+        "--seed",
+        "8",
+        "--json",
+        "--transport",
+        "inproc",
+    ];
+    let plain = json_of(&base);
+    let mut traced_args = base.to_vec();
+    traced_args.extend(["--trace", t]);
+    let traced = json_of(&traced_args);
+    assert_eq!(plain["runs"], traced["runs"], "tracing changed the runs");
+    let text = std::fs::read_to_string(&trace).unwrap_or_else(|e| panic!("{e}"));
+    let events: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect();
+    for run in 0..3u64 {
+        let of_run: Vec<&Value> = events.iter().filter(|e| e["run"] == run).collect();
+        assert_eq!(
+            of_run.first().map(|e| e["type"].clone()),
+            Some(Value::from("start"))
+        );
+        assert_eq!(
+            of_run.last().map(|e| e["type"].clone()),
+            Some(Value::from("end"))
+        );
+        let decisions = of_run.iter().filter(|e| e["type"] == "decision").count() as u64;
+        let samples = plain["runs"][run as usize]["samples"].as_u64().unwrap_or(0);
+        assert_eq!(
+            decisions,
+            samples + 3,
+            "run {run}: one decision per sample plus three at t = 0"
+        );
+    }
+    let svg = dir.path().join("run.svg");
+    let out = arson(
+        &[
+            "plot-run",
+            t,
+            "--out",
+            svg.to_str().unwrap_or_default(),
+            "--run",
+            "2",
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let drawn = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"));
+    assert!(drawn.contains("UAV 2") && drawn.contains("run 2"));
+    assert!(svg.with_extension("png").exists());
+    let missing = arson(
+        &[
+            "plot-run",
+            t,
+            "--out",
+            svg.to_str().unwrap_or_default(),
+            "--run",
+            "9",
+        ],
+        None,
+    );
+    assert_eq!(missing.status.code(), Some(2));
+}

@@ -554,6 +554,7 @@ impl Fleet for IpcFleet {
                         }));
                     if r.more == 0 {
                         last_packet = r.packet;
+                        out.posterior = (!r.posterior.is_nan()).then_some(r.posterior);
                         break r.next_cell;
                     }
                 }

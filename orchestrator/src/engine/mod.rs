@@ -93,6 +93,7 @@ impl<'c> Run<'c> {
                 evidence: None,
                 confirmations: Vec::new(),
                 plan: Plan::empty(Header::default()),
+                posterior: None,
             },
             seq: 0,
         }
@@ -228,13 +229,118 @@ impl<'c> Run<'c> {
     }
 }
 
+/// What happened in a run, one JSON line each in `arson run --trace` (cells 1-based).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum TraceEvent {
+    /// A run begins.
+    Start {
+        /// The run.
+        run: u64,
+        /// Its seed.
+        seed: u64,
+        /// The fire cells.
+        fires: Vec<[u32; 2]>,
+        /// `[A, B]`.
+        grid: [u32; 2],
+        /// Number of UAVs.
+        agents: u32,
+        /// The sensor model `[P_TP, P_FP, prior, p_sure]`.
+        sensor: [f64; 4],
+    },
+    /// A UAV decided (at `t = 0`, or at an arrival after its sample).
+    Decision {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
+        /// Its waypoint.
+        cell: [u32; 2],
+        /// Its sample there (none at `t = 0`).
+        sample: Option<bool>,
+        /// Its posterior of that cell after the decision's updates.
+        posterior: Option<f64>,
+        /// The waypoint it flies to next.
+        next: [u32; 2],
+        /// Cells it confirmed in this decision.
+        confirmed: Vec<[u32; 2]>,
+    },
+    /// A run ended.
+    End {
+        /// The run.
+        run: u64,
+        /// Whether every fire was found.
+        found: bool,
+        /// Whether it was censored.
+        censored: bool,
+        /// Its search time, seconds.
+        search_time_s: f64,
+        /// False confirmations.
+        errors: u32,
+    },
+}
+
+impl Run<'_> {
+    fn decision_event(&self, uav: usize, t_s: f64, sample_code: u32) -> TraceEvent {
+        TraceEvent::Decision {
+            run: u64::from(self.run),
+            t_s,
+            uav: uav as u32,
+            cell: self.grid.one_based(self.flights[uav].position),
+            sample: match sample_code {
+                sample::POSITIVE => Some(true),
+                sample::NEGATIVE => Some(false),
+                _ => None,
+            },
+            posterior: self.out.posterior,
+            next: self.grid.one_based(self.out.next_cell()),
+            confirmed: self
+                .out
+                .confirmations
+                .iter()
+                .map(|c| self.grid.one_based(c.cell))
+                .collect(),
+        }
+    }
+}
+
 /// Runs run number `run` of the experiment `cfg` on `fleet`.
 pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<RunRecord, F::Error> {
+    run_one_traced(cfg, fleet, run, None)
+}
+
+/// [`run_one`], handing every event to `trace` as it happens.
+pub fn run_one_traced<F: Fleet>(
+    cfg: &RunConfig,
+    fleet: &mut F,
+    run: u64,
+    mut trace: Option<&mut dyn FnMut(TraceEvent)>,
+) -> Result<RunRecord, F::Error> {
     let mut r = Run::new(cfg, run);
     let start = r.start_message();
     fleet.begin_run(&start)?;
+    if let Some(t) = trace.as_deref_mut() {
+        t(TraceEvent::Start {
+            run,
+            seed: r.run_seed,
+            fires: r
+                .world
+                .fires()
+                .iter()
+                .map(|&c| r.grid.one_based(c))
+                .collect(),
+            grid: [r.grid.a, r.grid.b],
+            agents: cfg.agents,
+            sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
+        });
+    }
     for uav in 0..r.flights.len() {
         r.turn(fleet, uav, 0.0, sample::NONE)?;
+        if let Some(t) = trace.as_deref_mut() {
+            t(r.decision_event(uav, 0.0, sample::NONE));
+        }
     }
     let max_time_s = cfg.max_time_s();
     let mut censored = false;
@@ -251,18 +357,27 @@ pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<Run
         let cell = r.flights[uav].target;
         r.flights[uav].position = cell;
         let positive = r.sensor.sample(&r.world, cell);
-        r.turn(
-            fleet,
-            uav,
-            t_s,
-            if positive {
-                sample::POSITIVE
-            } else {
-                sample::NEGATIVE
-            },
-        )?;
+        let code = if positive {
+            sample::POSITIVE
+        } else {
+            sample::NEGATIVE
+        };
+        r.turn(fleet, uav, t_s, code)?;
+        if let Some(t) = trace.as_deref_mut() {
+            t(r.decision_event(uav, t_s, code));
+        }
     }
-    Ok(r.record(censored))
+    let record = r.record(censored);
+    if let Some(t) = trace {
+        t(TraceEvent::End {
+            run,
+            found: record.found,
+            censored: record.censored,
+            search_time_s: record.search_time_s,
+            errors: record.errors,
+        });
+    }
+    Ok(record)
 }
 
 #[cfg(test)]
