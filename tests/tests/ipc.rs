@@ -309,3 +309,38 @@ fn a_missing_agent_binary_is_an_error_not_a_hang() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot start agent process"));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
+
+#[test]
+fn ipc_and_inproc_traces_are_identical_event_by_event() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let name = unique_name("trace");
+    let mut traces = Vec::new();
+    for transport in ["ipc", "inproc"] {
+        let path = dir.path().join(format!("{transport}.jsonl"));
+        let out = arson_output(&[
+            "run",
+            "--agents",
+            "4",
+            "--policy",
+            "greedy-fee",
+            "--runs",
+            "2",
+            "--seed",
+            "31",
+            "--transport",
+            transport,
+            "--ipc-name",
+            &name,
+            "--trace",
+            path.to_str().unwrap_or_default(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        traces.push(std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{e}")));
+    }
+    assert!(traces[0].lines().count() > 10);
+    assert_eq!(traces[0], traces[1]);
+}

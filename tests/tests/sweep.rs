@@ -176,3 +176,45 @@ fn bad_sweep_files_are_refused_before_any_run() {
     ]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn a_sweep_killed_mid_way_is_completed_by_resume() {
+    use std::time::Duration;
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("k.toml");
+    // Planned runs are slow enough that the kill lands between jobs.
+    let text = "runs = 6\nseed = 4\npolicies = [\"planned\", \"greedy\"]\n[base]\ngrid = \"6x6\"\n[axes]\nplan-len = [2, 3, 4, 5, 6, 7]\n";
+    std::fs::write(&file, text).unwrap_or_else(|e| panic!("{e}"));
+    let whole = tmp.path().join("whole");
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&whole),
+        "--quiet",
+    ]));
+    let part = tmp.path().join("part");
+    let mut cmd = arson_tests::ipc::arson_command();
+    cmd.args(["sweep", path(&file), "--out", path(&part), "--quiet"]);
+    let mut child = arson_tests::ipc::Guard::spawn(cmd);
+    let jobs = part.join("jobs");
+    let started = arson_tests::ipc::eventually(Duration::from_secs(60), || {
+        std::fs::read_dir(&jobs)
+            .map(|d| d.count() > 0)
+            .unwrap_or(false)
+    });
+    assert!(started, "no job finished");
+    arson_tests::ipc::kill_9(child.pid());
+    assert!(child.wait_for(Duration::from_secs(10)).is_some());
+    ok(&arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&part),
+        "--resume",
+        "--quiet",
+    ]));
+    for name in ["runs.csv", "summary.csv"] {
+        assert_eq!(read(&whole, name), read(&part, name), "{name}");
+    }
+}
