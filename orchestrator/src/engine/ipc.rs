@@ -228,6 +228,24 @@ fn clean(experiment: &Experiment, what: &str) {
     }
 }
 
+/// What the engine was doing when something went wrong (for error messages).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Starting,
+    Configuring,
+    Deciding { t_s: f64, run: u32 },
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Phase::Starting => write!(f, "while starting"),
+            Phase::Configuring => write!(f, "while configuring"),
+            Phase::Deciding { t_s, run } => write!(f, "deciding at t = {t_s} s in run {run}"),
+        }
+    }
+}
+
 /// An exclusive claim on an experiment name, held for the fleet's life (released if it dies).
 #[derive(Debug)]
 struct NameLock {
@@ -316,7 +334,7 @@ impl IpcFleet {
             _lock: lock,
         };
         fleet.spawn_all(cfg.agents)?;
-        fleet.await_all(reply::READY, "while starting")?;
+        fleet.await_all(reply::READY, &Phase::Starting)?;
         for uav in 0..cfg.agents {
             let mut cmd = Command::new(fleet.header(), command::SETUP);
             cmd.setup = cfg
@@ -324,7 +342,7 @@ impl IpcFleet {
                 .to_setup(ORCHESTRATOR_ID);
             fleet.ports()?.send(uav, &cmd)?;
         }
-        fleet.await_all(reply::SETUP_OK, "while configuring")?;
+        fleet.await_all(reply::SETUP_OK, &Phase::Configuring)?;
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
     }
@@ -381,7 +399,7 @@ impl IpcFleet {
     }
 
     /// The first agent found dead, as an error.
-    fn check_children(&mut self, during: &str) -> Result<(), IpcError> {
+    fn check_children(&mut self, during: &Phase) -> Result<(), IpcError> {
         for (uav, child) in self.children.iter_mut().enumerate() {
             if let Ok(Some(status)) = child.try_wait() {
                 return Err(IpcError::AgentDied {
@@ -396,7 +414,7 @@ impl IpcFleet {
 
     /// The next reply, polling for the spin time, then sleeping on the event in short steps that
     /// check the agents and the interrupt flag, never longer than the timeout.
-    fn next_reply(&mut self, waiting_for: u32, during: &str) -> Result<Reply, IpcError> {
+    fn next_reply(&mut self, waiting_for: u32, during: &Phase) -> Result<Reply, IpcError> {
         let start = Instant::now();
         loop {
             if let Some(r) = self.ports()?.try_reply()? {
@@ -431,7 +449,7 @@ impl IpcFleet {
         }
     }
 
-    fn await_all(&mut self, kind: u32, during: &str) -> Result<(), IpcError> {
+    fn await_all(&mut self, kind: u32, during: &Phase) -> Result<(), IpcError> {
         let m = self.children.len();
         let mut seen = vec![false; m];
         let mut missing = m;
@@ -533,7 +551,11 @@ impl Fleet for IpcFleet {
         cmd.expected_messages = std::mem::take(&mut self.expected[uav as usize]);
         self.ports()?.send(uav, &cmd)?;
         out.confirmations.clear();
-        let during = format!("deciding at t = {} s in run {}", obs.t_s, self.run);
+        // Formatted only if something goes wrong: the critical path allocates nothing.
+        let during = Phase::Deciding {
+            t_s: obs.t_s,
+            run: self.run,
+        };
         let last_packet;
         let next_cell = loop {
             let r = self.next_reply(uav, &during)?;
