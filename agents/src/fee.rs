@@ -37,11 +37,10 @@ impl FutureEvidence {
 
     /// Replaces the plan of `peer` by `cells`.
     pub fn set_plan(&mut self, peer: u32, cells: &[u32], belief: &Belief) {
-        let Some(slot) = self.peer_plans.get_mut(peer as usize) else {
+        let Some(old) = self.peer_plans.get_mut(peer as usize) else {
             return;
         };
-        let old = std::mem::take(slot);
-        for &c in &old {
+        for &c in old.iter() {
             self.pending[c as usize] -= 1;
         }
         for &c in cells {
@@ -50,10 +49,8 @@ impl FutureEvidence {
         for &c in old.iter().chain(cells) {
             self.weight[c as usize] = Self::weight_of(c, self.pending[c as usize], belief);
         }
-        let slot = &mut self.peer_plans[peer as usize];
-        *slot = old;
-        slot.clear();
-        slot.extend_from_slice(cells);
+        old.clear();
+        old.extend_from_slice(cells);
     }
 
     /// Recomputes `O'` of `cell` after its evidence changed.

@@ -65,7 +65,6 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         agent: None,
         seq: 0,
         run: None,
-        stale: 0,
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let spin = Duration::from_micros(args.spin_us);
@@ -114,7 +113,6 @@ struct Host {
     agent: Option<Agent>,
     seq: u64,
     run: Option<u32>,
-    stale: u64,
 }
 
 impl Host {
@@ -179,7 +177,7 @@ impl Host {
                 continue;
             }
             if packet.plan.header.run != run {
-                self.stale += 1;
+                // Left from the previous run: published after this agent's last decision there.
                 continue;
             }
             for msg in packet.messages() {
