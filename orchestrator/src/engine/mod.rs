@@ -181,8 +181,12 @@ impl<'c> Run<'c> {
                 sender: sender as u32,
                 seq: msg.header().seq,
                 receiver: receiver as u32,
-                distance_m: (self.grid.centre_m(self.flights[receiver].position) - sender_pos)
-                    .norm(),
+                // Only a finite range needs the distance; skip the square root otherwise.
+                distance_m: if self.channel.range_m.is_finite() {
+                    (self.grid.centre_m(self.flights[receiver].position) - sender_pos).norm()
+                } else {
+                    0.0
+                },
                 t_send_s: t_s,
             };
             if let Some(t_d) = delivery_time(&self.channel, &tx) {
