@@ -134,20 +134,10 @@ fn concurrent_experiments_are_isolated_and_give_their_lone_results() {
         .unwrap_or_else(|_| panic!("thread"))
         .unwrap_or_else(|e| panic!("{e}"));
     for (out, seed) in [(&a, "21"), (&b, "22")] {
-        let alone = arson_output(&[
-            "run",
-            "--policy",
-            "greedy-fee",
-            "--agents",
-            "4",
-            "--runs",
-            "8",
-            "--json",
-            "--seed",
-            seed,
-            "--transport",
-            "inproc",
-        ]);
+        let mut alone = args(seed);
+        alone.extend(["--transport".to_string(), "inproc".to_string()]);
+        let alone: Vec<&str> = alone.iter().map(String::as_str).collect();
+        let alone = arson_output(&alone);
         assert_eq!(runs_of(out), runs_of(&alone), "seed {seed}");
     }
 }

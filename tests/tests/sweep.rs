@@ -2,7 +2,7 @@
 //! unsharded sweep byte for byte, an interrupted sweep is completed by `--resume` without lost or
 //! duplicated rows, and bad sweep files are refused before any run.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use arson_tests::ipc::arson_output;
@@ -26,11 +26,11 @@ fn path(p: &Path) -> &str {
     p.to_str().unwrap_or_default()
 }
 
-#[test]
-fn shards_merged_equal_the_unsharded_sweep() {
+/// A temporary folder with the sweep file `text` and its whole (unsharded) sweep in `whole/`.
+fn whole_sweep(text: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
     let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let file = tmp.path().join("s.toml");
-    std::fs::write(&file, SWEEP).unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("sweep.toml");
+    std::fs::write(&file, text).unwrap_or_else(|e| panic!("{e}"));
     let whole = tmp.path().join("whole");
     ok(&arson_output(&[
         "sweep",
@@ -39,6 +39,12 @@ fn shards_merged_equal_the_unsharded_sweep() {
         path(&whole),
         "--quiet",
     ]));
+    (tmp, file, whole)
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_sweep() {
+    let (tmp, file, whole) = whole_sweep(SWEEP);
     let mut shards = Vec::new();
     for i in 0..3 {
         let dir = tmp.path().join(format!("shard{i}"));
@@ -91,17 +97,7 @@ fn shards_merged_equal_the_unsharded_sweep() {
 
 #[test]
 fn an_interrupted_sweep_is_completed_by_resume() {
-    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let file = tmp.path().join("s.toml");
-    std::fs::write(&file, SWEEP).unwrap_or_else(|e| panic!("{e}"));
-    let whole = tmp.path().join("whole");
-    ok(&arson_output(&[
-        "sweep",
-        path(&file),
-        "--out",
-        path(&whole),
-        "--quiet",
-    ]));
+    let (tmp, file, whole) = whole_sweep(SWEEP);
     // An interrupted sweep: some jobs done, one torn temporary file, stale tables.
     let part = tmp.path().join("part");
     ok(&arson_output(&[
@@ -180,19 +176,9 @@ fn bad_sweep_files_are_refused_before_any_run() {
 #[test]
 fn a_sweep_killed_mid_way_is_completed_by_resume() {
     use std::time::Duration;
-    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let file = tmp.path().join("k.toml");
     // Planned runs are slow enough that the kill lands between jobs.
     let text = "runs = 6\nseed = 4\npolicies = [\"planned\", \"greedy\"]\n[base]\ngrid = \"6x6\"\n[axes]\nplan-len = [2, 3, 4, 5, 6, 7]\n";
-    std::fs::write(&file, text).unwrap_or_else(|e| panic!("{e}"));
-    let whole = tmp.path().join("whole");
-    ok(&arson_output(&[
-        "sweep",
-        path(&file),
-        "--out",
-        path(&whole),
-        "--quiet",
-    ]));
+    let (tmp, file, whole) = whole_sweep(text);
     let part = tmp.path().join("part");
     let mut cmd = arson_tests::ipc::arson_command();
     cmd.args(["sweep", path(&file), "--out", path(&part), "--quiet"]);
