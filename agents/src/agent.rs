@@ -230,26 +230,21 @@ pub enum ArrivalError {
     /// A decision without a sample is only taken at the start of a run.
     #[error("the decision without a sample is taken once, at the start of the run")]
     AlreadyStarted,
+    /// A resume decision is only taken after the start of a run.
+    #[error("a resume decision needs a run that has started")]
+    NotStarted,
 }
 
-/// Why a delivered message was refused (and not applied).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-pub enum Rejection {
-    /// Another protocol version.
-    #[error("wrong protocol version")]
-    Version,
-    /// Another experiment or run.
-    #[error("wrong experiment or run")]
-    Run,
-    /// A sender that is not another UAV of the experiment.
-    #[error("unknown sender")]
-    Sender,
-    /// A cell outside the grid.
-    #[error("cell out of range")]
-    Cell,
-    /// A plan longer than [`MAX_PLAN_LEN`].
-    #[error("plan too long")]
-    PlanLength,
+pub use arson_protocol::rejection::Rejection;
+
+/// What became of a delivered message that was not refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delivery {
+    /// Kept; applied at the next decision.
+    Accepted,
+    /// Dropped without harm: sent by a lost UAV in a decision the orchestrator never saw
+    /// complete (see [`Agent::peer_lost`]).
+    Ignored,
 }
 
 /// What a decision produced.
@@ -263,9 +258,22 @@ pub struct Outbox {
     pub plan: Plan,
     /// The posterior of the observed cell after this decision's updates (none at `t = 0`).
     pub posterior: Option<f64>,
+    /// A digest of the whole belief after this decision (see [`Agent::belief_digest`]).
+    pub belief_digest: u64,
 }
 
 impl Outbox {
+    /// An empty outbox from `header`.
+    pub fn empty(header: Header) -> Self {
+        Self {
+            evidence: None,
+            confirmations: Vec::new(),
+            plan: Plan::empty(header),
+            posterior: None,
+            belief_digest: 0,
+        }
+    }
+
     /// The waypoint the UAV flies to next.
     pub fn next_cell(&self) -> u32 {
         self.plan.cells[0]
@@ -285,8 +293,20 @@ pub struct Agent {
     position: u32,
     route: VecDeque<u32>,
     inbox: Vec<PeerMessage>,
+    /// Per sender: the last sequence number accepted in this run.
+    last_seq: Vec<Option<u64>>,
+    /// Per sender: lost, with the first of its sequence numbers that no longer counts.
+    lost: Vec<Option<u64>>,
+    digest: u64,
     seq: u64,
     out: Outbox,
+}
+
+/// The digest term of one sample: the digest is the wrapping sum of these over every sample the
+/// belief holds, so it depends on the multiset of samples (which fixes the belief exactly), not on
+/// their order.
+fn digest_term(cell: u32, positive: bool) -> u64 {
+    arson_protocol::keys::mix64((u64::from(cell) << 1 | u64::from(positive)) ^ 0x6469_6765_7374)
 }
 
 impl Agent {
@@ -307,14 +327,23 @@ impl Agent {
             position: 0,
             route: VecDeque::new(),
             inbox: Vec::new(),
+            last_seq: vec![None; config.agents as usize],
+            lost: vec![None; config.agents as usize],
+            digest: 0,
             seq: 0,
-            out: Outbox {
-                evidence: None,
-                confirmations: Vec::new(),
-                plan: Plan::empty(header),
-                posterior: None,
-            },
+            out: Outbox::empty(header),
         }
+    }
+
+    /// A digest of the belief: equal for two UAVs exactly when (up to a 2^-64 chance) they hold
+    /// the same samples, in whatever order they got them.
+    pub fn belief_digest(&self) -> u64 {
+        self.digest
+    }
+
+    /// The run in progress, if any.
+    pub fn run(&self) -> Option<u32> {
+        self.run
     }
 
     /// The configuration.
@@ -344,12 +373,47 @@ impl Agent {
         self.position = 0;
         self.route.clear();
         self.inbox.clear();
+        self.last_seq.fill(None);
+        self.lost.fill(None);
+        self.digest = 0;
         self.seq = 0;
     }
 
+    /// UAV `uav` is lost: its plan no longer counts in the future evidence estimate, and its
+    /// messages numbered `first_invalid_seq` or above (sent in a decision that never completed)
+    /// are dropped, queued or still to come. What it sent before stays.
+    pub fn peer_lost(&mut self, uav: u32, first_invalid_seq: u64) {
+        let Some(slot) = self.lost.get_mut(uav as usize) else {
+            return;
+        };
+        if uav == self.config.uav_id {
+            return;
+        }
+        *slot = Some(first_invalid_seq);
+        self.inbox
+            .retain(|m| m.header().sender != uav || m.header().seq < first_invalid_seq);
+        if let Some(fee) = &mut self.fee {
+            fee.set_plan(uav, &[], &self.belief);
+        }
+    }
+
+    /// Whether UAV `uav` is marked lost.
+    pub fn is_lost(&self, uav: u32) -> bool {
+        self.lost.get(uav as usize).is_some_and(Option::is_some)
+    }
+
+    /// UAV `uav` is back: its plans count again.
+    pub fn peer_back(&mut self, uav: u32) {
+        if let Some(slot) = self.lost.get_mut(uav as usize) {
+            *slot = None;
+        }
+    }
+
     /// Takes a message the channel delivered to this UAV; it is applied at the next decision.
-    pub fn deliver(&mut self, msg: PeerMessage) -> Result<(), Rejection> {
-        let h = msg.header();
+    /// Refused (and counted by the caller) when it is not a well-formed message of this run from
+    /// another UAV, or repeats or reorders that UAV's sequence numbers.
+    pub fn deliver(&mut self, msg: PeerMessage) -> Result<Delivery, Rejection> {
+        let h = *msg.header();
         if h.version != PROTOCOL_VERSION {
             return Err(Rejection::Version);
         }
@@ -357,11 +421,22 @@ impl Agent {
             return Err(Rejection::Run);
         }
         if h.sender >= self.config.agents || h.sender == self.config.uav_id {
-            return Err(Rejection::Sender);
+            return Err(Rejection::Uav);
+        }
+        let sender = h.sender as usize;
+        if self.lost[sender].is_some_and(|first_invalid| h.seq >= first_invalid) {
+            return Ok(Delivery::Ignored);
+        }
+        match self.last_seq[sender] {
+            Some(last) if h.seq == last => return Err(Rejection::Duplicate),
+            Some(last) if h.seq < last => return Err(Rejection::OutOfOrder),
+            _ => {}
         }
         let cells = self.config.grid.cells() as u32;
         match &msg {
-            PeerMessage::Evidence(e) if e.cell >= cells => return Err(Rejection::Cell),
+            PeerMessage::Evidence(e) if e.cell >= cells || e.positive > 1 => {
+                return Err(Rejection::Cell);
+            }
             PeerMessage::Plan(p) if p.len as usize > MAX_PLAN_LEN => {
                 return Err(Rejection::PlanLength);
             }
@@ -370,8 +445,14 @@ impl Agent {
             }
             _ => {}
         }
+        self.last_seq[sender] = Some(h.seq);
         self.inbox.push(msg);
-        Ok(())
+        Ok(Delivery::Accepted)
+    }
+
+    /// The last sequence number accepted from `sender` in this run.
+    pub fn last_seq_from(&self, sender: u32) -> Option<u64> {
+        self.last_seq.get(sender as usize).copied().flatten()
     }
 
     /// Decides at the start (`obs.sample == sample::NONE`, `t = 0`) or at an arrival.
@@ -383,9 +464,12 @@ impl Agent {
                 got: obs.header.run,
             });
         }
+        let resume = obs.sample == sample::RESUME;
         let positive = match obs.sample {
             sample::NONE if self.started => return Err(ArrivalError::AlreadyStarted),
             sample::NONE => None,
+            sample::RESUME if !self.started => return Err(ArrivalError::NotStarted),
+            sample::RESUME => None,
             sample::NEGATIVE => Some(false),
             sample::POSITIVE => Some(true),
             other => return Err(ArrivalError::BadSample(other)),
@@ -419,11 +503,13 @@ impl Agent {
         for msg in &inbox {
             match msg {
                 PeerMessage::Evidence(e) => self.apply_sample(e.cell, e.positive != 0, obs.t_s),
-                PeerMessage::Plan(p) => {
+                // A lost UAV flies no plan.
+                PeerMessage::Plan(p) if self.lost[p.header.sender as usize].is_none() => {
                     if let Some(fee) = &mut self.fee {
                         fee.set_plan(p.header.sender, p.cells(), &self.belief);
                     }
                 }
+                PeerMessage::Plan(_) => {}
             }
         }
         self.inbox = inbox;
@@ -440,15 +526,20 @@ impl Agent {
             self.out.posterior = Some(self.belief.posterior(obs.cell));
         }
 
-        let ctx = DecisionContext {
-            grid: &self.config.grid,
-            offsets: &self.offsets,
-            belief: &self.belief,
-            fee: self.fee.as_ref(),
-            position: self.position,
-            arrived,
-        };
-        self.policy.decide(&ctx, &mut self.route);
+        // A resumed UAV goes on along its route from its last waypoint; the policy is asked
+        // only if nothing is left of it.
+        if !resume || self.route.is_empty() {
+            let ctx = DecisionContext {
+                grid: &self.config.grid,
+                offsets: &self.offsets,
+                belief: &self.belief,
+                fee: self.fee.as_ref(),
+                position: self.position,
+                arrived,
+            };
+            self.policy.decide(&ctx, &mut self.route);
+        }
+        self.out.belief_digest = self.digest;
 
         let header = self.next_header(run);
         let plan = &mut self.out.plan;
@@ -469,6 +560,7 @@ impl Agent {
 
     fn apply_sample(&mut self, cell: u32, positive: bool, t_s: f64) {
         let outcome = self.belief.update(cell, positive);
+        self.digest = self.digest.wrapping_add(digest_term(cell, positive));
         if let Some(fee) = &mut self.fee {
             fee.refresh(cell, &self.belief);
         }
@@ -628,8 +720,8 @@ mod tests {
                 positive: 1,
             })
         };
-        assert_eq!(a.deliver(ev(0, 0, 3)), Err(Rejection::Sender));
-        assert_eq!(a.deliver(ev(5, 0, 3)), Err(Rejection::Sender));
+        assert_eq!(a.deliver(ev(0, 0, 3)), Err(Rejection::Uav));
+        assert_eq!(a.deliver(ev(5, 0, 3)), Err(Rejection::Uav));
         assert_eq!(a.deliver(ev(1, 1, 3)), Err(Rejection::Run));
         assert_eq!(a.deliver(ev(1, 0, 20)), Err(Rejection::Cell));
         let mut wrong_version = ev(1, 0, 3);
@@ -643,7 +735,8 @@ mod tests {
             a.deliver(PeerMessage::Plan(long_plan)),
             Err(Rejection::PlanLength)
         );
-        assert_eq!(a.deliver(ev(1, 0, 3)), Ok(()));
+        assert_eq!(a.deliver(ev(1, 0, 3)), Ok(Delivery::Accepted));
+        assert_eq!(a.deliver(ev(1, 0, 4)), Err(Rejection::Duplicate));
         assert_eq!(
             a.belief().counts(3),
             [0, 0],
@@ -652,7 +745,7 @@ mod tests {
         let mut plan = Plan::empty(Header::new(2, 7, 0, 1));
         plan.len = 1;
         plan.cells[0] = 3;
-        assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(()));
+        assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
         let next = a
             .decide(&obs(0, 0.0, 0, sample::NONE))
             .map(|o| o.next_cell());
@@ -684,11 +777,13 @@ mod tests {
             sample(2, 1, 5.0, 0),
         ];
         let mut confirmed = Vec::new();
-        for order in [[0, 1, 2, 3, 4], [3, 4, 0, 1, 2], [4, 2, 3, 0, 1]] {
+        // A transport keeps each sender's order (iceoryx2 is FIFO per publisher) but may interleave
+        // senders in any way.
+        for order in [[0, 1, 2, 3, 4], [3, 4, 0, 1, 2], [3, 0, 4, 1, 2]] {
             let mut a = Agent::new(config(PolicyKind::Greedy, 3));
             a.begin_run(&start(0));
             for i in order {
-                assert_eq!(a.deliver(sent[i]), Ok(()));
+                a.deliver(sent[i]).unwrap_or_else(|e| panic!("{e}"));
             }
             let cells: Vec<u32> = a
                 .decide(&obs(0, 6.0, 0, sample::NONE))

@@ -9,12 +9,14 @@
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
 //! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
 //! - [`agent`]: the state machine that ties them together.
+//! - [`journal`]: the durable journal of its inputs, replayed by a restarted agent process.
 //! - [`process`]: the state machine as an OS process behind iceoryx2 ports (`arson-agent`).
 
 pub mod agent;
 pub mod belief;
 pub mod fee;
 pub mod grid;
+pub mod journal;
 pub mod policy;
 pub mod process;
 

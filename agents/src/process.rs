@@ -4,16 +4,28 @@
 //! it notices when the orchestrator is gone; on `DECIDE` it drains the peer topic into the state
 //! machine, decides, publishes its packet for the other UAVs and replies. It exits on `SHUTDOWN`,
 //! or by itself when its parent (the orchestrator) has died.
+//!
+//! Every input of the state machine goes to the run's [`Journal`] before it acts. A restarted
+//! process (`RESUME`) replays its journal up to the decisions the orchestrator saw complete, then
+//! asks the live UAVs over request-response for the messages it missed while down. Peer messages
+//! the state machine refuses are counted per kind, logged once per kind, and reported with the
+//! next decision.
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use arson_protocol::agent_to_agent::PeerPacket;
+use arson_protocol::agent_to_agent::{
+    CATCHUP_CHUNK, CATCHUP_SENDERS, CatchupChunk, CatchupEntry, CatchupRequest, PeerMessage,
+    PeerPacket,
+};
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
-use arson_protocol::orchestrator_to_agent::{Command, command};
+use arson_protocol::orchestrator_to_agent::{Command, RunStart, command, set_contains};
+use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
-use arson_protocol::{Header, PROTOCOL_VERSION};
+use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
 
-use crate::agent::{Agent, AgentConfig};
+use crate::agent::{Agent, AgentConfig, Delivery};
+use crate::journal::{self, Journal, JournalError, JournaledMessage, Record, journal_path};
 
 /// How an agent process was started.
 #[derive(Debug, Clone, clap::Args)]
@@ -30,6 +42,10 @@ pub struct AgentArgs {
     /// Microseconds to poll for the next command before sleeping on the event [default: 0].
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
+    /// Folder of the run journals (`uav-<id>-run-<run>.journal`); without it the agent keeps
+    /// none and cannot be restarted.
+    #[arg(long, value_name = "DIR")]
+    pub journal_dir: Option<PathBuf>,
 }
 
 /// Why an agent process stopped with an error.
@@ -38,7 +54,13 @@ pub enum ProcessError {
     /// The transport failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// The journal could not be written.
+    #[error(transparent)]
+    Journal(#[from] JournalError),
 }
+
+/// Longest wait for one catch-up answer of a peer.
+pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
@@ -65,11 +87,17 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         agent: None,
         seq: 0,
         run: None,
+        journal_dir: args.journal_dir.clone(),
+        journal: None,
+        store: Vec::new(),
+        pending: 0,
+        rejected: RejectionCounts::default(),
+        reported: [0; KINDS],
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let spin = Duration::from_micros(args.spin_us);
     loop {
-        let cmd = match next_command(&ports, spin, args.orchestrator_pid)? {
+        let cmd = match next_command(&ports, &mut host, spin, args.orchestrator_pid)? {
             Some(cmd) => cmd,
             None => return Ok(Exit::OrchestratorGone),
         };
@@ -81,12 +109,14 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
 }
 
 /// Polls for `spin`, then sleeps on the event in [`LIVENESS_PERIOD`] steps; `None` once the
-/// orchestrator is gone.
+/// orchestrator is gone. Catch-up requests of restarted peers (which wake this agent through its
+/// command event) are answered while it waits.
 fn next_command(
     ports: &AgentPorts,
+    host: &mut Host,
     spin: Duration,
     orchestrator: u32,
-) -> Result<Option<Command>, TransportError> {
+) -> Result<Option<Command>, ProcessError> {
     let start = Instant::now();
     loop {
         if let Some(cmd) = ports.try_command()? {
@@ -102,17 +132,32 @@ fn next_command(
         if let Some(cmd) = ports.try_command()? {
             return Ok(Some(cmd));
         }
+        // Hold everything published so far before answering.
+        host.drain(ports)?;
+        ports.serve_catchups(|request| host.answer(request))?;
         if !orchestrator_alive(orchestrator) {
             return Ok(None);
         }
     }
 }
 
+/// The state of the agent process around its state machine: the journal, what it can serve to a
+/// restarted peer, and the counts it reports.
 struct Host {
     uav: u32,
     agent: Option<Agent>,
+    /// Sequence number of this process's replies.
     seq: u64,
     run: Option<u32>,
+    journal_dir: Option<PathBuf>,
+    journal: Option<Journal>,
+    /// Per sender: every message of the run this agent holds (its own and those it accepted), in
+    /// sequence order, to serve catch-ups.
+    store: Vec<Vec<PeerMessage>>,
+    /// Peer messages accepted since the last decision.
+    pending: u64,
+    rejected: RejectionCounts,
+    reported: [u64; KINDS],
 }
 
 impl Host {
@@ -123,14 +168,66 @@ impl Host {
         h
     }
 
-    fn refuse(&mut self, ports: &AgentPorts, code: u32, detail: u64) -> Result<(), TransportError> {
+    fn refuse(&mut self, ports: &AgentPorts, code: u32, detail: u64) -> Result<(), ProcessError> {
         let mut r = Reply::new(self.header(), reply::ERROR);
         r.error = code;
         r.detail = detail.min(u64::from(u32::MAX)) as u32;
-        ports.send_reply(&r)
+        Ok(ports.send_reply(&r)?)
     }
 
-    fn handle(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), TransportError> {
+    fn journal(&mut self, record: &Record) -> Result<(), ProcessError> {
+        if let Some(j) = &mut self.journal {
+            j.append(record)?;
+        }
+        Ok(())
+    }
+
+    fn count_rejection(&mut self, kind: Rejection, sender: u32) {
+        if self.rejected.count(kind) {
+            tracing::warn!(
+                uav = self.uav,
+                sender,
+                "peer message refused: {kind} (further ones of this kind are counted, not logged)"
+            );
+        }
+    }
+
+    /// Hands one peer message to the state machine; journals and keeps it when accepted.
+    fn take(&mut self, msg: PeerMessage) -> Result<(), ProcessError> {
+        let Some(agent) = &mut self.agent else {
+            return Ok(());
+        };
+        match agent.deliver(msg) {
+            Ok(Delivery::Accepted) => {
+                self.pending += 1;
+                self.journal(&Record::Delivered(JournaledMessage::new(&msg)))?;
+                if let Some(list) = self.store.get_mut(msg.header().sender as usize) {
+                    list.push(msg);
+                }
+            }
+            Ok(Delivery::Ignored) => {}
+            Err(kind) => self.count_rejection(kind, msg.header().sender),
+        }
+        Ok(())
+    }
+
+    /// Drains the peer topic into the state machine.
+    fn drain(&mut self, ports: &AgentPorts) -> Result<(), ProcessError> {
+        let Some(run) = self.run else {
+            return Ok(());
+        };
+        while let Some(packet) = ports.try_peer()? {
+            if packet.plan.header.sender == self.uav && packet.plan.header.run == run {
+                continue;
+            }
+            for msg in packet.messages() {
+                self.take(msg)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn handle(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
         if cmd.header.version != PROTOCOL_VERSION {
             tracing::error!(
                 uav = self.uav,
@@ -142,9 +239,10 @@ impl Host {
         match cmd.kind {
             command::SETUP => match AgentConfig::from_setup(&cmd.setup) {
                 Ok(config) if config.uav_id == self.uav => {
+                    self.store = vec![Vec::new(); config.agents as usize];
                     self.agent = Some(Agent::new(config));
                     let r = Reply::new(self.header(), reply::SETUP_OK);
-                    ports.send_reply(&r)
+                    Ok(ports.send_reply(&r)?)
                 }
                 Ok(_) => self.refuse(ports, error::BAD_SETUP, 0),
                 Err(e) => {
@@ -152,50 +250,251 @@ impl Host {
                     self.refuse(ports, error::BAD_SETUP, 0)
                 }
             },
-            command::RUN_START => {
+            command::RUN_START => self.run_start(ports, &cmd.run_start),
+            command::PEER_LOST | command::PEER_BACK => {
                 let Some(agent) = &mut self.agent else {
                     return self.refuse(ports, error::OUT_OF_ORDER, 0);
                 };
-                agent.begin_run(&cmd.run_start);
-                self.run = Some(cmd.run_start.header.run);
-                Ok(())
+                let record = if cmd.kind == command::PEER_LOST {
+                    agent.peer_lost(cmd.peer, cmd.first_invalid_seq);
+                    if let Some(list) = self.store.get_mut(cmd.peer as usize) {
+                        list.retain(|m| m.header().seq < cmd.first_invalid_seq);
+                    }
+                    Record::PeerLost {
+                        uav: cmd.peer,
+                        first_invalid_seq: cmd.first_invalid_seq,
+                    }
+                } else {
+                    agent.peer_back(cmd.peer);
+                    Record::PeerBack { uav: cmd.peer }
+                };
+                self.journal(&record)
             }
+            command::RESUME => self.resume(ports, cmd),
             command::DECIDE => self.decide(ports, cmd),
             other => self.refuse(ports, error::UNKNOWN_COMMAND, u64::from(other)),
         }
     }
 
-    fn decide(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), TransportError> {
-        let (Some(agent), Some(run)) = (&mut self.agent, self.run) else {
+    fn run_start(&mut self, ports: &AgentPorts, start: &RunStart) -> Result<(), ProcessError> {
+        if self.agent.is_none() {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
-        };
-        // Everything the other UAVs published before this command is in the queue: drain it.
-        let mut drained = 0u64;
+        }
+        // What is queued is what the others published after this agent's last decision of the
+        // previous run (dropped), or already in the new run (kept: another agent may have taken
+        // its first decision before this one read its RUN_START).
+        let previous = self.run;
+        let mut early = Vec::new();
         while let Some(packet) = ports.try_peer()? {
-            let sender = packet.plan.header.sender;
-            if sender == self.uav {
-                continue;
-            }
-            if packet.plan.header.run != run {
-                // Left from the previous run: published after this agent's last decision there.
-                continue;
-            }
-            for msg in packet.messages() {
-                drained += 1;
-                if let Err(e) = agent.deliver(msg) {
-                    tracing::warn!(uav = self.uav, "peer message refused: {e}");
-                }
+            let run = packet.plan.header.run;
+            // Anything else is not of this experiment's runs: handed on, to be refused and counted.
+            if Some(run) != previous {
+                early.push(packet);
             }
         }
-        if drained != cmd.expected_messages {
+        if let Some(agent) = &mut self.agent {
+            agent.begin_run(start);
+        }
+        self.run = Some(start.header.run);
+        self.store.iter_mut().for_each(Vec::clear);
+        self.pending = 0;
+        self.journal = match &self.journal_dir {
+            Some(dir) => Some(Journal::create(
+                &journal_path(dir, self.uav, start.header.run),
+                &[Record::run_start(start)],
+            )?),
+            None => None,
+        };
+        for packet in early {
+            for msg in packet.messages() {
+                self.take(msg)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes up a run after a restart: replay, then catch up from the live UAVs.
+    fn resume(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+        let (Some(agent), Some(dir)) = (&self.agent, &self.journal_dir) else {
+            return self.refuse(ports, error::OUT_OF_ORDER, 0);
+        };
+        let config = *agent.config();
+        let start = &cmd.run_start;
+        let path = journal_path(dir, self.uav, start.header.run);
+        let read = journal::read(&path)?;
+        if read.skipped_bytes > 0 {
+            tracing::warn!(
+                uav = self.uav,
+                bytes = read.skipped_bytes,
+                "journal {} ends in a torn or corrupt record: skipped",
+                path.display()
+            );
+        }
+        let replayed = match journal::replay(config, start, &read.records, cmd.completed_decisions)
+        {
+            Ok(r) => r,
+            Err(e) => {
+                tracing::error!(uav = self.uav, "cannot resume: {e}");
+                return self.refuse(ports, error::RESUME_FAILED, 0);
+            }
+        };
+        let mut agent = replayed.agent;
+        let mut records = replayed.records;
+        // Notices sent while this process was down: who is alive now.
+        for peer in 0..config.agents {
+            if peer == self.uav {
+                continue;
+            }
+            if set_contains(&cmd.alive, peer) {
+                agent.peer_back(peer);
+                records.push(Record::PeerBack { uav: peer });
+            } else if !agent.is_lost(peer) {
+                agent.peer_lost(peer, u64::MAX);
+                records.push(Record::PeerLost {
+                    uav: peer,
+                    first_invalid_seq: u64::MAX,
+                });
+            }
+        }
+        self.store = vec![Vec::new(); config.agents as usize];
+        for msg in replayed.published.iter().chain(&replayed.received) {
+            if let Some(list) = self.store.get_mut(msg.header().sender as usize) {
+                list.push(*msg);
+            }
+        }
+        self.store
+            .iter_mut()
+            .for_each(|l| l.sort_by_key(|m| m.header().seq));
+        self.journal = Some(Journal::create(&path, &records)?);
+        self.agent = Some(agent);
+        self.run = Some(start.header.run);
+        self.pending = replayed.pending;
+
+        let caught_up = match self.catch_up(ports, &config, &cmd.alive) {
+            Ok(n) => n,
+            Err(ProcessError::Transport(e)) => {
+                tracing::error!(uav = self.uav, "catch-up failed: {e}");
+                return self.refuse(ports, error::RESUME_FAILED, 1);
+            }
+            Err(e) => return Err(e),
+        };
+        tracing::info!(
+            uav = self.uav,
+            run = start.header.run,
+            decisions = cmd.completed_decisions,
+            caught_up,
+            "resumed"
+        );
+        let mut r = Reply::new(self.header(), reply::RESUMED);
+        r.detail = caught_up.min(u64::from(u32::MAX)) as u32;
+        Ok(ports.send_reply(&r)?)
+    }
+
+    /// Asks every live UAV for what it published after the last message of its this agent holds;
+    /// the lowest live one also for what the lost UAVs published. Returns how many messages came.
+    fn catch_up(
+        &mut self,
+        ports: &AgentPorts,
+        config: &AgentConfig,
+        alive: &[u64; AGENT_SET_WORDS],
+    ) -> Result<u64, ProcessError> {
+        let peers = config.agents.min(CATCHUP_SENDERS as u32);
+        let live: Vec<u32> = (0..peers)
+            .filter(|&p| p != self.uav && set_contains(alive, p))
+            .collect();
+        let mut got = 0;
+        for (i, &server) in live.iter().enumerate() {
+            let mut request = CatchupRequest::new(self.header());
+            let wanted_from = |p: u32| p == server || (i == 0 && !set_contains(alive, p));
+            for p in (0..peers).filter(|&p| p != self.uav && wanted_from(p)) {
+                request.wanted[p as usize] = self
+                    .agent
+                    .as_ref()
+                    .and_then(|a| a.last_seq_from(p))
+                    .map_or(0, |s| s + 1);
+            }
+            loop {
+                let chunk = ports.catch_up_from(server, &request, CATCHUP_TIMEOUT)?;
+                for entry in chunk.entries() {
+                    let Some(msg) = entry.message() else {
+                        continue;
+                    };
+                    let h = *msg.header();
+                    if let Some(w) = request.wanted.get_mut(h.sender as usize) {
+                        *w = (*w).max(h.seq + 1);
+                    }
+                    got += 1;
+                    self.take(msg)?;
+                }
+                if chunk.more == 0 || chunk.len == 0 {
+                    break;
+                }
+                request.header = self.header();
+            }
+        }
+        Ok(got)
+    }
+
+    /// Answers a catch-up request from what this agent holds.
+    fn answer(&mut self, request: &CatchupRequest) -> CatchupChunk {
+        let mut chunk = CatchupChunk::new(self.header());
+        let valid = request.header.version == PROTOCOL_VERSION
+            && self
+                .agent
+                .as_ref()
+                .is_some_and(|a| a.config().experiment_id == request.header.experiment_id)
+            && Some(request.header.run) == self.run;
+        if !valid {
+            let kind = if request.header.version != PROTOCOL_VERSION {
+                Rejection::Version
+            } else {
+                Rejection::Run
+            };
+            self.count_rejection(kind, request.header.sender);
+            return chunk;
+        }
+        let mut n = 0;
+        for (sender, list) in self.store.iter().enumerate().take(CATCHUP_SENDERS) {
+            let from = request.wanted[sender];
+            if from == u64::MAX {
+                continue;
+            }
+            let first = list.partition_point(|m| m.header().seq < from);
+            for msg in &list[first..] {
+                if n == CATCHUP_CHUNK {
+                    chunk.more = 1;
+                    break;
+                }
+                chunk.entries[n] = CatchupEntry::new(msg);
+                n += 1;
+            }
+            if chunk.more == 1 {
+                break;
+            }
+        }
+        chunk.len = n as u32;
+        chunk
+    }
+
+    fn decide(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+        if self.agent.is_none() || self.run.is_none() {
+            return self.refuse(ports, error::OUT_OF_ORDER, 0);
+        }
+        // Everything the other UAVs published before this command is in the queue: drain it.
+        self.drain(ports)?;
+        if self.pending != cmd.expected_messages {
             tracing::error!(
                 uav = self.uav,
-                drained,
+                accepted = self.pending,
                 expected = cmd.expected_messages,
                 "peer messages lost"
             );
-            return self.refuse(ports, error::LOST_MESSAGES, drained);
+            return self.refuse(ports, error::LOST_MESSAGES, self.pending);
         }
+        self.journal(&Record::decide(&cmd.observation))?;
+        let Some(agent) = &mut self.agent else {
+            return Ok(());
+        };
         let outbox = match agent.decide(&cmd.observation) {
             Ok(o) => o,
             Err(e) => {
@@ -203,12 +502,22 @@ impl Host {
                 return self.refuse(ports, error::BAD_OBSERVATION, 0);
             }
         };
+        self.pending = 0;
         let packet = PeerPacket::new(outbox.evidence, outbox.plan);
-        ports.publish(&packet)?;
         let next_cell = outbox.next_cell();
-        let outbox_posterior = outbox.posterior;
-        let t_s = cmd.observation.t_s;
+        let posterior = outbox.posterior.unwrap_or(f64::NAN);
+        let digest = outbox.belief_digest;
         let cells: Vec<u32> = outbox.confirmations.iter().map(|c| c.cell).collect();
+        if let Some(list) = self.store.get_mut(self.uav as usize) {
+            list.extend(packet.messages());
+        }
+        ports.publish(&packet)?;
+        let mut rejected = [0; KINDS];
+        for (i, r) in rejected.iter_mut().enumerate() {
+            *r = self.rejected.counts[i] - self.reported[i];
+        }
+        self.reported = self.rejected.counts;
+        let t_s = cmd.observation.t_s;
         let mut chunks = cells.chunks(MAX_CONFIRMATIONS_PER_REPLY).peekable();
         loop {
             let chunk = chunks.next().unwrap_or(&[]);
@@ -219,7 +528,11 @@ impl Host {
             r.confirmed[..chunk.len()].copy_from_slice(chunk);
             r.more = u32::from(chunks.peek().is_some());
             r.packet = packet;
-            r.posterior = outbox_posterior.unwrap_or(f64::NAN);
+            r.posterior = posterior;
+            r.belief_digest = digest;
+            if r.more == 0 {
+                r.rejected = rejected;
+            }
             ports.send_reply(&r)?;
             if r.more == 0 {
                 return Ok(());

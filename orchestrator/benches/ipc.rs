@@ -14,9 +14,10 @@ use arson_agents::Outbox;
 use arson_orchestrator::config::{RawConfig, RunConfig, validate};
 use arson_orchestrator::engine::inproc::InprocFleet;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcFleet, IpcOptions};
-use arson_orchestrator::engine::{Fleet, run_one};
+use arson_orchestrator::engine::{Fleet, Outcome, Resume, run_one};
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use arson_protocol::rejection::KINDS;
 use iceoryx2::prelude::*;
 
 /// Times every decision of the wrapped fleet.
@@ -33,11 +34,34 @@ impl<F: Fleet> Fleet for Timed<F> {
     fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), F::Error> {
         self.inner.deliver(receiver, msg)
     }
-    fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), F::Error> {
+    fn decide(
+        &mut self,
+        uav: u32,
+        obs: &Observation,
+        out: &mut Outbox,
+    ) -> Result<Outcome, F::Error> {
         let t0 = Instant::now();
         let r = self.inner.decide(uav, obs, out);
         self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
         r
+    }
+    fn kill(&mut self, uav: u32) -> Result<(), F::Error> {
+        self.inner.kill(uav)
+    }
+    fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), F::Error> {
+        self.inner.peer_lost(lost, first_invalid_seq)
+    }
+    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, F::Error> {
+        self.inner.restart(uav, resume)
+    }
+    fn peer_back(&mut self, uav: u32) -> Result<(), F::Error> {
+        self.inner.peer_back(uav)
+    }
+    fn take_lost(&mut self) -> Vec<u32> {
+        self.inner.take_lost()
+    }
+    fn take_rejected(&mut self) -> [u64; KINDS] {
+        self.inner.take_rejected()
     }
 }
 

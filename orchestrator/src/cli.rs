@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 
-use crate::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
+use crate::config::{ConfigError, RawConfig, RunConfig, TimeValue, Transport, validate};
 use crate::engine::ipc::{AgentCommand, IpcError, IpcOptions};
 use crate::experiment::{ExperimentError, run_experiment};
 use crate::report;
@@ -190,6 +190,24 @@ pub struct RunArgs {
     /// Longest wait for one agent reply under --transport ipc, seconds [default: 30].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub ipc_timeout_s: Option<f64>,
+    /// Lose UAVs at simulation times, e.g. 2@300s,5@20min (under ipc: SIGKILL to the agent).
+    #[arg(long, value_name = "UAV@T,...")]
+    pub kill: Option<String>,
+    /// Lose K distinct UAVs per run at times drawn from the run seed, in (0, --kill-window]
+    /// [default: 0].
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    pub kill_random: Option<i64>,
+    /// Window of the random losses, simulation time (300, 300s, 5min, 1h) [default: 1h].
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub kill_window: Option<String>,
+    /// Start a lost UAV again this much simulation time later; it goes on from its last
+    /// waypoint with every piece of evidence (journal plus catch-up) [default: never].
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub restart_after: Option<String>,
+    /// Keep the agents' run journals in DIR under --transport ipc [default: a temporary folder,
+    /// removed at the end].
+    #[arg(long, value_name = "DIR")]
+    pub journal_dir: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -217,6 +235,10 @@ impl RunArgs {
             seed: self.seed,
             max_time_h: self.max_time_h,
             transport: self.transport.clone(),
+            kill: self.kill.clone(),
+            kill_random: self.kill_random,
+            kill_window: self.kill_window.clone().map(TimeValue::Text),
+            restart_after: self.restart_after.clone().map(TimeValue::Text),
         }
     }
 }
@@ -257,6 +279,7 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
         }
         options.timeout = std::time::Duration::from_secs_f64(t);
     }
+    options.journal_dir = args.journal_dir.clone();
     Ok(options)
 }
 

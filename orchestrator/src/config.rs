@@ -12,6 +12,7 @@ use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
 
 use crate::clock::Kinematics;
+use crate::faults::{FaultPlan, parse_duration_s, parse_kills};
 
 /// Estimated model memory above which a configuration is refused, bytes (8 GiB).
 pub const MODEL_MEMORY_BUDGET_BYTES: u64 = 8 << 30;
@@ -89,6 +90,40 @@ pub struct RawConfig {
     pub max_time_h: Option<f64>,
     /// `--transport` (see [`RunConfig`] for units and default).
     pub transport: Option<String>,
+    /// `--kill` (see [`FaultPlan`]).
+    pub kill: Option<String>,
+    /// `--kill-random` (see [`FaultPlan`]).
+    pub kill_random: Option<i64>,
+    /// `--kill-window` (see [`FaultPlan`]).
+    pub kill_window: Option<TimeValue>,
+    /// `--restart-after` (see [`FaultPlan`]).
+    pub restart_after: Option<TimeValue>,
+}
+
+/// A time option as given: seconds, or a text with a unit (`"5min"`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum TimeValue {
+    /// Seconds.
+    Seconds(f64),
+    /// A duration text, see [`crate::faults::parse_duration_s`].
+    Text(String),
+}
+
+impl TimeValue {
+    fn seconds(&self, key: &'static str) -> Result<f64, ConfigError> {
+        match self {
+            TimeValue::Seconds(v) if v.is_finite() && *v >= 0.0 => Ok(*v),
+            TimeValue::Seconds(v) => Err(invalid(
+                key,
+                v,
+                "a duration >= 0, e.g. 300, 300s, 5min, 1.5h",
+            )),
+            TimeValue::Text(t) => {
+                parse_duration_s(t).map_err(|e| invalid(key, format!("{t:?}"), e.to_string()))
+            }
+        }
+    }
 }
 
 macro_rules! overlay {
@@ -124,7 +159,11 @@ impl RawConfig {
             runs,
             seed,
             max_time_h,
-            transport
+            transport,
+            kill,
+            kill_random,
+            kill_window,
+            restart_after
         );
         self
     }
@@ -251,6 +290,8 @@ pub struct RunConfig {
     pub max_time_h: f64,
     /// Engine. Default `ipc`.
     pub transport: Transport,
+    /// Scheduled and random losses of UAVs, and restarts. Default none.
+    pub faults: FaultPlan,
 }
 
 impl RunConfig {
@@ -388,6 +429,53 @@ pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
         .saturating_mul(threads)
 }
 
+fn validate_faults(raw: &RawConfig, agents: u32) -> Result<FaultPlan, ConfigError> {
+    let mut plan = FaultPlan::none();
+    if let Some(text) = &raw.kill {
+        plan.kills =
+            parse_kills(text).map_err(|e| invalid("kill", format!("{text:?}"), e.to_string()))?;
+        if let Some(k) = plan.kills.iter().find(|k| k.uav >= agents) {
+            return Err(invalid(
+                "kill",
+                format!("{text:?}"),
+                format!(
+                    "UAV ids from 0 to {} (M = {agents}); {} is not one",
+                    agents - 1,
+                    k.uav
+                ),
+            ));
+        }
+    }
+    if let Some(k) = raw.kill_random {
+        if k < 0 || k > i64::from(agents) {
+            return Err(invalid(
+                "kill-random",
+                k,
+                format!("a whole number of UAVs from 0 to M = {agents}"),
+            ));
+        }
+        plan.kill_random = k as u32;
+    }
+    if let Some(w) = &raw.kill_window {
+        plan.kill_window_s = w.seconds("kill-window")?;
+        if plan.kill_window_s <= 0.0 {
+            return Err(invalid(
+                "kill-window",
+                plan.kill_window_s,
+                "a positive duration",
+            ));
+        }
+    }
+    if let Some(d) = &raw.restart_after {
+        let d_s = d.seconds("restart-after")?;
+        if d_s <= 0.0 {
+            return Err(invalid("restart-after", d_s, "a positive duration"));
+        }
+        plan.restart_after_s = Some(d_s);
+    }
+    Ok(plan)
+}
+
 /// Validates raw options into a configuration, or names the first parameter that is wrong.
 pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let agents = count("agents", raw.agents, 1, MAX_AGENTS as u64)? as u32;
@@ -493,7 +581,9 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("at most A = {grid_a} for coverage, which gives each UAV a strip of columns"),
         ));
     }
+    let faults = validate_faults(raw, agents)?;
     let cfg = RunConfig {
+        faults,
         agents,
         policy,
         grid_a,

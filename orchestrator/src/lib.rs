@@ -4,6 +4,7 @@
 //! - [`config`]: raw options, validation, the resolved [`config::RunConfig`].
 //! - [`world`]: fires and the common-random-number sensor.
 //! - [`clock`]: exact travel times.
+//! - [`faults`]: which UAVs are lost when, and their restarts.
 //! - [`engine`]: the one event loop of a run, over any [`engine::Fleet`]; [`engine::inproc`] hosts
 //!   every agent in this process.
 //! - [`scoring`]: per-run records and experiment statistics.
@@ -20,6 +21,7 @@ pub mod clock;
 pub mod config;
 pub mod engine;
 pub mod experiment;
+pub mod faults;
 pub mod figures;
 pub mod report;
 pub mod scoring;

@@ -49,9 +49,15 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         h(s.q3_s)
     );
     let lost: usize = result.runs.iter().map(|r| r.lost.len()).sum();
+    let restarted: usize = result.runs.iter().map(|r| r.restarted.len()).sum();
+    let rejected: u64 = result
+        .runs
+        .iter()
+        .map(|r| r.rejected_messages.total())
+        .sum();
     let _ = writeln!(
         out,
-        "error ratio {:.3} (false confirmations per run)   UAVs lost {lost}",
+        "error ratio {:.3} (false confirmations per run)   UAVs lost {lost}   restarted {restarted}   messages rejected {rejected}",
         s.error_ratio
     );
     if s.censored > 0 {

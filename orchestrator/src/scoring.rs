@@ -7,12 +7,12 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use crate::world::World;
 
-/// A UAV lost during a run.
+/// A UAV lost (or restarted) during a run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LostUav {
     /// The UAV.
     pub uav: u32,
-    /// Simulation time of the loss, seconds.
+    /// Simulation time of the loss (or restart), seconds.
     pub t_s: f64,
 }
 
@@ -39,8 +39,49 @@ pub struct RunRecord {
     pub samples: u64,
     /// Distance flown by each UAV up to its last arrival, loiter circles included, metres.
     pub distance_m: Vec<f64>,
-    /// UAVs lost during the run.
+    /// UAVs lost during the run, in the order they were lost.
     pub lost: Vec<LostUav>,
+    /// UAVs started again during the run, in the order they came back.
+    pub restarted: Vec<LostUav>,
+    /// Messages refused during the run, per kind (see [`arson_protocol::rejection`]).
+    pub rejected_messages: RejectedMessages,
+}
+
+/// Refused messages per kind, written as a JSON object with every kind's key.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RejectedMessages(pub [u64; arson_protocol::rejection::KINDS]);
+
+impl RejectedMessages {
+    /// Total over every kind.
+    pub fn total(&self) -> u64 {
+        self.0.iter().sum()
+    }
+}
+
+impl Serialize for RejectedMessages {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap as _;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for kind in arson_protocol::rejection::Rejection::ALL {
+            map.serialize_entry(kind.key(), &self.0[kind.index()])?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for RejectedMessages {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let map = std::collections::BTreeMap::<String, u64>::deserialize(d)?;
+        let mut out = [0; arson_protocol::rejection::KINDS];
+        for (key, n) in map {
+            let kind = arson_protocol::rejection::Rejection::ALL
+                .into_iter()
+                .find(|k| k.key() == key)
+                .ok_or_else(|| serde::de::Error::custom(format!("unknown kind {key:?}")))?;
+            out[kind.index()] = n;
+        }
+        Ok(Self(out))
+    }
 }
 
 /// Tracks the confirmations of one run.

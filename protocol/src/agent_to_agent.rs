@@ -131,3 +131,116 @@ impl PeerPacket {
             .chain(std::iter::once(PeerMessage::Plan(self.plan)))
     }
 }
+
+/// UAV ids a catch-up request can name (the multi-process engine's largest M).
+pub const CATCHUP_SENDERS: usize = 128;
+
+/// Messages one [`CatchupChunk`] carries.
+pub const CATCHUP_CHUNK: usize = 64;
+
+/// A restarted UAV asks one live UAV for the messages it missed: for every sender, the first
+/// sequence number it wants. The answer is one [`CatchupChunk`]; the requester asks again from
+/// where the chunk ended while [`CatchupChunk::more`] is set.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct CatchupRequest {
+    /// Message header (sender = the restarted UAV).
+    pub header: Header,
+    /// First wanted sequence number per sender id; `u64::MAX` wants nothing from that sender.
+    pub wanted: [u64; CATCHUP_SENDERS],
+}
+
+impl CatchupRequest {
+    /// A request that wants nothing yet.
+    pub fn new(header: Header) -> Self {
+        Self {
+            header,
+            wanted: [u64::MAX; CATCHUP_SENDERS],
+        }
+    }
+}
+
+/// One message of a catch-up answer: `kind` says which part is valid.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct CatchupEntry {
+    /// 1: `evidence`; 2: `plan`.
+    pub kind: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// With kind 1.
+    pub evidence: Evidence,
+    /// With kind 2.
+    pub plan: Plan,
+}
+
+impl CatchupEntry {
+    /// The entry that carries `msg`.
+    pub fn new(msg: &PeerMessage) -> Self {
+        let header = *msg.header();
+        let mut e = Self {
+            kind: 0,
+            reserved: 0,
+            evidence: Evidence {
+                header,
+                t_s: 0.0,
+                cell: 0,
+                positive: 0,
+            },
+            plan: Plan::empty(header),
+        };
+        match msg {
+            PeerMessage::Evidence(ev) => {
+                e.kind = 1;
+                e.evidence = *ev;
+            }
+            PeerMessage::Plan(p) => {
+                e.kind = 2;
+                e.plan = *p;
+            }
+        }
+        e
+    }
+
+    /// The message carried, if the kind is known.
+    pub fn message(&self) -> Option<PeerMessage> {
+        match self.kind {
+            1 => Some(PeerMessage::Evidence(self.evidence)),
+            2 => Some(PeerMessage::Plan(self.plan)),
+            _ => None,
+        }
+    }
+}
+
+/// The answer to a [`CatchupRequest`]: up to [`CATCHUP_CHUNK`] messages in (sender, sequence
+/// number) order.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct CatchupChunk {
+    /// Message header (sender = the answering UAV).
+    pub header: Header,
+    /// Valid entries of `entries`.
+    pub len: u32,
+    /// 1 when the answering UAV holds further wanted messages past this chunk.
+    pub more: u32,
+    /// The messages.
+    pub entries: [CatchupEntry; CATCHUP_CHUNK],
+}
+
+impl CatchupChunk {
+    /// An empty chunk.
+    pub fn new(header: Header) -> Self {
+        let empty = CatchupEntry::new(&PeerMessage::Plan(Plan::empty(header)));
+        Self {
+            header,
+            len: 0,
+            more: 0,
+            entries: [empty; CATCHUP_CHUNK],
+        }
+    }
+
+    /// The valid entries.
+    pub fn entries(&self) -> &[CatchupEntry] {
+        &self.entries[..(self.len as usize).min(CATCHUP_CHUNK)]
+    }
+}

@@ -4,6 +4,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::Header;
 use crate::agent_to_agent::{PeerPacket, Plan};
+use crate::rejection::KINDS;
 
 /// The UAV's belief reached `p_sure` for `cell` at `t_s`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -29,6 +30,9 @@ pub mod reply {
     pub const DECISION: u32 = 3;
     /// The agent refused a command; [`super::Reply::error`] says why.
     pub const ERROR: u32 = 4;
+    /// A restarted agent took up its run again ([`super::Reply::detail`]: messages it caught
+    /// up on from the other UAVs).
+    pub const RESUMED: u32 = 5;
 }
 
 /// Why an agent refused a command ([`Reply::error`]).
@@ -45,6 +49,8 @@ pub mod error {
     pub const UNKNOWN_COMMAND: u32 = 5;
     /// A command of another protocol version.
     pub const VERSION: u32 = 6;
+    /// A resume failed: the journal could not be used or the catch-up did not complete.
+    pub const RESUME_FAILED: u32 = 7;
 }
 
 /// Confirmations one [`Reply`] carries; more go in further replies.
@@ -77,6 +83,11 @@ pub struct Reply {
     pub packet: PeerPacket,
     /// With `DECISION`: the posterior of the observed cell after the decision (NaN at `t = 0`).
     pub posterior: f64,
+    /// With `DECISION`: a digest of the UAV's whole belief (equal digests, equal evidence).
+    pub belief_digest: u64,
+    /// With `DECISION`: messages the agent refused since its last decision, per
+    /// [`crate::rejection::Rejection`] kind.
+    pub rejected: [u64; KINDS],
 }
 
 impl Reply {
@@ -94,6 +105,8 @@ impl Reply {
             confirmed: [0; MAX_CONFIRMATIONS_PER_REPLY],
             packet: PeerPacket::new(None, Plan::empty(header)),
             posterior: f64::NAN,
+            belief_digest: 0,
+            rejected: [0; KINDS],
         }
     }
 

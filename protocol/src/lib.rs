@@ -13,13 +13,14 @@ pub mod agent_to_orchestrator;
 pub mod channel;
 pub mod keys;
 pub mod orchestrator_to_agent;
+pub mod rejection;
 pub mod services;
 pub mod transport;
 
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Largest number of waypoints one announced plan may hold (bounds `--plan-len`).
 pub const MAX_PLAN_LEN: usize = 64;
@@ -29,6 +30,9 @@ pub const MAX_FIRES: usize = 256;
 
 /// Largest number of UAVs of one experiment.
 pub const MAX_AGENTS: usize = 1024;
+
+/// Words of a bit set over every UAV id ([`MAX_AGENTS`] bits).
+pub const AGENT_SET_WORDS: usize = MAX_AGENTS / 64;
 
 /// The header every message starts with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]

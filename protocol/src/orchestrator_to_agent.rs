@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{Header, MAX_FIRES};
+use crate::{AGENT_SET_WORDS, Header, MAX_FIRES};
 
 /// The search policy of a UAV (thesis section 4-3).
 #[derive(
@@ -158,6 +158,8 @@ pub mod sample {
     pub const NEGATIVE: u32 = 1;
     /// A positive sample.
     pub const POSITIVE: u32 = 2;
+    /// No sample: a restarted UAV resumes at its last waypoint and goes on along its route.
+    pub const RESUME: u32 = 3;
 }
 
 /// What a [`Command`] asks of an agent.
@@ -170,6 +172,30 @@ pub mod command {
     pub const DECIDE: u32 = 3;
     /// Exit cleanly.
     pub const SHUTDOWN: u32 = 4;
+    /// UAV [`super::Command::peer`] is lost: drop its plan, and its messages numbered
+    /// [`super::Command::first_invalid_seq`] or above (sent in a decision the orchestrator never
+    /// saw complete). No reply.
+    pub const PEER_LOST: u32 = 5;
+    /// UAV [`super::Command::peer`] is back (restarted): accept its plans again. No reply.
+    pub const PEER_BACK: u32 = 6;
+    /// A restarted agent takes up run `run_start.header.run` where it was: it replays its journal
+    /// up to [`super::Command::completed_decisions`] decisions, asks the live UAVs in
+    /// [`super::Command::alive`] for what it missed, and replies `RESUMED`.
+    pub const RESUME: u32 = 7;
+}
+
+/// Whether UAV `uav` is in the bit set `set` (see [`Command::alive`]).
+pub fn set_contains(set: &[u64; AGENT_SET_WORDS], uav: u32) -> bool {
+    let i = uav as usize;
+    i < AGENT_SET_WORDS * 64 && set[i / 64] & (1 << (i % 64)) != 0
+}
+
+/// Adds UAV `uav` to the bit set `set` (ids beyond [`crate::MAX_AGENTS`] are ignored).
+pub fn set_insert(set: &mut [u64; AGENT_SET_WORDS], uav: u32) {
+    let i = uav as usize;
+    if i < AGENT_SET_WORDS * 64 {
+        set[i / 64] |= 1 << (i % 64);
+    }
 }
 
 /// The one payload of an agent's command topic: `kind` says which part is valid.
@@ -180,15 +206,22 @@ pub struct Command {
     pub header: Header,
     /// One of the [`command`] codes.
     pub kind: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// With `PEER_LOST` and `PEER_BACK`: the UAV concerned.
+    pub peer: u32,
+    /// With `PEER_LOST`: the first sequence number of the lost UAV that the orchestrator did not
+    /// see acknowledged (its messages from there on no longer count; `u64::MAX`: all count).
+    pub first_invalid_seq: u64,
+    /// With `RESUME`: decisions of the run the orchestrator saw the UAV complete.
+    pub completed_decisions: u64,
+    /// With `RESUME`: the UAVs alive now, a bit set over UAV ids.
+    pub alive: [u64; AGENT_SET_WORDS],
     /// With `DECIDE`: how many peer messages of this run the channel delivered to the agent since
     /// its last decision. The agent checks that it drained exactly these, so nothing is lost
     /// silently.
     pub expected_messages: u64,
     /// With `SETUP`.
     pub setup: Setup,
-    /// With `RUN_START`.
+    /// With `RUN_START` and `RESUME`.
     pub run_start: RunStart,
     /// With `DECIDE`.
     pub observation: Observation,
@@ -200,7 +233,10 @@ impl Command {
         Self {
             header,
             kind,
-            reserved: 0,
+            peer: 0,
+            first_invalid_seq: u64::MAX,
+            completed_decisions: 0,
+            alive: [0; AGENT_SET_WORDS],
             expected_messages: 0,
             setup: Setup::zeroed(),
             run_start: RunStart {

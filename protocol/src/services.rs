@@ -26,6 +26,12 @@ pub fn command(experiment: &str, uav: u32) -> String {
     format!("arson/{experiment}/uav/{uav}/command")
 }
 
+/// The catch-up service of one UAV (request-response): a restarted UAV asks it for the messages
+/// it missed. Its requests wake the UAV through its command event.
+pub fn catchup(experiment: &str, uav: u32) -> String {
+    format!("arson/{experiment}/uav/{uav}/catchup")
+}
+
 /// The reply topic (and its event): every agent to the orchestrator.
 pub fn reply(experiment: &str) -> String {
     format!("arson/{experiment}/reply")

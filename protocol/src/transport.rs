@@ -8,6 +8,8 @@
 //! - `peers`: pub/sub of [`PeerPacket`], every agent to every other agent. Nobody is woken by it:
 //!   an agent drains it when it is told to decide. (A decision's reply carries a copy of its
 //!   packet, so the orchestrator does not read this topic.)
+//! - `catchup/<uav>`: request-response, [`CatchupRequest`] to [`CatchupChunk`], served by one
+//!   agent to a restarted one; the requester wakes the server through its command event.
 //!
 //! The orchestrator creates every service, sized from M, before it starts any agent; agents only
 //! open them. Each experiment has its own file prefix and root folder, so experiments are isolated.
@@ -16,13 +18,15 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use iceoryx2::config::Config;
+use iceoryx2::node::NodeView as _;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-use crate::agent_to_agent::PeerPacket;
+use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
 use crate::agent_to_orchestrator::Reply;
 use crate::orchestrator_to_agent::Command;
 use crate::services;
@@ -30,6 +34,13 @@ use crate::services;
 type Ipc = ipc::Service;
 type PeerService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PeerPacket, ()>;
+type CatchupService = iceoryx2::service::port_factory::request_response::PortFactory<
+    Ipc,
+    CatchupRequest,
+    (),
+    CatchupChunk,
+    (),
+>;
 
 /// A failure of the transport.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -94,14 +105,25 @@ impl Experiment {
         PathBuf::from(format!("{ROOT_FOLDER}/{}", self.name))
     }
 
-    /// Removes what dead processes of this experiment left behind; returns how many nodes.
-    pub fn remove_dead_nodes(&self) -> Result<usize, TransportError> {
-        let mut removed = 0;
+    /// The iceoryx2 configuration every process of the experiment must use (for tools that open
+    /// its services themselves, such as the test suite's rogue publisher).
+    pub fn iceoryx2_config(&self) -> &Config {
+        &self.config
+    }
+
+    /// Removes what dead processes of this experiment left behind; returns the names of the dead
+    /// nodes removed (`?` when a node's details were unreadable).
+    pub fn remove_dead_nodes(&self) -> Result<Vec<String>, TransportError> {
+        let mut removed = Vec::new();
         let mut failures = Vec::new();
         Node::<Ipc>::list(&self.config, |state| {
             if let NodeState::Dead(view) = state {
+                let name = view
+                    .details()
+                    .as_ref()
+                    .map_or_else(|| "?".to_string(), |d| d.name().to_string());
                 match view.try_remove_stale_resources() {
-                    Ok(()) => removed += 1,
+                    Ok(()) => removed.push(name),
                     Err(e) => failures.push(format!("{e:?}")),
                 }
             }
@@ -219,6 +241,7 @@ pub struct OrchestratorPorts {
     reply: Subscriber<Ipc, Reply, ()>,
     reply_listener: Listener<Ipc>,
     _peers: PeerService,
+    _catchups: Vec<CatchupService>,
     _node: Node<Ipc>,
 }
 
@@ -229,6 +252,7 @@ impl OrchestratorPorts {
         let nodes = m + 4;
         let node = node(&exp.config, &services::orchestrator_node())?;
         let mut commands = Vec::with_capacity(m);
+        let mut catchups = Vec::with_capacity(m);
         for uav in 0..m as u32 {
             let name = service_name(&services::command(&exp.name, uav))?;
             let topic = node
@@ -241,12 +265,13 @@ impl OrchestratorPorts {
                 .history_size(0)
                 .create()
                 .map_err(iox(format!("creating service {name}")))?;
+            // Notifiers: the orchestrator, and any agent that asks this one for a catch-up.
             let event = node
                 .service_builder(&name)
                 .event()
-                .max_notifiers(2)
+                .max_notifiers(m + 2)
                 .max_listeners(2)
-                .max_nodes(4)
+                .max_nodes(nodes)
                 .create()
                 .map_err(iox(format!("creating event {name}")))?;
             let publisher = topic
@@ -258,6 +283,18 @@ impl OrchestratorPorts {
                 .create()
                 .map_err(iox("command notifier"))?;
             commands.push((publisher, notifier));
+            let name = service_name(&services::catchup(&exp.name, uav))?;
+            catchups.push(
+                node.service_builder(&name)
+                    .request_response::<CatchupRequest, CatchupChunk>()
+                    .max_servers(2)
+                    .max_clients(m + 2)
+                    .max_nodes(nodes)
+                    .max_active_requests_per_client(1)
+                    .max_response_buffer_size(2)
+                    .create()
+                    .map_err(iox(format!("creating service {name}")))?,
+            );
         }
         let name = service_name(&services::reply(&exp.name))?;
         let reply_topic = node
@@ -302,6 +339,7 @@ impl OrchestratorPorts {
             reply,
             reply_listener,
             _peers: peers_topic,
+            _catchups: catchups,
             _node: node,
         })
     }
@@ -350,7 +388,9 @@ pub struct AgentPorts {
     reply_notifier: Notifier<Ipc>,
     peers_out: Publisher<Ipc, PeerPacket, ()>,
     peers_in: Subscriber<Ipc, PeerPacket, ()>,
-    _node: Node<Ipc>,
+    catchup_server: Server<Ipc, CatchupRequest, (), CatchupChunk, ()>,
+    experiment: String,
+    node: Node<Ipc>,
 }
 
 impl AgentPorts {
@@ -409,6 +449,15 @@ impl AgentPorts {
             .subscriber_builder()
             .create()
             .map_err(iox("peer subscriber"))?;
+        let name = service_name(&services::catchup(&exp.name, uav))?;
+        let catchup_server = node
+            .service_builder(&name)
+            .request_response::<CatchupRequest, CatchupChunk>()
+            .open()
+            .map_err(iox(format!("opening service {name}")))?
+            .server_builder()
+            .create()
+            .map_err(iox("catch-up server"))?;
         Ok(Self {
             command,
             command_listener,
@@ -416,8 +465,82 @@ impl AgentPorts {
             reply_notifier,
             peers_out,
             peers_in,
-            _node: node,
+            catchup_server,
+            experiment: exp.name.clone(),
+            node,
         })
+    }
+
+    /// Answers every catch-up request queued for this agent with `answer`; returns how many.
+    pub fn serve_catchups(
+        &self,
+        mut answer: impl FnMut(&CatchupRequest) -> CatchupChunk,
+    ) -> Result<usize, TransportError> {
+        let mut served = 0;
+        while let Some(request) = self
+            .catchup_server
+            .receive()
+            .map_err(iox("receiving a catch-up request"))?
+        {
+            let chunk = answer(&request);
+            request
+                .send_copy(chunk)
+                .map_err(iox("answering a catch-up request"))?;
+            served += 1;
+        }
+        Ok(served)
+    }
+
+    /// Asks agent `peer` for one chunk of what `request` wants, waking it; waits at most
+    /// `timeout` for the answer.
+    pub fn catch_up_from(
+        &self,
+        peer: u32,
+        request: &CatchupRequest,
+        timeout: Duration,
+    ) -> Result<CatchupChunk, TransportError> {
+        let name = service_name(&services::catchup(&self.experiment, peer))?;
+        let client = self
+            .node
+            .service_builder(&name)
+            .request_response::<CatchupRequest, CatchupChunk>()
+            .open()
+            .map_err(iox(format!("opening service {name}")))?
+            .client_builder()
+            .create()
+            .map_err(iox("catch-up client"))?;
+        let name = service_name(&services::command(&self.experiment, peer))?;
+        let waker = self
+            .node
+            .service_builder(&name)
+            .event()
+            .open()
+            .map_err(iox(format!("opening event {name}")))?
+            .notifier_builder()
+            .create()
+            .map_err(iox("catch-up waker"))?;
+        let pending = client
+            .send_copy(*request)
+            .map_err(iox("sending a catch-up request"))?;
+        waker.notify().map_err(iox("waking a peer"))?;
+        let start = std::time::Instant::now();
+        let mut step = Duration::from_micros(20);
+        loop {
+            if let Some(r) = pending
+                .receive()
+                .map_err(iox("receiving a catch-up answer"))?
+            {
+                return Ok(*r);
+            }
+            if start.elapsed() >= timeout {
+                return Err(TransportError::Iceoryx {
+                    what: format!("catching up from UAV {peer}"),
+                    message: format!("no answer within {timeout:?}"),
+                });
+            }
+            std::thread::sleep(step);
+            step = (step * 2).min(Duration::from_millis(5));
+        }
     }
 
     /// The next command, if one is queued.

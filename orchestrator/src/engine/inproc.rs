@@ -1,11 +1,18 @@
 //! The in-process engine: every agent state machine lives in this process.
+//!
+//! A lost UAV's agent object is kept as it was, as the journal of an agent process would keep it,
+//! and nothing reaches it while it is down; a restart just lets it decide again, after every
+//! message sent to it meanwhile. The multi-process engine rebuilds the same state from the
+//! journal and the catch-up, so both engines agree.
 
-use arson_agents::agent::{ArrivalError, Rejection};
+use arson_agents::agent::{ArrivalError, Delivery, Rejection};
 use arson_agents::{Agent, Outbox};
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
 
-use super::Fleet;
+use arson_protocol::rejection::KINDS;
+
+use super::{Fleet, Outcome, Resume};
 use crate::config::RunConfig;
 
 /// What went wrong inside the in-process engine: always a bug, never bad input.
@@ -61,19 +68,62 @@ impl Fleet for InprocFleet {
     }
 
     fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
-        self.agents[receiver as usize]
-            .deliver(*msg)
-            .map_err(|source| InprocError::Deliver {
+        match self.agents[receiver as usize].deliver(*msg) {
+            Ok(Delivery::Accepted) => Ok(()),
+            // Only a lost UAV's unacknowledged messages are ignored, and in this engine every
+            // decision completes.
+            Ok(Delivery::Ignored) => Ok(()),
+            Err(source) => Err(InprocError::Deliver {
                 uav: receiver,
                 source,
-            })
+            }),
+        }
     }
 
-    fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), InprocError> {
+    fn decide(
+        &mut self,
+        uav: u32,
+        obs: &Observation,
+        out: &mut Outbox,
+    ) -> Result<Outcome, InprocError> {
         let outbox = self.agents[uav as usize]
             .decide(obs)
             .map_err(|source| InprocError::Decide { uav, source })?;
         out.clone_from(outbox);
+        Ok(Outcome::Done)
+    }
+
+    fn kill(&mut self, _uav: u32) -> Result<(), InprocError> {
         Ok(())
+    }
+
+    fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), InprocError> {
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            if i as u32 != lost {
+                a.peer_lost(lost, first_invalid_seq);
+            }
+        }
+        Ok(())
+    }
+
+    fn restart(&mut self, _uav: u32, _resume: &Resume) -> Result<Outcome, InprocError> {
+        Ok(Outcome::Done)
+    }
+
+    fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            if i as u32 != uav {
+                a.peer_back(uav);
+            }
+        }
+        Ok(())
+    }
+
+    fn take_lost(&mut self) -> Vec<u32> {
+        Vec::new()
+    }
+
+    fn take_rejected(&mut self) -> [u64; KINDS] {
+        [0; KINDS]
     }
 }

@@ -5,9 +5,16 @@
 //! service sized from M, starts the M agent processes, waits until each is ready and configured,
 //! and keeps them for every run of the experiment (a `RUN_START` per run, not a respawn). The
 //! event loop is [`super::run_one`], the same as in-process: this fleet only moves its calls over
-//! iceoryx2. Every wait is bounded, and an agent that dies ends the experiment with an error that
-//! names it. On drop the agents are shut down (killed if they do not exit within 2 s) and reaped,
-//! and the experiment's shared memory is removed.
+//! iceoryx2. Every wait is bounded. On drop the agents are shut down (killed if they do not exit
+//! within 2 s) and reaped, and the experiment's shared memory is removed.
+//!
+//! Faults: a scheduled loss sends SIGKILL to the agent's process. An agent that dies by itself (a
+//! `kill -9` from outside) is noticed when it exits (its child status, checked while waiting and
+//! at least every 10 ms between decisions) and reported to the loop as lost; a scan of iceoryx2's
+//! dead nodes then removes what it left. A restart spawns a new process that replays its journal
+//! (in the journal folder) and catches up from the live agents. A run starts with every UAV alive:
+//! agents lost in the previous run are started afresh. Replies are checked (version, experiment
+//! and run, sender, sequence number); refused ones are counted per kind and logged once per kind.
 
 use std::fs::File;
 use std::path::PathBuf;
@@ -16,13 +23,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use arson_agents::Outbox;
+use arson_agents::journal::journal_path;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, reply};
-use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, command};
+use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, Setup, command};
+use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing, TransportError};
-use arson_protocol::{Header, ORCHESTRATOR_ID};
+use arson_protocol::{Header, ORCHESTRATOR_ID, PROTOCOL_VERSION};
 
-use super::Fleet;
+use super::{Fleet, Outcome, Resume};
 use crate::config::RunConfig;
 
 /// Number of experiment slots tried when no name is given.
@@ -93,6 +102,9 @@ pub struct IpcOptions {
     pub orchestrator_spin: Duration,
     /// How long an agent polls for its next command before it sleeps (0 unless M = 1).
     pub agent_spin: Duration,
+    /// Folder for the agents' run journals, kept afterwards; without it a temporary folder is
+    /// used and removed at the end.
+    pub journal_dir: Option<PathBuf>,
 }
 
 impl IpcOptions {
@@ -106,6 +118,7 @@ impl IpcOptions {
             timeout: Duration::from_secs(30),
             orchestrator_spin: Duration::from_micros(50),
             agent_spin: Duration::from_micros(if agents == 1 { 50 } else { 0 }),
+            journal_dir: None,
         }
     }
 }
@@ -140,15 +153,13 @@ pub enum IpcError {
         /// The I/O error.
         message: String,
     },
-    /// An agent process died.
-    #[error("the agent process of UAV {uav} died ({status}) {during}")]
-    AgentDied {
-        /// The UAV.
-        uav: u32,
-        /// How it ended.
-        status: String,
-        /// What the engine was doing.
-        during: String,
+    /// The journal folder could not be used.
+    #[error("cannot use journal folder {path}: {message}")]
+    Journal {
+        /// The folder.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
     },
     /// An agent did not answer in time.
     #[error("UAV {uav} did not answer within {timeout:?} {during}")]
@@ -202,21 +213,23 @@ pub fn peer_buffer(cfg: &RunConfig) -> usize {
     }
 }
 
-/// Removes what dead processes of `experiment` left: through iceoryx2 first, then whatever files
-/// are still there. Only while no process of the experiment runs (its name is locked by us, and
-/// our own agents are gone).
-fn clean(experiment: &Experiment, what: &str) {
+/// Removes what dead processes of `experiment` left: through iceoryx2 first, then (with `wipe`,
+/// only while no process of the experiment runs) whatever files are still there.
+fn clean(experiment: &Experiment, what: &str, wipe: bool) {
     match experiment.remove_dead_nodes() {
-        Ok(0) => {}
-        Ok(n) => tracing::info!(
+        Ok(names) if names.is_empty() => {}
+        Ok(names) => tracing::info!(
             experiment = experiment.name(),
-            nodes = n,
+            nodes = ?names,
             "removed what {what}"
         ),
         Err(e) => tracing::info!(
             experiment = experiment.name(),
             "iceoryx2 could not remove what {what}: {e}"
         ),
+    }
+    if !wipe {
+        return;
     }
     let wiped = experiment.wipe();
     if wiped > 0 {
@@ -233,6 +246,7 @@ fn clean(experiment: &Experiment, what: &str) {
 enum Phase {
     Starting,
     Configuring,
+    Restarting { run: u32 },
     Deciding { t_s: f64, run: u32 },
 }
 
@@ -241,8 +255,29 @@ impl std::fmt::Display for Phase {
         match self {
             Phase::Starting => write!(f, "while starting"),
             Phase::Configuring => write!(f, "while configuring"),
+            Phase::Restarting { run } => write!(f, "while restarting in run {run}"),
             Phase::Deciding { t_s, run } => write!(f, "deciding at t = {t_s} s in run {run}"),
         }
+    }
+}
+
+/// Why a wait for a reply ended without one.
+enum WaitError {
+    /// The agent waited for died.
+    Died,
+    /// Anything else.
+    Failed(IpcError),
+}
+
+impl From<IpcError> for WaitError {
+    fn from(e: IpcError) -> Self {
+        WaitError::Failed(e)
+    }
+}
+
+impl From<TransportError> for WaitError {
+    fn from(e: TransportError) -> Self {
+        WaitError::Failed(e.into())
     }
 }
 
@@ -272,16 +307,31 @@ fn lock_name(name: &str) -> Result<Option<NameLock>, IpcError> {
     }
 }
 
+/// How often, at least, the agents' processes are checked between decisions.
+const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
+
 /// M agent processes.
 #[derive(Debug)]
 pub struct IpcFleet {
     ports: Option<OrchestratorPorts>,
     experiment: Experiment,
-    children: Vec<Child>,
+    /// Each UAV's setup message (sent again to a restarted agent).
+    setups: Vec<Setup>,
+    /// Each UAV's process; `None` while it is dead.
+    children: Vec<Option<Child>>,
     expected: Vec<u64>,
+    /// Sequence number of the last reply accepted from each agent process.
+    last_reply_seq: Vec<Option<u64>>,
+    /// Agents found dead by the fleet itself, not yet reported to the loop.
+    noticed: Vec<u32>,
+    last_check: Instant,
+    rejected: RejectionCounts,
+    reported: [u64; KINDS],
     experiment_id: u64,
     run: u32,
     seq: u64,
+    journal_dir: PathBuf,
+    keep_journals: bool,
     options: IpcOptions,
     _lock: NameLock,
 }
@@ -316,33 +366,66 @@ impl IpcFleet {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-        clean(&experiment, "a dead earlier run left");
+        clean(&experiment, "a dead earlier run left", true);
+        let (journal_dir, keep_journals) = match &options.journal_dir {
+            Some(dir) => (dir.clone(), true),
+            None => (
+                std::env::temp_dir().join("arson-journals").join(&name),
+                false,
+            ),
+        };
+        if !keep_journals {
+            let _ = std::fs::remove_dir_all(&journal_dir);
+        }
+        std::fs::create_dir_all(&journal_dir).map_err(|e| IpcError::Journal {
+            path: journal_dir.clone(),
+            message: e.to_string(),
+        })?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: peer_buffer(cfg),
         };
         let ports = OrchestratorPorts::create(&experiment, sizing)?;
+        let m = cfg.agents as usize;
+        let experiment_id = cfg.experiment_id();
         let mut fleet = Self {
             ports: Some(ports),
             experiment,
-            children: Vec::with_capacity(cfg.agents as usize),
-            expected: vec![0; cfg.agents as usize],
-            experiment_id: cfg.experiment_id(),
+            setups: (0..cfg.agents)
+                .map(|uav| {
+                    cfg.agent_config(uav, experiment_id)
+                        .to_setup(ORCHESTRATOR_ID)
+                })
+                .collect(),
+            children: (0..m).map(|_| None).collect(),
+            expected: vec![0; m],
+            last_reply_seq: vec![None; m],
+            noticed: Vec::new(),
+            last_check: Instant::now(),
+            rejected: RejectionCounts::default(),
+            reported: [0; KINDS],
+            experiment_id,
             run: 0,
             seq: 0,
+            journal_dir,
+            keep_journals,
             options,
             _lock: lock,
         };
-        fleet.spawn_all(cfg.agents)?;
-        fleet.await_all(reply::READY, &Phase::Starting)?;
+        for uav in 0..cfg.agents {
+            fleet.spawn(uav)?;
+        }
+        fleet
+            .await_all(reply::READY, &Phase::Starting)
+            .map_err(|e| fleet.fatal(e, &Phase::Starting))?;
         for uav in 0..cfg.agents {
             let mut cmd = Command::new(fleet.header(), command::SETUP);
-            cmd.setup = cfg
-                .agent_config(uav, fleet.experiment_id)
-                .to_setup(ORCHESTRATOR_ID);
+            cmd.setup = fleet.setups[uav as usize];
             fleet.ports()?.send(uav, &cmd)?;
         }
-        fleet.await_all(reply::SETUP_OK, &Phase::Configuring)?;
+        fleet
+            .await_all(reply::SETUP_OK, &Phase::Configuring)
+            .map_err(|e| fleet.fatal(e, &Phase::Configuring))?;
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
     }
@@ -352,9 +435,17 @@ impl IpcFleet {
         self.experiment.name()
     }
 
-    /// Process ids of the agents, by UAV id.
+    /// Process ids of the live agents, by UAV id (0 for a dead one).
     pub fn agent_pids(&self) -> Vec<u32> {
-        self.children.iter().map(Child::id).collect()
+        self.children
+            .iter()
+            .map(|c| c.as_ref().map_or(0, Child::id))
+            .collect()
+    }
+
+    /// The folder of the agents' run journals.
+    pub fn journal_dir(&self) -> &std::path::Path {
+        &self.journal_dir
     }
 
     fn ports(&self) -> Result<&OrchestratorPorts, IpcError> {
@@ -367,57 +458,135 @@ impl IpcFleet {
         h
     }
 
-    fn spawn_all(&mut self, agents: u32) -> Result<(), IpcError> {
+    fn is_alive(&self, uav: u32) -> bool {
+        self.children.get(uav as usize).is_some_and(Option::is_some)
+    }
+
+    /// A death during start-up or configuration is an error.
+    fn fatal(&self, e: WaitError, during: &Phase) -> IpcError {
+        match e {
+            WaitError::Failed(e) => e,
+            WaitError::Died => IpcError::Protocol {
+                uav: self.noticed.first().copied().unwrap_or(0),
+                message: format!("its process died {during}"),
+            },
+        }
+    }
+
+    fn spawn(&mut self, uav: u32) -> Result<(), IpcError> {
         use std::os::unix::process::CommandExt as _;
         let pid = std::process::id().to_string();
-        for uav in 0..agents {
-            let a = &self.options.agent;
-            let child = std::process::Command::new(&a.program)
-                .args(&a.leading_args)
-                .args(["--experiment", self.experiment.name()])
-                .args(["--uav-id", &uav.to_string()])
-                .args(["--orchestrator-pid", &pid])
-                .args([
-                    "--spin-us",
-                    &self.options.agent_spin.as_micros().to_string(),
-                ])
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::inherit())
-                // Their own process group: a Ctrl-C reaches the orchestrator only, which then
-                // shuts the agents down in order.
-                .process_group(0)
-                .spawn()
-                .map_err(|e| IpcError::Spawn {
-                    uav,
-                    program: a.program.clone(),
-                    message: e.to_string(),
-                })?;
-            self.children.push(child);
-        }
+        let a = &self.options.agent;
+        let child = std::process::Command::new(&a.program)
+            .args(&a.leading_args)
+            .args(["--experiment", self.experiment.name()])
+            .args(["--uav-id", &uav.to_string()])
+            .args(["--orchestrator-pid", &pid])
+            .args([
+                "--spin-us",
+                &self.options.agent_spin.as_micros().to_string(),
+            ])
+            .arg("--journal-dir")
+            .arg(&self.journal_dir)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            // Their own process group: a Ctrl-C reaches the orchestrator only, which then
+            // shuts the agents down in order.
+            .process_group(0)
+            .spawn()
+            .map_err(|e| IpcError::Spawn {
+                uav,
+                program: a.program.clone(),
+                message: e.to_string(),
+            })?;
+        self.children[uav as usize] = Some(child);
+        self.last_reply_seq[uav as usize] = None;
         Ok(())
     }
 
-    /// The first agent found dead, as an error.
-    fn check_children(&mut self, during: &Phase) -> Result<(), IpcError> {
-        for (uav, child) in self.children.iter_mut().enumerate() {
-            if let Ok(Some(status)) = child.try_wait() {
-                return Err(IpcError::AgentDied {
-                    uav: uav as u32,
-                    status: status.to_string(),
-                    during: during.to_string(),
-                });
+    /// Reaps every agent that exited: marks it dead and notes it for the loop. Returns whether
+    /// any died.
+    fn check_children(&mut self) -> bool {
+        self.last_check = Instant::now();
+        let mut any = false;
+        for (uav, slot) in self.children.iter_mut().enumerate() {
+            let exited = match slot {
+                Some(child) => match child.try_wait() {
+                    Ok(Some(status)) => Some(status.to_string()),
+                    Ok(None) => None,
+                    Err(e) => Some(e.to_string()),
+                },
+                None => None,
+            };
+            if let Some(status) = exited {
+                tracing::warn!(uav, %status, "agent process ended");
+                *slot = None;
+                self.noticed.push(uav as u32);
+                any = true;
             }
         }
-        Ok(())
+        if any {
+            // The dead node's ports, so that a restarted agent finds room and nobody waits on it.
+            clean(&self.experiment, "a dead agent left", false);
+        }
+        any
     }
 
-    /// The next reply, polling for the spin time, then sleeping on the event in short steps that
-    /// check the agents and the interrupt flag, never longer than the timeout.
-    fn next_reply(&mut self, waiting_for: u32, during: &Phase) -> Result<Reply, IpcError> {
+    /// Checks `r` before it is used; a refused reply is counted (and logged the first time of
+    /// its kind).
+    fn accept(&mut self, r: &Reply) -> bool {
+        let m = self.children.len() as u32;
+        let h = &r.header;
+        let verdict = if h.version != PROTOCOL_VERSION {
+            Err(Rejection::Version)
+        } else if h.sender >= m {
+            Err(Rejection::Uav)
+        } else if r.kind != reply::READY
+            && (h.experiment_id != self.experiment_id
+                || (matches!(r.kind, reply::DECISION | reply::RESUMED) && h.run != self.run))
+        {
+            Err(Rejection::Run)
+        } else {
+            match self.last_reply_seq[h.sender as usize] {
+                Some(last) if h.seq == last => Err(Rejection::Duplicate),
+                Some(last) if h.seq < last => Err(Rejection::OutOfOrder),
+                _ => Ok(()),
+            }
+        };
+        match verdict {
+            Ok(()) => {
+                self.last_reply_seq[h.sender as usize] = Some(h.seq);
+                true
+            }
+            Err(kind) => {
+                if self.rejected.count(kind) {
+                    tracing::warn!(
+                        sender = h.sender,
+                        "reply refused: {kind} (further ones of this kind are counted, not logged)"
+                    );
+                }
+                false
+            }
+        }
+    }
+
+    fn try_reply(&mut self) -> Result<Option<Reply>, IpcError> {
+        while let Some(r) = self.ports()?.try_reply()? {
+            if self.accept(&r) {
+                return Ok(Some(r));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The next valid reply, polling for the spin time, then sleeping on the event in short
+    /// steps that check the agents and the interrupt flag, never longer than the timeout.
+    /// `Died` when `waiting_for` (if any) dies first.
+    fn next_reply(&mut self, waiting_for: Option<u32>, during: &Phase) -> Result<Reply, WaitError> {
         let start = Instant::now();
         loop {
-            if let Some(r) = self.ports()?.try_reply()? {
+            if let Some(r) = self.try_reply()? {
                 return Ok(r);
             }
             if start.elapsed() >= self.options.orchestrator_spin {
@@ -432,37 +601,51 @@ impl IpcFleet {
             let elapsed = start.elapsed();
             self.ports()?
                 .wait(STEP.min(self.options.timeout.saturating_sub(elapsed)))?;
-            if let Some(r) = self.ports()?.try_reply()? {
+            if let Some(r) = self.try_reply()? {
                 return Ok(r);
             }
             if INTERRUPTED.load(Ordering::SeqCst) {
-                return Err(IpcError::Interrupted);
+                return Err(IpcError::Interrupted.into());
             }
-            self.check_children(during)?;
+            if self.check_children() {
+                // A reply sent just before the death still counts.
+                if let Some(r) = self.try_reply()? {
+                    return Ok(r);
+                }
+                match waiting_for {
+                    Some(uav) if !self.is_alive(uav) => return Err(WaitError::Died),
+                    None if self.children.iter().any(Option::is_none) => {
+                        return Err(WaitError::Died);
+                    }
+                    _ => {}
+                }
+            }
             if start.elapsed() >= self.options.timeout {
                 return Err(IpcError::Timeout {
-                    uav: waiting_for,
+                    uav: waiting_for.unwrap_or(0),
                     timeout: self.options.timeout,
                     during: during.to_string(),
-                });
+                }
+                .into());
             }
         }
     }
 
-    fn await_all(&mut self, kind: u32, during: &Phase) -> Result<(), IpcError> {
+    /// Waits for a reply of `kind` from every agent.
+    fn await_all(&mut self, kind: u32, during: &Phase) -> Result<(), WaitError> {
         let m = self.children.len();
         let mut seen = vec![false; m];
         let mut missing = m;
         while missing > 0 {
-            let first_missing = seen.iter().position(|s| !s).unwrap_or(0) as u32;
-            let r = self.next_reply(first_missing, during)?;
+            let r = self.next_reply(None, during)?;
             let uav = r.header.sender;
             if r.kind == reply::ERROR {
                 return Err(IpcError::Refused {
                     uav,
                     code: r.error,
                     detail: r.detail,
-                });
+                }
+                .into());
             }
             match seen.get_mut(uav as usize) {
                 Some(s) if r.kind == kind && !*s => {
@@ -473,8 +656,70 @@ impl IpcFleet {
                     return Err(IpcError::Protocol {
                         uav,
                         message: format!("reply kind {} {during}, expected {kind}", r.kind),
-                    });
+                    }
+                    .into());
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits for a reply of `kind` from `uav`; a valid reply of another agent is out of turn
+    /// (counted as a wrong UAV id).
+    fn await_one(&mut self, uav: u32, kind: u32, during: &Phase) -> Result<Reply, WaitError> {
+        loop {
+            let r = self.next_reply(Some(uav), during)?;
+            if r.header.sender != uav {
+                if self.rejected.count(Rejection::Uav) {
+                    tracing::warn!(
+                        sender = r.header.sender,
+                        "reply out of turn refused (further ones are counted, not logged)"
+                    );
+                }
+                continue;
+            }
+            if r.kind == reply::ERROR {
+                return Err(IpcError::Refused {
+                    uav,
+                    code: r.error,
+                    detail: r.detail,
+                }
+                .into());
+            }
+            if r.kind != kind {
+                return Err(IpcError::Protocol {
+                    uav,
+                    message: format!("reply kind {} {during}, expected {kind}", r.kind),
+                }
+                .into());
+            }
+            return Ok(r);
+        }
+    }
+
+    /// Starts UAV `uav`'s agent process (again) and configures it.
+    fn respawn(&mut self, uav: u32, during: &Phase) -> Result<(), WaitError> {
+        if let Some(mut child) = self.children[uav as usize].take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        self.noticed.retain(|&u| u != uav);
+        clean(&self.experiment, "a dead agent left", false);
+        self.spawn(uav)?;
+        self.await_one(uav, reply::READY, during)?;
+        let mut cmd = Command::new(self.header(), command::SETUP);
+        cmd.setup = self.setups[uav as usize];
+        self.ports()?.send(uav, &cmd)?;
+        self.await_one(uav, reply::SETUP_OK, during)?;
+        Ok(())
+    }
+
+    /// Sends `cmd` (with a fresh header) to every live agent but `except`.
+    fn broadcast(&mut self, mut cmd: Command, except: u32) -> Result<(), IpcError> {
+        cmd.header = self.header();
+        for uav in 0..self.children.len() as u32 {
+            if uav != except && self.is_alive(uav) {
+                self.ports()?.send(uav, &cmd)?;
             }
         }
         Ok(())
@@ -491,7 +736,7 @@ impl IpcFleet {
             }
         }
         let deadline = Instant::now() + Duration::from_secs(2);
-        for child in &mut self.children {
+        for child in self.children.iter_mut().filter_map(Option::as_mut) {
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) => break,
@@ -508,7 +753,10 @@ impl IpcFleet {
         }
         self.children.clear();
         drop(self.ports.take());
-        clean(&self.experiment, "dead agents left");
+        clean(&self.experiment, "dead agents left", true);
+        if !self.keep_journals {
+            let _ = std::fs::remove_dir_all(&self.journal_dir);
+        }
     }
 }
 
@@ -522,7 +770,23 @@ impl Fleet for IpcFleet {
     type Error = IpcError;
 
     fn begin_run(&mut self, start: &RunStart) -> Result<(), IpcError> {
+        let previous = self.run;
         self.run = start.header.run;
+        // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
+        self.check_children();
+        for uav in 0..self.children.len() as u32 {
+            if !self.is_alive(uav) {
+                let during = Phase::Restarting { run: self.run };
+                self.respawn(uav, &during)
+                    .map_err(|e| self.fatal(e, &during))?;
+            }
+        }
+        self.noticed.clear();
+        if !self.keep_journals && previous != self.run {
+            for uav in 0..self.children.len() as u32 {
+                let _ = std::fs::remove_file(journal_path(&self.journal_dir, uav, previous));
+            }
+        }
         self.expected.fill(0);
         let mut cmd = Command::new(self.header(), command::RUN_START);
         cmd.run_start = *start;
@@ -541,10 +805,23 @@ impl Fleet for IpcFleet {
         Ok(())
     }
 
-    fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), IpcError> {
+    fn decide(
+        &mut self,
+        uav: u32,
+        obs: &Observation,
+        out: &mut Outbox,
+    ) -> Result<Outcome, IpcError> {
         // Once per decision, so a Ctrl-C is noticed even when no wait ever runs out.
         if INTERRUPTED.load(Ordering::Relaxed) {
             return Err(IpcError::Interrupted);
+        }
+        if self.last_check.elapsed() >= CHILD_CHECK_PERIOD {
+            self.check_children();
+        }
+        if !self.is_alive(uav) {
+            // Found dead just now: the loop hears of it as a loss at this decision.
+            self.noticed.retain(|&u| u != uav);
+            return Ok(Outcome::Lost);
         }
         let mut cmd = Command::new(self.header(), command::DECIDE);
         cmd.observation = *obs;
@@ -556,57 +833,109 @@ impl Fleet for IpcFleet {
             t_s: obs.t_s,
             run: self.run,
         };
-        let last_packet;
-        let next_cell = loop {
-            let r = self.next_reply(uav, &during)?;
-            if r.header.sender != uav {
-                return Err(IpcError::Protocol {
-                    uav: r.header.sender,
-                    message: "replied out of turn".into(),
-                });
-            }
-            match r.kind {
-                reply::DECISION => {
-                    out.confirmations
-                        .extend(r.confirmed().iter().map(|&cell| Confirmation {
-                            header: r.header,
-                            t_s: obs.t_s,
-                            cell,
-                            reserved: 0,
-                        }));
-                    if r.more == 0 {
-                        last_packet = r.packet;
-                        out.posterior = (!r.posterior.is_nan()).then_some(r.posterior);
-                        break r.next_cell;
-                    }
+        let last = loop {
+            let r = match self.await_one(uav, reply::DECISION, &during) {
+                Ok(r) => r,
+                Err(WaitError::Died) => {
+                    // The messages it was to take wait for its restart.
+                    self.expected[uav as usize] += cmd.expected_messages;
+                    self.noticed.retain(|&u| u != uav);
+                    out.confirmations.clear();
+                    return Ok(Outcome::Lost);
                 }
-                reply::ERROR => {
-                    return Err(IpcError::Refused {
-                        uav,
-                        code: r.error,
-                        detail: r.detail,
-                    });
-                }
-                other => {
-                    return Err(IpcError::Protocol {
-                        uav,
-                        message: format!("reply kind {other} to a decision"),
-                    });
-                }
+                Err(WaitError::Failed(e)) => return Err(e),
+            };
+            out.confirmations
+                .extend(r.confirmed().iter().map(|&cell| Confirmation {
+                    header: r.header,
+                    t_s: obs.t_s,
+                    cell,
+                    reserved: 0,
+                }));
+            if r.more == 0 {
+                break r;
             }
         };
-        let packet = last_packet;
+        let packet = last.packet;
         if packet.plan.header.sender != uav
             || packet.plan.len == 0
-            || packet.plan.cells[0] != next_cell
+            || packet.plan.cells[0] != last.next_cell
         {
             return Err(IpcError::Protocol {
                 uav,
                 message: "its plan and its reply disagree".into(),
             });
         }
+        let mut rejected = [0; KINDS];
+        rejected.copy_from_slice(&last.rejected);
+        self.rejected.add(&rejected);
+        out.posterior = (!last.posterior.is_nan()).then_some(last.posterior);
+        out.belief_digest = last.belief_digest;
         out.evidence = (packet.has_evidence == 1).then_some(packet.evidence);
         out.plan = packet.plan;
+        Ok(Outcome::Done)
+    }
+
+    fn kill(&mut self, uav: u32) -> Result<(), IpcError> {
+        if let Some(mut child) = self.children[uav as usize].take() {
+            tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
+            let _ = child.kill();
+            let _ = child.wait();
+            clean(&self.experiment, "a killed agent left", false);
+        }
+        self.noticed.retain(|&u| u != uav);
         Ok(())
+    }
+
+    fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), IpcError> {
+        let mut cmd = Command::new(Header::default(), command::PEER_LOST);
+        cmd.peer = lost;
+        cmd.first_invalid_seq = first_invalid_seq;
+        self.broadcast(cmd, lost)
+    }
+
+    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, IpcError> {
+        let during = Phase::Restarting { run: self.run };
+        let restarted = self.respawn(uav, &during).and_then(|()| {
+            let mut cmd = Command::new(self.header(), command::RESUME);
+            cmd.run_start = resume.start;
+            cmd.completed_decisions = resume.completed_decisions;
+            cmd.alive = resume.alive;
+            self.ports()?.send(uav, &cmd)?;
+            self.await_one(uav, reply::RESUMED, &during)
+        });
+        match restarted {
+            Ok(r) => {
+                tracing::info!(uav, caught_up = r.detail, "agent restarted");
+                Ok(Outcome::Done)
+            }
+            Err(WaitError::Died) => {
+                self.noticed.retain(|&u| u != uav);
+                Ok(Outcome::Lost)
+            }
+            Err(WaitError::Failed(e)) => Err(e),
+        }
+    }
+
+    fn peer_back(&mut self, uav: u32) -> Result<(), IpcError> {
+        let mut cmd = Command::new(Header::default(), command::PEER_BACK);
+        cmd.peer = uav;
+        self.broadcast(cmd, uav)
+    }
+
+    fn take_lost(&mut self) -> Vec<u32> {
+        let mut lost = std::mem::take(&mut self.noticed);
+        lost.sort_unstable();
+        lost.dedup();
+        lost
+    }
+
+    fn take_rejected(&mut self) -> [u64; KINDS] {
+        let mut delta = [0; KINDS];
+        for (i, d) in delta.iter_mut().enumerate() {
+            *d = self.rejected.counts[i] - self.reported[i];
+        }
+        self.reported = self.rejected.counts;
+        delta
     }
 }

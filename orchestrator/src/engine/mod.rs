@@ -2,13 +2,23 @@
 //!
 //! An engine is a [`Fleet`]: something that holds the M agent state machines (in this process,
 //! or one per OS process) and lets the loop call them. The loop owns the world, the sensor, the
-//! exact clock, the channel and the score; agents own their beliefs and policies. Because every
-//! engine runs this same loop over the same agent code, their results are identical.
+//! exact clock, the channel, the fault schedule and the score; agents own their beliefs and
+//! policies. Because every engine runs this same loop over the same agent code, their results are
+//! identical.
 //!
 //! Order of events: all UAVs start at `W(1,1)` and decide at `t = 0` in id order; then arrivals
-//! are processed in order of time, ties by UAV id. Before a UAV decides, every message the channel
-//! delivered to it at or before that time is handed to it; at its arrival it samples, updates its
-//! belief, shares its evidence and confirmations, decides and announces its plan.
+//! (and restarts) are processed in order of time, ties by UAV id. Before a UAV decides, every
+//! message the channel delivered to it at or before that time is handed to it; at its arrival it
+//! samples, updates its belief, shares its evidence and confirmations, decides and announces its
+//! plan.
+//!
+//! Faults: a scheduled loss at `t` takes effect before any event at `t` or later; a loss the fleet
+//! noticed by itself (a process killed from outside) is recorded at the time of the last event.
+//! A lost UAV flies no more: the leg it was flying does not count, its queued messages are dropped,
+//! the others are told to drop its plan. With `--restart-after D` it is started again `D` later
+//! at its last waypoint: it first takes every message sent to it meanwhile, then either decides
+//! again on the sample it was given when it died in the middle of a decision, or goes on along its
+//! route (a `RESUME` decision). The run ends censored when no UAV is left and none will come back.
 
 pub mod inproc;
 pub mod ipc;
@@ -16,42 +26,124 @@ pub mod ipc;
 use std::collections::VecDeque;
 
 use arson_agents::{Grid, Outbox};
-use arson_protocol::agent_to_agent::{PeerMessage, Plan};
+use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
-use arson_protocol::orchestrator_to_agent::{Observation, PolicyKind, RunStart, sample};
-use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
+use arson_protocol::orchestrator_to_agent::{
+    Observation, PolicyKind, RunStart, sample, set_insert,
+};
+use arson_protocol::rejection::KINDS;
+use arson_protocol::{AGENT_SET_WORDS, Header, MAX_FIRES, ORCHESTRATOR_ID};
 
 use crate::clock::{Kinematics, TravelLedger};
 use crate::config::RunConfig;
-use crate::scoring::{RunRecord, Score};
+use crate::faults::ScheduledKill;
+use crate::scoring::{LostUav, RejectedMessages, RunRecord, Score};
 use crate::world::{Sensor, World};
+
+/// Whether a UAV answered a call, or was found lost during it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// It answered.
+    Done,
+    /// Its agent died before it answered; the call had no effect on the run.
+    Lost,
+}
+
+/// What a restarted UAV needs to take up its run.
+#[derive(Debug, Clone, Copy)]
+pub struct Resume {
+    /// The run's start message.
+    pub start: RunStart,
+    /// Decisions of the run the UAV completed before it was lost.
+    pub completed_decisions: u64,
+    /// The UAVs alive now (itself excluded), a bit set over UAV ids.
+    pub alive: [u64; AGENT_SET_WORDS],
+}
 
 /// The M agents of an experiment, however they are hosted.
 pub trait Fleet {
     /// What can go wrong talking to an agent.
     type Error: std::error::Error + Send + Sync + 'static;
 
-    /// Starts a run on every agent.
+    /// Starts a run on every agent (every UAV alive again).
     fn begin_run(&mut self, start: &RunStart) -> Result<(), Self::Error>;
 
     /// Hands a message the channel delivered to `receiver`.
     fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), Self::Error>;
 
-    /// Lets `uav` decide on `obs`; its outbox is copied into `out`.
-    fn decide(&mut self, uav: u32, obs: &Observation, out: &mut Outbox) -> Result<(), Self::Error>;
+    /// Lets `uav` decide on `obs`; its outbox is copied into `out` when it is `Done`.
+    fn decide(
+        &mut self,
+        uav: u32,
+        obs: &Observation,
+        out: &mut Outbox,
+    ) -> Result<Outcome, Self::Error>;
+
+    /// Loses `uav` now (a scheduled fault: under ipc its process is killed).
+    fn kill(&mut self, uav: u32) -> Result<(), Self::Error>;
+
+    /// Tells the live UAVs that `lost` is lost; its messages numbered `first_invalid_seq` or above
+    /// no longer count.
+    fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), Self::Error>;
+
+    /// Starts `uav` again after a loss.
+    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, Self::Error>;
+
+    /// Tells the live UAVs that `uav` is back.
+    fn peer_back(&mut self, uav: u32) -> Result<(), Self::Error>;
+
+    /// UAVs whose agents the fleet found dead by itself since the last call (killed from
+    /// outside), in id order.
+    fn take_lost(&mut self) -> Vec<u32>;
+
+    /// Messages the fleet's receivers refused since the last call, per kind.
+    fn take_rejected(&mut self) -> [u64; KINDS];
+}
+
+/// Whether a UAV flies.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum Status {
+    #[default]
+    Flying,
+    /// Lost; back at `resume_t_s` if it restarts, then deciding on `sample_code`.
+    Down {
+        resume_t_s: Option<f64>,
+        sample_code: u32,
+    },
 }
 
 /// Where one UAV is in the run.
 #[derive(Debug, Clone, Default)]
 struct Flight {
+    /// Legs flown since `base_t_s` (the run's start, or the last restart).
     ledger: TravelLedger,
+    base_t_s: f64,
+    /// Distance flown before `base_t_s`, metres.
+    earlier_m: f64,
     position: u32,
     target: u32,
+    /// Whether the leg to `target` is in the ledger (it is, from a decision to the arrival).
+    in_flight: bool,
     arrival_t_s: f64,
+    status: Status,
+    /// Decisions completed in this run.
+    decisions: u64,
+    /// Sequence number of its last message the loop saw.
+    last_seq: Option<u64>,
+}
+
+impl Flight {
+    /// The next event of this UAV: its arrival, or its restart.
+    fn next_event_t_s(&self) -> Option<f64> {
+        match self.status {
+            Status::Flying => Some(self.arrival_t_s),
+            Status::Down { resume_t_s, .. } => resume_t_s,
+        }
+    }
 }
 
 /// The orchestrator's state during one run: the world, the sensor, the clocks, the channel's
-/// queues and the score. The agents' state lives in the fleet.
+/// queues, the fault schedule and the score. The agents' state lives in the fleet.
 struct Run<'c> {
     cfg: &'c RunConfig,
     grid: Grid,
@@ -66,6 +158,13 @@ struct Run<'c> {
     flights: Vec<Flight>,
     /// Messages on their way to each UAV, with their delivery times, in send order.
     queues: Vec<VecDeque<(f64, PeerMessage)>>,
+    /// Scheduled losses still to come, by time then UAV id.
+    kills: VecDeque<ScheduledKill>,
+    lost: Vec<LostUav>,
+    restarted: Vec<LostUav>,
+    /// Time of the last event, seconds.
+    now_t_s: f64,
+    start: Option<RunStart>,
     out: Outbox,
     seq: u64,
 }
@@ -89,12 +188,12 @@ impl<'c> Run<'c> {
             world,
             flights: vec![Flight::default(); m],
             queues: vec![VecDeque::new(); m],
-            out: Outbox {
-                evidence: None,
-                confirmations: Vec::new(),
-                plan: Plan::empty(Header::default()),
-                posterior: None,
-            },
+            kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
+            lost: Vec::new(),
+            restarted: Vec::new(),
+            now_t_s: 0.0,
+            start: None,
+            out: Outbox::empty(Header::default()),
             seq: 0,
         }
     }
@@ -119,17 +218,115 @@ impl<'c> Run<'c> {
             start.n_fires = fires.len() as u32;
             start.fires[..fires.len()].copy_from_slice(fires);
         }
+        self.start = Some(start);
         start
     }
 
-    /// The next arrival: earliest time, ties by UAV id.
-    fn next_arrival(&self) -> Option<usize> {
-        (0..self.flights.len()).min_by(|&i, &j| {
-            self.flights[i]
-                .arrival_t_s
-                .total_cmp(&self.flights[j].arrival_t_s)
-                .then(i.cmp(&j))
-        })
+    /// The next event: earliest time, ties by UAV id.
+    fn next_event(&self) -> Option<(usize, f64)> {
+        (0..self.flights.len())
+            .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
+            .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
+    }
+
+    fn is_flying(&self, uav: usize) -> bool {
+        self.flights[uav].status == Status::Flying
+    }
+
+    /// Records `uav` as lost at `t_s`; it decides on `sample_code` if it comes back.
+    fn lose<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        uav: usize,
+        t_s: f64,
+        sample_code: u32,
+    ) -> Result<(), F::Error> {
+        if !self.is_flying(uav) {
+            return Ok(());
+        }
+        let kin = self.kin;
+        let grid = self.grid;
+        let f = &mut self.flights[uav];
+        if f.in_flight {
+            // The leg it was flying does not count.
+            let (dx, dy) = grid.offset(f.position, f.target);
+            f.ledger.remove_leg(dx, dy);
+            f.in_flight = false;
+        }
+        f.earlier_m += f.ledger.distance_m(&kin);
+        f.ledger = TravelLedger::default();
+        let resume_t_s = self.cfg.faults.restart_after_s.map(|d| t_s + d);
+        f.status = Status::Down {
+            resume_t_s,
+            sample_code,
+        };
+        let first_invalid_seq = f.last_seq.map_or(0, |s| s + 1);
+        if resume_t_s.is_none() {
+            self.queues[uav].clear();
+        }
+        self.lost.push(LostUav {
+            uav: uav as u32,
+            t_s,
+        });
+        fleet.peer_lost(uav as u32, first_invalid_seq)
+    }
+
+    /// Applies the scheduled losses due at or before `t_s`, and those the fleet noticed.
+    fn apply_faults<F: Fleet>(&mut self, fleet: &mut F, t_s: f64) -> Result<(), F::Error> {
+        for uav in fleet.take_lost() {
+            if (uav as usize) < self.flights.len() && self.is_flying(uav as usize) {
+                tracing::warn!(uav, t_s = self.now_t_s, "agent found dead: UAV lost");
+                self.lose(fleet, uav as usize, self.now_t_s, sample::RESUME)?;
+            }
+        }
+        while self.kills.front().is_some_and(|k| k.t_s <= t_s) {
+            let Some(k) = self.kills.pop_front() else {
+                break;
+            };
+            let uav = k.uav as usize;
+            if uav < self.flights.len() && self.is_flying(uav) {
+                fleet.kill(k.uav)?;
+                self.lose(fleet, uav, k.t_s, sample::RESUME)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Starts `uav` again at `t_s` and lets it take up its route.
+    fn resume<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        uav: usize,
+        t_s: f64,
+        sample_code: u32,
+    ) -> Result<(), F::Error> {
+        let mut alive = [0; AGENT_SET_WORDS];
+        for (i, f) in self.flights.iter().enumerate() {
+            if i != uav && f.status == Status::Flying {
+                set_insert(&mut alive, i as u32);
+            }
+        }
+        let Some(start) = self.start else {
+            return Ok(());
+        };
+        let resume = Resume {
+            start,
+            completed_decisions: self.flights[uav].decisions,
+            alive,
+        };
+        let f = &mut self.flights[uav];
+        f.status = Status::Flying;
+        f.base_t_s = t_s;
+        if fleet.restart(uav as u32, &resume)? == Outcome::Lost {
+            // Died again while starting: lost again at the same point.
+            return self.lose(fleet, uav, t_s, sample_code);
+        }
+        self.restarted.push(LostUav {
+            uav: uav as u32,
+            t_s,
+        });
+        fleet.peer_back(uav as u32)?;
+        self.turn(fleet, uav, t_s, sample_code)
     }
 
     /// One UAV's turn: deliver what is due, decide, score, share, schedule its next arrival.
@@ -151,7 +348,10 @@ impl<'c> Run<'c> {
             cell: self.flights[uav].position,
             sample: sample_code,
         };
-        fleet.decide(uav as u32, &obs, &mut self.out)?;
+        if fleet.decide(uav as u32, &obs, &mut self.out)? == Outcome::Lost {
+            tracing::warn!(uav, t_s, "agent died while deciding: UAV lost");
+            return self.lose(fleet, uav, t_s, sample_code);
+        }
         for c in &self.out.confirmations {
             self.score.confirm(c.cell, c.t_s);
         }
@@ -162,18 +362,30 @@ impl<'c> Run<'c> {
             self.share(uav, t_s, PeerMessage::Plan(self.out.plan));
         }
         let f = &mut self.flights[uav];
+        f.decisions += 1;
+        f.last_seq = Some(self.out.plan.header.seq);
         f.target = self.out.next_cell();
         let (dx, dy) = self.grid.offset(f.position, f.target);
         f.ledger.add_leg(dx, dy);
-        f.arrival_t_s = f.ledger.time_s(&self.kin);
+        f.in_flight = true;
+        f.arrival_t_s = f.base_t_s + f.ledger.time_s(&self.kin);
         Ok(())
     }
 
-    /// Puts `msg` from `sender` on its way to every other UAV the channel delivers it to.
+    /// Puts `msg` from `sender` on its way to every other UAV the channel delivers it to (and
+    /// that flies, or will come back).
     fn share(&mut self, sender: usize, t_s: f64, msg: PeerMessage) {
         let sender_pos = self.grid.centre_m(self.flights[sender].position);
         for receiver in 0..self.queues.len() {
-            if receiver == sender {
+            if receiver == sender
+                || matches!(
+                    self.flights[receiver].status,
+                    Status::Down {
+                        resume_t_s: None,
+                        ..
+                    }
+                )
+            {
                 continue;
             }
             let tx = Transmission {
@@ -195,7 +407,7 @@ impl<'c> Run<'c> {
         }
     }
 
-    fn record(mut self, censored: bool) -> RunRecord {
+    fn record(mut self, censored: bool, rejected: [u64; KINDS]) -> RunRecord {
         let grid = self.grid;
         let kin = self.kin;
         let distance_m = self
@@ -203,9 +415,11 @@ impl<'c> Run<'c> {
             .iter_mut()
             .map(|f| {
                 // The leg still in flight does not count.
-                let (dx, dy) = grid.offset(f.position, f.target);
-                f.ledger.remove_leg(dx, dy);
-                f.ledger.distance_m(&kin)
+                if f.in_flight {
+                    let (dx, dy) = grid.offset(f.position, f.target);
+                    f.ledger.remove_leg(dx, dy);
+                }
+                f.earlier_m + f.ledger.distance_m(&kin)
             })
             .collect();
         RunRecord {
@@ -228,7 +442,9 @@ impl<'c> Run<'c> {
             errors: self.score.errors(),
             samples: self.sensor.total(),
             distance_m,
-            lost: Vec::new(),
+            lost: self.lost,
+            restarted: self.restarted,
+            rejected_messages: RejectedMessages(rejected),
         }
     }
 }
@@ -270,6 +486,26 @@ pub enum TraceEvent {
         next: [u32; 2],
         /// Cells it confirmed in this decision.
         confirmed: Vec<[u32; 2]>,
+        /// A digest of its whole belief after the decision (equal digests: equal evidence).
+        belief_digest: u64,
+    },
+    /// A UAV was lost.
+    Lost {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
+    },
+    /// A lost UAV was started again.
+    Restarted {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
     },
     /// A run ended.
     End {
@@ -298,6 +534,7 @@ impl Run<'_> {
                 sample::NEGATIVE => Some(false),
                 _ => None,
             },
+            belief_digest: self.out.belief_digest,
             posterior: self.out.posterior,
             next: self.grid.one_based(self.out.next_cell()),
             confirmed: self
@@ -340,38 +577,87 @@ pub fn run_one_traced<F: Fleet>(
             sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
         });
     }
-    for uav in 0..r.flights.len() {
-        r.turn(fleet, uav, 0.0, sample::NONE)?;
-        if let Some(t) = trace.as_deref_mut() {
-            t(r.decision_event(uav, 0.0, sample::NONE));
+    let emit = |r: &Run<'_>,
+                lost_before: usize,
+                restarted_before: usize,
+                decided: Option<(usize, f64, u32)>,
+                trace: &mut Option<&mut dyn FnMut(TraceEvent)>| {
+        let Some(t) = trace.as_deref_mut() else {
+            return;
+        };
+        for l in &r.lost[lost_before..] {
+            t(TraceEvent::Lost {
+                run,
+                t_s: l.t_s,
+                uav: l.uav,
+            });
         }
+        for l in &r.restarted[restarted_before..] {
+            t(TraceEvent::Restarted {
+                run,
+                t_s: l.t_s,
+                uav: l.uav,
+            });
+        }
+        if let Some((uav, t_s, code)) = decided {
+            t(r.decision_event(uav, t_s, code));
+        }
+    };
+    for uav in 0..r.flights.len() {
+        let (l0, r0) = (r.lost.len(), r.restarted.len());
+        r.apply_faults(fleet, 0.0)?;
+        let decided = if r.is_flying(uav) {
+            r.turn(fleet, uav, 0.0, sample::NONE)?;
+            r.is_flying(uav).then_some((uav, 0.0, sample::NONE))
+        } else {
+            None
+        };
+        emit(&r, l0, r0, decided, &mut trace);
     }
     let max_time_s = cfg.max_time_s();
     let mut censored = false;
     while !r.score.all_found() {
-        let Some(uav) = r.next_arrival() else {
+        let (l0, r0) = (r.lost.len(), r.restarted.len());
+        // Losses first: a scheduled one at t comes before any event at t.
+        let next_t_s = r.next_event().map_or(f64::INFINITY, |(_, t)| t);
+        r.apply_faults(fleet, next_t_s.min(max_time_s))?;
+        let Some((uav, t_s)) = r.next_event() else {
+            emit(&r, l0, r0, None, &mut trace);
             censored = true;
             break;
         };
-        let t_s = r.flights[uav].arrival_t_s;
         if t_s > max_time_s {
+            emit(&r, l0, r0, None, &mut trace);
             censored = true;
             break;
         }
-        let cell = r.flights[uav].target;
-        r.flights[uav].position = cell;
-        let positive = r.sensor.sample(&r.world, cell);
-        let code = if positive {
-            sample::POSITIVE
-        } else {
-            sample::NEGATIVE
+        r.now_t_s = t_s;
+        let decided = match r.flights[uav].status {
+            Status::Down { sample_code, .. } => {
+                r.resume(fleet, uav, t_s, sample_code)?;
+                Some(sample_code)
+            }
+            Status::Flying => {
+                let f = &mut r.flights[uav];
+                let cell = f.target;
+                f.position = cell;
+                f.in_flight = false;
+                let positive = r.sensor.sample(&r.world, cell);
+                let code = if positive {
+                    sample::POSITIVE
+                } else {
+                    sample::NEGATIVE
+                };
+                r.turn(fleet, uav, t_s, code)?;
+                Some(code)
+            }
         };
-        r.turn(fleet, uav, t_s, code)?;
-        if let Some(t) = trace.as_deref_mut() {
-            t(r.decision_event(uav, t_s, code));
-        }
+        let decided = decided
+            .filter(|_| r.is_flying(uav))
+            .map(|code| (uav, t_s, code));
+        emit(&r, l0, r0, decided, &mut trace);
     }
-    let record = r.record(censored);
+    let record = r.record(censored, fleet.take_rejected());
     if let Some(t) = trace {
         t(TraceEvent::End {
             run,
@@ -407,12 +693,30 @@ mod tests {
         fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
             self.inner.deliver(receiver, msg)
         }
+        fn kill(&mut self, uav: u32) -> Result<(), InprocError> {
+            self.inner.kill(uav)
+        }
+        fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), InprocError> {
+            self.inner.peer_lost(lost, first_invalid_seq)
+        }
+        fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
+            self.inner.restart(uav, resume)
+        }
+        fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
+            self.inner.peer_back(uav)
+        }
+        fn take_lost(&mut self) -> Vec<u32> {
+            self.inner.take_lost()
+        }
+        fn take_rejected(&mut self) -> [u64; KINDS] {
+            self.inner.take_rejected()
+        }
         fn decide(
             &mut self,
             uav: u32,
             obs: &Observation,
             out: &mut Outbox,
-        ) -> Result<(), InprocError> {
+        ) -> Result<Outcome, InprocError> {
             self.inner.decide(uav, obs, out)?;
             if obs.sample != sample::NONE {
                 self.samples_so_far += 1;
@@ -424,7 +728,7 @@ mod tests {
                 .sum();
             assert_eq!(seen, self.samples_so_far, "UAV {uav} at t = {}", obs.t_s);
             self.decisions.push((uav, obs.t_s, obs.sample));
-            Ok(())
+            Ok(Outcome::Done)
         }
     }
 

@@ -1,0 +1,626 @@
+//! The agent's durable journal of one run: every input its state machine was fed, evidence first.
+//!
+//! The agent is a deterministic state machine of its inputs (the run start, the messages delivered
+//! to it, the lost and back notices, the observations it decided on), so a journal of those inputs
+//! rebuilds it exactly, belief, policy streams and sequence numbers included: a restarted agent
+//! process replays its journal and goes on as if it had never died.
+//!
+//! File format: a sequence of frames `[len: u32 LE][crc32 of the payload: u32 LE][payload]`, the
+//! payload a postcard-encoded [`Record`]. Every record is written with its own `write(2)` as soon
+//! as it is known (before the decision it feeds acts on), so a killed process loses at most the
+//! record being written. A torn or corrupt frame ends the journal: it and anything after it are
+//! skipped, and the file is cut back to its last whole record.
+
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use arson_protocol::agent_to_agent::{Evidence, PeerMessage, Plan};
+use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use arson_protocol::{Header, MAX_FIRES, MAX_PLAN_LEN, ORCHESTRATOR_ID};
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, AgentConfig, ArrivalError, Delivery};
+
+/// A peer message as journaled (it was accepted, so version, experiment and run are the run's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum JournaledMessage {
+    /// A shared sample.
+    Evidence {
+        /// Sender UAV.
+        sender: u32,
+        /// Its sequence number.
+        seq: u64,
+        /// Send time, seconds.
+        t_s: f64,
+        /// Sampled cell.
+        cell: u32,
+        /// Whether it was positive.
+        positive: bool,
+    },
+    /// An announced plan.
+    Plan {
+        /// Sender UAV.
+        sender: u32,
+        /// Its sequence number.
+        seq: u64,
+        /// Send time, seconds.
+        t_s: f64,
+        /// The planned cells.
+        cells: Vec<u32>,
+    },
+}
+
+impl JournaledMessage {
+    /// The journal form of `msg`.
+    pub fn new(msg: &PeerMessage) -> Self {
+        match msg {
+            PeerMessage::Evidence(e) => JournaledMessage::Evidence {
+                sender: e.header.sender,
+                seq: e.header.seq,
+                t_s: e.t_s,
+                cell: e.cell,
+                positive: e.positive != 0,
+            },
+            PeerMessage::Plan(p) => JournaledMessage::Plan {
+                sender: p.header.sender,
+                seq: p.header.seq,
+                t_s: p.t_s,
+                cells: p.cells().to_vec(),
+            },
+        }
+    }
+
+    /// The message again, with headers of experiment `experiment_id`, run `run`.
+    pub fn message(&self, experiment_id: u64, run: u32) -> PeerMessage {
+        match self {
+            JournaledMessage::Evidence {
+                sender,
+                seq,
+                t_s,
+                cell,
+                positive,
+            } => PeerMessage::Evidence(Evidence {
+                header: Header::new(*sender, experiment_id, run, *seq),
+                t_s: *t_s,
+                cell: *cell,
+                positive: u32::from(*positive),
+            }),
+            JournaledMessage::Plan {
+                sender,
+                seq,
+                t_s,
+                cells,
+            } => {
+                let mut p = Plan::empty(Header::new(*sender, experiment_id, run, *seq));
+                p.t_s = *t_s;
+                let n = cells.len().min(MAX_PLAN_LEN);
+                p.len = n as u32;
+                p.cells[..n].copy_from_slice(&cells[..n]);
+                PeerMessage::Plan(p)
+            }
+        }
+    }
+}
+
+/// One input of the agent state machine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Record {
+    /// The run began (always the first record).
+    RunStart {
+        /// The experiment.
+        experiment_id: u64,
+        /// The run.
+        run: u32,
+        /// The run's seed.
+        run_seed: u64,
+        /// The fires told (psychic only).
+        fires: Vec<u32>,
+    },
+    /// A peer message was delivered and accepted.
+    Delivered(JournaledMessage),
+    /// A UAV was lost.
+    PeerLost {
+        /// The UAV.
+        uav: u32,
+        /// The first of its sequence numbers that no longer counts.
+        first_invalid_seq: u64,
+    },
+    /// A UAV is back.
+    PeerBack {
+        /// The UAV.
+        uav: u32,
+    },
+    /// The agent decided on an observation.
+    Decide {
+        /// The observation's sequence number.
+        seq: u64,
+        /// Its time, seconds.
+        t_s: f64,
+        /// Its cell.
+        cell: u32,
+        /// Its sample code.
+        sample: u32,
+    },
+}
+
+impl Record {
+    /// The record of a run start.
+    pub fn run_start(start: &RunStart) -> Self {
+        Record::RunStart {
+            experiment_id: start.header.experiment_id,
+            run: start.header.run,
+            run_seed: start.run_seed,
+            fires: start.fires().to_vec(),
+        }
+    }
+
+    /// The record of a decision on `obs`.
+    pub fn decide(obs: &Observation) -> Self {
+        Record::Decide {
+            seq: obs.header.seq,
+            t_s: obs.t_s,
+            cell: obs.cell,
+            sample: obs.sample,
+        }
+    }
+}
+
+/// What went wrong with a journal.
+#[derive(Debug, thiserror::Error)]
+pub enum JournalError {
+    /// The file could not be read or written.
+    #[error("journal {}: {message}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
+    },
+    /// A record could not be encoded.
+    #[error("cannot encode a journal record: {0}")]
+    Encode(String),
+}
+
+/// Why a journal could not be replayed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// The journal does not start with the run's start.
+    #[error("the journal is not of experiment {experiment_id:#x}, run {run}")]
+    OtherRun {
+        /// The experiment expected.
+        experiment_id: u64,
+        /// The run expected.
+        run: u32,
+    },
+    /// Fewer decisions are journaled than the orchestrator saw completed.
+    #[error("the journal holds {found} decisions, the orchestrator saw {expected} complete")]
+    MissingDecisions {
+        /// Journaled.
+        found: u64,
+        /// Completed.
+        expected: u64,
+    },
+    /// A journaled decision was refused on replay (the journal does not fit this agent).
+    #[error("decision {index} of the journal was refused on replay: {source}")]
+    Refused {
+        /// Which decision (0-based).
+        index: u64,
+        /// Why.
+        source: ArrivalError,
+    },
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> JournalError + '_ {
+    move |e| JournalError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The journal of one run, open for appending.
+#[derive(Debug)]
+pub struct Journal {
+    path: PathBuf,
+    file: File,
+    frame: Vec<u8>,
+}
+
+/// The journal file of UAV `uav` in run `run`, in folder `dir`.
+pub fn journal_path(dir: &Path, uav: u32, run: u32) -> PathBuf {
+    dir.join(format!("uav-{uav}-run-{run}.journal"))
+}
+
+fn encode_frame(record: &Record, frame: &mut Vec<u8>) -> Result<(), JournalError> {
+    let payload = postcard::to_stdvec(record).map_err(|e| JournalError::Encode(e.to_string()))?;
+    frame.clear();
+    frame.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    frame.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    frame.extend_from_slice(&payload);
+    Ok(())
+}
+
+impl Journal {
+    /// Starts a new journal at `path` holding `records` (replacing any file there: written to a
+    /// temporary file first, then renamed, so a crash leaves the old or the new one whole).
+    pub fn create(path: &Path, records: &[Record]) -> Result<Self, JournalError> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        }
+        let tmp = path.with_extension("journal.tmp");
+        let mut bytes = Vec::new();
+        let mut frame = Vec::new();
+        for r in records {
+            encode_frame(r, &mut frame)?;
+            bytes.extend_from_slice(&frame);
+        }
+        std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_err(path))?;
+        let file = File::options()
+            .append(true)
+            .open(path)
+            .map_err(io_err(path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            frame,
+        })
+    }
+
+    /// Appends one record with one write.
+    pub fn append(&mut self, record: &Record) -> Result<(), JournalError> {
+        encode_frame(record, &mut self.frame)?;
+        self.file.write_all(&self.frame).map_err(io_err(&self.path))
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// What reading a journal found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadJournal {
+    /// Every whole record, in order.
+    pub records: Vec<Record>,
+    /// Bytes after the last whole record (a torn or corrupt tail), skipped.
+    pub skipped_bytes: usize,
+}
+
+/// Reads the whole records of the journal at `path`; a missing file has none.
+pub fn read(path: &Path) -> Result<ReadJournal, JournalError> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    Ok(decode(&bytes))
+}
+
+/// Decodes frames until the first one that is torn, fails its checksum or does not decode.
+pub fn decode(bytes: &[u8]) -> ReadJournal {
+    let mut records = Vec::new();
+    let mut at = 0;
+    while let Some(head) = bytes.get(at..at + 8) {
+        let len = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
+        let crc = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+        let Some(payload) = bytes.get(at + 8..at + 8 + len) else {
+            break;
+        };
+        if crc32fast::hash(payload) != crc {
+            break;
+        }
+        match postcard::from_bytes::<Record>(payload) {
+            Ok(r) => records.push(r),
+            Err(_) => break,
+        }
+        at += 8 + len;
+    }
+    ReadJournal {
+        records,
+        skipped_bytes: bytes.len() - at,
+    }
+}
+
+/// An agent rebuilt from its journal.
+#[derive(Debug)]
+pub struct Replayed {
+    /// The agent, as after its last completed decision, with the messages delivered since then
+    /// waiting in its inbox.
+    pub agent: Agent,
+    /// The records that remain true (the run start, every delivery and notice, and the completed
+    /// decisions); the journal is rewritten with them.
+    pub records: Vec<Record>,
+    /// What the agent published in the replayed decisions, in order (it serves them to others).
+    pub published: Vec<PeerMessage>,
+    /// The messages delivered to it, in order.
+    pub received: Vec<PeerMessage>,
+    /// Of those, how many wait for the next decision.
+    pub pending: u64,
+}
+
+/// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
+/// the first `completed_decisions` decisions (a journaled decision beyond those never completed:
+/// its inputs stay, the decision itself is taken again).
+pub fn replay(
+    config: AgentConfig,
+    start: &RunStart,
+    records: &[Record],
+    completed_decisions: u64,
+) -> Result<Replayed, ReplayError> {
+    let (experiment_id, run) = (start.header.experiment_id, start.header.run);
+    let other_run = ReplayError::OtherRun { experiment_id, run };
+    let mut agent = Agent::new(config);
+    let mut out = Replayed {
+        agent: Agent::new(config),
+        records: Vec::with_capacity(records.len()),
+        published: Vec::new(),
+        received: Vec::new(),
+        pending: 0,
+    };
+    match records.first() {
+        Some(Record::RunStart {
+            experiment_id: e,
+            run: r,
+            run_seed,
+            fires,
+        }) if *e == experiment_id && *r == run && *run_seed == start.run_seed => {
+            let mut rs = *start;
+            let n = fires.len().min(MAX_FIRES);
+            rs.n_fires = n as u32;
+            rs.fires[..n].copy_from_slice(&fires[..n]);
+            agent.begin_run(&rs);
+            out.records.push(records[0].clone());
+        }
+        None if completed_decisions == 0 => {
+            agent.begin_run(start);
+            out.records.push(Record::run_start(start));
+        }
+        _ => return Err(other_run),
+    }
+    let mut decisions = 0u64;
+    for r in &records[out.records.len().min(1)..] {
+        match r {
+            Record::RunStart { .. } => return Err(other_run),
+            Record::Delivered(m) => {
+                let msg = m.message(experiment_id, run);
+                if agent.deliver(msg) == Ok(Delivery::Accepted) {
+                    out.received.push(msg);
+                    out.pending += 1;
+                    out.records.push(r.clone());
+                }
+            }
+            Record::PeerLost {
+                uav,
+                first_invalid_seq,
+            } => {
+                agent.peer_lost(*uav, *first_invalid_seq);
+                out.records.push(r.clone());
+            }
+            Record::PeerBack { uav } => {
+                agent.peer_back(*uav);
+                out.records.push(r.clone());
+            }
+            Record::Decide {
+                seq,
+                t_s,
+                cell,
+                sample,
+            } => {
+                if decisions == completed_decisions {
+                    continue;
+                }
+                let obs = Observation {
+                    header: Header::new(ORCHESTRATOR_ID, experiment_id, run, *seq),
+                    t_s: *t_s,
+                    cell: *cell,
+                    sample: *sample,
+                };
+                let outbox = agent.decide(&obs).map_err(|source| ReplayError::Refused {
+                    index: decisions,
+                    source,
+                })?;
+                if let Some(e) = outbox.evidence {
+                    out.published.push(PeerMessage::Evidence(e));
+                }
+                out.published.push(PeerMessage::Plan(outbox.plan));
+                decisions += 1;
+                out.pending = 0;
+                out.records.push(r.clone());
+            }
+        }
+    }
+    if decisions < completed_decisions {
+        return Err(ReplayError::MissingDecisions {
+            found: decisions,
+            expected: completed_decisions,
+        });
+    }
+    out.agent = agent;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::SensorModel;
+    use crate::grid::Grid;
+    use crate::policy::planned::PsoParams;
+    use arson_protocol::orchestrator_to_agent::{PolicyKind, sample};
+
+    fn config(uav_id: u32) -> AgentConfig {
+        AgentConfig {
+            experiment_id: 9,
+            uav_id,
+            agents: 2,
+            grid: Grid {
+                a: 6,
+                b: 5,
+                cell_m: 100.0,
+            },
+            model: SensorModel {
+                p_tp: 0.9,
+                p_fp: 0.05,
+                prior: 0.05,
+                p_sure: 0.95,
+            },
+            policy: PolicyKind::Planned,
+            plan_len: 4,
+            replan_every: 2,
+            pso: PsoParams {
+                particles: 8,
+                iterations: 8,
+                ..PsoParams::default()
+            },
+        }
+    }
+
+    fn start() -> RunStart {
+        RunStart {
+            header: Header::new(ORCHESTRATOR_ID, 9, 3, 0),
+            run_seed: 77,
+            n_fires: 0,
+            reserved: 0,
+            fires: [0; MAX_FIRES],
+        }
+    }
+
+    /// Drives UAV 0 through `steps` decisions with a peer's evidence between them, journaling
+    /// every input; returns the agent and the records.
+    fn drive(steps: u64) -> (Agent, Vec<Record>) {
+        let mut a = Agent::new(config(0));
+        let s = start();
+        a.begin_run(&s);
+        let mut records = vec![Record::run_start(&s)];
+        let mut t_s = 0.0;
+        let mut code = sample::NONE;
+        let mut cell = 0;
+        for k in 0..steps {
+            let peer = PeerMessage::Evidence(Evidence {
+                header: Header::new(1, 9, 3, k),
+                t_s,
+                cell: (k * 7 % 30) as u32,
+                positive: u32::from(k % 3 == 0),
+            });
+            assert_eq!(a.deliver(peer), Ok(Delivery::Accepted));
+            records.push(Record::Delivered(JournaledMessage::new(&peer)));
+            let obs = Observation {
+                header: Header::new(ORCHESTRATOR_ID, 9, 3, k + 1),
+                t_s,
+                cell,
+                sample: code,
+            };
+            records.push(Record::decide(&obs));
+            cell = a
+                .decide(&obs)
+                .map(|o| o.next_cell())
+                .unwrap_or_else(|e| panic!("{e}"));
+            t_s += 5.0;
+            code = if k % 4 == 1 {
+                sample::POSITIVE
+            } else {
+                sample::NEGATIVE
+            };
+        }
+        (a, records)
+    }
+
+    #[test]
+    fn replay_rebuilds_the_agent_exactly() {
+        let (a, records) = drive(12);
+        let r = replay(config(0), &start(), &records, 12).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.agent.belief_digest(), a.belief_digest());
+        for c in 0..30 {
+            assert_eq!(r.agent.belief().counts(c), a.belief().counts(c));
+        }
+        assert_eq!(r.received.len(), 12);
+        assert_eq!(r.pending, 0);
+        assert_eq!(r.published.len(), 12 + 11, "12 plans, 11 samples");
+        // The next decision is the same too: same policy stream, same route, same seq numbers.
+        let (mut a, mut b) = (a, r.agent);
+        let obs = Observation {
+            header: Header::new(ORCHESTRATOR_ID, 9, 3, 99),
+            t_s: 100.0,
+            cell: 0,
+            sample: sample::RESUME,
+        };
+        let pa = a
+            .decide(&obs)
+            .map(|o| o.plan)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let pb = b
+            .decide(&obs)
+            .map(|o| o.plan)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(pa, pb);
+    }
+
+    #[test]
+    fn a_decision_that_did_not_complete_is_dropped_but_its_inputs_stay() {
+        let (_, records) = drive(6);
+        let r = replay(config(0), &start(), &records, 5).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            r.pending, 1,
+            "the last delivery waits for the decision taken again"
+        );
+        assert_eq!(
+            r.records
+                .iter()
+                .filter(|r| matches!(r, Record::Decide { .. }))
+                .count(),
+            5
+        );
+        assert_eq!(
+            replay(config(0), &start(), &records, 7).err(),
+            Some(ReplayError::MissingDecisions {
+                found: 6,
+                expected: 7
+            })
+        );
+        let mut other = start();
+        other.header.run = 4;
+        assert!(matches!(
+            replay(config(0), &other, &records, 0),
+            Err(ReplayError::OtherRun { .. })
+        ));
+    }
+
+    #[test]
+    fn a_torn_or_corrupt_tail_is_skipped() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let path = journal_path(dir.path(), 0, 3);
+        let (_, records) = drive(4);
+        let mut j = Journal::create(&path, &records[..1]).unwrap_or_else(|e| panic!("{e}"));
+        for r in &records[1..] {
+            j.append(r).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let whole = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(decode(&whole).records, records);
+        // Torn in the middle of the last record.
+        let torn = &whole[..whole.len() - 3];
+        let d = decode(torn);
+        assert_eq!(d.records, records[..records.len() - 1]);
+        assert!(d.skipped_bytes > 0);
+        // A flipped byte in the third record's payload ends the journal there.
+        let mut corrupt = whole.clone();
+        let mut at = 0;
+        for _ in 0..2 {
+            let len = u32::from_le_bytes([
+                corrupt[at],
+                corrupt[at + 1],
+                corrupt[at + 2],
+                corrupt[at + 3],
+            ]) as usize;
+            at += 8 + len;
+        }
+        corrupt[at + 9] ^= 0x40;
+        assert_eq!(decode(&corrupt).records, records[..2]);
+        assert_eq!(
+            read(&dir.path().join("missing"))
+                .map(|r| r.records.len())
+                .ok(),
+            Some(0)
+        );
+    }
+}
