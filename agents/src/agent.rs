@@ -305,7 +305,7 @@ pub struct Agent {
 /// The digest term of one sample: the digest is the wrapping sum of these over every sample the
 /// belief holds, so it depends on the multiset of samples (which fixes the belief exactly), not on
 /// their order.
-fn digest_term(cell: u32, positive: bool) -> u64 {
+pub fn digest_term(cell: u32, positive: bool) -> u64 {
     arson_protocol::keys::mix64((u64::from(cell) << 1 | u64::from(positive)) ^ 0x6469_6765_7374)
 }
 

@@ -2,7 +2,8 @@
 //!
 //! - [`exact`]: expected search times derived by hand (not by the engine) for the policies whose
 //!   paths are fixed in advance, against which the Monte Carlo means are checked.
-//! - [`arson_bin`], [`agent_bin`]: the binaries under test, built fresh from this checkout.
+//! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
+//!   checkout.
 //! - [`ipc`]: helpers for tests that start real agent processes.
 
 pub mod exact;
@@ -68,6 +69,11 @@ fn binary(env: &str, name: &str) -> PathBuf {
 /// The `arson` binary: `$ARSON_BIN` if set, else this checkout's, built for this test profile.
 pub fn arson_bin() -> PathBuf {
     binary("ARSON_BIN", "arson")
+}
+
+/// The rogue publisher of the hostile-input tests (`tests/src/bin/arson-rogue.rs`).
+pub fn rogue_bin() -> PathBuf {
+    binary("ARSON_ROGUE_BIN", "arson-rogue")
 }
 
 /// The `arson-agent` binary: `$ARSON_AGENT_BIN` if set, else this checkout's.

@@ -29,7 +29,7 @@ use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing, TransportError};
-use arson_protocol::{Header, ORCHESTRATOR_ID, PROTOCOL_VERSION};
+use arson_protocol::{Header, MAX_PLAN_LEN, ORCHESTRATOR_ID, PROTOCOL_VERSION};
 
 use super::{Fleet, Outcome, Resume};
 use crate::config::RunConfig;
@@ -328,6 +328,8 @@ pub struct IpcFleet {
     rejected: RejectionCounts,
     reported: [u64; KINDS],
     experiment_id: u64,
+    /// Cells of the grid.
+    cells: u32,
     run: u32,
     seq: u64,
     journal_dir: PathBuf,
@@ -405,6 +407,7 @@ impl IpcFleet {
             rejected: RejectionCounts::default(),
             reported: [0; KINDS],
             experiment_id,
+            cells: cfg.cells() as u32,
             run: 0,
             seq: 0,
             journal_dir,
@@ -551,6 +554,7 @@ impl IpcFleet {
             match self.last_reply_seq[h.sender as usize] {
                 Some(last) if h.seq == last => Err(Rejection::Duplicate),
                 Some(last) if h.seq < last => Err(Rejection::OutOfOrder),
+                _ if r.kind == reply::DECISION => self.check_decision(r),
                 _ => Ok(()),
             }
         };
@@ -569,6 +573,24 @@ impl IpcFleet {
                 false
             }
         }
+    }
+
+    /// The cells and the plan a decision reply carries must fit the grid.
+    fn check_decision(&self, r: &Reply) -> Result<(), Rejection> {
+        let plan = &r.packet.plan;
+        if plan.len as usize > MAX_PLAN_LEN || r.n_confirmed as usize > r.confirmed.len() {
+            return Err(Rejection::PlanLength);
+        }
+        let inside = |c: &u32| *c < self.cells;
+        let evidence_ok = r.packet.has_evidence == 0 || inside(&r.packet.evidence.cell);
+        if !inside(&r.next_cell)
+            || !evidence_ok
+            || !plan.cells().iter().all(inside)
+            || !r.confirmed().iter().all(inside)
+        {
+            return Err(Rejection::Cell);
+        }
+        Ok(())
     }
 
     fn try_reply(&mut self) -> Result<Option<Reply>, IpcError> {
