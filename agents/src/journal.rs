@@ -131,6 +131,9 @@ pub enum Record {
         /// The UAV.
         uav: u32,
     },
+    /// The agent published a message (written before it is published, after its decision's
+    /// record). Not an input: replay skips it; a restarted peer reads a lost UAV's messages here.
+    Published(JournaledMessage),
     /// The agent decided on an observation.
     Decide {
         /// The observation's sequence number.
@@ -323,6 +326,18 @@ pub fn decode(bytes: &[u8]) -> ReadJournal {
     }
 }
 
+/// The messages a journal says its UAV published, in order, with headers of `experiment_id`,
+/// run `run`.
+pub fn published(records: &[Record], experiment_id: u64, run: u32) -> Vec<PeerMessage> {
+    records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Published(m) => Some(m.message(experiment_id, run)),
+            _ => None,
+        })
+        .collect()
+}
+
 /// An agent rebuilt from its journal.
 #[derive(Debug)]
 pub struct Replayed {
@@ -380,7 +395,12 @@ pub fn replay(
         _ => return Err(other_run),
     }
     let mut decisions = 0u64;
-    for r in &records[out.records.len().min(1)..] {
+    // Past a decision that did not complete: what it published is dropped (taken again, it
+    // publishes the same).
+    let mut incomplete = false;
+    // The first record was the run start, unless the journal was empty.
+    let rest = records.get(1..).unwrap_or(&[]);
+    for r in rest {
         match r {
             Record::RunStart { .. } => return Err(other_run),
             Record::Delivered(m) => {
@@ -402,6 +422,11 @@ pub fn replay(
                 agent.peer_back(*uav);
                 out.records.push(r.clone());
             }
+            Record::Published(_) => {
+                if !incomplete {
+                    out.records.push(r.clone());
+                }
+            }
             Record::Decide {
                 seq,
                 t_s,
@@ -409,6 +434,7 @@ pub fn replay(
                 sample,
             } => {
                 if decisions == completed_decisions {
+                    incomplete = true;
                     continue;
                 }
                 let obs = Observation {
@@ -584,6 +610,22 @@ mod tests {
             replay(config(0), &other, &records, 0),
             Err(ReplayError::OtherRun { .. })
         ));
+    }
+
+    /// Regression: an agent killed before its journal held anything panicked on resume
+    /// (`records[1..]` of an empty journal).
+    #[test]
+    fn an_empty_journal_resumes_at_the_start_of_the_run() {
+        let r = replay(config(0), &start(), &[], 0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.records, vec![Record::run_start(&start())]);
+        assert_eq!(r.agent.run(), Some(3));
+        assert_eq!(
+            replay(config(0), &start(), &[], 2).err(),
+            Some(ReplayError::OtherRun {
+                experiment_id: 9,
+                run: 3
+            })
+        );
     }
 
     #[test]

@@ -60,7 +60,7 @@ pub enum ProcessError {
 }
 
 /// Longest wait for one catch-up answer of a peer.
-pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(5);
+pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
@@ -93,6 +93,7 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         pending: 0,
         rejected: RejectionCounts::default(),
         reported: [0; KINDS],
+        notices: Vec::new(),
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let spin = Duration::from_micros(args.spin_us);
@@ -158,6 +159,8 @@ struct Host {
     pending: u64,
     rejected: RejectionCounts,
     reported: [u64; KINDS],
+    /// Lost and back notices received before a resume, applied after the replay.
+    notices: Vec<Record>,
 }
 
 impl Host {
@@ -212,17 +215,31 @@ impl Host {
     }
 
     /// Drains the peer topic into the state machine.
+    ///
+    /// The batch is taken in (sender, sequence number) order. A drain holds every message
+    /// published before it, so a copy that some other process republished (which comes after
+    /// its original) never reaches the state machine before an earlier message of the same
+    /// sender: it can only be refused as a duplicate, never make a real message look out of
+    /// order.
     fn drain(&mut self, ports: &AgentPorts) -> Result<(), ProcessError> {
         let Some(run) = self.run else {
             return Ok(());
         };
+        let mut batch = Vec::new();
         while let Some(packet) = ports.try_peer()? {
             if packet.plan.header.sender == self.uav && packet.plan.header.run == run {
                 continue;
             }
-            for msg in packet.messages() {
-                self.take(msg)?;
-            }
+            batch.extend(packet.messages());
+        }
+        self.take_all(batch)
+    }
+
+    /// [`Host::take`] for every message of `batch`, in (sender, sequence number) order.
+    fn take_all(&mut self, mut batch: Vec<PeerMessage>) -> Result<(), ProcessError> {
+        batch.sort_by_key(|m| (m.header().sender, m.header().seq));
+        for msg in batch {
+            self.take(msg)?;
         }
         Ok(())
     }
@@ -252,8 +269,20 @@ impl Host {
             },
             command::RUN_START => self.run_start(ports, &cmd.run_start),
             command::PEER_LOST | command::PEER_BACK => {
-                let Some(agent) = &mut self.agent else {
-                    return self.refuse(ports, error::OUT_OF_ORDER, 0);
+                let (Some(agent), Some(_)) = (&mut self.agent, self.run) else {
+                    // A restarted agent is told who is lost before it resumes its run.
+                    if self.agent.is_none() {
+                        return self.refuse(ports, error::OUT_OF_ORDER, 0);
+                    }
+                    self.notices.push(if cmd.kind == command::PEER_LOST {
+                        Record::PeerLost {
+                            uav: cmd.peer,
+                            first_invalid_seq: cmd.first_invalid_seq,
+                        }
+                    } else {
+                        Record::PeerBack { uav: cmd.peer }
+                    });
+                    return Ok(());
                 };
                 let record = if cmd.kind == command::PEER_LOST {
                     agent.peer_lost(cmd.peer, cmd.first_invalid_seq);
@@ -305,12 +334,7 @@ impl Host {
             )?),
             None => None,
         };
-        for packet in early {
-            for msg in packet.messages() {
-                self.take(msg)?;
-            }
-        }
-        Ok(())
+        self.take_all(early.iter().flat_map(PeerPacket::messages).collect())
     }
 
     /// Takes up a run after a restart: replay, then catch up from the live UAVs.
@@ -340,7 +364,18 @@ impl Host {
         };
         let mut agent = replayed.agent;
         let mut records = replayed.records;
-        // Notices sent while this process was down: who is alive now.
+        // Notices sent while this process was down: who is lost now, and who is alive.
+        for notice in std::mem::take(&mut self.notices) {
+            match notice {
+                Record::PeerLost {
+                    uav,
+                    first_invalid_seq,
+                } => agent.peer_lost(uav, first_invalid_seq),
+                Record::PeerBack { uav } => agent.peer_back(uav),
+                _ => continue,
+            }
+            records.push(notice);
+        }
         for peer in 0..config.agents {
             if peer == self.uav {
                 continue;
@@ -390,46 +425,57 @@ impl Host {
         Ok(ports.send_reply(&r)?)
     }
 
-    /// Asks every live UAV for what it published after the last message of its this agent holds;
-    /// the lowest live one also for what the lost UAVs published. Returns how many messages came.
+    /// Asks every live UAV (request-response) for what it published after its last message this
+    /// agent holds, and reads what each lost UAV published from that UAV's own journal. Returns
+    /// how many messages came.
     fn catch_up(
         &mut self,
         ports: &AgentPorts,
         config: &AgentConfig,
         alive: &[u64; AGENT_SET_WORDS],
     ) -> Result<u64, ProcessError> {
-        let peers = config.agents.min(CATCHUP_SENDERS as u32);
-        let live: Vec<u32> = (0..peers)
-            .filter(|&p| p != self.uav && set_contains(alive, p))
-            .collect();
+        let run = self.run.unwrap_or(0);
+        let next_wanted = |host: &Host, p: u32| {
+            host.agent
+                .as_ref()
+                .and_then(|a| a.last_seq_from(p))
+                .map_or(0, |s| s + 1)
+        };
         let mut got = 0;
-        for (i, &server) in live.iter().enumerate() {
-            let mut request = CatchupRequest::new(self.header());
-            let wanted_from = |p: u32| p == server || (i == 0 && !set_contains(alive, p));
-            for p in (0..peers).filter(|&p| p != self.uav && wanted_from(p)) {
-                request.wanted[p as usize] = self
-                    .agent
-                    .as_ref()
-                    .and_then(|a| a.last_seq_from(p))
-                    .map_or(0, |s| s + 1);
-            }
-            loop {
-                let chunk = ports.catch_up_from(server, &request, CATCHUP_TIMEOUT)?;
-                for entry in chunk.entries() {
-                    let Some(msg) = entry.message() else {
-                        continue;
-                    };
-                    let h = *msg.header();
-                    if let Some(w) = request.wanted.get_mut(h.sender as usize) {
-                        *w = (*w).max(h.seq + 1);
+        let me = self.uav;
+        for peer in (0..config.agents).filter(|&p| p != me) {
+            if set_contains(alive, peer) && peer < CATCHUP_SENDERS as u32 {
+                let mut request = CatchupRequest::new(self.header());
+                request.wanted[peer as usize] = next_wanted(self, peer);
+                loop {
+                    let chunk = ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT)?;
+                    let mut batch = Vec::with_capacity(chunk.entries().len());
+                    for msg in chunk.entries().iter().filter_map(CatchupEntry::message) {
+                        let h = *msg.header();
+                        if let Some(w) = request.wanted.get_mut(h.sender as usize) {
+                            *w = (*w).max(h.seq + 1);
+                        }
+                        batch.push(msg);
                     }
-                    got += 1;
-                    self.take(msg)?;
+                    got += batch.len() as u64;
+                    self.take_all(batch)?;
+                    if chunk.more == 0 || chunk.len == 0 {
+                        break;
+                    }
+                    request.header = self.header();
                 }
-                if chunk.more == 0 || chunk.len == 0 {
-                    break;
-                }
-                request.header = self.header();
+            } else if let Some(dir) = self.journal_dir.clone() {
+                // A lost UAV cannot answer; its journal holds every message it published (those
+                // of a decision that never completed are ignored by the state machine).
+                let read = journal::read(&journal_path(&dir, peer, run))?;
+                let from = next_wanted(self, peer);
+                let experiment_id = config.experiment_id;
+                let batch: Vec<PeerMessage> = journal::published(&read.records, experiment_id, run)
+                    .into_iter()
+                    .filter(|m| m.header().seq >= from)
+                    .collect();
+                got += batch.len() as u64;
+                self.take_all(batch)?;
             }
         }
         Ok(got)
@@ -508,6 +554,9 @@ impl Host {
         let posterior = outbox.posterior.unwrap_or(f64::NAN);
         let digest = outbox.belief_digest;
         let cells: Vec<u32> = outbox.confirmations.iter().map(|c| c.cell).collect();
+        for msg in packet.messages() {
+            self.journal(&Record::Published(JournaledMessage::new(&msg)))?;
+        }
         if let Some(list) = self.store.get_mut(self.uav as usize) {
             list.extend(packet.messages());
         }

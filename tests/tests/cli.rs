@@ -87,6 +87,8 @@ fn json_follows_the_schema_for_every_policy() {
                 "samples",
                 "distance_m",
                 "lost",
+                "restarted",
+                "rejected_messages",
             ] {
                 assert!(r.get(key).is_some(), "{policy} run lacks {key}");
             }
@@ -110,6 +112,19 @@ fn json_follows_the_schema_for_every_policy() {
             );
             assert!(r["search_time_s"].as_f64().unwrap_or(-1.0) > 0.0);
             assert_eq!(r["lost"], Value::Array(vec![]));
+            assert_eq!(r["restarted"], Value::Array(vec![]));
+            assert_eq!(
+                keys(&r["rejected_messages"]),
+                [
+                    "cell",
+                    "duplicate_seq",
+                    "out_of_order_seq",
+                    "plan_length",
+                    "run_id",
+                    "uav_id",
+                    "version"
+                ]
+            );
         }
         let s = &v["summary"];
         assert_eq!(
@@ -271,6 +286,17 @@ fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
         (&["--ptp", "abc"], "--ptp"),
         (&["--agents", "1.5"], "--agents"),
         (&["--no-such-flag"], "--no-such-flag"),
+        (&["--kill", "2@300s"], "kill"),
+        (&["--agents", "3", "--kill", "1@-5s"], "kill"),
+        (&["--agents", "3", "--kill", "1"], "kill"),
+        (&["--agents", "3", "--kill", "x@5"], "kill"),
+        (&["--agents", "3", "--kill", "1@5parsecs"], "kill"),
+        (&["--agents", "3", "--kill-random", "4"], "kill-random"),
+        (&["--kill-random", "-1"], "kill-random"),
+        (&["--kill-window", "0"], "kill-window"),
+        (&["--kill-window", "soon"], "kill-window"),
+        (&["--restart-after", "0s"], "restart-after"),
+        (&["--restart-after", "-60"], "restart-after"),
     ];
     for (extra, names) in cases {
         let mut args = vec!["run"];
@@ -310,6 +336,8 @@ fn config_file_keys_match_the_flags_and_flags_override_the_file() {
     bad("malformed.toml", "ptp = = 0.9\n", "malformed.toml");
     bad("wrongtype.toml", "runs = \"many\"\n", "runs");
     bad("badvalue.toml", "pfp = 2.0\n", "pfp");
+    bad("badkill.toml", "agents = 2\nkill = \"2@10s\"\n", "kill");
+    bad("badrestart.toml", "restart-after = -1\n", "restart-after");
     let missing = dir.path().join("missing.toml");
     refused(
         &["run", "--config", missing.to_str().unwrap_or_default()],

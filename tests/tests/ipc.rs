@@ -238,30 +238,6 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
 }
 
 #[test]
-fn a_dead_agent_ends_the_experiment_with_an_error_naming_it() {
-    let name = unique_name("dead-agent");
-    let (mut orchestrator, agents) = long_experiment(&name, 3);
-    kill_9(agents[1]);
-    let status = orchestrator.wait_for(Duration::from_secs(30));
-    let status = status.unwrap_or_else(|| panic!("the orchestrator hangs after an agent died"));
-    assert!(!status.success());
-    let mut stderr = String::new();
-    if let Some(mut e) = orchestrator.0.stderr.take() {
-        use std::io::Read as _;
-        let _ = e.read_to_string(&mut stderr);
-    }
-    assert!(
-        stderr.contains("died"),
-        "stderr does not say an agent died: {stderr}"
-    );
-    assert!(
-        agents.iter().all(|&p| !is_running(p)),
-        "agents left running"
-    );
-    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
-}
-
-#[test]
 fn ctrl_c_and_sigterm_shut_the_agents_down_cleanly() {
     for signal in ["-INT", "-TERM"] {
         let name = unique_name("signal");

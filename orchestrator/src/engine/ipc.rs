@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use arson_agents::Outbox;
 use arson_agents::journal::journal_path;
 use arson_protocol::agent_to_agent::PeerMessage;
-use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, reply};
+use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing, TransportError};
@@ -324,6 +324,8 @@ pub struct IpcFleet {
     last_reply_seq: Vec<Option<u64>>,
     /// Agents found dead by the fleet itself, not yet reported to the loop.
     noticed: Vec<u32>,
+    /// Replies read but not yet taken.
+    inbox: std::collections::VecDeque<Reply>,
     last_check: Instant,
     rejected: RejectionCounts,
     reported: [u64; KINDS],
@@ -403,6 +405,7 @@ impl IpcFleet {
             expected: vec![0; m],
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
+            inbox: std::collections::VecDeque::new(),
             last_check: Instant::now(),
             rejected: RejectionCounts::default(),
             reported: [0; KINDS],
@@ -418,17 +421,24 @@ impl IpcFleet {
         for uav in 0..cfg.agents {
             fleet.spawn(uav)?;
         }
-        fleet
-            .await_all(reply::READY, &Phase::Starting)
-            .map_err(|e| fleet.fatal(e, &Phase::Starting))?;
-        for uav in 0..cfg.agents {
-            let mut cmd = Command::new(fleet.header(), command::SETUP);
-            cmd.setup = fleet.setups[uav as usize];
-            fleet.ports()?.send(uav, &cmd)?;
+        match fleet.configure_all() {
+            Ok(()) => {}
+            Err(WaitError::Died) => {
+                // Killed while starting: start them again one by one.
+                tracing::warn!("an agent died while starting: starting the agents one by one");
+                for slot in &mut fleet.children {
+                    if let Some(mut child) = slot.take() {
+                        let _ = child.kill();
+                        let _ = child.wait();
+                    }
+                }
+                for uav in 0..cfg.agents {
+                    fleet.respawn_retrying(uav, &Phase::Starting)?;
+                }
+            }
+            Err(WaitError::Failed(e)) => return Err(e),
         }
-        fleet
-            .await_all(reply::SETUP_OK, &Phase::Configuring)
-            .map_err(|e| fleet.fatal(e, &Phase::Configuring))?;
+        fleet.noticed.clear();
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
     }
@@ -463,17 +473,6 @@ impl IpcFleet {
 
     fn is_alive(&self, uav: u32) -> bool {
         self.children.get(uav as usize).is_some_and(Option::is_some)
-    }
-
-    /// A death during start-up or configuration is an error.
-    fn fatal(&self, e: WaitError, during: &Phase) -> IpcError {
-        match e {
-            WaitError::Failed(e) => e,
-            WaitError::Died => IpcError::Protocol {
-                uav: self.noticed.first().copied().unwrap_or(0),
-                message: format!("its process died {during}"),
-            },
-        }
     }
 
     fn spawn(&mut self, uav: u32) -> Result<(), IpcError> {
@@ -593,13 +592,29 @@ impl IpcFleet {
         Ok(())
     }
 
+    /// The next valid reply, if one is queued. Replies are read in batches and taken in
+    /// (sender, sequence number) order: a batch holds everything sent before it was read, so a
+    /// republished copy (which comes after its original) cannot overtake an earlier reply of the
+    /// same agent and make it look out of order.
     fn try_reply(&mut self) -> Result<Option<Reply>, IpcError> {
-        while let Some(r) = self.ports()?.try_reply()? {
+        loop {
+            if self.inbox.is_empty() {
+                while let Some(r) = self.ports()?.try_reply()? {
+                    self.inbox.push_back(r);
+                }
+                if self.inbox.len() > 1 {
+                    self.inbox
+                        .make_contiguous()
+                        .sort_by_key(|r| (r.header.sender, r.header.seq));
+                }
+            }
+            let Some(r) = self.inbox.pop_front() else {
+                return Ok(None);
+            };
             if self.accept(&r) {
                 return Ok(Some(r));
             }
         }
-        Ok(None)
     }
 
     /// The next valid reply, polling for the spin time, then sleeping on the event in short
@@ -719,6 +734,38 @@ impl IpcFleet {
         }
     }
 
+    /// Waits until every agent is ready, then configures them all.
+    fn configure_all(&mut self) -> Result<(), WaitError> {
+        self.await_all(reply::READY, &Phase::Starting)?;
+        for uav in 0..self.children.len() as u32 {
+            let mut cmd = Command::new(self.header(), command::SETUP);
+            cmd.setup = self.setups[uav as usize];
+            self.ports()?.send(uav, &cmd)?;
+        }
+        self.await_all(reply::SETUP_OK, &Phase::Configuring)
+    }
+
+    /// [`IpcFleet::respawn`], tried again when the new process dies too (at most 5 times).
+    fn respawn_retrying(&mut self, uav: u32, during: &Phase) -> Result<(), IpcError> {
+        const ATTEMPTS: u32 = 5;
+        for attempt in 1..=ATTEMPTS {
+            match self.respawn(uav, during) {
+                Ok(()) => return Ok(()),
+                Err(WaitError::Died) if attempt < ATTEMPTS => {
+                    tracing::warn!(uav, attempt, "agent died while starting: starting it again");
+                }
+                Err(WaitError::Died) => {
+                    return Err(IpcError::Protocol {
+                        uav,
+                        message: format!("its process died {during}, {ATTEMPTS} times"),
+                    });
+                }
+                Err(WaitError::Failed(e)) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+
     /// Starts UAV `uav`'s agent process (again) and configures it.
     fn respawn(&mut self, uav: u32, during: &Phase) -> Result<(), WaitError> {
         if let Some(mut child) = self.children[uav as usize].take() {
@@ -727,6 +774,9 @@ impl IpcFleet {
         }
         self.noticed.retain(|&u| u != uav);
         clean(&self.experiment, "a dead agent left", false);
+        // What the dead process sent and nobody read (no other agent is talking now).
+        self.inbox.clear();
+        while self.ports()?.try_reply()?.is_some() {}
         self.spawn(uav)?;
         self.await_one(uav, reply::READY, during)?;
         let mut cmd = Command::new(self.header(), command::SETUP);
@@ -798,9 +848,7 @@ impl Fleet for IpcFleet {
         self.check_children();
         for uav in 0..self.children.len() as u32 {
             if !self.is_alive(uav) {
-                let during = Phase::Restarting { run: self.run };
-                self.respawn(uav, &during)
-                    .map_err(|e| self.fatal(e, &during))?;
+                self.respawn_retrying(uav, &Phase::Restarting { run: self.run })?;
             }
         }
         self.noticed.clear();
@@ -919,6 +967,13 @@ impl Fleet for IpcFleet {
     fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, IpcError> {
         let during = Phase::Restarting { run: self.run };
         let restarted = self.respawn(uav, &during).and_then(|()| {
+            // Who is lost, and which of their messages count, before it takes up the run.
+            for &(peer, first_invalid_seq) in &resume.lost {
+                let mut cmd = Command::new(self.header(), command::PEER_LOST);
+                cmd.peer = peer;
+                cmd.first_invalid_seq = first_invalid_seq;
+                self.ports()?.send(uav, &cmd)?;
+            }
             let mut cmd = Command::new(self.header(), command::RESUME);
             cmd.run_start = resume.start;
             cmd.completed_decisions = resume.completed_decisions;
@@ -933,6 +988,16 @@ impl Fleet for IpcFleet {
             }
             Err(WaitError::Died) => {
                 self.noticed.retain(|&u| u != uav);
+                Ok(Outcome::Lost)
+            }
+            // A peer it was catching up from died meanwhile: try again later, when that peer is
+            // known lost and its messages are asked of another.
+            Err(WaitError::Failed(IpcError::Refused { code, .. }))
+                if code == error::RESUME_FAILED
+                    && (self.check_children() || self.noticed.iter().any(|&u| u != uav)) =>
+            {
+                tracing::warn!(uav, "a peer died during the catch-up: restart put off");
+                self.kill(uav)?;
                 Ok(Outcome::Lost)
             }
             Err(WaitError::Failed(e)) => Err(e),

@@ -50,7 +50,7 @@ pub enum Outcome {
 }
 
 /// What a restarted UAV needs to take up its run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Resume {
     /// The run's start message.
     pub start: RunStart,
@@ -58,6 +58,8 @@ pub struct Resume {
     pub completed_decisions: u64,
     /// The UAVs alive now (itself excluded), a bit set over UAV ids.
     pub alive: [u64; AGENT_SET_WORDS],
+    /// The UAVs lost now, each with the first of its sequence numbers that no longer counts.
+    pub lost: Vec<(u32, u64)>,
 }
 
 /// The M agents of an experiment, however they are hosted.
@@ -301,9 +303,15 @@ impl<'c> Run<'c> {
         sample_code: u32,
     ) -> Result<(), F::Error> {
         let mut alive = [0; AGENT_SET_WORDS];
+        let mut lost = Vec::new();
         for (i, f) in self.flights.iter().enumerate() {
-            if i != uav && f.status == Status::Flying {
+            if i == uav {
+                continue;
+            }
+            if f.status == Status::Flying {
                 set_insert(&mut alive, i as u32);
+            } else {
+                lost.push((i as u32, f.last_seq.map_or(0, |s| s + 1)));
             }
         }
         let Some(start) = self.start else {
@@ -313,6 +321,7 @@ impl<'c> Run<'c> {
             start,
             completed_decisions: self.flights[uav].decisions,
             alive,
+            lost,
         };
         let f = &mut self.flights[uav];
         f.status = Status::Flying;

@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# Chaos run: R runs of M = 8 UAVs under the multi-process engine while random agents are killed
+# with SIGKILL at random wall-clock moments. Every run must end (found, or censored when no UAV is
+# left), none may hang, and nothing may be left in shared memory afterwards.
+#
+# Each run is one `arson run --runs 1` (seed = run number) of planned-fee (150 PSO iterations,
+# P_TP 0.75) on a 20x20 grid, about a second of wall time; odd runs restart lost UAVs after 60 s of
+# simulation time, even runs do not. A killer sends SIGKILL to a random agent of the run every
+# 20-150 ms of wall time until the run ends.
+#
+# Environment: CHAOS_RUNS (R, default 50), ARSON_BIN, ARSON_AGENT_BIN (default: the release build,
+# built if missing), CHAOS_NAME (experiment name, default chaos<pid>), CHAOS_TIMEOUT_S (a run
+# longer than this counts as a hang, default 120), CHAOS_LOGS (a folder that keeps the log of every
+# run that hung, default none).
+#
+# Prints one line per run, then the totals:
+#   runs=R, found=F, censored=C, kills=K, restarts=S, hangs=H, leftovers=L
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+runs=${CHAOS_RUNS:-50}
+name=${CHAOS_NAME:-chaos$$}
+timeout_s=${CHAOS_TIMEOUT_S:-120}
+if [[ -z "${ARSON_BIN:-}" ]]; then
+    if [[ ! -x target/release/arson || ! -x target/release/arson-agent ]]; then
+        cargo build --release --quiet --bins
+    fi
+    ARSON_BIN=target/release/arson
+    ARSON_AGENT_BIN=${ARSON_AGENT_BIN:-target/release/arson-agent}
+fi
+export ARSON_AGENT_BIN
+
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+leftovers_of() {
+    local n=0
+    n=$(( $(find /dev/shm -maxdepth 1 -name "${name}_*" ! -name '*global_mgmt' 2>/dev/null | wc -l) ))
+    if [[ -d /tmp/iceoryx2/$name ]]; then
+        n=$(( n + $(find "/tmp/iceoryx2/$name" -type f | wc -l) ))
+    fi
+    echo "$n"
+}
+
+found=0 censored=0 kills=0 restarts=0 hangs=0 leftovers=0
+for ((i = 1; i <= runs; i++)); do
+    restart=()
+    if (( i % 2 == 1 )); then restart=(--restart-after 60s); fi
+    "$ARSON_BIN" run --agents 8 --runs 1 --seed "$i" --grid 20x20 --policy planned-fee --pso-iterations 150 --ptp 0.75 \
+        --json --ipc-name "$name" "${restart[@]}" >"$out/run.json" 2>"$out/run.err" &
+    pid=$!
+    start=$SECONDS
+    run_kills=0
+    hung=0
+    while kill -0 "$pid" 2>/dev/null; do
+        sleep "0.$(printf '%03d' $(( 20 + RANDOM % 130 )))"
+        mapfile -t agents < <(pgrep -P "$pid" || true)
+        if (( ${#agents[@]} > 0 )); then
+            victim=${agents[RANDOM % ${#agents[@]}]}
+            if kill -9 "$victim" 2>/dev/null; then run_kills=$(( run_kills + 1 )); fi
+        fi
+        if (( SECONDS - start > timeout_s )); then
+            hung=1
+            pkill -9 -P "$pid" 2>/dev/null || true
+            kill -9 "$pid" 2>/dev/null || true
+            break
+        fi
+    done
+    status=0
+    wait "$pid" || status=$?
+    kills=$(( kills + run_kills ))
+    result="hang"
+    if (( hung )); then
+        hangs=$(( hangs + 1 ))
+        if [[ -n "${CHAOS_LOGS:-}" ]]; then
+            mkdir -p "$CHAOS_LOGS"
+            cp "$out/run.err" "$CHAOS_LOGS/run-$i.err"
+        fi
+    elif (( status != 0 )); then
+        echo "run $i: arson failed (exit $status):" >&2
+        cat "$out/run.err" >&2
+        exit 1
+    else
+        read -r f c s < <(python3 -c '
+import json, sys
+r = json.load(open(sys.argv[1]))["runs"][0]
+print(int(r["found"]), int(r["censored"]), len(r["restarted"]))' "$out/run.json")
+        found=$(( found + f ))
+        censored=$(( censored + c ))
+        restarts=$(( restarts + s ))
+        if (( f )); then result="found"; else result="censored"; fi
+    fi
+    left=$(leftovers_of)
+    leftovers=$(( leftovers + left ))
+    echo "run $i: $result, kills $run_kills, leftovers $left, $(( SECONDS - start )) s"
+done
+echo "runs=$runs, found=$found, censored=$censored, kills=$kills, restarts=$restarts, hangs=$hangs, leftovers=$leftovers"

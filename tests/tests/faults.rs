@@ -1,0 +1,458 @@
+//! Fault injection under real agent processes: scheduled and random losses, kills from outside,
+//! restarts that lose no evidence, and hostile messages from a rogue process.
+
+use std::path::Path;
+use std::process::Stdio;
+use std::time::Duration;
+
+use arson_agents::agent::digest_term;
+use arson_tests::ipc::{
+    Guard, arson_command, arson_output, children_of, eventually, kill_9, leftovers, runs_of,
+    unique_name,
+};
+use serde_json::Value;
+
+fn events(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+/// Checks, event by event, that with a perfect channel every decision's belief holds exactly the
+/// samples taken so far (its own included): what a UAV that never died would hold. A restarted
+/// UAV that lost a piece of evidence, or counted one twice, fails here. Returns how many
+/// decisions of restarted UAVs were checked.
+fn every_belief_holds_every_sample(events: &[Value]) -> usize {
+    let mut a = 0;
+    let mut digest = 0u64;
+    let mut restarted = std::collections::BTreeSet::new();
+    let mut checked_after_restart = 0;
+    for e in events {
+        match e["type"].as_str() {
+            Some("start") => {
+                a = e["grid"][0].as_u64().unwrap_or(0);
+                digest = 0;
+                restarted.clear();
+            }
+            Some("restarted") => {
+                restarted.insert(e["uav"].as_u64().unwrap_or(0));
+            }
+            Some("decision") => {
+                if let Some(positive) = e["sample"].as_bool() {
+                    let (ca, cb) = (
+                        e["cell"][0].as_u64().unwrap_or(0),
+                        e["cell"][1].as_u64().unwrap_or(0),
+                    );
+                    let cell = ((cb - 1) * a + (ca - 1)) as u32;
+                    digest = digest.wrapping_add(digest_term(cell, positive));
+                }
+                assert_eq!(
+                    e["belief_digest"].as_u64(),
+                    Some(digest),
+                    "a belief misses or repeats evidence at {e}"
+                );
+                if restarted.contains(&e["uav"].as_u64().unwrap_or(u64::MAX)) {
+                    checked_after_restart += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    checked_after_restart
+}
+
+fn traced(args: &[&str], transport: &str, dir: &Path) -> (Value, Vec<Value>) {
+    let trace = dir.join(format!("{transport}.jsonl"));
+    let name = unique_name("faults");
+    let mut all = vec!["run"];
+    all.extend_from_slice(args);
+    let t = trace.to_str().unwrap_or_default();
+    all.extend(["--transport", transport, "--json", "--trace", t]);
+    if transport == "ipc" {
+        all.extend(["--ipc-name", &name]);
+    }
+    let out = arson_output(&all);
+    assert!(
+        out.status.success(),
+        "{args:?} {transport}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if transport == "ipc" {
+        assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    }
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    (json, events(&trace))
+}
+
+#[test]
+fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    // Random and coverage keep state in their policies (a stream, a place on the path), planned
+    // also its plan: the restarted agent must rebuild all of it from its journal.
+    for policy in ["random", "coverage", "greedy-fee", "planned-fee"] {
+        let args = [
+            "--policy",
+            policy,
+            "--agents",
+            "4",
+            "--grid",
+            "16x16",
+            "--runs",
+            "2",
+            "--seed",
+            "5",
+            "--ptp",
+            "0.6",
+            "--pfp",
+            "0.15",
+            "--kill",
+            "1@60s,2@120s,1@240s",
+            "--restart-after",
+            "90s",
+        ];
+        let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
+        let (ipc, ipc_events) = traced(&args, "ipc", dir.path());
+        assert_eq!(ipc["runs"], inproc["runs"], "{policy}");
+        assert_eq!(ipc_events, inproc_events, "{policy}: traces differ");
+        let run0 = &ipc["runs"][0];
+        assert_eq!(run0["lost"][0]["uav"], 1, "{policy}");
+        assert_eq!(run0["lost"][0]["t_s"], 60.0, "{policy}");
+        assert_eq!(run0["restarted"][0]["uav"], 1, "{policy}");
+        assert_eq!(run0["restarted"][0]["t_s"], 150.0, "{policy}");
+        let checked = every_belief_holds_every_sample(&ipc_events);
+        assert!(checked > 0, "{policy}: no decision after a restart");
+    }
+}
+
+#[test]
+fn random_kills_come_from_the_run_seed_and_a_fleet_with_no_uav_left_is_censored() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let args = [
+        "--agents",
+        "3",
+        "--grid",
+        "16x16",
+        "--runs",
+        "4",
+        "--kill-random",
+        "2",
+        "--kill-window",
+        "5min",
+    ];
+    let (inproc, _) = traced(&args, "inproc", dir.path());
+    let (ipc, _) = traced(&args, "ipc", dir.path());
+    assert_eq!(ipc["runs"], inproc["runs"]);
+    let runs = ipc["runs"].as_array().unwrap_or_else(|| panic!("runs"));
+    let mut times = Vec::new();
+    for r in runs {
+        let lost = r["lost"].as_array().unwrap_or_else(|| panic!("lost"));
+        assert!(lost.len() <= 2);
+        if lost.len() == 2 {
+            assert_ne!(lost[0]["uav"], lost[1]["uav"]);
+        }
+        for l in lost {
+            let t = l["t_s"].as_f64().unwrap_or(-1.0);
+            assert!(t > 0.0 && t <= 300.0, "{t}");
+            times.push(t);
+        }
+    }
+    assert!(!times.is_empty(), "no random loss in 4 runs");
+    times.dedup();
+    assert!(times.len() > 1, "every run drew the same times");
+
+    // Both UAVs lost, none restarts: censored, never found.
+    let args = [
+        "--agents",
+        "2",
+        "--grid",
+        "20x20",
+        "--runs",
+        "3",
+        "--kill",
+        "0@30s,1@60s",
+    ];
+    let (inproc, _) = traced(&args, "inproc", dir.path());
+    let (ipc, ipc_events) = traced(&args, "ipc", dir.path());
+    assert_eq!(ipc["runs"], inproc["runs"]);
+    for r in ipc["runs"].as_array().unwrap_or_else(|| panic!("runs")) {
+        if r["found"] == true {
+            // Found before the second loss.
+            assert!(r["search_time_s"].as_f64().unwrap_or(f64::MAX) <= 60.0);
+            continue;
+        }
+        assert_eq!(r["censored"], true);
+        assert_eq!(r["lost"].as_array().map(Vec::len), Some(2));
+    }
+    // After its loss a UAV takes no decision.
+    let mut lost = std::collections::BTreeSet::new();
+    for e in &ipc_events {
+        match e["type"].as_str() {
+            Some("start") => lost.clear(),
+            Some("lost") => {
+                lost.insert(e["uav"].as_u64());
+            }
+            Some("decision") => assert!(!lost.contains(&e["uav"].as_u64()), "{e}"),
+            _ => {}
+        }
+    }
+}
+
+/// Starts one long ipc run of 3 UAVs (traced to `trace`, logging to `log`) and waits until it is
+/// under way.
+fn long_run(name: &str, trace: &Path, log: std::fs::File, extra: &[&str]) -> (Guard, Vec<u32>) {
+    let mut cmd = arson_command();
+    cmd.args([
+        "run",
+        "--agents",
+        "3",
+        "--policy",
+        "planned-fee",
+        "--pso-iterations",
+        "300",
+        "--grid",
+        "20x20",
+        "--ptp",
+        "0.6",
+        "--pfp",
+        "0.2",
+        "--runs",
+        "1",
+        "--json",
+        "--ipc-name",
+        name,
+        "--trace",
+        trace.to_str().unwrap_or_default(),
+    ])
+    .args(extra)
+    .stdout(Stdio::piped())
+    .stderr(log);
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    // The trace is buffered: bytes in it mean some forty decisions were taken.
+    let under_way = eventually(Duration::from_secs(30), || {
+        children_of(pid).len() == 3 && std::fs::metadata(trace).is_ok_and(|m| m.len() > 0)
+    });
+    assert!(under_way, "the run did not get under way");
+    let agents = children_of(pid);
+    (orchestrator, agents)
+}
+
+/// Where a test's orchestrator writes its log.
+fn log_file(dir: &Path) -> (std::fs::File, std::path::PathBuf) {
+    let path = dir.join("stderr.log");
+    let f = std::fs::File::create(&path).unwrap_or_else(|e| panic!("{e}"));
+    (f, path)
+}
+
+fn finish(mut orchestrator: Guard, log: &Path) -> Value {
+    let status = orchestrator
+        .wait_for(Duration::from_secs(120))
+        .unwrap_or_else(|| panic!("the orchestrator hangs after an agent was killed"));
+    assert!(
+        status.success(),
+        "{status}: {}",
+        std::fs::read_to_string(log).unwrap_or_default()
+    );
+    let mut out = Vec::new();
+    if let Some(mut o) = orchestrator.0.stdout.take() {
+        use std::io::Read as _;
+        let _ = o.read_to_end(&mut out);
+    }
+    serde_json::from_slice(&out).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn pid_of_uav(agents: &[u32], uav: u32) -> u32 {
+    agents
+        .iter()
+        .copied()
+        .find(|&p| {
+            std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+                let args: Vec<&[u8]> = c.split(|&b| b == 0).collect();
+                args.windows(2)
+                    .any(|w| w[0] == b"--uav-id" && w[1] == uav.to_string().as_bytes())
+            })
+        })
+        .unwrap_or_else(|| panic!("no agent process for UAV {uav}"))
+}
+
+/// Regression of the behaviour before fault handling: an agent killed from outside used to end
+/// the whole experiment with an error.
+#[test]
+fn an_agent_killed_from_outside_is_lost_and_the_others_go_on() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = dir.path().join("t.jsonl");
+    let name = unique_name("outside-kill");
+    let (log, log_path) = log_file(dir.path());
+    let (orchestrator, agents) = long_run(&name, &trace, log, &[]);
+    kill_9(pid_of_uav(&agents, 1));
+    let v = finish(orchestrator, &log_path);
+    let run = &v["runs"][0];
+    assert_eq!(run["lost"].as_array().map(Vec::len), Some(1), "{run}");
+    assert_eq!(run["lost"][0]["uav"], 1);
+    let lost_t = run["lost"][0]["t_s"].as_f64().unwrap_or(-1.0);
+    assert!(lost_t > 0.0);
+    assert!(run["found"] == true || run["censored"] == true);
+    let ev = events(&trace);
+    let after: Vec<&Value> = ev
+        .iter()
+        .skip_while(|e| e["type"] != "lost")
+        .filter(|e| e["type"] == "decision")
+        .collect();
+    assert!(!after.is_empty(), "nobody decided after the loss");
+    assert!(after.iter().all(|e| e["uav"] != 1), "the lost UAV decided");
+    assert!(after.iter().all(|e| e["t_s"].as_f64() >= Some(lost_t)));
+    every_belief_holds_every_sample(&ev);
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn an_agent_killed_from_outside_restarts_with_every_piece_of_evidence() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = dir.path().join("t.jsonl");
+    let name = unique_name("outside-restart");
+    let journals = dir.path().join("journals");
+    let (log, log_path) = log_file(dir.path());
+    let (orchestrator, agents) = long_run(
+        &name,
+        &trace,
+        log,
+        &[
+            "--restart-after",
+            "60s",
+            "--journal-dir",
+            journals.to_str().unwrap_or_default(),
+        ],
+    );
+    kill_9(pid_of_uav(&agents, 2));
+    let v = finish(orchestrator, &log_path);
+    let run = &v["runs"][0];
+    assert_eq!(run["lost"][0]["uav"], 2, "{run}");
+    assert_eq!(run["restarted"][0]["uav"], 2, "{run}");
+    let lost_t = run["lost"][0]["t_s"].as_f64().unwrap_or(0.0);
+    assert_eq!(run["restarted"][0]["t_s"].as_f64(), Some(lost_t + 60.0));
+    let ev = events(&trace);
+    let checked = every_belief_holds_every_sample(&ev);
+    assert!(checked > 0, "the restarted UAV took no decision");
+    // The journals were kept where asked, one per UAV.
+    let kept = std::fs::read_dir(&journals).map_or(0, |d| d.count());
+    assert_eq!(kept, 3);
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn hostile_messages_are_refused_counted_and_change_nothing() {
+    let args = [
+        "run",
+        "--agents",
+        "3",
+        "--grid",
+        "20x20",
+        "--policy",
+        "greedy-fee",
+        "--runs",
+        "300",
+        "--seed",
+        "9",
+        "--json",
+    ];
+    let mut reference: Vec<&str> = args.to_vec();
+    reference.extend(["--transport", "inproc"]);
+    let reference = arson_output(&reference);
+    let name = unique_name("rogue");
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (log, log_path) = log_file(dir.path());
+    let mut cmd = arson_command();
+    cmd.args(args)
+        .args(["--ipc-name", &name])
+        .stdout(Stdio::piped())
+        .stderr(log);
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    assert!(eventually(Duration::from_secs(20), || children_of(pid).len() == 3));
+    let rogue = std::process::Command::new(arson_tests::rogue_bin())
+        .args([&name, "3000"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start the rogue: {e}"));
+    assert!(
+        rogue.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rogue.stderr)
+    );
+    let sent: Value = serde_json::from_slice(&rogue.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert!(sent["cell"].as_u64() > Some(0), "the rogue sent nothing: {sent}");
+    let v = finish(orchestrator, &log_path);
+    // The results, refusals aside, are those of a run nobody interfered with.
+    let strip = |runs: &Value| -> Vec<Value> {
+        runs.as_array()
+            .unwrap_or_else(|| panic!("runs"))
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                if let Some(o) = r.as_object_mut() {
+                    o.remove("rejected_messages");
+                }
+                r
+            })
+            .collect()
+    };
+    assert_eq!(strip(&v["runs"]), strip(&runs_of(&reference)));
+    let mut total = std::collections::BTreeMap::new();
+    for r in v["runs"].as_array().unwrap_or_else(|| panic!("runs")) {
+        for (k, n) in r["rejected_messages"]
+            .as_object()
+            .unwrap_or_else(|| panic!("rejected_messages"))
+        {
+            *total.entry(k.clone()).or_insert(0) += n.as_u64().unwrap_or(0);
+        }
+    }
+    for kind in [
+        "version",
+        "run_id",
+        "uav_id",
+        "cell",
+        "duplicate_seq",
+        "out_of_order_seq",
+        "plan_length",
+    ] {
+        assert!(total[kind] > 0, "no {kind} refusal counted: {total:?}");
+    }
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn a_short_chaos_run_ends_every_run_and_leaves_nothing() {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/chaos.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .env("ARSON_BIN", arson_tests::arson_bin())
+        .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
+        .env("CHAOS_RUNS", "4")
+        .env("CHAOS_NAME", unique_name("chaos"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let last = stdout.lines().last().unwrap_or_default();
+    let fields: std::collections::BTreeMap<&str, u64> = last
+        .split(',')
+        .filter_map(|kv| {
+            let (k, v) = kv.trim().split_once('=')?;
+            Some((k, v.parse().ok()?))
+        })
+        .collect();
+    assert_eq!(fields.get("runs"), Some(&4), "{stdout}");
+    assert_eq!(
+        fields.get("found").copied().unwrap_or(0) + fields.get("censored").copied().unwrap_or(0),
+        4,
+        "{stdout}"
+    );
+    assert!(fields.get("kills").copied().unwrap_or(0) > 0, "{stdout}");
+    assert_eq!(fields.get("hangs"), Some(&0), "{stdout}");
+    assert_eq!(fields.get("leftovers"), Some(&0), "{stdout}");
+}
