@@ -5,8 +5,9 @@
 #
 # Each run is one `arson run --runs 1` (seed = run number) of planned-fee (150 PSO iterations,
 # P_TP 0.75) on a 20x20 grid, about a second of wall time; odd runs restart lost UAVs after 60 s of
-# simulation time, even runs do not. A killer sends SIGKILL to a random agent of the run every
-# 20-150 ms of wall time until the run ends.
+# simulation time, even runs do not. A killer sends SIGKILL to a random live agent of the run every
+# 20-150 ms of wall time, K times (K uniform in 1..8, drawn per run), or until the run ends. With K
+# = 8 and no restarts no UAV is left, and the run must end censored.
 #
 # Environment: CHAOS_RUNS (R, default 50), ARSON_BIN, ARSON_AGENT_BIN (default: the release build,
 # built if missing), CHAOS_NAME (experiment name, default chaos<pid>), CHAOS_TIMEOUT_S (a run
@@ -51,11 +52,12 @@ for ((i = 1; i <= runs; i++)); do
     pid=$!
     start=$SECONDS
     run_kills=0
+    budget=$(( 1 + RANDOM % 8 ))
     hung=0
     while kill -0 "$pid" 2>/dev/null; do
         sleep "0.$(printf '%03d' $(( 20 + RANDOM % 130 )))"
         mapfile -t agents < <(pgrep -P "$pid" || true)
-        if (( ${#agents[@]} > 0 )); then
+        if (( ${#agents[@]} > 0 && run_kills < budget )); then
             victim=${agents[RANDOM % ${#agents[@]}]}
             if kill -9 "$victim" 2>/dev/null; then run_kills=$(( run_kills + 1 )); fi
         fi

@@ -199,9 +199,14 @@ fn random_kills_come_from_the_run_seed_and_a_fleet_with_no_uav_left_is_censored(
     }
 }
 
-/// Starts one long ipc run of 3 UAVs (traced to `trace`, logging to `log`) and waits until it is
-/// under way.
-fn long_run(name: &str, trace: &Path, log: std::fs::File, extra: &[&str]) -> (Guard, Vec<u32>) {
+/// Starts one long ipc run of 3 UAVs (traced to `trace`, output to `out`, logging to `log`) and
+/// waits until it is under way.
+fn long_run(
+    name: &str,
+    trace: &Path,
+    (out, log): (std::fs::File, std::fs::File),
+    extra: &[&str],
+) -> (Guard, Vec<u32>) {
     let mut cmd = arson_command();
     cmd.args([
         "run",
@@ -226,7 +231,7 @@ fn long_run(name: &str, trace: &Path, log: std::fs::File, extra: &[&str]) -> (Gu
         trace.to_str().unwrap_or_default(),
     ])
     .args(extra)
-    .stdout(Stdio::piped())
+    .stdout(out)
     .stderr(log);
     let orchestrator = Guard::spawn(cmd);
     let pid = orchestrator.pid();
@@ -246,7 +251,8 @@ fn log_file(dir: &Path) -> (std::fs::File, std::path::PathBuf) {
     (f, path)
 }
 
-fn finish(mut orchestrator: Guard, log: &Path) -> Value {
+/// Waits for the orchestrator, then parses the JSON it wrote to `out`.
+fn finish(mut orchestrator: Guard, out: &Path, log: &Path) -> Value {
     let status = orchestrator
         .wait_for(Duration::from_secs(120))
         .unwrap_or_else(|| panic!("the orchestrator hangs after an agent was killed"));
@@ -255,12 +261,24 @@ fn finish(mut orchestrator: Guard, log: &Path) -> Value {
         "{status}: {}",
         std::fs::read_to_string(log).unwrap_or_default()
     );
-    let mut out = Vec::new();
-    if let Some(mut o) = orchestrator.0.stdout.take() {
-        use std::io::Read as _;
-        let _ = o.read_to_end(&mut out);
-    }
+    let out = std::fs::read(out).unwrap_or_else(|e| panic!("{e}"));
     serde_json::from_slice(&out).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Files for a test orchestrator's output and log (a file, not a pipe: a pipe nobody reads
+/// until the end would block a large JSON).
+fn output_files(
+    dir: &Path,
+) -> (
+    std::fs::File,
+    std::path::PathBuf,
+    std::fs::File,
+    std::path::PathBuf,
+) {
+    let out = dir.join("stdout.json");
+    let f = std::fs::File::create(&out).unwrap_or_else(|e| panic!("{e}"));
+    let (log, log_path) = log_file(dir);
+    (f, out, log, log_path)
 }
 
 fn pid_of_uav(agents: &[u32], uav: u32) -> u32 {
@@ -284,10 +302,10 @@ fn an_agent_killed_from_outside_is_lost_and_the_others_go_on() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let trace = dir.path().join("t.jsonl");
     let name = unique_name("outside-kill");
-    let (log, log_path) = log_file(dir.path());
-    let (orchestrator, agents) = long_run(&name, &trace, log, &[]);
+    let (out, out_path, log, log_path) = output_files(dir.path());
+    let (orchestrator, agents) = long_run(&name, &trace, (out, log), &[]);
     kill_9(pid_of_uav(&agents, 1));
-    let v = finish(orchestrator, &log_path);
+    let v = finish(orchestrator, &out_path, &log_path);
     let run = &v["runs"][0];
     assert_eq!(run["lost"].as_array().map(Vec::len), Some(1), "{run}");
     assert_eq!(run["lost"][0]["uav"], 1);
@@ -313,11 +331,11 @@ fn an_agent_killed_from_outside_restarts_with_every_piece_of_evidence() {
     let trace = dir.path().join("t.jsonl");
     let name = unique_name("outside-restart");
     let journals = dir.path().join("journals");
-    let (log, log_path) = log_file(dir.path());
+    let (out, out_path, log, log_path) = output_files(dir.path());
     let (orchestrator, agents) = long_run(
         &name,
         &trace,
-        log,
+        (out, log),
         &[
             "--restart-after",
             "60s",
@@ -326,7 +344,7 @@ fn an_agent_killed_from_outside_restarts_with_every_piece_of_evidence() {
         ],
     );
     kill_9(pid_of_uav(&agents, 2));
-    let v = finish(orchestrator, &log_path);
+    let v = finish(orchestrator, &out_path, &log_path);
     let run = &v["runs"][0];
     assert_eq!(run["lost"][0]["uav"], 2, "{run}");
     assert_eq!(run["restarted"][0]["uav"], 2, "{run}");
@@ -362,15 +380,17 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
     let reference = arson_output(&reference);
     let name = unique_name("rogue");
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let (log, log_path) = log_file(dir.path());
+    let (out, out_path, log, log_path) = output_files(dir.path());
     let mut cmd = arson_command();
     cmd.args(args)
         .args(["--ipc-name", &name])
-        .stdout(Stdio::piped())
+        .stdout(out)
         .stderr(log);
     let orchestrator = Guard::spawn(cmd);
     let pid = orchestrator.pid();
-    assert!(eventually(Duration::from_secs(20), || children_of(pid).len() == 3));
+    assert!(eventually(Duration::from_secs(20), || children_of(pid)
+        .len()
+        == 3));
     let rogue = std::process::Command::new(arson_tests::rogue_bin())
         .args([&name, "3000"])
         .output()
@@ -381,8 +401,11 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
         String::from_utf8_lossy(&rogue.stderr)
     );
     let sent: Value = serde_json::from_slice(&rogue.stdout).unwrap_or_else(|e| panic!("{e}"));
-    assert!(sent["cell"].as_u64() > Some(0), "the rogue sent nothing: {sent}");
-    let v = finish(orchestrator, &log_path);
+    assert!(
+        sent["cell"].as_u64() > Some(0),
+        "the rogue sent nothing: {sent}"
+    );
+    let v = finish(orchestrator, &out_path, &log_path);
     // The results, refusals aside, are those of a run nobody interfered with.
     let strip = |runs: &Value| -> Vec<Value> {
         runs.as_array()

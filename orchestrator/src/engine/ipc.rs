@@ -310,6 +310,10 @@ fn lock_name(name: &str) -> Result<Option<NameLock>, IpcError> {
 /// How often, at least, the agents' processes are checked between decisions.
 const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
 
+/// How often iceoryx2's node list is scanned for dead processes the fleet did not spawn (a killed
+/// rogue or tool), whose ports are then removed.
+const NODE_SCAN_PERIOD: Duration = Duration::from_secs(2);
+
 /// M agent processes.
 #[derive(Debug)]
 pub struct IpcFleet {
@@ -327,6 +331,7 @@ pub struct IpcFleet {
     /// Replies read but not yet taken.
     inbox: std::collections::VecDeque<Reply>,
     last_check: Instant,
+    last_scan: Instant,
     rejected: RejectionCounts,
     reported: [u64; KINDS],
     experiment_id: u64,
@@ -407,6 +412,7 @@ impl IpcFleet {
             noticed: Vec::new(),
             inbox: std::collections::VecDeque::new(),
             last_check: Instant::now(),
+            last_scan: Instant::now(),
             rejected: RejectionCounts::default(),
             reported: [0; KINDS],
             experiment_id,
@@ -887,6 +893,10 @@ impl Fleet for IpcFleet {
         }
         if self.last_check.elapsed() >= CHILD_CHECK_PERIOD {
             self.check_children();
+            if self.last_scan.elapsed() >= NODE_SCAN_PERIOD {
+                self.last_scan = Instant::now();
+                clean(&self.experiment, "dead processes left", false);
+            }
         }
         if !self.is_alive(uav) {
             // Found dead just now: the loop hears of it as a loss at this decision.

@@ -258,6 +258,12 @@ impl<'c> Run<'c> {
         f.earlier_m += f.ledger.distance_m(&kin);
         f.ledger = TravelLedger::default();
         let resume_t_s = self.cfg.faults.restart_after_s.map(|d| t_s + d);
+        // Lost before its first decision: that decision (at the start cell) is still to take.
+        let sample_code = if f.decisions == 0 {
+            sample::NONE
+        } else {
+            sample_code
+        };
         f.status = Status::Down {
             resume_t_s,
             sample_code,
@@ -826,5 +832,25 @@ mod tests {
         // Coverage moves one cell (or loiters 100 m) per 100/22 s: 39 arrivals fit in 180 s.
         assert_eq!(rec.samples, 39);
         assert_eq!(rec.distance_m, vec![3900.0]);
+    }
+
+    /// Regression: a UAV lost before its first decision was restarted with a `RESUME` decision,
+    /// which its agent refused (it had never started); it now takes its first decision then.
+    #[test]
+    fn a_uav_lost_before_its_first_decision_takes_it_when_it_comes_back() {
+        let raw = RawConfig {
+            agents: Some(3),
+            kill: Some("2@0s".into()),
+            restart_after: Some(crate::config::TimeValue::Seconds(30.0)),
+            runs: Some(1),
+            ..RawConfig::default()
+        };
+        let c = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let mut fleet = InprocFleet::new(&c);
+        let rec = run_one(&c, &mut fleet, 1).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(rec.lost, vec![LostUav { uav: 2, t_s: 0.0 }]);
+        if rec.search_time_s > 30.0 {
+            assert_eq!(rec.restarted, vec![LostUav { uav: 2, t_s: 30.0 }]);
+        }
     }
 }
