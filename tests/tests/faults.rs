@@ -2,7 +2,6 @@
 //! restarts that lose no evidence, and hostile messages from a rogue process.
 
 use std::path::Path;
-use std::process::Stdio;
 use std::time::Duration;
 
 use arson_agents::agent::digest_term;
