@@ -69,6 +69,38 @@ fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Transpo
 /// Root folder of every experiment's iceoryx2 files.
 pub const ROOT_FOLDER: &str = "/tmp/iceoryx2";
 
+/// Longest wait for iceoryx2's removal of dead nodes (see [`Experiment::remove_dead_nodes`]).
+pub const CLEANUP_BOUND: Duration = Duration::from_secs(2);
+
+/// Age from which a zero-size segment counts as left by a dead creator.
+pub const TORN_SEGMENT_AGE: Duration = Duration::from_secs(1);
+
+fn remove_dead_nodes_of(config: &Config) -> Result<Vec<String>, TransportError> {
+    let mut removed = Vec::new();
+    let mut failures = Vec::new();
+    Node::<Ipc>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            let name = view
+                .details()
+                .as_ref()
+                .map_or_else(|| "?".to_string(), |d| d.name().to_string());
+            match view.try_remove_stale_resources() {
+                Ok(()) => removed.push(name),
+                Err(e) => failures.push(format!("{e:?}")),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(iox("listing nodes"))?;
+    if let Some(first) = failures.first() {
+        return Err(TransportError::Iceoryx {
+            what: format!("removing {} dead node(s)", failures.len()),
+            message: first.clone(),
+        });
+    }
+    Ok(removed)
+}
+
 /// The iceoryx2 configuration of one experiment.
 #[derive(Debug, Clone)]
 pub struct Experiment {
@@ -89,6 +121,12 @@ impl Experiment {
         config
             .global
             .set_root_path(&Path::new(root.as_bytes()).map_err(iox("root path"))?);
+        // The orchestrator removes what dead processes left, with a bound on the time it takes
+        // (see `remove_dead_nodes`); iceoryx2's own cleanup on node creation, node drop and
+        // service open has none, and would hang a new agent on a half-created segment.
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
         Ok(Self {
             name: name.to_string(),
             config,
@@ -113,30 +151,60 @@ impl Experiment {
 
     /// Removes what dead processes of this experiment left behind; returns the names of the dead
     /// nodes removed (`?` when a node's details were unreadable).
+    ///
+    /// Bounded: iceoryx2 0.10 waits without end on a shared-memory segment of size zero (its
+    /// creator was killed between creating and sizing it). Such segments older than
+    /// [`TORN_SEGMENT_AGE`] are deleted first, and iceoryx2's cleanup runs on a helper thread that
+    /// is given [`CLEANUP_BOUND`]; if it is stuck on a younger one, the call returns an error and a
+    /// later call, which deletes that segment, lets the helper finish.
     pub fn remove_dead_nodes(&self) -> Result<Vec<String>, TransportError> {
-        let mut removed = Vec::new();
-        let mut failures = Vec::new();
-        Node::<Ipc>::list(&self.config, |state| {
-            if let NodeState::Dead(view) = state {
-                let name = view
-                    .details()
-                    .as_ref()
-                    .map_or_else(|| "?".to_string(), |d| d.name().to_string());
-                match view.try_remove_stale_resources() {
-                    Ok(()) => removed.push(name),
-                    Err(e) => failures.push(format!("{e:?}")),
-                }
-            }
-            CallbackProgression::Continue
-        })
-        .map_err(iox("listing nodes"))?;
-        if let Some(first) = failures.first() {
-            return Err(TransportError::Iceoryx {
-                what: format!("removing {} dead node(s)", failures.len()),
-                message: first.clone(),
-            });
+        self.remove_torn_segments(TORN_SEGMENT_AGE);
+        let config = self.config.clone();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("arson-iox2-cleanup".into())
+            .spawn(move || {
+                let _ = tx.send(remove_dead_nodes_of(&config));
+            })
+            .map_err(|e| TransportError::Iceoryx {
+                what: "starting the cleanup thread".into(),
+                message: e.to_string(),
+            })?;
+        match rx.recv_timeout(CLEANUP_BOUND) {
+            Ok(result) => result,
+            Err(_) => Err(TransportError::Iceoryx {
+                what: "removing dead nodes".into(),
+                message: format!(
+                    "not finished within {CLEANUP_BOUND:?}: a segment whose creator died is in the way; a later cleanup removes it"
+                ),
+            }),
         }
-        Ok(removed)
+    }
+
+    /// Deletes this experiment's shared-memory segments of size zero last changed more than
+    /// `min_age` ago: their creator died before sizing them (a live creator sizes its segment
+    /// right after creating it). Returns how many.
+    pub fn remove_torn_segments(&self, min_age: Duration) -> usize {
+        let prefix = services::file_prefix(&self.name);
+        let mut removed = 0;
+        let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+            return 0;
+        };
+        for e in entries.flatten() {
+            if !e.file_name().to_string_lossy().starts_with(&prefix) {
+                continue;
+            }
+            let Ok(meta) = e.metadata() else { continue };
+            let old = meta
+                .modified()
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age >= min_age);
+            if meta.is_file() && meta.len() == 0 && old && std::fs::remove_file(e.path()).is_ok() {
+                removed += 1;
+            }
+        }
+        removed
     }
 
     /// How many nodes of this experiment belong to live processes.

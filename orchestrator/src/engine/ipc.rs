@@ -655,13 +655,14 @@ impl IpcFleet {
                 if let Some(r) = self.try_reply()? {
                     return Ok(r);
                 }
-                match waiting_for {
-                    Some(uav) if !self.is_alive(uav) => return Err(WaitError::Died),
-                    None if self.children.iter().any(Option::is_none) => {
-                        return Err(WaitError::Died);
-                    }
-                    _ => {}
-                }
+            }
+            // Whenever it was noticed: a dead agent will not answer.
+            let dead = match waiting_for {
+                Some(uav) => !self.is_alive(uav),
+                None => self.children.iter().any(Option::is_none),
+            };
+            if dead {
+                return Err(WaitError::Died);
             }
             if start.elapsed() >= self.options.timeout {
                 return Err(IpcError::Timeout {
