@@ -6,8 +6,9 @@
 # Each run is one `arson run --runs 1` (seed = run number) of planned-fee (150 PSO iterations,
 # P_TP 0.75) on a 20x20 grid, about a second of wall time; odd runs restart lost UAVs after 60 s of
 # simulation time, even runs do not. A killer sends SIGKILL to a random live agent of the run every
-# 20-150 ms of wall time, K times (K uniform in 1..8, drawn per run), or until the run ends. With K
-# = 8 and no restarts no UAV is left, and the run must end censored.
+# 20-150 ms of wall time, K times (K uniform in 1..8, drawn per run), or until the run ends. Every
+# fourth run (P_TP 0.6 there) kills all 8 once they are up (every 20-60 ms, no restarts): no UAV is
+# left, and unless the fire was found first the run must end censored.
 #
 # Environment: CHAOS_RUNS (R, default 50), ARSON_BIN, ARSON_AGENT_BIN (default: the release build,
 # built if missing), CHAOS_NAME (experiment name, default chaos<pid>), CHAOS_TIMEOUT_S (a run
@@ -47,15 +48,25 @@ found=0 censored=0 kills=0 restarts=0 hangs=0 leftovers=0
 for ((i = 1; i <= runs; i++)); do
     restart=()
     if (( i % 2 == 1 )); then restart=(--restart-after 60s); fi
-    "$ARSON_BIN" run --agents 8 --runs 1 --seed "$i" --grid 20x20 --policy planned-fee --pso-iterations 150 --ptp 0.75 \
+    # The kill-all runs search longer (a poorer sensor), so that the killer gets there first.
+    ptp=0.75
+    if (( i % 4 == 0 )); then ptp=0.6; fi
+    "$ARSON_BIN" run --agents 8 --runs 1 --seed "$i" --grid 20x20 --policy planned-fee --pso-iterations 150 --ptp "$ptp" \
         --json --ipc-name "$name" "${restart[@]}" >"$out/run.json" 2>"$out/run.err" &
     pid=$!
     start=$SECONDS
     run_kills=0
     budget=$(( 1 + RANDOM % 8 ))
+    if (( i % 4 == 0 )); then budget=8; fi
     hung=0
+    if (( i % 4 == 0 )); then
+        # Past the start-up (an agent killed then is only started again): all 8 up, and a moment.
+        while kill -0 "$pid" 2>/dev/null && (( $(pgrep -c -P "$pid" || true) < 8 )); do sleep 0.01; done
+        sleep 0.05
+    fi
     while kill -0 "$pid" 2>/dev/null; do
-        sleep "0.$(printf '%03d' $(( 20 + RANDOM % 130 )))"
+        if (( i % 4 == 0 )); then pause_ms=$(( 20 + RANDOM % 40 )); else pause_ms=$(( 20 + RANDOM % 130 )); fi
+        sleep "0.$(printf '%03d' "$pause_ms")"
         mapfile -t agents < <(pgrep -P "$pid" || true)
         if (( ${#agents[@]} > 0 && run_kills < budget )); then
             victim=${agents[RANDOM % ${#agents[@]}]}
@@ -83,14 +94,15 @@ for ((i = 1; i <= runs; i++)); do
         cat "$out/run.err" >&2
         exit 1
     else
-        read -r f c s < <(python3 -c '
+        read -r f c s l < <(python3 -c '
 import json, sys
 r = json.load(open(sys.argv[1]))["runs"][0]
-print(int(r["found"]), int(r["censored"]), len(r["restarted"]))' "$out/run.json")
+print(int(r["found"]), int(r["censored"]), len(r["restarted"]), len(r["lost"]))' "$out/run.json")
         found=$(( found + f ))
         censored=$(( censored + c ))
         restarts=$(( restarts + s ))
         if (( f )); then result="found"; else result="censored"; fi
+        result="$result, lost $l, restarted $s"
     fi
     left=$(leftovers_of)
     leftovers=$(( leftovers + left ))

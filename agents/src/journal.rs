@@ -6,10 +6,12 @@
 //! process replays its journal and goes on as if it had never died.
 //!
 //! File format: a sequence of frames `[len: u32 LE][crc32 of the payload: u32 LE][payload]`, the
-//! payload a postcard-encoded [`Record`]. Every record is written with its own `write(2)` as soon
-//! as it is known (before the decision it feeds acts on), so a killed process loses at most the
-//! record being written. A torn or corrupt frame ends the journal: it and anything after it are
-//! skipped, and the file is cut back to its last whole record.
+//! payload a postcard-encoded [`Record`]. Records are framed one by one as they are known and
+//! written out with one `write(2)` ([`Journal::flush`]) before anything they feed leaves the process
+//! (a published packet, a reply, a catch-up answer): a killed process can lose only records whose
+//! effects nobody saw, and a decision costs one system call, not one per record. A torn or corrupt
+//! frame ends the journal: it and anything after it are skipped, and the journal is rewritten from
+//! its whole records when the agent resumes.
 
 use std::fs::File;
 use std::io::Write as _;
@@ -226,6 +228,8 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> JournalError + '_ {
 pub struct Journal {
     path: PathBuf,
     file: File,
+    /// Framed records not yet written.
+    pending: Vec<u8>,
     frame: Vec<u8>,
 }
 
@@ -266,14 +270,29 @@ impl Journal {
         Ok(Self {
             path: path.to_path_buf(),
             file,
+            pending: Vec::new(),
             frame,
         })
     }
 
-    /// Appends one record with one write.
+    /// Appends one record (written out by the next [`Journal::flush`]).
     pub fn append(&mut self, record: &Record) -> Result<(), JournalError> {
         encode_frame(record, &mut self.frame)?;
-        self.file.write_all(&self.frame).map_err(io_err(&self.path))
+        self.pending.extend_from_slice(&self.frame);
+        Ok(())
+    }
+
+    /// Writes every appended record with one `write(2)`: they survive the process from then on.
+    pub fn flush(&mut self) -> Result<(), JournalError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let r = self
+            .file
+            .write_all(&self.pending)
+            .map_err(io_err(&self.path));
+        self.pending.clear();
+        r
     }
 
     /// The file.
@@ -634,9 +653,13 @@ mod tests {
         let path = journal_path(dir.path(), 0, 3);
         let (_, records) = drive(4);
         let mut j = Journal::create(&path, &records[..1]).unwrap_or_else(|e| panic!("{e}"));
-        for r in &records[1..] {
+        for (i, r) in records[1..].iter().enumerate() {
             j.append(r).unwrap_or_else(|e| panic!("{e}"));
+            if i % 3 == 0 {
+                j.flush().unwrap_or_else(|e| panic!("{e}"));
+            }
         }
+        j.flush().unwrap_or_else(|e| panic!("{e}"));
         let whole = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(decode(&whole).records, records);
         // Torn in the middle of the last record.

@@ -135,6 +135,7 @@ fn next_command(
         }
         // Hold everything published so far before answering.
         host.drain(ports)?;
+        host.flush_journal()?;
         ports.serve_catchups(|request| host.answer(request))?;
         if !orchestrator_alive(orchestrator) {
             return Ok(None);
@@ -181,6 +182,14 @@ impl Host {
     fn journal(&mut self, record: &Record) -> Result<(), ProcessError> {
         if let Some(j) = &mut self.journal {
             j.append(record)?;
+        }
+        Ok(())
+    }
+
+    /// Writes out the journaled records: called before anything they feed leaves the process.
+    fn flush_journal(&mut self) -> Result<(), ProcessError> {
+        if let Some(j) = &mut self.journal {
+            j.flush()?;
         }
         Ok(())
     }
@@ -297,7 +306,8 @@ impl Host {
                     agent.peer_back(cmd.peer);
                     Record::PeerBack { uav: cmd.peer }
                 };
-                self.journal(&record)
+                self.journal(&record)?;
+                self.flush_journal()
             }
             command::RESUME => self.resume(ports, cmd),
             command::DECIDE => self.decide(ports, cmd),
@@ -334,7 +344,8 @@ impl Host {
             )?),
             None => None,
         };
-        self.take_all(early.iter().flat_map(PeerPacket::messages).collect())
+        self.take_all(early.iter().flat_map(PeerPacket::messages).collect())?;
+        self.flush_journal()
     }
 
     /// Takes up a run after a restart: replay, then catch up from the live UAVs.
@@ -420,6 +431,7 @@ impl Host {
             caught_up,
             "resumed"
         );
+        self.flush_journal()?;
         let mut r = Reply::new(self.header(), reply::RESUMED);
         r.detail = caught_up.min(u64::from(u32::MAX)) as u32;
         Ok(ports.send_reply(&r)?)
@@ -557,6 +569,7 @@ impl Host {
         for msg in packet.messages() {
             self.journal(&Record::Published(JournaledMessage::new(&msg)))?;
         }
+        self.flush_journal()?;
         if let Some(list) = self.store.get_mut(self.uav as usize) {
             list.extend(packet.messages());
         }

@@ -656,3 +656,39 @@ impl AgentPorts {
             .map(|s| *s))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: iceoryx2 0.10 waited without end, in the removal of a dead node, on a
+    /// zero-size segment whose creator was killed before sizing it (a chaos run hung there).
+    /// Such segments are now deleted once they are old enough to be no live creator's.
+    #[test]
+    fn zero_size_segments_of_dead_creators_are_deleted_and_nothing_else() {
+        let name = format!("unit-torn-{}", std::process::id());
+        let exp = Experiment::new(&name).unwrap_or_else(|e| panic!("{e}"));
+        let prefix = services::file_prefix(&name);
+        let path = |s: &str| PathBuf::from(format!("/dev/shm/{prefix}{s}"));
+        let old = std::time::SystemTime::now() - Duration::from_secs(10);
+        let make = |p: &PathBuf, bytes: &[u8], modified: Option<std::time::SystemTime>| {
+            std::fs::write(p, bytes).unwrap_or_else(|e| panic!("{e}"));
+            if let Some(t) = modified {
+                let f = std::fs::File::options()
+                    .write(true)
+                    .open(p)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                f.set_modified(t).unwrap_or_else(|e| panic!("{e}"));
+            }
+        };
+        let (torn, young, sized) = (path("torn.data"), path("young.data"), path("sized.data"));
+        make(&torn, b"", Some(old));
+        make(&young, b"", None);
+        make(&sized, b"x", Some(old));
+        assert_eq!(exp.remove_torn_segments(TORN_SEGMENT_AGE), 1);
+        assert!(!torn.exists() && young.exists() && sized.exists());
+        for p in [young, sized] {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
