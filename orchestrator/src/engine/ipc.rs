@@ -281,6 +281,25 @@ impl From<TransportError> for WaitError {
     }
 }
 
+/// `r` must be of `kind`: an error reply is the agent's refusal, another kind breaks the protocol.
+fn expect_kind(r: &Reply, kind: u32, during: &Phase) -> Result<(), IpcError> {
+    let uav = r.header.sender;
+    if r.kind == reply::ERROR {
+        return Err(IpcError::Refused {
+            uav,
+            code: r.error,
+            detail: r.detail,
+        });
+    }
+    if r.kind != kind {
+        return Err(IpcError::Protocol {
+            uav,
+            message: format!("reply kind {} {during}, expected {kind}", r.kind),
+        });
+    }
+    Ok(())
+}
+
 /// An exclusive claim on an experiment name, held for the fleet's life (released if it dies).
 #[derive(Debug)]
 struct NameLock {
@@ -683,23 +702,16 @@ impl IpcFleet {
         while missing > 0 {
             let r = self.next_reply(None, during)?;
             let uav = r.header.sender;
-            if r.kind == reply::ERROR {
-                return Err(IpcError::Refused {
-                    uav,
-                    code: r.error,
-                    detail: r.detail,
-                }
-                .into());
-            }
+            expect_kind(&r, kind, during)?;
             match seen.get_mut(uav as usize) {
-                Some(s) if r.kind == kind && !*s => {
+                Some(s) if !*s => {
                     *s = true;
                     missing -= 1;
                 }
                 _ => {
                     return Err(IpcError::Protocol {
                         uav,
-                        message: format!("reply kind {} {during}, expected {kind}", r.kind),
+                        message: format!("a second reply {during}"),
                     }
                     .into());
                 }
@@ -722,21 +734,7 @@ impl IpcFleet {
                 }
                 continue;
             }
-            if r.kind == reply::ERROR {
-                return Err(IpcError::Refused {
-                    uav,
-                    code: r.error,
-                    detail: r.detail,
-                }
-                .into());
-            }
-            if r.kind != kind {
-                return Err(IpcError::Protocol {
-                    uav,
-                    message: format!("reply kind {} {during}, expected {kind}", r.kind),
-                }
-                .into());
-            }
+            expect_kind(&r, kind, during)?;
             return Ok(r);
         }
     }
