@@ -754,6 +754,44 @@ mod tests {
         assert_eq!(next, Ok(0));
     }
 
+    #[test]
+    fn a_lost_uavs_plan_no_longer_counts_and_its_unacknowledged_messages_are_dropped() {
+        let positive_at_3 = PeerMessage::Evidence(Evidence {
+            header: Header::new(1, 7, 0, 0),
+            t_s: 0.0,
+            cell: 3,
+            positive: 1,
+        });
+        let mut plan = Plan::empty(Header::new(2, 7, 0, 4));
+        plan.len = 1;
+        plan.cells[0] = 3;
+        let next = |lost: bool| {
+            let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+            a.begin_run(&start(0));
+            assert_eq!(a.deliver(positive_at_3), Ok(Delivery::Accepted));
+            assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
+            if lost {
+                // UAV 2's last acknowledged message was seq 4: its plan counts no more, and
+                // what it sent from seq 5 on (a decision that never completed) is dropped.
+                a.peer_lost(2, 5);
+                let late = PeerMessage::Evidence(Evidence {
+                    header: Header::new(2, 7, 0, 5),
+                    t_s: 1.0,
+                    cell: 9,
+                    positive: 1,
+                });
+                assert_eq!(a.deliver(late), Ok(Delivery::Ignored));
+            }
+            let next = a
+                .decide(&obs(0, 0.0, 0, sample::NONE))
+                .map(|o| o.next_cell());
+            (next, a.belief().counts(9))
+        };
+        // UAV 2 plans to sample cell 3, so FEE looks elsewhere; lost, it will not: go there.
+        assert_eq!(next(false), (Ok(0), [0, 0]));
+        assert_eq!(next(true), (Ok(3), [0, 0]));
+    }
+
     /// Regression: the multi-process engine drained peer messages queue by queue, so a batch came
     /// in another order than it was sent, and a cell that crossed p_sure in send order did not
     /// (ipc and inproc then disagreed on false confirmations). The agent now sorts each batch.
