@@ -230,7 +230,7 @@ pub struct Journal {
     file: File,
     /// Framed records not yet written.
     pending: Vec<u8>,
-    frame: Vec<u8>,
+    scratch: Vec<u8>,
 }
 
 /// The journal file of UAV `uav` in run `run`, in folder `dir`.
@@ -238,12 +238,20 @@ pub fn journal_path(dir: &Path, uav: u32, run: u32) -> PathBuf {
     dir.join(format!("uav-{uav}-run-{run}.journal"))
 }
 
-fn encode_frame(record: &Record, frame: &mut Vec<u8>) -> Result<(), JournalError> {
-    let payload = postcard::to_stdvec(record).map_err(|e| JournalError::Encode(e.to_string()))?;
-    frame.clear();
-    frame.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    frame.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    frame.extend_from_slice(&payload);
+/// Appends the frame of `record` to `out`, encoding it in `scratch` (reused: no allocation once
+/// it has grown); `out` is untouched if encoding fails.
+fn encode_frame(
+    record: &Record,
+    scratch: &mut Vec<u8>,
+    out: &mut Vec<u8>,
+) -> Result<(), JournalError> {
+    let mut buf = std::mem::take(scratch);
+    buf.clear();
+    let buf = postcard::to_extend(record, buf).map_err(|e| JournalError::Encode(e.to_string()))?;
+    out.extend_from_slice(&(buf.len() as u32).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(&buf).to_le_bytes());
+    out.extend_from_slice(&buf);
+    *scratch = buf;
     Ok(())
 }
 
@@ -256,10 +264,9 @@ impl Journal {
         }
         let tmp = path.with_extension("journal.tmp");
         let mut bytes = Vec::new();
-        let mut frame = Vec::new();
+        let mut scratch = Vec::new();
         for r in records {
-            encode_frame(r, &mut frame)?;
-            bytes.extend_from_slice(&frame);
+            encode_frame(r, &mut scratch, &mut bytes)?;
         }
         std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
         std::fs::rename(&tmp, path).map_err(io_err(path))?;
@@ -271,15 +278,13 @@ impl Journal {
             path: path.to_path_buf(),
             file,
             pending: Vec::new(),
-            frame,
+            scratch,
         })
     }
 
     /// Appends one record (written out by the next [`Journal::flush`]).
     pub fn append(&mut self, record: &Record) -> Result<(), JournalError> {
-        encode_frame(record, &mut self.frame)?;
-        self.pending.extend_from_slice(&self.frame);
-        Ok(())
+        encode_frame(record, &mut self.scratch, &mut self.pending)
     }
 
     /// Writes every appended record with one `write(2)`: they survive the process from then on.

@@ -245,10 +245,16 @@ impl Host {
     }
 
     /// [`Host::take`] for every message of `batch`, in (sender, sequence number) order.
-    fn take_all(&mut self, mut batch: Vec<PeerMessage>) -> Result<(), ProcessError> {
-        batch.sort_by_key(|m| (m.header().sender, m.header().seq));
-        for msg in batch {
-            self.take(msg)?;
+    fn take_all(&mut self, batch: Vec<PeerMessage>) -> Result<(), ProcessError> {
+        // Sort small keys, not the messages (a plan is some 300 bytes).
+        let mut order: Vec<(u32, u64, usize)> = batch
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.header().sender, m.header().seq, i))
+            .collect();
+        order.sort_unstable();
+        for (_, _, i) in order {
+            self.take(batch[i])?;
         }
         Ok(())
     }
