@@ -478,3 +478,58 @@ fn a_short_chaos_run_ends_every_run_and_leaves_nothing() {
     assert_eq!(fields.get("hangs"), Some(&0), "{stdout}");
     assert_eq!(fields.get("leftovers"), Some(&0), "{stdout}");
 }
+
+#[test]
+fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
+    // A stand-in agent program: the real agent, ended after a moment, reporting failure (exit
+    // code 1, as an agent does on an error), unlike a kill (a signal), which is a lost UAV.
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let wrapper = dir.path().join("failing-agent.sh");
+    let agent = arson_tests::agent_bin();
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh\n{} \"$@\" &\nsleep 1\nkill -9 $!\nexit 1\n",
+            agent.display()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::process::Command::new("chmod")
+        .args(["+x", wrapper.to_str().unwrap_or_default()])
+        .status();
+    let name = unique_name("failing");
+    let out = arson_output(&[
+        "run",
+        "--agents",
+        "2",
+        "--runs",
+        "10000000",
+        "--ipc-name",
+        &name,
+        "--agent-bin",
+        wrapper.to_str().unwrap_or_default(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("failed (exit status: 1)"), "{stderr}");
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+
+    // A journal folder nobody can write to is refused before any agent starts.
+    let file = dir.path().join("not-a-folder");
+    std::fs::write(&file, b"").unwrap_or_else(|e| panic!("{e}"));
+    let out = arson_output(&[
+        "run",
+        "--runs",
+        "1",
+        "--ipc-name",
+        &unique_name("badjournal"),
+        "--journal-dir",
+        file.to_str().unwrap_or_default(),
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cannot use journal folder"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

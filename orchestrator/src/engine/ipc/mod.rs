@@ -20,6 +20,7 @@ mod options;
 mod replies;
 mod slots;
 
+use std::os::unix::process::ExitStatusExt as _;
 use std::path::PathBuf;
 use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -82,6 +83,10 @@ pub struct IpcFleet {
     noticed: Vec<u32>,
     /// Replies read but not yet taken.
     inbox: std::collections::VecDeque<Reply>,
+    /// Whether each agent process was configured (it acknowledged its setup).
+    configured: Vec<bool>,
+    /// An agent that failed by itself once configured: the experiment ends with this error.
+    failure: Option<IpcError>,
     last_check: Instant,
     last_scan: Instant,
     rejected: RejectionCounts,
@@ -138,10 +143,15 @@ impl IpcFleet {
         if !keep_journals {
             let _ = std::fs::remove_dir_all(&journal_dir);
         }
-        std::fs::create_dir_all(&journal_dir).map_err(|e| IpcError::Journal {
-            path: journal_dir.clone(),
-            message: e.to_string(),
-        })?;
+        // Agents must be able to write there, or every one would fail at its first run.
+        let probe = journal_dir.join(".arson-probe");
+        std::fs::create_dir_all(&journal_dir)
+            .and_then(|()| std::fs::write(&probe, b""))
+            .and_then(|()| std::fs::remove_file(&probe))
+            .map_err(|e| IpcError::Journal {
+                path: journal_dir.clone(),
+                message: e.to_string(),
+            })?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: peer_buffer(cfg),
@@ -163,6 +173,8 @@ impl IpcFleet {
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
             inbox: std::collections::VecDeque::new(),
+            configured: vec![false; m],
+            failure: None,
             last_check: Instant::now(),
             last_scan: Instant::now(),
             rejected: RejectionCounts::default(),
@@ -273,15 +285,27 @@ impl IpcFleet {
         for (uav, slot) in self.children.iter_mut().enumerate() {
             let exited = match slot {
                 Some(child) => match child.try_wait() {
-                    Ok(Some(status)) => Some(status.to_string()),
+                    // Killed (by a signal), or exited by itself: with an error, since nothing
+                    // but a shutdown or a dead orchestrator ends an agent normally.
+                    Ok(Some(status)) => Some((status.to_string(), status.signal().is_none())),
                     Ok(None) => None,
-                    Err(e) => Some(e.to_string()),
+                    Err(e) => Some((e.to_string(), false)),
                 },
                 None => None,
             };
-            if let Some(status) = exited {
+            if let Some((status, by_itself)) = exited {
                 tracing::warn!(uav, %status, "agent process ended");
                 *slot = None;
+                // An agent that fails once configured is a fault of the tool or the machine,
+                // not a lost UAV: the experiment ends with it (one that fails while starting is
+                // started again, a few times).
+                if by_itself && self.configured[uav] && self.failure.is_none() {
+                    self.failure = Some(IpcError::AgentFailed {
+                        uav: uav as u32,
+                        status: status.clone(),
+                    });
+                }
+                self.configured[uav] = false;
                 self.noticed.push(uav as u32);
                 any = true;
             }
@@ -301,7 +325,11 @@ impl IpcFleet {
             cmd.setup = self.setups[uav as usize];
             self.ports()?.send(uav, &cmd)?;
         }
-        self.await_all(reply::SETUP_OK, &Phase::Configuring)
+        self.await_all(reply::SETUP_OK, &Phase::Configuring)?;
+        for (uav, c) in self.configured.iter_mut().enumerate() {
+            *c = self.children[uav].is_some();
+        }
+        Ok(())
     }
 
     /// [`IpcFleet::respawn`], tried again when the new process dies too (at most 5 times).
@@ -342,7 +370,13 @@ impl IpcFleet {
         cmd.setup = self.setups[uav as usize];
         self.ports()?.send(uav, &cmd)?;
         self.await_one(uav, reply::SETUP_OK, during)?;
+        self.configured[uav as usize] = true;
         Ok(())
+    }
+
+    /// The failure of an agent that ended by itself, if one did.
+    fn take_failure(&mut self) -> Result<(), IpcError> {
+        self.failure.take().map_or(Ok(()), Err)
     }
 
     /// Sends `cmd` (with a fresh header) to every live agent but `except`.
@@ -405,6 +439,7 @@ impl Fleet for IpcFleet {
         self.run = start.header.run;
         // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
         self.check_children();
+        self.take_failure()?;
         for uav in 0..self.children.len() as u32 {
             if !self.is_alive(uav) {
                 self.respawn_retrying(uav, &Phase::Restarting { run: self.run })?;
@@ -446,6 +481,7 @@ impl Fleet for IpcFleet {
         }
         if self.last_check.elapsed() >= CHILD_CHECK_PERIOD {
             self.check_children();
+            self.take_failure()?;
             if self.last_scan.elapsed() >= NODE_SCAN_PERIOD {
                 self.last_scan = Instant::now();
                 clean(&self.experiment, "dead processes left", false);

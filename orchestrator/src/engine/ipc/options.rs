@@ -115,6 +115,15 @@ pub enum IpcError {
         /// The I/O error.
         message: String,
     },
+    /// An agent process ended by itself, with an error, after it was configured (a fault of the
+    /// agent or the machine, not a lost UAV; its message is on standard error).
+    #[error("the agent process of UAV {uav} failed ({status}); see its error above")]
+    AgentFailed {
+        /// The UAV.
+        uav: u32,
+        /// How it ended.
+        status: String,
+    },
     /// An agent did not answer in time.
     #[error("UAV {uav} did not answer within {timeout:?} {during}")]
     Timeout {

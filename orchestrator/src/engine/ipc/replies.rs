@@ -184,7 +184,11 @@ impl IpcFleet {
             if INTERRUPTED.load(Ordering::SeqCst) {
                 return Err(IpcError::Interrupted.into());
             }
-            if self.check_children() {
+            let died = self.check_children();
+            if let Some(e) = self.failure.take() {
+                return Err(WaitError::Failed(e));
+            }
+            if died {
                 // A reply sent just before the death still counts.
                 if let Some(r) = self.try_reply()? {
                     return Ok(r);
