@@ -204,6 +204,16 @@ pub struct RunArgs {
     /// waypoint with every piece of evidence (journal plus catch-up) [default: never].
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     pub restart_after: Option<String>,
+    /// Probability that a message is lost on its way to one receiver [default: 0].
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    pub drop: Option<f64>,
+    /// Radio range: sender and receiver within this distance at send time, metres [default:
+    /// unlimited].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub range_m: Option<f64>,
+    /// Delay from sending to delivery, seconds of simulation time [default: 0].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub latency_s: Option<f64>,
     /// Keep the agents' run journals in DIR under --transport ipc [default: a temporary folder,
     /// removed at the end].
     #[arg(long, value_name = "DIR")]
@@ -239,6 +249,9 @@ impl RunArgs {
             kill_random: self.kill_random,
             kill_window: self.kill_window.clone().map(TimeValue::Text),
             restart_after: self.restart_after.clone().map(TimeValue::Text),
+            drop: self.drop,
+            range_m: self.range_m,
+            latency_s: self.latency_s,
         }
     }
 }

@@ -11,6 +11,8 @@ use arson_protocol::orchestrator_to_agent::PolicyKind;
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
 
+use arson_protocol::channel::ChannelParams;
+
 use crate::clock::Kinematics;
 use crate::faults::{FaultPlan, parse_duration_s, parse_kills};
 
@@ -98,6 +100,40 @@ pub struct RawConfig {
     pub kill_window: Option<TimeValue>,
     /// `--restart-after` (see [`FaultPlan`]).
     pub restart_after: Option<TimeValue>,
+    /// `--drop` (see [`Channel`]).
+    pub drop: Option<f64>,
+    /// `--range-m` (see [`Channel`]).
+    pub range_m: Option<f64>,
+    /// `--latency-s` (see [`Channel`]).
+    pub latency_s: Option<f64>,
+}
+
+/// The radio link between UAVs (SPEC section 7), as configured.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Channel {
+    /// Probability that a message is lost on its way to one receiver. Default 0.
+    pub drop_p: f64,
+    /// Radio range: delivered only when sender and receiver are closer than this at send time,
+    /// metres (0: nothing is delivered). Default unlimited (`None`).
+    pub range_m: Option<f64>,
+    /// Delay from sending to delivery, seconds of simulation time. Default 0.
+    pub latency_s: f64,
+}
+
+impl Channel {
+    /// The channel function's parameters.
+    pub fn params(&self) -> ChannelParams {
+        ChannelParams {
+            drop_p: self.drop_p,
+            range_m: self.range_m.unwrap_or(f64::INFINITY),
+            latency_s: self.latency_s,
+        }
+    }
+
+    /// Whether every message reaches every UAV at once (the thesis's channel).
+    pub fn is_perfect(&self) -> bool {
+        self.params().is_perfect()
+    }
 }
 
 /// A time option as given: seconds, or a text with a unit (`"5min"`).
@@ -163,7 +199,10 @@ impl RawConfig {
             kill,
             kill_random,
             kill_window,
-            restart_after
+            restart_after,
+            drop,
+            range_m,
+            latency_s
         );
         self
     }
@@ -292,6 +331,8 @@ pub struct RunConfig {
     pub transport: Transport,
     /// Scheduled and random losses of UAVs, and restarts. Default none.
     pub faults: FaultPlan,
+    /// The radio link between UAVs. Default perfect.
+    pub channel: Channel,
 }
 
 impl RunConfig {
@@ -427,6 +468,21 @@ pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
         .saturating_mul(agents)
         .saturating_add(cells.saturating_mul(WORLD_BYTES_PER_CELL))
         .saturating_mul(threads)
+}
+
+fn validate_channel(raw: &RawConfig) -> Result<Channel, ConfigError> {
+    let drop_p = probability("drop", raw.drop, 0.0)?;
+    let range_m = match raw.range_m {
+        None => None,
+        Some(r) if r.is_finite() && r >= 0.0 => Some(r),
+        Some(r) => return Err(invalid("range-m", r, "a distance >= 0 in metres")),
+    };
+    let latency_s = coefficient("latency-s", raw.latency_s, 0.0)?;
+    Ok(Channel {
+        drop_p,
+        range_m,
+        latency_s,
+    })
 }
 
 fn validate_faults(raw: &RawConfig, agents: u32) -> Result<FaultPlan, ConfigError> {
@@ -582,8 +638,18 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         ));
     }
     let faults = validate_faults(raw, agents)?;
+    let channel = validate_channel(raw)?;
+    if transport == Transport::Ipc && !channel.is_perfect() {
+        return Err(invalid(
+            "transport",
+            "ipc",
+            "inproc with a limited channel (--drop, --range-m, --latency-s): the multi-process \
+             engine applies only the perfect channel so far",
+        ));
+    }
     let cfg = RunConfig {
         faults,
+        channel,
         agents,
         policy,
         grid_a,

@@ -12,7 +12,9 @@ use crate::keys::{Purpose, derive, unit_f64};
 pub struct ChannelParams {
     /// Probability that a message is lost on its way to one receiver, in `[0, 1]`. Default 0.
     pub drop_p: f64,
-    /// Largest sender-receiver distance at send time that still delivers, metres. Default unlimited.
+    /// Radio range, metres: a message is delivered only if the sender-receiver distance at send
+    /// time is below it (so a range of 0 delivers nothing, as issue 6's contract wants: M
+    /// independent UAVs). Default unlimited.
     pub range_m: f64,
     /// Delay between sending and delivery, seconds of simulation time. Default 0.
     pub latency_s: f64,
@@ -57,7 +59,7 @@ pub struct Transmission {
 
 /// When `tx` is delivered, in seconds of simulation time, or `None` when it is lost.
 pub fn delivery_time(params: &ChannelParams, tx: &Transmission) -> Option<f64> {
-    if tx.distance_m > params.range_m {
+    if !(tx.distance_m < params.range_m) {
         return None;
     }
     if params.drop_p > 0.0 {
@@ -110,6 +112,16 @@ mod tests {
             latency_s: 2.5,
         };
         assert_eq!(delivery_time(&p, &tx(0, 2)), Some(12.5));
+        // Range 0 delivers nothing, not even to a UAV at the same place.
+        let p = ChannelParams {
+            range_m: 0.0,
+            ..ChannelParams::PERFECT
+        };
+        let same_place = Transmission {
+            distance_m: 0.0,
+            ..tx(0, 2)
+        };
+        assert_eq!(delivery_time(&p, &same_place), None);
         let p = ChannelParams {
             drop_p: 1.0,
             ..ChannelParams::PERFECT

@@ -181,7 +181,7 @@ impl<'c> Run<'c> {
             cfg,
             grid,
             kin: cfg.kinematics(),
-            channel: ChannelParams::PERFECT,
+            channel: cfg.channel.params(),
             run: run as u32,
             run_seed,
             experiment_id: cfg.experiment_id(),

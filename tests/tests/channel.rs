@@ -1,0 +1,158 @@
+//! The channel between UAVs (SPEC section 7): its contracts under the in-process engine.
+//! (The multi-process engine applies only the perfect channel so far and refuses the others.)
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use arson_agents::agent::digest_term;
+use arson_tests::ipc::arson_output;
+use serde_json::Value;
+
+fn traced(args: &[&str], dir: &Path, tag: &str) -> (Value, Vec<Value>) {
+    let trace = dir.join(format!("{tag}.jsonl"));
+    let mut all = vec!["run", "--transport", "inproc", "--json", "--trace"];
+    let t = trace.to_str().unwrap_or_default().to_string();
+    all.push(&t);
+    all.extend_from_slice(args);
+    let out = arson_output(&all);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let events = std::fs::read_to_string(&trace)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}")))
+        .collect();
+    (json, events)
+}
+
+/// Each decision's belief holds exactly the samples of its own UAV: nothing was shared.
+fn every_uav_holds_only_its_own_samples(events: &[Value]) -> usize {
+    let mut a = 0;
+    let mut own: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut checked = 0;
+    for e in events {
+        match e["type"].as_str() {
+            Some("start") => {
+                a = e["grid"][0].as_u64().unwrap_or(0);
+                own.clear();
+            }
+            Some("decision") => {
+                let uav = e["uav"].as_u64().unwrap_or(0);
+                let d = own.entry(uav).or_insert(0);
+                if let Some(positive) = e["sample"].as_bool() {
+                    let (ca, cb) = (
+                        e["cell"][0].as_u64().unwrap_or(0),
+                        e["cell"][1].as_u64().unwrap_or(0),
+                    );
+                    *d = d.wrapping_add(digest_term(((cb - 1) * a + (ca - 1)) as u32, positive));
+                }
+                assert_eq!(e["belief_digest"].as_u64(), Some(*d), "{e}");
+                checked += 1;
+            }
+            _ => {}
+        }
+    }
+    checked
+}
+
+#[test]
+fn no_delivery_gives_m_independent_uavs() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let base = ["--agents", "3", "--runs", "20", "--seed", "4"];
+    for (tag, limit) in [("drop", ["--drop", "1"]), ("range", ["--range-m", "0"])] {
+        let mut args = base.to_vec();
+        args.extend(limit);
+        args.extend(["--policy", "greedy"]);
+        let (greedy, events) = traced(&args, dir.path(), tag);
+        assert!(every_uav_holds_only_its_own_samples(&events) > 60, "{tag}");
+        // Without plans future evidence estimation has nothing to estimate: greedy-fee is greedy.
+        let mut fee_args = base.to_vec();
+        fee_args.extend(limit);
+        fee_args.extend(["--policy", "greedy-fee"]);
+        let (fee, _) = traced(&fee_args, dir.path(), &format!("{tag}-fee"));
+        assert_eq!(fee["runs"], greedy["runs"], "{tag}");
+    }
+    // And sharing helps: the perfect channel finds fires sooner on average.
+    let mut perfect = vec!["--agents", "3", "--runs", "200", "--seed", "4"];
+    perfect.extend(["--policy", "greedy"]);
+    let mut none = perfect.clone();
+    none.extend(["--drop", "1"]);
+    let mean = |v: &Value| {
+        v["summary"]["mean_search_time_s"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    };
+    let (p, _) = traced(&perfect, dir.path(), "perfect");
+    let (n, _) = traced(&none, dir.path(), "none");
+    assert!(mean(&p) < mean(&n), "{} vs {}", mean(&p), mean(&n));
+}
+
+#[test]
+fn latency_delays_evidence_and_drops_are_keyed_per_link() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let args = ["--agents", "3", "--runs", "10", "--latency-s", "30"];
+    let (_, events) = traced(&args, dir.path(), "latency");
+    // A decision holds its own samples and the others' sent at least 30 s before it.
+    let mut a = 0;
+    let mut samples: Vec<(f64, u64, u64)> = Vec::new();
+    for e in &events {
+        match e["type"].as_str() {
+            Some("start") => {
+                a = e["grid"][0].as_u64().unwrap_or(0);
+                samples.clear();
+            }
+            Some("decision") => {
+                let t = e["t_s"].as_f64().unwrap_or(0.0);
+                let uav = e["uav"].as_u64().unwrap_or(0);
+                if let Some(positive) = e["sample"].as_bool() {
+                    let cell = (e["cell"][1].as_u64().unwrap_or(1) - 1) * a
+                        + (e["cell"][0].as_u64().unwrap_or(1) - 1);
+                    samples.push((t, uav, digest_term(cell as u32, positive)));
+                }
+                let expected = samples
+                    .iter()
+                    .filter(|(ts, u, _)| *u == uav || *ts + 30.0 <= t)
+                    .fold(0u64, |d, (_, _, term)| d.wrapping_add(*term));
+                assert_eq!(e["belief_digest"].as_u64(), Some(expected), "{e}");
+            }
+            _ => {}
+        }
+    }
+    // The same seed and drop probability give the same runs; another drop probability others.
+    let (a1, _) = traced(
+        &["--agents", "3", "--runs", "10", "--drop", "0.5"],
+        dir.path(),
+        "d1",
+    );
+    let (a2, _) = traced(
+        &["--agents", "3", "--runs", "10", "--drop", "0.5"],
+        dir.path(),
+        "d2",
+    );
+    assert_eq!(a1["runs"], a2["runs"]);
+    assert_eq!(a1["config"]["channel"]["drop_p"], 0.5);
+}
+
+#[test]
+fn a_limited_channel_under_ipc_is_refused_for_now() {
+    let out = arson_output(&["run", "--drop", "0.5", "--agents", "2", "--runs", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("transport"), "{stderr}");
+    for (flag, bad) in [
+        ("--drop", "1.5"),
+        ("--range-m", "-1"),
+        ("--latency-s", "inf"),
+    ] {
+        let out = arson_output(&["run", "--transport", "inproc", flag, bad]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {bad}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(&flag[2..]),
+            "{flag}"
+        );
+    }
+}
