@@ -59,7 +59,7 @@ pub struct Transmission {
 
 /// When `tx` is delivered, in seconds of simulation time, or `None` when it is lost.
 pub fn delivery_time(params: &ChannelParams, tx: &Transmission) -> Option<f64> {
-    if !(tx.distance_m < params.range_m) {
+    if tx.distance_m >= params.range_m || tx.distance_m.is_nan() {
         return None;
     }
     if params.drop_p > 0.0 {
