@@ -551,10 +551,11 @@ impl AgentPorts {
             .map_err(iox("receiving a catch-up request"))?
         {
             let chunk = answer(&request);
-            request
-                .send_copy(chunk)
-                .map_err(iox("answering a catch-up request"))?;
-            served += 1;
+            // A requester that died meanwhile is no reason to stop: it will be asked again.
+            match request.send_copy(chunk) {
+                Ok(()) => served += 1,
+                Err(e) => tracing::warn!("a catch-up answer could not be sent: {e:?}"),
+            }
         }
         Ok(served)
     }
