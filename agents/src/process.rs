@@ -62,6 +62,9 @@ pub enum ProcessError {
 /// Longest wait for one catch-up answer of a peer.
 pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(2);
 
+/// Longest wait of an orphaned agent for the removal of what the dead orchestrator left.
+pub const ORPHAN_CLEANUP_BOUND: Duration = Duration::from_millis(800);
+
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 
@@ -100,7 +103,14 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
     loop {
         let cmd = match next_command(&ports, &mut host, spin, args.orchestrator_pid)? {
             Some(cmd) => cmd,
-            None => return Ok(Exit::OrchestratorGone),
+            None => {
+                // Nobody else will remove what the dead orchestrator left: the agents do, each
+                // as it leaves (bounded, so that it leaves within its 2 s).
+                if let Err(e) = exp.remove_dead_nodes_within(ORPHAN_CLEANUP_BOUND) {
+                    tracing::warn!(uav = args.uav_id, "cleanup after the orchestrator: {e}");
+                }
+                return Ok(Exit::OrchestratorGone);
+            }
         };
         if cmd.kind == command::SHUTDOWN {
             return Ok(Exit::Shutdown);

@@ -158,6 +158,11 @@ impl Experiment {
     /// is given [`CLEANUP_BOUND`]; if it is stuck on a younger one, the call returns an error and a
     /// later call, which deletes that segment, lets the helper finish.
     pub fn remove_dead_nodes(&self) -> Result<Vec<String>, TransportError> {
+        self.remove_dead_nodes_within(CLEANUP_BOUND)
+    }
+
+    /// [`Experiment::remove_dead_nodes`] with another bound on the wait.
+    pub fn remove_dead_nodes_within(&self, bound: Duration) -> Result<Vec<String>, TransportError> {
         self.remove_torn_segments(TORN_SEGMENT_AGE);
         let config = self.config.clone();
         let (tx, rx) = std::sync::mpsc::channel();
@@ -170,12 +175,12 @@ impl Experiment {
                 what: "starting the cleanup thread".into(),
                 message: e.to_string(),
             })?;
-        match rx.recv_timeout(CLEANUP_BOUND) {
+        match rx.recv_timeout(bound) {
             Ok(result) => result,
             Err(_) => Err(TransportError::Iceoryx {
                 what: "removing dead nodes".into(),
                 message: format!(
-                    "not finished within {CLEANUP_BOUND:?}: a segment whose creator died is in the way; a later cleanup removes it"
+                    "not finished within {bound:?}: a segment whose creator died is in the way; a later cleanup removes it"
                 ),
             }),
         }
