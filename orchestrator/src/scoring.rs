@@ -40,11 +40,31 @@ pub struct RunRecord {
     /// Distance flown by each UAV up to its last arrival, loiter circles included, metres.
     pub distance_m: Vec<f64>,
     /// UAVs lost during the run, in the order they were lost.
+    #[serde(default)]
     pub lost: Vec<LostUav>,
     /// UAVs started again during the run, in the order they came back.
+    #[serde(default)]
     pub restarted: Vec<LostUav>,
     /// Messages refused during the run, per kind (see [`arson_protocol::rejection`]).
+    #[serde(default)]
     pub rejected_messages: RejectedMessages,
+    /// What the channel did with the UAVs' messages.
+    #[serde(default)]
+    pub messages: MessageCounts,
+}
+
+/// What the channel did with the messages between UAVs in one run, counted per message and
+/// receiver. What was sent but neither dropped nor delivered was still on its way at the end.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MessageCounts {
+    /// Handed to the channel (one per receiver that flies or will come back).
+    pub sent: u64,
+    /// Handed to the receiver before the run ended.
+    pub delivered: u64,
+    /// Lost by the channel (drop or range).
+    pub dropped: u64,
+    /// Of the delivered, those that arrived later than they were sent.
+    pub delayed: u64,
 }
 
 /// Refused messages per kind, written as a JSON object with every kind's key.

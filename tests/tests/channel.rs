@@ -156,3 +156,43 @@ fn a_limited_channel_under_ipc_is_refused_for_now() {
         );
     }
 }
+
+#[test]
+fn each_run_counts_what_the_channel_did_with_the_messages() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let counts = |extra: &[&str], tag: &str| -> Vec<[u64; 4]> {
+        let mut args = vec!["--agents", "3", "--runs", "10"];
+        args.extend_from_slice(extra);
+        let (v, _) = traced(&args, dir.path(), tag);
+        v["runs"]
+            .as_array()
+            .unwrap_or_else(|| panic!("runs"))
+            .iter()
+            .map(|r| {
+                let m = &r["messages"];
+                ["sent", "delivered", "dropped", "delayed"].map(|k| m[k].as_u64().unwrap_or(0))
+            })
+            .collect()
+    };
+    for [sent, delivered, dropped, delayed] in counts(&[], "perfect") {
+        assert!(
+            sent > 0 && dropped == 0 && delayed == 0,
+            "{sent} {dropped} {delayed}"
+        );
+        // What is not delivered was still queued for a receiver's next decision at the end.
+        assert!(delivered > 0 && delivered <= sent, "{delivered} of {sent}");
+    }
+    for [sent, delivered, dropped, delayed] in counts(&["--drop", "1"], "all-dropped") {
+        assert!(sent > 0 && dropped == sent && delivered == 0 && delayed == 0);
+    }
+    let late = counts(&["--latency-s", "30"], "late");
+    for [sent, delivered, dropped, delayed] in &late {
+        assert!(delayed == delivered && *dropped == 0 && delivered <= sent);
+    }
+    let (sent, delivered) = late.iter().fold((0, 0), |(s, d), c| (s + c[0], d + c[1]));
+    assert!(delivered > 0 && delivered < sent, "{delivered} of {sent}");
+    let half = counts(&["--drop", "0.5"], "half");
+    let (sent, dropped) = half.iter().fold((0, 0), |(s, d), c| (s + c[0], d + c[2]));
+    let share = dropped as f64 / sent as f64;
+    assert!((0.4..0.6).contains(&share), "{share}");
+}

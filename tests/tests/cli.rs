@@ -89,6 +89,7 @@ fn json_follows_the_schema_for_every_policy() {
                 "lost",
                 "restarted",
                 "rejected_messages",
+                "messages",
             ] {
                 assert!(r.get(key).is_some(), "{policy} run lacks {key}");
             }

@@ -37,7 +37,7 @@ use arson_protocol::{AGENT_SET_WORDS, Header, MAX_FIRES, ORCHESTRATOR_ID};
 use crate::clock::{Kinematics, TravelLedger};
 use crate::config::RunConfig;
 use crate::faults::ScheduledKill;
-use crate::scoring::{LostUav, RejectedMessages, RunRecord, Score};
+use crate::scoring::{LostUav, MessageCounts, RejectedMessages, RunRecord, Score};
 use crate::world::{Sensor, World};
 
 /// Whether a UAV answered a call, or was found lost during it.
@@ -164,6 +164,7 @@ struct Run<'c> {
     kills: VecDeque<ScheduledKill>,
     lost: Vec<LostUav>,
     restarted: Vec<LostUav>,
+    messages: MessageCounts,
     /// Time of the last event, seconds.
     now_t_s: f64,
     start: Option<RunStart>,
@@ -193,6 +194,7 @@ impl<'c> Run<'c> {
             kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
             lost: Vec::new(),
             restarted: Vec::new(),
+            messages: MessageCounts::default(),
             now_t_s: 0.0,
             start: None,
             out: Outbox::empty(Header::default()),
@@ -353,8 +355,12 @@ impl<'c> Run<'c> {
         sample_code: u32,
     ) -> Result<(), F::Error> {
         while self.queues[uav].front().is_some_and(|(t_d, _)| *t_d <= t_s) {
-            if let Some((_, msg)) = self.queues[uav].pop_front() {
+            if let Some((t_d, msg)) = self.queues[uav].pop_front() {
                 fleet.deliver(uav as u32, &msg)?;
+                self.messages.delivered += 1;
+                if t_d > msg.t_s() {
+                    self.messages.delayed += 1;
+                }
             }
         }
         let obs = Observation {
@@ -416,8 +422,10 @@ impl<'c> Run<'c> {
                 },
                 t_send_s: t_s,
             };
-            if let Some(t_d) = delivery_time(&self.channel, &tx) {
-                self.queues[receiver].push_back((t_d, msg));
+            self.messages.sent += 1;
+            match delivery_time(&self.channel, &tx) {
+                Some(t_d) => self.queues[receiver].push_back((t_d, msg)),
+                None => self.messages.dropped += 1,
             }
         }
     }
@@ -460,6 +468,7 @@ impl<'c> Run<'c> {
             lost: self.lost,
             restarted: self.restarted,
             rejected_messages: RejectedMessages(rejected),
+            messages: self.messages,
         }
     }
 }

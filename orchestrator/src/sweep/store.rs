@@ -176,6 +176,10 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             "samples",
             "fires_found",
             "distance_m_total",
+            "messages_sent",
+            "messages_delivered",
+            "messages_dropped",
+            "messages_delayed",
         ]
         .map(String::from),
     );
@@ -194,6 +198,10 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
                 r.samples.to_string(),
                 r.fires_found.to_string(),
                 r.distance_m.iter().sum::<f64>().to_string(),
+                r.messages.sent.to_string(),
+                r.messages.delivered.to_string(),
+                r.messages.dropped.to_string(),
+                r.messages.delayed.to_string(),
             ]);
             w.write_record(&row).map_err(csv_err(&path))?;
         }
