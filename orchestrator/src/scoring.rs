@@ -51,6 +51,10 @@ pub struct RunRecord {
     /// What the channel did with the UAVs' messages.
     #[serde(default)]
     pub messages: MessageCounts,
+    /// Samples of a cell that another UAV had sampled within one step time before (the time of a
+    /// move to a neighbouring cell): effort spent twice.
+    #[serde(default)]
+    pub duplicate_looks: u64,
 }
 
 /// What the channel did with the messages between UAVs in one run, counted per message and

@@ -196,3 +196,33 @@ fn each_run_counts_what_the_channel_did_with_the_messages() {
     let share = dropped as f64 / sent as f64;
     assert!((0.4..0.6).contains(&share), "{share}");
 }
+
+#[test]
+fn future_evidence_estimation_avoids_looking_where_another_uav_just_looked() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let looks = |extra: &[&str], tag: &str| -> u64 {
+        let mut args = vec!["--agents", "3", "--runs", "50"];
+        args.extend_from_slice(extra);
+        let (v, _) = traced(&args, dir.path(), tag);
+        v["runs"]
+            .as_array()
+            .unwrap_or_else(|| panic!("runs"))
+            .iter()
+            .map(|r| r["duplicate_looks"].as_u64().unwrap_or(0))
+            .sum()
+    };
+    let (alone, _) = traced(&["--runs", "20"], dir.path(), "one");
+    assert!(
+        alone["runs"]
+            .as_array()
+            .unwrap_or_else(|| panic!("runs"))
+            .iter()
+            .all(|r| r["duplicate_looks"] == 0),
+        "one UAV cannot look twice with another"
+    );
+    // Shared evidence draws greedy UAVs to the same promising cells; announced plans keep
+    // greedy-fee UAVs apart (measured: 2985 against 69 duplicate looks in these 50 runs).
+    let greedy = looks(&["--policy", "greedy"], "greedy");
+    let fee = looks(&["--policy", "greedy-fee"], "fee");
+    assert!(fee * 5 < greedy, "greedy-fee {fee} vs greedy {greedy}");
+}

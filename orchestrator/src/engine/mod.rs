@@ -165,6 +165,11 @@ struct Run<'c> {
     lost: Vec<LostUav>,
     restarted: Vec<LostUav>,
     messages: MessageCounts,
+    /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first.
+    looks: Vec<[(f64, u32); 2]>,
+    duplicate_looks: u64,
+    /// One step: the time of a move to a neighbouring cell, seconds.
+    step_s: f64,
     /// Time of the last event, seconds.
     now_t_s: f64,
     start: Option<RunStart>,
@@ -195,6 +200,9 @@ impl<'c> Run<'c> {
             lost: Vec::new(),
             restarted: Vec::new(),
             messages: MessageCounts::default(),
+            looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; grid.cells()],
+            duplicate_looks: 0,
+            step_s: cfg.cell_m / cfg.speed_mps,
             now_t_s: 0.0,
             start: None,
             out: Outbox::empty(Header::default()),
@@ -231,6 +239,22 @@ impl<'c> Run<'c> {
         (0..self.flights.len())
             .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
             .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
+    }
+
+    /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
+    /// it within one step before.
+    fn look(&mut self, uav: u32, cell: u32, t_s: f64) {
+        let entry = &mut self.looks[cell as usize];
+        let other = entry.iter().find(|(_, u)| *u != uav && *u != u32::MAX);
+        if other.is_some_and(|(t, _)| t_s - *t <= self.step_s) {
+            self.duplicate_looks += 1;
+        }
+        if entry[0].1 == uav {
+            entry[0].0 = t_s;
+        } else {
+            entry[1] = entry[0];
+            entry[0] = (t_s, uav);
+        }
     }
 
     fn is_flying(&self, uav: usize) -> bool {
@@ -469,6 +493,7 @@ impl<'c> Run<'c> {
             restarted: self.restarted,
             rejected_messages: RejectedMessages(rejected),
             messages: self.messages,
+            duplicate_looks: self.duplicate_looks,
         }
     }
 }
@@ -667,6 +692,7 @@ pub fn run_one_traced<F: Fleet>(
                 f.position = cell;
                 f.in_flight = false;
                 let positive = r.sensor.sample(&r.world, cell);
+                r.look(uav as u32, cell, t_s);
                 let code = if positive {
                     sample::POSITIVE
                 } else {

@@ -180,6 +180,7 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             "messages_delivered",
             "messages_dropped",
             "messages_delayed",
+            "duplicate_looks",
         ]
         .map(String::from),
     );
@@ -202,6 +203,7 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
                 r.messages.delivered.to_string(),
                 r.messages.dropped.to_string(),
                 r.messages.delayed.to_string(),
+                r.duplicate_looks.to_string(),
             ]);
             w.write_record(&row).map_err(csv_err(&path))?;
         }
