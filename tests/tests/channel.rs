@@ -29,6 +29,14 @@ fn traced(args: &[&str], dir: &Path, tag: &str) -> (Value, Vec<Value>) {
     (json, events)
 }
 
+/// The `runs` of a traced in-process run of 3 UAVs with `runs` runs and `extra` options.
+fn runs_of_3(runs: &str, extra: &[&str], dir: &Path, tag: &str) -> Vec<Value> {
+    let mut args = vec!["--agents", "3", "--runs", runs];
+    args.extend_from_slice(extra);
+    let (v, _) = traced(&args, dir, tag);
+    v["runs"].as_array().cloned().unwrap_or_default()
+}
+
 /// Each decision's belief holds exactly the samples of its own UAV: nothing was shared.
 fn every_uav_holds_only_its_own_samples(events: &[Value]) -> usize {
     let mut a = 0;
@@ -161,12 +169,7 @@ fn a_limited_channel_under_ipc_is_refused_for_now() {
 fn each_run_counts_what_the_channel_did_with_the_messages() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let counts = |extra: &[&str], tag: &str| -> Vec<[u64; 4]> {
-        let mut args = vec!["--agents", "3", "--runs", "10"];
-        args.extend_from_slice(extra);
-        let (v, _) = traced(&args, dir.path(), tag);
-        v["runs"]
-            .as_array()
-            .unwrap_or_else(|| panic!("runs"))
+        runs_of_3("10", extra, dir.path(), tag)
             .iter()
             .map(|r| {
                 let m = &r["messages"];
@@ -201,12 +204,7 @@ fn each_run_counts_what_the_channel_did_with_the_messages() {
 fn future_evidence_estimation_avoids_looking_where_another_uav_just_looked() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let looks = |extra: &[&str], tag: &str| -> u64 {
-        let mut args = vec!["--agents", "3", "--runs", "50"];
-        args.extend_from_slice(extra);
-        let (v, _) = traced(&args, dir.path(), tag);
-        v["runs"]
-            .as_array()
-            .unwrap_or_else(|| panic!("runs"))
+        runs_of_3("50", extra, dir.path(), tag)
             .iter()
             .map(|r| r["duplicate_looks"].as_u64().unwrap_or(0))
             .sum()
