@@ -214,6 +214,14 @@ pub struct RunArgs {
     /// Delay from sending to delivery, seconds of simulation time [default: 0].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub latency_s: Option<f64>,
+    /// Messages one UAV can send per second of simulation time; the rest wait in its queue,
+    /// oldest first [default: unlimited].
+    #[arg(long, value_name = "N/S", allow_negative_numbers = true)]
+    pub bandwidth: Option<f64>,
+    /// Messages that can wait in a sender's queue under --bandwidth; one more is dropped
+    /// [default: 64].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub bandwidth_queue: Option<i64>,
     /// Keep the agents' run journals in DIR under --transport ipc [default: a temporary folder,
     /// removed at the end].
     #[arg(long, value_name = "DIR")]
@@ -252,6 +260,8 @@ impl RunArgs {
             drop: self.drop,
             range_m: self.range_m,
             latency_s: self.latency_s,
+            bandwidth: self.bandwidth,
+            bandwidth_queue: self.bandwidth_queue,
         }
     }
 }

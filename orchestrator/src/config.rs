@@ -106,6 +106,10 @@ pub struct RawConfig {
     pub range_m: Option<f64>,
     /// `--latency-s` (see [`Channel`]).
     pub latency_s: Option<f64>,
+    /// `--bandwidth` (see [`Channel`]).
+    pub bandwidth: Option<f64>,
+    /// `--bandwidth-queue` (see [`Channel`]).
+    pub bandwidth_queue: Option<i64>,
 }
 
 /// The radio link between UAVs (SPEC section 7), as configured.
@@ -118,6 +122,11 @@ pub struct Channel {
     pub range_m: Option<f64>,
     /// Delay from sending to delivery, seconds of simulation time. Default 0.
     pub latency_s: f64,
+    /// Messages one UAV can send per second of simulation time; what is over the budget waits in
+    /// the sender's queue, oldest first. Default unlimited (`None`).
+    pub bandwidth_per_s: Option<f64>,
+    /// Messages that can wait in a sender's queue; one more is dropped there. Default 64.
+    pub queue_len: u32,
 }
 
 impl Channel {
@@ -132,7 +141,7 @@ impl Channel {
 
     /// Whether every message reaches every UAV at once (the thesis's channel).
     pub fn is_perfect(&self) -> bool {
-        self.params().is_perfect()
+        self.params().is_perfect() && self.bandwidth_per_s.is_none()
     }
 }
 
@@ -202,7 +211,9 @@ impl RawConfig {
             restart_after,
             drop,
             range_m,
-            latency_s
+            latency_s,
+            bandwidth,
+            bandwidth_queue
         );
         self
     }
@@ -478,10 +489,17 @@ fn validate_channel(raw: &RawConfig) -> Result<Channel, ConfigError> {
         Some(r) => return Err(invalid("range-m", r, "a distance >= 0 in metres")),
     };
     let latency_s = coefficient("latency-s", raw.latency_s, 0.0)?;
+    let bandwidth_per_s = match raw.bandwidth {
+        None => None,
+        Some(b) => Some(positive("bandwidth", Some(b), 1.0)?),
+    };
+    let queue_len = count("bandwidth-queue", raw.bandwidth_queue, 64, 1_000_000)? as u32;
     Ok(Channel {
         drop_p,
         range_m,
         latency_s,
+        bandwidth_per_s,
+        queue_len,
     })
 }
 
@@ -643,8 +661,8 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         return Err(invalid(
             "transport",
             "ipc",
-            "inproc with a limited channel (--drop, --range-m, --latency-s): the multi-process \
-             engine applies only the perfect channel so far",
+            "inproc with a limited channel (--drop, --range-m, --latency-s, --bandwidth): the \
+             multi-process engine applies only the perfect channel so far",
         ));
     }
     let cfg = RunConfig {

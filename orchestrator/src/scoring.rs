@@ -69,6 +69,12 @@ pub struct MessageCounts {
     pub dropped: u64,
     /// Of the delivered, those that arrived later than they were sent.
     pub delayed: u64,
+    /// Broadcasts that had to wait in their sender's queue (`--bandwidth`).
+    #[serde(default)]
+    pub queued: u64,
+    /// Broadcasts dropped by their sender because its queue was full (`--bandwidth-queue`).
+    #[serde(default)]
+    pub queue_dropped: u64,
 }
 
 /// Refused messages per kind, written as a JSON object with every kind's key.

@@ -224,3 +224,36 @@ fn future_evidence_estimation_avoids_looking_where_another_uav_just_looked() {
     let fee = looks(&["--policy", "greedy-fee"], "fee");
     assert!(fee * 5 < greedy, "greedy-fee {fee} vs greedy {greedy}");
 }
+
+#[test]
+fn a_bandwidth_limit_queues_broadcasts_and_drops_what_overflows_the_queue() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let totals = |extra: &[&str], tag: &str| -> BTreeMap<String, u64> {
+        let mut t = BTreeMap::new();
+        for r in runs_of_3("10", extra, dir.path(), tag) {
+            for (k, v) in r["messages"].as_object().cloned().unwrap_or_default() {
+                *t.entry(k).or_insert(0) += v.as_u64().unwrap_or(0);
+            }
+        }
+        t
+    };
+    // One broadcast per 20 s of simulation time, one waiting at most.
+    let t = totals(&["--bandwidth", "0.05", "--bandwidth-queue", "1"], "narrow");
+    assert!(t["queued"] > 0 && t["queue_dropped"] > 0, "{t:?}");
+    assert_eq!(t["dropped"], 0, "{t:?}");
+    assert!(t["delayed"] > 0 && t["delayed"] <= t["delivered"], "{t:?}");
+    // A wide queue drops nothing; every broadcast waits behind the one before it.
+    let t = totals(
+        &["--bandwidth", "0.05", "--bandwidth-queue", "100000"],
+        "wide",
+    );
+    assert_eq!(t["queue_dropped"], 0, "{t:?}");
+    assert!(t["queued"] > 0, "{t:?}");
+    // Unlimited: nothing waits.
+    let t = totals(&[], "unlimited");
+    assert_eq!((t["queued"], t["queue_dropped"]), (0, 0), "{t:?}");
+    for (flag, bad) in [("--bandwidth", "0"), ("--bandwidth-queue", "0")] {
+        let out = arson_output(&["run", "--transport", "inproc", flag, bad]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {bad}");
+    }
+}

@@ -165,6 +165,9 @@ struct Run<'c> {
     lost: Vec<LostUav>,
     restarted: Vec<LostUav>,
     messages: MessageCounts,
+    /// Per UAV: release times of the broadcasts waiting in its queue (`--bandwidth`), and the
+    /// last release time.
+    outgoing: Vec<(VecDeque<f64>, f64)>,
     /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first.
     looks: Vec<[(f64, u32); 2]>,
     duplicate_looks: u64,
@@ -200,6 +203,7 @@ impl<'c> Run<'c> {
             lost: Vec::new(),
             restarted: Vec::new(),
             messages: MessageCounts::default(),
+            outgoing: vec![(VecDeque::new(), f64::NEG_INFINITY); m],
             looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; grid.cells()],
             duplicate_looks: 0,
             step_s: cfg.cell_m / cfg.speed_mps,
@@ -239,6 +243,30 @@ impl<'c> Run<'c> {
         (0..self.flights.len())
             .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
             .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
+    }
+
+    /// When a broadcast of `sender` made at `t_s` leaves it: at once, or, under `--bandwidth N`,
+    /// `1/N` s after the one before it. `None` when its queue is full: dropped at the sender.
+    /// (Distances are those at `t_s`; the loop knows positions only at events.)
+    fn release_time(&mut self, sender: usize, t_s: f64) -> Option<f64> {
+        let Some(rate) = self.cfg.channel.bandwidth_per_s else {
+            return Some(t_s);
+        };
+        let (waiting, last) = &mut self.outgoing[sender];
+        while waiting.front().is_some_and(|&t| t <= t_s) {
+            waiting.pop_front();
+        }
+        if waiting.len() >= self.cfg.channel.queue_len as usize {
+            self.messages.queue_dropped += 1;
+            return None;
+        }
+        let t_release = t_s.max(*last + 1.0 / rate);
+        *last = t_release;
+        if t_release > t_s {
+            self.messages.queued += 1;
+            waiting.push_back(t_release);
+        }
+        Some(t_release)
     }
 
     /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
@@ -420,6 +448,9 @@ impl<'c> Run<'c> {
     /// Puts `msg` from `sender` on its way to every other UAV the channel delivers it to (and
     /// that flies, or will come back).
     fn share(&mut self, sender: usize, t_s: f64, msg: PeerMessage) {
+        let Some(t_send_s) = self.release_time(sender, t_s) else {
+            return;
+        };
         let sender_pos = self.grid.centre_m(self.flights[sender].position);
         for receiver in 0..self.queues.len() {
             if receiver == sender
@@ -444,7 +475,7 @@ impl<'c> Run<'c> {
                 } else {
                     0.0
                 },
-                t_send_s: t_s,
+                t_send_s,
             };
             self.messages.sent += 1;
             match delivery_time(&self.channel, &tx) {

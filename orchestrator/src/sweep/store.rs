@@ -180,6 +180,8 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             "messages_delivered",
             "messages_dropped",
             "messages_delayed",
+            "messages_queued",
+            "messages_queue_dropped",
             "duplicate_looks",
         ]
         .map(String::from),
@@ -203,6 +205,8 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
                 r.messages.delivered.to_string(),
                 r.messages.dropped.to_string(),
                 r.messages.delayed.to_string(),
+                r.messages.queued.to_string(),
+                r.messages.queue_dropped.to_string(),
                 r.duplicate_looks.to_string(),
             ]);
             w.write_record(&row).map_err(csv_err(&path))?;
