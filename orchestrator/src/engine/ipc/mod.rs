@@ -60,6 +60,19 @@ pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }
 
+/// Longest wait for a SIGKILLed agent process to be reaped.
+const REAP_BOUND: Duration = Duration::from_secs(2);
+
+/// Sends SIGKILL to `child` and reaps it, waiting at most [`REAP_BOUND`] (a process stuck in the
+/// kernel is left to the system rather than waited for).
+fn kill_and_reap(child: &mut Child) {
+    let _ = child.kill();
+    let deadline = Instant::now() + REAP_BOUND;
+    while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 /// How often, at least, the agents' processes are checked between decisions.
 const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
 
@@ -198,8 +211,7 @@ impl IpcFleet {
                 tracing::warn!("an agent died while starting: starting the agents one by one");
                 for slot in &mut fleet.children {
                     if let Some(mut child) = slot.take() {
-                        let _ = child.kill();
-                        let _ = child.wait();
+                        kill_and_reap(&mut child);
                     }
                 }
                 for uav in 0..cfg.agents {
@@ -356,8 +368,7 @@ impl IpcFleet {
     /// Starts UAV `uav`'s agent process (again) and configures it.
     fn respawn(&mut self, uav: u32, during: &Phase) -> Result<(), WaitError> {
         if let Some(mut child) = self.children[uav as usize].take() {
-            let _ = child.kill();
-            let _ = child.wait();
+            kill_and_reap(&mut child);
         }
         self.noticed.retain(|&u| u != uav);
         clean(&self.experiment, "a dead agent left", false);
@@ -409,8 +420,7 @@ impl IpcFleet {
                         std::thread::sleep(Duration::from_millis(2))
                     }
                     _ => {
-                        let _ = child.kill();
-                        let _ = child.wait();
+                        kill_and_reap(child);
                         break;
                     }
                 }
@@ -548,8 +558,7 @@ impl Fleet for IpcFleet {
     fn kill(&mut self, uav: u32) -> Result<(), IpcError> {
         if let Some(mut child) = self.children[uav as usize].take() {
             tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
-            let _ = child.kill();
-            let _ = child.wait();
+            kill_and_reap(&mut child);
             clean(&self.experiment, "a killed agent left", false);
         }
         self.noticed.retain(|&u| u != uav);
