@@ -299,11 +299,6 @@ impl Journal {
         self.pending.clear();
         r
     }
-
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
 }
 
 /// What reading a journal found.

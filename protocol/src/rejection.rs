@@ -84,11 +84,6 @@ impl RejectionCounts {
             *a += b;
         }
     }
-
-    /// Total of every kind.
-    pub fn total(&self) -> u64 {
-        self.counts.iter().sum()
-    }
 }
 
 #[cfg(test)]
@@ -105,6 +100,6 @@ mod tests {
         assert!(!c.count(Rejection::Cell));
         assert!(c.count(Rejection::Version));
         assert_eq!(c.counts[Rejection::Cell.index()], 2);
-        assert_eq!(c.total(), 3);
+        assert_eq!(c.counts.iter().sum::<u64>(), 3);
     }
 }

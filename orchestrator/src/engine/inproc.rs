@@ -5,7 +5,7 @@
 //! message sent to it meanwhile. The multi-process engine rebuilds the same state from the
 //! journal and the catch-up, so both engines agree.
 
-use arson_agents::agent::{ArrivalError, Delivery, Rejection};
+use arson_agents::agent::{ArrivalError, Rejection};
 use arson_agents::{Agent, Outbox};
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
@@ -68,16 +68,15 @@ impl Fleet for InprocFleet {
     }
 
     fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
-        match self.agents[receiver as usize].deliver(*msg) {
-            Ok(Delivery::Accepted) => Ok(()),
-            // Only a lost UAV's unacknowledged messages are ignored, and in this engine every
-            // decision completes.
-            Ok(Delivery::Ignored) => Ok(()),
-            Err(source) => Err(InprocError::Deliver {
+        // Accepted or ignored (a lost UAV's unacknowledged messages; in this engine every
+        // decision completes, so there are none) alike: only a refusal is an error.
+        self.agents[receiver as usize]
+            .deliver(*msg)
+            .map(|_| ())
+            .map_err(|source| InprocError::Deliver {
                 uav: receiver,
                 source,
-            }),
-        }
+            })
     }
 
     fn decide(

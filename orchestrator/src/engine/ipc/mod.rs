@@ -238,11 +238,6 @@ impl IpcFleet {
             .collect()
     }
 
-    /// The folder of the agents' run journals.
-    pub fn journal_dir(&self) -> &std::path::Path {
-        &self.journal_dir
-    }
-
     fn ports(&self) -> Result<&OrchestratorPorts, IpcError> {
         self.ports.as_ref().ok_or(IpcError::Interrupted)
     }
