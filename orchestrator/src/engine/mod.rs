@@ -907,7 +907,8 @@ mod tests {
         let raw = RawConfig {
             agents: Some(3),
             kill: Some("2@0s".into()),
-            restart_after: Some(crate::config::TimeValue::Seconds(30.0)),
+            // Back before anyone's first arrival (100 m / 22 m/s): the restart always happens.
+            restart_after: Some(crate::config::TimeValue::Seconds(1.0)),
             runs: Some(1),
             ..RawConfig::default()
         };
@@ -915,8 +916,7 @@ mod tests {
         let mut fleet = InprocFleet::new(&c);
         let rec = run_one(&c, &mut fleet, 1).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(rec.lost, vec![LostUav { uav: 2, t_s: 0.0 }]);
-        if rec.search_time_s > 30.0 {
-            assert_eq!(rec.restarted, vec![LostUav { uav: 2, t_s: 30.0 }]);
-        }
+        assert_eq!(rec.restarted, vec![LostUav { uav: 2, t_s: 1.0 }]);
+        assert!(rec.distance_m[2] > 0.0, "the restarted UAV flew on");
     }
 }
