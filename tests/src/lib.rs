@@ -5,9 +5,11 @@
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
 //!   checkout.
 //! - [`ipc`]: helpers for tests that start real agent processes.
+//! - [`trace`]: reading the events of `arson run --trace`.
 
 pub mod exact;
 pub mod ipc;
+pub mod trace;
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use arson_agents::agent::digest_term;
 use arson_tests::ipc::arson_output;
+use arson_tests::trace::sample_term;
 use serde_json::Value;
 
 fn traced(args: &[&str], dir: &Path, tag: &str) -> (Value, Vec<Value>) {
@@ -51,12 +51,8 @@ fn every_uav_holds_only_its_own_samples(events: &[Value]) -> usize {
             Some("decision") => {
                 let uav = e["uav"].as_u64().unwrap_or(0);
                 let d = own.entry(uav).or_insert(0);
-                if let Some(positive) = e["sample"].as_bool() {
-                    let (ca, cb) = (
-                        e["cell"][0].as_u64().unwrap_or(0),
-                        e["cell"][1].as_u64().unwrap_or(0),
-                    );
-                    *d = d.wrapping_add(digest_term(((cb - 1) * a + (ca - 1)) as u32, positive));
+                if let Some(term) = sample_term(e, a) {
+                    *d = d.wrapping_add(term);
                 }
                 assert_eq!(e["belief_digest"].as_u64(), Some(*d), "{e}");
                 checked += 1;
@@ -116,10 +112,8 @@ fn latency_delays_evidence_and_drops_are_keyed_per_link() {
             Some("decision") => {
                 let t = e["t_s"].as_f64().unwrap_or(0.0);
                 let uav = e["uav"].as_u64().unwrap_or(0);
-                if let Some(positive) = e["sample"].as_bool() {
-                    let cell = (e["cell"][1].as_u64().unwrap_or(1) - 1) * a
-                        + (e["cell"][0].as_u64().unwrap_or(1) - 1);
-                    samples.push((t, uav, digest_term(cell as u32, positive)));
+                if let Some(term) = sample_term(e, a) {
+                    samples.push((t, uav, term));
                 }
                 let expected = samples
                     .iter()

@@ -4,11 +4,11 @@
 use std::path::Path;
 use std::time::Duration;
 
-use arson_agents::agent::digest_term;
 use arson_tests::ipc::{
     Guard, arson_command, arson_output, children_of, eventually, kill_9, leftovers, runs_of,
     unique_name,
 };
+use arson_tests::trace::sample_term;
 use serde_json::Value;
 
 fn events(path: &Path) -> Vec<Value> {
@@ -39,13 +39,8 @@ fn every_belief_holds_every_sample(events: &[Value]) -> usize {
                 restarted.insert(e["uav"].as_u64().unwrap_or(0));
             }
             Some("decision") => {
-                if let Some(positive) = e["sample"].as_bool() {
-                    let (ca, cb) = (
-                        e["cell"][0].as_u64().unwrap_or(0),
-                        e["cell"][1].as_u64().unwrap_or(0),
-                    );
-                    let cell = ((cb - 1) * a + (ca - 1)) as u32;
-                    digest = digest.wrapping_add(digest_term(cell, positive));
+                if let Some(term) = sample_term(e, a) {
+                    digest = digest.wrapping_add(term);
                 }
                 assert_eq!(
                     e["belief_digest"].as_u64(),
