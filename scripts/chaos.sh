@@ -61,7 +61,10 @@ for ((i = 1; i <= runs; i++)); do
     hung=0
     if (( i % 4 == 0 )); then
         # Past the start-up (an agent killed then is only started again): all 8 up, and a moment.
-        while kill -0 "$pid" 2>/dev/null && (( $(pgrep -c -P "$pid" || true) < 8 )); do sleep 0.01; done
+        while kill -0 "$pid" 2>/dev/null && (( $(pgrep -c -P "$pid" || true) < 8 )) \
+            && (( SECONDS - start <= timeout_s )); do
+            sleep 0.01
+        done
         sleep 0.05
     fi
     while kill -0 "$pid" 2>/dev/null; do
