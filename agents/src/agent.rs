@@ -3,18 +3,26 @@
 //! Both engines drive it through the same four calls:
 //! 1. [`Agent::new`] from the experiment's [`Setup`] (validated into an [`AgentConfig`]);
 //! 2. [`Agent::begin_run`] with a [`RunStart`]: back to the prior, streams reseeded;
-//! 3. [`Agent::deliver`] for every message the channel delivers to this UAV; messages are kept
-//!    and applied at the UAV's next decision in send order (time, sender, sequence number), which
-//!    does not depend on the order a transport delivered them in;
+//! 3. [`Agent::deliver`] for every message another UAV broadcast; the agent's radio holds it;
 //! 4. [`Agent::decide`] at `t = 0` (no sample) and at every arrival (with the sample), which
-//!    applies the delivered messages, then the UAV's own sample, then lets the policy choose and
-//!    returns the [`Outbox`]: the evidence to share, the confirmations, and the announced plan
-//!    (the remaining route, the next waypoint first).
+//!    applies the held messages the channel has delivered by then, in send order (time, sender,
+//!    sequence number, whatever order a transport handed them in), then the UAV's own sample, then
+//!    lets the policy choose and returns the [`Outbox`]: the evidence to share, the
+//!    confirmations, and the announced plan (the remaining route, the next waypoint first).
+//!
+//! The radio (SPEC section 7) is part of the state machine, so it is the same in every engine:
+//! a held message from `s` made at `t_c` is judged once this UAV's own track is known up to
+//! `(t_c, s)` in event order (every own decision before it), by
+//! [`arson_protocol::channel::delivery_time`] with the distance between the sender's cell (in the
+//! message) and this UAV's cell at that point; it is applied at the first decision at or after its
+//! delivery time, and forgotten when the channel drops it. The agent's own messages leave through
+//! its [`SendQueue`] and carry their release times.
 
 use std::collections::VecDeque;
 
-use arson_protocol::agent_to_agent::{Evidence, PeerMessage, Plan};
+use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, Evidence, PeerMessage, Plan};
 use arson_protocol::agent_to_orchestrator::Confirmation;
+use arson_protocol::channel::{ChannelParams, Release, SendQueue, Transmission, delivery_time};
 use arson_protocol::orchestrator_to_agent::{Observation, PolicyKind, RunStart, Setup, sample};
 use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
 
@@ -45,6 +53,8 @@ pub struct AgentConfig {
     pub replan_every: u32,
     /// PSO parameters (planned policies).
     pub pso: PsoParams,
+    /// The radio link between UAVs.
+    pub channel: ChannelParams,
 }
 
 /// Why a [`Setup`] was refused.
@@ -148,6 +158,25 @@ impl AgentConfig {
                 "finite, >= 0",
             ));
         }
+        if !unit(s.drop_p) {
+            return Err(invalid("drop_p", s.drop_p, "a probability in [0, 1]"));
+        }
+        if s.range_m.is_nan() || s.range_m < 0.0 {
+            return Err(invalid("range_m", s.range_m, ">= 0 metres, or infinite"));
+        }
+        if !(s.latency_s.is_finite() && s.latency_s >= 0.0) {
+            return Err(invalid("latency_s", s.latency_s, "finite, >= 0 seconds"));
+        }
+        if s.bandwidth_per_s.is_nan() || s.bandwidth_per_s <= 0.0 {
+            return Err(invalid(
+                "bandwidth_per_s",
+                s.bandwidth_per_s,
+                "> 0 messages per second, or infinite",
+            ));
+        }
+        if s.queue_len == 0 {
+            return Err(invalid("queue_len", s.queue_len, ">= 1"));
+        }
         Ok(Self {
             experiment_id: s.header.experiment_id,
             uav_id: s.uav_id,
@@ -173,6 +202,13 @@ impl AgentConfig {
                 c1: s.pso_c1,
                 c2: s.pso_c2,
             },
+            channel: ChannelParams {
+                drop_p: s.drop_p,
+                range_m: s.range_m,
+                latency_s: s.latency_s,
+                bandwidth_per_s: s.bandwidth_per_s,
+                queue_len: s.queue_len,
+            },
         })
     }
 
@@ -194,10 +230,14 @@ impl AgentConfig {
             replan_every: self.replan_every,
             pso_particles: self.pso.particles,
             pso_iterations: self.pso.iterations,
-            reserved: 0,
+            queue_len: self.channel.queue_len,
             pso_w: self.pso.w,
             pso_c1: self.pso.c1,
             pso_c2: self.pso.c2,
+            drop_p: self.channel.drop_p,
+            range_m: self.channel.range_m,
+            latency_s: self.channel.latency_s,
+            bandwidth_per_s: self.channel.bandwidth_per_s,
         }
     }
 }
@@ -240,7 +280,8 @@ pub use arson_protocol::rejection::Rejection;
 /// What became of a delivered message that was not refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Delivery {
-    /// Kept; applied at the next decision.
+    /// Held by the radio; applied at the first decision after the channel delivers it (or
+    /// forgotten if the channel drops it).
     Accepted,
     /// Dropped without harm: sent by a lost UAV in a decision the orchestrator never saw
     /// complete (see [`Agent::peer_lost`]).
@@ -292,7 +333,14 @@ pub struct Agent {
     started: bool,
     position: u32,
     route: VecDeque<u32>,
-    inbox: Vec<PeerMessage>,
+    /// Messages heard and not yet applied or dropped by the channel.
+    held: Vec<PeerMessage>,
+    /// The run's seed (the channel's drop draws derive from it).
+    run_seed: u64,
+    /// This UAV's decisions of the run `(t_s, cell)`, in order: where it was when.
+    track: Vec<(f64, u32)>,
+    /// Its own messages under a bandwidth limit.
+    send_queue: SendQueue,
     /// Per sender: the last sequence number accepted in this run.
     last_seq: Vec<Option<u64>>,
     /// Per sender: lost, with the first of its sequence numbers that no longer counts.
@@ -326,7 +374,10 @@ impl Agent {
             started: false,
             position: 0,
             route: VecDeque::new(),
-            inbox: Vec::new(),
+            held: Vec::new(),
+            run_seed: 0,
+            track: Vec::new(),
+            send_queue: SendQueue::default(),
             last_seq: vec![None; config.agents as usize],
             lost: vec![None; config.agents as usize],
             digest: 0,
@@ -372,7 +423,10 @@ impl Agent {
         self.started = false;
         self.position = 0;
         self.route.clear();
-        self.inbox.clear();
+        self.held.clear();
+        self.run_seed = start.run_seed;
+        self.track.clear();
+        self.send_queue.clear();
         self.last_seq.fill(None);
         self.lost.fill(None);
         self.digest = 0;
@@ -390,7 +444,7 @@ impl Agent {
             return;
         }
         *slot = Some(first_invalid_seq);
-        self.inbox
+        self.held
             .retain(|m| m.header().sender != uav || m.header().seq < first_invalid_seq);
         if let Some(fee) = &mut self.fee {
             fee.set_plan(uav, &[], &self.belief);
@@ -409,7 +463,7 @@ impl Agent {
         }
     }
 
-    /// Takes a message the channel delivered to this UAV; it is applied at the next decision.
+    /// Takes a message another UAV broadcast; the radio holds it until the channel delivers it.
     /// Refused (and counted by the caller) when it is not a well-formed message of this run from
     /// another UAV, or repeats or reorders that UAV's sequence numbers.
     pub fn deliver(&mut self, msg: PeerMessage) -> Result<Delivery, Rejection> {
@@ -446,8 +500,62 @@ impl Agent {
             _ => {}
         }
         self.last_seq[sender] = Some(h.seq);
-        self.inbox.push(msg);
+        self.held.push(msg);
         Ok(Delivery::Accepted)
+    }
+
+    /// Where this UAV was when UAV `sender` sent at `t_s`: the cell of its last decision before
+    /// that event (events are ordered by time, then UAV id); the start cell before any.
+    fn cell_at(&self, t_s: f64, sender: u32) -> u32 {
+        let me = self.config.uav_id;
+        let n = self
+            .track
+            .partition_point(|&(t, _)| t < t_s || (t == t_s && me < sender));
+        n.checked_sub(1).map_or(0, |i| self.track[i].1)
+    }
+
+    /// What the channel does with held message `msg` as of this UAV's decision at `t_s`:
+    /// `None` while it cannot be judged yet (sent at or after this decision in event order),
+    /// `Some(None)` when it is dropped, `Some(Some(t))` when it is delivered at `t`.
+    fn reception(&self, msg: &PeerMessage, t_s: f64) -> Option<Option<f64>> {
+        let h = msg.header();
+        let me = self.config.uav_id;
+        let t_sent = msg.t_s();
+        if !(t_sent < t_s || (t_sent == t_s && h.sender < me)) {
+            return None;
+        }
+        let released = msg.released_t_s();
+        if released == DROPPED_AT_SENDER || released.is_nan() {
+            return Some(None);
+        }
+        let channel = &self.config.channel;
+        let distance_m = if channel.range_m.is_finite() {
+            let grid = &self.config.grid;
+            let here = self.cell_at(t_sent, h.sender);
+            (grid.centre_m(here) - grid.centre_m(msg.from_cell())).norm()
+        } else {
+            0.0
+        };
+        Some(delivery_time(
+            channel,
+            &Transmission {
+                run_seed: self.run_seed,
+                sender: h.sender,
+                seq: h.seq,
+                receiver: me,
+                distance_m,
+                t_send_s: released,
+            },
+        ))
+    }
+
+    /// How many held messages the channel has delivered by this UAV's decision at `t_s`: the
+    /// decision applies exactly these.
+    pub fn due_messages(&self, t_s: f64) -> u64 {
+        self.held
+            .iter()
+            .filter(|m| matches!(self.reception(m, t_s), Some(Some(t)) if t <= t_s))
+            .count() as u64
     }
 
     /// The last sequence number accepted from `sender` in this run.
@@ -495,10 +603,22 @@ impl Agent {
         self.out.posterior = None;
         self.out.confirmations.clear();
 
+        // The radio: what the channel delivered by now is applied, what it dropped is forgotten.
+        let mut inbox = Vec::new();
+        let mut held = std::mem::take(&mut self.held);
+        held.retain(|m| match self.reception(m, obs.t_s) {
+            None => true,
+            Some(None) => false,
+            Some(Some(t)) if t <= obs.t_s => {
+                inbox.push(*m);
+                false
+            }
+            Some(Some(_)) => true,
+        });
+        self.held = held;
         // Confirmation is path-dependent (a cell is confirmed when an update lifts it to p_sure),
         // so the order in which a batch of evidence is applied matters: apply it in send order,
         // whatever order the transport delivered it in.
-        let mut inbox = std::mem::take(&mut self.inbox);
         inbox.sort_by(PeerMessage::send_order);
         for msg in &inbox {
             match msg {
@@ -512,17 +632,12 @@ impl Agent {
                 PeerMessage::Plan(_) => {}
             }
         }
-        self.inbox = inbox;
-        self.inbox.clear();
 
         if let Some(positive) = positive {
             self.apply_sample(obs.cell, positive, obs.t_s);
-            self.out.evidence = Some(Evidence {
-                header: self.next_header(run),
-                t_s: obs.t_s,
-                cell: obs.cell,
-                positive: u32::from(positive),
-            });
+            let mut evidence = Evidence::new(self.next_header(run), obs.t_s, obs.cell, positive);
+            evidence.released_t_s = self.release(obs.t_s);
+            self.out.evidence = Some(evidence);
             self.out.posterior = Some(self.belief.posterior(obs.cell));
         }
 
@@ -540,16 +655,31 @@ impl Agent {
             self.policy.decide(&ctx, &mut self.route);
         }
         self.out.belief_digest = self.digest;
+        self.track.push((obs.t_s, self.position));
 
         let header = self.next_header(run);
+        let released_t_s = self.release(obs.t_s);
         let plan = &mut self.out.plan;
         plan.header = header;
         plan.t_s = obs.t_s;
+        plan.from_cell = self.position;
+        plan.released_t_s = released_t_s;
         plan.len = self.route.len().min(MAX_PLAN_LEN) as u32;
         for (slot, &cell) in plan.cells.iter_mut().zip(self.route.iter()) {
             *slot = cell;
         }
         Ok(&self.out)
+    }
+
+    /// When a message made now, at `t_s`, leaves this UAV (only one UAV: nobody hears it).
+    fn release(&mut self, t_s: f64) -> f64 {
+        if self.config.agents == 1 {
+            return t_s;
+        }
+        match self.send_queue.release(&self.config.channel, t_s) {
+            Release::At(t) => t,
+            Release::Dropped => DROPPED_AT_SENDER,
+        }
     }
 
     fn next_header(&mut self, run: u32) -> Header {
@@ -611,6 +741,7 @@ mod tests {
                 iterations: 10,
                 ..PsoParams::default()
             },
+            channel: ChannelParams::PERFECT,
         }
     }
 
@@ -713,12 +844,12 @@ mod tests {
         let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
         a.begin_run(&start(0));
         let ev = |sender, run, cell| {
-            PeerMessage::Evidence(Evidence {
-                header: Header::new(sender, 7, run, 0),
-                t_s: 0.0,
+            PeerMessage::Evidence(Evidence::new(
+                Header::new(sender, 7, run, 0),
+                0.0,
                 cell,
-                positive: 1,
-            })
+                true,
+            ))
         };
         assert_eq!(a.deliver(ev(0, 0, 3)), Err(Rejection::Uav));
         assert_eq!(a.deliver(ev(5, 0, 3)), Err(Rejection::Uav));
@@ -746,8 +877,9 @@ mod tests {
         plan.len = 1;
         plan.cells[0] = 3;
         assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
+        // Sent at t = 0 by UAVs 1 and 2, after UAV 0's turn at t = 0: heard at its decision at 1 s.
         let next = a
-            .decide(&obs(0, 0.0, 0, sample::NONE))
+            .decide(&obs(0, 1.0, 0, sample::NONE))
             .map(|o| o.next_cell());
         assert_eq!(a.belief().counts(3), [1, 0]);
         // Cell 3 holds a positive, but UAV 2 plans to sample it: FEE looks elsewhere.
@@ -756,12 +888,8 @@ mod tests {
 
     #[test]
     fn a_lost_uavs_plan_no_longer_counts_and_its_unacknowledged_messages_are_dropped() {
-        let positive_at_3 = PeerMessage::Evidence(Evidence {
-            header: Header::new(1, 7, 0, 0),
-            t_s: 0.0,
-            cell: 3,
-            positive: 1,
-        });
+        let positive_at_3 =
+            PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, 0), 0.0, 3, true));
         let mut plan = Plan::empty(Header::new(2, 7, 0, 4));
         plan.len = 1;
         plan.cells[0] = 3;
@@ -774,16 +902,12 @@ mod tests {
                 // UAV 2's last acknowledged message was seq 4: its plan counts no more, and
                 // what it sent from seq 5 on (a decision that never completed) is dropped.
                 a.peer_lost(2, 5);
-                let late = PeerMessage::Evidence(Evidence {
-                    header: Header::new(2, 7, 0, 5),
-                    t_s: 1.0,
-                    cell: 9,
-                    positive: 1,
-                });
+                let late =
+                    PeerMessage::Evidence(Evidence::new(Header::new(2, 7, 0, 5), 1.0, 9, true));
                 assert_eq!(a.deliver(late), Ok(Delivery::Ignored));
             }
             let next = a
-                .decide(&obs(0, 0.0, 0, sample::NONE))
+                .decide(&obs(0, 1.0, 0, sample::NONE))
                 .map(|o| o.next_cell());
             (next, a.belief().counts(9))
         };
@@ -792,18 +916,51 @@ mod tests {
         assert_eq!(next(true), (Ok(3), [0, 0]));
     }
 
+    #[test]
+    fn the_radio_drops_what_is_out_of_range_and_holds_the_rest_until_it_is_due() {
+        let mut c = config(PolicyKind::Greedy, 3);
+        c.channel = ChannelParams {
+            range_m: 250.0,
+            latency_s: 10.0,
+            ..ChannelParams::PERFECT
+        };
+        let mut a = Agent::new(c);
+        a.begin_run(&start(0));
+        // UAV 1 sends from cell 1 (100 m from this UAV at cell 0) and from cell 4 (400 m).
+        let near = PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, 0), 0.5, 1, true));
+        let far = PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, 1), 0.5, 4, true));
+        // UAV 2 sends at 10.5 s, after this UAV's turn at 10.5 s: not heard by then.
+        let later = PeerMessage::Evidence(Evidence::new(Header::new(2, 7, 0, 0), 10.5, 1, true));
+        for m in [near, far, later] {
+            assert_eq!(a.deliver(m), Ok(Delivery::Accepted));
+        }
+        assert_eq!(a.due_messages(1.0), 0, "held for the latency");
+        assert_eq!(a.due_messages(10.5), 1, "the near one only");
+        assert_eq!(
+            a.due_messages(20.5),
+            2,
+            "and the later one 10 s after it was sent"
+        );
+        assert!(a.decide(&obs(0, 1.0, 0, sample::NONE)).is_ok());
+        assert_eq!(a.belief().counts(1), [0, 0]);
+        assert!(a.decide(&obs(0, 10.5, 0, sample::RESUME)).is_ok());
+        assert_eq!(a.belief().counts(1), [1, 0]);
+        assert_eq!(a.belief().counts(4), [0, 0]);
+        assert_eq!(a.due_messages(1000.0), 1, "the later one, still held");
+    }
+
     /// Regression: the multi-process engine drained peer messages queue by queue, so a batch came
     /// in another order than it was sent, and a cell that crossed p_sure in send order did not
     /// (ipc and inproc then disagreed on false confirmations). The agent now sorts each batch.
     #[test]
     fn a_batch_is_applied_in_send_order_whatever_the_delivery_order() {
         let sample = |sender: u32, seq: u64, t_s: f64, positive: u32| {
-            PeerMessage::Evidence(Evidence {
-                header: Header::new(sender, 7, 0, seq),
+            PeerMessage::Evidence(Evidence::new(
+                Header::new(sender, 7, 0, seq),
                 t_s,
-                cell: 3,
-                positive,
-            })
+                3,
+                positive != 0,
+            ))
         };
         // Sent: three positives by UAV 1 (t = 1, 2, 3), then two negatives by UAV 2 (t = 4, 5).
         // In that order the posterior reaches 0.997 after the third positive, then falls to 0.77.

@@ -39,6 +39,8 @@ pub enum JournaledMessage {
         cell: u32,
         /// Whether it was positive.
         positive: bool,
+        /// When it left the sender's queue, seconds.
+        released_t_s: f64,
     },
     /// An announced plan.
     Plan {
@@ -50,6 +52,10 @@ pub enum JournaledMessage {
         t_s: f64,
         /// The planned cells.
         cells: Vec<u32>,
+        /// Where the sender was.
+        from_cell: u32,
+        /// When it left the sender's queue, seconds.
+        released_t_s: f64,
     },
 }
 
@@ -63,12 +69,15 @@ impl JournaledMessage {
                 t_s: e.t_s,
                 cell: e.cell,
                 positive: e.positive != 0,
+                released_t_s: e.released_t_s,
             },
             PeerMessage::Plan(p) => JournaledMessage::Plan {
                 sender: p.header.sender,
                 seq: p.header.seq,
                 t_s: p.t_s,
                 cells: p.cells().to_vec(),
+                from_cell: p.from_cell,
+                released_t_s: p.released_t_s,
             },
         }
     }
@@ -82,20 +91,25 @@ impl JournaledMessage {
                 t_s,
                 cell,
                 positive,
-            } => PeerMessage::Evidence(Evidence {
-                header: Header::new(*sender, experiment_id, run, *seq),
-                t_s: *t_s,
-                cell: *cell,
-                positive: u32::from(*positive),
-            }),
+                released_t_s,
+            } => {
+                let header = Header::new(*sender, experiment_id, run, *seq);
+                let mut e = Evidence::new(header, *t_s, *cell, *positive);
+                e.released_t_s = *released_t_s;
+                PeerMessage::Evidence(e)
+            }
             JournaledMessage::Plan {
                 sender,
                 seq,
                 t_s,
                 cells,
+                from_cell,
+                released_t_s,
             } => {
                 let mut p = Plan::empty(Header::new(*sender, experiment_id, run, *seq));
                 p.t_s = *t_s;
+                p.from_cell = *from_cell;
+                p.released_t_s = *released_t_s;
                 let n = cells.len().min(MAX_PLAN_LEN);
                 p.len = n as u32;
                 p.cells[..n].copy_from_slice(&cells[..n]);
@@ -370,8 +384,6 @@ pub struct Replayed {
     pub published: Vec<PeerMessage>,
     /// The messages delivered to it, in order.
     pub received: Vec<PeerMessage>,
-    /// Of those, how many wait for the next decision.
-    pub pending: u64,
 }
 
 /// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
@@ -391,7 +403,6 @@ pub fn replay(
         records: Vec::with_capacity(records.len()),
         published: Vec::new(),
         received: Vec::new(),
-        pending: 0,
     };
     match records.first() {
         Some(Record::RunStart {
@@ -426,7 +437,6 @@ pub fn replay(
                 let msg = m.message(experiment_id, run);
                 if agent.deliver(msg) == Ok(Delivery::Accepted) {
                     out.received.push(msg);
-                    out.pending += 1;
                     out.records.push(r.clone());
                 }
             }
@@ -471,7 +481,6 @@ pub fn replay(
                 }
                 out.published.push(PeerMessage::Plan(outbox.plan));
                 decisions += 1;
-                out.pending = 0;
                 out.records.push(r.clone());
             }
         }
@@ -518,6 +527,7 @@ mod tests {
                 iterations: 8,
                 ..PsoParams::default()
             },
+            channel: arson_protocol::channel::ChannelParams::PERFECT,
         }
     }
 
@@ -542,12 +552,13 @@ mod tests {
         let mut code = sample::NONE;
         let mut cell = 0;
         for k in 0..steps {
-            let peer = PeerMessage::Evidence(Evidence {
-                header: Header::new(1, 9, 3, k),
-                t_s,
-                cell: (k * 7 % 30) as u32,
-                positive: u32::from(k % 3 == 0),
-            });
+            // Sent by UAV 1 a second before UAV 0's decision.
+            let peer = PeerMessage::Evidence(Evidence::new(
+                Header::new(1, 9, 3, k),
+                t_s - 1.0,
+                (k * 7 % 30) as u32,
+                k % 3 == 0,
+            ));
             assert_eq!(a.deliver(peer), Ok(Delivery::Accepted));
             records.push(Record::Delivered(JournaledMessage::new(&peer)));
             let obs = Observation {
@@ -580,7 +591,7 @@ mod tests {
             assert_eq!(r.agent.belief().counts(c), a.belief().counts(c));
         }
         assert_eq!(r.received.len(), 12);
-        assert_eq!(r.pending, 0);
+        assert_eq!(r.agent.due_messages(100.0), 0);
         assert_eq!(r.published.len(), 12 + 11, "12 plans, 11 samples");
         // The next decision is the same too: same policy stream, same route, same seq numbers.
         let (mut a, mut b) = (a, r.agent);
@@ -606,7 +617,8 @@ mod tests {
         let (_, records) = drive(6);
         let r = replay(config(0), &start(), &records, 5).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(
-            r.pending, 1,
+            r.agent.due_messages(25.0),
+            1,
             "the last delivery waits for the decision taken again"
         );
         assert_eq!(

@@ -93,7 +93,6 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         journal_dir: args.journal_dir.clone(),
         journal: None,
         store: Vec::new(),
-        pending: 0,
         rejected: RejectionCounts::default(),
         reported: [0; KINDS],
         notices: Vec::new(),
@@ -166,8 +165,6 @@ struct Host {
     /// Per sender: every message of the run this agent holds (its own and those it accepted), in
     /// sequence order, to serve catch-ups.
     store: Vec<Vec<PeerMessage>>,
-    /// Peer messages accepted since the last decision.
-    pending: u64,
     rejected: RejectionCounts,
     reported: [u64; KINDS],
     /// Lost and back notices received before a resume, applied after the replay.
@@ -221,7 +218,6 @@ impl Host {
         };
         match agent.deliver(msg) {
             Ok(Delivery::Accepted) => {
-                self.pending += 1;
                 self.journal(&Record::Delivered(JournaledMessage::new(&msg)))?;
                 if let Some(list) = self.store.get_mut(msg.header().sender as usize) {
                     list.push(msg);
@@ -352,7 +348,6 @@ impl Host {
         }
         self.run = Some(start.header.run);
         self.store.iter_mut().for_each(Vec::clear);
-        self.pending = 0;
         self.journal = match &self.journal_dir {
             Some(dir) => Some(Journal::create(
                 &journal_path(dir, self.uav, start.header.run),
@@ -430,7 +425,6 @@ impl Host {
         self.journal = Some(Journal::create(&path, &records)?);
         self.agent = Some(agent);
         self.run = Some(start.header.run);
-        self.pending = replayed.pending;
 
         let caught_up = match self.catch_up(ports, &config, &cmd.alive) {
             Ok(n) => n,
@@ -556,14 +550,19 @@ impl Host {
         }
         // Everything the other UAVs published before this command is in the queue: drain it.
         self.drain(ports)?;
-        if self.pending != cmd.expected_messages {
+        // The radio must have heard every message the channel delivers by now.
+        let due = self
+            .agent
+            .as_ref()
+            .map_or(0, |a| a.due_messages(cmd.observation.t_s));
+        if due != cmd.expected_messages {
             tracing::error!(
                 uav = self.uav,
-                accepted = self.pending,
+                due,
                 expected = cmd.expected_messages,
                 "peer messages lost"
             );
-            return self.refuse(ports, error::LOST_MESSAGES, self.pending);
+            return self.refuse(ports, error::LOST_MESSAGES, due);
         }
         self.journal(&Record::decide(&cmd.observation))?;
         let Some(agent) = &mut self.agent else {
@@ -576,7 +575,6 @@ impl Host {
                 return self.refuse(ports, error::BAD_OBSERVATION, 0);
             }
         };
-        self.pending = 0;
         let packet = PeerPacket::new(outbox.evidence, outbox.plan);
         let next_cell = outbox.next_cell();
         let posterior = outbox.posterior.unwrap_or(f64::NAN);

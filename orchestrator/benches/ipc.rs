@@ -31,17 +31,18 @@ impl<F: Fleet> Fleet for Timed<F> {
     fn begin_run(&mut self, start: &RunStart) -> Result<(), F::Error> {
         self.inner.begin_run(start)
     }
-    fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), F::Error> {
-        self.inner.deliver(receiver, msg)
+    fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), F::Error> {
+        self.inner.broadcast(msg)
     }
     fn decide(
         &mut self,
         uav: u32,
         obs: &Observation,
+        expected: u64,
         out: &mut Outbox,
     ) -> Result<Outcome, F::Error> {
         let t0 = Instant::now();
-        let r = self.inner.decide(uav, obs, out);
+        let r = self.inner.decide(uav, obs, expected, out);
         self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
         r
     }

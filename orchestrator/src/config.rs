@@ -136,12 +136,14 @@ impl Channel {
             drop_p: self.drop_p,
             range_m: self.range_m.unwrap_or(f64::INFINITY),
             latency_s: self.latency_s,
+            bandwidth_per_s: self.bandwidth_per_s.unwrap_or(f64::INFINITY),
+            queue_len: self.queue_len,
         }
     }
 
     /// Whether every message reaches every UAV at once (the thesis's channel).
     pub fn is_perfect(&self) -> bool {
-        self.params().is_perfect() && self.bandwidth_per_s.is_none()
+        self.params().is_perfect()
     }
 }
 
@@ -403,6 +405,7 @@ impl RunConfig {
                 c1: self.pso_c1,
                 c2: self.pso_c2,
             },
+            channel: self.channel.params(),
         }
     }
 
@@ -657,14 +660,6 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     }
     let faults = validate_faults(raw, agents)?;
     let channel = validate_channel(raw)?;
-    if transport == Transport::Ipc && !channel.is_perfect() {
-        return Err(invalid(
-            "transport",
-            "ipc",
-            "inproc with a limited channel (--drop, --range-m, --latency-s, --bandwidth): the \
-             multi-process engine applies only the perfect channel so far",
-        ));
-    }
     let cfg = RunConfig {
         faults,
         channel,

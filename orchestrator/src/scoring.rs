@@ -55,7 +55,24 @@ pub struct RunRecord {
     /// move to a neighbouring cell): effort spent twice.
     #[serde(default)]
     pub duplicate_looks: u64,
+    /// How far apart the beliefs of the UAVs still flying were at the end.
+    #[serde(default)]
+    pub belief_spread: BeliefSpread,
 }
+
+/// How far apart the UAVs' beliefs are: zero when they share everything (with two or more UAVs
+/// flying; zero with fewer).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct BeliefSpread {
+    /// The largest difference between two UAVs' log-odds of one cell, nats (log-odds clamped to
+    /// +-[`LOG_ODDS_BOUND`], where a posterior becomes 0 or 1 in `f64`).
+    pub max_log_odds_gap: f64,
+    /// Cells that some UAVs have confirmed and others have not.
+    pub confirmation_disagreements: u64,
+}
+
+/// The log-odds beyond which a posterior rounds to 0 or 1 in `f64` (`logit(1 - 2^-53)`), nats.
+pub const LOG_ODDS_BOUND: f64 = 36.7;
 
 /// What the channel did with the messages between UAVs in one run, counted per message and
 /// receiver. What was sent but neither dropped nor delivered was still on its way at the end.

@@ -16,6 +16,31 @@ pub struct Evidence {
     pub cell: u32,
     /// 1 for a positive sample, 0 for a negative one.
     pub positive: u32,
+    /// The cell the sender was at when it sent the message (the sampled cell).
+    pub from_cell: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// When the message left the sender's queue, seconds: `t_s`, later under a bandwidth limit,
+    /// or [`DROPPED_AT_SENDER`].
+    pub released_t_s: f64,
+}
+
+/// The release time of a message its sender's queue had no room for: it never goes out.
+pub const DROPPED_AT_SENDER: f64 = f64::INFINITY;
+
+impl Evidence {
+    /// The evidence of a sample of `cell` at `t_s`, released at once.
+    pub fn new(header: Header, t_s: f64, cell: u32, positive: bool) -> Self {
+        Self {
+            header,
+            t_s,
+            cell,
+            positive: u32::from(positive),
+            from_cell: cell,
+            reserved: 0,
+            released_t_s: t_s,
+        }
+    }
 }
 
 /// The waypoints a UAV still means to visit, the one it is flying to first.
@@ -28,8 +53,10 @@ pub struct Plan {
     pub t_s: f64,
     /// How many entries of `cells` are valid, `1..=MAX_PLAN_LEN`.
     pub len: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// The cell the sender was at when it sent the plan.
+    pub from_cell: u32,
+    /// When the message left the sender's queue, seconds (see [`Evidence::released_t_s`]).
+    pub released_t_s: f64,
     /// Linear indices of the planned waypoints, in flying order.
     pub cells: [u32; MAX_PLAN_LEN],
 }
@@ -41,7 +68,8 @@ impl Plan {
             header,
             t_s: 0.0,
             len: 0,
-            reserved: 0,
+            from_cell: 0,
+            released_t_s: 0.0,
             cells: [0; MAX_PLAN_LEN],
         }
     }
@@ -81,6 +109,30 @@ impl PeerMessage {
         }
     }
 
+    /// When the message left its sender's queue, seconds ([`DROPPED_AT_SENDER`] if never).
+    pub fn released_t_s(&self) -> f64 {
+        match self {
+            PeerMessage::Evidence(e) => e.released_t_s,
+            PeerMessage::Plan(p) => p.released_t_s,
+        }
+    }
+
+    /// The cell the sender was at when it sent the message.
+    pub fn from_cell(&self) -> u32 {
+        match self {
+            PeerMessage::Evidence(e) => e.from_cell,
+            PeerMessage::Plan(p) => p.from_cell,
+        }
+    }
+
+    /// Sets when the message leaves its sender's queue.
+    pub fn set_released_t_s(&mut self, t_s: f64) {
+        match self {
+            PeerMessage::Evidence(e) => e.released_t_s = t_s,
+            PeerMessage::Plan(p) => p.released_t_s = t_s,
+        }
+    }
+
     /// Orders messages as they were sent: by send time, then sender (events at one time are
     /// processed in UAV id order), then the sender's sequence number.
     pub fn send_order(a: &PeerMessage, b: &PeerMessage) -> std::cmp::Ordering {
@@ -109,12 +161,7 @@ pub struct PeerPacket {
 impl PeerPacket {
     /// The packet of a decision.
     pub fn new(evidence: Option<Evidence>, plan: Plan) -> Self {
-        let empty = Evidence {
-            header: plan.header,
-            t_s: 0.0,
-            cell: 0,
-            positive: 0,
-        };
+        let empty = Evidence::new(plan.header, 0.0, 0, false);
         Self {
             has_evidence: u32::from(evidence.is_some()),
             reserved: 0,
@@ -181,12 +228,7 @@ impl CatchupEntry {
         let mut e = Self {
             kind: 0,
             reserved: 0,
-            evidence: Evidence {
-                header,
-                t_s: 0.0,
-                cell: 0,
-                positive: 0,
-            },
+            evidence: Evidence::new(header, 0.0, 0, false),
             plan: Plan::empty(header),
         };
         match msg {

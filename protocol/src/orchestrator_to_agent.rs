@@ -102,14 +102,22 @@ pub struct Setup {
     pub pso_particles: u32,
     /// PSO iterations.
     pub pso_iterations: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// Channel: messages that can wait in a sender's queue under a bandwidth limit.
+    pub queue_len: u32,
     /// PSO inertia weight `w`.
     pub pso_w: f64,
     /// PSO cognitive coefficient `c1`.
     pub pso_c1: f64,
     /// PSO social coefficient `c2`.
     pub pso_c2: f64,
+    /// Channel: probability that a message is lost on its way to one receiver.
+    pub drop_p: f64,
+    /// Channel: radio range, metres (`f64::INFINITY`: unlimited).
+    pub range_m: f64,
+    /// Channel: delivery delay, seconds.
+    pub latency_s: f64,
+    /// Channel: messages per UAV per second (`f64::INFINITY`: unlimited).
+    pub bandwidth_per_s: f64,
 }
 
 /// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
@@ -275,10 +283,14 @@ impl Setup {
             replan_every: 0,
             pso_particles: 0,
             pso_iterations: 0,
-            reserved: 0,
+            queue_len: 0,
             pso_w: 0.0,
             pso_c1: 0.0,
             pso_c2: 0.0,
+            drop_p: 0.0,
+            range_m: 0.0,
+            latency_s: 0.0,
+            bandwidth_per_s: 0.0,
         }
     }
 }

@@ -1,10 +1,11 @@
-//! The channel between UAVs (SPEC section 7): its contracts under the in-process engine.
-//! (The multi-process engine applies only the perfect channel so far and refuses the others.)
+//! The channel between UAVs (SPEC section 7): its contracts, and the multi-process engine (real
+//! `arson-agent` processes, each applying the channel in its own radio) giving the in-process
+//! engine's results under every setting.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use arson_tests::ipc::arson_output;
+use arson_tests::ipc::{arson_output, leftovers, runs_of, unique_name};
 use arson_tests::trace::sample_term;
 use serde_json::Value;
 
@@ -139,12 +140,112 @@ fn latency_delays_evidence_and_drops_are_keyed_per_link() {
     assert_eq!(a1["config"]["channel"]["drop_p"], 0.5);
 }
 
+/// `arson run` with `args` under both engines: the same `runs`, and nothing left behind.
+fn ipc_equals_inproc(args: &[&str], tag: &str) -> Value {
+    let name = unique_name(tag);
+    let mut base = vec!["run", "--json"];
+    base.extend_from_slice(args);
+    let mut ipc = base.clone();
+    ipc.extend_from_slice(&["--transport", "ipc", "--ipc-name", &name]);
+    let mut inproc = base;
+    inproc.extend_from_slice(&["--transport", "inproc"]);
+    let ipc_runs = runs_of(&arson_output(&ipc));
+    let inproc_runs = runs_of(&arson_output(&inproc));
+    assert!(
+        ipc_runs.as_array().is_some_and(|r| !r.is_empty()),
+        "{tag}: no runs"
+    );
+    assert_eq!(
+        ipc_runs, inproc_runs,
+        "{tag} {args:?}: ipc and inproc differ"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new(), "{tag}");
+    ipc_runs
+}
+
+fn total(runs: &Value, key: &str) -> u64 {
+    runs.as_array()
+        .map(|r| {
+            r.iter()
+                .map(|r| r["messages"][key].as_u64().unwrap_or(0))
+                .sum()
+        })
+        .unwrap_or(0)
+}
+
+/// Drop, range and latency at once.
+const COMBINED: &str = "--drop 0.2 --range-m 400 --latency-s 7.5";
+
 #[test]
-fn a_limited_channel_under_ipc_is_refused_for_now() {
-    let out = arson_output(&["run", "--drop", "0.5", "--agents", "2", "--runs", "1"]);
-    assert_eq!(out.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("transport"), "{stderr}");
+fn ipc_equals_inproc_under_every_channel_setting() {
+    let all = format!("{COMBINED} --bandwidth 0.3");
+    let settings = [
+        ("drop", "--drop 0.3"),
+        ("none", "--drop 1"),
+        ("range", "--range-m 250"),
+        ("latency", "--latency-s 20"),
+        ("bandwidth", "--bandwidth 0.1 --bandwidth-queue 2"),
+        ("all", all.as_str()),
+    ];
+    for policy in ["greedy", "greedy-fee"] {
+        for (tag, limit) in settings {
+            let mut args = vec!["--policy", policy, "--agents", "4", "--runs", "4"];
+            args.extend(limit.split_whitespace());
+            let runs = ipc_equals_inproc(&args, tag);
+            // Every setting does something, so equal results are not equal by doing nothing.
+            let key = match tag {
+                "drop" | "none" | "range" | "all" => "dropped",
+                "latency" => "delayed",
+                _ => "queued",
+            };
+            assert!(total(&runs, key) > 0, "{policy} {tag}: nothing {key}");
+        }
+    }
+    // The planned policy, whose plans run far ahead, under the combined limits.
+    let mut args = vec!["--policy", "planned-fee", "--agents", "3", "--runs", "2"];
+    args.extend(["--pso-iterations", "20"]);
+    args.extend(COMBINED.split_whitespace());
+    ipc_equals_inproc(&args, "planned");
+}
+
+#[test]
+fn a_restarted_uav_catches_up_through_its_radio() {
+    // The restarted agent replays its journal and asks the others for what it missed; what it
+    // gets goes through the channel as if it had been there.
+    let runs = ipc_equals_inproc(
+        &[
+            "--policy",
+            "greedy-fee",
+            "--agents",
+            "4",
+            "--runs",
+            "3",
+            "--kill",
+            "1@40s,2@90s",
+            "--restart-after",
+            "25s",
+            "--drop",
+            "0.3",
+            "--range-m",
+            "500",
+            "--latency-s",
+            "12",
+        ],
+        "restart",
+    );
+    let restarted: usize = runs
+        .as_array()
+        .map(|r| {
+            r.iter()
+                .map(|r| r["restarted"].as_array().map_or(0, Vec::len))
+                .sum()
+        })
+        .unwrap_or(0);
+    assert!(restarted > 0, "no restart happened");
+}
+
+#[test]
+fn bad_channel_values_are_refused() {
     for (flag, bad) in [
         ("--drop", "1.5"),
         ("--range-m", "-1"),

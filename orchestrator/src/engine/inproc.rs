@@ -1,7 +1,8 @@
 //! The in-process engine: every agent state machine lives in this process.
 //!
-//! A lost UAV's agent object is kept as it was, as the journal of an agent process would keep it,
-//! and nothing reaches it while it is down; a restart just lets it decide again, after every
+//! Every broadcast reaches every other agent object's radio at once (as every agent process hears
+//! the peer topic); the radios apply the channel. A lost UAV's agent object is kept as it was, as
+//! the journal of an agent process would keep it; a restart just lets it decide again, after every
 //! message sent to it meanwhile. The multi-process engine rebuilds the same state from the
 //! journal and the catch-up, so both engines agree.
 
@@ -25,6 +26,16 @@ pub enum InprocError {
         uav: u32,
         /// Why.
         source: ArrivalError,
+    },
+    /// An agent's radio and the event loop disagree about what the channel delivered.
+    #[error("UAV {uav} holds {due} delivered messages, the channel delivered {expected}")]
+    Channel {
+        /// The UAV.
+        uav: u32,
+        /// Messages its radio counts as delivered.
+        due: u64,
+        /// Messages the loop counts as delivered.
+        expected: u64,
     },
     /// An agent refused a delivered message.
     #[error("UAV {uav} refused a message: {source}")]
@@ -67,25 +78,36 @@ impl Fleet for InprocFleet {
         Ok(())
     }
 
-    fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
-        // Accepted or ignored (a lost UAV's unacknowledged messages; in this engine every
-        // decision completes, so there are none) alike: only a refusal is an error.
-        self.agents[receiver as usize]
-            .deliver(*msg)
-            .map(|_| ())
-            .map_err(|source| InprocError::Deliver {
-                uav: receiver,
+    fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), InprocError> {
+        let sender = msg.header().sender;
+        for (receiver, agent) in self.agents.iter_mut().enumerate() {
+            if receiver as u32 == sender {
+                continue;
+            }
+            // Accepted or ignored (a lost UAV's unacknowledged messages; in this engine every
+            // decision completes, so there are none) alike: only a refusal is an error.
+            agent.deliver(*msg).map_err(|source| InprocError::Deliver {
+                uav: receiver as u32,
                 source,
-            })
+            })?;
+        }
+        Ok(())
     }
 
     fn decide(
         &mut self,
         uav: u32,
         obs: &Observation,
+        expected: u64,
         out: &mut Outbox,
     ) -> Result<Outcome, InprocError> {
-        let outbox = self.agents[uav as usize]
+        let agent = &mut self.agents[uav as usize];
+        // The agent's radio and the loop's view of the channel must agree, as under ipc.
+        let due = agent.due_messages(obs.t_s);
+        if due != expected {
+            return Err(InprocError::Channel { uav, due, expected });
+        }
+        let outbox = agent
             .decide(obs)
             .map_err(|source| InprocError::Decide { uav, source })?;
         out.clone_from(outbox);

@@ -7,10 +7,15 @@
 //! identical.
 //!
 //! Order of events: all UAVs start at `W(1,1)` and decide at `t = 0` in id order; then arrivals
-//! (and restarts) are processed in order of time, ties by UAV id. Before a UAV decides, every
-//! message the channel delivered to it at or before that time is handed to it; at its arrival it
-//! samples, updates its belief, shares its evidence and confirmations, decides and announces its
-//! plan.
+//! (and restarts) are processed in order of time, ties by UAV id. At its arrival a UAV samples,
+//! applies every message the channel delivered to it by then and its own sample, decides, and
+//! broadcasts its evidence and plan; it reports its confirmations.
+//!
+//! The channel (SPEC section 7) is applied by each receiving agent's radio (see
+//! [`arson_agents::agent`]); the loop applies the same function to the same arguments to know how
+//! many messages each decision takes (the multi-process engine checks every agent against it), to
+//! count what the channel did, and to know which samples each UAV holds (for the spread between
+//! their beliefs).
 //!
 //! Faults: a scheduled loss at `t` takes effect before any event at `t` or later; a loss the fleet
 //! noticed by itself (a process killed from outside) is recorded at the time of the last event.
@@ -22,11 +27,12 @@
 
 pub mod inproc;
 pub mod ipc;
+mod spread;
 
 use std::collections::VecDeque;
 
 use arson_agents::{Grid, Outbox};
-use arson_protocol::agent_to_agent::PeerMessage;
+use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, PeerMessage};
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
 use arson_protocol::orchestrator_to_agent::{
     Observation, PolicyKind, RunStart, sample, set_insert,
@@ -39,6 +45,7 @@ use crate::config::RunConfig;
 use crate::faults::ScheduledKill;
 use crate::scoring::{LostUav, MessageCounts, RejectedMessages, RunRecord, Score};
 use crate::world::{Sensor, World};
+use spread::Knowledge;
 
 /// Whether a UAV answered a call, or was found lost during it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,14 +77,17 @@ pub trait Fleet {
     /// Starts a run on every agent (every UAV alive again).
     fn begin_run(&mut self, start: &RunStart) -> Result<(), Self::Error>;
 
-    /// Hands a message the channel delivered to `receiver`.
-    fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), Self::Error>;
+    /// Hands a message of `msg.header().sender`'s decision to every other UAV's radio (agents in
+    /// their own processes hear it on their peer topic by themselves).
+    fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), Self::Error>;
 
-    /// Lets `uav` decide on `obs`; its outbox is copied into `out` when it is `Done`.
+    /// Lets `uav` decide on `obs`, applying the `expected` messages the channel delivered to it
+    /// by then; its outbox is copied into `out` when it is `Done`.
     fn decide(
         &mut self,
         uav: u32,
         obs: &Observation,
+        expected: u64,
         out: &mut Outbox,
     ) -> Result<Outcome, Self::Error>;
 
@@ -123,6 +133,8 @@ struct Flight {
     /// Distance flown before `base_t_s`, metres.
     earlier_m: f64,
     position: u32,
+    /// The cell of its last completed decision: where its own radio places it.
+    radio_cell: u32,
     target: u32,
     /// Whether the leg to `target` is in the ledger (it is, from a decision to the arrival).
     in_flight: bool,
@@ -144,6 +156,15 @@ impl Flight {
     }
 }
 
+/// A message on its way to one receiver.
+#[derive(Debug, Clone, Copy)]
+struct InFlight {
+    t_due_s: f64,
+    t_sent_s: f64,
+    /// The sample it carries, if it is evidence: `(cell, positive)`.
+    sample: Option<(u32, bool)>,
+}
+
 /// The orchestrator's state during one run: the world, the sensor, the clocks, the channel's
 /// queues, the fault schedule and the score. The agents' state lives in the fleet.
 struct Run<'c> {
@@ -158,16 +179,15 @@ struct Run<'c> {
     sensor: Sensor,
     score: Score,
     flights: Vec<Flight>,
-    /// Messages on their way to each UAV, with their delivery times, in send order.
-    queues: Vec<VecDeque<(f64, PeerMessage)>>,
+    /// Messages on their way to each UAV.
+    queues: Vec<Vec<InFlight>>,
+    /// What each UAV knows (with two or more UAVs).
+    knowledge: Option<Knowledge>,
     /// Scheduled losses still to come, by time then UAV id.
     kills: VecDeque<ScheduledKill>,
     lost: Vec<LostUav>,
     restarted: Vec<LostUav>,
     messages: MessageCounts,
-    /// Per UAV: release times of the broadcasts waiting in its queue (`--bandwidth`), and the
-    /// last release time.
-    outgoing: Vec<(VecDeque<f64>, f64)>,
     /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first.
     looks: Vec<[(f64, u32); 2]>,
     duplicate_looks: u64,
@@ -198,12 +218,12 @@ impl<'c> Run<'c> {
             score: Score::new(&world),
             world,
             flights: vec![Flight::default(); m],
-            queues: vec![VecDeque::new(); m],
+            queues: vec![Vec::new(); m],
+            knowledge: (m > 1).then(|| Knowledge::new(m, grid.cells())),
             kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
             lost: Vec::new(),
             restarted: Vec::new(),
             messages: MessageCounts::default(),
-            outgoing: vec![(VecDeque::new(), f64::NEG_INFINITY); m],
             looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; grid.cells()],
             duplicate_looks: 0,
             step_s: cfg.cell_m / cfg.speed_mps,
@@ -243,30 +263,6 @@ impl<'c> Run<'c> {
         (0..self.flights.len())
             .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
             .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
-    }
-
-    /// When a broadcast of `sender` made at `t_s` leaves it: at once, or, under `--bandwidth N`,
-    /// `1/N` s after the one before it. `None` when its queue is full: dropped at the sender.
-    /// (Distances are those at `t_s`; the loop knows positions only at events.)
-    fn release_time(&mut self, sender: usize, t_s: f64) -> Option<f64> {
-        let Some(rate) = self.cfg.channel.bandwidth_per_s else {
-            return Some(t_s);
-        };
-        let (waiting, last) = &mut self.outgoing[sender];
-        while waiting.front().is_some_and(|&t| t <= t_s) {
-            waiting.pop_front();
-        }
-        if waiting.len() >= self.cfg.channel.queue_len as usize {
-            self.messages.queue_dropped += 1;
-            return None;
-        }
-        let t_release = t_s.max(*last + 1.0 / rate);
-        *last = t_release;
-        if t_release > t_s {
-            self.messages.queued += 1;
-            waiting.push_back(t_release);
-        }
-        Some(t_release)
     }
 
     /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
@@ -406,35 +402,57 @@ impl<'c> Run<'c> {
         t_s: f64,
         sample_code: u32,
     ) -> Result<(), F::Error> {
-        while self.queues[uav].front().is_some_and(|(t_d, _)| *t_d <= t_s) {
-            if let Some((t_d, msg)) = self.queues[uav].pop_front() {
-                fleet.deliver(uav as u32, &msg)?;
-                self.messages.delivered += 1;
-                if t_d > msg.t_s() {
-                    self.messages.delayed += 1;
-                }
-            }
-        }
+        let expected = self.queues[uav].iter().filter(|m| m.t_due_s <= t_s).count() as u64;
         let obs = Observation {
             header: self.header(),
             t_s,
             cell: self.flights[uav].position,
             sample: sample_code,
         };
-        if fleet.decide(uav as u32, &obs, &mut self.out)? == Outcome::Lost {
+        if fleet.decide(uav as u32, &obs, expected, &mut self.out)? == Outcome::Lost {
+            // What it was to take waits for its restart.
             tracing::warn!(uav, t_s, "agent died while deciding: UAV lost");
             return self.lose(fleet, uav, t_s, sample_code);
+        }
+        let knowledge = &mut self.knowledge;
+        let messages = &mut self.messages;
+        self.queues[uav].retain(|m| {
+            if m.t_due_s > t_s {
+                return true;
+            }
+            messages.delivered += 1;
+            if m.t_due_s > m.t_sent_s {
+                messages.delayed += 1;
+            }
+            if let (Some(k), Some((cell, positive))) = (knowledge.as_mut(), m.sample) {
+                k.sample(uav, cell, positive);
+            }
+            false
+        });
+        if let Some(k) = &mut self.knowledge {
+            if let Some(e) = &self.out.evidence {
+                k.sample(uav, e.cell, e.positive != 0);
+            }
+            for c in &self.out.confirmations {
+                k.confirm(uav, c.cell);
+            }
+            debug_assert_eq!(
+                k.digest(uav),
+                self.out.belief_digest,
+                "UAV {uav} at {t_s} s holds other samples than the channel delivered"
+            );
         }
         for c in &self.out.confirmations {
             self.score.confirm(c.cell, c.t_s);
         }
         if self.flights.len() > 1 {
             if let Some(e) = self.out.evidence {
-                self.share(uav, t_s, PeerMessage::Evidence(e));
+                self.share(fleet, uav, PeerMessage::Evidence(e))?;
             }
-            self.share(uav, t_s, PeerMessage::Plan(self.out.plan));
+            self.share(fleet, uav, PeerMessage::Plan(self.out.plan))?;
         }
         let f = &mut self.flights[uav];
+        f.radio_cell = f.position;
         f.decisions += 1;
         f.last_seq = Some(self.out.plan.header.seq);
         f.target = self.out.next_cell();
@@ -446,12 +464,27 @@ impl<'c> Run<'c> {
     }
 
     /// Puts `msg` from `sender` on its way to every other UAV the channel delivers it to (and
-    /// that flies, or will come back).
-    fn share(&mut self, sender: usize, t_s: f64, msg: PeerMessage) {
-        let Some(t_send_s) = self.release_time(sender, t_s) else {
-            return;
+    /// that flies, or will come back), as the receivers' radios judge it.
+    fn share<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        sender: usize,
+        msg: PeerMessage,
+    ) -> Result<(), F::Error> {
+        fleet.broadcast(&msg)?;
+        let (t_s, t_send_s) = (msg.t_s(), msg.released_t_s());
+        if t_send_s == DROPPED_AT_SENDER {
+            self.messages.queue_dropped += 1;
+            return Ok(());
+        }
+        if t_send_s > t_s {
+            self.messages.queued += 1;
+        }
+        let sample = match &msg {
+            PeerMessage::Evidence(e) => Some((e.cell, e.positive != 0)),
+            PeerMessage::Plan(_) => None,
         };
-        let sender_pos = self.grid.centre_m(self.flights[sender].position);
+        let sender_pos = self.grid.centre_m(msg.from_cell());
         for receiver in 0..self.queues.len() {
             if receiver == sender
                 || matches!(
@@ -471,7 +504,7 @@ impl<'c> Run<'c> {
                 receiver: receiver as u32,
                 // Only a finite range needs the distance; skip the square root otherwise.
                 distance_m: if self.channel.range_m.is_finite() {
-                    (self.grid.centre_m(self.flights[receiver].position) - sender_pos).norm()
+                    (self.grid.centre_m(self.flights[receiver].radio_cell) - sender_pos).norm()
                 } else {
                     0.0
                 },
@@ -479,13 +512,26 @@ impl<'c> Run<'c> {
             };
             self.messages.sent += 1;
             match delivery_time(&self.channel, &tx) {
-                Some(t_d) => self.queues[receiver].push_back((t_d, msg)),
+                Some(t_due_s) => self.queues[receiver].push(InFlight {
+                    t_due_s,
+                    t_sent_s: t_s,
+                    sample,
+                }),
                 None => self.messages.dropped += 1,
             }
         }
+        Ok(())
     }
 
     fn record(mut self, censored: bool, rejected: [u64; KINDS]) -> RunRecord {
+        let flying: Vec<usize> = (0..self.flights.len())
+            .filter(|&u| self.is_flying(u))
+            .collect();
+        let belief_spread = self
+            .knowledge
+            .as_ref()
+            .map(|k| k.spread(&self.cfg.agent_config(0, 0).model, &flying))
+            .unwrap_or_default();
         let grid = self.grid;
         let kin = self.kin;
         let distance_m = self
@@ -525,6 +571,7 @@ impl<'c> Run<'c> {
             rejected_messages: RejectedMessages(rejected),
             messages: self.messages,
             duplicate_looks: self.duplicate_looks,
+            belief_spread,
         }
     }
 }
@@ -771,8 +818,8 @@ mod tests {
             self.samples_so_far = 0;
             self.inner.begin_run(start)
         }
-        fn deliver(&mut self, receiver: u32, msg: &PeerMessage) -> Result<(), InprocError> {
-            self.inner.deliver(receiver, msg)
+        fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), InprocError> {
+            self.inner.broadcast(msg)
         }
         fn kill(&mut self, uav: u32) -> Result<(), InprocError> {
             self.inner.kill(uav)
@@ -796,9 +843,10 @@ mod tests {
             &mut self,
             uav: u32,
             obs: &Observation,
+            expected: u64,
             out: &mut Outbox,
         ) -> Result<Outcome, InprocError> {
-            self.inner.decide(uav, obs, out)?;
+            self.inner.decide(uav, obs, expected, out)?;
             if obs.sample != sample::NONE {
                 self.samples_so_far += 1;
             }

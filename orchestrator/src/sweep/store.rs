@@ -183,6 +183,8 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             "messages_queued",
             "messages_queue_dropped",
             "duplicate_looks",
+            "max_log_odds_gap",
+            "confirmation_disagreements",
         ]
         .map(String::from),
     );
@@ -208,6 +210,8 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
                 r.messages.queued.to_string(),
                 r.messages.queue_dropped.to_string(),
                 r.duplicate_looks.to_string(),
+                r.belief_spread.max_log_odds_gap.to_string(),
+                r.belief_spread.confirmation_disagreements.to_string(),
             ]);
             w.write_record(&row).map_err(csv_err(&path))?;
         }

@@ -89,7 +89,6 @@ pub struct IpcFleet {
     setups: Vec<Setup>,
     /// Each UAV's process; `None` while it is dead.
     children: Vec<Option<Child>>,
-    expected: Vec<u64>,
     /// Sequence number of the last reply accepted from each agent process.
     last_reply_seq: Vec<Option<u64>>,
     /// Agents found dead by the fleet itself, not yet reported to the loop.
@@ -182,7 +181,6 @@ impl IpcFleet {
                 })
                 .collect(),
             children: (0..m).map(|_| None).collect(),
-            expected: vec![0; m],
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
             inbox: std::collections::VecDeque::new(),
@@ -456,7 +454,6 @@ impl Fleet for IpcFleet {
                 let _ = std::fs::remove_file(journal_path(&self.journal_dir, uav, previous));
             }
         }
-        self.expected.fill(0);
         let mut cmd = Command::new(self.header(), command::RUN_START);
         cmd.run_start = *start;
         for uav in 0..self.children.len() as u32 {
@@ -465,12 +462,8 @@ impl Fleet for IpcFleet {
         Ok(())
     }
 
-    fn deliver(&mut self, receiver: u32, _msg: &PeerMessage) -> Result<(), IpcError> {
-        // The message itself travels agent to agent on the peer topic; the receiver is told how
-        // many to expect.
-        if let Some(n) = self.expected.get_mut(receiver as usize) {
-            *n += 1;
-        }
+    fn broadcast(&mut self, _msg: &PeerMessage) -> Result<(), IpcError> {
+        // The sender published it on the peer topic itself; every radio hears it there.
         Ok(())
     }
 
@@ -478,6 +471,7 @@ impl Fleet for IpcFleet {
         &mut self,
         uav: u32,
         obs: &Observation,
+        expected: u64,
         out: &mut Outbox,
     ) -> Result<Outcome, IpcError> {
         // Once per decision, so a Ctrl-C is noticed even when no wait ever runs out.
@@ -499,7 +493,7 @@ impl Fleet for IpcFleet {
         }
         let mut cmd = Command::new(self.header(), command::DECIDE);
         cmd.observation = *obs;
-        cmd.expected_messages = std::mem::take(&mut self.expected[uav as usize]);
+        cmd.expected_messages = expected;
         self.ports()?.send(uav, &cmd)?;
         out.confirmations.clear();
         // Formatted only if something goes wrong: the critical path allocates nothing.
@@ -511,8 +505,6 @@ impl Fleet for IpcFleet {
             let r = match self.await_one(uav, reply::DECISION, &during) {
                 Ok(r) => r,
                 Err(WaitError::Died) => {
-                    // The messages it was to take wait for its restart.
-                    self.expected[uav as usize] += cmd.expected_messages;
                     self.noticed.retain(|&u| u != uav);
                     out.confirmations.clear();
                     return Ok(Outcome::Lost);
