@@ -40,7 +40,10 @@ pub struct Line {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-const COLOURS: [RGBColor; 7] = [
+/// Lines one figure can tell apart by colour.
+pub const COLOURS: usize = PALETTE.len();
+
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -48,6 +51,9 @@ const COLOURS: [RGBColor; 7] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
+    RGBColor(214, 39, 40),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
 ];
 
 fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
@@ -132,7 +138,7 @@ pub fn boxplots(
             if values.is_empty() {
                 continue;
             }
-            let c = COLOURS[i % COLOURS.len()];
+            let c = PALETTE[i % COLOURS];
             let (q1, med, q3, w_lo, w_hi, outliers) = box_stats(values);
             let x = i as f64;
             let w = 0.3;
@@ -209,7 +215,8 @@ pub fn mean_lines(
         .flat_map(|l| l.points.iter().map(|p| p.3))
         .fold(0.0f64, f64::max)
         .max(1e-6)
-        * 1.1;
+        // Headroom for the legend above the data, a line of it per series.
+        * (1.1 + 0.07 * lines.len().saturating_sub(2) as f64);
     let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let mut chart = ChartBuilder::on(&root)
@@ -226,7 +233,7 @@ pub fn mean_lines(
         .draw()
         .map_err(|x| e(x.to_string()))?;
     for (i, line) in lines.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+        let c = PALETTE[i % COLOURS];
         chart
             .draw_series(LineSeries::new(
                 line.points.iter().map(|p| (p.0, p.1)),
@@ -319,7 +326,7 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
     let centre = |c: [u32; 2]| (f64::from(c[0]) - 0.5, f64::from(c[1]) - 0.5);
     let m = pic.paths.len().max(1) as f64;
     for (uav, waypoints) in pic.paths.iter().enumerate() {
-        let colour = COLOURS[uav % COLOURS.len()];
+        let colour = PALETTE[uav % COLOURS];
         // Nudge each UAV's path a little so overlapping paths stay visible.
         let nudge = if m > 1.0 {
             (uav as f64 / (m - 1.0) - 0.5) * 0.3

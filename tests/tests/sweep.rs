@@ -204,3 +204,44 @@ fn a_sweep_killed_mid_way_is_completed_by_resume() {
         assert_eq!(read(&whole, name), read(&part, name), "{name}");
     }
 }
+
+/// Every channel setting is a sweep axis; the summary says what cooperation did in each cell, and
+/// the figures show search time, duplicate looks and belief spread against the last axis.
+#[test]
+fn channel_settings_are_sweep_axes() {
+    let text = "runs = 6\nseed = 8\npolicies = [\"greedy-fee\"]\n[base]\ngrid = \"8x8\"\nagents = 3\n\
+                [axes]\ndrop = [0.0, 1.0]\nlatency-s = [0.0, 30.0]\n";
+    let (_tmp, _file, whole) = whole_sweep(text);
+    let summary = read(&whole, "summary.csv");
+    let mut rows = csv::Reader::from_reader(summary.as_bytes());
+    let header = rows.headers().unwrap_or_else(|e| panic!("{e}")).clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+    };
+    let (drop, latency, share) = (col("drop"), col("latency-s"), col("delivered_share"));
+    let looks = col("mean_duplicate_looks");
+    let mut cells = 0;
+    for row in rows.records() {
+        let row = row.unwrap_or_else(|e| panic!("{e}"));
+        let share: f64 = row[share].parse().unwrap_or(f64::NAN);
+        match (&row[drop], &row[latency]) {
+            ("1.0" | "1", _) => assert_eq!(share, 0.0, "{row:?}"),
+            (_, "0.0" | "0") => assert!(share > 0.9, "{row:?}"),
+            // Delivered 30 s late: what was still on its way at the end is not delivered.
+            _ => assert!(share > 0.0 && share < 1.0, "{row:?}"),
+        }
+        assert!(row[looks].parse::<f64>().is_ok_and(|l| l >= 0.0), "{row:?}");
+        cells += 1;
+    }
+    assert_eq!(cells, 4);
+    for figure in ["mean", "duplicate_looks", "belief_gap"] {
+        let svg = read(&whole, &format!("figures/{figure}.svg"));
+        assert!(
+            svg.contains("drop = 1"),
+            "{figure}: a line per value of the first axis"
+        );
+    }
+}

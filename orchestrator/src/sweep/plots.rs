@@ -4,7 +4,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::store::JobResult;
-use crate::figures::{FigureError, Line, Panel, boxplots, mean_lines, mean_with_ci, svg_to_png};
+use crate::figures::{
+    COLOURS, FigureError, Line, Panel, boxplots, mean_lines, mean_with_ci, svg_to_png,
+};
 
 /// The number an axis value stands for on a plot: the value itself, or `A B` for a grid `AxB`.
 fn numeric(value: &str) -> Option<f64> {
@@ -15,9 +17,11 @@ fn numeric(value: &str) -> Option<f64> {
     Some(a.trim().parse::<f64>().ok()? * b.trim().parse::<f64>().ok()?)
 }
 
-/// Writes `figures/boxplots.svg` and, for a sweep over one numeric axis, `figures/mean.svg` (with
-/// the `references` lines added) and `figures/errors.svg`, each also as PNG. Returns the files
-/// written.
+/// Writes `figures/boxplots.svg` and, for a sweep whose last axis is numeric (of one axis, or of
+/// two with lines per value of the first), `figures/mean.svg` (with the `references` lines added)
+/// and `figures/errors.svg`, plus `figures/duplicate_looks.svg` and `figures/belief_gap.svg` when
+/// the UAVs sent messages, each also as PNG (the lines only while each gets its own colour).
+/// Returns the files written.
 pub fn write_figures(
     out: &Path,
     jobs: &BTreeMap<usize, JobResult>,
@@ -76,64 +80,90 @@ pub fn write_figures(
     boxplots(&path, title, &panels, columns)?;
     written.push(path.display().to_string());
 
-    if axes.len() == 1 && jobs.values().all(|j| numeric(&j.axes[0].1).is_some()) {
-        let mut lines: Vec<Line> = Vec::new();
-        for j in jobs.values() {
-            let x = numeric(&j.axes[0].1).unwrap_or(0.0);
-            let (m, lo, hi) = mean_with_ci(&hours(j));
-            match lines.iter_mut().find(|l| l.label == j.policy) {
-                Some(l) => l.points.push((x, m, lo, hi)),
-                None => lines.push(Line {
-                    label: j.policy.clone(),
-                    points: vec![(x, m, lo, hi)],
-                }),
-            }
-        }
-        for l in &mut lines {
-            l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        }
-        let key = &axes[0].0;
+    // Lines against the last axis when it is numeric: one per policy (one axis), or one per
+    // policy and value of the first axis (two axes), as long as each line gets its own colour.
+    let x_axis = axes.len().checked_sub(1).filter(|&i| i <= 1);
+    let line_of = |j: &JobResult| -> Option<(String, f64)> {
+        let i = x_axis?;
+        let x = numeric(&j.axes[i].1)?;
+        let label = if i == 0 {
+            j.policy.clone()
+        } else {
+            format!("{}, {} = {}", j.policy, j.axes[0].0, j.axes[0].1)
+        };
+        Some((label, x))
+    };
+    let all_numeric = jobs.values().all(|j| line_of(j).is_some());
+    let mut labels: Vec<String> = jobs
+        .values()
+        .filter_map(|j| line_of(j).map(|l| l.0))
+        .collect();
+    labels.sort_unstable();
+    labels.dedup();
+    if all_numeric && x_axis.is_some() && labels.len() <= COLOURS {
+        let key = &axes[axes.len() - 1].0;
         let x_desc = if key == "grid" {
             "cells A B".to_string()
         } else {
             key.clone()
         };
-        lines.extend(references.iter().cloned());
-        let path = dir.join("mean.svg");
-        mean_lines(
-            &path,
-            title,
-            &x_desc,
-            "mean search time (h), 95% CI",
-            &lines,
-        )?;
-        written.push(path.display().to_string());
-
-        // False confirmations per run (the thesis's error ratio), per policy.
-        let mut errors: Vec<Line> = Vec::new();
-        for j in jobs.values() {
-            let x = numeric(&j.axes[0].1).unwrap_or(0.0);
-            let r = j.summary.error_ratio;
-            match errors.iter_mut().find(|l| l.label == j.policy) {
-                Some(l) => l.points.push((x, r, r, r)),
-                None => errors.push(Line {
-                    label: j.policy.clone(),
-                    points: vec![(x, r, r, r)],
-                }),
+        let lines_of = |value: &dyn Fn(&JobResult) -> (f64, f64, f64)| {
+            let mut lines: Vec<Line> = Vec::new();
+            for j in jobs.values() {
+                let Some((label, x)) = line_of(j) else {
+                    continue;
+                };
+                let (m, lo, hi) = value(j);
+                match lines.iter_mut().find(|l| l.label == label) {
+                    Some(l) => l.points.push((x, m, lo, hi)),
+                    None => lines.push(Line {
+                        label,
+                        points: vec![(x, m, lo, hi)],
+                    }),
+                }
             }
-        }
-        for l in &mut errors {
-            l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        }
-        let path = dir.join("errors.svg");
-        mean_lines(
-            &path,
-            title,
-            &x_desc,
+            for l in &mut lines {
+                l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            lines
+        };
+        let mut lines = lines_of(&|j| mean_with_ci(&hours(j)));
+        lines.extend(references.iter().cloned());
+        let mut figures = vec![("mean.svg", "mean search time (h), 95% CI", lines)];
+        // False confirmations per run (the thesis's error ratio), per policy.
+        let errors = lines_of(&|j| {
+            let r = j.summary.error_ratio;
+            (r, r, r)
+        });
+        figures.push((
+            "errors.svg",
             "false confirmations per run (error ratio)",
-            &errors,
-        )?;
-        written.push(path.display().to_string());
+            errors,
+        ));
+        // With messages between UAVs: what cooperation did.
+        if jobs
+            .values()
+            .any(|j| j.runs.iter().any(|r| r.messages.sent > 0))
+        {
+            let per_run = |f: fn(&crate::scoring::RunRecord) -> f64| {
+                move |j: &JobResult| mean_with_ci(&j.runs.iter().map(f).collect::<Vec<f64>>())
+            };
+            figures.push((
+                "duplicate_looks.svg",
+                "duplicate looks per run, 95% CI",
+                lines_of(&per_run(|r| r.duplicate_looks as f64)),
+            ));
+            figures.push((
+                "belief_gap.svg",
+                "largest log-odds gap between UAVs at the end (nats), 95% CI",
+                lines_of(&per_run(|r| r.belief_spread.max_log_odds_gap)),
+            ));
+        }
+        for (name, y_desc, lines) in figures {
+            let path = dir.join(name);
+            mean_lines(&path, title, &x_desc, y_desc, &lines)?;
+            written.push(path.display().to_string());
+        }
     }
     for svg in written.clone() {
         let svg = Path::new(&svg).to_path_buf();

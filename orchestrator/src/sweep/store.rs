@@ -234,6 +234,10 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             "ci95_lo_s",
             "ci95_hi_s",
             "error_ratio",
+            "delivered_share",
+            "mean_duplicate_looks",
+            "mean_max_log_odds_gap",
+            "mean_confirmation_disagreements",
         ]
         .map(String::from),
     );
@@ -258,6 +262,22 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             lo,
             hi,
             s.error_ratio.to_string(),
+        ]);
+        // Cooperation: what share of the messages sent was delivered, and the means per run.
+        let runs = j.runs.len().max(1) as f64;
+        let mean = |f: fn(&RunRecord) -> f64| j.runs.iter().map(f).sum::<f64>() / runs;
+        let (sent, delivered) = j.runs.iter().fold((0, 0), |(s, d), r| {
+            (s + r.messages.sent, d + r.messages.delivered)
+        });
+        row.extend([
+            if sent > 0 {
+                (delivered as f64 / sent as f64).to_string()
+            } else {
+                String::new()
+            },
+            mean(|r| r.duplicate_looks as f64).to_string(),
+            mean(|r| r.belief_spread.max_log_odds_gap).to_string(),
+            mean(|r| r.belief_spread.confirmation_disagreements as f64).to_string(),
         ]);
         w.write_record(&row).map_err(csv_err(&path))?;
     }
