@@ -23,7 +23,9 @@ use iceoryx2::prelude::*;
 /// Times every decision of the wrapped fleet.
 struct Timed<F> {
     inner: F,
+    /// From dispatch to collect, per decision (with lookahead several overlap).
     decisions_ns: Vec<u64>,
+    started: Vec<Option<Instant>>,
 }
 
 impl<F: Fleet> Fleet for Timed<F> {
@@ -34,16 +36,20 @@ impl<F: Fleet> Fleet for Timed<F> {
     fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), F::Error> {
         self.inner.broadcast(msg)
     }
-    fn decide(
+    fn dispatch(
         &mut self,
         uav: u32,
         obs: &Observation,
         expected: u64,
-        out: &mut Outbox,
     ) -> Result<Outcome, F::Error> {
-        let t0 = Instant::now();
-        let r = self.inner.decide(uav, obs, expected, out);
-        self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
+        self.started[uav as usize] = Some(Instant::now());
+        self.inner.dispatch(uav, obs, expected)
+    }
+    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, F::Error> {
+        let r = self.inner.collect(uav, out);
+        if let Some(t0) = self.started[uav as usize].take() {
+            self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
+        }
         r
     }
     fn kill(&mut self, uav: u32) -> Result<(), F::Error> {
@@ -93,6 +99,7 @@ fn run<F: Fleet>(cfg: &RunConfig, fleet: F) -> Stats {
     let mut timed = Timed {
         inner: fleet,
         decisions_ns: Vec::new(),
+        started: vec![None; cfg.agents as usize],
     };
     let t0 = Instant::now();
     for run in 0..cfg.runs {

@@ -222,6 +222,10 @@ pub struct RunArgs {
     /// [default: 64].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub bandwidth_queue: Option<i64>,
+    /// Take decisions one at a time even when --latency-s lets several run at once (for
+    /// measuring the lookahead; the results are the same).
+    #[arg(long)]
+    pub lockstep: bool,
     /// Keep the agents' run journals in DIR under --transport ipc [default: a temporary folder,
     /// removed at the end].
     #[arg(long, value_name = "DIR")]
@@ -262,6 +266,7 @@ impl RunArgs {
             latency_s: self.latency_s,
             bandwidth: self.bandwidth,
             bandwidth_queue: self.bandwidth_queue,
+            lockstep: self.lockstep.then_some(true),
         }
     }
 }

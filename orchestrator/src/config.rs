@@ -110,6 +110,8 @@ pub struct RawConfig {
     pub bandwidth: Option<f64>,
     /// `--bandwidth-queue` (see [`Channel`]).
     pub bandwidth_queue: Option<i64>,
+    /// `--lockstep` (see [`RunConfig::lockstep`]).
+    pub lockstep: Option<bool>,
 }
 
 /// The radio link between UAVs (SPEC section 7), as configured.
@@ -215,7 +217,8 @@ impl RawConfig {
             range_m,
             latency_s,
             bandwidth,
-            bandwidth_queue
+            bandwidth_queue,
+            lockstep
         );
         self
     }
@@ -346,6 +349,9 @@ pub struct RunConfig {
     pub faults: FaultPlan,
     /// The radio link between UAVs. Default perfect.
     pub channel: Channel,
+    /// Take the UAVs' decisions one at a time even when the latency would let several run at
+    /// once (see [`RunConfig::lookahead_s`]); the results are the same. Default false.
+    pub lockstep: bool,
 }
 
 impl RunConfig {
@@ -407,6 +413,20 @@ impl RunConfig {
             },
             channel: self.channel.params(),
         }
+    }
+
+    /// The clock's lookahead, seconds: arrivals less than this apart cannot influence each other,
+    /// so their decisions may be taken at the same time. A message reaches no one before the
+    /// latency has passed, and no UAV arrives twice within its shortest leg (a move to a
+    /// neighbouring cell, or a loiter circle), so it is the smaller of the two (a hair less, so
+    /// that rounding never puts a UAV's next arrival inside the window); 0 under `--lockstep`,
+    /// without latency, or with one UAV.
+    pub fn lookahead_s(&self) -> f64 {
+        if self.lockstep || self.agents < 2 {
+            return 0.0;
+        }
+        let shortest_leg_s = self.cell_m.min(self.circle_m) / self.speed_mps;
+        self.channel.latency_s.min(shortest_leg_s) * (1.0 - 1e-9)
     }
 
     /// A short name for the experiment id of the headers: a hash of the configuration.
@@ -663,6 +683,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let cfg = RunConfig {
         faults,
         channel,
+        lockstep: raw.lockstep.unwrap_or(false),
         agents,
         policy,
         grid_a,

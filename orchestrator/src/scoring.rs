@@ -55,7 +55,8 @@ pub struct RunRecord {
     /// move to a neighbouring cell): effort spent twice.
     #[serde(default)]
     pub duplicate_looks: u64,
-    /// How far apart the beliefs of the UAVs still flying were at the end.
+    /// How far apart the beliefs of the UAVs still flying were at the end of the search (the
+    /// search time), each holding every sample the channel delivered to it by then.
     #[serde(default)]
     pub belief_spread: BeliefSpread,
 }

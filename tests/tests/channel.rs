@@ -352,3 +352,68 @@ fn a_bandwidth_limit_queues_broadcasts_and_drops_what_overflows_the_queue() {
         assert_eq!(out.status.code(), Some(2), "{flag} {bad}");
     }
 }
+
+#[test]
+fn the_perfect_channel_ends_with_equal_beliefs_and_no_channel_with_apart_ones() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let spread = |extra: &[&str], tag: &str| -> Vec<(f64, u64)> {
+        let mut args = vec!["--policy", "greedy-fee"];
+        args.extend_from_slice(extra);
+        runs_of_3("20", &args, dir.path(), tag)
+            .iter()
+            .map(|r| {
+                let s = &r["belief_spread"];
+                (
+                    s["max_log_odds_gap"].as_f64().unwrap_or(f64::NAN),
+                    s["confirmation_disagreements"].as_u64().unwrap_or(u64::MAX),
+                )
+            })
+            .collect()
+    };
+    // Everything shared at once: every UAV holds every sample, the confirming one included.
+    assert!(spread(&[], "perfect").iter().all(|&s| s == (0.0, 0)));
+    // Nothing shared: each UAV knows only its own samples, so the finder alone has confirmed.
+    let alone = spread(&["--drop", "1"], "alone");
+    assert!(
+        alone
+            .iter()
+            .all(|&(gap, disagree)| gap > 0.0 && disagree >= 1),
+        "{alone:?}"
+    );
+    // Late messages: the last samples have not reached the others when the search ends.
+    let late = spread(&["--latency-s", "30"], "late");
+    assert!(late.iter().all(|&(gap, _)| gap > 0.0), "{late:?}");
+}
+
+/// With latency the orchestrator dispatches arrivals closer than the lookahead to their agent
+/// processes at once; the results are those of one decision at a time, in both engines.
+#[test]
+fn the_lookahead_changes_no_result() {
+    let cases: [(&str, &str); 3] = [
+        (
+            "lat",
+            "--policy greedy-fee --agents 6 --runs 4 --latency-s 10 --drop 0.2",
+        ),
+        (
+            "faults",
+            "--policy greedy-fee --agents 5 --runs 3 --latency-s 30 --range-m 600 --kill 2@50s,4@50s \
+             --restart-after 20s",
+        ),
+        (
+            "queue",
+            "--policy planned-fee --agents 4 --runs 2 --pso-iterations 15 --latency-s 4 \
+             --bandwidth 0.2 --bandwidth-queue 3",
+        ),
+    ];
+    for (tag, args) in cases {
+        let args: Vec<&str> = args.split_whitespace().collect();
+        let batched = ipc_equals_inproc(&args, tag);
+        let mut lockstep = args.clone();
+        lockstep.push("--lockstep");
+        let one_at_a_time = ipc_equals_inproc(&lockstep, &format!("{tag}-lockstep"));
+        assert_eq!(
+            batched, one_at_a_time,
+            "{tag}: the lookahead changed a result"
+        );
+    }
+}

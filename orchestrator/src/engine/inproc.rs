@@ -37,6 +37,12 @@ pub enum InprocError {
         /// Messages the loop counts as delivered.
         expected: u64,
     },
+    /// A decision was collected that was not dispatched.
+    #[error("UAV {uav}: a decision was taken that was never asked for")]
+    NotDispatched {
+        /// The UAV.
+        uav: u32,
+    },
     /// An agent refused a delivered message.
     #[error("UAV {uav} refused a message: {source}")]
     Deliver {
@@ -51,6 +57,8 @@ pub enum InprocError {
 #[derive(Debug, Clone)]
 pub struct InprocFleet {
     agents: Vec<Agent>,
+    /// Per UAV: the observation it was dispatched for and the messages it is to take.
+    dispatched: Vec<Option<(Observation, u64)>>,
 }
 
 impl InprocFleet {
@@ -61,6 +69,7 @@ impl InprocFleet {
             agents: (0..cfg.agents)
                 .map(|u| Agent::new(cfg.agent_config(u, id)))
                 .collect(),
+            dispatched: vec![None; cfg.agents as usize],
         }
     }
 
@@ -94,13 +103,21 @@ impl Fleet for InprocFleet {
         Ok(())
     }
 
-    fn decide(
+    fn dispatch(
         &mut self,
         uav: u32,
         obs: &Observation,
         expected: u64,
-        out: &mut Outbox,
     ) -> Result<Outcome, InprocError> {
+        self.dispatched[uav as usize] = Some((*obs, expected));
+        Ok(Outcome::Done)
+    }
+
+    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
+        let Some((obs, expected)) = self.dispatched[uav as usize].take() else {
+            return Err(InprocError::NotDispatched { uav });
+        };
+        let obs = &obs;
         let agent = &mut self.agents[uav as usize];
         // The agent's radio and the loop's view of the channel must agree, as under ipc.
         let due = agent.due_messages(obs.t_s);

@@ -82,14 +82,18 @@ pub trait Fleet {
     fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), Self::Error>;
 
     /// Lets `uav` decide on `obs`, applying the `expected` messages the channel delivered to it
-    /// by then; its outbox is copied into `out` when it is `Done`.
-    fn decide(
+    /// by then; the decision is taken with [`Fleet::collect`]. Other UAVs may be dispatched in
+    /// between, when the clock's lookahead says their decisions cannot influence each other.
+    fn dispatch(
         &mut self,
         uav: u32,
         obs: &Observation,
         expected: u64,
-        out: &mut Outbox,
     ) -> Result<Outcome, Self::Error>;
+
+    /// Takes the decision `uav` was dispatched for; its outbox is copied into `out` when it is
+    /// `Done`.
+    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, Self::Error>;
 
     /// Loses `uav` now (a scheduled fault: under ipc its process is killed).
     fn kill(&mut self, uav: u32) -> Result<(), Self::Error>;
@@ -198,6 +202,12 @@ struct Run<'c> {
     start: Option<RunStart>,
     out: Outbox,
     seq: u64,
+    /// Arrivals whose sample was drawn but which never happened (dispatched in a batch after the
+    /// arrival that ended the search).
+    unsampled: u64,
+    /// The clock's lookahead: arrivals less than this apart cannot influence each other, seconds
+    /// (0: one at a time).
+    window_s: f64,
 }
 
 impl<'c> Run<'c> {
@@ -231,6 +241,8 @@ impl<'c> Run<'c> {
             start: None,
             out: Outbox::empty(Header::default()),
             seq: 0,
+            unsampled: 0,
+            window_s: cfg.lookahead_s(),
         }
     }
 
@@ -263,6 +275,41 @@ impl<'c> Run<'c> {
         (0..self.flights.len())
             .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
             .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
+    }
+
+    /// The arrival of `uav` at `t_s` (the next event), and the arrivals after it, in event
+    /// order, that are less than the lookahead after it: a message sent at one of them reaches no
+    /// UAV before the last of them (the latency is at least the lookahead), and no UAV of them
+    /// arrives again before the last (the lookahead is at most the shortest leg). So they are
+    /// exactly the next events of the one-at-a-time order, and independent. The batch ends
+    /// before a restart, a scheduled loss, and `max_time`.
+    fn batch(&self, uav: usize, t_s: f64) -> Vec<(usize, f64)> {
+        let mut batch = vec![(uav, t_s)];
+        if self.window_s <= 0.0 {
+            return batch;
+        }
+        let horizon_s = (t_s + self.window_s)
+            .min(self.kills.front().map_or(f64::INFINITY, |k| k.t_s))
+            .min(self.cfg.max_time_s() + self.window_s);
+        let mut taken = vec![false; self.flights.len()];
+        taken[uav] = true;
+        loop {
+            let next = (0..self.flights.len())
+                .filter(|&i| !taken[i])
+                .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
+                .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)));
+            match next {
+                Some((i, t))
+                    if t < horizon_s
+                        && t <= self.cfg.max_time_s()
+                        && self.flights[i].status == Status::Flying =>
+                {
+                    taken[i] = true;
+                    batch.push((i, t));
+                }
+                _ => return batch,
+            }
+        }
     }
 
     /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
@@ -394,7 +441,7 @@ impl<'c> Run<'c> {
         self.turn(fleet, uav, t_s, sample_code)
     }
 
-    /// One UAV's turn: deliver what is due, decide, score, share, schedule its next arrival.
+    /// One UAV's turn at its current cell: decide, score, share, schedule its next arrival.
     fn turn<F: Fleet>(
         &mut self,
         fleet: &mut F,
@@ -402,14 +449,46 @@ impl<'c> Run<'c> {
         t_s: f64,
         sample_code: u32,
     ) -> Result<(), F::Error> {
+        let cell = self.flights[uav].position;
+        let dispatched = self.dispatch(fleet, uav, t_s, cell, sample_code)?;
+        self.finish(fleet, uav, t_s, sample_code, dispatched)
+    }
+
+    /// The first half of a turn: `uav` decides at `cell` on what the channel delivered to it by
+    /// `t_s`.
+    fn dispatch<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        uav: usize,
+        t_s: f64,
+        cell: u32,
+        sample_code: u32,
+    ) -> Result<Outcome, F::Error> {
         let expected = self.queues[uav].iter().filter(|m| m.t_due_s <= t_s).count() as u64;
         let obs = Observation {
             header: self.header(),
             t_s,
-            cell: self.flights[uav].position,
+            cell,
             sample: sample_code,
         };
-        if fleet.decide(uav as u32, &obs, expected, &mut self.out)? == Outcome::Lost {
+        fleet.dispatch(uav as u32, &obs, expected)
+    }
+
+    /// The second half of a turn: takes the decision, scores it, shares it and schedules the
+    /// UAV's next arrival.
+    fn finish<F: Fleet>(
+        &mut self,
+        fleet: &mut F,
+        uav: usize,
+        t_s: f64,
+        sample_code: u32,
+        dispatched: Outcome,
+    ) -> Result<(), F::Error> {
+        let outcome = match dispatched {
+            Outcome::Done => fleet.collect(uav as u32, &mut self.out)?,
+            Outcome::Lost => Outcome::Lost,
+        };
+        if outcome == Outcome::Lost {
             // What it was to take waits for its restart.
             tracing::warn!(uav, t_s, "agent died while deciding: UAV lost");
             return self.lose(fleet, uav, t_s, sample_code);
@@ -527,6 +606,22 @@ impl<'c> Run<'c> {
         let flying: Vec<usize> = (0..self.flights.len())
             .filter(|&u| self.is_flying(u))
             .collect();
+        let end_t_s = if censored {
+            self.cfg.max_time_s()
+        } else {
+            self.score.last_found_t_s()
+        };
+        // The spread at the end, each UAV holding everything the channel delivered to it by then
+        // (under the perfect channel: all the same).
+        if let Some(k) = &mut self.knowledge {
+            for &u in &flying {
+                for m in self.queues[u].iter().filter(|m| m.t_due_s <= end_t_s) {
+                    if let Some((cell, positive)) = m.sample {
+                        k.sample(u, cell, positive);
+                    }
+                }
+            }
+        }
         let belief_spread = self
             .knowledge
             .as_ref()
@@ -564,7 +659,7 @@ impl<'c> Run<'c> {
                 self.score.last_found_t_s()
             },
             errors: self.score.errors(),
-            samples: self.sensor.total(),
+            samples: self.sensor.total() - self.unsampled,
             distance_m,
             lost: self.lost,
             restarted: self.restarted,
@@ -765,19 +860,45 @@ pub fn run_one_traced<F: Fleet>(
                 Some(sample_code)
             }
             Status::Flying => {
-                let f = &mut r.flights[uav];
-                let cell = f.target;
-                f.position = cell;
-                f.in_flight = false;
-                let positive = r.sensor.sample(&r.world, cell);
-                r.look(uav as u32, cell, t_s);
-                let code = if positive {
-                    sample::POSITIVE
-                } else {
-                    sample::NEGATIVE
-                };
-                r.turn(fleet, uav, t_s, code)?;
-                Some(code)
+                // This arrival and the next ones that cannot influence it or each other, all
+                // dispatched before any is taken (one at a time without lookahead).
+                let batch = r.batch(uav, t_s);
+                let mut sent = Vec::with_capacity(batch.len());
+                for &(u, t) in &batch {
+                    let cell = r.flights[u].target;
+                    let code = if r.sensor.sample(&r.world, cell) {
+                        sample::POSITIVE
+                    } else {
+                        sample::NEGATIVE
+                    };
+                    let outcome = r.dispatch(fleet, u, t, cell, code)?;
+                    sent.push((u, t, cell, code, outcome));
+                }
+                for (k, (u, t, cell, code, outcome)) in sent.into_iter().enumerate() {
+                    if r.score.all_found() {
+                        // The search ended at an earlier arrival of the batch: this one never
+                        // happened. Its decision is taken (and dropped) to keep the fleet in step.
+                        r.unsampled += 1;
+                        if outcome == Outcome::Done {
+                            fleet.collect(u as u32, &mut r.out)?;
+                        }
+                        continue;
+                    }
+                    let (l0, r0) = if k == 0 {
+                        (l0, r0)
+                    } else {
+                        (r.lost.len(), r.restarted.len())
+                    };
+                    r.now_t_s = t;
+                    let f = &mut r.flights[u];
+                    f.position = cell;
+                    f.in_flight = false;
+                    r.look(u as u32, cell, t);
+                    r.finish(fleet, u, t, code, outcome)?;
+                    let decided = r.is_flying(u).then_some((u, t, code));
+                    emit(&r, l0, r0, decided, &mut trace);
+                }
+                continue;
             }
         };
         let decided = decided
@@ -809,6 +930,11 @@ mod tests {
         inner: InprocFleet,
         decisions: Vec<(u32, f64, u32)>,
         samples_so_far: u64,
+        observations: Vec<Option<Observation>>,
+        /// Most decisions dispatched and not yet collected at once.
+        most_outstanding: usize,
+        /// Whether the channel is perfect (then every decision holds every sample so far).
+        perfect: bool,
     }
 
     impl Fleet for Recorder {
@@ -839,14 +965,22 @@ mod tests {
         fn take_rejected(&mut self) -> [u64; KINDS] {
             self.inner.take_rejected()
         }
-        fn decide(
+        fn dispatch(
             &mut self,
             uav: u32,
             obs: &Observation,
             expected: u64,
-            out: &mut Outbox,
         ) -> Result<Outcome, InprocError> {
-            self.inner.decide(uav, obs, expected, out)?;
+            self.observations[uav as usize] = Some(*obs);
+            let outstanding = self.observations.iter().flatten().count();
+            self.most_outstanding = self.most_outstanding.max(outstanding);
+            self.inner.dispatch(uav, obs, expected)
+        }
+        fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
+            self.inner.collect(uav, out)?;
+            let Some(obs) = self.observations[uav as usize].take() else {
+                panic!("UAV {uav} collected without a dispatch");
+            };
             if obs.sample != sample::NONE {
                 self.samples_so_far += 1;
             }
@@ -855,7 +989,9 @@ mod tests {
             let seen: u64 = (0..belief.cells() as u32)
                 .map(|c| belief.counts(c).iter().map(|&n| u64::from(n)).sum::<u64>())
                 .sum();
-            assert_eq!(seen, self.samples_so_far, "UAV {uav} at t = {}", obs.t_s);
+            if self.perfect {
+                assert_eq!(seen, self.samples_so_far, "UAV {uav} at t = {}", obs.t_s);
+            }
             self.decisions.push((uav, obs.t_s, obs.sample));
             Ok(Outcome::Done)
         }
@@ -871,14 +1007,61 @@ mod tests {
         validate(&raw).unwrap_or_else(|e| panic!("{e}"))
     }
 
-    fn record(c: &RunConfig, run: u64) -> (RunRecord, Vec<(u32, f64, u32)>) {
+    fn recorded(c: &RunConfig, run: u64) -> (RunRecord, Recorder) {
         let mut fleet = Recorder {
             inner: InprocFleet::new(c),
             decisions: Vec::new(),
             samples_so_far: 0,
+            observations: vec![None; c.agents as usize],
+            most_outstanding: 0,
+            perfect: c.channel.is_perfect(),
         };
         let rec = run_one(c, &mut fleet, run).unwrap_or_else(|e| panic!("{e}"));
+        (rec, fleet)
+    }
+
+    fn record(c: &RunConfig, run: u64) -> (RunRecord, Vec<(u32, f64, u32)>) {
+        let (rec, fleet) = recorded(c, run);
         (rec, fleet.decisions)
+    }
+
+    #[test]
+    fn with_latency_independent_arrivals_are_dispatched_together_with_the_same_result() {
+        let with = |latency_s: f64, lockstep: bool| {
+            let raw = RawConfig {
+                policy: Some("greedy-fee".into()),
+                agents: Some(6),
+                grid: Some("12x12".into()),
+                latency_s: Some(latency_s),
+                lockstep: Some(lockstep),
+                runs: Some(1),
+                ..RawConfig::default()
+            };
+            validate(&raw).unwrap_or_else(|e| panic!("{e}"))
+        };
+        for run in 0..4 {
+            let (batched, b) = recorded(&with(10.0, false), run);
+            let (one_by_one, o) = recorded(&with(10.0, true), run);
+            assert_eq!(batched, one_by_one, "run {run}");
+            // The same decisions; those dispatched after the one that ended the search were taken
+            // and dropped (they are of the same time window).
+            let n = o.decisions.len();
+            assert_eq!(b.decisions[..n], o.decisions[..], "run {run}");
+            let end_t_s = o.decisions[n - 1].1;
+            assert!(
+                b.decisions[n..]
+                    .iter()
+                    .all(|d| d.1 >= end_t_s && d.1 < end_t_s + 10.0)
+            );
+            assert_eq!(o.most_outstanding, 1);
+            assert!(
+                b.most_outstanding > 1,
+                "run {run}: nothing was dispatched together"
+            );
+            // Without latency there is no lookahead.
+            let (_, none) = recorded(&with(0.0, false), run);
+            assert_eq!(none.most_outstanding, 1);
+        }
     }
 
     #[test]

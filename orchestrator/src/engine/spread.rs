@@ -45,7 +45,9 @@ impl Knowledge {
         self.digest[uav]
     }
 
-    /// The spread between the beliefs of the UAVs in `uavs`.
+    /// The spread between the beliefs of the UAVs in `uavs`: the largest log-odds gap of a cell,
+    /// and the cells some of them have confirmed (or whose posterior reached `p_sure` with the
+    /// samples they hold) and others have not.
     pub(crate) fn spread(&self, model: &SensorModel, uavs: &[usize]) -> BeliefSpread {
         let mut out = BeliefSpread::default();
         if uavs.len() < 2 {
@@ -77,7 +79,10 @@ impl Knowledge {
                 let l = log_odds(self.counts[i]);
                 lo = lo.min(l);
                 hi = hi.max(l);
-                confirmed += usize::from(self.confirmed[i]);
+                // Confirmed, or confirmed by the samples it holds now.
+                let [n_neg, n_pos] = self.counts[i];
+                let holds = model.posterior(n_pos, n_neg) >= model.p_sure;
+                confirmed += usize::from(self.confirmed[i] || holds);
             }
             out.max_log_odds_gap = out.max_log_odds_gap.max(hi - lo);
             if confirmed > 0 && confirmed < uavs.len() {

@@ -89,6 +89,10 @@ pub struct IpcFleet {
     setups: Vec<Setup>,
     /// Each UAV's process; `None` while it is dead.
     children: Vec<Option<Child>>,
+    /// Per UAV: the time of the decision it was dispatched for and has not been collected.
+    pub(super) dispatched: Vec<Option<f64>>,
+    /// Per UAV: replies read while waiting for another UAV's (several decide at once).
+    pub(super) early: Vec<std::collections::VecDeque<Reply>>,
     /// Sequence number of the last reply accepted from each agent process.
     last_reply_seq: Vec<Option<u64>>,
     /// Agents found dead by the fleet itself, not yet reported to the loop.
@@ -181,6 +185,8 @@ impl IpcFleet {
                 })
                 .collect(),
             children: (0..m).map(|_| None).collect(),
+            dispatched: vec![None; m],
+            early: vec![std::collections::VecDeque::new(); m],
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
             inbox: std::collections::VecDeque::new(),
@@ -440,6 +446,10 @@ impl Fleet for IpcFleet {
     fn begin_run(&mut self, start: &RunStart) -> Result<(), IpcError> {
         let previous = self.run;
         self.run = start.header.run;
+        self.dispatched.fill(None);
+        self.early
+            .iter_mut()
+            .for_each(std::collections::VecDeque::clear);
         // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
         self.check_children();
         self.take_failure()?;
@@ -467,12 +477,11 @@ impl Fleet for IpcFleet {
         Ok(())
     }
 
-    fn decide(
+    fn dispatch(
         &mut self,
         uav: u32,
         obs: &Observation,
         expected: u64,
-        out: &mut Outbox,
     ) -> Result<Outcome, IpcError> {
         // Once per decision, so a Ctrl-C is noticed even when no wait ever runs out.
         if INTERRUPTED.load(Ordering::Relaxed) {
@@ -495,12 +504,20 @@ impl Fleet for IpcFleet {
         cmd.observation = *obs;
         cmd.expected_messages = expected;
         self.ports()?.send(uav, &cmd)?;
+        self.dispatched[uav as usize] = Some(obs.t_s);
+        Ok(Outcome::Done)
+    }
+
+    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, IpcError> {
+        let Some(t_s) = self.dispatched[uav as usize].take() else {
+            return Err(IpcError::Protocol {
+                uav,
+                message: "a decision was taken that was never asked for".into(),
+            });
+        };
         out.confirmations.clear();
         // Formatted only if something goes wrong: the critical path allocates nothing.
-        let during = Phase::Deciding {
-            t_s: obs.t_s,
-            run: self.run,
-        };
+        let during = Phase::Deciding { t_s, run: self.run };
         let last = loop {
             let r = match self.await_one(uav, reply::DECISION, &during) {
                 Ok(r) => r,
@@ -514,7 +531,7 @@ impl Fleet for IpcFleet {
             out.confirmations
                 .extend(r.confirmed().iter().map(|&cell| Confirmation {
                     header: r.header,
-                    t_s: obs.t_s,
+                    t_s,
                     cell,
                     reserved: 0,
                 }));

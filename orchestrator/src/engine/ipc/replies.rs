@@ -1,5 +1,6 @@
 //! Replies: how the orchestrator waits for them, and the checks every reply passes before use.
 
+use std::collections::VecDeque;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -239,8 +240,9 @@ impl IpcFleet {
         Ok(())
     }
 
-    /// Waits for a reply of `kind` from `uav`; a valid reply of another agent is out of turn
-    /// (counted as a wrong UAV id).
+    /// Waits for a reply of `kind` from `uav`. A valid reply of another agent that was dispatched
+    /// a decision (the lookahead lets several decide at once) is kept for its turn; any other is
+    /// out of turn (counted as a wrong UAV id).
     pub(super) fn await_one(
         &mut self,
         uav: u32,
@@ -248,7 +250,20 @@ impl IpcFleet {
         during: &Phase,
     ) -> Result<Reply, WaitError> {
         loop {
+            if let Some(r) = self
+                .early
+                .get_mut(uav as usize)
+                .and_then(VecDeque::pop_front)
+            {
+                expect_kind(&r, kind, during)?;
+                return Ok(r);
+            }
             let r = self.next_reply(Some(uav), during)?;
+            let sender = r.header.sender as usize;
+            if sender != uav as usize && self.dispatched.get(sender).is_some_and(Option::is_some) {
+                self.early[sender].push_back(r);
+                continue;
+            }
             if r.header.sender != uav {
                 if self.rejected.count(Rejection::Uav) {
                     tracing::warn!(
