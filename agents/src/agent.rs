@@ -341,6 +341,10 @@ pub struct Agent {
     track: Vec<(f64, u32)>,
     /// Its own messages under a bandwidth limit.
     send_queue: SendQueue,
+    /// Scratch of a decision: the held messages it applies, as `(t_s, sender, seq, index)`.
+    order: Vec<(f64, u32, u64, usize)>,
+    /// Scratch of a decision: per held message, whether it is applied or dropped now.
+    settled: Vec<bool>,
     /// Per sender: the last sequence number accepted in this run.
     last_seq: Vec<Option<u64>>,
     /// Per sender: lost, with the first of its sequence numbers that no longer counts.
@@ -378,6 +382,8 @@ impl Agent {
             run_seed: 0,
             track: Vec::new(),
             send_queue: SendQueue::default(),
+            order: Vec::new(),
+            settled: Vec::new(),
             last_seq: vec![None; config.agents as usize],
             lost: vec![None; config.agents as usize],
             digest: 0,
@@ -604,24 +610,26 @@ impl Agent {
         self.out.confirmations.clear();
 
         // The radio: what the channel delivered by now is applied, what it dropped is forgotten.
-        let mut inbox = Vec::new();
-        let mut held = std::mem::take(&mut self.held);
-        held.retain(|m| match self.reception(m, obs.t_s) {
-            None => true,
-            Some(None) => false,
-            Some(Some(t)) if t <= obs.t_s => {
-                inbox.push(*m);
-                false
-            }
-            Some(Some(_)) => true,
-        });
-        self.held = held;
         // Confirmation is path-dependent (a cell is confirmed when an update lifts it to p_sure),
         // so the order in which a batch of evidence is applied matters: apply it in send order,
-        // whatever order the transport delivered it in.
-        inbox.sort_by(PeerMessage::send_order);
-        for msg in &inbox {
-            match msg {
+        // whatever order the transport delivered it in (small keys are sorted, not messages).
+        let held = std::mem::take(&mut self.held);
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        let mut settled = std::mem::take(&mut self.settled);
+        settled.clear();
+        for (i, m) in held.iter().enumerate() {
+            let judged = self.reception(m, obs.t_s);
+            settled.push(matches!(judged, Some(None)));
+            if matches!(judged, Some(Some(t)) if t <= obs.t_s) {
+                settled[i] = true;
+                let h = m.header();
+                order.push((m.t_s(), h.sender, h.seq, i));
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        for &(_, _, _, i) in &order {
+            match &held[i] {
                 PeerMessage::Evidence(e) => self.apply_sample(e.cell, e.positive != 0, obs.t_s),
                 // A lost UAV flies no plan.
                 PeerMessage::Plan(p) if self.lost[p.header.sender as usize].is_none() => {
@@ -632,6 +640,14 @@ impl Agent {
                 PeerMessage::Plan(_) => {}
             }
         }
+        self.held = held;
+        let mut i = 0;
+        self.held.retain(|_| {
+            i += 1;
+            !settled[i - 1]
+        });
+        self.order = order;
+        self.settled = settled;
 
         if let Some(positive) = positive {
             self.apply_sample(obs.cell, positive, obs.t_s);

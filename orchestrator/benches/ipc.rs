@@ -284,6 +284,41 @@ fn ping(spin: bool) -> (f64, f64) {
     (s.median_us, s.p99_us)
 }
 
+/// The clock's lookahead under latency: the same runs one decision at a time and batched.
+fn lookahead(agent: &AgentCommand) {
+    println!(
+        "lookahead, greedy-fee, 20x20, latency 10 s (wall time of the runs, agents started beforehand):"
+    );
+    println!(
+        "{:>4} {:>10} {:>14} {:>12} {:>10}",
+        "M", "dispatch", "decisions/s", "decisions", "wall s"
+    );
+    for (m, runs) in [(4, 150), (10, 60), (16, 30)] {
+        for lockstep in [true, false] {
+            let raw = RawConfig {
+                agents: Some(i64::from(m)),
+                runs: Some(i64::from(runs)),
+                policy: Some("greedy-fee".into()),
+                grid: Some("20x20".into()),
+                latency_s: Some(10.0),
+                lockstep: Some(lockstep),
+                ..RawConfig::default()
+            };
+            let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+            let options = IpcOptions::new(agent.clone(), m);
+            let fleet = IpcFleet::start(&cfg, options).unwrap_or_else(|e| panic!("{e}"));
+            let s = run(&cfg, fleet);
+            println!(
+                "{m:>4} {:>10} {:>14.0} {:>12} {:>10.2}",
+                if lockstep { "lockstep" } else { "batched" },
+                s.decisions as f64 / s.wall.as_secs_f64(),
+                s.decisions,
+                s.wall.as_secs_f64()
+            );
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("pong") {
@@ -304,6 +339,12 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     iceoryx2::prelude::set_log_level(LogLevel::Error);
+    let agent = agent_command();
+    // ARSON_BENCH_LOOKAHEAD=only measures only the lookahead.
+    if std::env::var("ARSON_BENCH_LOOKAHEAD").as_deref() == Ok("only") {
+        lookahead(&agent);
+        return ExitCode::SUCCESS;
+    }
     let (event_med, event_p99) = ping(false);
     let (spin_med, spin_p99) = ping(true);
     println!("bare iceoryx2 ping-pong, 16 B, 20000 round trips:");
@@ -317,7 +358,6 @@ fn main() -> ExitCode {
         "{:>4} {:>8} {:>10} {:>14} {:>12} {:>10} {:>10}",
         "M", "engine", "spin", "decisions/s", "decisions", "median us", "p99 us"
     );
-    let agent = agent_command();
     // ARSON_BENCH_M=16 (comma-separated) measures only those M.
     let ms: Vec<u32> = std::env::var("ARSON_BENCH_M")
         .ok()
@@ -357,5 +397,7 @@ fn main() -> ExitCode {
         "target: an ipc decision at most 1.5 x the bare event round trip ({:.1} us)",
         1.5 * event_med
     );
+    println!();
+    lookahead(&agent);
     ExitCode::SUCCESS
 }

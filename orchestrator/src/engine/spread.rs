@@ -54,6 +54,7 @@ impl Knowledge {
             return out;
         }
         let prior = (model.prior / (1.0 - model.prior)).ln();
+        let sure = (model.p_sure / (1.0 - model.p_sure)).ln();
         let (llr_pos, llr_neg) = (model.llr_positive(), model.llr_negative());
         let log_odds = |[n_neg, n_pos]: [u32; 2]| {
             if n_pos > 0 && model.p_fp == 0.0 {
@@ -80,9 +81,7 @@ impl Knowledge {
                 lo = lo.min(l);
                 hi = hi.max(l);
                 // Confirmed, or confirmed by the samples it holds now.
-                let [n_neg, n_pos] = self.counts[i];
-                let holds = model.posterior(n_pos, n_neg) >= model.p_sure;
-                confirmed += usize::from(self.confirmed[i] || holds);
+                confirmed += usize::from(self.confirmed[i] || l >= sure);
             }
             out.max_log_odds_gap = out.max_log_odds_gap.max(hi - lo);
             if confirmed > 0 && confirmed < uavs.len() {
