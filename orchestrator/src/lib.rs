@@ -19,6 +19,7 @@ pub mod cli;
 mod cli_sweep;
 pub mod clock;
 pub mod config;
+pub mod coverage;
 pub mod engine;
 pub mod experiment;
 pub mod faults;
