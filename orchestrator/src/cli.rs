@@ -36,6 +36,9 @@ pub enum Command {
     /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
     /// confirmations.
     PlotRun(PlotRunArgs),
+    /// Plan deterministic coverage (perfect sensors, thesis chapter 3): hexagonal observation
+    /// points and closed paths from a common depot, certified.
+    Coverage(crate::cli_coverage::CoverageArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -278,6 +281,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(args) => crate::cli_sweep::sweep_command(&args),
         Command::Merge(args) => crate::cli_sweep::merge_command(&args),
         Command::PlotRun(args) => crate::cli_sweep::plot_run_command(&args),
+        Command::Coverage(args) => crate::cli_coverage::coverage_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }

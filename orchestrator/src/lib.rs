@@ -16,6 +16,7 @@
 //! Everything but `cli` and `report` is pure: no I/O, no wall clock.
 
 pub mod cli;
+pub mod cli_coverage;
 mod cli_sweep;
 pub mod clock;
 pub mod config;

@@ -10,6 +10,7 @@ pub mod certify;
 pub mod formulas;
 pub mod hamiltonian;
 pub mod hex;
+pub mod lanes;
 
 use hex::{HexGrid, Vertex};
 
@@ -20,20 +21,22 @@ pub enum Method {
     Hamiltonian,
     /// M vertical strips, one per UAV (Fig 3-8).
     Boxes,
+    /// A line formation sweeping M lanes at a time (Fig 3-13).
+    Lanes,
     /// The built method with the fewest edges in all.
     Best,
 }
 
 impl Method {
     /// Every method a user can name.
-    pub const NAMES: &'static str =
-        "hamiltonian, boxes or best (flower and lanes are not built yet)";
+    pub const NAMES: &'static str = "hamiltonian, boxes, lanes or best (flower is not built yet)";
 
     /// The method called `name`.
     pub fn from_name(name: &str) -> Option<Method> {
         match name {
             "hamiltonian" => Some(Method::Hamiltonian),
             "boxes" => Some(Method::Boxes),
+            "lanes" => Some(Method::Lanes),
             "best" => Some(Method::Best),
             _ => None,
         }
@@ -44,6 +47,7 @@ impl Method {
         match self {
             Method::Hamiltonian => "hamiltonian",
             Method::Boxes => "boxes",
+            Method::Lanes => "lanes",
             Method::Best => "best",
         }
     }
@@ -69,6 +73,17 @@ pub enum PlanError {
     /// No UAV.
     #[error("at least one UAV is needed")]
     NoUav,
+    /// Lanes needs an even number of bands of UAV rows.
+    #[error(
+        "lanes cannot sweep a {a}x{b} grid: it needs 2 M' dividing B with A >= 3 M' (or the same \
+         with A and B swapped) for some M' >= 1"
+    )]
+    NoLanes {
+        /// Points per row.
+        a: u32,
+        /// Rows.
+        b: u32,
+    },
 }
 
 /// A plan: one closed path per UAV, over point indices.
@@ -95,9 +110,23 @@ pub fn plan(grid: HexGrid, uavs: u32, method: Method) -> Result<Plan, PlanError>
         Method::Hamiltonian if uavs > 1 => return Err(PlanError::OneUavOnly { uavs }),
         Method::Hamiltonian => vec![hamiltonian::cycle(0, grid.a, grid.b).ok_or(too_small)?],
         Method::Boxes => boxes::paths(grid.a, grid.b, uavs).ok_or(too_small)?,
+        Method::Lanes => lanes::paths(grid.a, grid.b, uavs).ok_or(PlanError::NoLanes {
+            a: grid.a,
+            b: grid.b,
+        })?,
         Method::Best => {
-            // The only multi-UAV method built so far (it is the Hamiltonian cycle for one UAV).
-            return plan(grid, uavs, Method::Boxes);
+            // The built multi-UAV plan with the fewest edges (ties: boxes first).
+            let mut best: Option<(u64, Plan)> = None;
+            for m in [Method::Boxes, Method::Lanes] {
+                let Ok(p) = plan(grid, uavs, m) else {
+                    continue;
+                };
+                let edges: u64 = p.paths.iter().map(|x| x.len() as u64 - 1).sum();
+                if best.as_ref().is_none_or(|(e, _)| edges < *e) {
+                    best = Some((edges, p));
+                }
+            }
+            return best.map(|(_, p)| p).ok_or(too_small);
         }
     };
     Ok(Plan {
@@ -158,6 +187,7 @@ impl Plan {
         let formula = match self.method {
             Method::Hamiltonian => 0.0,
             Method::Boxes | Method::Best => formulas::boxes_loss(n as f64, m),
+            Method::Lanes => formulas::lanes_loss(m),
         };
         Certificate {
             method: self.method.name(),
@@ -232,11 +262,50 @@ mod tests {
     proptest! {
         #[test]
         fn every_plan_is_valid(a in 2u32..40, b in 2u32..40, m in 1u32..12) {
-            let method = if m == 1 { Method::Hamiltonian } else { Method::Boxes };
-            let c = plan(grid(a, b), m, method).unwrap_or_else(|e| panic!("{e}")).certificate();
-            prop_assert!(c.valid, "{}x{} M={}: {:?}", a, b, m, c.violations);
-            prop_assert_eq!(c.paths.len(), m as usize);
-            prop_assert!(c.edges_total >= c.points);
+            let single = if m == 1 { Method::Hamiltonian } else { Method::Boxes };
+            for method in [single, Method::Lanes, Method::Best] {
+                let Ok(p) = plan(grid(a, b), m, method) else {
+                    // Lanes does not fit every grid; the others always build.
+                    prop_assert_eq!(method, Method::Lanes);
+                    continue;
+                };
+                let c = p.certificate();
+                prop_assert!(c.valid, "{:?} {}x{} M={}: {:?}", method, a, b, m, c.violations);
+                prop_assert_eq!(c.paths.len(), m as usize);
+                prop_assert!(c.edges_total >= c.points);
+            }
         }
+    }
+}
+
+#[cfg(test)]
+mod lanes_tests {
+    use super::*;
+
+    #[test]
+    fn lanes_sweeps_in_formation_and_loses_only_near_the_depot() {
+        let g = |a, b| HexGrid { a, b, r_m: 1.0 };
+        for (a, b, m) in [(12, 8, 2), (30, 24, 3), (40, 40, 4), (9, 6, 3), (24, 30, 5)] {
+            let c = plan(g(a, b), m, Method::Lanes)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .certificate();
+            assert!(c.valid, "{a}x{b} M={m}: {:?}", c.violations);
+            assert!(c.paths.iter().all(|p| p.len() > 1), "every UAV flies");
+            // The loss does not grow with the area: only the flights to and from the lanes.
+            let m = i64::from(m);
+            assert!(
+                c.loss_edges <= 2 * m * m,
+                "{a}x{b} M={m}: loss {}",
+                c.loss_edges
+            );
+        }
+        // 2 M' must divide the rows (or, transposed, the columns).
+        assert!(plan(g(7, 7), 2, Method::Lanes).is_err());
+        // 7 x 8 with 3 UAVs: 2 x 3 divides neither 8 nor 7, so 2 UAVs fly (2 x 2 divides 8).
+        let c = plan(g(7, 8), 3, Method::Lanes)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .certificate();
+        assert!(c.valid);
+        assert_eq!(c.paths.iter().filter(|p| p.len() > 1).count(), 2);
     }
 }

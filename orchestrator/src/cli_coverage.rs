@@ -1,0 +1,239 @@
+//! `arson coverage`: plans deterministic coverage (thesis chapter 3) and prints its certificate.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Args;
+
+use crate::cli::refuse;
+use crate::coverage::hex::HexGrid;
+use crate::coverage::{Certificate, Method, plan};
+
+/// Options of `arson coverage`.
+#[derive(Debug, Args)]
+pub struct CoverageArgs {
+    /// The rectangle to cover, metres, e.g. 2000x1500 (with --radius).
+    #[arg(long, value_name = "LXxLY", conflicts_with = "hex")]
+    pub area: Option<String>,
+    /// The grid of observation points, e.g. 40x30 (A points per row, B rows).
+    #[arg(long, value_name = "AxB")]
+    pub hex: Option<String>,
+    /// Sensor radius r, metres [default: 1 with --hex; needed with --area].
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// UAVs, all starting and ending at the depot W_hexa(1,1) [default: 1].
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 1,
+        allow_negative_numbers = true
+    )]
+    pub uavs: i64,
+    /// hamiltonian (one UAV), boxes, lanes or best [default: hamiltonian for one UAV, else best].
+    #[arg(long, value_name = "NAME")]
+    pub method: Option<String>,
+    /// Print the certificate as JSON (paths included).
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the points and every UAV's path to this SVG file.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// Write every UAV's waypoints in metres (uav, seq, x_m, y_m) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+}
+
+/// A validated `arson coverage` request.
+struct Request {
+    grid: HexGrid,
+    /// The rectangle asked for, metres (the grid's own with --hex).
+    area_m: (f64, f64),
+    uavs: u32,
+    method: Method,
+}
+
+fn pair(text: &str, what: &str, allowed: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("{what} {text:?} is invalid: {allowed}");
+    let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    Ok((a, b))
+}
+
+fn validate(args: &CoverageArgs) -> Result<Request, String> {
+    let radius = |default: Option<f64>| -> Result<f64, String> {
+        match args.radius.or(default) {
+            Some(r) if r.is_finite() && r > 0.0 => Ok(r),
+            Some(r) => Err(format!(
+                "--radius {r} is invalid: a positive length in metres"
+            )),
+            None => Err("--area needs --radius (the sensor radius r in metres)".into()),
+        }
+    };
+    let (grid, area_m) = match (&args.area, &args.hex) {
+        (Some(area), None) => {
+            let (lx, ly) = pair(
+                area,
+                "--area",
+                "LXxLY in metres, both positive, e.g. 2000x1500",
+            )?;
+            if !(lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0) {
+                return Err(format!("--area {area:?} is invalid: both sides positive"));
+            }
+            let r = radius(None)?;
+            let grid = HexGrid::for_area(lx, ly, r)
+                .filter(|g| g.points() <= MAX_POINTS)
+                .ok_or_else(|| {
+                    format!("--area {area:?} with --radius {r} needs more than {MAX_POINTS} points")
+                })?;
+            (grid, (lx, ly))
+        }
+        (None, Some(hex)) => {
+            let (a, b) = pair(hex, "--hex", "AxB with whole numbers A, B >= 2, e.g. 40x30")?;
+            let whole = |x: f64| x.fract() == 0.0 && (2.0..=f64::from(u32::MAX)).contains(&x);
+            if !whole(a) || !whole(b) {
+                return Err(format!(
+                    "--hex {hex:?} is invalid: AxB with whole numbers A, B >= 2"
+                ));
+            }
+            let grid = HexGrid {
+                a: a as u32,
+                b: b as u32,
+                r_m: radius(Some(1.0))?,
+            };
+            if grid.points() > MAX_POINTS {
+                return Err(format!("--hex {hex:?}: more than {MAX_POINTS} points"));
+            }
+            (grid, grid.covered_m())
+        }
+        _ => return Err("give the area to cover: --area LXxLY --radius R, or --hex AxB".into()),
+    };
+    if grid.a < 2 || grid.b < 2 {
+        return Err(format!(
+            "the area needs a {}x{} grid: A and B must be at least 2 for closed paths (a smaller \
+             radius gives more points)",
+            grid.a, grid.b
+        ));
+    }
+    let uavs = u32::try_from(args.uavs)
+        .ok()
+        .filter(|m| (1..=MAX_UAVS).contains(m))
+        .ok_or_else(|| format!("--uavs {} is invalid: 1..={MAX_UAVS}", args.uavs))?;
+    let method = match &args.method {
+        None if uavs == 1 => Method::Hamiltonian,
+        None => Method::Best,
+        Some(name) => Method::from_name(name)
+            .ok_or_else(|| format!("--method {name:?} is unknown: {}", Method::NAMES))?,
+    };
+    Ok(Request {
+        grid,
+        area_m,
+        uavs,
+        method,
+    })
+}
+
+/// Largest number of observation points a plan may have.
+pub const MAX_POINTS: u64 = 100_000_000;
+
+/// Largest number of UAVs.
+pub const MAX_UAVS: u32 = 100_000;
+
+/// Runs `arson coverage`.
+pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> {
+    let req = match validate(args) {
+        Ok(r) => r,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let built = match plan(req.grid, req.uavs, req.method) {
+        Ok(p) => p,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let cert = built.certificate();
+    let g = req.grid;
+    // Dense enough to see a margin of a tenth of r, bounded for big areas.
+    let per_side = ((req.area_m.0.max(req.area_m.1) / g.r_m) * 10.0).clamp(50.0, 3000.0) as u32;
+    let check = g.coverage_check(req.area_m.0, req.area_m.1, per_side);
+    if let Some(path) = &args.csv {
+        write_csv(path, &cert).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.svg {
+        crate::figures::coverage_picture(path, &cert)
+            .with_context(|| format!("drawing {}", path.display()))?;
+    }
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let mut v = serde_json::to_value(&cert)?;
+        v["coverage_check"] = serde_json::to_value(check)?;
+        v["overlap_ratio"] = g.overlap_ratio().into();
+        v["area_m"] = serde_json::json!([req.area_m.0, req.area_m.1]);
+        serde_json::to_writer(&mut out, &v)?;
+        writeln!(out)?;
+    } else {
+        let (lx, ly) = g.covered_m();
+        writeln!(
+            out,
+            "coverage: {} x {} UAV(s), {}x{} = {} points of r = {} m covering {:.1} x {:.1} m \
+             (asked {:.1} x {:.1} m), overlap ratio {:.4}",
+            cert.method,
+            cert.uavs,
+            g.a,
+            g.b,
+            cert.points,
+            g.r_m,
+            lx,
+            ly,
+            req.area_m.0,
+            req.area_m.1,
+            g.overlap_ratio()
+        )?;
+        writeln!(
+            out,
+            "edges {} in all (lower bound N = {}, loss {}, thesis formula {:.1}), longest path {} \
+             edges ({:.1} m)",
+            cert.edges_total,
+            cert.points,
+            cert.loss_edges,
+            cert.formula_loss_edges,
+            cert.makespan_edges,
+            cert.makespan_edges as f64 * g.dx_m()
+        )?;
+        writeln!(
+            out,
+            "sampled {} points of the area: {} farther than r, farthest {:.4} r",
+            check.samples,
+            check.uncovered,
+            check.farthest_m / g.r_m
+        )?;
+        if cert.valid {
+            writeln!(
+                out,
+                "valid: every path closed at the depot, every step one edge, every point visited"
+            )?;
+        } else {
+            writeln!(out, "INVALID:")?;
+            for v in &cert.violations {
+                writeln!(out, "  {v}")?;
+            }
+        }
+    }
+    Ok(if cert.valid && check.uncovered == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn write_csv(path: &Path, cert: &Certificate) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_path(path)?;
+    w.write_record(["uav", "seq", "x_m", "y_m"])?;
+    for (u, p) in cert.paths.iter().enumerate() {
+        for (k, [x, y]) in p.iter().enumerate() {
+            w.write_record([u.to_string(), k.to_string(), x.to_string(), y.to_string()])?;
+        }
+    }
+    w.flush()?;
+    Ok(())
+}
