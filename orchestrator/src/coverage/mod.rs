@@ -7,6 +7,7 @@
 
 pub mod boxes;
 pub mod certify;
+pub mod flower;
 pub mod formulas;
 pub mod hamiltonian;
 pub mod hex;
@@ -23,13 +24,15 @@ pub enum Method {
     Boxes,
     /// A line formation sweeping M lanes at a time (Fig 3-13).
     Lanes,
+    /// M petals with their apex at the depot (Fig 3-9).
+    Flower,
     /// The built method with the fewest edges in all.
     Best,
 }
 
 impl Method {
     /// Every method a user can name.
-    pub const NAMES: &'static str = "hamiltonian, boxes, lanes or best (flower is not built yet)";
+    pub const NAMES: &'static str = "hamiltonian, boxes, flower, lanes or best";
 
     /// The method called `name`.
     pub fn from_name(name: &str) -> Option<Method> {
@@ -37,6 +40,7 @@ impl Method {
             "hamiltonian" => Some(Method::Hamiltonian),
             "boxes" => Some(Method::Boxes),
             "lanes" => Some(Method::Lanes),
+            "flower" => Some(Method::Flower),
             "best" => Some(Method::Best),
             _ => None,
         }
@@ -48,6 +52,7 @@ impl Method {
             Method::Hamiltonian => "hamiltonian",
             Method::Boxes => "boxes",
             Method::Lanes => "lanes",
+            Method::Flower => "flower",
             Method::Best => "best",
         }
     }
@@ -114,10 +119,11 @@ pub fn plan(grid: HexGrid, uavs: u32, method: Method) -> Result<Plan, PlanError>
             a: grid.a,
             b: grid.b,
         })?,
+        Method::Flower => flower::paths(&grid, uavs).ok_or(too_small)?,
         Method::Best => {
             // The built multi-UAV plan with the fewest edges (ties: boxes first).
             let mut best: Option<(u64, Plan)> = None;
-            for m in [Method::Boxes, Method::Lanes] {
+            for m in [Method::Boxes, Method::Flower, Method::Lanes] {
                 let Ok(p) = plan(grid, uavs, m) else {
                     continue;
                 };
@@ -188,6 +194,7 @@ impl Plan {
             Method::Hamiltonian => 0.0,
             Method::Boxes | Method::Best => formulas::boxes_loss(n as f64, m),
             Method::Lanes => formulas::lanes_loss(m),
+            Method::Flower => formulas::flower_loss(n as f64, m),
         };
         Certificate {
             method: self.method.name(),
@@ -263,7 +270,7 @@ mod tests {
         #[test]
         fn every_plan_is_valid(a in 2u32..40, b in 2u32..40, m in 1u32..12) {
             let single = if m == 1 { Method::Hamiltonian } else { Method::Boxes };
-            for method in [single, Method::Lanes, Method::Best] {
+            for method in [single, Method::Flower, Method::Lanes, Method::Best] {
                 let Ok(p) = plan(grid(a, b), m, method) else {
                     // Lanes does not fit every grid; the others always build.
                     prop_assert_eq!(method, Method::Lanes);
