@@ -84,7 +84,7 @@ pub fn transit(path: &mut Vec<Vertex>, to: Vertex) {
     let Some(&[mut i, mut j]) = path.last() else {
         return;
     };
-    let doubled = |i: u32, j: u32| 2 * i64::from(i) + i64::from(j % 2 == 0);
+    let doubled = |i: u32, j: u32| 2 * i64::from(i) + i64::from(j.is_multiple_of(2));
     let target_x = doubled(to[0], to[1]);
     while j != to[1] {
         let x = doubled(i, j);
