@@ -191,12 +191,13 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
         )?;
         writeln!(
             out,
-            "edges {} in all (lower bound N = {}, loss {}, thesis formula {:.1}), longest path {} \
+            "edges {} in all (lower bound N = {}, loss {}, thesis formula {}), longest path {} \
              edges ({:.1} m)",
             cert.edges_total,
             cert.points,
             cert.loss_edges,
-            cert.formula_loss_edges,
+            cert.formula_loss_edges
+                .map_or("none".to_string(), |f| format!("{f:.1}")),
             cert.makespan_edges,
             cert.makespan_edges as f64 * g.dx_m()
         )?;

@@ -5,6 +5,7 @@
 //! Pure: no I/O, no clock. Paths are built over the points' indices ([`hex::Vertex`]) and turned
 //! into metres for the certificate, which is what the validator reads.
 
+pub mod baseline;
 pub mod boxes;
 pub mod certify;
 pub mod flower;
@@ -26,13 +27,15 @@ pub enum Method {
     Lanes,
     /// M petals with their apex at the depot (Fig 3-9).
     Flower,
+    /// A general routing heuristic (nearest neighbour, 2-opt, tour splitting), for comparison.
+    Baseline,
     /// The built method with the fewest edges in all.
     Best,
 }
 
 impl Method {
     /// Every method a user can name.
-    pub const NAMES: &'static str = "hamiltonian, boxes, flower, lanes or best";
+    pub const NAMES: &'static str = "hamiltonian, boxes, flower, lanes, best or baseline";
 
     /// The method called `name`.
     pub fn from_name(name: &str) -> Option<Method> {
@@ -41,6 +44,7 @@ impl Method {
             "boxes" => Some(Method::Boxes),
             "lanes" => Some(Method::Lanes),
             "flower" => Some(Method::Flower),
+            "baseline" => Some(Method::Baseline),
             "best" => Some(Method::Best),
             _ => None,
         }
@@ -53,6 +57,7 @@ impl Method {
             Method::Boxes => "boxes",
             Method::Lanes => "lanes",
             Method::Flower => "flower",
+            Method::Baseline => "baseline",
             Method::Best => "best",
         }
     }
@@ -78,6 +83,15 @@ pub enum PlanError {
     /// No UAV.
     #[error("at least one UAV is needed")]
     NoUav,
+    /// The baseline is quadratic.
+    #[error(
+        "the baseline takes at most {} points ({points} asked): it is O(N^2) per 2-opt pass",
+        baseline::MAX_POINTS
+    )]
+    TooBigForBaseline {
+        /// Points of the grid.
+        points: u64,
+    },
     /// Lanes needs an even number of bands of UAV rows.
     #[error(
         "lanes cannot sweep a {a}x{b} grid: it needs 2 M' dividing B with A >= 3 M' (or the same \
@@ -120,6 +134,9 @@ pub fn plan(grid: HexGrid, uavs: u32, method: Method) -> Result<Plan, PlanError>
             b: grid.b,
         })?,
         Method::Flower => flower::paths(&grid, uavs).ok_or(too_small)?,
+        Method::Baseline => baseline::paths(&grid, uavs).ok_or(PlanError::TooBigForBaseline {
+            points: grid.points(),
+        })?,
         Method::Best => {
             // The built multi-UAV plan with the fewest edges (ties: boxes first).
             let mut best: Option<(u64, Plan)> = None;
@@ -162,8 +179,9 @@ pub struct Certificate {
     pub edges_total: u64,
     /// Edges on top of the lower bound `N`.
     pub loss_edges: i64,
-    /// The thesis's closed form of the loss for this `N` and `M` (for a square area).
-    pub formula_loss_edges: f64,
+    /// The thesis's closed form of the loss for this `N` and `M` (for a square area); none for the
+    /// baseline.
+    pub formula_loss_edges: Option<f64>,
     /// Edges of the longest path: when the search is done.
     pub makespan_edges: u64,
     /// Whether the validator found nothing wrong.
@@ -191,10 +209,11 @@ impl Plan {
         let n = self.grid.points();
         let m = self.paths.len() as f64;
         let formula = match self.method {
-            Method::Hamiltonian => 0.0,
-            Method::Boxes | Method::Best => formulas::boxes_loss(n as f64, m),
-            Method::Lanes => formulas::lanes_loss(m),
-            Method::Flower => formulas::flower_loss(n as f64, m),
+            Method::Hamiltonian => Some(0.0),
+            Method::Boxes | Method::Best => Some(formulas::boxes_loss(n as f64, m)),
+            Method::Lanes => Some(formulas::lanes_loss(m)),
+            Method::Flower => Some(formulas::flower_loss(n as f64, m)),
+            Method::Baseline => None,
         };
         Certificate {
             method: self.method.name(),
@@ -267,6 +286,13 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn every_baseline_plan_is_valid(a in 2u32..14, b in 2u32..14, m in 1u32..6) {
+            let c = plan(grid(a, b), m, Method::Baseline).unwrap_or_else(|e| panic!("{e}")).certificate();
+            prop_assert!(c.valid, "{}x{} M={}: {:?}", a, b, m, c.violations);
+            prop_assert_eq!(c.formula_loss_edges, None);
+        }
+
         #[test]
         fn every_plan_is_valid(a in 2u32..40, b in 2u32..40, m in 1u32..12) {
             let single = if m == 1 { Method::Hamiltonian } else { Method::Boxes };
