@@ -39,6 +39,8 @@ pub enum Command {
     /// Plan deterministic coverage (perfect sensors, thesis chapter 3): hexagonal observation
     /// points and closed paths from a common depot, certified.
     Coverage(crate::cli_coverage::CoverageArgs),
+    /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
+    CoverageFigures(crate::cli_coverage::CoverageFiguresArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -282,6 +284,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Merge(args) => crate::cli_sweep::merge_command(&args),
         Command::PlotRun(args) => crate::cli_sweep::plot_run_command(&args),
         Command::Coverage(args) => crate::cli_coverage::coverage_command(&args),
+        Command::CoverageFigures(args) => crate::cli_coverage::coverage_figures_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }

@@ -238,3 +238,147 @@ fn write_csv(path: &Path, cert: &Certificate) -> anyhow::Result<()> {
     w.flush()?;
     Ok(())
 }
+
+/// Options of `arson coverage-figures`.
+#[derive(Debug, Args)]
+pub struct CoverageFiguresArgs {
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Largest sqrt(N) of the maps from built paths (steps of 10) [default: 200].
+    #[arg(long, value_name = "K", default_value_t = 200)]
+    pub built_sqrt_n: u32,
+}
+
+/// Runs `arson coverage-figures`: Fig 3-3, 3-14 and 3-15 from the formulas and from built paths,
+/// and a picture of each method.
+pub(crate) fn coverage_figures_command(args: &CoverageFiguresArgs) -> anyhow::Result<ExitCode> {
+    use rayon::prelude::*;
+
+    use crate::coverage::study::{
+        COMPARED, built_best, formula_best, overlap_curve, overlap_limit, square_area_grid,
+    };
+    use crate::coverage_plots::{MapCell, method_map, overlap_figure};
+
+    if !(10..=2000).contains(&args.built_sqrt_n) {
+        return Ok(refuse(&format!(
+            "--built-sqrt-n {} is invalid: 10..=2000",
+            args.built_sqrt_n
+        )));
+    }
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let svg = |name: &str| out.join(name);
+    overlap_figure(&svg("fig3-3.svg"), &overlap_curve(100), overlap_limit())?;
+
+    let formula: Vec<MapCell> = (1..=100u32)
+        .flat_map(|m| {
+            (1..=200u32).map(move |k| {
+                let s = f64::from(k) * 5.0;
+                MapCell {
+                    m,
+                    sqrt_n_lo: s - 5.0,
+                    sqrt_n_hi: s,
+                    best: formula_best(m, s),
+                }
+            })
+        })
+        .collect();
+    let title = "best method by the thesis's formulas (3-28, 3-51, 3-53)";
+    method_map(
+        &svg("fig3-14-formula.svg"),
+        &format!("Fig 3-14: {title}"),
+        &formula,
+        false,
+    )?;
+    method_map(
+        &svg("fig3-15-formula.svg"),
+        "Fig 3-15: loss ratio E_loss / N of the best method, formulas (log shade: black 1e-4, white 1)",
+        &formula,
+        true,
+    )?;
+
+    let steps: Vec<u32> = (1..=args.built_sqrt_n / 10).map(|k| k * 10).collect();
+    let built: Vec<(u32, u32, Option<crate::coverage::study::Best>)> = (1..=100u32)
+        .into_par_iter()
+        .flat_map_iter(|m| steps.iter().map(move |&s| (m, s, built_best(m, s))))
+        .collect();
+    let cells: Vec<MapCell> = built
+        .iter()
+        .filter_map(|&(m, s, b)| {
+            b.map(|best| MapCell {
+                m,
+                sqrt_n_lo: f64::from(s) - 10.0,
+                sqrt_n_hi: f64::from(s),
+                best,
+            })
+        })
+        .collect();
+    method_map(
+        &svg("fig3-14-built.svg"),
+        "Fig 3-14: best method by built, certified paths (square area)",
+        &cells,
+        false,
+    )?;
+    method_map(
+        &svg("fig3-15-built.svg"),
+        "Fig 3-15: loss ratio of the best built plan (log shade: black 1e-4, white 1)",
+        &cells,
+        true,
+    )?;
+    let path = out.join("built_map.csv");
+    let mut w = csv::Writer::from_path(&path)?;
+    w.write_record(["m", "sqrt_n", "a", "b", "best", "loss_ratio"])?;
+    for &(m, s, b) in &built {
+        let g = square_area_grid(s);
+        let (name, ratio) = b.map_or(("none".to_string(), String::new()), |b| {
+            (
+                COMPARED[b.method].name().to_string(),
+                b.loss_ratio.to_string(),
+            )
+        });
+        w.write_record([
+            m.to_string(),
+            s.to_string(),
+            g.a.to_string(),
+            g.b.to_string(),
+            name,
+            ratio,
+        ])?;
+    }
+    w.flush()?;
+
+    for (name, grid, uavs, method) in [
+        ("hamiltonian", (9, 8), 1, Method::Hamiltonian),
+        ("hamiltonian-odd", (9, 7), 1, Method::Hamiltonian),
+        ("boxes", (30, 24), 4, Method::Boxes),
+        ("flower", (30, 24), 4, Method::Flower),
+        ("lanes", (30, 24), 4, Method::Lanes),
+        ("baseline", (30, 24), 4, Method::Baseline),
+    ] {
+        let g = HexGrid {
+            a: grid.0,
+            b: grid.1,
+            r_m: 1.0,
+        };
+        let cert = plan(g, uavs, method)?.certificate();
+        crate::figures::coverage_picture(&svg(&format!("paths-{name}.svg")), &cert)?;
+    }
+    let count = |cells: &[MapCell], k: usize| cells.iter().filter(|c| c.best.method == k).count();
+    let mut stdout = std::io::stdout().lock();
+    for (label, cells) in [("formula", &formula), ("built", &cells)] {
+        let wins: Vec<String> = COMPARED
+            .iter()
+            .enumerate()
+            .map(|(k, m)| format!("{} {}", m.name(), count(cells, k)))
+            .collect();
+        writeln!(
+            stdout,
+            "{label} map: {} cells, best: {}",
+            cells.len(),
+            wins.join(", ")
+        )?;
+    }
+    writeln!(stdout, "figures in {}", out.display())?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -21,6 +21,7 @@ mod cli_sweep;
 pub mod clock;
 pub mod config;
 pub mod coverage;
+pub mod coverage_plots;
 pub mod engine;
 pub mod experiment;
 pub mod faults;

@@ -13,6 +13,7 @@ pub mod formulas;
 pub mod hamiltonian;
 pub mod hex;
 pub mod lanes;
+pub mod study;
 
 use hex::{HexGrid, Vertex};
 
@@ -29,7 +30,7 @@ pub enum Method {
     Flower,
     /// A general routing heuristic (nearest neighbour, 2-opt, tour splitting), for comparison.
     Baseline,
-    /// The built method with the fewest edges in all.
+    /// The built method with the fewest edges in all, every UAV flying if any method manages.
     Best,
 }
 
@@ -138,15 +139,18 @@ pub fn plan(grid: HexGrid, uavs: u32, method: Method) -> Result<Plan, PlanError>
             points: grid.points(),
         })?,
         Method::Best => {
-            // The built multi-UAV plan with the fewest edges (ties: boxes first).
-            let mut best: Option<(u64, Plan)> = None;
+            // The built multi-UAV plan with the fewest edges among those in which every UAV
+            // flies (idle UAVs would make any total smaller), then among the others (ties:
+            // boxes, flower, lanes).
+            let mut best: Option<((bool, u64), Plan)> = None;
             for m in [Method::Boxes, Method::Flower, Method::Lanes] {
                 let Ok(p) = plan(grid, uavs, m) else {
                     continue;
                 };
+                let idle = p.paths.iter().any(|x| x.len() == 1);
                 let edges: u64 = p.paths.iter().map(|x| x.len() as u64 - 1).sum();
-                if best.as_ref().is_none_or(|(e, _)| edges < *e) {
-                    best = Some((edges, p));
+                if best.as_ref().is_none_or(|(k, _)| (idle, edges) < *k) {
+                    best = Some(((idle, edges), p));
                 }
             }
             return best.map(|(_, p)| p).ok_or(too_small);
