@@ -164,6 +164,48 @@ pub struct CoverageCheck {
     pub farthest_at_m: [f64; 2],
 }
 
+/// Appends a shortest T-graph path from the path's last point to `to` (without the start).
+///
+/// In doubled coordinates `X = 2 i + (1 if j is even)`, every step up or down changes `X` by one
+/// (either way: straight or diagonal) and every step along a row by two, so a shortest path takes
+/// its vertical steps towards `to`'s `X` and the rest along the row: `|dj| + max(0, |dX| - |dj|) / 2`
+/// edges.
+pub fn transit(path: &mut Vec<Vertex>, to: Vertex) {
+    let Some(&[mut i, mut j]) = path.last() else {
+        return;
+    };
+    let doubled = |i: u32, j: u32| 2 * i64::from(i) + i64::from(j.is_multiple_of(2));
+    let target_x = doubled(to[0], to[1]);
+    while j != to[1] {
+        let x = doubled(i, j);
+        let next_j = if to[1] > j { j + 1 } else { j - 1 };
+        // The two points of the next row beside (i, j): X - 1 and X + 1.
+        let want_right = target_x > x || (target_x == x && j % 2 == 1);
+        // From an even row (X = 2i + 1): X - 1 is column i, X + 1 is column i + 1.
+        // From an odd row (X = 2i): X - 1 is column i - 1, X + 1 is column i.
+        i = match (j % 2 == 0, want_right) {
+            (true, true) => i + 1,
+            (true, false) => i,
+            (false, true) => i,
+            (false, false) => i - 1,
+        };
+        j = next_j;
+        path.push([i, j]);
+    }
+    while i != to[0] {
+        i = if to[0] > i { i + 1 } else { i - 1 };
+        path.push([i, j]);
+    }
+}
+
+/// T-graph distance between two points, edges (see [`transit`]).
+pub fn distance(from: Vertex, to: Vertex) -> u64 {
+    let doubled = |[i, j]: Vertex| 2 * i64::from(i) + i64::from(j % 2 == 0);
+    let dy = i64::from(from[1]).abs_diff(i64::from(to[1]));
+    let dx = doubled(from).abs_diff(doubled(to));
+    dy + dx.saturating_sub(dy) / 2
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,6 +282,35 @@ mod tests {
             assert_eq!(c.uncovered, 0, "{lx}x{ly} r {r}: {g:?} {c:?}");
             let (cx, cy) = g.covered_m();
             assert!(cx >= lx && cy >= ly);
+        }
+    }
+}
+
+#[cfg(test)]
+mod transit_tests {
+    use super::*;
+
+    #[test]
+    fn transit_is_a_shortest_path_of_edges() {
+        let g = HexGrid {
+            a: 9,
+            b: 8,
+            r_m: 1.0,
+        };
+        for from in [[0, 0], [3, 3], [8, 7], [0, 7], [5, 0]] {
+            for to in [[0, 0], [4, 4], [8, 0], [1, 6], [8, 7], [2, 1]] {
+                let mut p = vec![from];
+                transit(&mut p, to);
+                assert_eq!(p.last(), Some(&to));
+                assert_eq!(p.len() as u64 - 1, distance(from, to), "{from:?} -> {to:?}");
+                for w in p.windows(2) {
+                    assert!(g.contains(w[1]), "{from:?} -> {to:?} leaves the grid");
+                    assert!(
+                        g.neighbours(w[0]).any(|n| n == w[1]),
+                        "{w:?} is not an edge"
+                    );
+                }
+            }
         }
     }
 }
