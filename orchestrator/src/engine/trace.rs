@@ -1,0 +1,105 @@
+//! The events of a run as `arson run --trace` writes them, one JSON object a line: the event
+//! loop's own view (identical under both engines).
+
+use arson_protocol::orchestrator_to_agent::sample;
+
+use super::Run;
+
+/// What happened in a run, one JSON line each in `arson run --trace` (cells 1-based).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum TraceEvent {
+    /// A run begins.
+    Start {
+        /// The run.
+        run: u64,
+        /// Its seed.
+        seed: u64,
+        /// The fire cells.
+        fires: Vec<[u32; 2]>,
+        /// `[A, B]`.
+        grid: [u32; 2],
+        /// Number of UAVs.
+        agents: u32,
+        /// The sensor model `[P_TP, P_FP, prior, p_sure]`.
+        sensor: [f64; 4],
+    },
+    /// A UAV decided (at `t = 0`, or at an arrival after its sample).
+    Decision {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
+        /// Its waypoint.
+        cell: [u32; 2],
+        /// Its sample there (none at `t = 0`).
+        sample: Option<bool>,
+        /// Its posterior of that cell after the decision's updates.
+        posterior: Option<f64>,
+        /// The waypoint it flies to next.
+        next: [u32; 2],
+        /// Cells it confirmed in this decision.
+        confirmed: Vec<[u32; 2]>,
+        /// A digest of its whole belief after the decision (equal digests: equal evidence).
+        belief_digest: u64,
+    },
+    /// A UAV was lost.
+    Lost {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
+    },
+    /// A lost UAV was started again.
+    Restarted {
+        /// The run.
+        run: u64,
+        /// Simulation time, seconds.
+        t_s: f64,
+        /// The UAV.
+        uav: u32,
+    },
+    /// A run ended.
+    End {
+        /// The run.
+        run: u64,
+        /// Whether every fire was found.
+        found: bool,
+        /// Whether it was censored.
+        censored: bool,
+        /// Its search time, seconds.
+        search_time_s: f64,
+        /// False confirmations.
+        errors: u32,
+    },
+}
+
+impl Run<'_> {
+    /// The trace event of `uav`'s decision just taken.
+    pub(super) fn decision_event(&self, uav: usize, t_s: f64, sample_code: u32) -> TraceEvent {
+        TraceEvent::Decision {
+            run: u64::from(self.run),
+            t_s,
+            uav: uav as u32,
+            cell: self.grid.one_based(self.flights[uav].position),
+            sample: match sample_code {
+                sample::POSITIVE => Some(true),
+                sample::NEGATIVE => Some(false),
+                _ => None,
+            },
+            belief_digest: self.out.belief_digest,
+            posterior: self.out.posterior,
+            next: self.grid.one_based(self.out.next_cell()),
+            confirmed: self
+                .out
+                .confirmations
+                .iter()
+                .map(|c| self.grid.one_based(c.cell))
+                .collect(),
+        }
+    }
+}
