@@ -23,7 +23,7 @@ pub struct CoverageArgs {
     /// Sensor radius r, metres [default: 1 with --hex; needed with --area].
     #[arg(long, value_name = "R", allow_negative_numbers = true)]
     pub radius: Option<f64>,
-    /// UAVs, all starting and ending at the depot W_hexa(1,1) [default: 1].
+    /// UAVs, all starting and ending at the depot W_hexa(1,1).
     #[arg(
         long,
         value_name = "M",
@@ -31,7 +31,9 @@ pub struct CoverageArgs {
         allow_negative_numbers = true
     )]
     pub uavs: i64,
-    /// hamiltonian (one UAV), boxes, lanes or best [default: hamiltonian for one UAV, else best].
+    /// hamiltonian (one UAV), boxes, flower, lanes, best (the fewest edges with every UAV flying)
+    /// or baseline (a general routing heuristic, N <= 20 000) [default: hamiltonian for one UAV,
+    /// else best].
     #[arg(long, value_name = "NAME")]
     pub method: Option<String>,
     /// Print the certificate as JSON (paths included).
