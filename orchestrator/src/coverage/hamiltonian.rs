@@ -14,17 +14,15 @@
 
 use super::hex::Vertex;
 
-/// The cycle over the `a x b` rectangle whose lower-left point is `[x0, 0]`, as its vertices in
-/// flying order from `[x0, 0]`, which is repeated at the end (`a b + 1` entries). `None` if
-/// `a < 2` or `b < 2`.
-///
-/// The rectangle must start at row 0 (or any even row): the diagonals depend on the row's parity.
-pub fn cycle(x0: u32, a: u32, b: u32) -> Option<Vec<Vertex>> {
-    if a < 2 || b < 2 {
+/// The cycle over the `a x b` rectangle whose lower-left point is `[x0, y0]`, as its vertices in
+/// flying order from `[x0, y0]`, which is repeated at the end (`a b + 1` entries). `None` if
+/// `a < 2`, `b < 2`, or `y0` is odd (the one diagonal it may use depends on the row's parity).
+pub fn cycle(x0: u32, y0: u32, a: u32, b: u32) -> Option<Vec<Vertex>> {
+    if a < 2 || b < 2 || !y0.is_multiple_of(2) {
         return None;
     }
     let mut path = Vec::with_capacity(a as usize * b as usize + 1);
-    let mut push = |i: u32, j: u32| path.push([x0 + i, j]);
+    let mut push = |i: u32, j: u32| path.push([x0 + i, y0 + j]);
     if b.is_multiple_of(2) {
         push(0, 0);
         snake_rows(&mut push, b, a);

@@ -128,7 +128,7 @@ pub fn plan(grid: HexGrid, uavs: u32, method: Method) -> Result<Plan, PlanError>
     };
     let paths = match method {
         Method::Hamiltonian if uavs > 1 => return Err(PlanError::OneUavOnly { uavs }),
-        Method::Hamiltonian => vec![hamiltonian::cycle(0, grid.a, grid.b).ok_or(too_small)?],
+        Method::Hamiltonian => vec![hamiltonian::cycle(0, 0, grid.a, grid.b).ok_or(too_small)?],
         Method::Boxes => boxes::paths(grid.a, grid.b, uavs).ok_or(too_small)?,
         Method::Lanes => lanes::paths(grid.a, grid.b, uavs).ok_or(PlanError::NoLanes {
             a: grid.a,
@@ -281,12 +281,21 @@ mod tests {
         assert_eq!(c.loss_edges, 36);
         // The last strip flies farthest: 9 there, 3 x 7 = 21 points, 9 back.
         assert_eq!(c.makespan_edges, 9 + 21 + 9);
-        // More UAVs than strips of two columns: the rest stay at the depot.
-        let c = plan(grid(5, 4), 4, Method::Boxes)
+        // More UAVs than strips of two columns: the strips are cut into boxes of two rows or more;
+        // 5 x 4 holds 2 x 2 of them, so a fifth UAV stays at the depot.
+        for (uavs, idle) in [(4, 0), (5, 1)] {
+            let c = plan(grid(5, 4), uavs, Method::Boxes)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .certificate();
+            assert!(c.valid, "{:?}", c.violations);
+            assert_eq!(c.paths.iter().filter(|p| p.len() == 1).count(), idle);
+        }
+        // 40 UAVs on 12 x 30: 6 strips, boxes of 4 or 6 rows up each; every UAV flies.
+        let c = plan(grid(12, 30), 40, Method::Boxes)
             .unwrap_or_else(|e| panic!("{e}"))
             .certificate();
         assert!(c.valid, "{:?}", c.violations);
-        assert_eq!(c.paths.iter().filter(|p| p.len() == 1).count(), 2);
+        assert!(c.paths.iter().all(|p| p.len() > 1));
     }
 
     proptest! {
@@ -298,7 +307,7 @@ mod tests {
         }
 
         #[test]
-        fn every_plan_is_valid(a in 2u32..40, b in 2u32..40, m in 1u32..12) {
+        fn every_plan_is_valid(a in 2u32..40, b in 2u32..40, m in 1u32..30) {
             let single = if m == 1 { Method::Hamiltonian } else { Method::Boxes };
             for method in [single, Method::Flower, Method::Lanes, Method::Best] {
                 let Ok(p) = plan(grid(a, b), m, method) else {
