@@ -1,0 +1,75 @@
+//! The agent's radio (SPEC section 7): which held messages the channel has delivered to this UAV
+//! by a decision, judged from its own track of decisions, and when its own messages leave its
+//! send queue.
+
+use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, PeerMessage};
+use arson_protocol::channel::{Release, Transmission, delivery_time};
+
+use super::Agent;
+
+impl Agent {
+    /// Where this UAV was when UAV `sender` sent at `t_s`: the cell of its last decision before
+    /// that event (events are ordered by time, then UAV id); the start cell before any.
+    pub(super) fn cell_at(&self, t_s: f64, sender: u32) -> u32 {
+        let me = self.config.uav_id;
+        let n = self
+            .track
+            .partition_point(|&(t, _)| t < t_s || (t == t_s && me < sender));
+        n.checked_sub(1).map_or(0, |i| self.track[i].1)
+    }
+
+    /// What the channel does with held message `msg` as of this UAV's decision at `t_s`:
+    /// `None` while it cannot be judged yet (sent at or after this decision in event order),
+    /// `Some(None)` when it is dropped, `Some(Some(t))` when it is delivered at `t`.
+    pub(super) fn reception(&self, msg: &PeerMessage, t_s: f64) -> Option<Option<f64>> {
+        let h = msg.header();
+        let me = self.config.uav_id;
+        let t_sent = msg.t_s();
+        if !(t_sent < t_s || (t_sent == t_s && h.sender < me)) {
+            return None;
+        }
+        let released = msg.released_t_s();
+        if released == DROPPED_AT_SENDER || released.is_nan() {
+            return Some(None);
+        }
+        let channel = &self.config.channel;
+        let distance_m = if channel.range_m.is_finite() {
+            let grid = &self.config.grid;
+            let here = self.cell_at(t_sent, h.sender);
+            (grid.centre_m(here) - grid.centre_m(msg.from_cell())).norm()
+        } else {
+            0.0
+        };
+        Some(delivery_time(
+            channel,
+            &Transmission {
+                run_seed: self.run_seed,
+                sender: h.sender,
+                seq: h.seq,
+                receiver: me,
+                distance_m,
+                t_send_s: released,
+            },
+        ))
+    }
+
+    /// How many held messages the channel has delivered by this UAV's decision at `t_s`: the
+    /// decision applies exactly these.
+    pub fn due_messages(&self, t_s: f64) -> u64 {
+        self.held
+            .iter()
+            .filter(|m| matches!(self.reception(m, t_s), Some(Some(t)) if t <= t_s))
+            .count() as u64
+    }
+
+    /// When a message made now, at `t_s`, leaves this UAV (only one UAV: nobody hears it).
+    pub(super) fn release(&mut self, t_s: f64) -> f64 {
+        if self.config.agents == 1 {
+            return t_s;
+        }
+        match self.send_queue.release(&self.config.channel, t_s) {
+            Release::At(t) => t,
+            Release::Dropped => DROPPED_AT_SENDER,
+        }
+    }
+}
