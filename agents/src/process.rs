@@ -24,7 +24,7 @@ use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
 
-use crate::agent::{Agent, AgentConfig, Delivery};
+use crate::agent::{Agent, AgentConfig, ArrivalError, Delivery};
 use crate::journal::{self, Journal, JournalError, JournaledMessage, Record, journal_path};
 
 /// How an agent process was started.
@@ -550,26 +550,16 @@ impl Host {
         }
         // Everything the other UAVs published before this command is in the queue: drain it.
         self.drain(ports)?;
-        // The radio must have heard every message the channel delivers by now.
-        let due = self
-            .agent
-            .as_ref()
-            .map_or(0, |a| a.due_messages(cmd.observation.t_s));
-        if due != cmd.expected_messages {
-            tracing::error!(
-                uav = self.uav,
-                due,
-                expected = cmd.expected_messages,
-                "peer messages lost"
-            );
-            return self.refuse(ports, error::LOST_MESSAGES, due);
-        }
-        self.journal(&Record::decide(&cmd.observation))?;
         let Some(agent) = &mut self.agent else {
             return Ok(());
         };
-        let outbox = match agent.decide(&cmd.observation) {
+        // The radio must have heard every message the channel delivered by now.
+        let outbox = match agent.decide_expecting(&cmd.observation, cmd.expected_messages) {
             Ok(o) => o,
+            Err(ArrivalError::Undelivered { due, expected }) => {
+                tracing::error!(uav = self.uav, due, expected, "peer messages lost");
+                return self.refuse(ports, error::LOST_MESSAGES, due);
+            }
             Err(e) => {
                 tracing::error!(uav = self.uav, "observation refused: {e}");
                 return self.refuse(ports, error::BAD_OBSERVATION, 0);
@@ -580,6 +570,8 @@ impl Host {
         let posterior = outbox.posterior.unwrap_or(f64::NAN);
         let digest = outbox.belief_digest;
         let cells: Vec<u32> = outbox.confirmations.iter().map(|c| c.cell).collect();
+        // Journaled once taken (a refused decision changed nothing), before anything leaves.
+        self.journal(&Record::decide(&cmd.observation))?;
         for msg in packet.messages() {
             self.journal(&Record::Published(JournaledMessage::new(&msg)))?;
         }

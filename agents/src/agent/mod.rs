@@ -275,6 +275,17 @@ pub enum ArrivalError {
     /// A resume decision is only taken after the start of a run.
     #[error("a resume decision needs a run that has started")]
     NotStarted,
+    /// The channel delivered another number of messages by this decision than the orchestrator
+    /// counted (see [`Agent::decide_expecting`]).
+    #[error(
+        "the channel delivered {due} held messages by now, the orchestrator counted {expected}"
+    )]
+    Undelivered {
+        /// Messages the radio finds delivered.
+        due: u64,
+        /// Messages the orchestrator counted.
+        expected: u64,
+    },
 }
 
 pub use arson_protocol::rejection::Rejection;
@@ -519,6 +530,25 @@ impl Agent {
 
     /// Decides at the start (`obs.sample == sample::NONE`, `t = 0`) or at an arrival.
     pub fn decide(&mut self, obs: &Observation) -> Result<&Outbox, ArrivalError> {
+        self.decide_checked(obs, None)
+    }
+
+    /// [`Agent::decide`], refused with [`ArrivalError::Undelivered`] (the state unchanged) unless
+    /// the channel delivered exactly `expected` of the held messages by `obs.t_s`: what the
+    /// orchestrator counted with the same function.
+    pub fn decide_expecting(
+        &mut self,
+        obs: &Observation,
+        expected: u64,
+    ) -> Result<&Outbox, ArrivalError> {
+        self.decide_checked(obs, Some(expected))
+    }
+
+    fn decide_checked(
+        &mut self,
+        obs: &Observation,
+        expected: Option<u64>,
+    ) -> Result<&Outbox, ArrivalError> {
         let run = self.run.ok_or(ArrivalError::NotRunning)?;
         if obs.header.run != run {
             return Err(ArrivalError::WrongRun {
@@ -538,17 +568,25 @@ impl Agent {
         };
         let arrived = positive.is_some();
         if arrived {
-            let expected = self
+            let waypoint = self
                 .route
                 .front()
                 .copied()
                 .ok_or(ArrivalError::AlreadyStarted)?;
-            if obs.cell != expected {
+            if obs.cell != waypoint {
                 return Err(ArrivalError::UnexpectedCell {
-                    expected,
+                    expected: waypoint,
                     got: obs.cell,
                 });
             }
+        }
+        // The radio: what the channel delivered by now is applied, what it dropped is forgotten.
+        self.judge(obs.t_s);
+        let due = self.order.len() as u64;
+        if let Some(expected) = expected.filter(|&e| e != due) {
+            return Err(ArrivalError::Undelivered { due, expected });
+        }
+        if arrived {
             self.route.pop_front();
             self.position = obs.cell;
         }
@@ -557,25 +595,9 @@ impl Agent {
         self.out.posterior = None;
         self.out.confirmations.clear();
 
-        // The radio: what the channel delivered by now is applied, what it dropped is forgotten.
-        // Confirmation is path-dependent (a cell is confirmed when an update lifts it to p_sure),
-        // so the order in which a batch of evidence is applied matters: apply it in send order,
-        // whatever order the transport delivered it in (small keys are sorted, not messages).
         let held = std::mem::take(&mut self.held);
-        let mut order = std::mem::take(&mut self.order);
-        order.clear();
-        let mut settled = std::mem::take(&mut self.settled);
-        settled.clear();
-        for (i, m) in held.iter().enumerate() {
-            let judged = self.reception(m, obs.t_s);
-            settled.push(matches!(judged, Some(None)));
-            if matches!(judged, Some(Some(t)) if t <= obs.t_s) {
-                settled[i] = true;
-                let h = m.header();
-                order.push((m.t_s(), h.sender, h.seq, i));
-            }
-        }
-        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let order = std::mem::take(&mut self.order);
+        let settled = std::mem::take(&mut self.settled);
         for &(_, _, _, i) in &order {
             match &held[i] {
                 PeerMessage::Evidence(e) => self.apply_sample(e.cell, e.positive != 0, obs.t_s),
@@ -894,9 +916,20 @@ mod tests {
             2,
             "and the later one 10 s after it was sent"
         );
-        assert!(a.decide(&obs(0, 1.0, 0, sample::NONE)).is_ok());
+        assert!(a.decide_expecting(&obs(0, 1.0, 0, sample::NONE), 0).is_ok());
         assert_eq!(a.belief().counts(1), [0, 0]);
-        assert!(a.decide(&obs(0, 10.5, 0, sample::RESUME)).is_ok());
+        // A count other than the radio's is refused, and the refusal changes nothing.
+        let resume = obs(0, 10.5, 0, sample::RESUME);
+        assert_eq!(
+            a.decide_expecting(&resume, 2).err(),
+            Some(ArrivalError::Undelivered {
+                due: 1,
+                expected: 2
+            })
+        );
+        assert_eq!(a.belief().counts(1), [0, 0]);
+        assert_eq!(a.due_messages(10.5), 1);
+        assert!(a.decide_expecting(&resume, 1).is_ok());
         assert_eq!(a.belief().counts(1), [1, 0]);
         assert_eq!(a.belief().counts(4), [0, 0]);
         assert_eq!(a.due_messages(1000.0), 1, "the later one, still held");

@@ -62,6 +62,30 @@ impl Agent {
             .count() as u64
     }
 
+    /// Judges every held message as of the decision at `t_s`, into the scratch: `order`, the
+    /// delivered ones as `(t_s, sender, seq, index)` in send order (confirmation is
+    /// path-dependent, so evidence is applied in send order whatever order the transport handed it
+    /// in; small keys are sorted, not messages), and `settled`, per held message, whether it is
+    /// applied or dropped now. Changes nothing else.
+    pub(super) fn judge(&mut self, t_s: f64) {
+        let mut order = std::mem::take(&mut self.order);
+        let mut settled = std::mem::take(&mut self.settled);
+        order.clear();
+        settled.clear();
+        for (i, m) in self.held.iter().enumerate() {
+            let judged = self.reception(m, t_s);
+            let delivered = matches!(judged, Some(Some(t)) if t <= t_s);
+            settled.push(delivered || judged == Some(None));
+            if delivered {
+                let h = m.header();
+                order.push((m.t_s(), h.sender, h.seq, i));
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        self.order = order;
+        self.settled = settled;
+    }
+
     /// When a message made now, at `t_s`, leaves this UAV (only one UAV: nobody hears it).
     pub(super) fn release(&mut self, t_s: f64) -> f64 {
         if self.config.agents == 1 {

@@ -118,15 +118,15 @@ impl Fleet for InprocFleet {
             return Err(InprocError::NotDispatched { uav });
         };
         let obs = &obs;
-        let agent = &mut self.agents[uav as usize];
         // The agent's radio and the loop's view of the channel must agree, as under ipc.
-        let due = agent.due_messages(obs.t_s);
-        if due != expected {
-            return Err(InprocError::Channel { uav, due, expected });
-        }
-        let outbox = agent
-            .decide(obs)
-            .map_err(|source| InprocError::Decide { uav, source })?;
+        let outbox = self.agents[uav as usize]
+            .decide_expecting(obs, expected)
+            .map_err(|source| match source {
+                ArrivalError::Undelivered { due, expected } => {
+                    InprocError::Channel { uav, due, expected }
+                }
+                source => InprocError::Decide { uav, source },
+            })?;
         out.clone_from(outbox);
         Ok(Outcome::Done)
     }
