@@ -7,14 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::coverage::study::{Best, COMPARED};
-use crate::figures::FigureError;
-
-fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
-    move |message| FigureError {
-        path: path.display().to_string(),
-        message,
-    }
-}
+use crate::figures::{FigureError, err, legend};
 
 /// Fig 3-3: the overlap ratio against N, with its limit dashed.
 pub fn overlap_figure(path: &Path, curve: &[(f64, f64)], limit: f64) -> Result<(), FigureError> {
@@ -56,13 +49,7 @@ pub fn overlap_figure(path: &Path, curve: &[(f64, f64)], limit: f64) -> Result<(
         .map_err(|x| e(x.to_string()))?
         .label(format!("limit 1 - 3 sqrt(3) / (2 pi) = {limit:.3}"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    legend(&mut chart, 0.9, path)?;
     root.present().map_err(|x| e(x.to_string()))
 }
 
@@ -156,13 +143,7 @@ pub fn method_map(
                     Rectangle::new([(x, y - 6), (x + 14, y + 6)], ShapeStyle::from(c).filled())
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+        legend(&mut chart, 0.9, path)?;
     }
     root.present().map_err(|x| e(x.to_string()))
 }

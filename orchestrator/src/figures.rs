@@ -56,11 +56,31 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(127, 127, 127),
 ];
 
-fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
+/// The error maker of a figure written to `path`.
+pub(crate) fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
     move |message| FigureError {
         path: path.display().to_string(),
         message,
     }
+}
+
+/// Draws the legend of `chart` in its upper right corner, on a white ground of `opacity`.
+pub(crate) fn legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    opacity: f64,
+    path: &Path,
+) -> Result<(), FigureError>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(opacity))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| err(path)(x.to_string()))
 }
 
 /// Box statistics: `(q1, median, q3, whisker low, whisker high, outliers)`.
@@ -250,13 +270,7 @@ pub fn mean_lines(
             )
             .map_err(|x| e(x.to_string()))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    legend(&mut chart, 0.9, path)?;
     root.present().map_err(|x| e(x.to_string()))
 }
 
@@ -376,13 +390,7 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
                 .map(|&c| Cross::new(centre(c), (cell_px / 4).max(3), BLACK.stroke_width(3))),
         )
         .map_err(|x| e(x.to_string()))?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    legend(&mut chart, 0.85, path)?;
     root.present().map_err(|x| e(x.to_string()))
 }
 
