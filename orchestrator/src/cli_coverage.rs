@@ -155,7 +155,7 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
     };
     let cert = built.certificate();
     let g = req.grid;
-    // Dense enough to see a margin of a tenth of r, bounded for big areas.
+    // Ten samples per r along each side, at most 3000 per side (coarser on big areas).
     let per_side = ((req.area_m.0.max(req.area_m.1) / g.r_m) * 10.0).clamp(50.0, 3000.0) as u32;
     let check = g.coverage_check(req.area_m.0, req.area_m.1, per_side);
     if let Some(path) = &args.csv {
