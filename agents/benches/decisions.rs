@@ -4,11 +4,12 @@
 //! Run with `cargo bench -p arson-agents --bench decisions`.
 
 use arson_agents::belief::{Belief, SensorModel};
+use arson_agents::config::PsoParams;
 use arson_agents::fee::FutureEvidence;
 use arson_agents::grid::{Grid, OffsetTable};
 use arson_agents::policy::DecisionContext;
 use arson_agents::policy::greedy::Greedy;
-use arson_agents::policy::planned::{Planned, PsoParams};
+use arson_agents::policy::planned::Planned;
 use divan::{Bencher, black_box};
 use rand::{Rng, SeedableRng};
 

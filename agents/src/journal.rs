@@ -22,7 +22,8 @@ use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
 use arson_protocol::{Header, MAX_FIRES, MAX_PLAN_LEN, ORCHESTRATOR_ID};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Agent, AgentConfig, ArrivalError, Delivery};
+use crate::agent::{Agent, ArrivalError, Delivery};
+use crate::config::AgentConfig;
 
 /// A peer message as journaled (it was accepted, so version, experiment and run are the run's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -499,8 +500,8 @@ pub fn replay(
 mod tests {
     use super::*;
     use crate::belief::SensorModel;
+    use crate::config::PsoParams;
     use crate::grid::Grid;
-    use crate::policy::planned::PsoParams;
     use arson_protocol::orchestrator_to_agent::{PolicyKind, sample};
 
     fn config(uav_id: u32) -> AgentConfig {

@@ -8,18 +8,21 @@
 //! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (SPEC section 4).
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
 //! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
+//! - [`config`]: the validated parameters of one agent, made from the `Setup` message.
 //! - [`agent`]: the state machine that ties them together.
 //! - [`journal`]: the durable journal of its inputs, replayed by a restarted agent process.
 //! - [`process`]: the state machine as an OS process behind iceoryx2 ports (`arson-agent`).
 
 pub mod agent;
 pub mod belief;
+pub mod config;
 pub mod fee;
 pub mod grid;
 pub mod journal;
 pub mod policy;
 pub mod process;
 
-pub use agent::{Agent, AgentConfig, ArrivalError, Outbox, SetupError};
+pub use agent::{Agent, ArrivalError, Outbox};
 pub use belief::{Belief, SensorModel};
+pub use config::{AgentConfig, PsoParams, SetupError};
 pub use grid::Grid;

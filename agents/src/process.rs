@@ -24,7 +24,8 @@ use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
 
-use crate::agent::{Agent, AgentConfig, ArrivalError, Delivery};
+use crate::agent::{Agent, ArrivalError, Delivery};
+use crate::config::AgentConfig;
 use crate::journal::{self, Journal, JournalError, JournaledMessage, Record, journal_path};
 
 /// How an agent process was started.
@@ -612,7 +613,7 @@ impl Host {
 /// The body of an agent binary: runs [`serve`] and maps its end to an exit code (0 on shutdown,
 /// 3 when the orchestrator vanished, 1 on error).
 pub fn main(args: &AgentArgs) -> std::process::ExitCode {
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    arson_protocol::transport::quiet_logs();
     match serve(args) {
         Ok(Exit::Shutdown) => std::process::ExitCode::SUCCESS,
         Ok(Exit::OrchestratorGone) => {

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use arson_agents::SensorModel;
-use arson_agents::agent::AgentConfig;
+use arson_agents::config::AgentConfig;
+use arson_agents::config::PsoParams;
 use arson_agents::grid::Grid;
-use arson_agents::policy::planned::PsoParams;
 use arson_protocol::orchestrator_to_agent::PolicyKind;
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
@@ -360,6 +360,12 @@ impl RunConfig {
         validate(&RawConfig::default()).unwrap_or_else(|_| unreachable!("the defaults are valid"))
     }
 
+    /// The peer queue depth the multi-process engine needs for this configuration
+    /// ([`crate::ipc_limits::peer_buffer`]).
+    pub fn peer_buffer(&self) -> usize {
+        crate::ipc_limits::peer_buffer([self.grid_a, self.grid_b], self.cell_m, self.circle_m)
+    }
+
     /// The grid.
     pub fn grid(&self) -> Grid {
         Grid {
@@ -661,13 +667,13 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         "ipc" => Transport::Ipc,
         other => return Err(invalid("transport", format!("{other:?}"), "ipc or inproc")),
     };
-    if transport == Transport::Ipc && agents > crate::engine::ipc::MAX_IPC_AGENTS {
+    if transport == Transport::Ipc && agents > crate::ipc_limits::MAX_IPC_AGENTS {
         return Err(invalid(
             "agents",
             agents,
             format!(
                 "at most {} with --transport ipc (use inproc for more)",
-                crate::engine::ipc::MAX_IPC_AGENTS
+                crate::ipc_limits::MAX_IPC_AGENTS
             ),
         ));
     }
@@ -708,9 +714,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         max_time_h,
         transport,
     };
-    if transport == Transport::Ipc
-        && crate::engine::ipc::peer_buffer(&cfg) > crate::engine::ipc::MAX_PEER_BUFFER
-    {
+    if transport == Transport::Ipc && cfg.peer_buffer() > crate::ipc_limits::MAX_PEER_BUFFER {
         return Err(invalid(
             "circle-m",
             circle_m,

@@ -6,27 +6,20 @@
 //! - [`clock`]: exact travel times.
 //! - [`faults`]: which UAVs are lost when, and their restarts.
 //! - [`engine`]: the one event loop of a run, over any [`engine::Fleet`]; [`engine::inproc`] hosts
-//!   every agent in this process.
+//!   every agent in this process, [`engine::ipc`] each in its own `arson-agent` process.
+//! - [`ipc_limits`]: the multi-process engine's limits, read by the validation and the engine.
 //! - [`scoring`]: per-run records and experiment statistics.
 //! - [`experiment`]: Monte Carlo runs in parallel.
-//! - [`figures`]: boxplots and mean plots of a sweep (SVG).
-//! - [`sweep`]: sweeps over axes of configurations, their output folder, shards and merges.
-//! - [`report`], [`cli`]: what `arson` prints and how it is called.
 //!
-//! Everything but `cli` and `report` is pure: no I/O, no wall clock.
+//! The tables, figures and reports made from runs are `arson-lab`'s; the command line is
+//! `arson-cli`'s. Everything but the engines' process and transport handling is pure: no I/O, no
+//! wall clock.
 
-pub mod cli;
-pub mod cli_coverage;
-mod cli_sweep;
 pub mod clock;
 pub mod config;
-pub mod coverage;
-pub mod coverage_plots;
 pub mod engine;
 pub mod experiment;
 pub mod faults;
-pub mod figures;
-pub mod report;
+pub mod ipc_limits;
 pub mod scoring;
-pub mod sweep;
 pub mod world;

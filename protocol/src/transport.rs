@@ -31,6 +31,12 @@ use crate::agent_to_orchestrator::Reply;
 use crate::orchestrator_to_agent::Command;
 use crate::services;
 
+/// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to errors only: what every ARSOn
+/// process does before it opens a port.
+pub fn quiet_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
 type Ipc = ipc::Service;
 type PeerService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PeerPacket, ()>;

@@ -1,5 +1,7 @@
 //! Helpers shared by ARSOn's integration tests.
 //!
+//! - [`architecture`]: the crates' dependencies and the files' import graph, read from the
+//!   sources.
 //! - [`exact`]: expected search times derived by hand (not by the engine) for the policies whose
 //!   paths are fixed in advance, against which the Monte Carlo means are checked.
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
@@ -7,6 +9,7 @@
 //! - [`ipc`]: helpers for tests that start real agent processes.
 //! - [`trace`]: reading the events of `arson run --trace`.
 
+pub mod architecture;
 pub mod exact;
 pub mod ipc;
 pub mod trace;

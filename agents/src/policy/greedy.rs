@@ -5,7 +5,7 @@
 //! carry a negative weight, so one pass over the weight array, multiplied row by row with a
 //! precomputed table of distance factors, finds the maximum.
 
-use super::DecisionContext;
+use super::context::DecisionContext;
 
 /// The greedy policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,6 +5,7 @@
 //! linear cell index. Each policy that draws random numbers owns its own stream, keyed by
 //! `(run seed, UAV id, purpose)`.
 
+mod context;
 pub mod coverage;
 pub mod greedy;
 pub mod planned;
@@ -15,27 +16,9 @@ use std::collections::VecDeque;
 
 use arson_protocol::orchestrator_to_agent::PolicyKind;
 
-use crate::agent::AgentConfig;
-use crate::belief::Belief;
-use crate::fee::FutureEvidence;
-use crate::grid::{Grid, OffsetTable};
+pub use context::DecisionContext;
 
-/// What a policy may look at when it decides.
-#[derive(Debug, Clone, Copy)]
-pub struct DecisionContext<'a> {
-    /// The grid.
-    pub grid: &'a Grid,
-    /// Per-offset distances and greedy factors of the grid.
-    pub offsets: &'a OffsetTable,
-    /// The UAV's belief.
-    pub belief: &'a Belief,
-    /// The other UAVs' plans, for the FEE policies.
-    pub fee: Option<&'a FutureEvidence>,
-    /// The cell the UAV is at.
-    pub position: u32,
-    /// Whether the UAV has just arrived at a waypoint (false for the decision at `t = 0`).
-    pub arrived: bool,
-}
+use crate::config::AgentConfig;
 
 /// One UAV's policy and its private state.
 #[derive(Debug, Clone)]

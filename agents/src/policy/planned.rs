@@ -18,36 +18,10 @@ use nalgebra::DVector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::DecisionContext;
+use super::context::DecisionContext;
+use crate::config::PsoParams;
 
 const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
-
-/// Parameters of the particle swarm.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PsoParams {
-    /// Particles in the swarm. Default 30.
-    pub particles: u32,
-    /// Iterations. Default 50.
-    pub iterations: u32,
-    /// Inertia weight `w`. Default 0.72.
-    pub w: f64,
-    /// Cognitive coefficient `c1`. Default 1.49.
-    pub c1: f64,
-    /// Social coefficient `c2`. Default 1.49.
-    pub c2: f64,
-}
-
-impl Default for PsoParams {
-    fn default() -> Self {
-        Self {
-            particles: 30,
-            iterations: 50,
-            w: 0.72,
-            c1: 1.49,
-            c2: 1.49,
-        }
-    }
-}
 
 /// The planned policy: flies `replan_every` waypoints of each plan, then plans again.
 #[derive(Debug, Clone)]

@@ -3,7 +3,7 @@
 
 use std::collections::VecDeque;
 
-use super::DecisionContext;
+use super::context::DecisionContext;
 
 /// The psychic policy: the fire cells are its oracle.
 #[derive(Debug, Clone, Default)]

@@ -7,7 +7,7 @@ use arson_protocol::keys::{Purpose, agent_stream_seed};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::DecisionContext;
+use super::context::DecisionContext;
 
 /// The four steps, in the thesis's order (4-16): N, S, E, W.
 pub const STEPS: [(i32, i32); 4] = [(0, 1), (0, -1), (1, 0), (-1, 0)];

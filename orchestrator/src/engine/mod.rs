@@ -727,7 +727,15 @@ pub fn run_one_traced<F: Fleet>(
             });
         }
         if let Some((uav, t_s, code)) = decided {
-            t(r.decision_event(uav, t_s, code));
+            t(TraceEvent::decision(
+                r.run,
+                &r.grid,
+                uav,
+                r.flights[uav].position,
+                t_s,
+                code,
+                &r.out,
+            ));
         }
     };
     for uav in 0..r.flights.len() {

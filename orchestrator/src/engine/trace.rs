@@ -3,7 +3,7 @@
 
 use arson_protocol::orchestrator_to_agent::sample;
 
-use super::Run;
+use arson_agents::{Grid, Outbox};
 
 /// What happened in a run, one JSON line each in `arson run --trace` (cells 1-based).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -78,27 +78,35 @@ pub enum TraceEvent {
     },
 }
 
-impl Run<'_> {
-    /// The trace event of `uav`'s decision just taken.
-    pub(super) fn decision_event(&self, uav: usize, t_s: f64, sample_code: u32) -> TraceEvent {
+impl TraceEvent {
+    /// The event of `uav`'s decision just taken at `t_s` in run `run`, at `cell` (0-based index of
+    /// `grid`), after a sample coded as in [`sample`], with what the decision produced.
+    pub fn decision(
+        run: u32,
+        grid: &Grid,
+        uav: usize,
+        cell: u32,
+        t_s: f64,
+        sample_code: u32,
+        out: &Outbox,
+    ) -> TraceEvent {
         TraceEvent::Decision {
-            run: u64::from(self.run),
+            run: u64::from(run),
             t_s,
             uav: uav as u32,
-            cell: self.grid.one_based(self.flights[uav].position),
+            cell: grid.one_based(cell),
             sample: match sample_code {
                 sample::POSITIVE => Some(true),
                 sample::NEGATIVE => Some(false),
                 _ => None,
             },
-            belief_digest: self.out.belief_digest,
-            posterior: self.out.posterior,
-            next: self.grid.one_based(self.out.next_cell()),
-            confirmed: self
-                .out
+            belief_digest: out.belief_digest,
+            posterior: out.posterior,
+            next: grid.one_based(out.next_cell()),
+            confirmed: out
                 .confirmations
                 .iter()
-                .map(|c| self.grid.one_based(c.cell))
+                .map(|c| grid.one_based(c.cell))
                 .collect(),
         }
     }

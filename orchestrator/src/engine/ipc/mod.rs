@@ -17,6 +17,7 @@
 //! and run, sender, sequence number); refused ones are counted per kind and logged once per kind.
 
 mod options;
+mod phase;
 mod replies;
 mod slots;
 
@@ -35,22 +36,15 @@ use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
 
-pub use options::{AgentCommand, IpcError, IpcOptions, peer_buffer};
-use replies::{Phase, WaitError};
+pub use options::{AgentCommand, IpcError, IpcOptions};
+use phase::{Phase, WaitError};
 pub use slots::LOCK_DIR;
 use slots::{NameLock, clean, lock_name};
 
 use super::{Fleet, Outcome, Resume};
 use crate::config::RunConfig;
 
-/// Number of experiment slots tried when no name is given.
-pub const SLOTS: u32 = 64;
-
-/// Largest M the multi-process engine accepts.
-pub const MAX_IPC_AGENTS: u32 = 128;
-
-/// Largest peer queue depth (see [`peer_buffer`]).
-pub const MAX_PEER_BUFFER: usize = 4096;
+pub use crate::ipc_limits::{MAX_IPC_AGENTS, MAX_PEER_BUFFER, SLOTS};
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
@@ -170,7 +164,7 @@ impl IpcFleet {
             })?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
-            peer_buffer: peer_buffer(cfg),
+            peer_buffer: cfg.peer_buffer(),
         };
         let ports = OrchestratorPorts::create(&experiment, sizing)?;
         let m = cfg.agents as usize;

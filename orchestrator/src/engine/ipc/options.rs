@@ -5,8 +5,7 @@ use std::time::Duration;
 
 use arson_protocol::transport::TransportError;
 
-use super::{MAX_PEER_BUFFER, SLOTS};
-use crate::config::RunConfig;
+use crate::ipc_limits::SLOTS;
 
 /// How to start an agent process.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -155,23 +154,4 @@ pub enum IpcError {
     /// The experiment was interrupted (Ctrl-C).
     #[error("interrupted")]
     Interrupted,
-}
-
-/// The deepest backlog of peer packets one UAV can find between two of its decisions: another
-/// UAV decides at most once per shortest leg during one longest leg, plus ties and the start.
-pub fn peer_buffer(cfg: &RunConfig) -> usize {
-    let grid = cfg.grid();
-    let max_offset = f64::from(grid.a - 1).hypot(f64::from(grid.b - 1)) * cfg.cell_m;
-    let longest = max_offset.max(cfg.circle_m);
-    let shortest = if grid.cells() > 1 {
-        cfg.cell_m.min(cfg.circle_m)
-    } else {
-        cfg.circle_m
-    };
-    let ratio = (longest / shortest).ceil();
-    if ratio.is_finite() && ratio < MAX_PEER_BUFFER as f64 {
-        ratio as usize + 3
-    } else {
-        MAX_PEER_BUFFER + 1
-    }
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use arson_protocol::transport::Experiment;
 
-use super::IpcError;
+use super::options::IpcError;
 
 /// Folder of the experiment-name lock files.
 pub const LOCK_DIR: &str = "/tmp/arson-ipc";

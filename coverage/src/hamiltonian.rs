@@ -12,7 +12,7 @@
 //! These are the four parity cases of the thesis's Fig 3-7 (even/even and odd A/even B share the
 //! first construction).
 
-use super::hex::Vertex;
+use crate::hex::Vertex;
 
 /// The cycle over the `a x b` rectangle whose lower-left point is `[x0, y0]`, as its vertices in
 /// flying order from `[x0, y0]`, which is repeated at the end (`a b + 1` entries). `None` if

@@ -2,9 +2,9 @@
 //! best multi-UAV method with its loss ratio over M and sqrt(N) (Fig 3-14, 3-15), from the
 //! closed forms and from built, certified paths.
 
-use super::formulas::{boxes_loss, flower_loss, lanes_loss};
-use super::hex::HexGrid;
-use super::{Method, plan};
+use crate::formulas::{boxes_loss, flower_loss, lanes_loss};
+use crate::hex::HexGrid;
+use crate::{Method, plan};
 
 /// The methods the maps compare, in tie order.
 pub const COMPARED: [Method; 3] = [Method::Boxes, Method::Flower, Method::Lanes];

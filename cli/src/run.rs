@@ -1,108 +1,20 @@
-//! The `arson` command line: parse, validate, then run.
+//! `arson run`: one configuration's Monte Carlo runs, printed as a summary or JSON.
 
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use clap::{Args, Parser, Subcommand};
+use clap::Args;
 
-use crate::config::{ConfigError, RawConfig, RunConfig, TimeValue, Transport, validate};
-use crate::engine::ipc::{AgentCommand, IpcError, IpcOptions};
-use crate::experiment::{ExperimentError, run_experiment};
-use crate::report;
+use arson_lab::report;
+use arson_orchestrator::config::{
+    ConfigError, RawConfig, RunConfig, TimeValue, Transport, validate,
+};
+use arson_orchestrator::engine::ipc::{AgentCommand, IpcError, IpcOptions};
+use arson_orchestrator::experiment::{ExperimentError, run_experiment};
 
-/// Exit code for input that was refused.
-pub const EXIT_BAD_INPUT: u8 = 2;
-
-/// ARSOn: multi-UAV search with stochastic sensors.
-#[derive(Debug, Parser)]
-#[command(name = "arson", version, about)]
-pub struct Cli {
-    /// What to do.
-    #[command(subcommand)]
-    pub command: Command,
-}
-
-/// The subcommands.
-#[derive(Debug, Subcommand)]
-pub enum Command {
-    /// Run Monte Carlo searches of one configuration and print their statistics.
-    Run(Box<RunArgs>),
-    /// Run a sweep file: every cell of its axes for every policy, into an output folder.
-    Sweep(SweepArgs),
-    /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
-    Merge(MergeArgs),
-    /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
-    /// confirmations.
-    PlotRun(PlotRunArgs),
-    /// Plan deterministic coverage (perfect sensors, thesis chapter 3): hexagonal observation
-    /// points and closed paths from a common depot, certified.
-    Coverage(crate::cli_coverage::CoverageArgs),
-    /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
-    CoverageFigures(crate::cli_coverage::CoverageFiguresArgs),
-    /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
-    #[command(hide = true)]
-    Agent(arson_agents::process::AgentArgs),
-}
-
-/// Options of `arson sweep`.
-#[derive(Debug, Args)]
-pub struct SweepArgs {
-    /// The sweep file (TOML): `runs`, `seed`, `policies`, `[base]`, `[axes]`.
-    #[arg(value_name = "FILE.toml")]
-    pub file: PathBuf,
-    /// Output folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Engine for every job: inproc or ipc [default: the file's, else inproc].
-    #[arg(long, value_name = "NAME")]
-    pub transport: Option<String>,
-    /// Run only the jobs not yet complete in DIR.
-    #[arg(long)]
-    pub resume: bool,
-    /// Run only shard i of n (jobs whose number is i modulo n), e.g. 0/4.
-    #[arg(long, value_name = "i/n")]
-    pub shard: Option<String>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Agent program for ipc jobs (as for `arson run`).
-    #[arg(long, value_name = "PATH")]
-    pub agent_bin: Option<PathBuf>,
-    /// An extra line for the mean plot: LABEL=FILE.csv, x in the first column and the mean search
-    /// time in seconds in a column `mean_s` (repeatable).
-    #[arg(long, value_name = "LABEL=FILE.csv")]
-    pub reference: Vec<String>,
-}
-
-/// Options of `arson plot-run`.
-#[derive(Debug, Args)]
-pub struct PlotRunArgs {
-    /// A trace written by `arson run --trace`.
-    #[arg(value_name = "FILE.jsonl")]
-    pub trace: PathBuf,
-    /// The figure (SVG; a PNG is written beside it).
-    #[arg(long, value_name = "FILE.svg")]
-    pub out: PathBuf,
-    /// Which run of the trace [default: 0].
-    #[arg(long, default_value_t = 0)]
-    pub run: u64,
-}
-
-/// Options of `arson merge`.
-#[derive(Debug, Args)]
-pub struct MergeArgs {
-    /// The shards' output folders.
-    #[arg(value_name = "DIR", required = true)]
-    pub inputs: Vec<PathBuf>,
-    /// The merged output folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// As for `arson sweep`.
-    #[arg(long, value_name = "LABEL=FILE.csv")]
-    pub reference: Vec<String>,
-}
+use crate::refuse::{EXIT_INTERRUPTED, refuse};
 
 /// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same
 /// name without dashes; flags override the file.
@@ -276,22 +188,6 @@ impl RunArgs {
     }
 }
 
-/// Runs a parsed command line.
-pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    match cli.command {
-        Command::Run(args) => run_command(&args),
-        Command::Sweep(args) => crate::cli_sweep::sweep_command(&args),
-        Command::Merge(args) => crate::cli_sweep::merge_command(&args),
-        Command::PlotRun(args) => crate::cli_sweep::plot_run_command(&args),
-        Command::Coverage(args) => crate::cli_coverage::coverage_command(&args),
-        Command::CoverageFigures(args) => crate::cli_coverage::coverage_figures_command(&args),
-        Command::Agent(args) => Ok(arson_agents::process::main(&args)),
-    }
-}
-
-/// Exit code after Ctrl-C.
-pub const EXIT_INTERRUPTED: u8 = 130;
-
 fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigError> {
     let mut options = IpcOptions::new(AgentCommand::resolve(args.agent_bin.clone()), cfg.agents);
     if let Some(name) = &args.ipc_name {
@@ -318,12 +214,8 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
     Ok(options)
 }
 
-pub(crate) fn refuse(err: &dyn std::fmt::Display) -> ExitCode {
-    eprintln!("error: {err}");
-    ExitCode::from(EXIT_BAD_INPUT)
-}
-
-fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+/// Runs `arson run`.
+pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let file = match &args.config {
         Some(path) => match RawConfig::from_file(path) {
             Ok(raw) => raw,
@@ -340,8 +232,8 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(refuse(&e)),
     };
     if cfg.transport == Transport::Ipc {
-        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-        if let Err(e) = ctrlc::set_handler(crate::engine::ipc::interrupt) {
+        arson_protocol::transport::quiet_logs();
+        if let Err(e) = ctrlc::set_handler(arson_orchestrator::engine::ipc::interrupt) {
             tracing::warn!("cannot install the Ctrl-C handler: {e}");
         }
     }
@@ -358,7 +250,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("creating {}", path.display()))?;
             let mut w = std::io::BufWriter::new(file);
             let mut write_error = None;
-            let mut sink = |event: crate::engine::TraceEvent| {
+            let mut sink = |event: arson_orchestrator::engine::TraceEvent| {
                 if write_error.is_none() {
                     let line = serde_json::to_string(&event).map_err(std::io::Error::other);
                     if let Err(e) = line.and_then(|l| writeln!(w, "{l}")) {
@@ -366,7 +258,8 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
                     }
                 }
             };
-            let r = crate::experiment::run_experiment_traced(&cfg, &options, &mut sink);
+            let r =
+                arson_orchestrator::experiment::run_experiment_traced(&cfg, &options, &mut sink);
             if let Some(e) = write_error {
                 return Err(e).with_context(|| format!("writing {}", path.display()));
             }

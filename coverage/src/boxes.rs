@@ -11,8 +11,8 @@
 //! the strip starting at column `x0` (`A (M - 1)` in all when M divides A, the thesis's (3-26)),
 //! plus `2 y0` for a box starting at row `y0`.
 
-use super::hamiltonian::cycle;
-use super::hex::Vertex;
+use crate::hamiltonian::cycle;
+use crate::hex::Vertex;
 
 /// The paths of `uavs` UAVs over the `a x b` grid (`a, b >= 2`), each from and back to `[0, 0]`.
 pub fn paths(a: u32, b: u32, uavs: u32) -> Option<Vec<Vec<Vertex>>> {

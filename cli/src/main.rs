@@ -13,8 +13,8 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
-    let cli = arson_orchestrator::cli::Cli::parse();
-    match arson_orchestrator::cli::run(cli) {
+    let cli = arson_cli::Cli::parse();
+    match arson_cli::run_cli(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");

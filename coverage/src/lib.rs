@@ -1,9 +1,35 @@
-//! Deterministic coverage (thesis chapter 3, SPEC section 11): the hexagonal observation points,
-//! the single-UAV Hamiltonian cycle, and paths for M UAVs from a common depot, each plan checked
-//! by an independent validator ([`certify`]) and reported as a [`Certificate`].
+//! Deterministic coverage of a rectangle by UAVs with perfect sensors (the thesis's chapter 3,
+//! SPEC section 11): the hexagonal observation points, the single-UAV Hamiltonian cycle, and
+//! closed paths for M UAVs from a common depot (Boxes, Flower, Lanes, and a general routing
+//! baseline), each plan checked by an independent validator ([`certify`]) and reported as a
+//! [`Certificate`].
 //!
-//! Pure: no I/O, no clock. Paths are built over the points' indices ([`hex::Vertex`]) and turned
-//! into metres for the certificate, which is what the validator reads.
+//! The crate stands alone: it depends on no other ARSOn crate, does no I/O and reads no clock.
+//! Paths are built over the points' indices ([`hex::Vertex`]) and turned into metres for the
+//! certificate, which is all the validator reads.
+//!
+//! - [`hex`]: the observation points, the T-graph, the covered rectangle, the sampling check.
+//! - [`hamiltonian`], [`boxes`], [`flower`], [`lanes`], [`baseline`]: the constructions.
+//! - [`formulas`]: the thesis's closed forms of each method's loss; [`study`]: the data of
+//!   Fig 3-3, 3-14 and 3-15.
+//! - [`certify`]: the validator, sharing no code with the constructions.
+//!
+//! # Example
+//!
+//! Four UAVs covering a 2 km x 1.5 km area with a 90 m sensor radius:
+//!
+//! ```
+//! use arson_coverage::hex::HexGrid;
+//! use arson_coverage::{Method, plan};
+//!
+//! let grid = HexGrid::for_area(2000.0, 1500.0, 90.0).expect("a positive area and radius");
+//! let certificate = plan(grid, 4, Method::Best)?.certificate();
+//! assert!(certificate.valid, "{:?}", certificate.violations);
+//! assert_eq!(certificate.paths.len(), 4);
+//! // Every point is visited, so no plan has fewer edges than points.
+//! assert!(certificate.edges_total >= certificate.points);
+//! # Ok::<(), arson_coverage::PlanError>(())
+//! ```
 
 pub mod baseline;
 pub mod boxes;

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::{Job, Sweep, value_text};
-use crate::scoring::{RunRecord, Summary, summarize};
+use arson_orchestrator::scoring::{RunRecord, Summary, summarize};
 
 /// The result of one job, as stored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::scoring::{mean_ci95, quantile};
+use arson_orchestrator::scoring::{mean_ci95, quantile};
 
 /// A failure drawing a figure.
 #[derive(Debug, thiserror::Error)]
@@ -457,7 +457,7 @@ pub fn mean_with_ci(values: &[f64]) -> (f64, f64, f64) {
 /// every UAV's path in its own colour, the depot marked.
 pub fn coverage_picture(
     path: &Path,
-    cert: &crate::coverage::Certificate,
+    cert: &arson_coverage::Certificate,
 ) -> Result<(), FigureError> {
     let e = err(path);
     let all = cert.paths.iter().flatten();

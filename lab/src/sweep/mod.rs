@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::{Table, Value};
 
-use crate::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
+use arson_orchestrator::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
 
 /// A sweep file as written.
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -1,10 +1,10 @@
 //! Benchmarks of deterministic coverage (issue 7): building and certifying a plan for
 //! N = 10^6 points and M = 100 UAVs, per method, and the sampling check of the area.
 //!
-//! Run with `cargo bench -p arson-orchestrator --bench coverage`.
+//! Run with `cargo bench -p arson-coverage --bench coverage`.
 
-use arson_orchestrator::coverage::hex::HexGrid;
-use arson_orchestrator::coverage::{Method, plan};
+use arson_coverage::hex::HexGrid;
+use arson_coverage::{Method, plan};
 use divan::{Bencher, black_box};
 
 fn main() {

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::coverage::study::{Best, COMPARED};
 use crate::figures::{FigureError, err, legend};
+use arson_coverage::study::{Best, COMPARED};
 
 /// Fig 3-3: the overlap ratio against N, with its limit dashed.
 pub fn overlap_figure(path: &Path, curve: &[(f64, f64)], limit: f64) -> Result<(), FigureError> {

@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use crate::experiment::ExperimentResult;
+use arson_orchestrator::experiment::ExperimentResult;
 
 /// Hours from seconds.
 fn h(s: f64) -> f64 {

@@ -13,7 +13,7 @@
 //! grid (already visited points flown over again: that is the loss, with the turn at the far end
 //! and, near the apex where petals are narrower than a line, the steps between lines).
 
-use super::hex::{HexGrid, Vertex, distance, transit};
+use crate::hex::{HexGrid, Vertex, distance, transit};
 
 /// The paths of `uavs` UAVs over `grid`, each from and back to `[0, 0]`.
 pub fn paths(grid: &HexGrid, uavs: u32) -> Option<Vec<Vec<Vertex>>> {

@@ -145,7 +145,7 @@ pub fn write_figures(
             .values()
             .any(|j| j.runs.iter().any(|r| r.messages.sent > 0))
         {
-            let per_run = |f: fn(&crate::scoring::RunRecord) -> f64| {
+            let per_run = |f: fn(&arson_orchestrator::scoring::RunRecord) -> f64| {
                 move |j: &JobResult| mean_with_ci(&j.runs.iter().map(f).collect::<Vec<f64>>())
             };
             figures.push((

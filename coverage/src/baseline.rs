@@ -8,7 +8,7 @@
 //! O(N^2) per 2-opt pass: meant for the comparison in `docs/COVERAGE.md` (N up to a few
 //! thousand), not for big areas.
 
-use super::hex::{HexGrid, Vertex, distance, transit};
+use crate::hex::{HexGrid, Vertex, distance, transit};
 
 /// Largest number of points the baseline takes on.
 pub const MAX_POINTS: u64 = 20_000;

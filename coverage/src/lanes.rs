@@ -16,7 +16,7 @@
 //! `B >= 3 M`), the largest `M' < M` that fits flies and the others stay at the depot; `None` when
 //! not even one UAV fits (the Hamiltonian cycle or Boxes cover such grids).
 
-use super::hex::{Vertex, transit};
+use crate::hex::{Vertex, transit};
 
 /// The paths of `uavs` UAVs over the `a x b` grid, each from and back to `[0, 0]`.
 pub fn paths(a: u32, b: u32, uavs: u32) -> Option<Vec<Vec<Vertex>>> {

@@ -1,15 +1,16 @@
 //! `arson coverage`: plans deterministic coverage (thesis chapter 3) and prints its certificate.
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Args;
 
-use crate::cli::refuse;
-use crate::coverage::hex::HexGrid;
-use crate::coverage::{Certificate, Method, plan};
+use arson_coverage::hex::HexGrid;
+use arson_coverage::{Method, plan};
+
+use crate::refuse::refuse;
 
 /// Options of `arson coverage`.
 #[derive(Debug, Args)]
@@ -159,10 +160,11 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
     let per_side = ((req.area_m.0.max(req.area_m.1) / g.r_m) * 10.0).clamp(50.0, 3000.0) as u32;
     let check = g.coverage_check(req.area_m.0, req.area_m.1, per_side);
     if let Some(path) = &args.csv {
-        write_csv(path, &cert).with_context(|| format!("writing {}", path.display()))?;
+        arson_lab::coverage_figures::write_waypoints(path, &cert)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &args.svg {
-        crate::figures::coverage_picture(path, &cert)
+        arson_lab::figures::coverage_picture(path, &cert)
             .with_context(|| format!("drawing {}", path.display()))?;
     }
     let mut out = std::io::stdout().lock();
@@ -229,18 +231,6 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
     })
 }
 
-fn write_csv(path: &Path, cert: &Certificate) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_path(path)?;
-    w.write_record(["uav", "seq", "x_m", "y_m"])?;
-    for (u, p) in cert.paths.iter().enumerate() {
-        for (k, [x, y]) in p.iter().enumerate() {
-            w.write_record([u.to_string(), k.to_string(), x.to_string(), y.to_string()])?;
-        }
-    }
-    w.flush()?;
-    Ok(())
-}
-
 /// Options of `arson coverage-figures`.
 #[derive(Debug, Args)]
 pub struct CoverageFiguresArgs {
@@ -255,13 +245,6 @@ pub struct CoverageFiguresArgs {
 /// Runs `arson coverage-figures`: Fig 3-3, 3-14 and 3-15 from the formulas and from built paths,
 /// and a picture of each method.
 pub(crate) fn coverage_figures_command(args: &CoverageFiguresArgs) -> anyhow::Result<ExitCode> {
-    use rayon::prelude::*;
-
-    use crate::coverage::study::{
-        COMPARED, built_best, formula_best, overlap_curve, overlap_limit, square_area_grid,
-    };
-    use crate::coverage_plots::{MapCell, method_map, overlap_figure};
-
     if !(10..=2000).contains(&args.built_sqrt_n) {
         return Ok(refuse(&format!(
             "--built-sqrt-n {} is invalid: 10..=2000",
@@ -270,114 +253,19 @@ pub(crate) fn coverage_figures_command(args: &CoverageFiguresArgs) -> anyhow::Re
     }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let svg = |name: &str| out.join(name);
-    overlap_figure(&svg("fig3-3.svg"), &overlap_curve(100), overlap_limit())?;
-
-    let formula: Vec<MapCell> = (1..=100u32)
-        .flat_map(|m| {
-            (1..=200u32).map(move |k| {
-                let s = f64::from(k) * 5.0;
-                MapCell {
-                    m,
-                    sqrt_n_lo: s - 5.0,
-                    sqrt_n_hi: s,
-                    best: formula_best(m, s),
-                }
-            })
-        })
-        .collect();
-    let title = "best method by the thesis's formulas (3-28, 3-51, 3-53)";
-    method_map(
-        &svg("fig3-14-formula.svg"),
-        &format!("Fig 3-14: {title}"),
-        &formula,
-        false,
-    )?;
-    method_map(
-        &svg("fig3-15-formula.svg"),
-        "Fig 3-15: loss ratio E_loss / N of the best method, formulas (log shade: black 1e-4, white 1)",
-        &formula,
-        true,
-    )?;
-
-    let steps: Vec<u32> = (1..=args.built_sqrt_n / 10).map(|k| k * 10).collect();
-    let built: Vec<(u32, u32, Option<crate::coverage::study::Best>)> = (1..=100u32)
-        .into_par_iter()
-        .flat_map_iter(|m| steps.iter().map(move |&s| (m, s, built_best(m, s))))
-        .collect();
-    let cells: Vec<MapCell> = built
-        .iter()
-        .filter_map(|&(m, s, b)| {
-            b.map(|best| MapCell {
-                m,
-                sqrt_n_lo: f64::from(s) - 10.0,
-                sqrt_n_hi: f64::from(s),
-                best,
-            })
-        })
-        .collect();
-    method_map(
-        &svg("fig3-14-built.svg"),
-        "Fig 3-14: best method by built, certified paths (square area)",
-        &cells,
-        false,
-    )?;
-    method_map(
-        &svg("fig3-15-built.svg"),
-        "Fig 3-15: loss ratio of the best built plan (log shade: black 1e-4, white 1)",
-        &cells,
-        true,
-    )?;
-    let path = out.join("built_map.csv");
-    let mut w = csv::Writer::from_path(&path)?;
-    w.write_record(["m", "sqrt_n", "a", "b", "best", "loss_ratio"])?;
-    for &(m, s, b) in &built {
-        let g = square_area_grid(s);
-        let (name, ratio) = b.map_or(("none".to_string(), String::new()), |b| {
-            (
-                COMPARED[b.method].name().to_string(),
-                b.loss_ratio.to_string(),
-            )
-        });
-        w.write_record([
-            m.to_string(),
-            s.to_string(),
-            g.a.to_string(),
-            g.b.to_string(),
-            name,
-            ratio,
-        ])?;
-    }
-    w.flush()?;
-
-    for (name, grid, uavs, method) in [
-        ("hamiltonian", (9, 8), 1, Method::Hamiltonian),
-        ("hamiltonian-odd", (9, 7), 1, Method::Hamiltonian),
-        ("boxes", (30, 24), 4, Method::Boxes),
-        ("flower", (30, 24), 4, Method::Flower),
-        ("lanes", (30, 24), 4, Method::Lanes),
-        ("baseline", (30, 24), 4, Method::Baseline),
-    ] {
-        let g = HexGrid {
-            a: grid.0,
-            b: grid.1,
-            r_m: 1.0,
-        };
-        let cert = plan(g, uavs, method)?.certificate();
-        crate::figures::coverage_picture(&svg(&format!("paths-{name}.svg")), &cert)?;
-    }
-    let count = |cells: &[MapCell], k: usize| cells.iter().filter(|c| c.best.method == k).count();
+    let maps = arson_lab::coverage_figures::write(out, args.built_sqrt_n)?;
     let mut stdout = std::io::stdout().lock();
-    for (label, cells) in [("formula", &formula), ("built", &cells)] {
-        let wins: Vec<String> = COMPARED
+    for map in &maps {
+        let wins: Vec<String> = map
+            .wins
             .iter()
-            .enumerate()
-            .map(|(k, m)| format!("{} {}", m.name(), count(cells, k)))
+            .map(|(name, n)| format!("{name} {n}"))
             .collect();
         writeln!(
             stdout,
-            "{label} map: {} cells, best: {}",
-            cells.len(),
+            "{} map: {} cells, best: {}",
+            map.label,
+            map.cells,
             wins.join(", ")
         )?;
     }

@@ -1,0 +1,246 @@
+//! The validated parameters one agent runs with ([`AgentConfig`]), made from the experiment's
+//! [`Setup`] message, which is checked again here because the wire may carry anything.
+
+use arson_protocol::channel::ChannelParams;
+use arson_protocol::orchestrator_to_agent::{PolicyKind, Setup};
+use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
+
+use crate::belief::SensorModel;
+use crate::grid::Grid;
+
+/// Parameters of the particle swarm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PsoParams {
+    /// Particles in the swarm. Default 30.
+    pub particles: u32,
+    /// Iterations. Default 50.
+    pub iterations: u32,
+    /// Inertia weight `w`. Default 0.72.
+    pub w: f64,
+    /// Cognitive coefficient `c1`. Default 1.49.
+    pub c1: f64,
+    /// Social coefficient `c2`. Default 1.49.
+    pub c2: f64,
+}
+
+impl Default for PsoParams {
+    fn default() -> Self {
+        Self {
+            particles: 30,
+            iterations: 50,
+            w: 0.72,
+            c1: 1.49,
+            c2: 1.49,
+        }
+    }
+}
+
+/// The validated experiment parameters one agent runs with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentConfig {
+    /// Identifies the experiment; copied into every header.
+    pub experiment_id: u64,
+    /// This UAV's id, `0..agents`.
+    pub uav_id: u32,
+    /// Number of UAVs `M`.
+    pub agents: u32,
+    /// The grid.
+    pub grid: Grid,
+    /// Sensor and belief thresholds.
+    pub model: SensorModel,
+    /// The policy.
+    pub policy: PolicyKind,
+    /// Waypoints per plan `L`, `1..=MAX_PLAN_LEN` (planned policies).
+    pub plan_len: u32,
+    /// Waypoints flown before replanning, `1..=plan_len`.
+    pub replan_every: u32,
+    /// PSO parameters (planned policies).
+    pub pso: PsoParams,
+    /// The radio link between UAVs.
+    pub channel: ChannelParams,
+}
+
+/// Why a [`Setup`] was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// The header's protocol version is not [`PROTOCOL_VERSION`].
+    #[error("protocol version {got} is not supported (this agent speaks {PROTOCOL_VERSION})")]
+    Version {
+        /// The version received.
+        got: u32,
+    },
+    /// The policy code names no policy.
+    #[error("unknown policy code {0}")]
+    UnknownPolicy(u32),
+    /// A parameter is outside its allowed range.
+    #[error("setup parameter {name} = {value} is invalid: {allowed}")]
+    Invalid {
+        /// The parameter.
+        name: &'static str,
+        /// Its value, printed.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+}
+
+fn invalid(name: &'static str, value: impl ToString, allowed: &'static str) -> SetupError {
+    SetupError::Invalid {
+        name,
+        value: value.to_string(),
+        allowed,
+    }
+}
+
+impl AgentConfig {
+    /// Validates a setup message.
+    pub fn from_setup(s: &Setup) -> Result<Self, SetupError> {
+        if s.header.version != PROTOCOL_VERSION {
+            return Err(SetupError::Version {
+                got: s.header.version,
+            });
+        }
+        let policy = PolicyKind::from_u32(s.policy).ok_or(SetupError::UnknownPolicy(s.policy))?;
+        if s.agents == 0 || s.agents as usize > MAX_AGENTS {
+            return Err(invalid("agents", s.agents, "1..=1024"));
+        }
+        if s.uav_id >= s.agents {
+            return Err(invalid("uav_id", s.uav_id, "below the number of agents"));
+        }
+        if s.grid_a == 0 || s.grid_b == 0 || u64::from(s.grid_a) * u64::from(s.grid_b) > 1 << 31 {
+            return Err(invalid(
+                "grid",
+                format!("{}x{}", s.grid_a, s.grid_b),
+                "1..2^31 cells",
+            ));
+        }
+        if !(s.cell_m.is_finite() && s.cell_m > 0.0) {
+            return Err(invalid("cell_m", s.cell_m, "a positive finite length"));
+        }
+        let unit = |p: f64| (0.0..=1.0).contains(&p);
+        if !unit(s.p_tp) || !unit(s.p_fp) || s.p_tp <= s.p_fp {
+            return Err(invalid(
+                "p_tp/p_fp",
+                format!("{}/{}", s.p_tp, s.p_fp),
+                "0 <= p_fp < p_tp <= 1",
+            ));
+        }
+        if !(s.prior > 0.0 && s.prior < 1.0) {
+            return Err(invalid("prior", s.prior, "strictly between 0 and 1"));
+        }
+        if !(s.p_sure > s.prior && s.p_sure < 1.0) {
+            return Err(invalid("p_sure", s.p_sure, "above the prior and below 1"));
+        }
+        if s.plan_len == 0 || s.plan_len as usize > MAX_PLAN_LEN {
+            return Err(invalid("plan_len", s.plan_len, "1..=64"));
+        }
+        if s.replan_every == 0 || s.replan_every > s.plan_len {
+            return Err(invalid("replan_every", s.replan_every, "1..=plan_len"));
+        }
+        if policy == PolicyKind::Coverage && s.agents > s.grid_a {
+            return Err(invalid(
+                "agents",
+                s.agents,
+                "at most A for coverage (one strip per UAV)",
+            ));
+        }
+        if s.pso_particles == 0 || s.pso_iterations == 0 {
+            return Err(invalid(
+                "pso",
+                format!("{}x{}", s.pso_particles, s.pso_iterations),
+                "positive",
+            ));
+        }
+        if ![s.pso_w, s.pso_c1, s.pso_c2]
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0)
+        {
+            return Err(invalid(
+                "pso coefficients",
+                format!("{} {} {}", s.pso_w, s.pso_c1, s.pso_c2),
+                "finite, >= 0",
+            ));
+        }
+        if !unit(s.drop_p) {
+            return Err(invalid("drop_p", s.drop_p, "a probability in [0, 1]"));
+        }
+        if s.range_m.is_nan() || s.range_m < 0.0 {
+            return Err(invalid("range_m", s.range_m, ">= 0 metres, or infinite"));
+        }
+        if !(s.latency_s.is_finite() && s.latency_s >= 0.0) {
+            return Err(invalid("latency_s", s.latency_s, "finite, >= 0 seconds"));
+        }
+        if s.bandwidth_per_s.is_nan() || s.bandwidth_per_s <= 0.0 {
+            return Err(invalid(
+                "bandwidth_per_s",
+                s.bandwidth_per_s,
+                "> 0 messages per second, or infinite",
+            ));
+        }
+        if s.queue_len == 0 {
+            return Err(invalid("queue_len", s.queue_len, ">= 1"));
+        }
+        Ok(Self {
+            experiment_id: s.header.experiment_id,
+            uav_id: s.uav_id,
+            agents: s.agents,
+            grid: Grid {
+                a: s.grid_a,
+                b: s.grid_b,
+                cell_m: s.cell_m,
+            },
+            model: SensorModel {
+                p_tp: s.p_tp,
+                p_fp: s.p_fp,
+                prior: s.prior,
+                p_sure: s.p_sure,
+            },
+            policy,
+            plan_len: s.plan_len,
+            replan_every: s.replan_every,
+            pso: PsoParams {
+                particles: s.pso_particles,
+                iterations: s.pso_iterations,
+                w: s.pso_w,
+                c1: s.pso_c1,
+                c2: s.pso_c2,
+            },
+            channel: ChannelParams {
+                drop_p: s.drop_p,
+                range_m: s.range_m,
+                latency_s: s.latency_s,
+                bandwidth_per_s: s.bandwidth_per_s,
+                queue_len: s.queue_len,
+            },
+        })
+    }
+
+    /// The setup message that carries this configuration.
+    pub fn to_setup(&self, sender: u32) -> Setup {
+        Setup {
+            header: Header::new(sender, self.experiment_id, 0, 0),
+            uav_id: self.uav_id,
+            agents: self.agents,
+            grid_a: self.grid.a,
+            grid_b: self.grid.b,
+            cell_m: self.grid.cell_m,
+            p_tp: self.model.p_tp,
+            p_fp: self.model.p_fp,
+            prior: self.model.prior,
+            p_sure: self.model.p_sure,
+            policy: self.policy as u32,
+            plan_len: self.plan_len,
+            replan_every: self.replan_every,
+            pso_particles: self.pso.particles,
+            pso_iterations: self.pso.iterations,
+            queue_len: self.channel.queue_len,
+            pso_w: self.pso.w,
+            pso_c1: self.pso.c1,
+            pso_c2: self.pso.c2,
+            drop_p: self.channel.drop_p,
+            range_m: self.channel.range_m,
+            latency_s: self.channel.latency_s,
+            bandwidth_per_s: self.channel.bandwidth_per_s,
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! What a policy may look at when it decides: shared by every policy, so it lives apart from the
+//! dispatch in `policy/mod.rs`.
+
+use crate::belief::Belief;
+use crate::fee::FutureEvidence;
+use crate::grid::{Grid, OffsetTable};
+
+/// What a policy may look at when it decides.
+#[derive(Debug, Clone, Copy)]
+pub struct DecisionContext<'a> {
+    /// The grid.
+    pub grid: &'a Grid,
+    /// Per-offset distances and greedy factors of the grid.
+    pub offsets: &'a OffsetTable,
+    /// The UAV's belief.
+    pub belief: &'a Belief,
+    /// The other UAVs' plans, for the FEE policies.
+    pub fee: Option<&'a FutureEvidence>,
+    /// The cell the UAV is at.
+    pub position: u32,
+    /// Whether the UAV has just arrived at a waypoint (false for the decision at `t = 0`).
+    pub arrived: bool,
+}

@@ -1,0 +1,62 @@
+//! The `arson` command line: parse, validate, then call into the libraries. `arson` is the
+//! orchestrator process of the multi-process engine; each subcommand is a thin call into
+//! `arson-orchestrator` (the simulation), `arson-lab` (tables, figures, reports) or
+//! `arson-coverage` (chapter 3).
+//!
+//! - [`run`] (`arson run`), [`sweep`] (`arson sweep`, `arson merge`, `arson plot-run`),
+//!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
+//!   each with its clap options.
+//! - [`refuse`]: how bad input is refused (exit code 2).
+
+pub mod coverage;
+pub mod refuse;
+pub mod run;
+pub mod sweep;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// ARSOn: multi-UAV search with stochastic sensors.
+#[derive(Debug, Parser)]
+#[command(name = "arson", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run Monte Carlo searches of one configuration and print their statistics.
+    Run(Box<run::RunArgs>),
+    /// Run a sweep file: every cell of its axes for every policy, into an output folder.
+    Sweep(sweep::SweepArgs),
+    /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
+    Merge(sweep::MergeArgs),
+    /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
+    /// confirmations.
+    PlotRun(sweep::PlotRunArgs),
+    /// Plan deterministic coverage (perfect sensors, thesis chapter 3): hexagonal observation
+    /// points and closed paths from a common depot, certified.
+    Coverage(coverage::CoverageArgs),
+    /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
+    CoverageFigures(coverage::CoverageFiguresArgs),
+    /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
+    #[command(hide = true)]
+    Agent(arson_agents::process::AgentArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => run::run_command(&args),
+        Command::Sweep(args) => sweep::sweep_command(&args),
+        Command::Merge(args) => sweep::merge_command(&args),
+        Command::PlotRun(args) => sweep::plot_run_command(&args),
+        Command::Coverage(args) => coverage::coverage_command(&args),
+        Command::CoverageFigures(args) => coverage::coverage_figures_command(&args),
+        Command::Agent(args) => Ok(arson_agents::process::main(&args)),
+    }
+}

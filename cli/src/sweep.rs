@@ -1,0 +1,239 @@
+//! `arson sweep`, `arson merge` and `arson plot-run`: the parts of the command line that write an
+//! output folder or a figure.
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::Args;
+use serde_json::json;
+
+use arson_lab::manifest::{git_commit, machine, unix_s, write_manifest};
+use arson_lab::references::read_references;
+use arson_lab::sweep::plots::write_figures;
+use arson_lab::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
+use arson_lab::sweep::{Sweep, parse_shard};
+use arson_orchestrator::config::Transport;
+use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
+use arson_orchestrator::experiment::{run_inproc, run_ipc};
+
+use crate::refuse::refuse;
+
+/// Runs `arson sweep`.
+pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
+    let transport = match args.transport.as_deref() {
+        None => None,
+        Some("inproc") => Some(Transport::Inproc),
+        Some("ipc") => Some(Transport::Ipc),
+        Some(other) => {
+            return Ok(refuse(&format!(
+                "invalid transport = {other:?}: ipc or inproc"
+            )));
+        }
+    };
+    let sweep = match Sweep::from_file(&args.file, transport) {
+        Ok(s) => s,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let (shard, shards) = match args.shard.as_deref().map(parse_shard).transpose() {
+        Ok(s) => s.unwrap_or((0, 1)),
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let references = match read_references(&args.reference) {
+        Ok(r) => r,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let done = match completed(out, &sweep) {
+        Ok(d) => d,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    if !done.is_empty() && !args.resume {
+        return Ok(refuse(&format!(
+            "{} already holds {} finished job(s) of this sweep: add --resume to complete it, or use another --out",
+            out.display(),
+            done.len()
+        )));
+    }
+    let todo: Vec<_> = sweep
+        .shard(shard, shards)
+        .filter(|j| !done.contains(&j.id))
+        .collect();
+    let total_runs: u64 = todo.iter().map(|j| j.config.runs).sum();
+    let started = unix_s();
+    let clock = Instant::now();
+    let bar = if args.quiet || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let bar = indicatif::ProgressBar::new(total_runs);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, job {msg}, ETA {eta}",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    };
+    tracing::info!(jobs = todo.len(), runs = total_runs, "sweep starts");
+    for job in &todo {
+        bar.set_message(job.id.to_string());
+        let runs = match job.config.transport {
+            Transport::Inproc => run_inproc(&job.config).context("in-process engine")?,
+            Transport::Ipc => {
+                let options = IpcOptions::new(
+                    AgentCommand::resolve(args.agent_bin.clone()),
+                    job.config.agents,
+                );
+                run_ipc(&job.config, &options).with_context(|| format!("job {}", job.id))?
+            }
+        };
+        write_job(out, &JobResult::new(&sweep, job, runs)).context("writing a job file")?;
+        bar.inc(job.config.runs);
+        tracing::debug!(job = job.id, "job done");
+    }
+    bar.finish_and_clear();
+    let jobs = read_jobs(out).context("reading the job files")?;
+    write_tables(out, &jobs).context("writing the tables")?;
+    let figures = write_figures(out, &jobs, &references).context("drawing the figures")?;
+    let manifest = json!({
+        "figures": figures,
+        "arson_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git_commit(),
+        "command": std::env::args().collect::<Vec<_>>(),
+        "sweep_file": args.file.display().to_string(),
+        "sweep_source": sweep.source,
+        "fingerprint": sweep.fingerprint,
+        "shard": [shard, shards],
+        "jobs_in_sweep": sweep.jobs.len(),
+        "jobs_in_folder": jobs.len(),
+        "jobs_run_now": todo.len(),
+        "configs": sweep.jobs.iter().map(|j| json!({"job": j.id, "config": j.config})).collect::<Vec<_>>(),
+        "start_unix_s": started,
+        "end_unix_s": unix_s(),
+        "wall_s": clock.elapsed().as_secs_f64(),
+        "machine": machine(),
+    });
+    write_manifest(out, &manifest)?;
+    eprintln!(
+        "sweep: ran {} job(s), {} runs in {:.2} s; {} of {} jobs complete in {}",
+        todo.len(),
+        total_runs,
+        clock.elapsed().as_secs_f64(),
+        jobs.len(),
+        sweep.jobs.len(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `arson merge`.
+pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
+    let references = match read_references(&args.reference) {
+        Ok(r) => r,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    for dir in &args.inputs {
+        if !dir.is_dir() {
+            return Ok(refuse(&format!("{} is not a folder", dir.display())));
+        }
+    }
+    let jobs = match merge(&args.inputs, &args.out) {
+        Ok(j) => j,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    write_figures(&args.out, &jobs, &references).context("drawing the figures")?;
+    let manifest = json!({
+        "arson_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git_commit(),
+        "command": std::env::args().collect::<Vec<_>>(),
+        "merged_from": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "jobs_in_folder": jobs.len(),
+        "end_unix_s": unix_s(),
+        "machine": machine(),
+    });
+    write_manifest(&args.out, &manifest)?;
+    eprintln!("merge: {} job(s) into {}", jobs.len(), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `arson plot-run`: rebuilds one traced run and draws it.
+pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
+    let text = match std::fs::read_to_string(&args.trace) {
+        Ok(t) => t,
+        Err(e) => {
+            return Ok(refuse(&format!(
+                "cannot read trace {}: {e}",
+                args.trace.display()
+            )));
+        }
+    };
+    let picture = match arson_lab::replay::run_picture(&text, args.run) {
+        Ok(p) => p,
+        Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
+    };
+    arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
+    let png = args.out.with_extension("png");
+    arson_lab::figures::svg_to_png(&args.out, &png).context("rendering the PNG")?;
+    eprintln!("plot-run: {} and {}", args.out.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Options of `arson sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep file (TOML): `runs`, `seed`, `policies`, `[base]`, `[axes]`.
+    #[arg(value_name = "FILE.toml")]
+    pub file: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Engine for every job: inproc or ipc [default: the file's, else inproc].
+    #[arg(long, value_name = "NAME")]
+    pub transport: Option<String>,
+    /// Run only the jobs not yet complete in DIR.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only shard i of n (jobs whose number is i modulo n), e.g. 0/4.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Agent program for ipc jobs (as for `arson run`).
+    #[arg(long, value_name = "PATH")]
+    pub agent_bin: Option<PathBuf>,
+    /// An extra line for the mean plot: LABEL=FILE.csv, x in the first column and the mean search
+    /// time in seconds in a column `mean_s` (repeatable).
+    #[arg(long, value_name = "LABEL=FILE.csv")]
+    pub reference: Vec<String>,
+}
+
+/// Options of `arson plot-run`.
+#[derive(Debug, Args)]
+pub struct PlotRunArgs {
+    /// A trace written by `arson run --trace`.
+    #[arg(value_name = "FILE.jsonl")]
+    pub trace: PathBuf,
+    /// The figure (SVG; a PNG is written beside it).
+    #[arg(long, value_name = "FILE.svg")]
+    pub out: PathBuf,
+    /// Which run of the trace [default: 0].
+    #[arg(long, default_value_t = 0)]
+    pub run: u64,
+}
+
+/// Options of `arson merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shards' output folders.
+    #[arg(value_name = "DIR", required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// The merged output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// As for `arson sweep`.
+    #[arg(long, value_name = "LABEL=FILE.csv")]
+    pub reference: Vec<String>,
+}

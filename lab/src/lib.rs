@@ -1,0 +1,24 @@
+//! ARSOn's lab bench: what turns Monte Carlo runs and coverage plans into files people read.
+//!
+//! - [`sweep`]: sweep files into validated jobs ([`sweep::Sweep`]), the atomic job store with its
+//!   tables `runs.csv` and `summary.csv` and the merge of shards ([`sweep::store`]), and a sweep's
+//!   figures ([`sweep::plots`]).
+//! - [`manifest`]: the provenance of an output folder (`manifest.json`): the only wall-clock
+//!   reads.
+//! - [`figures`]: boxplots, mean and error plots, run pictures and coverage pictures (SVG with
+//!   plotters, PNG through resvg); [`coverage_plots`]: chapter 3's maps and overlap figure;
+//!   [`coverage_figures`]: every figure of chapter 3 into one folder.
+//! - [`references`]: reference lines for the mean plots, read from CSV.
+//! - [`replay`]: one traced run rebuilt for its picture.
+//! - [`report`]: the human summary and the JSON report of `arson run`.
+//!
+//! Everything here is deterministic but the manifest: the same jobs give the same bytes.
+
+pub mod coverage_figures;
+pub mod coverage_plots;
+pub mod figures;
+pub mod manifest;
+pub mod references;
+pub mod replay;
+pub mod report;
+pub mod sweep;

@@ -1,0 +1,32 @@
+//! The limits of the multi-process engine, in one place that both the configuration's validation
+//! and the engine read (so neither imports the other for them).
+
+/// Number of experiment slots `arson0..arson63` tried when no name is given.
+pub const SLOTS: u32 = 64;
+
+/// Largest M the multi-process engine accepts.
+pub const MAX_IPC_AGENTS: u32 = 128;
+
+/// Largest peer queue depth (see [`peer_buffer`]).
+pub const MAX_PEER_BUFFER: usize = 4096;
+
+/// The deepest backlog of peer packets one UAV can find between two of its decisions: another
+/// UAV decides at most once per shortest leg during one longest leg, plus ties and the start.
+/// `grid` is `[A, B]` in cells, lengths in metres; above [`MAX_PEER_BUFFER`] it is
+/// `MAX_PEER_BUFFER + 1`.
+pub fn peer_buffer(grid: [u32; 2], cell_m: f64, circle_m: f64) -> usize {
+    let [a, b] = grid;
+    let max_offset = f64::from(a - 1).hypot(f64::from(b - 1)) * cell_m;
+    let longest = max_offset.max(circle_m);
+    let shortest = if u64::from(a) * u64::from(b) > 1 {
+        cell_m.min(circle_m)
+    } else {
+        circle_m
+    };
+    let ratio = (longest / shortest).ceil();
+    if ratio.is_finite() && ratio < MAX_PEER_BUFFER as f64 {
+        ratio as usize + 3
+    } else {
+        MAX_PEER_BUFFER + 1
+    }
+}

@@ -1,0 +1,310 @@
+//! Reading the workspace's own layout: which ARSOn crates each crate depends on, and the import
+//! graph between the source files of one crate, to check that nothing imports in a circle.
+//!
+//! A file imports another when it names it by a path: `crate::a::b`, `super::x`, or a child
+//! module `x::` that it declares with `mod x;`. `use` lines and paths in code count alike; unit
+//! test modules (`#[cfg(test)] mod tests` to the end of a file) and comments do not.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A module of one crate, by its path from the crate root (`[]` is the root).
+pub type ModulePath = Vec<String>;
+
+/// The ARSOn crates (package names starting with `arson-`) that the manifest at `manifest`
+/// names under `[dependencies]`.
+pub fn arson_dependencies(manifest: &Path) -> Result<Vec<String>, String> {
+    let text = std::fs::read_to_string(manifest)
+        .map_err(|e| format!("reading {}: {e}", manifest.display()))?;
+    let value: toml::Table = text
+        .parse()
+        .map_err(|e| format!("parsing {}: {e}", manifest.display()))?;
+    let mut deps: Vec<String> = value
+        .get("dependencies")
+        .and_then(toml::Value::as_table)
+        .map(|t| {
+            t.keys()
+                .filter(|k| k.starts_with("arson-"))
+                .cloned()
+                .collect()
+        })
+        .unwrap_or_default();
+    deps.sort();
+    Ok(deps)
+}
+
+fn module_of(src: &Path, file: &Path) -> ModulePath {
+    let rel = file.strip_prefix(src).unwrap_or(file).with_extension("");
+    let mut parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    if parts
+        .last()
+        .is_some_and(|l| l == "lib" || l == "main" || l == "mod")
+    {
+        parts.pop();
+    }
+    parts
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut entries: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    entries.sort();
+    for path in entries {
+        if path.is_dir() {
+            // `src/bin/*` are separate crates (binaries), not modules of the library.
+            if path.file_name().is_some_and(|n| n != "bin") {
+                rust_files(&path, out);
+            }
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The code of a file without its comments and its unit test module.
+fn code_of(text: &str) -> String {
+    let text = match text.find("#[cfg(test)]\nmod tests") {
+        Some(i) => &text[..i],
+        None => text,
+    };
+    text.lines()
+        .map(|l| match l.find("//") {
+            Some(i) => &l[..i],
+            None => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn is_ident(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_'
+}
+
+/// Every path `head::a::b...` in `code` whose `head` stands alone (not after `::` or inside a
+/// word), with brace groups `head::{a::b, c}` expanded one level.
+fn paths_from(code: &str, head: &str) -> Vec<Vec<String>> {
+    let mut found = Vec::new();
+    let pattern = format!("{head}::");
+    let mut start = 0;
+    while let Some(i) = code[start..].find(&pattern) {
+        let at = start + i;
+        start = at + pattern.len();
+        let before = code[..at].chars().next_back();
+        if before.is_some_and(|c| is_ident(c) || c == ':') {
+            continue;
+        }
+        let rest = &code[start..];
+        if rest.starts_with('{') {
+            let end = rest.find('}').unwrap_or(rest.len());
+            for item in rest[1..end].split(',') {
+                let parts: Vec<String> = item
+                    .trim()
+                    .split("::")
+                    .map(|p| p.trim().to_string())
+                    .filter(|p| !p.is_empty())
+                    .collect();
+                if !parts.is_empty() {
+                    found.push(parts);
+                }
+            }
+        } else {
+            let mut len = 0;
+            while len < rest.len() {
+                if rest[len..].starts_with("::") {
+                    len += 2;
+                } else if rest[len..].starts_with(is_ident) {
+                    len += 1;
+                } else {
+                    break;
+                }
+            }
+            let parts: Vec<String> = rest[..len]
+                .split("::")
+                .filter(|p| !p.is_empty())
+                .map(str::to_string)
+                .collect();
+            if !parts.is_empty() {
+                found.push(parts);
+            }
+        }
+    }
+    found
+}
+
+/// The modules a file declares with `mod x;` (any visibility).
+fn declared_children(code: &str) -> Vec<String> {
+    code.lines()
+        .filter_map(|l| {
+            let l = l.trim();
+            let l = l.strip_suffix(';')?;
+            let name = l.rsplit_once("mod ")?.1.trim();
+            let prefix = l.rsplit_once("mod ")?.0.trim();
+            let visibility_only = prefix.is_empty() || prefix.starts_with("pub");
+            (visibility_only && name.chars().all(is_ident)).then(|| name.to_string())
+        })
+        .collect()
+}
+
+/// The import graph between the files of the crate whose sources are under `src`.
+pub fn import_graph(src: &Path) -> BTreeMap<ModulePath, Vec<ModulePath>> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    let modules: BTreeMap<ModulePath, String> = files
+        .iter()
+        .map(|f| {
+            (
+                module_of(src, f),
+                code_of(&std::fs::read_to_string(f).unwrap_or_default()),
+            )
+        })
+        .collect();
+    let resolve = |path: &[String]| -> Option<ModulePath> {
+        (1..=path.len())
+            .rev()
+            .map(|k| path[..k].to_vec())
+            .find(|p| modules.contains_key(p))
+    };
+    let mut graph = BTreeMap::new();
+    for (module, code) in &modules {
+        let mut edges: Vec<ModulePath> = Vec::new();
+        let parent: Vec<String> = module[..module.len().saturating_sub(1)].to_vec();
+        for p in paths_from(code, "crate") {
+            edges.extend(resolve(&p));
+        }
+        for p in paths_from(code, "super") {
+            let full: Vec<String> = parent.iter().cloned().chain(p).collect();
+            edges.extend(resolve(&full));
+        }
+        for child in declared_children(code) {
+            let full: Vec<String> = module.iter().cloned().chain([child.clone()]).collect();
+            if modules.contains_key(&full) && !paths_from(code, &child).is_empty() {
+                edges.push(full);
+            }
+        }
+        edges.retain(|e| e != module);
+        edges.sort();
+        edges.dedup();
+        graph.insert(module.clone(), edges);
+    }
+    graph
+}
+
+/// The circles of `graph`: every strongly connected set of more than one module, each sorted.
+pub fn circles(graph: &BTreeMap<ModulePath, Vec<ModulePath>>) -> Vec<Vec<ModulePath>> {
+    // Kosaraju: finishing order on the graph, then components on the reversed graph.
+    fn visit<'a>(
+        v: &'a ModulePath,
+        graph: &'a BTreeMap<ModulePath, Vec<ModulePath>>,
+        seen: &mut Vec<&'a ModulePath>,
+        order: &mut Vec<&'a ModulePath>,
+    ) {
+        if seen.contains(&v) {
+            return;
+        }
+        seen.push(v);
+        for w in graph.get(v).into_iter().flatten() {
+            visit(w, graph, seen, order);
+        }
+        order.push(v);
+    }
+    let mut seen = Vec::new();
+    let mut order = Vec::new();
+    for v in graph.keys() {
+        visit(v, graph, &mut seen, &mut order);
+    }
+    let mut reversed: BTreeMap<ModulePath, Vec<ModulePath>> = BTreeMap::new();
+    for (v, ws) in graph {
+        for w in ws {
+            reversed.entry(w.clone()).or_default().push(v.clone());
+        }
+    }
+    let mut assigned: Vec<&ModulePath> = Vec::new();
+    let mut found = Vec::new();
+    for v in order.into_iter().rev() {
+        if assigned.contains(&v) {
+            continue;
+        }
+        let mut component = Vec::new();
+        let mut stack = vec![v];
+        while let Some(x) = stack.pop() {
+            if assigned.contains(&x) {
+                continue;
+            }
+            assigned.push(x);
+            component.push(x.clone());
+            for w in reversed.get(x).into_iter().flatten() {
+                if let Some(w) = graph.get_key_value(w).map(|(k, _)| k) {
+                    stack.push(w);
+                }
+            }
+        }
+        if component.len() > 1 {
+            component.sort();
+            found.push(component);
+        }
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tree(files: &[(&str, &str)]) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        for (path, text) in files {
+            let p = dir.path().join(path);
+            std::fs::create_dir_all(p.parent().unwrap_or(dir.path()))
+                .unwrap_or_else(|e| panic!("{e}"));
+            std::fs::write(p, text).unwrap_or_else(|e| panic!("{e}"));
+        }
+        dir
+    }
+
+    fn names(c: &[Vec<ModulePath>]) -> Vec<Vec<String>> {
+        c.iter()
+            .map(|m| m.iter().map(|p| p.join("::")).collect())
+            .collect()
+    }
+
+    #[test]
+    fn a_circle_through_crate_paths_is_found() {
+        let dir = tree(&[
+            ("lib.rs", "pub mod a;\npub mod b;\npub mod c;\n"),
+            ("a.rs", "use crate::b::Thing;\n"),
+            ("b.rs", "pub fn f() { crate::a::g(); }\n"),
+            ("c.rs", "use crate::a;\n"),
+        ]);
+        let c = circles(&import_graph(dir.path()));
+        assert_eq!(names(&c), vec![vec!["a".to_string(), "b".to_string()]]);
+    }
+
+    #[test]
+    fn a_child_and_its_parent_importing_each_other_is_a_circle() {
+        let dir = tree(&[
+            ("lib.rs", "pub mod p;\n"),
+            ("p/mod.rs", "mod q;\npub use q::{Q, R};\npub struct P;\n"),
+            ("p/q.rs", "use super::P;\npub struct Q;\n"),
+        ]);
+        let c = circles(&import_graph(dir.path()));
+        assert_eq!(names(&c), vec![vec!["p".to_string(), "p::q".to_string()]]);
+    }
+
+    #[test]
+    fn tests_comments_and_one_way_imports_make_no_circle() {
+        let dir = tree(&[
+            ("lib.rs", "pub mod a;\npub mod b;\n// crate::b::x\n"),
+            ("a.rs", "use crate::b::X;\n"),
+            (
+                "b.rs",
+                "pub struct X; // crate::a\n#[cfg(test)]\nmod tests {\n    use crate::a;\n}\n",
+            ),
+        ]);
+        assert!(circles(&import_graph(dir.path())).is_empty());
+    }
+}
