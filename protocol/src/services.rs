@@ -1,7 +1,7 @@
 //! Every iceoryx2 name of an experiment, made only here.
 //!
 //! An experiment is identified by a short name (e.g. `arson3`, or a test's own prefix). It is the
-//! iceoryx2 file prefix (`arson3_`), the name of its root folder, and the first part of every
+//! iceoryx2 file prefix (`arson3.`), the name of its root folder, and the first part of every
 //! service name, so two experiments never share a resource.
 
 /// The longest experiment name.
@@ -16,9 +16,19 @@ pub fn is_valid_experiment_name(name: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
-/// The iceoryx2 file prefix of the experiment's shared memory and files.
+/// The iceoryx2 file prefix of the experiment's shared memory and files: the name and a `.`,
+/// which no name contains, so a file belongs to exactly one experiment (the text before its first
+/// `.`). With `_` as the end of the prefix, the files of `isoq_b` started with `isoq`'s prefix
+/// and a cleanup of `isoq` removed the live memory of `isoq_b`.
 pub fn file_prefix(experiment: &str) -> String {
-    format!("{experiment}_")
+    format!("{experiment}.")
+}
+
+/// Whether the file `file_name` (in `/dev/shm` or a root folder) belongs to `experiment`.
+pub fn belongs_to(file_name: &str, experiment: &str) -> bool {
+    file_name
+        .split_once('.')
+        .is_some_and(|(owner, _)| owner == experiment)
 }
 
 /// The command topic (and its event) of one UAV: orchestrator to agent.

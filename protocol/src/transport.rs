@@ -196,13 +196,12 @@ impl Experiment {
     /// `min_age` ago: their creator died before sizing them (a live creator sizes its segment
     /// right after creating it). Returns how many.
     pub fn remove_torn_segments(&self, min_age: Duration) -> usize {
-        let prefix = services::file_prefix(&self.name);
         let mut removed = 0;
         let Ok(entries) = std::fs::read_dir("/dev/shm") else {
             return 0;
         };
         for e in entries.flatten() {
-            if !e.file_name().to_string_lossy().starts_with(&prefix) {
+            if !services::belongs_to(&e.file_name().to_string_lossy(), &self.name) {
                 continue;
             }
             let Ok(meta) = e.metadata() else { continue };
@@ -249,12 +248,11 @@ impl Experiment {
     /// Files of this experiment in `/dev/shm` and in its root folder, except iceoryx2's persistent
     /// management file.
     pub fn leftovers(&self) -> Vec<PathBuf> {
-        let prefix = services::file_prefix(&self.name);
         let mut found = Vec::new();
         if let Ok(entries) = std::fs::read_dir("/dev/shm") {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().to_string();
-                if name.starts_with(&prefix) && !name.ends_with("global_mgmt") {
+                if services::belongs_to(&name, &self.name) && !name.ends_with("global_mgmt") {
                     found.push(e.path());
                 }
             }
@@ -672,6 +670,49 @@ impl AgentPorts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression: `--ipc-name isoq` deleted the live shared memory of a running `isoq_b` (the
+    /// file prefix was `isoq_`, which `isoq_b`'s files also start with, and cleanup matched by
+    /// prefix). Names that are prefixes of each other, with `_` and `-`, now own only their own
+    /// files.
+    #[test]
+    fn an_experiment_owns_only_its_own_files_when_names_are_prefixes_of_each_other() {
+        let base = format!("unit-own{}", std::process::id());
+        let names = [
+            base.clone(),
+            format!("{base}_b"),
+            format!("{base}-b"),
+            format!("{base}b"),
+        ];
+        let old = std::time::SystemTime::now() - Duration::from_secs(10);
+        let mut files = Vec::new();
+        for n in &names {
+            let exp = Experiment::new(n).unwrap_or_else(|e| panic!("{e}"));
+            for suffix in ["0123abcd_77.data", "0123abcd_78.torn"] {
+                let p = PathBuf::from(format!("/dev/shm/{}{suffix}", services::file_prefix(n)));
+                std::fs::write(&p, b"").unwrap_or_else(|e| panic!("{e}"));
+                let f = std::fs::File::options()
+                    .write(true)
+                    .open(&p)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                f.set_modified(old).unwrap_or_else(|e| panic!("{e}"));
+                files.push(p);
+            }
+            assert_eq!(exp.leftovers().len(), 2, "{n}: {:?}", exp.leftovers());
+        }
+        // Wiping the shortest name removes its files and nobody else's.
+        let first = Experiment::new(&names[0]).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(first.remove_torn_segments(TORN_SEGMENT_AGE), 2);
+        assert!(first.leftovers().is_empty());
+        for n in &names[1..] {
+            let exp = Experiment::new(n).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(exp.leftovers().len(), 2, "{n} lost files to {}", names[0]);
+            assert_eq!(exp.wipe(), 2);
+        }
+        for p in files {
+            let _ = std::fs::remove_file(p);
+        }
+    }
 
     /// Regression: iceoryx2 0.10 waited without end, in the removal of a dead node, on a
     /// zero-size segment whose creator was killed before sizing it (a chaos run hung there).

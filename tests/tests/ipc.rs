@@ -310,3 +310,41 @@ fn ipc_and_inproc_traces_are_identical_event_by_event() {
     assert!(traces[0].lines().count() > 10);
     assert_eq!(traces[0], traces[1]);
 }
+
+/// Regression: `--ipc-name isoq` deleted the live shared memory of a running `isoq_b` (the file
+/// prefix was `isoq_` and cleanup matched by prefix), and the running experiment then died.
+#[test]
+fn an_experiment_whose_name_is_a_prefix_of_a_running_ones_leaves_it_alone() {
+    let base = unique_name("iso");
+    let long: Vec<String> = ["_b", "-b", "b"]
+        .iter()
+        .map(|s| format!("{base}{s}"))
+        .collect();
+    let running: Vec<(Guard, Vec<u32>)> = long.iter().map(|n| long_experiment(n, 2)).collect();
+    let files_before: Vec<Vec<std::path::PathBuf>> = long.iter().map(|n| leftovers(n)).collect();
+    for (n, files) in long.iter().zip(&files_before) {
+        assert!(!files.is_empty(), "{n} has no shared memory to lose");
+    }
+    // The short name starts, cleans its own name up before and after, twice.
+    for _ in 0..2 {
+        let out = arson_output(&[
+            "run",
+            "--agents",
+            "2",
+            "--runs",
+            "5",
+            "--ipc-name",
+            &base,
+            "--json",
+        ]);
+        assert_eq!(runs_of(&out).as_array().map(Vec::len), Some(5));
+    }
+    for ((n, (orchestrator, agents)), before) in long.iter().zip(&running).zip(&files_before) {
+        assert!(is_running(orchestrator.pid()), "{n} died");
+        assert!(agents.iter().all(|&p| is_running(p)), "{n} lost an agent");
+        // A live experiment may add files (connections), but loses none to another's cleanup.
+        let after = leftovers(n);
+        let lost: Vec<_> = before.iter().filter(|f| !after.contains(f)).collect();
+        assert!(lost.is_empty(), "{base}'s cleanup removed {n}'s {lost:?}");
+    }
+}

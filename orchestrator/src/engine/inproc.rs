@@ -43,6 +43,9 @@ pub enum InprocError {
         /// The UAV.
         uav: u32,
     },
+    /// A check of the event loop failed.
+    #[error(transparent)]
+    Loop(#[from] crate::engine::LoopError),
     /// An agent refused a delivered message.
     #[error("UAV {uav} refused a message: {source}")]
     Deliver {

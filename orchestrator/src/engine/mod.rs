@@ -72,10 +72,36 @@ pub struct Resume {
     pub lost: Vec<(u32, u64)>,
 }
 
+/// A check the event loop makes of every decision failed: the run's result cannot be trusted,
+/// so the run fails (in every build).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LoopError {
+    /// A UAV's reported belief digest is not the digest of the samples the loop knows it holds
+    /// (its own, and those the channel delivered to it): evidence was lost, doubled or invented.
+    #[error(
+        "UAV {uav}, decision {decision} of run {run} (t = {t_s} s): its belief digest {reported:#018x} \
+         is not that of the samples it holds ({expected:#018x}): evidence was lost or altered"
+    )]
+    BeliefDigest {
+        /// The UAV.
+        uav: u32,
+        /// Its decision, counted from 0 in the run.
+        decision: u64,
+        /// The run.
+        run: u32,
+        /// Simulation time of the decision, seconds.
+        t_s: f64,
+        /// The digest of the samples the loop knows it holds.
+        expected: u64,
+        /// The digest it reported.
+        reported: u64,
+    },
+}
+
 /// The M agents of an experiment, however they are hosted.
 pub trait Fleet {
-    /// What can go wrong talking to an agent.
-    type Error: std::error::Error + Send + Sync + 'static;
+    /// What can go wrong talking to an agent, or in the loop's own checks of what it said.
+    type Error: std::error::Error + Send + Sync + 'static + From<LoopError>;
 
     /// Starts a run on every agent (every UAV alive again).
     fn begin_run(&mut self, start: &RunStart) -> Result<(), Self::Error>;
@@ -232,7 +258,7 @@ impl<'c> Run<'c> {
             world,
             flights: vec![Flight::default(); m],
             queues: vec![Vec::new(); m],
-            knowledge: (m > 1).then(|| Knowledge::new(m, grid.cells())),
+            knowledge: Some(Knowledge::new(m, grid.cells())),
             kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
             lost: Vec::new(),
             restarted: Vec::new(),
@@ -518,11 +544,17 @@ impl<'c> Run<'c> {
             for c in &self.out.confirmations {
                 k.confirm(uav, c.cell);
             }
-            debug_assert_eq!(
-                k.digest(uav),
-                self.out.belief_digest,
-                "UAV {uav} at {t_s} s holds other samples than the channel delivered"
-            );
+            if k.digest(uav) != self.out.belief_digest {
+                return Err(LoopError::BeliefDigest {
+                    uav: uav as u32,
+                    decision: self.flights[uav].decisions,
+                    run: self.run,
+                    t_s,
+                    expected: k.digest(uav),
+                    reported: self.out.belief_digest,
+                }
+                .into());
+            }
         }
         for c in &self.out.confirmations {
             self.score.confirm(c.cell, c.t_s);
@@ -931,6 +963,91 @@ mod tests {
         };
         let rec = run_one(c, &mut fleet, run).unwrap_or_else(|e| panic!("{e}"));
         (rec, fleet)
+    }
+
+    /// A fleet whose UAV `uav` reports a wrong belief digest at its decision `at` (one bit off).
+    struct WrongDigest {
+        inner: InprocFleet,
+        uav: u32,
+        at: u64,
+        collected: u64,
+    }
+
+    impl Fleet for WrongDigest {
+        type Error = InprocError;
+        fn begin_run(&mut self, start: &RunStart) -> Result<(), InprocError> {
+            self.inner.begin_run(start)
+        }
+        fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), InprocError> {
+            self.inner.broadcast(msg)
+        }
+        fn dispatch(
+            &mut self,
+            uav: u32,
+            obs: &Observation,
+            expected: u64,
+        ) -> Result<Outcome, InprocError> {
+            self.inner.dispatch(uav, obs, expected)
+        }
+        fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
+            let r = self.inner.collect(uav, out)?;
+            if uav == self.uav {
+                if self.collected == self.at {
+                    out.belief_digest ^= 1;
+                }
+                self.collected += 1;
+            }
+            Ok(r)
+        }
+        fn kill(&mut self, uav: u32) -> Result<(), InprocError> {
+            self.inner.kill(uav)
+        }
+        fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), InprocError> {
+            self.inner.peer_lost(lost, first_invalid_seq)
+        }
+        fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
+            self.inner.restart(uav, resume)
+        }
+        fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
+            self.inner.peer_back(uav)
+        }
+        fn take_lost(&mut self) -> Vec<u32> {
+            self.inner.take_lost()
+        }
+        fn take_rejected(&mut self) -> [u64; KINDS] {
+            self.inner.take_rejected()
+        }
+    }
+
+    /// Regression: the check of each reported belief digest was a `debug_assert`, off in release
+    /// builds. A wrong digest now fails the run, naming the UAV and the decision, at every M.
+    #[test]
+    fn a_wrong_belief_digest_fails_the_run_naming_the_uav_and_the_decision() {
+        for (agents, uav) in [(1, 0), (3, 1)] {
+            let c = cfg("greedy-fee", agents);
+            let mut fleet = WrongDigest {
+                inner: InprocFleet::new(&c),
+                uav,
+                at: 2,
+                collected: 0,
+            };
+            match run_one(&c, &mut fleet, 0) {
+                Err(InprocError::Loop(LoopError::BeliefDigest {
+                    uav: u, decision, ..
+                })) => {
+                    assert_eq!((u, decision), (uav, 2), "M = {agents}");
+                }
+                other => panic!("M = {agents}: a wrong digest was not caught: {other:?}"),
+            }
+            // The same fleet without the fault runs through.
+            let mut honest = WrongDigest {
+                inner: InprocFleet::new(&c),
+                uav,
+                at: u64::MAX,
+                collected: 0,
+            };
+            assert!(run_one(&c, &mut honest, 0).is_ok());
+        }
     }
 
     fn record(c: &RunConfig, run: u64) -> (RunRecord, Vec<(u32, f64, u32)>) {

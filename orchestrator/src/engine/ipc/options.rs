@@ -151,6 +151,9 @@ pub enum IpcError {
         /// What was wrong.
         message: String,
     },
+    /// A check of the event loop failed.
+    #[error(transparent)]
+    Loop(#[from] crate::engine::LoopError),
     /// The experiment was interrupted (Ctrl-C).
     #[error("interrupted")]
     Interrupted,
