@@ -1,4 +1,4 @@
-//! The agent's durable journal of one run: every input its state machine was fed, evidence first.
+//! The agent's durable journal: every input its state machine was fed, evidence first, run by run.
 //!
 //! The agent is a deterministic state machine of its inputs (the run start, the messages delivered
 //! to it, the lost and back notices, the observations it decided on), so a journal of those inputs
@@ -12,6 +12,12 @@
 //! effects nobody saw, and a decision costs one system call, not one per record. A torn or corrupt
 //! frame ends the journal: it and anything after it are skipped, and the journal is rewritten from
 //! its whole records when the agent resumes.
+//!
+//! One file per agent for the whole experiment (`uav-<id>.journal`), opened once: a run costs no
+//! file creation, rename or `fsync`. Each run begins with its [`Record::RunStart`]; with
+//! [`Retention::LastRun`] (the default, on a tmpfs) the file is truncated there, so it holds one
+//! run; with [`Retention::AllRuns`] (`--journal-dir`) runs follow each other and
+//! [`ReadJournal::run`] finds one.
 
 use std::fs::File;
 use std::io::Write as _;
@@ -238,19 +244,29 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> JournalError + '_ {
     }
 }
 
-/// The journal of one run, open for appending.
+/// Which runs a journal keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Retention {
+    /// Only the run under way: the file is truncated at each run start (bounded size).
+    LastRun,
+    /// Every run, one after the other (for a journal folder the user keeps).
+    AllRuns,
+}
+
+/// An agent's journal, open for appending.
 #[derive(Debug)]
 pub struct Journal {
     path: PathBuf,
     file: File,
+    retention: Retention,
     /// Framed records not yet written.
     pending: Vec<u8>,
     scratch: Vec<u8>,
 }
 
-/// The journal file of UAV `uav` in run `run`, in folder `dir`.
-pub fn journal_path(dir: &Path, uav: u32, run: u32) -> PathBuf {
-    dir.join(format!("uav-{uav}-run-{run}.journal"))
+/// The journal file of UAV `uav`, in folder `dir`.
+pub fn journal_path(dir: &Path, uav: u32) -> PathBuf {
+    dir.join(format!("uav-{uav}.journal"))
 }
 
 /// Appends the frame of `record` to `out`, encoding it in `scratch` (reused: no allocation once
@@ -271,30 +287,59 @@ fn encode_frame(
 }
 
 impl Journal {
-    /// Starts a new journal at `path` holding `records` (replacing any file there: written to a
-    /// temporary file first, then renamed, so a crash leaves the old or the new one whole).
-    pub fn create(path: &Path, records: &[Record]) -> Result<Self, JournalError> {
+    /// Opens the journal at `path` for appending, creating it (and its folder) if needed; what it
+    /// holds stays until the next [`Journal::begin_run`].
+    pub fn open(path: &Path, retention: Retention) -> Result<Self, JournalError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         }
-        let tmp = path.with_extension("journal.tmp");
-        let mut bytes = Vec::new();
-        let mut scratch = Vec::new();
-        for r in records {
-            encode_frame(r, &mut scratch, &mut bytes)?;
-        }
-        std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_err(path))?;
         let file = File::options()
+            .create(true)
             .append(true)
             .open(path)
             .map_err(io_err(path))?;
         Ok(Self {
             path: path.to_path_buf(),
             file,
+            retention,
             pending: Vec::new(),
-            scratch,
+            scratch: Vec::new(),
         })
+    }
+
+    /// Starts run `start`: under [`Retention::LastRun`] the file is emptied first (one
+    /// `ftruncate`); the run start record is appended (written by the next flush).
+    pub fn begin_run(&mut self, start: &RunStart) -> Result<(), JournalError> {
+        self.pending.clear();
+        if self.retention == Retention::LastRun {
+            self.file.set_len(0).map_err(io_err(&self.path))?;
+        }
+        self.append(&Record::run_start(start))
+    }
+
+    /// Replaces the records of the run that `read` (this file, read) holds from record
+    /// `from_record` on with `records`, keeping every earlier run: written to a temporary file
+    /// first, then renamed, so a crash leaves the old or the new journal whole. For a resume,
+    /// never on the path of a run.
+    pub fn rewrite_run(
+        &mut self,
+        read: &ReadJournal,
+        from_record: usize,
+        records: &[Record],
+    ) -> Result<(), JournalError> {
+        let tmp = self.path.with_extension("journal.tmp");
+        let mut bytes = read.bytes[..read.offset_of(from_record)].to_vec();
+        for r in records {
+            encode_frame(r, &mut self.scratch, &mut bytes)?;
+        }
+        std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, &self.path).map_err(io_err(&self.path))?;
+        self.file = File::options()
+            .append(true)
+            .open(&self.path)
+            .map_err(io_err(&self.path))?;
+        self.pending.clear();
+        Ok(())
     }
 
     /// Appends one record (written out by the next [`Journal::flush`]).
@@ -321,8 +366,40 @@ impl Journal {
 pub struct ReadJournal {
     /// Every whole record, in order.
     pub records: Vec<Record>,
+    /// Byte offset of each record's frame in the file.
+    pub offsets: Vec<usize>,
     /// Bytes after the last whole record (a torn or corrupt tail), skipped.
     pub skipped_bytes: usize,
+    /// The file's bytes.
+    bytes: Vec<u8>,
+}
+
+impl ReadJournal {
+    /// Where record `index` starts (the end of the whole records for `index == records.len()`).
+    pub fn offset_of(&self, index: usize) -> usize {
+        self.offsets
+            .get(index)
+            .copied()
+            .unwrap_or(self.bytes.len() - self.skipped_bytes)
+    }
+
+    /// The records of run `run` of experiment `experiment_id`: from its last run start up to the
+    /// next run start, as `(index of the first, records)`; none (at the end) if the journal does
+    /// not hold it.
+    pub fn run(&self, experiment_id: u64, run: u32) -> (usize, &[Record]) {
+        let start = self.records.iter().rposition(|r| {
+            matches!(r, Record::RunStart { experiment_id: e, run: n, .. }
+                if *e == experiment_id && *n == run)
+        });
+        let Some(start) = start else {
+            return (self.records.len(), &[]);
+        };
+        let end = self.records[start + 1..]
+            .iter()
+            .position(|r| matches!(r, Record::RunStart { .. }))
+            .map_or(self.records.len(), |k| start + 1 + k);
+        (start, &self.records[start..end])
+    }
 }
 
 /// Reads the whole records of the journal at `path`; a missing file has none.
@@ -338,6 +415,7 @@ pub fn read(path: &Path) -> Result<ReadJournal, JournalError> {
 /// Decodes frames until the first one that is torn, fails its checksum or does not decode.
 pub fn decode(bytes: &[u8]) -> ReadJournal {
     let mut records = Vec::new();
+    let mut offsets = Vec::new();
     let mut at = 0;
     while let Some(head) = bytes.get(at..at + 8) {
         let len = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
@@ -349,14 +427,19 @@ pub fn decode(bytes: &[u8]) -> ReadJournal {
             break;
         }
         match postcard::from_bytes::<Record>(payload) {
-            Ok(r) => records.push(r),
+            Ok(r) => {
+                records.push(r);
+                offsets.push(at);
+            }
             Err(_) => break,
         }
         at += 8 + len;
     }
     ReadJournal {
         records,
+        offsets,
         skipped_bytes: bytes.len() - at,
+        bytes: bytes.to_vec(),
     }
 }
 
@@ -663,9 +746,10 @@ mod tests {
     #[test]
     fn a_torn_or_corrupt_tail_is_skipped() {
         let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-        let path = journal_path(dir.path(), 0, 3);
+        let path = journal_path(dir.path(), 0);
         let (_, records) = drive(4);
-        let mut j = Journal::create(&path, &records[..1]).unwrap_or_else(|e| panic!("{e}"));
+        let mut j = Journal::open(&path, Retention::LastRun).unwrap_or_else(|e| panic!("{e}"));
+        j.begin_run(&start()).unwrap_or_else(|e| panic!("{e}"));
         for (i, r) in records[1..].iter().enumerate() {
             j.append(r).unwrap_or_else(|e| panic!("{e}"));
             if i % 3 == 0 {
@@ -700,5 +784,62 @@ mod tests {
                 .ok(),
             Some(0)
         );
+    }
+
+    fn written(j: &mut Journal, records: &[Record]) {
+        for r in records {
+            j.append(r).unwrap_or_else(|e| panic!("{e}"));
+        }
+        j.flush().unwrap_or_else(|e| panic!("{e}"));
+    }
+
+    /// One file per agent for the experiment: a run start empties it (the last run only), or
+    /// appends to it (every run), and a run is found and rewritten in place of its own records.
+    #[test]
+    fn runs_follow_each_other_in_one_file_and_one_is_found_and_rewritten() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let (_, records) = drive(3);
+        let (first, second) = (start(), {
+            let mut s = start();
+            s.header.run = 4;
+            s
+        });
+        let second_records: Vec<Record> = std::iter::once(Record::run_start(&second))
+            .chain(records[1..].iter().cloned())
+            .collect();
+        for (retention, runs_kept) in [(Retention::LastRun, 1), (Retention::AllRuns, 2)] {
+            let path = dir.path().join(format!("{retention:?}.journal"));
+            let mut j = Journal::open(&path, retention).unwrap_or_else(|e| panic!("{e}"));
+            j.begin_run(&first).unwrap_or_else(|e| panic!("{e}"));
+            written(&mut j, &records[1..]);
+            j.begin_run(&second).unwrap_or_else(|e| panic!("{e}"));
+            written(&mut j, &second_records[1..]);
+            let read = read(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(
+                read.records.len(),
+                runs_kept * records.len(),
+                "{retention:?}"
+            );
+            let (at, run4) = read.run(9, 4);
+            assert_eq!(run4, &second_records[..], "{retention:?}");
+            let (_, run3) = read.run(9, 3);
+            assert_eq!(run3.len(), if runs_kept == 2 { records.len() } else { 0 });
+            assert_eq!(read.run(9, 5).1.len(), 0);
+            // A resume rewrites its run only: the earlier run stays whole.
+            j.rewrite_run(&read, at, &second_records[..2])
+                .unwrap_or_else(|e| panic!("{e}"));
+            written(&mut j, &second_records[2..3]);
+            let again = super::read(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(again.run(9, 4).1, &second_records[..3], "{retention:?}");
+            assert_eq!(again.run(9, 3).1, run3, "{retention:?}");
+            // Reopened (a new process), nothing is lost before the next run start.
+            drop(j);
+            let j = Journal::open(&path, retention).unwrap_or_else(|e| panic!("{e}"));
+            drop(j);
+            assert_eq!(
+                super::read(&path).map(|r| r.records).ok(),
+                Some(again.records)
+            );
+        }
     }
 }

@@ -26,7 +26,9 @@ use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
 
 use crate::agent::{Agent, ArrivalError, Delivery};
 use crate::config::AgentConfig;
-use crate::journal::{self, Journal, JournalError, JournaledMessage, Record, journal_path};
+use crate::journal::{
+    self, Journal, JournalError, JournaledMessage, Record, Retention, journal_path,
+};
 
 /// How an agent process was started.
 #[derive(Debug, Clone, clap::Args)]
@@ -43,10 +45,13 @@ pub struct AgentArgs {
     /// Microseconds to poll for the next command before sleeping on the event [default: 0].
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
-    /// Folder of the run journals (`uav-<id>-run-<run>.journal`); without it the agent keeps
-    /// none and cannot be restarted.
+    /// Folder of the journals (`uav-<id>.journal`, one per agent for the experiment); without it
+    /// the agent keeps none and cannot be restarted.
     #[arg(long, value_name = "DIR")]
     pub journal_dir: Option<PathBuf>,
+    /// Keep every run in the journal (else it holds the run under way only).
+    #[arg(long)]
+    pub journal_all_runs: bool,
 }
 
 /// Why an agent process stopped with an error.
@@ -92,6 +97,11 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         seq: 0,
         run: None,
         journal_dir: args.journal_dir.clone(),
+        retention: if args.journal_all_runs {
+            Retention::AllRuns
+        } else {
+            Retention::LastRun
+        },
         journal: None,
         store: Vec::new(),
         rejected: RejectionCounts::default(),
@@ -162,6 +172,8 @@ struct Host {
     seq: u64,
     run: Option<u32>,
     journal_dir: Option<PathBuf>,
+    retention: Retention,
+    /// Open from the setup on, for the whole experiment (when there is a journal folder).
     journal: Option<Journal>,
     /// Per sender: every message of the run this agent holds (its own and those it accepted), in
     /// sequence order, to serve catch-ups.
@@ -278,6 +290,10 @@ impl Host {
         match cmd.kind {
             command::SETUP => match AgentConfig::from_setup(&cmd.setup) {
                 Ok(config) if config.uav_id == self.uav => {
+                    if let (Some(dir), None) = (&self.journal_dir, &self.journal) {
+                        self.journal =
+                            Some(Journal::open(&journal_path(dir, self.uav), self.retention)?);
+                    }
                     self.store = vec![Vec::new(); config.agents as usize];
                     self.agent = Some(Agent::new(config));
                     let r = Reply::new(self.header(), reply::SETUP_OK);
@@ -349,13 +365,9 @@ impl Host {
         }
         self.run = Some(start.header.run);
         self.store.iter_mut().for_each(Vec::clear);
-        self.journal = match &self.journal_dir {
-            Some(dir) => Some(Journal::create(
-                &journal_path(dir, self.uav, start.header.run),
-                &[Record::run_start(start)],
-            )?),
-            None => None,
-        };
+        if let Some(j) = &mut self.journal {
+            j.begin_run(start)?;
+        }
         self.take_all(early.iter().flat_map(PeerPacket::messages).collect())?;
         self.flush_journal()
     }
@@ -367,8 +379,9 @@ impl Host {
         };
         let config = *agent.config();
         let start = &cmd.run_start;
-        let path = journal_path(dir, self.uav, start.header.run);
+        let path = journal_path(dir, self.uav);
         let read = journal::read(&path)?;
+        let (run_at, run_records) = read.run(config.experiment_id, start.header.run);
         if read.skipped_bytes > 0 {
             tracing::warn!(
                 uav = self.uav,
@@ -377,8 +390,7 @@ impl Host {
                 path.display()
             );
         }
-        let replayed = match journal::replay(config, start, &read.records, cmd.completed_decisions)
-        {
+        let replayed = match journal::replay(config, start, run_records, cmd.completed_decisions) {
             Ok(r) => r,
             Err(e) => {
                 tracing::error!(uav = self.uav, "cannot resume: {e}");
@@ -423,7 +435,10 @@ impl Host {
         self.store
             .iter_mut()
             .for_each(|l| l.sort_by_key(|m| m.header().seq));
-        self.journal = Some(Journal::create(&path, &records)?);
+        match &mut self.journal {
+            Some(j) => j.rewrite_run(&read, run_at, &records)?,
+            None => return self.refuse(ports, error::OUT_OF_ORDER, 0),
+        }
         self.agent = Some(agent);
         self.run = Some(start.header.run);
 
@@ -490,10 +505,11 @@ impl Host {
             } else if let Some(dir) = self.journal_dir.clone() {
                 // A lost UAV cannot answer; its journal holds every message it published (those
                 // of a decision that never completed are ignored by the state machine).
-                let read = journal::read(&journal_path(&dir, peer, run))?;
+                let read = journal::read(&journal_path(&dir, peer))?;
                 let from = next_wanted(self, peer);
                 let experiment_id = config.experiment_id;
-                let batch: Vec<PeerMessage> = journal::published(&read.records, experiment_id, run)
+                let (_, records) = read.run(experiment_id, run);
+                let batch: Vec<PeerMessage> = journal::published(records, experiment_id, run)
                     .into_iter()
                     .filter(|m| m.header().seq >= from)
                     .collect();

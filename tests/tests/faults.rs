@@ -120,6 +120,62 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
     }
 }
 
+/// With `--journal-dir` each agent's one journal keeps every run of the experiment; restarts in
+/// later runs find their own run in it, and the results are still those of the in-process engine.
+#[test]
+fn a_kept_journal_holds_every_run_and_restarts_find_theirs() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let kept = dir.path().join("kept");
+    let kept_arg = kept.to_str().unwrap_or_default().to_string();
+    let mut args = vec![
+        "--policy",
+        "planned-fee",
+        "--agents",
+        "3",
+        "--grid",
+        "12x12",
+        "--runs",
+        "3",
+        "--seed",
+        "8",
+        "--kill",
+        "1@60s,2@100s",
+        "--restart-after",
+        "45s",
+    ];
+    let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
+    args.extend(["--journal-dir", &kept_arg]);
+    let (ipc, ipc_events) = traced(&args, "ipc", dir.path());
+    assert_eq!(ipc["runs"], inproc["runs"]);
+    assert_eq!(ipc_events, inproc_events, "traces differ");
+    let restarts_after_run_0 = (1..3)
+        .filter(|&k| {
+            ipc["runs"][k]["restarted"]
+                .as_array()
+                .is_some_and(|r| !r.is_empty())
+        })
+        .count();
+    assert!(
+        restarts_after_run_0 > 0,
+        "no restart in a later run: {}",
+        ipc["runs"]
+    );
+    for uav in 0..3 {
+        let path = arson_agents::journal::journal_path(&kept, uav);
+        let read = arson_agents::journal::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        let runs: Vec<u32> = read
+            .records
+            .iter()
+            .filter_map(|r| match r {
+                arson_agents::journal::Record::RunStart { run, .. } => Some(*run),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(runs, vec![0, 1, 2], "UAV {uav}'s journal");
+        assert_eq!(read.skipped_bytes, 0);
+    }
+}
+
 #[test]
 fn random_kills_come_from_the_run_seed_and_a_fleet_with_no_uav_left_is_censored() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));

@@ -28,7 +28,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use arson_agents::Outbox;
-use arson_agents::journal::journal_path;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, Setup, command};
@@ -145,10 +144,7 @@ impl IpcFleet {
         clean(&experiment, "a dead earlier run left", true);
         let (journal_dir, keep_journals) = match &options.journal_dir {
             Some(dir) => (dir.clone(), true),
-            None => (
-                std::env::temp_dir().join("arson-journals").join(&name),
-                false,
-            ),
+            None => (default_journal_root().join(&name), false),
         };
         if !keep_journals {
             let _ = std::fs::remove_dir_all(&journal_dir);
@@ -265,6 +261,7 @@ impl IpcFleet {
             ])
             .arg("--journal-dir")
             .arg(&self.journal_dir)
+            .args(self.keep_journals.then_some("--journal-all-runs"))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
@@ -428,6 +425,22 @@ impl IpcFleet {
     }
 }
 
+/// Where the agents' journals live when no `--journal-dir` is given: a tmpfs (`/dev/shm`, else
+/// `$XDG_RUNTIME_DIR`), so that a journal write is a copy into memory that outlives a killed
+/// process, else the temporary folder.
+fn default_journal_root() -> PathBuf {
+    let tmpfs = [
+        Some(PathBuf::from("/dev/shm")),
+        std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from),
+    ];
+    tmpfs
+        .into_iter()
+        .flatten()
+        .find(|d| d.is_dir())
+        .unwrap_or_else(std::env::temp_dir)
+        .join("arson-journals")
+}
+
 impl Drop for IpcFleet {
     fn drop(&mut self) {
         self.shutdown();
@@ -438,7 +451,6 @@ impl Fleet for IpcFleet {
     type Error = IpcError;
 
     fn begin_run(&mut self, start: &RunStart) -> Result<(), IpcError> {
-        let previous = self.run;
         self.run = start.header.run;
         self.dispatched.fill(None);
         self.early
@@ -453,11 +465,6 @@ impl Fleet for IpcFleet {
             }
         }
         self.noticed.clear();
-        if !self.keep_journals && previous != self.run {
-            for uav in 0..self.children.len() as u32 {
-                let _ = std::fs::remove_file(journal_path(&self.journal_dir, uav, previous));
-            }
-        }
         let mut cmd = Command::new(self.header(), command::RUN_START);
         cmd.run_start = *start;
         for uav in 0..self.children.len() as u32 {
