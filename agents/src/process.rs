@@ -19,7 +19,7 @@ use arson_protocol::agent_to_agent::{
     PeerPacket,
 };
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
-use arson_protocol::orchestrator_to_agent::{Command, RunStart, command, set_contains};
+use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command, set_contains};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
@@ -156,7 +156,7 @@ fn next_command(
         // Hold everything published so far before answering.
         host.drain(ports)?;
         host.flush_journal()?;
-        ports.serve_catchups(|request| host.answer(request))?;
+        ports.serve_catchups(|request, chunk| host.answer(request, chunk))?;
         if !orchestrator_alive(orchestrator) {
             return Ok(None);
         }
@@ -288,24 +288,16 @@ impl Host {
             return self.refuse(ports, error::VERSION, u64::from(cmd.header.version));
         }
         match cmd.kind {
-            command::SETUP => match AgentConfig::from_setup(&cmd.setup) {
-                Ok(config) if config.uav_id == self.uav => {
-                    if let (Some(dir), None) = (&self.journal_dir, &self.journal) {
-                        self.journal =
-                            Some(Journal::open(&journal_path(dir, self.uav), self.retention)?);
-                    }
-                    self.store = vec![Vec::new(); config.agents as usize];
-                    self.agent = Some(Agent::new(config));
-                    let r = Reply::new(self.header(), reply::SETUP_OK);
-                    Ok(ports.send_reply(&r)?)
-                }
-                Ok(_) => self.refuse(ports, error::BAD_SETUP, 0),
-                Err(e) => {
-                    tracing::error!(uav = self.uav, "setup refused: {e}");
-                    self.refuse(ports, error::BAD_SETUP, 0)
-                }
+            command::SETUP => {
+                let Some(setup) = ports.take_control(&cmd.header, |c| c.setup)? else {
+                    return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
+                };
+                self.setup(ports, &setup)
+            }
+            command::RUN_START => match ports.take_control(&cmd.header, |c| c.run_start)? {
+                Some(start) => self.run_start(ports, &start),
+                None => self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind)),
             },
-            command::RUN_START => self.run_start(ports, &cmd.run_start),
             command::PEER_LOST | command::PEER_BACK => {
                 let (Some(agent), Some(_)) = (&mut self.agent, self.run) else {
                     // A restarted agent is told who is lost before it resumes its run.
@@ -344,6 +336,26 @@ impl Host {
         }
     }
 
+    fn setup(&mut self, ports: &AgentPorts, setup: &Setup) -> Result<(), ProcessError> {
+        match AgentConfig::from_setup(setup) {
+            Ok(config) if config.uav_id == self.uav => {
+                if let (Some(dir), None) = (&self.journal_dir, &self.journal) {
+                    self.journal =
+                        Some(Journal::open(&journal_path(dir, self.uav), self.retention)?);
+                }
+                self.store = vec![Vec::new(); config.agents as usize];
+                self.agent = Some(Agent::new(config));
+                let r = Reply::new(self.header(), reply::SETUP_OK);
+                Ok(ports.send_reply(&r)?)
+            }
+            Ok(_) => self.refuse(ports, error::BAD_SETUP, 0),
+            Err(e) => {
+                tracing::error!(uav = self.uav, "setup refused: {e}");
+                self.refuse(ports, error::BAD_SETUP, 0)
+            }
+        }
+    }
+
     fn run_start(&mut self, ports: &AgentPorts, start: &RunStart) -> Result<(), ProcessError> {
         if self.agent.is_none() {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
@@ -378,8 +390,13 @@ impl Host {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         };
         let config = *agent.config();
-        let start = &cmd.run_start;
-        let path = journal_path(dir, self.uav);
+        let dir = dir.clone();
+        let Some((start, alive)) = ports.take_control(&cmd.header, |c| (c.run_start, c.alive))?
+        else {
+            return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
+        };
+        let start = &start;
+        let path = journal_path(&dir, self.uav);
         let read = journal::read(&path)?;
         let (run_at, run_records) = read.run(config.experiment_id, start.header.run);
         if read.skipped_bytes > 0 {
@@ -415,7 +432,7 @@ impl Host {
             if peer == self.uav {
                 continue;
             }
-            if set_contains(&cmd.alive, peer) {
+            if set_contains(&alive, peer) {
                 agent.peer_back(peer);
                 records.push(Record::PeerBack { uav: peer });
             } else if !agent.is_lost(peer) {
@@ -442,7 +459,7 @@ impl Host {
         self.agent = Some(agent);
         self.run = Some(start.header.run);
 
-        let caught_up = match self.catch_up(ports, &config, &cmd.alive) {
+        let caught_up = match self.catch_up(ports, &config, &alive) {
             Ok(n) => n,
             Err(ProcessError::Transport(e)) => {
                 tracing::error!(uav = self.uav, "catch-up failed: {e}");
@@ -486,18 +503,24 @@ impl Host {
                 let mut request = CatchupRequest::new(self.header());
                 request.wanted[peer as usize] = next_wanted(self, peer);
                 loop {
-                    let chunk = ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT)?;
-                    let mut batch = Vec::with_capacity(chunk.entries().len());
-                    for msg in chunk.entries().iter().filter_map(CatchupEntry::message) {
+                    let (batch, more) =
+                        ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT, |chunk| {
+                            let batch: Vec<PeerMessage> = chunk
+                                .entries()
+                                .iter()
+                                .filter_map(CatchupEntry::message)
+                                .collect();
+                            (batch, chunk.more != 0 && chunk.len != 0)
+                        })?;
+                    for msg in &batch {
                         let h = *msg.header();
                         if let Some(w) = request.wanted.get_mut(h.sender as usize) {
                             *w = (*w).max(h.seq + 1);
                         }
-                        batch.push(msg);
                     }
                     got += batch.len() as u64;
                     self.take_all(batch)?;
-                    if chunk.more == 0 || chunk.len == 0 {
+                    if !more {
                         break;
                     }
                     request.header = self.header();
@@ -520,9 +543,10 @@ impl Host {
         Ok(got)
     }
 
-    /// Answers a catch-up request from what this agent holds.
-    fn answer(&mut self, request: &CatchupRequest) -> CatchupChunk {
-        let mut chunk = CatchupChunk::new(self.header());
+    /// Answers a catch-up request from what this agent holds, into `chunk` (an empty chunk in
+    /// shared memory).
+    fn answer(&mut self, request: &CatchupRequest, chunk: &mut CatchupChunk) {
+        chunk.header = self.header();
         let valid = request.header.version == PROTOCOL_VERSION
             && self
                 .agent
@@ -536,7 +560,7 @@ impl Host {
                 Rejection::Run
             };
             self.count_rejection(kind, request.header.sender);
-            return chunk;
+            return;
         }
         let mut n = 0;
         for (sender, list) in self.store.iter().enumerate().take(CATCHUP_SENDERS) {
@@ -558,7 +582,6 @@ impl Host {
             }
         }
         chunk.len = n as u32;
-        chunk
     }
 
     fn decide(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {

@@ -51,6 +51,8 @@ pub mod error {
     pub const VERSION: u32 = 6;
     /// A resume failed: the journal could not be used or the catch-up did not complete.
     pub const RESUME_FAILED: u32 = 7;
+    /// The control part a `SETUP`, `RUN_START` or `RESUME` names was not on the control topic.
+    pub const NO_CONTROL: u32 = 8;
 }
 
 /// Confirmations one [`Reply`] carries; more go in further replies.

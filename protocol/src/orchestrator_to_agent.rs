@@ -206,7 +206,9 @@ pub fn set_insert(set: &mut [u64; AGENT_SET_WORDS], uav: u32) {
     }
 }
 
-/// The one payload of an agent's command topic: `kind` says which part is valid.
+/// The payload of an agent's command topic: small, so that a `DECIDE` moves only what it
+/// carries; `kind` says which part is valid. The large parts of `SETUP`, `RUN_START` and `RESUME`
+/// travel as a [`Control`] on the UAV's control topic, published just before the command.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct Command {
@@ -221,16 +223,10 @@ pub struct Command {
     pub first_invalid_seq: u64,
     /// With `RESUME`: decisions of the run the orchestrator saw the UAV complete.
     pub completed_decisions: u64,
-    /// With `RESUME`: the UAVs alive now, a bit set over UAV ids.
-    pub alive: [u64; AGENT_SET_WORDS],
     /// With `DECIDE`: how many peer messages of this run the channel delivered to the agent since
     /// its last decision. The agent checks that it drained exactly these, so nothing is lost
     /// silently.
     pub expected_messages: u64,
-    /// With `SETUP`.
-    pub setup: Setup,
-    /// With `RUN_START` and `RESUME`.
-    pub run_start: RunStart,
     /// With `DECIDE`.
     pub observation: Observation,
 }
@@ -244,8 +240,45 @@ impl Command {
             peer: 0,
             first_invalid_seq: u64::MAX,
             completed_decisions: 0,
-            alive: [0; AGENT_SET_WORDS],
             expected_messages: 0,
+            observation: Observation {
+                header,
+                t_s: 0.0,
+                cell: 0,
+                sample: sample::NONE,
+            },
+        }
+    }
+
+    /// Whether a [`Control`] with this command's header comes with it.
+    pub fn has_control(&self) -> bool {
+        matches!(
+            self.kind,
+            command::SETUP | command::RUN_START | command::RESUME
+        )
+    }
+}
+
+/// What `SETUP`, `RUN_START` and `RESUME` carry, on the UAV's control topic. Its header is that of
+/// the command it belongs to, so the agent takes exactly the one its command names.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct Control {
+    /// The header of the command this belongs to.
+    pub header: Header,
+    /// With `SETUP`.
+    pub setup: Setup,
+    /// With `RUN_START` and `RESUME`.
+    pub run_start: RunStart,
+    /// With `RESUME`: the UAVs alive now, a bit set over UAV ids.
+    pub alive: [u64; AGENT_SET_WORDS],
+}
+
+impl Control {
+    /// The control part of the command with `header`, every field zeroed.
+    pub fn new(header: Header) -> Self {
+        Self {
+            header,
             setup: Setup::zeroed(),
             run_start: RunStart {
                 header,
@@ -254,12 +287,7 @@ impl Command {
                 reserved: 0,
                 fires: [0; MAX_FIRES],
             },
-            observation: Observation {
-                header,
-                t_s: 0.0,
-                cell: 0,
-                sample: sample::NONE,
-            },
+            alive: [0; AGENT_SET_WORDS],
         }
     }
 }

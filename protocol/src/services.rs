@@ -36,6 +36,12 @@ pub fn command(experiment: &str, uav: u32) -> String {
     format!("arson/{experiment}/uav/{uav}/command")
 }
 
+/// The control topic of one UAV: the large part of `SETUP`, `RUN_START` and `RESUME`
+/// (orchestrator to agent, read when the command names it; no event of its own).
+pub fn control(experiment: &str, uav: u32) -> String {
+    format!("arson/{experiment}/uav/{uav}/control")
+}
+
 /// The catch-up service of one UAV (request-response): a restarted UAV asks it for the messages
 /// it missed. Its requests wake the UAV through its command event.
 pub fn catchup(experiment: &str, uav: u32) -> String {

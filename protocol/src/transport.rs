@@ -28,7 +28,7 @@ use iceoryx2::prelude::*;
 
 use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
 use crate::agent_to_orchestrator::Reply;
-use crate::orchestrator_to_agent::Command;
+use crate::orchestrator_to_agent::{Command, Control};
 use crate::services;
 
 /// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to errors only: what every ARSOn
@@ -315,6 +315,7 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
 #[derive(Debug)]
 pub struct OrchestratorPorts {
     commands: Vec<(Publisher<Ipc, Command, ()>, Notifier<Ipc>)>,
+    controls: Vec<Publisher<Ipc, Control, ()>>,
     reply: Subscriber<Ipc, Reply, ()>,
     reply_listener: Listener<Ipc>,
     _peers: PeerService,
@@ -329,8 +330,28 @@ impl OrchestratorPorts {
         let nodes = m + 4;
         let node = node(&exp.config, &services::orchestrator_node())?;
         let mut commands = Vec::with_capacity(m);
+        let mut controls = Vec::with_capacity(m);
         let mut catchups = Vec::with_capacity(m);
         for uav in 0..m as u32 {
+            let name = service_name(&services::control(&exp.name, uav))?;
+            // At most one SETUP, one RUN_START and one RESUME wait at once (a run start is read
+            // before the agent's first decision of the run); 4 leaves room.
+            let topic = node
+                .service_builder(&name)
+                .publish_subscribe::<Control>()
+                .max_publishers(1)
+                .max_subscribers(2)
+                .max_nodes(4)
+                .subscriber_max_buffer_size(4)
+                .history_size(0)
+                .create()
+                .map_err(iox(format!("creating service {name}")))?;
+            controls.push(
+                topic
+                    .publisher_builder()
+                    .create()
+                    .map_err(iox("control publisher"))?,
+            );
             let name = service_name(&services::command(&exp.name, uav))?;
             let topic = node
                 .service_builder(&name)
@@ -413,6 +434,7 @@ impl OrchestratorPorts {
 
         Ok(Self {
             commands,
+            controls,
             reply,
             reply_listener,
             _peers: peers_topic,
@@ -421,7 +443,32 @@ impl OrchestratorPorts {
         })
     }
 
-    /// Sends `cmd` to agent `uav` and wakes it.
+    /// Publishes the control part of the next command to agent `uav` (before the command), written
+    /// in place in shared memory by `fill` (the sample starts as [`Control::new`] of `header`).
+    pub fn send_control(
+        &self,
+        uav: u32,
+        header: crate::Header,
+        fill: impl FnOnce(&mut Control),
+    ) -> Result<(), TransportError> {
+        let publisher = self
+            .controls
+            .get(uav as usize)
+            .ok_or_else(|| TransportError::Iceoryx {
+                what: "send".into(),
+                message: format!("no UAV {uav}"),
+            })?;
+        let sample = publisher
+            .loan_uninit()
+            .map_err(iox("loaning a control sample"))?;
+        let mut sample = sample.write_payload(Control::new(header));
+        fill(sample.payload_mut());
+        sample.send().map_err(iox("sending a control sample"))?;
+        Ok(())
+    }
+
+    /// Sends `cmd` to agent `uav` and wakes it. A command of 112 bytes is copied into shared
+    /// memory (`send_copy`): a loan would write the same bytes.
     pub fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
         let (publisher, notifier) =
             self.commands
@@ -460,6 +507,7 @@ impl OrchestratorPorts {
 #[derive(Debug)]
 pub struct AgentPorts {
     command: Subscriber<Ipc, Command, ()>,
+    control: Subscriber<Ipc, Control, ()>,
     command_listener: Listener<Ipc>,
     reply: Publisher<Ipc, Reply, ()>,
     reply_notifier: Notifier<Ipc>,
@@ -493,6 +541,15 @@ impl AgentPorts {
             .listener_builder()
             .create()
             .map_err(iox("command listener"))?;
+        let name = service_name(&services::control(&exp.name, uav))?;
+        let control = node
+            .service_builder(&name)
+            .publish_subscribe::<Control>()
+            .open()
+            .map_err(iox(format!("opening service {name}")))?
+            .subscriber_builder()
+            .create()
+            .map_err(iox("control subscriber"))?;
         let name = service_name(&services::reply(&exp.name))?;
         let topic = node
             .service_builder(&name)
@@ -537,6 +594,7 @@ impl AgentPorts {
             .map_err(iox("catch-up server"))?;
         Ok(Self {
             command,
+            control,
             command_listener,
             reply,
             reply_notifier,
@@ -548,10 +606,12 @@ impl AgentPorts {
         })
     }
 
-    /// Answers every catch-up request queued for this agent with `answer`; returns how many.
+    /// Answers every catch-up request queued for this agent; returns how many. Each answer is
+    /// loaned in shared memory as an empty chunk and filled there by `answer` (a chunk is some
+    /// 25 KB: it is neither built on the stack nor copied).
     pub fn serve_catchups(
         &self,
-        mut answer: impl FnMut(&CatchupRequest) -> CatchupChunk,
+        mut answer: impl FnMut(&CatchupRequest, &mut CatchupChunk),
     ) -> Result<usize, TransportError> {
         let mut served = 0;
         while let Some(request) = self
@@ -559,24 +619,32 @@ impl AgentPorts {
             .receive()
             .map_err(iox("receiving a catch-up request"))?
         {
-            let chunk = answer(&request);
+            let sent = request
+                .loan_uninit()
+                .map_err(|e| format!("{e:?}"))
+                .and_then(|chunk| {
+                    let mut chunk = chunk.write_payload(CatchupChunk::new(Default::default()));
+                    answer(&request, chunk.payload_mut());
+                    chunk.send().map_err(|e| format!("{e:?}"))
+                });
             // A requester that died meanwhile is no reason to stop: it will be asked again.
-            match request.send_copy(chunk) {
+            match sent {
                 Ok(()) => served += 1,
-                Err(e) => tracing::warn!("a catch-up answer could not be sent: {e:?}"),
+                Err(e) => tracing::warn!("a catch-up answer could not be sent: {e}"),
             }
         }
         Ok(served)
     }
 
     /// Asks agent `peer` for one chunk of what `request` wants, waking it; waits at most
-    /// `timeout` for the answer.
-    pub fn catch_up_from(
+    /// `timeout` for the answer, which `read` reads in place.
+    pub fn catch_up_from<R>(
         &self,
         peer: u32,
         request: &CatchupRequest,
         timeout: Duration,
-    ) -> Result<CatchupChunk, TransportError> {
+        read: impl FnOnce(&CatchupChunk) -> R,
+    ) -> Result<R, TransportError> {
         let name = service_name(&services::catchup(&self.experiment, peer))?;
         let client = self
             .node
@@ -608,7 +676,7 @@ impl AgentPorts {
                 .receive()
                 .map_err(iox("receiving a catch-up answer"))?
             {
-                return Ok(*r);
+                return Ok(read(&r));
             }
             if start.elapsed() >= timeout {
                 return Err(TransportError::Iceoryx {
@@ -628,6 +696,26 @@ impl AgentPorts {
             .receive()
             .map_err(iox("receiving a command"))?
             .map(|s| *s))
+    }
+
+    /// The control part of the command with header `header` (published before it), read in
+    /// place; older control samples (of no command still to come) are skipped. `None` if it is
+    /// not there.
+    pub fn take_control<R>(
+        &self,
+        header: &crate::Header,
+        read: impl FnOnce(&Control) -> R,
+    ) -> Result<Option<R>, TransportError> {
+        while let Some(sample) = self
+            .control
+            .receive()
+            .map_err(iox("receiving a control sample"))?
+        {
+            if sample.header == *header {
+                return Ok(Some(read(&sample)));
+            }
+        }
+        Ok(None)
     }
 
     /// Sleeps until the orchestrator signals a command or `timeout` passes.

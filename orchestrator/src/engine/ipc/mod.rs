@@ -30,7 +30,9 @@ use std::time::{Duration, Instant};
 use arson_agents::Outbox;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
-use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, Setup, command};
+use arson_protocol::orchestrator_to_agent::{
+    Command, Control, Observation, RunStart, Setup, command,
+};
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
@@ -323,9 +325,8 @@ impl IpcFleet {
     fn configure_all(&mut self) -> Result<(), WaitError> {
         self.await_all(reply::READY, &Phase::Starting)?;
         for uav in 0..self.children.len() as u32 {
-            let mut cmd = Command::new(self.header(), command::SETUP);
-            cmd.setup = self.setups[uav as usize];
-            self.ports()?.send(uav, &cmd)?;
+            let setup = self.setups[uav as usize];
+            self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
         }
         self.await_all(reply::SETUP_OK, &Phase::Configuring)?;
         for (uav, c) in self.configured.iter_mut().enumerate() {
@@ -367,11 +368,24 @@ impl IpcFleet {
         while self.ports()?.try_reply()?.is_some() {}
         self.spawn(uav)?;
         self.await_one(uav, reply::READY, during)?;
-        let mut cmd = Command::new(self.header(), command::SETUP);
-        cmd.setup = self.setups[uav as usize];
-        self.ports()?.send(uav, &cmd)?;
+        let setup = self.setups[uav as usize];
+        self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
         self.await_one(uav, reply::SETUP_OK, during)?;
         self.configured[uav as usize] = true;
+        Ok(())
+    }
+
+    /// Sends a command of `kind` to `uav` with its control part, filled in place by `fill`.
+    fn send_with_control(
+        &mut self,
+        uav: u32,
+        kind: u32,
+        fill: impl FnOnce(&mut Control),
+    ) -> Result<(), IpcError> {
+        let header = self.header();
+        let ports = self.ports()?;
+        ports.send_control(uav, header, fill)?;
+        ports.send(uav, &Command::new(header, kind))?;
         Ok(())
     }
 
@@ -465,10 +479,8 @@ impl Fleet for IpcFleet {
             }
         }
         self.noticed.clear();
-        let mut cmd = Command::new(self.header(), command::RUN_START);
-        cmd.run_start = *start;
         for uav in 0..self.children.len() as u32 {
-            self.ports()?.send(uav, &cmd)?;
+            self.send_with_control(uav, command::RUN_START, |c| c.run_start = *start)?;
         }
         Ok(())
     }
@@ -587,10 +599,13 @@ impl Fleet for IpcFleet {
                 cmd.first_invalid_seq = first_invalid_seq;
                 self.ports()?.send(uav, &cmd)?;
             }
-            let mut cmd = Command::new(self.header(), command::RESUME);
-            cmd.run_start = resume.start;
+            let header = self.header();
+            self.ports()?.send_control(uav, header, |c| {
+                c.run_start = resume.start;
+                c.alive = resume.alive;
+            })?;
+            let mut cmd = Command::new(header, command::RESUME);
             cmd.completed_decisions = resume.completed_decisions;
-            cmd.alive = resume.alive;
             self.ports()?.send(uav, &cmd)?;
             self.await_one(uav, reply::RESUMED, &during)
         });
