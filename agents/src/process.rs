@@ -45,6 +45,10 @@ pub struct AgentArgs {
     /// Microseconds to poll for the next command before sleeping on the event [default: 0].
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
+    /// Microseconds to poll (yielding the processor) after a wake-up that brought no command:
+    /// the orchestrator wakes the UAV likely to decide next ahead of its command [default: 0].
+    #[arg(long, default_value_t = 0)]
+    pub warm_us: u64,
     /// Folder of the journals (`uav-<id>.journal`, one per agent for the experiment); without it
     /// the agent keeps none and cannot be restarted.
     #[arg(long, value_name = "DIR")]
@@ -70,6 +74,9 @@ pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// Longest wait of an orphaned agent for the removal of what the dead orchestrator left.
 pub const ORPHAN_CLEANUP_BOUND: Duration = Duration::from_millis(800);
+
+/// Most packets of another run a waiting agent holds for its next run start.
+pub const MAX_HELD: usize = 4096;
 
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
@@ -107,11 +114,15 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         rejected: RejectionCounts::default(),
         reported: [0; KINDS],
         notices: Vec::new(),
+        held: Vec::new(),
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
-    let spin = Duration::from_micros(args.spin_us);
+    let waits = Waits {
+        spin: Duration::from_micros(args.spin_us),
+        warm: Duration::from_micros(args.warm_us),
+    };
     loop {
-        let cmd = match next_command(&ports, &mut host, spin, args.orchestrator_pid)? {
+        let cmd = match next_command(&ports, &mut host, waits, args.orchestrator_pid)? {
             Some(cmd) => cmd,
             None => {
                 // Nobody else will remove what the dead orchestrator left: the agents do, each
@@ -129,13 +140,24 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
     }
 }
 
-/// Polls for `spin`, then sleeps on the event in [`LIVENESS_PERIOD`] steps; `None` once the
-/// orchestrator is gone. Catch-up requests of restarted peers (which wake this agent through its
-/// command event) are answered while it waits.
+/// How an agent waits for its next command.
+#[derive(Debug, Clone, Copy)]
+struct Waits {
+    /// Busy polling after each command, before sleeping.
+    spin: Duration,
+    /// Polling (yielding the processor) after a wake-up without a command.
+    warm: Duration,
+}
+
+/// Polls for `waits.spin`, then sleeps on the event in [`LIVENESS_PERIOD`] steps; `None` once the
+/// orchestrator is gone. A wake-up without a command (the orchestrator's hint that this UAV
+/// decides next) is followed by `waits.warm` of polling that yields the processor. Catch-up
+/// requests of restarted peers (which wake this agent through its command event) are answered
+/// while it waits.
 fn next_command(
     ports: &AgentPorts,
     host: &mut Host,
-    spin: Duration,
+    waits: Waits,
     orchestrator: u32,
 ) -> Result<Option<Command>, ProcessError> {
     let start = Instant::now();
@@ -143,18 +165,27 @@ fn next_command(
         if let Some(cmd) = ports.try_command()? {
             return Ok(Some(cmd));
         }
-        if start.elapsed() >= spin {
+        if start.elapsed() >= waits.spin {
             break;
         }
         std::hint::spin_loop();
     }
     loop {
-        ports.wait(LIVENESS_PERIOD)?;
+        let signalled = ports.wait(LIVENESS_PERIOD)?;
         if let Some(cmd) = ports.try_command()? {
             return Ok(Some(cmd));
         }
+        if signalled && !waits.warm.is_zero() {
+            let warm = Instant::now();
+            while warm.elapsed() < waits.warm {
+                if let Some(cmd) = ports.try_command()? {
+                    return Ok(Some(cmd));
+                }
+                std::thread::yield_now();
+            }
+        }
         // Hold everything published so far before answering.
-        host.drain(ports)?;
+        host.drain_waiting(ports)?;
         host.flush_journal()?;
         ports.serve_catchups(|request, chunk| host.answer(request, chunk))?;
         if !orchestrator_alive(orchestrator) {
@@ -182,6 +213,8 @@ struct Host {
     reported: [u64; KINDS],
     /// Lost and back notices received before a resume, applied after the replay.
     notices: Vec<Record>,
+    /// Packets of another run drained while waiting, for the next run start.
+    held: Vec<PeerPacket>,
 }
 
 impl Host {
@@ -259,6 +292,33 @@ impl Host {
                 continue;
             }
             batch.extend(packet.messages());
+        }
+        self.take_all(batch)
+    }
+
+    /// The drain of a waiting agent: packets of the run under way go to the state machine;
+    /// any other is held for the next run start, which may already wait in the command queue
+    /// (its packets must not be judged by the run that is ending).
+    ///
+    /// Regression: a waiting agent drained packets of the next run before reading its
+    /// `RUN_START`, refused them as of a wrong run, and then refused its first decision with
+    /// `LOST_MESSAGES`; it showed once the orchestrator woke agents ahead of their commands.
+    fn drain_waiting(&mut self, ports: &AgentPorts) -> Result<(), ProcessError> {
+        let Some(run) = self.run else {
+            return Ok(());
+        };
+        let mut batch = Vec::new();
+        while let Some(packet) = ports.try_peer()? {
+            let of = packet.plan.header.run;
+            if of != run && self.held.len() < MAX_HELD {
+                self.held.push(packet);
+            } else if of != run {
+                // More than any run start can follow: refused and counted like any packet of
+                // a wrong run.
+                self.count_rejection(Rejection::Run, packet.plan.header.sender);
+            } else if packet.plan.header.sender != self.uav {
+                batch.extend(packet.messages());
+            }
         }
         self.take_all(batch)
     }
@@ -365,7 +425,10 @@ impl Host {
         // its first decision before this one read its RUN_START).
         let previous = self.run;
         let mut early = Vec::new();
-        while let Some(packet) = ports.try_peer()? {
+        let held = std::mem::take(&mut self.held);
+        let queued = std::iter::from_fn(|| ports.try_peer().transpose());
+        for packet in held.into_iter().map(Ok).chain(queued) {
+            let packet = packet?;
             let run = packet.plan.header.run;
             // Anything else is not of this experiment's runs: handed on, to be refused and counted.
             if Some(run) != previous {

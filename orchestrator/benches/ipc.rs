@@ -36,6 +36,9 @@ impl<F: Fleet> Fleet for Timed<F> {
     fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), F::Error> {
         self.inner.broadcast(msg)
     }
+    fn prepare(&mut self, uav: u32) -> Result<(), F::Error> {
+        self.inner.prepare(uav)
+    }
     fn dispatch(
         &mut self,
         uav: u32,

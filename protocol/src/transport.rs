@@ -484,6 +484,15 @@ impl OrchestratorPorts {
         Ok(())
     }
 
+    /// Wakes agent `uav` without a command (it is likely to be the next to decide: it then polls
+    /// for a while instead of sleeping, so its command does not wait for a wake-up).
+    pub fn wake(&self, uav: u32) -> Result<(), TransportError> {
+        if let Some((_, notifier)) = self.commands.get(uav as usize) {
+            notifier.notify().map_err(iox("waking an agent"))?;
+        }
+        Ok(())
+    }
+
     /// The next reply, if one is queued.
     pub fn try_reply(&self) -> Result<Option<Reply>, TransportError> {
         Ok(self
@@ -718,10 +727,12 @@ impl AgentPorts {
         Ok(None)
     }
 
-    /// Sleeps until the orchestrator signals a command or `timeout` passes.
-    pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
+    /// Sleeps until the orchestrator (or a peer asking for a catch-up) signals, or `timeout`
+    /// passes; whether a signal came.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, TransportError> {
         match self.command_listener.timed_wait(|_| {}, timeout) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Ok(n) => Ok(n > 0),
+            Err(ListenerWaitError::InterruptSignal) => Ok(false),
             Err(e) => Err(iox("waiting for a command")(e)),
         }
     }

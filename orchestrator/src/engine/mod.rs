@@ -110,6 +110,13 @@ pub trait Fleet {
     /// their own processes hear it on their peer topic by themselves).
     fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), Self::Error>;
 
+    /// A hint: `uav` is likely to be the next to be dispatched (the earliest arrival of those not
+    /// deciding now). An engine may get it ready; nothing may depend on it. Does nothing by
+    /// default.
+    fn prepare(&mut self, _uav: u32) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
     /// Lets `uav` decide on `obs`, applying the `expected` messages the channel delivered to it
     /// by then; the decision is taken with [`Fleet::collect`]. Other UAVs may be dispatched in
     /// between, when the clock's lookahead says their decisions cannot influence each other.
@@ -297,6 +304,17 @@ impl<'c> Run<'c> {
         }
         self.start = Some(start);
         start
+    }
+
+    /// The flying UAV with the earliest arrival among those not in `batch` (which decide now):
+    /// likely the next to decide, unless one of the batch arrives again before it.
+    fn next_after(&self, batch: &[(usize, f64)]) -> Option<usize> {
+        (0..self.flights.len())
+            .filter(|i| batch.iter().all(|&(u, _)| u != *i))
+            .filter(|&i| self.flights[i].status == Status::Flying)
+            .filter_map(|i| self.flights[i].next_event_t_s().map(|t| (i, t)))
+            .min_by(|&(i, ti), &(j, tj)| ti.total_cmp(&tj).then(i.cmp(&j)))
+            .map(|(i, _)| i)
     }
 
     /// The next event: earliest time, ties by UAV id.
@@ -818,6 +836,9 @@ pub fn run_one_traced<F: Fleet>(
                     };
                     let outcome = r.dispatch(fleet, u, t, cell, code)?;
                     sent.push((u, t, cell, code, outcome));
+                }
+                if let Some(next) = r.next_after(&batch) {
+                    fleet.prepare(next as u32)?;
                 }
                 for (k, (u, t, cell, code, outcome)) in sent.into_iter().enumerate() {
                     if r.score.all_found() {

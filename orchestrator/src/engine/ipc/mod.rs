@@ -261,6 +261,10 @@ impl IpcFleet {
                 "--spin-us",
                 &self.options.agent_spin.as_micros().to_string(),
             ])
+            .args([
+                "--warm-us",
+                &self.options.prewake.unwrap_or_default().as_micros().to_string(),
+            ])
             .arg("--journal-dir")
             .arg(&self.journal_dir)
             .args(self.keep_journals.then_some("--journal-all-runs"))
@@ -487,6 +491,14 @@ impl Fleet for IpcFleet {
 
     fn broadcast(&mut self, _msg: &PeerMessage) -> Result<(), IpcError> {
         // The sender published it on the peer topic itself; every radio hears it there.
+        Ok(())
+    }
+
+    fn prepare(&mut self, uav: u32) -> Result<(), IpcError> {
+        let idle = self.is_alive(uav) && self.dispatched.get(uav as usize) == Some(&None);
+        if self.options.prewake.is_some() && idle {
+            self.ports()?.wake(uav)?;
+        }
         Ok(())
     }
 

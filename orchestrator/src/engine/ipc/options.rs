@@ -55,6 +55,9 @@ pub struct IpcOptions {
     pub orchestrator_spin: Duration,
     /// How long an agent polls for its next command before it sleeps (0 unless M = 1).
     pub agent_spin: Duration,
+    /// Whether the UAV likely to decide next is woken while the current decision runs (M > 1),
+    /// and how long it then polls for its command, yielding the processor.
+    pub prewake: Option<Duration>,
     /// Folder for the agents' run journals, kept afterwards; without it a temporary folder is
     /// used and removed at the end.
     pub journal_dir: Option<PathBuf>,
@@ -63,7 +66,9 @@ pub struct IpcOptions {
 impl IpcOptions {
     /// Defaults for `agents` UAVs: 30 s timeout, a 50 µs orchestrator spin, and an agent spin of
     /// 50 µs only when there is one agent (otherwise a spinning agent would take a core from the
-    /// one that works).
+    /// one that works); with more, the UAV likely to decide next is woken ahead and polls for up
+    /// to 200 µs, yielding (so it is awake when its command comes, and gives way to the one that
+    /// works).
     pub fn new(agent: AgentCommand, agents: u32) -> Self {
         Self {
             agent,
@@ -71,6 +76,7 @@ impl IpcOptions {
             timeout: Duration::from_secs(30),
             orchestrator_spin: Duration::from_micros(50),
             agent_spin: Duration::from_micros(if agents == 1 { 50 } else { 0 }),
+            prewake: (agents > 1).then_some(Duration::from_micros(200)),
             journal_dir: None,
         }
     }
