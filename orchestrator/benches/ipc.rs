@@ -1,10 +1,20 @@
 //! Benchmark of the multi-process engine against the in-process one and against a bare iceoryx2
-//! ping-pong measured in the same run.
+//! ping-pong measured in the same run: every table of `docs/PERFORMANCE.md` for the ipc engine.
 //!
-//! `cargo bench -p arson-orchestrator --bench ipc` prints, for M = 1, 4, 16, 64 (greedy at the
-//! defaults), decisions per second and per-decision latency (median, p99) of both engines, and the
-//! round trip of two processes that bounce a 16-byte message over iceoryx2 pub/sub with event
-//! wake-ups, and with busy polling. The agent binary is `target/release/arson-agent` when it was
+//! `cargo bench -p arson-orchestrator --bench ipc` prints
+//! 1. the round trip of two processes that bounce a 16-byte message over iceoryx2 pub/sub: woken
+//!    by an event on an idle machine ("cold": the vCPUs halt), woken by an event with one busy
+//!    thread beside ("warm"), and busy polling;
+//! 2. per decision at M = 1, 4, 16, 64, 128 with the default options (greedy-fee, 20x20 from
+//!    M = 16 on): median and p99 from `Fleet::dispatch` to `Fleet::collect`;
+//! 3. whole experiments: agents' start-up, the runs' wall time against the in-process engine on
+//!    this one thread, and the end-to-end cost per decision (runs' wall time over decisions)
+//!    against the warm event round trip;
+//! 4. the wake-up strategies (spin and prewake settings) at M = 1, 4, 16;
+//! 5. the clock's lookahead under latency.
+//!
+//! `ARSON_BENCH_M=1,4` limits parts 2 and 3 to those M; `ARSON_BENCH_PART=lookahead` (or
+//! `strategies`) runs one part. The agent binary is `target/release/arson-agent` when it was
 //! built (`cargo build --release`), else this program serves as the agent itself.
 
 use std::process::{Command, ExitCode, Stdio};
@@ -111,16 +121,6 @@ fn run<F: Fleet>(cfg: &RunConfig, fleet: F) -> Stats {
         }
     }
     stats(timed.decisions_ns, t0.elapsed())
-}
-
-fn config(agents: u32, runs: u32) -> RunConfig {
-    let raw = RawConfig {
-        agents: Some(i64::from(agents)),
-        runs: Some(i64::from(runs)),
-        policy: Some("greedy".into()),
-        ..RawConfig::default()
-    };
-    validate(&raw).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn agent_command() -> AgentCommand {
@@ -236,8 +236,33 @@ fn pong(name: &str, spin: bool) {
     }
 }
 
-fn ping(spin: bool) -> (f64, f64) {
-    let name = format!("pp{}{}", std::process::id(), if spin { "s" } else { "e" });
+/// The round trip, median and p99 in µs; with `warm`, a thread of this process busy-loops
+/// meanwhile, so no vCPU halts.
+fn ping(spin: bool, warm: bool) -> (f64, f64) {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let busy = warm.then(|| {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                std::hint::spin_loop();
+            }
+        })
+    });
+    let r = ping_once(spin, warm);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    if let Some(b) = busy {
+        let _ = b.join();
+    }
+    r
+}
+
+fn ping_once(spin: bool, warm: bool) -> (f64, f64) {
+    let name = format!(
+        "pp{}{}{}",
+        std::process::id(),
+        if spin { "s" } else { "e" },
+        if warm { "w" } else { "c" }
+    );
     let exe = std::env::current_exe().unwrap_or_default();
     let mut child = Command::new(exe)
         .args(["pong", &name, if spin { "spin" } else { "event" }])
@@ -343,64 +368,137 @@ fn main() -> ExitCode {
     }
     iceoryx2::prelude::set_log_level(LogLevel::Error);
     let agent = agent_command();
-    // ARSON_BENCH_LOOKAHEAD=only measures only the lookahead.
-    if std::env::var("ARSON_BENCH_LOOKAHEAD").as_deref() == Ok("only") {
+    let part = std::env::var("ARSON_BENCH_PART").unwrap_or_default();
+    if part == "lookahead" {
         lookahead(&agent);
         return ExitCode::SUCCESS;
     }
-    let (event_med, event_p99) = ping(false);
-    let (spin_med, spin_p99) = ping(true);
-    println!("bare iceoryx2 ping-pong, 16 B, 20000 round trips:");
-    println!("  event wake-up   median {event_med:7.2} us   p99 {event_p99:7.2} us");
-    println!("  busy polling    median {spin_med:7.2} us   p99 {spin_p99:7.2} us");
+    let (cold_med, cold_p99) = ping(false, false);
+    let (warm_med, warm_p99) = ping(false, true);
+    let (spin_med, spin_p99) = ping(true, false);
+    println!("1. bare iceoryx2 ping-pong between two processes, 16 B, 20000 round trips:");
+    println!(
+        "  event wake-up, idle machine (cold)   median {cold_med:7.2} us   p99 {cold_p99:7.2} us"
+    );
+    println!(
+        "  event wake-up, one busy thread (warm) median {warm_med:7.2} us   p99 {warm_p99:7.2} us"
+    );
+    println!(
+        "  busy polling                          median {spin_med:7.2} us   p99 {spin_p99:7.2} us"
+    );
     println!();
-    println!(
-        "lockstep decisions, greedy, 10x10 defaults (per decision: decide() round trip incl. the agent's work):"
-    );
-    println!(
-        "{:>4} {:>8} {:>10} {:>14} {:>12} {:>10} {:>10}",
-        "M", "engine", "spin", "decisions/s", "decisions", "median us", "p99 us"
-    );
+    if part == "strategies" {
+        strategies(&agent, warm_med);
+        return ExitCode::SUCCESS;
+    }
     // ARSON_BENCH_M=16 (comma-separated) measures only those M.
     let ms: Vec<u32> = std::env::var("ARSON_BENCH_M")
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
-        .unwrap_or_else(|| vec![1, 4, 16, 64]);
+        .unwrap_or_else(|| vec![1, 4, 16, 64, 128]);
+    println!("2.-3. default options; per decision from dispatch to collect; whole experiment:");
+    println!(
+        "{:>4} {:>11} {:>6} {:>9} {:>10} {:>9} {:>9} {:>10} {:>10} {:>8} {:>10} {:>8}",
+        "M",
+        "policy",
+        "runs",
+        "decisions",
+        "start s",
+        "median us",
+        "p99 us",
+        "ipc s",
+        "inproc s",
+        "ipc/inp",
+        "e2e us/dec",
+        "e2e/warm"
+    );
     for m in ms {
-        let runs = match m {
-            1 => 400,
-            4 => 200,
-            16 => 60,
-            _ => 20,
-        };
-        let cfg = config(m, runs);
-        let s = run(&cfg, InprocFleet::new(&cfg));
-        let row = |engine: &str, spin: &str, s: &Stats| {
-            println!(
-                "{m:>4} {engine:>8} {spin:>10} {:>14.0} {:>12} {:>10.2} {:>10.2}",
-                s.decisions as f64 / s.wall.as_secs_f64(),
-                s.decisions,
-                s.median_us,
-                s.p99_us
-            );
-        };
-        row("inproc", "-", &s);
-        for (label, orch_us, agent_us) in [("none", 0, 0), ("orch 50", 50, 0), ("both 50", 50, 50)]
-        {
-            let mut options = IpcOptions::new(agent.clone(), m);
-            options.orchestrator_spin = Duration::from_micros(orch_us);
-            options.agent_spin = Duration::from_micros(agent_us);
-            let fleet = IpcFleet::start(&cfg, options).unwrap_or_else(|e| panic!("{e}"));
-            let s = run(&cfg, fleet);
-            row("ipc", label, &s);
-        }
+        let cfg = workload(m);
+        let inproc = run(&cfg, InprocFleet::new(&cfg));
+        let t0 = Instant::now();
+        let fleet = IpcFleet::start(&cfg, IpcOptions::new(agent.clone(), m))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let start_s = t0.elapsed().as_secs_f64();
+        let ipc = run(&cfg, fleet);
+        let e2e_us = ipc.wall.as_secs_f64() * 1e6 / ipc.decisions as f64;
+        println!(
+            "{m:>4} {:>11} {:>6} {:>9} {:>10.3} {:>9.2} {:>9.2} {:>10.3} {:>10.4} {:>8.1} {:>10.2} {:>8.2}",
+            cfg.policy.name(),
+            cfg.runs,
+            ipc.decisions,
+            start_s,
+            ipc.median_us,
+            ipc.p99_us,
+            ipc.wall.as_secs_f64(),
+            inproc.wall.as_secs_f64(),
+            ipc.wall.as_secs_f64() / inproc.wall.as_secs_f64(),
+            e2e_us,
+            e2e_us / warm_med
+        );
     }
     println!();
     println!(
-        "target: an ipc decision at most 1.5 x the bare event round trip ({:.1} us)",
-        1.5 * event_med
+        "targets: e2e at most 2 x the warm event round trip ({:.1} us) at M = 4 and 16, at most 1 x at M = 1; \
+         ipc at most 10 x inproc at M = 1 and 20 x at M = 4",
+        2.0 * warm_med
     );
+    println!();
+    strategies(&agent, warm_med);
     println!();
     lookahead(&agent);
     ExitCode::SUCCESS
+}
+
+/// The whole-experiment workload at M UAVs: greedy at the defaults for one UAV, greedy-fee on
+/// 10x10 for 4, greedy-fee on 20x20 from 16 on.
+fn workload(m: u32) -> RunConfig {
+    let (policy, grid, runs) = match m {
+        1 => ("greedy", "10x10", 2000),
+        2..=4 => ("greedy-fee", "10x10", 1000),
+        5..=16 => ("greedy-fee", "20x20", 200),
+        17..=64 => ("greedy-fee", "20x20", 40),
+        _ => ("greedy-fee", "20x20", 10),
+    };
+    let raw = RawConfig {
+        agents: Some(i64::from(m)),
+        runs: Some(runs),
+        policy: Some(policy.into()),
+        grid: Some(grid.into()),
+        ..RawConfig::default()
+    };
+    validate(&raw).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Per-decision latency under each wake-up strategy.
+fn strategies(agent: &AgentCommand, warm_med: f64) {
+    println!("4. wake-up strategies (workload of part 3; e2e = runs' wall time over decisions):");
+    println!(
+        "{:>4} {:>22} {:>9} {:>9} {:>10} {:>8}",
+        "M", "strategy", "median us", "p99 us", "e2e us/dec", "e2e/warm"
+    );
+    for m in [1u32, 4, 16] {
+        let cfg = workload(m);
+        for (label, orch_us, agent_us, prewake_us) in [
+            ("sleep (no spin)", 0, 0, None),
+            ("orch spin 50", 50, 0, None),
+            ("both spin 50", 50, 50, None),
+            ("orch 50 + prewake 200", 50, 0, Some(200)),
+            ("orch 0 + prewake 200", 0, 0, Some(200)),
+        ] {
+            let mut options = IpcOptions::new(agent.clone(), m);
+            options.orchestrator_spin = Duration::from_micros(orch_us);
+            options.agent_spin = Duration::from_micros(agent_us);
+            options.prewake = prewake_us.map(Duration::from_micros);
+            let fleet = IpcFleet::start(&cfg, options).unwrap_or_else(|e| panic!("{e}"));
+            let s = run(&cfg, fleet);
+            let e2e_us = s.wall.as_secs_f64() * 1e6 / s.decisions as f64;
+            println!(
+                "{m:>4} {label:>22} {:>9.2} {:>9.2} {:>10.2} {:>8.2}",
+                s.median_us,
+                s.p99_us,
+                e2e_us,
+                e2e_us / warm_med
+            );
+        }
+    }
 }

@@ -263,7 +263,12 @@ impl IpcFleet {
             ])
             .args([
                 "--warm-us",
-                &self.options.prewake.unwrap_or_default().as_micros().to_string(),
+                &self
+                    .options
+                    .prewake
+                    .unwrap_or_default()
+                    .as_micros()
+                    .to_string(),
             ])
             .arg("--journal-dir")
             .arg(&self.journal_dir)

@@ -64,21 +64,61 @@ pub struct IpcOptions {
 }
 
 impl IpcOptions {
-    /// Defaults for `agents` UAVs: 30 s timeout, a 50 µs orchestrator spin, and an agent spin of
-    /// 50 µs only when there is one agent (otherwise a spinning agent would take a core from the
-    /// one that works); with more, the UAV likely to decide next is woken ahead and polls for up
-    /// to 200 µs, yielding (so it is awake when its command comes, and gives way to the one that
-    /// works).
+    /// Defaults for `agents` UAVs on this machine: [`IpcOptions::for_machine`] with the
+    /// processors this process may use.
     pub fn new(agent: AgentCommand, agents: u32) -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        Self::for_machine(agent, agents, cores)
+    }
+
+    /// Defaults for `agents` UAVs on `cores` processors: a 30 s timeout, and the wake-up
+    /// strategy chosen from the measured costs (`cargo bench -p arson-orchestrator --bench ipc`,
+    /// part 4; docs/PERFORMANCE.md), per role:
+    /// - a core for every process (`cores > agents`): the orchestrator and every agent poll 50 µs
+    ///   before they sleep, so no hand-over waits for a wake-up;
+    /// - otherwise the orchestrator sleeps while an agent decides (its core goes to the agents),
+    ///   agents sleep between their decisions, and the UAV likely to decide next is woken ahead
+    ///   and polls for up to 200 µs, yielding the processor, so it is awake when its command comes
+    ///   and gives way to the one that works. Idle agents use no processor time.
+    pub fn for_machine(agent: AgentCommand, agents: u32, cores: usize) -> Self {
+        let spin_everywhere = cores > agents as usize;
+        let spin = Duration::from_micros(if spin_everywhere { 50 } else { 0 });
         Self {
             agent,
             experiment: None,
             timeout: Duration::from_secs(30),
-            orchestrator_spin: Duration::from_micros(50),
-            agent_spin: Duration::from_micros(if agents == 1 { 50 } else { 0 }),
-            prewake: (agents > 1).then_some(Duration::from_micros(200)),
+            orchestrator_spin: spin,
+            agent_spin: spin,
+            prewake: (!spin_everywhere).then_some(Duration::from_micros(200)),
             journal_dir: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wake_up_strategy_follows_the_cores_and_m() {
+        let agent = || AgentCommand::resolve(None);
+        // One UAV on two cores: both poll.
+        let o = IpcOptions::for_machine(agent(), 1, 2);
+        assert_eq!(
+            (o.orchestrator_spin, o.agent_spin, o.prewake),
+            (Duration::from_micros(50), Duration::from_micros(50), None)
+        );
+        // Four UAVs on two cores: nobody spins; the next one is woken ahead.
+        let o = IpcOptions::for_machine(agent(), 4, 2);
+        assert_eq!(
+            (o.orchestrator_spin, o.agent_spin),
+            (Duration::ZERO, Duration::ZERO)
+        );
+        assert_eq!(o.prewake, Some(Duration::from_micros(200)));
+        // Four UAVs on eight cores: a core each, all poll.
+        let o = IpcOptions::for_machine(agent(), 4, 8);
+        assert_eq!(o.agent_spin, Duration::from_micros(50));
+        assert_eq!(o.prewake, None);
     }
 }
 
