@@ -5,7 +5,7 @@
 //! 1. the round trip of two processes that bounce a 16-byte message over iceoryx2 pub/sub: woken
 //!    by an event on an idle machine ("cold": the vCPUs halt), woken by an event with one busy
 //!    thread beside ("warm"), and busy polling;
-//! 2. per decision at M = 1, 4, 16, 64, 128 with the default options (greedy-fee, 20x20 from
+//! 2. per decision at M = 1, 4, 16, 64, 128, 256 with the default options (greedy-fee, 20x20 from
 //!    M = 16 on): median and p99 from `Fleet::dispatch` to `Fleet::collect`;
 //! 3. whole experiments: agents' start-up, the runs' wall time against the in-process engine on
 //!    this one thread, and the end-to-end cost per decision (runs' wall time over decisions)
@@ -395,7 +395,7 @@ fn main() -> ExitCode {
     let ms: Vec<u32> = std::env::var("ARSON_BENCH_M")
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
-        .unwrap_or_else(|| vec![1, 4, 16, 64, 128]);
+        .unwrap_or_else(|| vec![1, 4, 16, 64, 128, 256]);
     println!("2.-3. default options; per decision from dispatch to collect; whole experiment:");
     println!(
         "{:>4} {:>11} {:>6} {:>9} {:>10} {:>9} {:>9} {:>10} {:>10} {:>8} {:>10} {:>8}",

@@ -5,7 +5,21 @@
 pub const SLOTS: u32 = 64;
 
 /// Largest M the multi-process engine accepts.
-pub const MAX_IPC_AGENTS: u32 = 128;
+pub const MAX_IPC_AGENTS: u32 = 256;
+
+// A restarted agent asks every live UAV for what it missed by sender id.
+const _: () = assert!(
+    MAX_IPC_AGENTS as usize <= arson_protocol::agent_to_agent::CATCHUP_SENDERS,
+    "a catch-up request must name every UAV"
+);
+
+/// Open files the multi-process engine needs with `agents` agent processes: the orchestrator's
+/// (about 19 per agent at M = 128, measured in `/proc/<pid>/fd`) and each agent's (about 10 per
+/// other agent: its connections to every peer publisher), with room to spare. Agents inherit
+/// the orchestrator's limit.
+pub fn open_files_needed(agents: u32) -> u64 {
+    64 + 24 * u64::from(agents)
+}
 
 /// Largest peer queue depth (see [`peer_buffer`]).
 pub const MAX_PEER_BUFFER: usize = 4096;

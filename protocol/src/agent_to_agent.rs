@@ -180,7 +180,7 @@ impl PeerPacket {
 }
 
 /// UAV ids a catch-up request can name (the multi-process engine's largest M).
-pub const CATCHUP_SENDERS: usize = 128;
+pub const CATCHUP_SENDERS: usize = 256;
 
 /// Messages one [`CatchupChunk`] carries.
 pub const CATCHUP_CHUNK: usize = 64;

@@ -31,6 +31,34 @@ use crate::agent_to_orchestrator::Reply;
 use crate::orchestrator_to_agent::{Command, Control};
 use crate::services;
 
+/// Raises this process's soft limit of open files to at least `needed` (inherited by the agent
+/// processes it starts), up to the hard limit; an error names both limits when the hard limit is
+/// lower. iceoryx2 keeps a file open for every connection, so the need grows with M.
+pub fn raise_open_file_limit(needed: u64) -> Result<u64, TransportError> {
+    use rustix::process::{Resource, Rlimit, getrlimit, setrlimit};
+    let limit = getrlimit(Resource::Nofile);
+    let soft = limit.current.unwrap_or(u64::MAX);
+    if soft >= needed {
+        return Ok(soft);
+    }
+    let hard = limit.maximum.unwrap_or(u64::MAX);
+    if hard < needed {
+        return Err(TransportError::OpenFiles { needed, soft, hard });
+    }
+    setrlimit(
+        Resource::Nofile,
+        Rlimit {
+            current: Some(needed),
+            maximum: limit.maximum,
+        },
+    )
+    .map_err(|e| TransportError::Iceoryx {
+        what: format!("raising the open-file limit from {soft} to {needed}"),
+        message: e.to_string(),
+    })?;
+    Ok(needed)
+}
+
 /// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, else to errors only: what every ARSOn
 /// process does before it opens a port.
 pub fn quiet_logs() {
@@ -51,6 +79,20 @@ type CatchupService = iceoryx2::service::port_factory::request_response::PortFac
 /// A failure of the transport.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TransportError {
+    /// The hard limit of open files is below what the agents need.
+    #[error(
+        "{needed} open files are needed (iceoryx2 keeps one per connection) but the hard limit is \
+         {hard} (soft {soft}): raise it (`ulimit -Hn`, limits.conf or the service's LimitNOFILE), \
+         use fewer agents, or --transport inproc"
+    )]
+    OpenFiles {
+        /// Files needed.
+        needed: u64,
+        /// The soft limit found.
+        soft: u64,
+        /// The hard limit.
+        hard: u64,
+    },
     /// The experiment name is not usable as a file prefix.
     #[error("invalid experiment name {0:?}: use 1 to 40 ASCII letters, digits, '-' or '_'")]
     Name(String),
@@ -72,8 +114,20 @@ fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Transpo
     }
 }
 
-/// Root folder of every experiment's iceoryx2 files.
-pub const ROOT_FOLDER: &str = "/tmp/iceoryx2";
+/// Root folder of every experiment's iceoryx2 files: on the shared-memory tmpfs
+/// (`/dev/shm/arson-iceoryx2`) where there is one, else `/tmp/iceoryx2`. iceoryx2 creates some
+/// files there for every node, service and port; on a disk file system (ext4 here) creating them
+/// dominated the start of 64 agents (`perf`: the kernel's inode allocation).
+pub fn root_folder() -> &'static str {
+    static ROOT: std::sync::OnceLock<&'static str> = std::sync::OnceLock::new();
+    ROOT.get_or_init(|| {
+        if std::path::Path::new("/dev/shm").is_dir() {
+            "/dev/shm/arson-iceoryx2"
+        } else {
+            "/tmp/iceoryx2"
+        }
+    })
+}
 
 /// Longest wait for iceoryx2's removal of dead nodes (see [`Experiment::remove_dead_nodes`]).
 pub const CLEANUP_BOUND: Duration = Duration::from_secs(2);
@@ -123,7 +177,7 @@ impl Experiment {
         let mut config = Config::default();
         let prefix = services::file_prefix(name);
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(iox("file prefix"))?;
-        let root = format!("{ROOT_FOLDER}/{name}/");
+        let root = format!("{}/{name}/", root_folder());
         config
             .global
             .set_root_path(&Path::new(root.as_bytes()).map_err(iox("root path"))?);
@@ -146,7 +200,7 @@ impl Experiment {
 
     /// The experiment's root folder.
     pub fn root_dir(&self) -> PathBuf {
-        PathBuf::from(format!("{ROOT_FOLDER}/{}", self.name))
+        PathBuf::from(format!("{}/{}", root_folder(), self.name))
     }
 
     /// The iceoryx2 configuration every process of the experiment must use (for tools that open

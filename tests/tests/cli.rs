@@ -277,7 +277,7 @@ fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
         (&["--max-time-h", "-5"], "max-time-h"),
         (&["--policy", "clever"], "policy"),
         (&["--transport", "carrier-pigeon"], "transport"),
-        (&["--agents", "129"], "agents"),
+        (&["--agents", "257"], "agents"),
         (&["--ipc-name", "no/slashes"], "ipc-name"),
         (&["--ipc-name", ""], "ipc-name"),
         (&["--ipc-timeout-s", "0"], "ipc-timeout-s"),

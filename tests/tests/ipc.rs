@@ -143,7 +143,10 @@ fn concurrent_experiments_are_isolated_and_give_their_lone_results() {
 }
 
 fn nodes_of(name: &str) -> usize {
-    std::fs::read_dir(format!("/tmp/iceoryx2/{name}/nodes"))
+    let root = arson_protocol::transport::Experiment::new(name)
+        .map(|e| e.root_dir())
+        .unwrap_or_default();
+    std::fs::read_dir(root.join("nodes"))
         .map(|d| {
             d.flatten()
                 .filter(|e| e.file_name().to_string_lossy().ends_with(".node_monitor"))
@@ -347,4 +350,33 @@ fn an_experiment_whose_name_is_a_prefix_of_a_running_ones_leaves_it_alone() {
         let lost: Vec<_> = before.iter().filter(|f| !after.contains(f)).collect();
         assert!(lost.is_empty(), "{base}'s cleanup removed {n}'s {lost:?}");
     }
+}
+
+/// Below the open files M agents need, the experiment stops before any agent starts, with an
+/// error naming the limit (iceoryx2 keeps a file open for every connection).
+#[test]
+fn a_hard_open_file_limit_below_the_need_is_a_clear_error() {
+    let name = unique_name("nofile");
+    let arson = arson_tests::arson_bin();
+    let script = format!(
+        "ulimit -n 300 && ulimit -Hn 300 && exec {} run --agents 64 --runs 1 --ipc-name {name}",
+        arson.display()
+    );
+    let out = std::process::Command::new("sh")
+        .args(["-c", &script])
+        .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("open files are needed") && stderr.contains("hard limit is 300"),
+        "{stderr}"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn two_hundred_fifty_six_agent_processes_finish_a_50x50_greedy_fee_run() {
+    compare("greedy-fee", 256, 3, 1, &["--grid", "50x50"]);
 }

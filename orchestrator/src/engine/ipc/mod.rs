@@ -160,6 +160,9 @@ impl IpcFleet {
                 path: journal_dir.clone(),
                 message: e.to_string(),
             })?;
+        arson_protocol::transport::raise_open_file_limit(crate::ipc_limits::open_files_needed(
+            cfg.agents,
+        ))?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
@@ -197,9 +200,15 @@ impl IpcFleet {
             options,
             _lock: lock,
         };
+        let started = Instant::now();
         for uav in 0..cfg.agents {
             fleet.spawn(uav)?;
         }
+        tracing::debug!(
+            agents = cfg.agents,
+            spawn_s = started.elapsed().as_secs_f64(),
+            "agent processes spawned"
+        );
         match fleet.configure_all() {
             Ok(()) => {}
             Err(WaitError::Died) => {
