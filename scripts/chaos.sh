@@ -4,11 +4,12 @@
 # left), none may hang, and nothing may be left in shared memory afterwards.
 #
 # Each run is one `arson run --runs 1` (seed = run number) of planned-fee (150 PSO iterations,
-# P_TP 0.75) on a 20x20 grid, about a second of wall time; odd runs restart lost UAVs after 60 s of
+# P_TP 0.75) on a 20x20 grid, a fraction of a second of wall time; odd runs restart lost UAVs after 60 s of
 # simulation time, even runs do not. A killer sends SIGKILL to a random live agent of the run every
-# 20-150 ms of wall time, K times (K uniform in 1..8, drawn per run), or until the run ends. Every
-# fourth run (P_TP 0.6 there) kills all 8 once they are up (every 20-60 ms, no restarts): no UAV is
-# left, and unless the fire was found first the run must end censored.
+# 5-40 ms of wall time, K times (K uniform in 1..8, drawn per run), or until the run ends. Every
+# fourth run (P_TP 0.6 there) kills all 8 once they are up (every 5-20 ms, no restarts): no UAV is
+# left, and unless the fire was found first the run must end censored. (The pauses were 20-150 ms
+# and 20-60 ms while a run took about a second; runs got shorter and the pauses with them.)
 #
 # Environment: CHAOS_RUNS (R, default 50), ARSON_BIN, ARSON_AGENT_BIN (default: the release build,
 # built if missing), CHAOS_NAME (experiment name, default chaos<pid>), CHAOS_TIMEOUT_S (a run
@@ -68,7 +69,7 @@ for ((i = 1; i <= runs; i++)); do
         sleep 0.05
     fi
     while kill -0 "$pid" 2>/dev/null; do
-        if (( i % 4 == 0 )); then pause_ms=$(( 20 + RANDOM % 40 )); else pause_ms=$(( 20 + RANDOM % 130 )); fi
+        if (( i % 4 == 0 )); then pause_ms=$(( 5 + RANDOM % 15 )); else pause_ms=$(( 5 + RANDOM % 35 )); fi
         sleep "0.$(printf '%03d' "$pause_ms")"
         mapfile -t agents < <(pgrep -P "$pid" || true)
         if (( ${#agents[@]} > 0 && run_kills < budget )); then
