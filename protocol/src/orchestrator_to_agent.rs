@@ -172,9 +172,10 @@ pub mod sample {
 
 /// What a [`Command`] asks of an agent.
 pub mod command {
-    /// Configure the agent: [`super::Command::setup`] is valid. The agent replies `SETUP_OK`.
+    /// Configure the agent with the [`super::Control::setup`] published with the command. The
+    /// agent replies `SETUP_OK`.
     pub const SETUP: u32 = 1;
-    /// Begin a run: [`super::Command::run_start`] is valid. No reply.
+    /// Begin the run of the [`super::Control::run_start`] published with the command. No reply.
     pub const RUN_START: u32 = 2;
     /// Decide: [`super::Command::observation`] is valid. The agent replies with its decision.
     pub const DECIDE: u32 = 3;
@@ -186,13 +187,14 @@ pub mod command {
     pub const PEER_LOST: u32 = 5;
     /// UAV [`super::Command::peer`] is back (restarted): accept its plans again. No reply.
     pub const PEER_BACK: u32 = 6;
-    /// A restarted agent takes up run `run_start.header.run` where it was: it replays its journal
-    /// up to [`super::Command::completed_decisions`] decisions, asks the live UAVs in
-    /// [`super::Command::alive`] for what it missed, and replies `RESUMED`.
+    /// A restarted agent takes up the run of the [`super::Control::run_start`] published with the
+    /// command where it was: it replays its journal up to
+    /// [`super::Command::completed_decisions`] decisions, asks the live UAVs in
+    /// [`super::Control::alive`] for what it missed, and replies `RESUMED`.
     pub const RESUME: u32 = 7;
 }
 
-/// Whether UAV `uav` is in the bit set `set` (see [`Command::alive`]).
+/// Whether UAV `uav` is in the bit set `set` (see [`Control::alive`]).
 pub fn set_contains(set: &[u64; AGENT_SET_WORDS], uav: u32) -> bool {
     let i = uav as usize;
     i < AGENT_SET_WORDS * 64 && set[i / 64] & (1 << (i % 64)) != 0
