@@ -39,8 +39,8 @@ trap 'rm -rf "$out"' EXIT
 leftovers_of() {
     local n=0
     n=$(( $(find /dev/shm -maxdepth 1 -name "${name}.*" ! -name '*global_mgmt' 2>/dev/null | wc -l) ))
-    if [[ -d /dev/shm/arson-iceoryx2/$name ]]; then
-        n=$(( n + $(find "/dev/shm/arson-iceoryx2/$name" -type f | wc -l) ))
+    if [[ -d /dev/shm/arson/$name ]]; then
+        n=$(( n + $(find "/dev/shm/arson/$name" -type f | wc -l) ))
     fi
     echo "$n"
 }

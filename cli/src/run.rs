@@ -96,8 +96,8 @@ pub struct RunArgs {
     /// this executable, else this executable in agent mode].
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
-    /// Experiment name for --transport ipc, instead of a free slot arson0..arson63 (letters,
-    /// digits, '-', '_').
+    /// Experiment name for --transport ipc, instead of a free slot arson0..arson63 (1 to 22
+    /// letters, digits, '-', '_').
     #[arg(long, value_name = "NAME")]
     pub ipc_name: Option<String>,
     /// Write every event of every run to FILE.jsonl (one JSON object a line); runs one after the
@@ -195,7 +195,10 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
             return Err(ConfigError::Invalid {
                 key: "ipc-name",
                 value: format!("{name:?}"),
-                allowed: "1 to 40 ASCII letters, digits, '-' or '_'".into(),
+                allowed: format!(
+                    "1 to {} ASCII letters, digits, '-' or '_'",
+                    arson_protocol::services::MAX_EXPERIMENT_NAME_LEN
+                ),
             });
         }
         options.experiment = Some(name.clone());

@@ -4,10 +4,14 @@
 //! iceoryx2 file prefix (`arson3.`), the name of its root folder, and the first part of every
 //! service name, so two experiments never share a resource.
 
-/// The longest experiment name.
-pub const MAX_EXPERIMENT_NAME_LEN: usize = 40;
+/// The longest experiment name. The name stands twice in the path of iceoryx2's event sockets,
+/// `<root>/<name>/<name>.<node id, up to 39 digits>.event`, and a Unix socket path has at most
+/// 107 bytes: with the 14-byte root `/dev/shm/arson`, 22 is the most that fits. (It was 40, and
+/// names of more than about 27 bytes failed with iceoryx2's `ResourceCreationFailed`.)
+pub const MAX_EXPERIMENT_NAME_LEN: usize = 22;
 
-/// Whether `name` can name an experiment: 1 to 40 ASCII letters, digits, `-` or `_`.
+/// Whether `name` can name an experiment: 1 to [`MAX_EXPERIMENT_NAME_LEN`] ASCII letters, digits,
+/// `-` or `_`.
 pub fn is_valid_experiment_name(name: &str) -> bool {
     !name.is_empty()
         && name.len() <= MAX_EXPERIMENT_NAME_LEN
@@ -76,7 +80,16 @@ mod tests {
     fn names() {
         assert!(is_valid_experiment_name("arson3"));
         assert!(is_valid_experiment_name("t-ipc_01"));
-        for bad in ["", "a/b", "a b", "x.y", &"a".repeat(41)] {
+        assert!(is_valid_experiment_name(
+            &"a".repeat(MAX_EXPERIMENT_NAME_LEN)
+        ));
+        for bad in [
+            "",
+            "a/b",
+            "a b",
+            "x.y",
+            &"a".repeat(MAX_EXPERIMENT_NAME_LEN + 1),
+        ] {
             assert!(!is_valid_experiment_name(bad), "{bad}");
         }
         assert_eq!(command("e1", 7), "arson/e1/uav/7/command");

@@ -94,7 +94,10 @@ pub enum TransportError {
         hard: u64,
     },
     /// The experiment name is not usable as a file prefix.
-    #[error("invalid experiment name {0:?}: use 1 to 40 ASCII letters, digits, '-' or '_'")]
+    #[error(
+        "invalid experiment name {0:?}: use 1 to {max} ASCII letters, digits, '-' or '_'",
+        max = services::MAX_EXPERIMENT_NAME_LEN
+    )]
     Name(String),
     /// An iceoryx2 call failed.
     #[error("iceoryx2 {what} failed: {message}")]
@@ -115,14 +118,15 @@ fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Transpo
 }
 
 /// Root folder of every experiment's iceoryx2 files: on the shared-memory tmpfs
-/// (`/dev/shm/arson-iceoryx2`) where there is one, else `/tmp/iceoryx2`. iceoryx2 creates some
+/// (`/dev/shm/arson`) where there is one, else `/tmp/iceoryx2` (both 14 bytes or less: see
+/// [`services::MAX_EXPERIMENT_NAME_LEN`]). iceoryx2 creates some
 /// files there for every node, service and port; on a disk file system (ext4 here) creating them
 /// dominated the start of 64 agents (`perf`: the kernel's inode allocation).
 pub fn root_folder() -> &'static str {
     static ROOT: std::sync::OnceLock<&'static str> = std::sync::OnceLock::new();
     ROOT.get_or_init(|| {
         if std::path::Path::new("/dev/shm").is_dir() {
-            "/dev/shm/arson-iceoryx2"
+            "/dev/shm/arson"
         } else {
             "/tmp/iceoryx2"
         }
@@ -823,6 +827,29 @@ impl AgentPorts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression: names of more than about 27 bytes failed with `ResourceCreationFailed` when
+    /// the orchestrator created its reply listener (the event socket's path is longer than a Unix
+    /// socket path may be). The longest allowed name creates every port.
+    #[test]
+    fn the_longest_name_creates_every_port() {
+        let mut name = format!("unit-long-{}-", std::process::id());
+        while name.len() < services::MAX_EXPERIMENT_NAME_LEN {
+            name.push('x');
+        }
+        let exp = Experiment::new(&name).unwrap_or_else(|e| panic!("{e}"));
+        let sizing = Sizing {
+            agents: 2,
+            peer_buffer: 4,
+        };
+        let ports = OrchestratorPorts::create(&exp, sizing);
+        assert!(ports.is_ok(), "{name}: {:?}", ports.err());
+        let agent = AgentPorts::open(&exp, 1);
+        assert!(agent.is_ok(), "{name}: {:?}", agent.err());
+        drop(agent);
+        drop(ports);
+        exp.wipe();
+    }
 
     /// Regression: `--ipc-name isoq` deleted the live shared memory of a running `isoq_b` (the
     /// file prefix was `isoq_`, which `isoq_b`'s files also start with, and cleanup matched by

@@ -12,7 +12,7 @@ pub fn unique_name(tag: &str) -> String {
     static N: AtomicU32 = AtomicU32::new(0);
     let n = N.fetch_add(1, Ordering::SeqCst);
     let mut name = format!("t{}-{n}-{tag}", std::process::id());
-    name.truncate(40);
+    name.truncate(arson_protocol::services::MAX_EXPERIMENT_NAME_LEN);
     name
 }
 
