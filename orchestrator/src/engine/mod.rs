@@ -221,8 +221,8 @@ struct Run<'c> {
     flights: Vec<Flight>,
     /// Messages on their way to each UAV.
     queues: Vec<Vec<InFlight>>,
-    /// What each UAV knows (with two or more UAVs).
-    knowledge: Option<Knowledge>,
+    /// What each UAV knows: for the belief spread and the check of every reported digest.
+    knowledge: Knowledge,
     /// Scheduled losses still to come, by time then UAV id.
     kills: VecDeque<ScheduledKill>,
     lost: Vec<LostUav>,
@@ -265,7 +265,7 @@ impl<'c> Run<'c> {
             world,
             flights: vec![Flight::default(); m],
             queues: vec![Vec::new(); m],
-            knowledge: Some(Knowledge::new(m, grid.cells())),
+            knowledge: Knowledge::new(m, grid.cells()),
             kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
             lost: Vec::new(),
             restarted: Vec::new(),
@@ -550,29 +550,28 @@ impl<'c> Run<'c> {
             if m.t_due_s > m.t_sent_s {
                 messages.delayed += 1;
             }
-            if let (Some(k), Some((cell, positive))) = (knowledge.as_mut(), m.sample) {
-                k.sample(uav, cell, positive);
+            if let Some((cell, positive)) = m.sample {
+                knowledge.sample(uav, cell, positive);
             }
             false
         });
-        if let Some(k) = &mut self.knowledge {
-            if let Some(e) = &self.out.evidence {
-                k.sample(uav, e.cell, e.positive != 0);
+        let k = &mut self.knowledge;
+        if let Some(e) = &self.out.evidence {
+            k.sample(uav, e.cell, e.positive != 0);
+        }
+        for c in &self.out.confirmations {
+            k.confirm(uav, c.cell);
+        }
+        if k.digest(uav) != self.out.belief_digest {
+            return Err(LoopError::BeliefDigest {
+                uav: uav as u32,
+                decision: self.flights[uav].decisions,
+                run: self.run,
+                t_s,
+                expected: k.digest(uav),
+                reported: self.out.belief_digest,
             }
-            for c in &self.out.confirmations {
-                k.confirm(uav, c.cell);
-            }
-            if k.digest(uav) != self.out.belief_digest {
-                return Err(LoopError::BeliefDigest {
-                    uav: uav as u32,
-                    decision: self.flights[uav].decisions,
-                    run: self.run,
-                    t_s,
-                    expected: k.digest(uav),
-                    reported: self.out.belief_digest,
-                }
-                .into());
-            }
+            .into());
         }
         for c in &self.out.confirmations {
             self.score.confirm(c.cell, c.t_s);
@@ -666,20 +665,16 @@ impl<'c> Run<'c> {
         };
         // The spread at the end, each UAV holding everything the channel delivered to it by then
         // (under the perfect channel: all the same).
-        if let Some(k) = &mut self.knowledge {
-            for &u in &flying {
-                for m in self.queues[u].iter().filter(|m| m.t_due_s <= end_t_s) {
-                    if let Some((cell, positive)) = m.sample {
-                        k.sample(u, cell, positive);
-                    }
+        for &u in &flying {
+            for m in self.queues[u].iter().filter(|m| m.t_due_s <= end_t_s) {
+                if let Some((cell, positive)) = m.sample {
+                    self.knowledge.sample(u, cell, positive);
                 }
             }
         }
         let belief_spread = self
             .knowledge
-            .as_ref()
-            .map(|k| k.spread(&self.cfg.agent_config(0, 0).model, &flying))
-            .unwrap_or_default();
+            .spread(&self.cfg.agent_config(0, 0).model, &flying);
         let grid = self.grid;
         let kin = self.kin;
         let distance_m = self
