@@ -896,6 +896,8 @@ mod tests {
         most_outstanding: usize,
         /// Whether the channel is perfect (then every decision holds every sample so far).
         perfect: bool,
+        /// `(uav, decision)`: that decision of that UAV reports its belief digest one bit off.
+        wrong_digest: Option<(u32, usize)>,
     }
 
     impl Fleet for Recorder {
@@ -939,6 +941,10 @@ mod tests {
         }
         fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
             self.inner.collect(uav, out)?;
+            let decision = self.decisions.iter().filter(|d| d.0 == uav).count();
+            if self.wrong_digest == Some((uav, decision)) {
+                out.belief_digest ^= 1;
+            }
             let Some(obs) = self.observations[uav as usize].take() else {
                 panic!("UAV {uav} collected without a dispatch");
             };
@@ -968,71 +974,22 @@ mod tests {
         validate(&raw).unwrap_or_else(|e| panic!("{e}"))
     }
 
-    fn recorded(c: &RunConfig, run: u64) -> (RunRecord, Recorder) {
-        let mut fleet = Recorder {
+    fn recorder(c: &RunConfig) -> Recorder {
+        Recorder {
             inner: InprocFleet::new(c),
             decisions: Vec::new(),
             samples_so_far: 0,
             observations: vec![None; c.agents as usize],
             most_outstanding: 0,
             perfect: c.channel.is_perfect(),
-        };
+            wrong_digest: None,
+        }
+    }
+
+    fn recorded(c: &RunConfig, run: u64) -> (RunRecord, Recorder) {
+        let mut fleet = recorder(c);
         let rec = run_one(c, &mut fleet, run).unwrap_or_else(|e| panic!("{e}"));
         (rec, fleet)
-    }
-
-    /// A fleet whose UAV `uav` reports a wrong belief digest at its decision `at` (one bit off).
-    struct WrongDigest {
-        inner: InprocFleet,
-        uav: u32,
-        at: u64,
-        collected: u64,
-    }
-
-    impl Fleet for WrongDigest {
-        type Error = InprocError;
-        fn begin_run(&mut self, start: &RunStart) -> Result<(), InprocError> {
-            self.inner.begin_run(start)
-        }
-        fn broadcast(&mut self, msg: &PeerMessage) -> Result<(), InprocError> {
-            self.inner.broadcast(msg)
-        }
-        fn dispatch(
-            &mut self,
-            uav: u32,
-            obs: &Observation,
-            expected: u64,
-        ) -> Result<Outcome, InprocError> {
-            self.inner.dispatch(uav, obs, expected)
-        }
-        fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
-            let r = self.inner.collect(uav, out)?;
-            if uav == self.uav {
-                if self.collected == self.at {
-                    out.belief_digest ^= 1;
-                }
-                self.collected += 1;
-            }
-            Ok(r)
-        }
-        fn kill(&mut self, uav: u32) -> Result<(), InprocError> {
-            self.inner.kill(uav)
-        }
-        fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), InprocError> {
-            self.inner.peer_lost(lost, first_invalid_seq)
-        }
-        fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
-            self.inner.restart(uav, resume)
-        }
-        fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
-            self.inner.peer_back(uav)
-        }
-        fn take_lost(&mut self) -> Vec<u32> {
-            self.inner.take_lost()
-        }
-        fn take_rejected(&mut self) -> [u64; KINDS] {
-            self.inner.take_rejected()
-        }
     }
 
     /// Regression: the check of each reported belief digest was a `debug_assert`, off in release
@@ -1041,12 +998,8 @@ mod tests {
     fn a_wrong_belief_digest_fails_the_run_naming_the_uav_and_the_decision() {
         for (agents, uav) in [(1, 0), (3, 1)] {
             let c = cfg("greedy-fee", agents);
-            let mut fleet = WrongDigest {
-                inner: InprocFleet::new(&c),
-                uav,
-                at: 2,
-                collected: 0,
-            };
+            let mut fleet = recorder(&c);
+            fleet.wrong_digest = Some((uav, 2));
             match run_one(&c, &mut fleet, 0) {
                 Err(InprocError::Loop(LoopError::BeliefDigest {
                     uav: u, decision, ..
@@ -1056,13 +1009,7 @@ mod tests {
                 other => panic!("M = {agents}: a wrong digest was not caught: {other:?}"),
             }
             // The same fleet without the fault runs through.
-            let mut honest = WrongDigest {
-                inner: InprocFleet::new(&c),
-                uav,
-                at: u64::MAX,
-                collected: 0,
-            };
-            assert!(run_one(&c, &mut honest, 0).is_ok());
+            assert!(run_one(&c, &mut recorder(&c), 0).is_ok());
         }
     }
 
