@@ -369,6 +369,28 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
     ServiceName::new(name).map_err(iox("service name"))
 }
 
+/// A topic from the orchestrator to one agent (one publisher, the agent's subscriber), holding
+/// at most `buffer` samples the agent has not read.
+fn orchestrator_to_agent_topic<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+    buffer: usize,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    TransportError,
+> {
+    let name = service_name(name)?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .max_publishers(1)
+        .max_subscribers(2)
+        .max_nodes(4)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .create()
+        .map_err(iox(format!("creating service {name}")))
+}
+
 /// The orchestrator's ports.
 #[derive(Debug)]
 pub struct OrchestratorPorts {
@@ -391,19 +413,13 @@ impl OrchestratorPorts {
         let mut controls = Vec::with_capacity(m);
         let mut catchups = Vec::with_capacity(m);
         for uav in 0..m as u32 {
-            let name = service_name(&services::control(&exp.name, uav))?;
             // At most one SETUP, one RUN_START and one RESUME wait at once (a run start is read
             // before the agent's first decision of the run); 4 leaves room.
-            let topic = node
-                .service_builder(&name)
-                .publish_subscribe::<Control>()
-                .max_publishers(1)
-                .max_subscribers(2)
-                .max_nodes(4)
-                .subscriber_max_buffer_size(4)
-                .history_size(0)
-                .create()
-                .map_err(iox(format!("creating service {name}")))?;
+            let topic = orchestrator_to_agent_topic::<Control>(
+                &node,
+                &services::control(&exp.name, uav),
+                4,
+            )?;
             controls.push(
                 topic
                     .publisher_builder()
@@ -411,16 +427,11 @@ impl OrchestratorPorts {
                     .map_err(iox("control publisher"))?,
             );
             let name = service_name(&services::command(&exp.name, uav))?;
-            let topic = node
-                .service_builder(&name)
-                .publish_subscribe::<Command>()
-                .max_publishers(1)
-                .max_subscribers(2)
-                .max_nodes(4)
-                .subscriber_max_buffer_size(8)
-                .history_size(0)
-                .create()
-                .map_err(iox(format!("creating service {name}")))?;
+            let topic = orchestrator_to_agent_topic::<Command>(
+                &node,
+                &services::command(&exp.name, uav),
+                8,
+            )?;
             // Notifiers: the orchestrator, and any agent that asks this one for a catch-up.
             let event = node
                 .service_builder(&name)
