@@ -409,11 +409,16 @@ pub fn read(path: &Path) -> Result<ReadJournal, JournalError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
         Err(e) => return Err(io_err(path)(e)),
     };
-    Ok(decode(&bytes))
+    Ok(decode_owned(bytes))
 }
 
 /// Decodes frames until the first one that is torn, fails its checksum or does not decode.
 pub fn decode(bytes: &[u8]) -> ReadJournal {
+    decode_owned(bytes.to_vec())
+}
+
+/// [`decode`] of bytes it keeps (for [`Journal::rewrite_run`]) without copying them.
+fn decode_owned(bytes: Vec<u8>) -> ReadJournal {
     let mut records = Vec::new();
     let mut offsets = Vec::new();
     let mut at = 0;
@@ -439,7 +444,7 @@ pub fn decode(bytes: &[u8]) -> ReadJournal {
         records,
         offsets,
         skipped_bytes: bytes.len() - at,
-        bytes: bytes.to_vec(),
+        bytes,
     }
 }
 

@@ -251,14 +251,6 @@ impl Command {
             },
         }
     }
-
-    /// Whether a [`Control`] with this command's header comes with it.
-    pub fn has_control(&self) -> bool {
-        matches!(
-            self.kind,
-            command::SETUP | command::RUN_START | command::RESUME
-        )
-    }
 }
 
 /// What `SETUP`, `RUN_START` and `RESUME` carry, on the UAV's control topic. Its header is that of
