@@ -14,7 +14,8 @@
 //! 5. the clock's lookahead under latency.
 //!
 //! `ARSON_BENCH_M=1,4` limits parts 2 and 3 to those M; `ARSON_BENCH_PART=lookahead` (or
-//! `strategies`) runs one part. The agent binary is `target/release/arson-agent` when it was
+//! `strategies`, or `loan`: a loan filled in place against `send_copy`) runs one part,
+//! `decisions` parts 1 to 3. The agent binary is `target/release/arson-agent` when it was
 //! built (`cargo build --release`), else this program serves as the agent itself.
 
 use std::process::{Command, ExitCode, Stdio};
@@ -373,6 +374,10 @@ fn main() -> ExitCode {
         lookahead(&agent);
         return ExitCode::SUCCESS;
     }
+    if part == "loan" {
+        loan_against_copy();
+        return ExitCode::SUCCESS;
+    }
     let (cold_med, cold_p99) = ping(false, false);
     let (warm_med, warm_p99) = ping(false, true);
     let (spin_med, spin_p99) = ping(true, false);
@@ -443,10 +448,106 @@ fn main() -> ExitCode {
         2.0 * warm_med
     );
     println!();
+    if part == "decisions" {
+        return ExitCode::SUCCESS;
+    }
     strategies(&agent, warm_med);
     println!();
     lookahead(&agent);
     ExitCode::SUCCESS
+}
+
+/// A payload of `N` bytes, the size of a wire message.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+struct Blob<const N: usize> {
+    bytes: [u8; N],
+}
+
+impl<const N: usize> Default for Blob<N> {
+    fn default() -> Self {
+        Self { bytes: [0; N] }
+    }
+}
+
+/// Nanoseconds per message of one publisher and one subscriber in this process, sending a
+/// payload of `N` bytes whose first 64 are set per message (a header and a few fields, the rest
+/// as built), then reading it: `(copy, loan)`, where copy builds the value on the stack, sends
+/// it with `send_copy` and copies the sample out; loan fills a `loan()`ed sample in place and
+/// reads the received one in place.
+fn loan_and_copy<const N: usize>(name: &str, iterations: u32) -> (f64, f64) {
+    let node = NodeBuilder::new()
+        .config(&pingpong_config(name))
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let sn = ServiceName::new(&format!("loan/{N}")).unwrap_or_else(|e| panic!("{e:?}"));
+    let topic = node
+        .service_builder(&sn)
+        .publish_subscribe::<Blob<N>>()
+        .open_or_create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let publisher = topic
+        .publisher_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let subscriber = topic
+        .subscriber_builder()
+        .create()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let mut sum = 0u64;
+    let t0 = Instant::now();
+    for i in 0..iterations {
+        let mut value = Blob::<N>::default();
+        value.bytes[..64].fill(i as u8);
+        let _ = publisher.send_copy(std::hint::black_box(value));
+        if let Ok(Some(sample)) = subscriber.receive() {
+            let copy: Blob<N> = *sample;
+            sum += u64::from(std::hint::black_box(copy).bytes[7]);
+        }
+    }
+    let copy_ns = t0.elapsed().as_secs_f64() * 1e9 / f64::from(iterations);
+    let t0 = Instant::now();
+    for i in 0..iterations {
+        if let Ok(mut sample) = publisher.loan() {
+            sample.payload_mut().bytes[..64].fill(i as u8);
+            let _ = sample.send();
+        }
+        if let Ok(Some(sample)) = subscriber.receive() {
+            sum += u64::from(std::hint::black_box(&sample.bytes)[7]);
+        }
+    }
+    let loan_ns = t0.elapsed().as_secs_f64() * 1e9 / f64::from(iterations);
+    std::hint::black_box(sum);
+    (copy_ns, loan_ns)
+}
+
+/// A loan filled in place against `send_copy`, at the sizes of a peer packet and a reply.
+fn loan_against_copy() {
+    use arson_protocol::agent_to_agent::PeerPacket;
+    use arson_protocol::agent_to_orchestrator::Reply;
+    const PACKET: usize = std::mem::size_of::<PeerPacket>();
+    const REPLY: usize = std::mem::size_of::<Reply>();
+    let name = format!("loan{}", std::process::id());
+    println!("loan in place against send_copy, one process, 200000 messages, 5 rounds:");
+    println!(
+        "{:>8} {:>6} {:>10} {:>10} {:>8}",
+        "message", "bytes", "copy ns", "loan ns", "loan/copy"
+    );
+    for round in 0..5 {
+        let (c, l) = loan_and_copy::<PACKET>(&format!("{name}p{round}"), 200_000);
+        println!(
+            "{:>8} {PACKET:>6} {c:>10.1} {l:>10.1} {:>8.3}",
+            "packet",
+            l / c
+        );
+        let (c, l) = loan_and_copy::<REPLY>(&format!("{name}r{round}"), 200_000);
+        println!(
+            "{:>8} {REPLY:>6} {c:>10.1} {l:>10.1} {:>8.3}",
+            "reply",
+            l / c
+        );
+    }
 }
 
 /// The whole-experiment workload at M UAVs: greedy at the defaults for one UAV, greedy-fee on
