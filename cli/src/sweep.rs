@@ -160,7 +160,11 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
 
 /// Runs `arson plot-run`: rebuilds one traced run and draws it.
 pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
-    let text = match std::fs::read_to_string(&args.trace) {
+    let text = match arson_orchestrator::input::read_text(
+        &args.trace,
+        arson_orchestrator::input::MAX_TRACE_BYTES,
+        "trace",
+    ) {
         Ok(t) => t,
         Err(e) => {
             return Ok(refuse(&format!(

@@ -20,6 +20,7 @@ pub mod config;
 pub mod engine;
 pub mod experiment;
 pub mod faults;
+pub mod input;
 pub mod ipc_limits;
 pub mod scoring;
 pub mod world;

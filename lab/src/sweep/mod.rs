@@ -17,6 +17,13 @@ use toml::{Table, Value};
 
 use arson_orchestrator::config::{ConfigError, RawConfig, RunConfig, Transport, validate};
 
+/// Most values one axis may list.
+pub const MAX_AXIS_VALUES: usize = 10_000;
+
+/// Most jobs a sweep may have (cells of the product times policies), counted before any is
+/// built.
+pub const MAX_SWEEP_JOBS: usize = 100_000;
+
 /// A sweep file as written.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -131,7 +138,12 @@ impl Sweep {
     /// Reads and validates a sweep file; `transport` overrides the file's (sweeps default to
     /// `inproc`).
     pub fn from_file(path: &Path, transport: Option<Transport>) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::Read {
+        let text = arson_orchestrator::input::read_text(
+            path,
+            arson_orchestrator::input::MAX_SWEEP_BYTES,
+            "sweep file",
+        )
+        .map_err(|e| SweepError::Read {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -187,6 +199,15 @@ impl Sweep {
                     "an axis needs at least one value".into(),
                 ));
             }
+            if values.len() > MAX_AXIS_VALUES {
+                return Err(key_err(
+                    format!("axis `{key}`"),
+                    format!(
+                        "it lists {} values; an axis may list at most {MAX_AXIS_VALUES}",
+                        values.len()
+                    ),
+                ));
+            }
             if ["policy", "runs", "seed"].contains(&key.as_str()) {
                 return Err(key_err(
                     format!("axis `{key}`"),
@@ -211,8 +232,27 @@ impl Sweep {
         let runs = file.runs.unwrap_or(100);
         let seed = file.seed.unwrap_or(0);
 
-        let cells: usize = axes.iter().map(|a| a.values.len()).product();
-        let mut jobs = Vec::with_capacity(cells * policies.len());
+        let jobs_wanted = axes
+            .iter()
+            .try_fold(policies.len(), |n, a| n.checked_mul(a.values.len()))
+            .filter(|&n| n <= MAX_SWEEP_JOBS);
+        let Some(jobs_wanted) = jobs_wanted else {
+            let mut sizes: Vec<String> = axes
+                .iter()
+                .map(|a| format!("{} ({})", a.key, a.values.len()))
+                .collect();
+            sizes.push(format!("policies ({})", policies.len()));
+            return Err(key_err(
+                "the product of the axes".into(),
+                format!(
+                    "{} make more than {MAX_SWEEP_JOBS} jobs, the most a sweep may have: \
+                     split it into several sweep files",
+                    sizes.join(" x ")
+                ),
+            ));
+        };
+        let cells = jobs_wanted / policies.len();
+        let mut jobs = Vec::with_capacity(jobs_wanted);
         for cell in 0..cells {
             // Mixed radix, first axis slowest.
             let mut rest = cell;
@@ -298,6 +338,55 @@ mod tests {
 
     fn parse(text: &str) -> Result<Sweep, SweepError> {
         Sweep::parse(Path::new("t.toml"), text, None)
+    }
+
+    /// Regression: a sweep whose axes multiply to 10^9 jobs aborted in `Sweep::parse` with
+    /// "memory allocation of 296000000000 bytes failed". The count is refused before anything
+    /// is built, naming each axis's length.
+    #[test]
+    fn a_product_of_a_billion_jobs_is_refused_before_it_is_built() {
+        let axis = (1..=10)
+            .map(|i| format!("{}", 0.5 + f64::from(i) / 100.0))
+            .collect::<Vec<_>>();
+        let axes: String = [
+            "ptp",
+            "pfp",
+            "prior",
+            "cell-m",
+            "speed",
+            "circle-m",
+            "p-sure",
+            "max-time-h",
+            "pso-w",
+        ]
+        .iter()
+        .map(|k| format!("{k} = [{}]\n", axis.join(", ")))
+        .collect();
+        let e = parse(&format!("[axes]\n{axes}"))
+            .err()
+            .map(|e| e.to_string());
+        let e = e.unwrap_or_default();
+        assert!(e.contains("the product of the axes"), "{e}");
+        assert!(e.contains("ptp (10) x pfp (10)"), "{e}");
+        assert!(
+            e.contains(&format!("more than {MAX_SWEEP_JOBS} jobs")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn an_axis_of_too_many_values_is_refused() {
+        let values: Vec<String> = (0..=MAX_AXIS_VALUES)
+            .map(|i| format!("{}", i % 9 + 1))
+            .collect();
+        let e = parse(&format!("[axes]\nfires = [{}]\n", values.join(",")))
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains(&format!("it lists {} values", MAX_AXIS_VALUES + 1)),
+            "{e}"
+        );
     }
 
     #[test]

@@ -1,0 +1,127 @@
+//! Issue 14: every input has a bound, and what exceeds it is refused (exit code 2) before it is
+//! read whole or built. Each test runs the real binary under an address-space limit
+//! (`ulimit -v`) and a time limit (`timeout 60`, exit code 124), so that a regression shows as a
+//! failed allocation or a timeout, not as a swapping machine or a sweep that runs for hours.
+
+use std::path::Path;
+use std::process::Output;
+
+use arson_tests::arson_bin;
+
+/// `arson ARGS` with at most `limit_gib` GiB of address space, killed after 60 s.
+fn arson_limited(args: &[&str], limit_gib: u64) -> Output {
+    let quoted: Vec<String> = std::iter::once(arson_bin().display().to_string())
+        .chain(args.iter().map(|a| a.to_string()))
+        .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
+        .collect();
+    let script = format!(
+        "ulimit -v {}; exec timeout 60 {}",
+        limit_gib * 1024 * 1024,
+        quoted.join(" ")
+    );
+    std::process::Command::new("sh")
+        .args(["-c", &script])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start sh: {e}"))
+}
+
+fn refused_within(args: &[&str], limit_gib: u64, says: &[&str]) {
+    let out = arson_limited(args, limit_gib);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "arson {args:?}: {err}");
+    for s in says {
+        assert!(err.contains(s), "arson {args:?} does not say {s:?}: {err}");
+    }
+    assert!(out.stdout.is_empty(), "arson {args:?} printed results");
+}
+
+/// Regression: `arson run --config /dev/zero` grew past 8 GB.
+#[test]
+fn an_endless_config_file_is_refused_at_its_bound() {
+    refused_within(
+        &["run", "--config", "/dev/zero"],
+        1,
+        &["/dev/zero", "more than 1 MiB", "config file"],
+    );
+}
+
+/// Regression: an 80 MB sweep file with a 20M-value axis passed 8 GB.
+#[test]
+fn a_sweep_file_larger_than_its_bound_is_refused_unread() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.path().join("huge.toml");
+    let values: Vec<String> = (0..400_000).map(|i| format!("{}", i % 90 + 1)).collect();
+    let text = format!("[axes]\nfires = [{}]\n", values.join(", "));
+    assert!(text.len() > 1 << 20);
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("out");
+    refused_within(
+        &[
+            "sweep",
+            &path.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ],
+        1,
+        &["huge.toml", "more than 1 MiB", "sweep file"],
+    );
+    assert!(!out.exists(), "a refused sweep made its folder");
+}
+
+/// Regression: a sweep whose axes multiply to 10^9 jobs aborted in `Sweep::parse` with "memory
+/// allocation of 296000000000 bytes failed" (exit 134).
+#[test]
+fn a_sweep_of_a_billion_jobs_is_refused_before_it_is_built() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.path().join("billion.toml");
+    let axis = (1..=10)
+        .map(|i| format!("{}", 0.5 + f64::from(i) / 100.0))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let text: String = std::iter::once("[axes]\n".to_string())
+        .chain(
+            [
+                "ptp",
+                "pfp",
+                "prior",
+                "cell-m",
+                "speed",
+                "circle-m",
+                "p-sure",
+                "max-time-h",
+                "pso-w",
+            ]
+            .iter()
+            .map(|k| format!("{k} = [{axis}]\n")),
+        )
+        .collect();
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("out");
+    refused_within(
+        &[
+            "sweep",
+            &path.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ],
+        1,
+        &[
+            "the product of the axes",
+            "ptp (10) x pfp (10)",
+            "more than 100000 jobs",
+        ],
+    );
+}
+
+/// A trace is read up to its bound (1 GiB), then refused.
+#[test]
+fn an_endless_trace_is_refused_at_its_bound() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("run.svg");
+    refused_within(
+        &["plot-run", "/dev/zero", "--out", &out.display().to_string()],
+        4,
+        &["/dev/zero", "more than 1 GiB", "trace"],
+    );
+    assert!(!Path::new(&out).exists());
+}
