@@ -45,7 +45,13 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         Ok(r) => r,
         Err(e) => return Ok(refuse(&e)),
     };
-    let out = &args.out;
+    if args.dry_run {
+        print_jobs(&sweep, shard, shards);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(out) = &args.out else {
+        return Ok(refuse(&"--out DIR is required to run a sweep"));
+    };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let done = match completed(out, &sweep) {
         Ok(d) => d,
@@ -158,6 +164,30 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `sweep --dry-run`: one line per job of the shard, then the totals.
+fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
+    let mut jobs = 0usize;
+    let mut runs = 0u64;
+    for job in sweep.shard(shard, shards) {
+        let mut parts: Vec<String> = sweep
+            .axes
+            .iter()
+            .zip(&job.axis_values)
+            .map(|(a, v)| format!("{} = {}", a.key, arson_lab::sweep::value_text(v)))
+            .collect();
+        parts.push(format!("policy = {}", job.config.policy.name()));
+        println!(
+            "job {}: {} ({} runs)",
+            job.id,
+            parts.join(", "),
+            job.config.runs
+        );
+        jobs += 1;
+        runs += job.config.runs;
+    }
+    println!("{jobs} job(s), {runs} run(s) in all");
+}
+
 /// Runs `arson plot-run`: rebuilds one traced run and draws it.
 pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
     let text = match arson_orchestrator::input::read_text(
@@ -190,9 +220,13 @@ pub struct SweepArgs {
     /// The sweep file (TOML): `runs`, `seed`, `policies`, `[base]`, `[axes]`.
     #[arg(value_name = "FILE.toml")]
     pub file: PathBuf,
-    /// Output folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    /// Output folder (required unless --dry-run).
+    #[arg(long, value_name = "DIR", required_unless_present = "dry_run")]
+    pub out: Option<PathBuf>,
+    /// Print every job (its number, axis values and policy) and the number of jobs and runs,
+    /// then stop: nothing is run or written.
+    #[arg(long)]
+    pub dry_run: bool,
     /// Engine for every job: inproc or ipc [default: the file's, else inproc].
     #[arg(long, value_name = "NAME")]
     pub transport: Option<String>,

@@ -245,3 +245,37 @@ fn channel_settings_are_sweep_axes() {
         );
     }
 }
+
+#[test]
+fn a_dry_run_lists_every_job_and_the_run_count_and_runs_nothing() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("sweep.toml");
+    std::fs::write(&file, SWEEP).unwrap_or_else(|e| panic!("{e}"));
+    let out = arson_output(&["sweep", path(&file), "--dry-run"]);
+    ok(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    // 2 x 2 cells x 3 policies, then the totals.
+    assert_eq!(lines.len(), 13, "{text}");
+    assert_eq!(
+        lines[0],
+        "job 0: ptp = 0.9, pfp = 0.0, policy = coverage (7 runs)"
+    );
+    assert_eq!(
+        lines[11],
+        "job 11: ptp = 0.6, pfp = 0.1, policy = random (7 runs)"
+    );
+    assert_eq!(lines[12], "12 job(s), 84 run(s) in all");
+    let shard = arson_output(&["sweep", path(&file), "--dry-run", "--shard", "1/4"]);
+    ok(&shard);
+    assert!(
+        String::from_utf8_lossy(&shard.stdout).ends_with("3 job(s), 21 run(s) in all\n"),
+        "{}",
+        String::from_utf8_lossy(&shard.stdout)
+    );
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).map(Iterator::count).ok(),
+        Some(1),
+        "a dry run wrote something"
+    );
+}
