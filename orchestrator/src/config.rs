@@ -292,8 +292,16 @@ fn invalid(
 ) -> ConfigError {
     ConfigError::Invalid {
         key,
-        value: value.to_string(),
+        value: readable_number(value.to_string()),
         allowed: allowed.into(),
+    }
+}
+
+/// A number as the user would write it: `1e308`, not 309 digits (Rust prints an `f64` in full).
+fn readable_number(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(v) if text.len() > 16 && v.is_finite() => format!("{v:e}"),
+        _ => text,
     }
 }
 
@@ -739,6 +747,14 @@ mod tests {
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid parameter, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn huge_and_tiny_numbers_are_named_as_written_not_in_full() {
+        assert_eq!(readable_number(format!("{}", 1e308)), "1e308");
+        assert_eq!(readable_number(format!("{}", 2.5e-300)), "2.5e-300");
+        assert_eq!(readable_number("0.25".into()), "0.25");
+        assert_eq!(readable_number("clever".into()), "clever");
     }
 
     #[test]

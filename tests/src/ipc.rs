@@ -140,6 +140,16 @@ pub fn leftovers(name: &str) -> Vec<PathBuf> {
     }
 }
 
+/// Whether the lock file of experiment `name` is still there (regression, issue 14: lock files
+/// were never removed; 223 had piled up).
+pub fn lock_file_left(name: &str) -> bool {
+    std::path::Path::new(&format!(
+        "{}/{name}.lock",
+        arson_orchestrator::engine::ipc::LOCK_DIR
+    ))
+    .exists()
+}
+
 /// The `runs` array of an `arson run --json` output.
 pub fn runs_of(out: &Output) -> serde_json::Value {
     assert!(

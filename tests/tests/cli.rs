@@ -306,6 +306,16 @@ fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
     }
 }
 
+/// Regression: `--cell-m 1e308` was refused naming a 309-digit number.
+#[test]
+fn a_refused_huge_number_is_named_as_written() {
+    let out = arson(&["run", "--cell-m", "1e308"], None);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("invalid cell-m = 1e308"), "{err}");
+    assert!(err.lines().all(|l| l.len() < 300), "{err}");
+}
+
 #[test]
 fn config_file_keys_match_the_flags_and_flags_override_the_file() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use arson_tests::ipc::{
     Guard, arson_command, arson_output, children_of, eventually, is_running, kill_9, leftovers,
-    runs_of, unique_name,
+    lock_file_left, runs_of, unique_name,
 };
 
 fn compare(policy: &str, agents: u32, seed: u64, runs: u32, extra: &[&str]) {
@@ -238,6 +238,7 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
     ]);
     assert_eq!(runs_of(&out).as_array().map(Vec::len), Some(2));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    assert!(!lock_file_left(&name), "the lock file of {name} is left");
 }
 
 #[test]
@@ -259,6 +260,7 @@ fn ctrl_c_and_sigterm_shut_the_agents_down_cleanly() {
             Vec::<std::path::PathBuf>::new(),
             "{signal}"
         );
+        assert!(!lock_file_left(&name), "{signal}: the lock file is left");
     }
 }
 
@@ -277,6 +279,7 @@ fn a_missing_agent_binary_is_an_error_not_a_hang() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot start agent process"));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    assert!(!lock_file_left(&name), "the lock file is left");
 }
 
 #[test]
