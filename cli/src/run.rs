@@ -279,6 +279,30 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e).context("running the experiment"),
     };
+    // An experiment that stopped early still prints the runs it finished, then says why.
+    let exit = match &result.stopped {
+        None => ExitCode::SUCCESS,
+        Some(stop) => {
+            eprintln!(
+                "{}: the experiment stopped at run {} of {}: {}; the {} finished run(s) are \
+                 written",
+                if stop.interrupted {
+                    "interrupted"
+                } else {
+                    "error"
+                },
+                stop.run,
+                cfg.runs,
+                stop.reason,
+                result.runs.len()
+            );
+            if stop.interrupted {
+                ExitCode::from(EXIT_INTERRUPTED)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+    };
     let text = if args.json {
         let mut s = report::json(&result).context("encoding the results as JSON")?;
         s.push('\n');
@@ -291,9 +315,9 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .write_all(text.as_bytes())
         .and_then(|()| stdout.flush())
     {
-        Ok(()) => Ok(ExitCode::SUCCESS),
+        Ok(()) => Ok(exit),
         // A closed pipe (e.g. `| head`) is not an error of the experiment.
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(exit),
         Err(e) => Err(e).context("writing the results"),
     }
 }

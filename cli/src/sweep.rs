@@ -92,7 +92,29 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
                     AgentCommand::resolve(args.agent_bin.clone()),
                     job.config.agents,
                 );
-                run_ipc(&job.config, &options).with_context(|| format!("job {}", job.id))?
+                let (runs, incidents, stopped) =
+                    run_ipc(&job.config, &options).with_context(|| format!("job {}", job.id))?;
+                for i in &incidents {
+                    tracing::warn!(
+                        job = job.id,
+                        run = i.run,
+                        uav = i.incident.uav,
+                        "agent {:?}: {}",
+                        i.incident.kind,
+                        i.incident.detail
+                    );
+                }
+                if let Some(stop) = stopped {
+                    bar.finish_and_clear();
+                    anyhow::bail!(
+                        "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
+                         `--resume` completes the sweep)",
+                        job.id,
+                        stop.run,
+                        stop.reason
+                    );
+                }
+                runs
             }
         };
         write_job(out, &JobResult::new(&sweep, job, runs)).context("writing a job file")?;

@@ -2,6 +2,7 @@
 
 use std::fmt::Write as _;
 
+use arson_orchestrator::engine::ipc::IncidentKind;
 use arson_orchestrator::experiment::ExperimentResult;
 
 /// Hours from seconds.
@@ -66,10 +67,119 @@ pub fn human_summary(result: &ExperimentResult) -> String {
             "note: censored runs count at the censoring time, so mean and quantiles are lower bounds"
         );
     }
+    let count = |kind| {
+        result
+            .incidents
+            .iter()
+            .filter(|i| i.incident.kind == kind)
+            .count()
+    };
+    let (hung, crashed) = (count(IncidentKind::Hung), count(IncidentKind::Crashed));
+    if hung + crashed > 0 {
+        let _ = writeln!(
+            out,
+            "warning: agents hung {hung}, crashed {crashed} (each then lost like a UAV; not fault injections):"
+        );
+        for i in &result.incidents {
+            let _ = writeln!(
+                out,
+                "  run {} UAV {}: {}",
+                i.run, i.incident.uav, i.incident.detail
+            );
+        }
+    }
+    if let Some(stop) = &result.stopped {
+        let _ = writeln!(
+            out,
+            "stopped early at run {} of {} ({}): {}",
+            stop.run,
+            c.runs,
+            if stop.interrupted {
+                "interrupted"
+            } else {
+                "error"
+            },
+            stop.reason
+        );
+    }
     out
 }
 
 /// The JSON document of an experiment.
 pub fn json(result: &ExperimentResult) -> Result<String, serde_json::Error> {
     serde_json::to_string_pretty(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use arson_orchestrator::config::RunConfig;
+    use arson_orchestrator::engine::ipc::{Incident, IncidentKind};
+    use arson_orchestrator::experiment::{RunIncident, Stopped};
+    use arson_orchestrator::scoring::summarize;
+
+    use super::*;
+
+    fn result(incidents: Vec<RunIncident>, stopped: Option<Stopped>) -> ExperimentResult {
+        ExperimentResult {
+            config: RunConfig::defaults(),
+            runs: Vec::new(),
+            summary: summarize(&[]),
+            incidents,
+            stopped,
+        }
+    }
+
+    #[test]
+    fn hangs_crashes_and_an_early_stop_are_said_in_words() {
+        let incident = |run, uav, kind, detail: &str| RunIncident {
+            run,
+            incident: Incident {
+                uav,
+                kind,
+                detail: detail.into(),
+            },
+        };
+        let text = human_summary(&result(
+            vec![
+                incident(3, 1, IncidentKind::Hung, "no answer within 3s; killed"),
+                incident(7, 2, IncidentKind::Crashed, "SIGSEGV (signal: 11)"),
+            ],
+            Some(Stopped {
+                run: 9,
+                interrupted: false,
+                reason: "the agent process of UAV 0 failed".into(),
+            }),
+        ));
+        assert!(text.contains("warning: agents hung 1, crashed 1"), "{text}");
+        assert!(
+            text.contains("  run 3 UAV 1: no answer within 3s; killed"),
+            "{text}"
+        );
+        assert!(
+            text.contains("  run 7 UAV 2: SIGSEGV (signal: 11)"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "stopped early at run 9 of 100 (error): the agent process of UAV 0 failed"
+            ),
+            "{text}"
+        );
+        let quiet = human_summary(&result(Vec::new(), None));
+        assert!(
+            !quiet.contains("warning") && !quiet.contains("stopped"),
+            "{quiet}"
+        );
+    }
+
+    #[test]
+    fn a_complete_experiment_has_no_incidents_or_stop_in_its_json() {
+        let v: serde_json::Value =
+            serde_json::from_str(&json(&result(Vec::new(), None)).unwrap_or_default())
+                .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            v.get("incidents").is_none() && v.get("stopped").is_none(),
+            "{v}"
+        );
+    }
 }

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::config::{RunConfig, Transport};
 use crate::engine::inproc::{InprocError, InprocFleet};
-use crate::engine::ipc::{IpcError, IpcFleet, IpcOptions};
+use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions};
 use crate::engine::{TraceEvent, run_one, run_one_traced};
 use crate::scoring::{RunRecord, Summary, summarize};
 
@@ -23,6 +23,91 @@ pub struct ExperimentResult {
     pub runs: Vec<RunRecord>,
     /// Statistics over the runs.
     pub summary: Summary,
+    /// Agents that hung or crashed (ipc only; none in the JSON when there were none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub incidents: Vec<RunIncident>,
+    /// Why the experiment ended before its last run, if it did (`runs` holds the runs that
+    /// finished before it; not in the JSON when every run finished).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<Stopped>,
+}
+
+/// An [`Incident`] of one run.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct RunIncident {
+    /// The run (0-based).
+    pub run: u64,
+    /// What happened.
+    #[serde(flatten)]
+    pub incident: Incident,
+}
+
+/// Why an experiment ended before its last run.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Stopped {
+    /// The run that did not finish (0-based): every run before it did.
+    pub run: u64,
+    /// Ended by Ctrl-C or SIGTERM (else by an error).
+    pub interrupted: bool,
+    /// What happened, in words.
+    pub reason: String,
+}
+
+impl ExperimentResult {
+    fn new(
+        cfg: &RunConfig,
+        runs: Vec<RunRecord>,
+        incidents: Vec<RunIncident>,
+        stopped: Option<Stopped>,
+    ) -> Self {
+        let summary = summarize(&runs);
+        ExperimentResult {
+            config: cfg.clone(),
+            runs,
+            summary,
+            incidents,
+            stopped,
+        }
+    }
+}
+
+/// What [`run_ipc`] ran: the finished runs, the incidents, and why it stopped early if it did.
+pub type IpcRuns = (Vec<RunRecord>, Vec<RunIncident>, Option<Stopped>);
+
+/// Runs `run` for each run index on `fleet` in order, until one fails: that run and its error
+/// become [`Stopped`].
+fn runs_in_order(
+    cfg: &RunConfig,
+    fleet: &mut IpcFleet,
+    run: &mut dyn FnMut(&RunConfig, &mut IpcFleet, u64) -> Result<RunRecord, IpcError>,
+) -> IpcRuns {
+    let mut records = Vec::with_capacity(cfg.runs as usize);
+    let mut incidents = Vec::new();
+    let mut stopped = None;
+    for index in 0..cfg.runs {
+        let outcome = run(cfg, fleet, index);
+        incidents.extend(
+            fleet
+                .take_incidents()
+                .into_iter()
+                .map(|incident| RunIncident {
+                    run: index,
+                    incident,
+                }),
+        );
+        match outcome {
+            Ok(record) => records.push(record),
+            Err(e) => {
+                stopped = Some(Stopped {
+                    run: index,
+                    interrupted: matches!(e, IpcError::Interrupted),
+                    reason: e.to_string(),
+                });
+                break;
+            }
+        }
+    }
+    (records, incidents, stopped)
 }
 
 /// Why an experiment failed.
@@ -41,16 +126,11 @@ pub fn run_experiment(
     cfg: &RunConfig,
     ipc_options: &IpcOptions,
 ) -> Result<ExperimentResult, ExperimentError> {
-    let runs = match cfg.transport {
-        Transport::Inproc => run_inproc(cfg)?,
+    let (runs, incidents, stopped) = match cfg.transport {
+        Transport::Inproc => (run_inproc(cfg)?, Vec::new(), None),
         Transport::Ipc => run_ipc(cfg, ipc_options)?,
     };
-    let summary = summarize(&runs);
-    Ok(ExperimentResult {
-        config: cfg.clone(),
-        runs,
-        summary,
-    })
+    Ok(ExperimentResult::new(cfg, runs, incidents, stopped))
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.
@@ -64,12 +144,13 @@ pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
         .collect()
 }
 
-/// Every run of `cfg` on one fleet of agent processes, in run order.
-pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<Vec<RunRecord>, IpcError> {
+/// Every run of `cfg` on one fleet of agent processes, in run order. An error once the fleet
+/// has started ends the runs there: the finished ones are kept, with the reason.
+pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<IpcRuns, IpcError> {
     let mut fleet = IpcFleet::start(cfg, options.clone())?;
-    (0..cfg.runs)
-        .map(|run| run_one(cfg, &mut fleet, run))
-        .collect()
+    Ok(runs_in_order(cfg, &mut fleet, &mut |cfg, fleet, run| {
+        run_one(cfg, fleet, run)
+    }))
 }
 
 /// Runs the experiment one run after the other, handing every event to `trace` (for
@@ -79,25 +160,21 @@ pub fn run_experiment_traced(
     ipc_options: &IpcOptions,
     trace: &mut dyn FnMut(TraceEvent),
 ) -> Result<ExperimentResult, ExperimentError> {
-    let mut runs = Vec::with_capacity(cfg.runs as usize);
-    match cfg.transport {
+    let (runs, incidents, stopped) = match cfg.transport {
         Transport::Inproc => {
             let mut fleet = InprocFleet::new(cfg);
+            let mut runs = Vec::with_capacity(cfg.runs as usize);
             for run in 0..cfg.runs {
                 runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
             }
+            (runs, Vec::new(), None)
         }
         Transport::Ipc => {
             let mut fleet = IpcFleet::start(cfg, ipc_options.clone())?;
-            for run in 0..cfg.runs {
-                runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
-            }
+            runs_in_order(cfg, &mut fleet, &mut |cfg, fleet, run| {
+                run_one_traced(cfg, fleet, run, Some(&mut *trace))
+            })
         }
-    }
-    let summary = summarize(&runs);
-    Ok(ExperimentResult {
-        config: cfg.clone(),
-        runs,
-        summary,
-    })
+    };
+    Ok(ExperimentResult::new(cfg, runs, incidents, stopped))
 }

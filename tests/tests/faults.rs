@@ -533,14 +533,18 @@ fn a_short_chaos_run_ends_every_run_and_leaves_nothing() {
 #[test]
 fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
     // A stand-in agent program: the real agent, ended after a moment, reporting failure (exit
-    // code 1, as an agent does on an error), unlike a kill (a signal), which is a lost UAV.
+    // code 1, as an agent does on an error), unlike a kill (a signal), which is a lost UAV. The
+    // agent is told that the wrapper is its orchestrator (its parent), else it would leave at
+    // once.
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let wrapper = dir.path().join("failing-agent.sh");
     let agent = arson_tests::agent_bin();
     std::fs::write(
         &wrapper,
         format!(
-            "#!/bin/sh\n{} \"$@\" &\nsleep 1\nkill -9 $!\nexit 1\n",
+            "#!/bin/bash\nargs=(\"$@\")\nfor i in \"${{!args[@]}}\"; do\n  \
+             [ \"${{args[$i]}}\" = --orchestrator-pid ] && args[$((i + 1))]=$$\ndone\n\
+             {} \"${{args[@]}}\" &\nsleep 1\nkill -9 $!\nexit 1\n",
             agent.display()
         ),
     )
@@ -559,10 +563,43 @@ fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
         &name,
         "--agent-bin",
         wrapper.to_str().unwrap_or_default(),
+        "--json",
     ]);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("failed (exit status: 1)"), "{stderr}");
+    // Regression (issue 14): when several agents failed, only the first was named.
+    assert!(
+        stderr.contains(
+            "the agent processes of UAV 0 (exit status: 1), UAV 1 (exit status: 1) failed"
+        ) || stderr.contains(
+            "the agent processes of UAV 1 (exit status: 1), UAV 0 (exit status: 1) failed"
+        ),
+        "{stderr}"
+    );
+    // Regression (issue 14): the runs finished before the failure were thrown away (empty
+    // stdout). They are written, with the reason.
+    let v: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("no JSON on stdout ({e}): {stderr}"));
+    let done = v["runs"].as_array().map_or(0, Vec::len);
+    assert!(done > 0, "no finished run was written: {stderr}");
+    assert_eq!(
+        v["stopped"]["run"].as_u64(),
+        Some(done as u64),
+        "{}",
+        v["stopped"]
+    );
+    assert_eq!(v["stopped"]["interrupted"].as_bool(), Some(false));
+    assert!(
+        v["stopped"]["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("UAV 0 (exit status: 1)")),
+        "{}",
+        v["stopped"]
+    );
+    assert!(
+        stderr.contains(&format!("the experiment stopped at run {done} of 10000000")),
+        "{stderr}"
+    );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 
     // A journal folder nobody can write to is refused before any agent starts.
@@ -583,4 +620,138 @@ fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// Regression (issue 14): a hung agent (SIGSTOP) ended the whole experiment after
+/// `--ipc-timeout-s` ("UAV 1 did not answer within 3s", exit 1) and threw away every finished
+/// run. It is now a lost UAV: killed, recorded as hung, restarted when `--restart-after` says
+/// so, and the experiment goes on to its last run.
+#[test]
+fn a_hung_agent_is_killed_and_lost_and_the_experiment_goes_on() {
+    let name = unique_name("hung");
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (out, out_path, log, log_path) = output_files(dir.path());
+    let mut cmd = arson_command();
+    cmd.args([
+        "run",
+        "--agents",
+        "3",
+        "--runs",
+        "400",
+        "--policy",
+        "greedy-fee",
+        "--restart-after",
+        "60s",
+        "--ipc-timeout-s",
+        "2",
+        "--ipc-name",
+        &name,
+        "--json",
+    ])
+    .stdout(out)
+    .stderr(log);
+    cmd.env("RUST_LOG", "arson_orchestrator=info");
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    // Stopped once the runs are under way (a UAV that hangs while the fleet starts fails the
+    // start, naming it).
+    assert!(eventually(Duration::from_secs(30), || {
+        std::fs::read_to_string(&log_path).is_ok_and(|l| l.contains("agent processes ready"))
+    }));
+    let uav1 = pid_of_uav(&children_of(pid), 1);
+    let _ = std::process::Command::new("kill")
+        .args(["-STOP", &uav1.to_string()])
+        .status();
+    let v = finish(orchestrator, &out_path, &log_path);
+    assert_eq!(v["runs"].as_array().map(Vec::len), Some(400));
+    assert!(v.get("stopped").is_none(), "{}", v["stopped"]);
+    let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
+    assert_eq!(incidents.len(), 1, "{incidents:?}");
+    assert_eq!(incidents[0]["uav"].as_u64(), Some(1));
+    assert_eq!(incidents[0]["kind"].as_str(), Some("hung"));
+    let run = incidents[0]["run"].as_u64().unwrap_or(u64::MAX) as usize;
+    let record = &v["runs"][run];
+    let lost_t_s = record["lost"]
+        .as_array()
+        .and_then(|l| l.iter().find(|u| u["uav"] == 1))
+        .and_then(|u| u["t_s"].as_f64())
+        .unwrap_or_else(|| panic!("UAV 1 is not lost in run {run}: {record}"));
+    // Back 60 s after its loss, if the run lasted that long.
+    let back = record["restarted"]
+        .as_array()
+        .is_some_and(|r| r.iter().any(|u| u["uav"] == 1));
+    let lasted = record["search_time_s"].as_f64().unwrap_or(0.0) > lost_t_s + 60.0;
+    assert_eq!(back, lasted, "run {run}: {record}");
+    assert!(
+        !arson_tests::ipc::is_running(uav1),
+        "the hung process was not killed"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+/// Issue 14: an agent that dies of SIGSEGV (or SIGBUS, SIGABRT) is a crash, a bug or damaged
+/// shared memory, not a fault injection: the UAV is lost like any other, and the crash is
+/// named in the JSON and warned about in the summary, apart from the lost UAVs.
+#[test]
+fn an_agent_that_crashes_is_reported_as_a_crash_not_as_a_lost_uav_only() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    // UAV 1's agent, sent SIGABRT a second after it starts, the first time only (a SIGSEGV
+    // sent by `kill` is taken once by the Rust runtime's stack-overflow handler).
+    let wrapper = dir.path().join("crashing-agent.sh");
+    let marker = dir.path().join("crashed-once");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh\ncase \" $* \" in\n  *\" --uav-id 1 \"*)\n    if [ ! -e {m} ]; then\n      \
+             touch {m}\n      (sleep 1; kill -ABRT $$) &\n    fi;;\nesac\nexec {agent} \"$@\"\n",
+            m = marker.display(),
+            agent = arson_tests::agent_bin().display()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::process::Command::new("chmod")
+        .args(["+x", wrapper.to_str().unwrap_or_default()])
+        .status();
+    let name = unique_name("crash");
+    let out = {
+        let args = vec![
+            "run",
+            "--agents",
+            "3",
+            "--runs",
+            "8000",
+            "--policy",
+            "greedy-fee",
+            "--ipc-name",
+            &name,
+            "--agent-bin",
+            wrapper.to_str().unwrap_or_default(),
+            "--json",
+        ];
+        arson_output(&args)
+    };
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("crashed (SIGABRT)"), "{stderr}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["runs"].as_array().map(Vec::len), Some(8000));
+    let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
+    assert_eq!(incidents.len(), 1, "{incidents:?}");
+    assert_eq!(incidents[0]["kind"].as_str(), Some("crashed"));
+    assert_eq!(incidents[0]["uav"].as_u64(), Some(1));
+    assert!(
+        incidents[0]["detail"]
+            .as_str()
+            .is_some_and(|d| d.starts_with("SIGABRT")),
+        "{incidents:?}"
+    );
+    let run_of = incidents[0]["run"].as_u64().unwrap_or(u64::MAX) as usize;
+    assert!(
+        v["runs"][run_of]["lost"]
+            .as_array()
+            .is_some_and(|l| l.iter().any(|u| u["uav"] == 1)),
+        "{}",
+        v["runs"][run_of]
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }

@@ -71,6 +71,38 @@ fn kill_and_reap(child: &mut Child) {
 /// How often, at least, the agents' processes are checked between decisions.
 const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
 
+/// What happened to an agent process that is not a fault the user scheduled or caused from
+/// outside with a kill: it hung, or it crashed.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Incident {
+    /// The UAV.
+    pub uav: u32,
+    /// Hung or crashed.
+    pub kind: IncidentKind,
+    /// In words: how long it was waited for, or the signal.
+    pub detail: String,
+}
+
+/// The kind of an [`Incident`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IncidentKind {
+    /// It did not answer within `--ipc-timeout-s` and was killed (then lost like any UAV).
+    Hung,
+    /// It died of SIGSEGV, SIGBUS or SIGABRT (then lost like any UAV).
+    Crashed,
+}
+
+/// The crash signal an exit status names, if it names one (`SIGSEGV`, `SIGBUS`, `SIGABRT`).
+fn crash_signal(status: &str) -> Option<&'static str> {
+    ["SIGSEGV", "SIGBUS", "SIGABRT"]
+        .into_iter()
+        .find(|s| status.contains(s))
+}
+
+/// How long the failure of one agent waits for others that fail with it.
+const FAILURE_GRACE: Duration = Duration::from_millis(200);
+
 /// How often iceoryx2's node list is scanned for dead processes the fleet did not spawn (a killed
 /// rogue or tool), whose ports are then removed.
 const NODE_SCAN_PERIOD: Duration = Duration::from_secs(2);
@@ -92,12 +124,15 @@ pub struct IpcFleet {
     last_reply_seq: Vec<Option<u64>>,
     /// Agents found dead by the fleet itself, not yet reported to the loop.
     noticed: Vec<u32>,
+    /// Hangs and crashes since the last [`IpcFleet::take_incidents`].
+    incidents: Vec<Incident>,
     /// Replies read but not yet taken.
     inbox: std::collections::VecDeque<Reply>,
     /// Whether each agent process was configured (it acknowledged its setup).
     configured: Vec<bool>,
-    /// An agent that failed by itself once configured: the experiment ends with this error.
-    failure: Option<IpcError>,
+    /// Agents that failed by themselves once configured (UAV, how it ended): the experiment
+    /// ends with an error naming them all.
+    failures: Vec<(u32, String)>,
     last_check: Instant,
     last_scan: Instant,
     rejected: RejectionCounts,
@@ -184,9 +219,10 @@ impl IpcFleet {
             early: vec![std::collections::VecDeque::new(); m],
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
+            incidents: Vec::new(),
             inbox: std::collections::VecDeque::new(),
             configured: vec![false; m],
-            failure: None,
+            failures: Vec::new(),
             last_check: Instant::now(),
             last_scan: Instant::now(),
             rejected: RejectionCounts::default(),
@@ -228,6 +264,33 @@ impl IpcFleet {
         fleet.noticed.clear();
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
+    }
+
+    /// The hangs and crashes of agents since the last call, in the order they happened.
+    pub fn take_incidents(&mut self) -> Vec<Incident> {
+        std::mem::take(&mut self.incidents)
+    }
+
+    /// UAV `uav` did not answer within the timeout: its process is killed and the UAV is lost
+    /// (restarted if the run says so), like one killed from outside.
+    fn lose_hung(&mut self, uav: u32, during: &Phase) {
+        let timeout = self.options.timeout;
+        tracing::warn!(
+            uav,
+            "UAV {uav} did not answer within {timeout:?} {during}: its process is killed and \
+             the UAV is lost"
+        );
+        if let Some(mut child) = self.children[uav as usize].take() {
+            kill_and_reap(&mut child);
+        }
+        self.configured[uav as usize] = false;
+        self.noticed.push(uav);
+        self.incidents.push(Incident {
+            uav,
+            kind: IncidentKind::Hung,
+            detail: format!("no answer within {timeout:?} {during}; killed"),
+        });
+        clean(&self.experiment, "a hung agent left", false);
     }
 
     /// The experiment's name.
@@ -316,16 +379,28 @@ impl IpcFleet {
                 None => None,
             };
             if let Some((status, by_itself)) = exited {
-                tracing::warn!(uav, %status, "agent process ended");
                 *slot = None;
+                match crash_signal(&status) {
+                    Some(signal) => {
+                        tracing::warn!(
+                            uav,
+                            %status,
+                            "agent process crashed ({signal}): a bug or damaged shared memory, \
+                             not a fault injection; the UAV is lost"
+                        );
+                        self.incidents.push(Incident {
+                            uav: uav as u32,
+                            kind: IncidentKind::Crashed,
+                            detail: format!("{signal} ({status})"),
+                        });
+                    }
+                    None => tracing::warn!(uav, %status, "agent process ended"),
+                }
                 // An agent that fails once configured is a fault of the tool or the machine,
                 // not a lost UAV: the experiment ends with it (one that fails while starting is
                 // started again, a few times).
-                if by_itself && self.configured[uav] && self.failure.is_none() {
-                    self.failure = Some(IpcError::AgentFailed {
-                        uav: uav as u32,
-                        status: status.clone(),
-                    });
+                if by_itself && self.configured[uav] {
+                    self.failures.push((uav as u32, status.clone()));
                 }
                 self.configured[uav] = false;
                 self.noticed.push(uav as u32);
@@ -407,9 +482,21 @@ impl IpcFleet {
         Ok(())
     }
 
-    /// The failure of an agent that ended by itself, if one did.
-    fn take_failure(&mut self) -> Result<(), IpcError> {
-        self.failure.take().map_or(Ok(()), Err)
+    /// The failure of the agents that ended by themselves, if any did. Agents failing together
+    /// (a broken machine, a bad binary) rarely exit in the same instant: the others are waited
+    /// for a moment (at most [`FAILURE_GRACE`]), so that the error names them all.
+    fn take_failure(&mut self) -> Option<IpcError> {
+        if self.failures.is_empty() {
+            return None;
+        }
+        let until = Instant::now() + FAILURE_GRACE;
+        while Instant::now() < until && self.children.iter().any(Option::is_some) {
+            std::thread::sleep(Duration::from_millis(5));
+            self.check_children();
+        }
+        Some(IpcError::AgentFailed {
+            failed: std::mem::take(&mut self.failures),
+        })
     }
 
     /// Sends `cmd` (with a fresh header) to every live agent but `except`.
@@ -490,7 +577,9 @@ impl Fleet for IpcFleet {
             .for_each(std::collections::VecDeque::clear);
         // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
         self.check_children();
-        self.take_failure()?;
+        if let Some(e) = self.take_failure() {
+            return Err(e);
+        }
         for uav in 0..self.children.len() as u32 {
             if !self.is_alive(uav) {
                 self.respawn_retrying(uav, &Phase::Restarting { run: self.run })?;
@@ -528,7 +617,9 @@ impl Fleet for IpcFleet {
         }
         if self.last_check.elapsed() >= CHILD_CHECK_PERIOD {
             self.check_children();
-            self.take_failure()?;
+            if let Some(e) = self.take_failure() {
+                return Err(e);
+            }
             if self.last_scan.elapsed() >= NODE_SCAN_PERIOD {
                 self.last_scan = Instant::now();
                 clean(&self.experiment, "dead processes left", false);

@@ -162,18 +162,16 @@ pub enum IpcError {
     },
     /// An agent process ended by itself, with an error, after it was configured (a fault of the
     /// agent or the machine, not a lost UAV; its message is on standard error).
-    #[error("the agent process of UAV {uav} failed ({status}); see its error above")]
+    #[error("{}; see their errors above", failed_text(failed))]
     AgentFailed {
-        /// The UAV.
-        uav: u32,
-        /// How it ended.
-        status: String,
+        /// Each failed UAV and how its process ended, in the order noticed (at least one).
+        failed: Vec<(u32, String)>,
     },
     /// An agent did not answer in time.
-    #[error("UAV {uav} did not answer within {timeout:?} {during}")]
+    #[error("{} did not answer within {timeout:?} {during}", uav_list(uavs))]
     Timeout {
-        /// The UAV.
-        uav: u32,
+        /// The UAVs that did not answer (empty when not known).
+        uavs: Vec<u32>,
         /// The bound.
         timeout: Duration,
         /// What the engine was waiting for.
@@ -203,4 +201,26 @@ pub enum IpcError {
     /// The experiment was interrupted (Ctrl-C).
     #[error("interrupted")]
     Interrupted,
+}
+
+/// `the agent process of UAV 1 failed (exit status: 1)`, or of several UAVs, each named.
+fn failed_text(failed: &[(u32, String)]) -> String {
+    let each: Vec<String> = failed
+        .iter()
+        .map(|(uav, status)| format!("UAV {uav} ({status})"))
+        .collect();
+    match each.as_slice() {
+        [one] => format!("the agent process of {one} failed"),
+        _ => format!("the agent processes of {} failed", each.join(", ")),
+    }
+}
+
+/// `UAV 3`, `UAVs 1, 4`, or `an agent` (none known).
+fn uav_list(uavs: &[u32]) -> String {
+    let ids: Vec<String> = uavs.iter().map(u32::to_string).collect();
+    match ids.as_slice() {
+        [] => "an agent".to_string(),
+        [one] => format!("UAV {one}"),
+        _ => format!("UAVs {}", ids.join(", ")),
+    }
 }

@@ -128,7 +128,7 @@ impl IpcFleet {
                 return Err(IpcError::Interrupted.into());
             }
             let died = self.check_children();
-            if let Some(e) = self.failure.take() {
+            if let Some(e) = self.take_failure() {
                 return Err(WaitError::Failed(e));
             }
             if died {
@@ -146,8 +146,14 @@ impl IpcFleet {
                 return Err(WaitError::Died);
             }
             if start.elapsed() >= self.options.timeout {
+                // A UAV that hangs is lost, not the end of the experiment; a fleet that does
+                // not start is.
+                if let Some(uav) = waiting_for {
+                    self.lose_hung(uav, during);
+                    return Err(WaitError::Died);
+                }
                 return Err(IpcError::Timeout {
-                    uav: waiting_for.unwrap_or(0),
+                    uavs: Vec::new(),
                     timeout: self.options.timeout,
                     during: during.to_string(),
                 }
@@ -162,7 +168,22 @@ impl IpcFleet {
         let mut seen = vec![false; m];
         let mut missing = m;
         while missing > 0 {
-            let r = self.next_reply(None, during)?;
+            let r = match self.next_reply(None, during) {
+                Ok(r) => r,
+                // Name the ones that did not answer.
+                Err(WaitError::Failed(IpcError::Timeout {
+                    timeout, during, ..
+                })) => {
+                    let uavs = (0..m as u32).filter(|&u| !seen[u as usize]).collect();
+                    return Err(IpcError::Timeout {
+                        uavs,
+                        timeout,
+                        during,
+                    }
+                    .into());
+                }
+                Err(e) => return Err(e),
+            };
             let uav = r.header.sender;
             expect_kind(&r, kind, during)?;
             match seen.get_mut(uav as usize) {
