@@ -303,6 +303,25 @@ impl Experiment {
         removed
     }
 
+    /// [`Experiment::wipe`], and iceoryx2's persistent management file too (it holds the counter
+    /// of unique node ids: damaged, no node of the name can be created). Only for when no process
+    /// of the experiment runs.
+    pub fn wipe_all(&self) -> usize {
+        let mut removed = self.wipe();
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if services::belongs_to(&name, &self.name)
+                    && name.ends_with("global_mgmt")
+                    && std::fs::remove_file(e.path()).is_ok()
+                {
+                    removed += 1;
+                }
+            }
+        }
+        removed
+    }
+
     /// Files of this experiment in `/dev/shm` and in its root folder, except iceoryx2's persistent
     /// management file.
     pub fn leftovers(&self) -> Vec<PathBuf> {

@@ -241,6 +241,62 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
     assert!(!lock_file_left(&name), "the lock file of {name} is left");
 }
 
+/// Regression (issue 14): random bytes in the shared memory a killed experiment left made every
+/// later run of that name fail ("iceoryx2 creating node failed: UnableToGenerateUniqueNodeId":
+/// the node-id counter, kept by the cleanup, was garbage). Whatever is damaged is removed by
+/// name, under the name's lock, and the next run gives the results of an undisturbed one.
+#[test]
+fn damaged_shared_memory_of_a_killed_experiment_never_leaves_its_name_unusable() {
+    let name = unique_name("damaged");
+    let (orchestrator, agents) = long_experiment(&name, 2);
+    let mut pids: Vec<String> = agents.iter().map(u32::to_string).collect();
+    pids.push(orchestrator.pid().to_string());
+    let _ = std::process::Command::new("kill")
+        .arg("-9")
+        .args(&pids)
+        .status();
+    assert!(eventually(Duration::from_secs(5), || agents
+        .iter()
+        .all(|&p| !is_running(p))));
+    drop(orchestrator);
+    // Every byte of every file of the experiment, the persistent counter included.
+    let prefix = arson_protocol::services::file_prefix(&name);
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .is_some_and(|f| f.to_string_lossy().starts_with(&prefix))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    files.extend(leftovers(&name));
+    assert!(files.len() > 10, "too few files to damage: {files:?}");
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    for f in &files {
+        let len = std::fs::metadata(f).map_or(0, |m| m.len()) as usize;
+        let bytes: Vec<u8> = (0..len)
+            .map(|_| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                state as u8
+            })
+            .collect();
+        let _ = std::fs::write(f, bytes);
+    }
+    let args = ["run", "--agents", "2", "--runs", "5", "--json"];
+    let mut named = args.to_vec();
+    named.extend(["--ipc-name", &name]);
+    let out = arson_output(&named);
+    let reference = arson_output(&args);
+    assert_eq!(runs_of(&out), runs_of(&reference));
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    assert!(!lock_file_left(&name));
+}
+
 #[test]
 fn ctrl_c_and_sigterm_shut_the_agents_down_cleanly() {
     for signal in ["-INT", "-TERM"] {

@@ -151,30 +151,50 @@ pub struct IpcFleet {
 impl IpcFleet {
     /// Claims an experiment name, starts `cfg.agents` agent processes and configures them.
     pub fn start(cfg: &RunConfig, options: IpcOptions) -> Result<Self, IpcError> {
-        let (name, lock) = match &options.experiment {
-            Some(name) => {
-                let _ = Experiment::new(name)?;
-                let lock = lock_name(name)?.ok_or_else(|| IpcError::NameInUse(name.clone()))?;
-                (name.clone(), lock)
-            }
-            None => {
-                let mut claimed = None;
-                for slot in 0..SLOTS {
-                    let name = format!("arson{slot}");
-                    if let Some(lock) = lock_name(&name)? {
-                        claimed = Some((name, lock));
-                        break;
-                    }
+        if let Some(name) = &options.experiment {
+            let _ = Experiment::new(name)?;
+            let lock = lock_name(name)?.ok_or_else(|| IpcError::NameInUse(name.clone()))?;
+            return Self::start_as(cfg, options.clone(), name.clone(), lock);
+        }
+        for slot in 0..SLOTS {
+            let name = format!("arson{slot}");
+            let Some(lock) = lock_name(&name)? else {
+                continue;
+            };
+            match Self::start_as(cfg, options.clone(), name.clone(), lock) {
+                // A slot whose shared memory cannot be repaired is left for a human to look
+                // at; the next one is tried.
+                Err(IpcError::Damaged { name, message }) => {
+                    tracing::warn!("skipping the automatic slot {name}: {message}");
                 }
-                claimed.ok_or(IpcError::NoFreeSlot)?
+                other => return other,
             }
-        };
+        }
+        Err(IpcError::NoFreeSlot)
+    }
+
+    /// [`IpcFleet::start`] under the claimed name `name`.
+    fn start_as(
+        cfg: &RunConfig,
+        options: IpcOptions,
+        name: String,
+        lock: NameLock,
+    ) -> Result<Self, IpcError> {
         let experiment = Experiment::new(&name)?;
         // Agents of an orchestrator that was killed live on for up to their liveness period.
         let deadline = Instant::now() + Duration::from_secs(3);
-        while experiment.alive_nodes()? > 0 {
-            if Instant::now() > deadline {
-                return Err(IpcError::NameInUse(name));
+        loop {
+            match experiment.alive_nodes() {
+                Ok(0) => break,
+                Ok(_) if Instant::now() > deadline => return Err(IpcError::NameInUse(name)),
+                Ok(_) => {}
+                // Node files that cannot be read: damaged. Whoever used them is gone once the
+                // longest an orphaned agent lives has passed (the name is ours).
+                Err(e) if Instant::now() > deadline => {
+                    tracing::warn!(experiment = %name, "cannot list the nodes ({e}): removing them");
+                    break;
+                }
+                Err(_) => {}
             }
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -202,7 +222,30 @@ impl IpcFleet {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
         };
-        let ports = OrchestratorPorts::create(&experiment, sizing)?;
+        let ports = match OrchestratorPorts::create(&experiment, sizing) {
+            Ok(ports) => ports,
+            Err(first) => {
+                // What a dead run left may be damaged beyond iceoryx2's own cleanup (random
+                // bytes in its segments, a broken node-id counter): the name is ours and none
+                // of its processes runs, so all of it goes, and the services are made again.
+                let removed = experiment.wipe_all();
+                tracing::warn!(
+                    experiment = %name,
+                    removed,
+                    "cannot create the experiment's services ({first}): removed all its shared \
+                     memory, trying again"
+                );
+                OrchestratorPorts::create(&experiment, sizing).map_err(|e| IpcError::Damaged {
+                    name: name.clone(),
+                    message: format!(
+                        "its shared memory is damaged and removing it did not help ({e}); \
+                         look at /dev/shm/{}* and {}",
+                        arson_protocol::services::file_prefix(&name),
+                        experiment.root_dir().display()
+                    ),
+                })?
+            }
+        };
         let m = cfg.agents as usize;
         let experiment_id = cfg.experiment_id();
         let mut fleet = Self {

@@ -167,6 +167,15 @@ pub enum IpcError {
         /// Each failed UAV and how its process ended, in the order noticed (at least one).
         failed: Vec<(u32, String)>,
     },
+    /// The experiment's shared memory is damaged beyond repair (an automatic slot in this
+    /// state is skipped).
+    #[error("experiment {name}: {message}")]
+    Damaged {
+        /// The experiment name.
+        name: String,
+        /// What failed, and where to look.
+        message: String,
+    },
     /// An agent did not answer in time.
     #[error("{} did not answer within {timeout:?} {during}", uav_list(uavs))]
     Timeout {
