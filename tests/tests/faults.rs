@@ -455,6 +455,25 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
         sent["cell"].as_u64() > Some(0),
         "the rogue sent nothing: {sent}"
     );
+    // Issue 14: the command and control topics admit no other publisher, spurious wake-ups
+    // happened, and every catch-up request of another version or run was answered with nothing.
+    for kind in [
+        "command_publisher_refused",
+        "control_publisher_refused",
+        "spurious_wakeup",
+        "catchup_version",
+        "catchup_run_id",
+        "catchup_refused",
+    ] {
+        assert!(sent[kind].as_u64() > Some(0), "no {kind}: {sent}");
+    }
+    for kind in [
+        "command_publisher_created",
+        "control_publisher_created",
+        "catchup_answered",
+    ] {
+        assert!(sent.get(kind).is_none(), "{kind}: {sent}");
+    }
     let v = finish(orchestrator, &out_path, &log_path);
     // The results, refusals aside, are those of a run nobody interfered with.
     let strip = |runs: &Value| -> Vec<Value> {

@@ -11,6 +11,11 @@
 //!   already taken them, so they repeat or go back in its sequence; a replay it takes before the
 //!   original is the original, so nothing changes either way).
 //!
+//! It also tries to publish on every UAV's command and control topics (refused: they admit the
+//! orchestrator's publisher only), wakes every agent and the orchestrator through their events
+//! each round (spurious wake-ups), and sends catch-up requests of another protocol version and
+//! of another run (each must be answered with an empty chunk and counted).
+//!
 //! It prints how many messages of each kind it sent, as JSON. The experiment's results must not
 //! change, and the receivers must count what they refused.
 //!
@@ -20,8 +25,9 @@ use std::collections::BTreeMap;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use arson_protocol::agent_to_agent::PeerPacket;
+use arson_protocol::agent_to_agent::{CATCHUP_SENDERS, CatchupChunk, CatchupRequest, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{Reply, reply};
+use arson_protocol::orchestrator_to_agent::{Command, Control};
 use arson_protocol::services;
 use arson_protocol::transport::Experiment;
 use iceoryx2::prelude::*;
@@ -104,6 +110,65 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
         .map_err(|e| err("reply subscriber")(&e))?;
 
     let mut sent = Sent::new();
+    // Every UAV's command and control topics (one publisher each: the orchestrator's, so a
+    // rogue publisher must be refused), its command event and the reply event (spurious
+    // wake-ups), and its catch-up service (requests of another version or run).
+    let mut uavs = Vec::new();
+    loop {
+        let uav = uavs.len() as u32;
+        let command_name =
+            ServiceName::new(&services::command(name, uav)).map_err(|e| err("service name")(&e))?;
+        let Ok(command) = node
+            .service_builder(&command_name)
+            .publish_subscribe::<Command>()
+            .open()
+        else {
+            break;
+        };
+        match command.publisher_builder().create() {
+            Ok(_) => bump(&mut sent, "command_publisher_created"),
+            Err(_) => bump(&mut sent, "command_publisher_refused"),
+        }
+        let control_name =
+            ServiceName::new(&services::control(name, uav)).map_err(|e| err("service name")(&e))?;
+        let control = node
+            .service_builder(&control_name)
+            .publish_subscribe::<Control>()
+            .open()
+            .map_err(|e| err("opening a control topic")(&e))?;
+        match control.publisher_builder().create() {
+            Ok(_) => bump(&mut sent, "control_publisher_created"),
+            Err(_) => bump(&mut sent, "control_publisher_refused"),
+        }
+        let waker = node
+            .service_builder(&command_name)
+            .event()
+            .open()
+            .map_err(|e| err("opening a command event")(&e))?
+            .notifier_builder()
+            .create()
+            .map_err(|e| err("command notifier")(&e))?;
+        let catchup_name =
+            ServiceName::new(&services::catchup(name, uav)).map_err(|e| err("service name")(&e))?;
+        let client = node
+            .service_builder(&catchup_name)
+            .request_response::<CatchupRequest, CatchupChunk>()
+            .open()
+            .map_err(|e| err("opening a catch-up service")(&e))?
+            .client_builder()
+            .create()
+            .map_err(|e| err("catch-up client")(&e))?;
+        uavs.push((waker, client));
+    }
+    let reply_waker = node
+        .service_builder(&reply_name)
+        .event()
+        .open()
+        .map_err(|e| err("opening the reply event")(&e))?
+        .notifier_builder()
+        .create()
+        .map_err(|e| err("reply notifier")(&e))?;
+    let mut round = 0usize;
     let mut last_packet: Option<PeerPacket> = None;
     let mut last_reply: Option<Reply> = None;
     let start = Instant::now();
@@ -177,6 +242,51 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
                 }
             }
         }
+        for (waker, _) in &uavs {
+            if waker.notify().is_ok() {
+                bump(&mut sent, "spurious_wakeup");
+            }
+        }
+        if reply_waker.notify().is_ok() {
+            bump(&mut sent, "spurious_wakeup");
+        }
+        // Every tenth round, catch-up requests of another version and another run to one UAV
+        // (woken as a real requester wakes it); each must be answered with nothing.
+        if let (Some(p), Some((waker, client))) = (last_packet, uavs.get(round % uavs.len().max(1)))
+            && round % 10 == 0
+        {
+            let mut bad_version = CatchupRequest::new(p.plan.header);
+            bad_version.header.version = 99;
+            bad_version.wanted = [0; CATCHUP_SENDERS];
+            let mut bad_run = CatchupRequest::new(p.plan.header);
+            bad_run.header.run += 1000;
+            bad_run.wanted = [0; CATCHUP_SENDERS];
+            for (kind, request) in [
+                ("catchup_version", bad_version),
+                ("catchup_run_id", bad_run),
+            ] {
+                let Ok(pending) = client.send_copy(request) else {
+                    continue;
+                };
+                bump(&mut sent, kind);
+                let _ = waker.notify();
+                let asked = Instant::now();
+                while asked.elapsed() < Duration::from_millis(50) {
+                    match pending.receive() {
+                        Ok(Some(chunk)) if chunk.len == 0 => {
+                            bump(&mut sent, "catchup_refused");
+                            break;
+                        }
+                        Ok(Some(_)) => {
+                            bump(&mut sent, "catchup_answered");
+                            break;
+                        }
+                        _ => std::thread::sleep(Duration::from_micros(200)),
+                    }
+                }
+            }
+        }
+        round += 1;
         std::thread::sleep(Duration::from_millis(1));
     }
     Ok(sent)
