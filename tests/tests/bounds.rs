@@ -8,15 +8,15 @@ use std::process::Output;
 
 use arson_tests::arson_bin;
 
-/// `arson ARGS` with at most `limit_gib` GiB of address space, killed after 60 s.
-fn arson_limited(args: &[&str], limit_gib: u64) -> Output {
+/// `arson ARGS` with at most `limit_mib` MiB of address space, killed after 60 s.
+fn arson_limited(args: &[&str], limit_mib: u64) -> Output {
     let quoted: Vec<String> = std::iter::once(arson_bin().display().to_string())
         .chain(args.iter().map(|a| a.to_string()))
         .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
         .collect();
     let script = format!(
         "ulimit -v {}; exec timeout 60 {}",
-        limit_gib * 1024 * 1024,
+        limit_mib * 1024,
         quoted.join(" ")
     );
     std::process::Command::new("sh")
@@ -25,8 +25,8 @@ fn arson_limited(args: &[&str], limit_gib: u64) -> Output {
         .unwrap_or_else(|e| panic!("cannot start sh: {e}"))
 }
 
-fn refused_within(args: &[&str], limit_gib: u64, says: &[&str]) {
-    let out = arson_limited(args, limit_gib);
+fn refused_within(args: &[&str], limit_mib: u64, says: &[&str]) {
+    let out = arson_limited(args, limit_mib);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "arson {args:?}: {err}");
     for s in says {
@@ -40,7 +40,7 @@ fn refused_within(args: &[&str], limit_gib: u64, says: &[&str]) {
 fn an_endless_config_file_is_refused_at_its_bound() {
     refused_within(
         &["run", "--config", "/dev/zero"],
-        1,
+        1024,
         &["/dev/zero", "more than 1 MiB", "config file"],
     );
 }
@@ -62,7 +62,7 @@ fn a_sweep_file_larger_than_its_bound_is_refused_unread() {
             "--out",
             &out.display().to_string(),
         ],
-        1,
+        1024,
         &["huge.toml", "more than 1 MiB", "sweep file"],
     );
     assert!(!out.exists(), "a refused sweep made its folder");
@@ -104,7 +104,7 @@ fn a_sweep_of_a_billion_jobs_is_refused_before_it_is_built() {
             "--out",
             &out.display().to_string(),
         ],
-        1,
+        1024,
         &[
             "the product of the axes",
             "ptp (10) x pfp (10)",
@@ -120,8 +120,45 @@ fn an_endless_trace_is_refused_at_its_bound() {
     let out = dir.path().join("run.svg");
     refused_within(
         &["plot-run", "/dev/zero", "--out", &out.display().to_string()],
-        4,
+        4096,
         &["/dev/zero", "more than 1 GiB", "trace"],
     );
     assert!(!Path::new(&out).exists());
+}
+
+/// Regression (issue 14): one run's memory grew with its length (`--ptp 0.500001 --pfp 0.5
+/// --max-time-h 1e12` reached 18.6 GB in-process: each UAV kept its whole track of decisions,
+/// used only under a finite radio range). A run of about 1.5 x 10^7 decisions (4 UAVs for
+/// 4 800 simulated hours, censored) now finishes in 400 MiB of address space.
+#[test]
+fn a_run_of_fifteen_million_decisions_fits_in_bounded_memory() {
+    let out = arson_limited(
+        &[
+            "run",
+            "--ptp",
+            "0.500001",
+            "--pfp",
+            "0.5",
+            "--max-time-h",
+            "4800",
+            "--runs",
+            "1",
+            "--agents",
+            "4",
+            "--transport",
+            "inproc",
+            "--json",
+        ],
+        400,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{}: {err}", out.status);
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert_eq!(
+        v["runs"][0]["censored"].as_bool(),
+        Some(true),
+        "{}",
+        v["runs"][0]
+    );
 }

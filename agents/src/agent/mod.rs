@@ -141,7 +141,8 @@ pub struct Agent {
     held: Vec<PeerMessage>,
     /// The run's seed (the channel's drop draws derive from it).
     run_seed: u64,
-    /// This UAV's decisions of the run `(t_s, cell)`, in order: where it was when.
+    /// This UAV's decisions of the run `(t_s, cell)`, in order: where it was when. Kept only
+    /// under a finite radio range, the one use of it (16 bytes a decision).
     track: Vec<(f64, u32)>,
     /// Its own messages under a bandwidth limit.
     send_queue: SendQueue,
@@ -432,7 +433,11 @@ impl Agent {
             self.policy.decide(&ctx, &mut self.route);
         }
         self.out.belief_digest = self.digest;
-        self.track.push((obs.t_s, self.position));
+        // Only a finite radio range asks where this UAV was (see `cell_at`): without one the
+        // track is not kept, so a run's memory does not grow with its length.
+        if self.config.channel.range_m.is_finite() {
+            self.track.push((obs.t_s, self.position));
+        }
 
         let header = self.next_header(run);
         let released_t_s = self.release(obs.t_s);

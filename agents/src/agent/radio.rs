@@ -9,7 +9,8 @@ use super::Agent;
 
 impl Agent {
     /// Where this UAV was when UAV `sender` sent at `t_s`: the cell of its last decision before
-    /// that event (events are ordered by time, then UAV id); the start cell before any.
+    /// that event (events are ordered by time, then UAV id); the start cell before any. Only
+    /// under a finite radio range (the track is not kept otherwise).
     pub(super) fn cell_at(&self, t_s: f64, sender: u32) -> u32 {
         let me = self.config.uav_id;
         let n = self
