@@ -24,7 +24,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use arson_protocol::agent_to_agent::{Evidence, PeerMessage, Plan};
-use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use arson_protocol::orchestrator_to_agent::{Notice, Observation, RunStart, notice, sample};
 use arson_protocol::{Header, MAX_FIRES, MAX_PLAN_LEN, ORCHESTRATOR_ID};
 use serde::{Deserialize, Serialize};
 
@@ -460,6 +460,109 @@ pub fn published(records: &[Record], experiment_id: u64, run: u32) -> Vec<PeerMe
         .collect()
 }
 
+/// The records of UAV `me`'s run `start` rebuilt from what others hold, for a restart whose
+/// own journal is corrupt or missing: `mine` (what `me` published, as its peers received it)
+/// gives each of its decisions (a plan per decision, after the evidence of its sample), `others`
+/// what the other UAVs published, `notices` the losses and returns the orchestrator told (in
+/// that order). Each input goes before the first decision of `me` that comes after it in event
+/// order (time; at one time a loss first, then by UAV id, a return before that UAV's messages),
+/// the rest at the end; duplicate messages are taken once. [`replay`] of these records takes
+/// the same decisions as the lost journal did under the perfect channel, which its caller checks
+/// against `mine`.
+pub fn records_from_messages(
+    start: &RunStart,
+    me: u32,
+    mine: &[PeerMessage],
+    others: &[PeerMessage],
+    notices: &[Notice],
+) -> Vec<Record> {
+    let key = |m: &PeerMessage| (m.header().sender, m.header().seq);
+    let mut mine: Vec<PeerMessage> = mine.to_vec();
+    mine.sort_by_key(key);
+    mine.dedup_by_key(|m| key(m));
+    let mut others: Vec<PeerMessage> = others
+        .iter()
+        .filter(|m| m.header().sender != me)
+        .copied()
+        .collect();
+    others.sort_by_key(key);
+    others.dedup_by_key(|m| key(m));
+    // Every input with its place in event order: (time, rank, UAV, then 0 for a return or
+    // 1 + seq for a message); a loss ranks first at its time.
+    type Place = (f64, u8, u32, u64);
+    let mut inputs: Vec<(Place, Record)> = others
+        .iter()
+        .map(|m| {
+            let h = m.header();
+            (
+                (m.t_s(), 1, h.sender, 1 + h.seq),
+                Record::Delivered(JournaledMessage::new(m)),
+            )
+        })
+        .collect();
+    for (i, n) in notices.iter().enumerate().filter(|(_, n)| n.uav != me) {
+        let (place, record) = if n.kind == notice::LOST {
+            (
+                (n.t_s, 0, n.uav, i as u64),
+                Record::PeerLost {
+                    uav: n.uav,
+                    first_invalid_seq: n.first_invalid_seq,
+                },
+            )
+        } else {
+            ((n.t_s, 1, n.uav, 0), Record::PeerBack { uav: n.uav })
+        };
+        inputs.push((place, record));
+    }
+    let order = |a: &Place, b: &Place| {
+        a.0.total_cmp(&b.0)
+            .then(a.1.cmp(&b.1))
+            .then(a.2.cmp(&b.2))
+            .then(a.3.cmp(&b.3))
+    };
+    inputs.sort_by(|a, b| order(&a.0, &b.0));
+    let mut records = vec![Record::run_start(start)];
+    let mut inputs = inputs.into_iter().peekable();
+    let mut evidence: Option<Evidence> = None;
+    let mut decisions = 0u64;
+    for msg in &mine {
+        let plan = match msg {
+            PeerMessage::Evidence(e) => {
+                evidence = Some(*e);
+                continue;
+            }
+            PeerMessage::Plan(plan) => plan,
+        };
+        let t_s = plan.t_s;
+        let decision: Place = (t_s, 1, me, 0);
+        while let Some((_, record)) = inputs.next_if(|(place, _)| order(place, &decision).is_lt()) {
+            records.push(record);
+        }
+        let sample = match evidence.filter(|e| e.t_s == t_s) {
+            Some(e) if e.positive != 0 => sample::POSITIVE,
+            Some(_) => sample::NEGATIVE,
+            None if decisions == 0 => sample::NONE,
+            None => sample::RESUME,
+        };
+        records.push(Record::Decide {
+            seq: 0,
+            t_s,
+            cell: plan.from_cell,
+            sample,
+        });
+        decisions += 1;
+        // What a decision published is journaled after it (as the agent does).
+        if let Some(e) = evidence.take() {
+            records.push(Record::Published(JournaledMessage::new(
+                &PeerMessage::Evidence(e),
+            )));
+        }
+        records.push(Record::Published(JournaledMessage::new(msg)));
+    }
+    records.extend(inputs.map(|(_, record)| record));
+    records
+}
+
 /// An agent rebuilt from its journal.
 #[derive(Debug)]
 pub struct Replayed {
@@ -671,19 +774,8 @@ mod tests {
         (a, records)
     }
 
-    #[test]
-    fn replay_rebuilds_the_agent_exactly() {
-        let (a, records) = drive(12);
-        let r = replay(config(0), &start(), &records, 12).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(r.agent.belief_digest(), a.belief_digest());
-        for c in 0..30 {
-            assert_eq!(r.agent.belief().counts(c), a.belief().counts(c));
-        }
-        assert_eq!(r.received.len(), 12);
-        assert_eq!(r.agent.due_messages(100.0), 0);
-        assert_eq!(r.published.len(), 12 + 11, "12 plans, 11 samples");
-        // The next decision is the same too: same policy stream, same route, same seq numbers.
-        let (mut a, mut b) = (a, r.agent);
+    /// Both agents take the same next decision (a resume at t = 100 s).
+    fn assert_same_next_plan(mut a: Agent, mut b: Agent) {
         let obs = Observation {
             header: Header::new(ORCHESTRATOR_ID, 9, 3, 99),
             t_s: 100.0,
@@ -699,6 +791,105 @@ mod tests {
             .map(|o| o.plan)
             .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(pa, pb);
+    }
+
+    #[test]
+    fn replay_rebuilds_the_agent_exactly() {
+        let (a, records) = drive(12);
+        let r = replay(config(0), &start(), &records, 12).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.agent.belief_digest(), a.belief_digest());
+        for c in 0..30 {
+            assert_eq!(r.agent.belief().counts(c), a.belief().counts(c));
+        }
+        assert_eq!(r.received.len(), 12);
+        assert_eq!(r.agent.due_messages(100.0), 0);
+        assert_eq!(r.published.len(), 12 + 11, "12 plans, 11 samples");
+        // The next decision is the same too: same policy stream, same route, same seq numbers.
+        assert_same_next_plan(a, r.agent);
+    }
+
+    /// Issue 14: a restart whose journal is lost rebuilds the agent from what it published and
+    /// what its peer published, as the peers hold them: the same agent as the journal's replay.
+    #[test]
+    fn records_rebuilt_from_the_messages_replay_to_the_same_agent() {
+        let (a, records) = drive(12);
+        let live = replay(config(0), &start(), &records, 12).unwrap_or_else(|e| panic!("{e}"));
+        // What the peers hold: UAV 0's messages (shuffled, one twice) and UAV 1's.
+        let mut mine = live.published.clone();
+        mine.reverse();
+        mine.push(live.published[3]);
+        let others: Vec<PeerMessage> = live.received.iter().rev().copied().collect();
+        let rebuilt = records_from_messages(&start(), 0, &mine, &others, &[]);
+        let r = replay(config(0), &start(), &rebuilt, 12).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.published, live.published);
+        assert_eq!(r.agent.belief_digest(), a.belief_digest());
+        for c in 0..30 {
+            assert_eq!(r.agent.belief().counts(c), a.belief().counts(c));
+        }
+        assert_same_next_plan(a, r.agent);
+        // A decision its peers never heard of is missing, and said so.
+        assert!(matches!(
+            replay(config(0), &start(), &rebuilt, 13),
+            Err(ReplayError::MissingDecisions { .. })
+        ));
+    }
+
+    /// Losses and returns go where the orchestrator told them among the decisions: a loss
+    /// before any event at its time, a return in (time, UAV id) order.
+    #[test]
+    fn rebuilt_notices_keep_their_place_in_event_order() {
+        let (_, records) = drive(4);
+        let live = replay(config(0), &start(), &records, 4).unwrap_or_else(|e| panic!("{e}"));
+        let notices = [
+            Notice {
+                t_s: 10.0,
+                first_invalid_seq: 2,
+                uav: 1,
+                kind: notice::LOST,
+            },
+            Notice {
+                t_s: 10.0,
+                first_invalid_seq: 0,
+                uav: 0,
+                kind: notice::LOST,
+            },
+            Notice {
+                t_s: 15.0,
+                first_invalid_seq: 0,
+                uav: 1,
+                kind: notice::BACK,
+            },
+        ];
+        let rebuilt = records_from_messages(&start(), 0, &live.published, &live.received, &notices);
+        let kinds: Vec<String> = rebuilt
+            .iter()
+            .filter_map(|r| match r {
+                Record::Decide { t_s, .. } => Some(format!("decide {t_s}")),
+                Record::PeerLost { uav, .. } => Some(format!("lost {uav}")),
+                Record::PeerBack { uav } => Some(format!("back {uav}")),
+                Record::Delivered(_) => Some("heard".into()),
+                _ => None,
+            })
+            .collect();
+        // UAV 1's messages at t = -1, 4, 9, 14; UAV 0's decisions at 0, 5, 10, 15; its own loss
+        // is not a notice for itself; the return of UAV 1 at 15 comes after UAV 0's decision at
+        // 15 (UAV 0 < UAV 1).
+        assert_eq!(
+            kinds,
+            [
+                "heard",
+                "decide 0",
+                "heard",
+                "decide 5",
+                "heard",
+                "lost 1",
+                "decide 10",
+                "heard",
+                "decide 15",
+                "back 1"
+            ],
+            "{kinds:?}"
+        );
     }
 
     #[test]

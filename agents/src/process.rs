@@ -19,7 +19,9 @@ use arson_protocol::agent_to_agent::{
     PeerPacket,
 };
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
-use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command, set_contains};
+use arson_protocol::orchestrator_to_agent::{
+    Command, MAX_NOTICES, Notice, RunStart, Setup, command, set_contains,
+};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::{AGENT_SET_WORDS, Header, PROTOCOL_VERSION};
@@ -454,7 +456,9 @@ impl Host {
         };
         let config = *agent.config();
         let dir = dir.clone();
-        let Some((start, alive)) = ports.take_control(&cmd.header, |c| (c.run_start, c.alive))?
+        let Some((start, alive, notices)) = ports.take_control(&cmd.header, |c| {
+            (c.run_start, c.alive, c.notices().map(<[_]>::to_vec))
+        })?
         else {
             return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
         };
@@ -473,8 +477,33 @@ impl Host {
         let replayed = match journal::replay(config, start, run_records, cmd.completed_decisions) {
             Ok(r) => r,
             Err(e) => {
-                tracing::error!(uav = self.uav, "cannot resume: {e}");
-                return self.refuse(ports, error::RESUME_FAILED, 0);
+                // The journal is corrupt or gone: the other UAVs hold everything this one
+                // published and heard (under the perfect channel), so the run is taken again
+                // from that.
+                tracing::warn!(
+                    uav = self.uav,
+                    "journal {} cannot be replayed ({e}): rebuilding the run from what the \
+                     other UAVs hold",
+                    path.display()
+                );
+                match self.rebuild_from_peers(
+                    ports,
+                    &config,
+                    start,
+                    &alive,
+                    notices.as_deref(),
+                    cmd.completed_decisions,
+                ) {
+                    Ok(r) => r,
+                    Err(why) => {
+                        tracing::error!(
+                            uav = self.uav,
+                            "cannot resume: the journal cannot be replayed ({e}) and the run \
+                             cannot be rebuilt from the other UAVs ({why})"
+                        );
+                        return self.refuse(ports, error::RESUME_FAILED, 0);
+                    }
+                }
             }
         };
         let mut agent = replayed.agent;
@@ -565,29 +594,9 @@ impl Host {
             if set_contains(alive, peer) && peer < CATCHUP_SENDERS as u32 {
                 let mut request = CatchupRequest::new(self.header());
                 request.wanted[peer as usize] = next_wanted(self, peer);
-                loop {
-                    let (batch, more) =
-                        ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT, |chunk| {
-                            let batch: Vec<PeerMessage> = chunk
-                                .entries()
-                                .iter()
-                                .filter_map(CatchupEntry::message)
-                                .collect();
-                            (batch, chunk.more != 0 && chunk.len != 0)
-                        })?;
-                    for msg in &batch {
-                        let h = *msg.header();
-                        if let Some(w) = request.wanted.get_mut(h.sender as usize) {
-                            *w = (*w).max(h.seq + 1);
-                        }
-                    }
-                    got += batch.len() as u64;
-                    self.take_all(batch)?;
-                    if !more {
-                        break;
-                    }
-                    request.header = self.header();
-                }
+                let batch = self.fetch_from(ports, peer, request)?;
+                got += batch.len() as u64;
+                self.take_all(batch)?;
             } else if let Some(dir) = self.journal_dir.clone() {
                 // A lost UAV cannot answer; its journal holds every message it published (those
                 // of a decision that never completed are ignored by the state machine).
@@ -604,6 +613,98 @@ impl Host {
             }
         }
         Ok(got)
+    }
+
+    /// Every message live UAV `peer` holds that `request` wants, chunk after chunk.
+    fn fetch_from(
+        &mut self,
+        ports: &AgentPorts,
+        peer: u32,
+        mut request: CatchupRequest,
+    ) -> Result<Vec<PeerMessage>, ProcessError> {
+        let mut all = Vec::new();
+        loop {
+            let (batch, more) = ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT, |chunk| {
+                let batch: Vec<PeerMessage> = chunk
+                    .entries()
+                    .iter()
+                    .filter_map(CatchupEntry::message)
+                    .collect();
+                (batch, chunk.more != 0 && chunk.len != 0)
+            })?;
+            for msg in &batch {
+                let h = *msg.header();
+                if let Some(w) = request.wanted.get_mut(h.sender as usize) {
+                    *w = (*w).max(h.seq + 1);
+                }
+            }
+            all.extend(batch);
+            if !more {
+                return Ok(all);
+            }
+            request.header = self.header();
+        }
+    }
+
+    /// The run so far rebuilt without this agent's journal: every live UAV is asked for every
+    /// message of the run it holds (its own, this UAV's, the others'), and this UAV's decisions
+    /// are taken again from them ([`journal::records_from_messages`]). What they publish again
+    /// must be what the others heard from it, else the rebuild is refused (a limited channel
+    /// may have kept some of it from every live UAV).
+    fn rebuild_from_peers(
+        &mut self,
+        ports: &AgentPorts,
+        config: &AgentConfig,
+        start: &RunStart,
+        alive: &[u64; AGENT_SET_WORDS],
+        notices: Option<&[Notice]>,
+        completed_decisions: u64,
+    ) -> Result<journal::Replayed, String> {
+        let notices = notices.ok_or_else(|| {
+            format!(
+                "the run had more than {MAX_NOTICES} losses and returns, more than RESUME carries"
+            )
+        })?;
+        self.run = Some(start.header.run);
+        let senders = (config.agents as usize).min(CATCHUP_SENDERS);
+        let mut held = Vec::new();
+        let mut asked = 0;
+        let me = self.uav;
+        for peer in (0..senders as u32).filter(|&p| p != me && set_contains(alive, p)) {
+            let mut request = CatchupRequest::new(self.header());
+            request.wanted[..senders].fill(0);
+            held.extend(
+                self.fetch_from(ports, peer, request)
+                    .map_err(|e| format!("asking UAV {peer}: {e}"))?,
+            );
+            asked += 1;
+        }
+        if asked == 0 {
+            return Err("no other UAV is alive to ask".into());
+        }
+        let (mut mine, others): (Vec<PeerMessage>, Vec<PeerMessage>) =
+            held.into_iter().partition(|m| m.header().sender == me);
+        let records = journal::records_from_messages(start, me, &mine, &others, notices);
+        let replayed = journal::replay(*config, start, &records, completed_decisions)
+            .map_err(|e| e.to_string())?;
+        mine.sort_by_key(|m| m.header().seq);
+        mine.dedup_by_key(|m| m.header().seq);
+        let again = &replayed.published;
+        if mine.get(..again.len()) != Some(&again[..]) {
+            return Err(format!(
+                "its {} decisions taken again published other messages than the {} the other \
+                 UAVs heard from it",
+                completed_decisions,
+                mine.len()
+            ));
+        }
+        tracing::info!(
+            uav = self.uav,
+            decisions = completed_decisions,
+            messages = mine.len() + others.len(),
+            "run rebuilt from the other UAVs"
+        );
+        Ok(replayed)
     }
 
     /// Answers a catch-up request from what this agent holds, into `chunk` (an empty chunk in

@@ -253,6 +253,42 @@ impl Command {
     }
 }
 
+/// Most notices of a run a `RESUME` carries (see [`Notice`]).
+pub const MAX_NOTICES: usize = 64;
+
+/// Kinds of a [`Notice`].
+pub mod notice {
+    /// A UAV was lost.
+    pub const LOST: u32 = 1;
+    /// A lost UAV is back.
+    pub const BACK: u32 = 2;
+}
+
+/// A loss or a return of a UAV the orchestrator told the live UAVs during the run, at `t_s` of
+/// simulation time: with `RESUME`, so that a UAV whose journal is gone can place them among
+/// its own decisions when it rebuilds its run.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct Notice {
+    /// When, seconds.
+    pub t_s: f64,
+    /// With [`notice::LOST`]: the first of its sequence numbers that no longer counts.
+    pub first_invalid_seq: u64,
+    /// The UAV.
+    pub uav: u32,
+    /// [`notice::LOST`] or [`notice::BACK`].
+    pub kind: u32,
+}
+
+impl Notice {
+    const EMPTY: Notice = Notice {
+        t_s: 0.0,
+        first_invalid_seq: 0,
+        uav: 0,
+        kind: 0,
+    };
+}
+
 /// What `SETUP`, `RUN_START` and `RESUME` carry, on the UAV's control topic. Its header is that of
 /// the command it belongs to, so the agent takes exactly the one its command names.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -266,9 +302,21 @@ pub struct Control {
     pub run_start: RunStart,
     /// With `RESUME`: the UAVs alive now, a bit set over UAV ids.
     pub alive: [u64; AGENT_SET_WORDS],
+    /// With `RESUME`: how many of `notices` are valid; `u32::MAX` when the run had more than
+    /// [`MAX_NOTICES`] (then none is sent).
+    pub n_notices: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// With `RESUME`: the run's notices so far, in the order they were told.
+    pub notices: [Notice; MAX_NOTICES],
 }
 
 impl Control {
+    /// The valid notices (`None` when the run had more than [`MAX_NOTICES`]).
+    pub fn notices(&self) -> Option<&[Notice]> {
+        self.notices.get(..self.n_notices as usize)
+    }
+
     /// The control part of the command with `header`, every field zeroed.
     pub fn new(header: Header) -> Self {
         Self {
@@ -282,6 +330,9 @@ impl Control {
                 fires: [0; MAX_FIRES],
             },
             alive: [0; AGENT_SET_WORDS],
+            n_notices: 0,
+            reserved: 0,
+            notices: [Notice::EMPTY; MAX_NOTICES],
         }
     }
 }

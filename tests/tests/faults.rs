@@ -120,6 +120,24 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
     }
 }
 
+/// Two UAVs of three lost and restarted in each of three runs, policies with state to rebuild.
+const RESTARTS_IN_EVERY_RUN: [&str; 14] = [
+    "--policy",
+    "planned-fee",
+    "--agents",
+    "3",
+    "--grid",
+    "12x12",
+    "--runs",
+    "3",
+    "--seed",
+    "8",
+    "--kill",
+    "1@60s,2@100s",
+    "--restart-after",
+    "45s",
+];
+
 /// With `--journal-dir` each agent's one journal keeps every run of the experiment; restarts in
 /// later runs find their own run in it, and the results are still those of the in-process engine.
 #[test]
@@ -127,22 +145,7 @@ fn a_kept_journal_holds_every_run_and_restarts_find_theirs() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let kept = dir.path().join("kept");
     let kept_arg = kept.to_str().unwrap_or_default().to_string();
-    let mut args = vec![
-        "--policy",
-        "planned-fee",
-        "--agents",
-        "3",
-        "--grid",
-        "12x12",
-        "--runs",
-        "3",
-        "--seed",
-        "8",
-        "--kill",
-        "1@60s,2@100s",
-        "--restart-after",
-        "45s",
-    ];
+    let mut args = RESTARTS_IN_EVERY_RUN.to_vec();
     let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
     args.extend(["--journal-dir", &kept_arg]);
     let (ipc, ipc_events) = traced(&args, "ipc", dir.path());
@@ -772,5 +775,68 @@ fn an_agent_that_crashes_is_reported_as_a_crash_not_as_a_lost_uav_only() {
         "{}",
         v["runs"][run_of]
     );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+/// Regression (issue 14): a journal corrupted mid-file made its restart impossible ("the journal
+/// holds 13 decisions, the orchestrator saw 26 complete"), although the other UAVs held the
+/// evidence. Every restart here finds its journal with eight bytes overwritten halfway; the run
+/// is rebuilt from what the other UAVs hold, with the results and traces of the in-process
+/// engine (perfect channel).
+#[test]
+fn a_restart_whose_journal_is_corrupt_mid_file_rebuilds_from_the_other_uavs() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let wrapper = dir.path().join("corrupting-agent.sh");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh\ndir=\"\"; uav=\"\"; prev=\"\"\nfor a in \"$@\"; do\n  \
+             [ \"$prev\" = --journal-dir ] && dir=\"$a\"\n  [ \"$prev\" = --uav-id ] && uav=\"$a\"\n  \
+             prev=\"$a\"\ndone\nf=\"$dir/uav-$uav.journal\"\nif [ -s \"$f\" ]; then\n  \
+             size=$(stat -c %s \"$f\")\n  printf '\\377\\377\\377\\377\\377\\377\\377\\377' | \
+             dd of=\"$f\" bs=1 seek=$((size / 2)) conv=notrunc status=none\n  \
+             echo \"corrupted $f\" >&2\nfi\nexec {} \"$@\"\n",
+            arson_tests::agent_bin().display()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::process::Command::new("chmod")
+        .args(["+x", wrapper.to_str().unwrap_or_default()])
+        .status();
+    let args = RESTARTS_IN_EVERY_RUN;
+    let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
+    let name = unique_name("corrupt");
+    let trace = dir.path().join("ipc.jsonl");
+    let mut all = vec!["run"];
+    all.extend_from_slice(&args);
+    all.extend([
+        "--json",
+        "--trace",
+        trace.to_str().unwrap_or_default(),
+        "--ipc-name",
+        &name,
+        "--agent-bin",
+        wrapper.to_str().unwrap_or_default(),
+    ]);
+    let out = arson_output(&all);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("corrupted "),
+        "no journal was corrupted: {stderr}"
+    );
+    assert!(
+        stderr.contains("rebuilding the run from what the other UAVs hold"),
+        "{stderr}"
+    );
+    let ipc: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(ipc["runs"], inproc["runs"]);
+    assert_eq!(events(&trace), inproc_events, "traces differ");
+    let restarted: usize = ipc["runs"].as_array().map_or(0, |r| {
+        r.iter()
+            .map(|r| r["restarted"].as_array().map_or(0, Vec::len))
+            .sum()
+    });
+    assert!(restarted > 0, "nothing was restarted");
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }

@@ -38,7 +38,7 @@ use arson_agents::{Grid, Outbox};
 use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, PeerMessage};
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
 use arson_protocol::orchestrator_to_agent::{
-    Observation, PolicyKind, RunStart, sample, set_insert,
+    Notice, Observation, PolicyKind, RunStart, notice, sample, set_insert,
 };
 use arson_protocol::rejection::KINDS;
 use arson_protocol::{AGENT_SET_WORDS, Header, MAX_FIRES, ORCHESTRATOR_ID};
@@ -70,6 +70,9 @@ pub struct Resume {
     pub alive: [u64; AGENT_SET_WORDS],
     /// The UAVs lost now, each with the first of its sequence numbers that no longer counts.
     pub lost: Vec<(u32, u64)>,
+    /// Every loss and return the live UAVs were told of in this run so far, in order (a UAV
+    /// whose journal is gone rebuilds its run with them).
+    pub notices: Vec<Notice>,
 }
 
 /// A check the event loop makes of every decision failed: the run's result cannot be trusted,
@@ -227,6 +230,8 @@ struct Run<'c> {
     kills: VecDeque<ScheduledKill>,
     lost: Vec<LostUav>,
     restarted: Vec<LostUav>,
+    /// The losses and returns told to the live UAVs, in order.
+    notices: Vec<Notice>,
     messages: MessageCounts,
     /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first.
     looks: Vec<[(f64, u32); 2]>,
@@ -269,6 +274,7 @@ impl<'c> Run<'c> {
             kills: cfg.faults.schedule(run_seed, cfg.agents).into(),
             lost: Vec::new(),
             restarted: Vec::new(),
+            notices: Vec::new(),
             messages: MessageCounts::default(),
             looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; grid.cells()],
             duplicate_looks: 0,
@@ -420,6 +426,12 @@ impl<'c> Run<'c> {
             uav: uav as u32,
             t_s,
         });
+        self.notices.push(Notice {
+            t_s,
+            first_invalid_seq,
+            uav: uav as u32,
+            kind: notice::LOST,
+        });
         fleet.peer_lost(uav as u32, first_invalid_seq)
     }
 
@@ -472,6 +484,7 @@ impl<'c> Run<'c> {
             completed_decisions: self.flights[uav].decisions,
             alive,
             lost,
+            notices: self.notices.clone(),
         };
         let f = &mut self.flights[uav];
         f.status = Status::Flying;
@@ -483,6 +496,12 @@ impl<'c> Run<'c> {
         self.restarted.push(LostUav {
             uav: uav as u32,
             t_s,
+        });
+        self.notices.push(Notice {
+            t_s,
+            first_invalid_seq: 0,
+            uav: uav as u32,
+            kind: notice::BACK,
         });
         fleet.peer_back(uav as u32)?;
         self.turn(fleet, uav, t_s, sample_code)

@@ -253,7 +253,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
         // Every tenth round, catch-up requests of another version and another run to one UAV
         // (woken as a real requester wakes it); each must be answered with nothing.
         if let (Some(p), Some((waker, client))) = (last_packet, uavs.get(round % uavs.len().max(1)))
-            && round % 10 == 0
+            && round.is_multiple_of(10)
         {
             let mut bad_version = CatchupRequest::new(p.plan.header);
             bad_version.header.version = 99;

@@ -763,6 +763,12 @@ impl Fleet for IpcFleet {
             self.ports()?.send_control(uav, header, |c| {
                 c.run_start = resume.start;
                 c.alive = resume.alive;
+                if resume.notices.len() <= c.notices.len() {
+                    c.n_notices = resume.notices.len() as u32;
+                    c.notices[..resume.notices.len()].copy_from_slice(&resume.notices);
+                } else {
+                    c.n_notices = u32::MAX;
+                }
             })?;
             let mut cmd = Command::new(header, command::RESUME);
             cmd.completed_decisions = resume.completed_decisions;
