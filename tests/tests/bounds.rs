@@ -126,33 +126,29 @@ fn an_endless_trace_is_refused_at_its_bound() {
     assert!(!Path::new(&out).exists());
 }
 
-/// Regression (issue 14): one run's memory grew with its length (`--ptp 0.500001 --pfp 0.5
-/// --max-time-h 1e12` reached 18.6 GB in-process: each UAV kept its whole track of decisions,
-/// used only under a finite radio range). A run of about 1.5 x 10^7 decisions (4 UAVs for
-/// 4 800 simulated hours, censored) now finishes in 400 MiB of address space.
-#[test]
-fn a_run_of_fifteen_million_decisions_fits_in_bounded_memory() {
-    let out = arson_limited(
-        &[
-            "run",
-            "--ptp",
-            "0.500001",
-            "--pfp",
-            "0.5",
-            "--max-time-h",
-            "4800",
-            "--runs",
-            "1",
-            "--agents",
-            "4",
-            "--transport",
-            "inproc",
-            "--json",
-        ],
-        400,
-    );
+/// One run of about 1.5 x 10^7 decisions (4 UAVs for 4 800 simulated hours, censored) with the
+/// extra flags, in 400 MiB of address space.
+fn a_long_run_fits_in_bounded_memory(extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        "--ptp",
+        "0.500001",
+        "--pfp",
+        "0.5",
+        "--max-time-h",
+        "4800",
+        "--runs",
+        "1",
+        "--agents",
+        "4",
+        "--transport",
+        "inproc",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let out = arson_limited(&args, 400);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{}: {err}", out.status);
+    assert!(out.status.success(), "{extra:?}: {}: {err}", out.status);
     let v: serde_json::Value =
         serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {err}"));
     assert_eq!(
@@ -161,4 +157,14 @@ fn a_run_of_fifteen_million_decisions_fits_in_bounded_memory() {
         "{}",
         v["runs"][0]
     );
+}
+
+/// Regression (issue 14): one run's memory grew with its length (`--ptp 0.500001 --pfp 0.5
+/// --max-time-h 1e12` reached 18.6 GB in-process: each UAV kept its whole track of decisions,
+/// used only under a finite radio range). Now it is not kept without a range, and only the part
+/// a message can still be judged against with one.
+#[test]
+fn a_run_of_fifteen_million_decisions_fits_in_bounded_memory() {
+    a_long_run_fits_in_bounded_memory(&[]);
+    a_long_run_fits_in_bounded_memory(&["--range-m", "500", "--latency-s", "12"]);
 }

@@ -142,7 +142,8 @@ pub struct Agent {
     /// The run's seed (the channel's drop draws derive from it).
     run_seed: u64,
     /// This UAV's decisions of the run `(t_s, cell)`, in order: where it was when. Kept only
-    /// under a finite radio range, the one use of it (16 bytes a decision).
+    /// under a finite radio range, the one use of it, and only back to what a message not yet
+    /// judged can ask (see `prune_track`).
     track: Vec<(f64, u32)>,
     /// Its own messages under a bandwidth limit.
     send_queue: SendQueue,
@@ -434,9 +435,11 @@ impl Agent {
         }
         self.out.belief_digest = self.digest;
         // Only a finite radio range asks where this UAV was (see `cell_at`): without one the
-        // track is not kept, so a run's memory does not grow with its length.
+        // track is not kept, so a run's memory does not grow with its length; with one, only
+        // the part a message can still be judged against.
         if self.config.channel.range_m.is_finite() {
             self.track.push((obs.t_s, self.position));
+            self.prune_track(obs.t_s);
         }
 
         let header = self.next_header(run);

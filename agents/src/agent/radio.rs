@@ -19,6 +19,33 @@ impl Agent {
         n.checked_sub(1).map_or(0, |i| self.track[i].1)
     }
 
+    /// Forgets the part of the track no message can be judged against any more, once it is
+    /// more than half of it (so the cost per decision stays constant). A message is judged
+    /// against the last decision of this UAV before it was sent. Those held are protected by
+    /// their send times; one not yet heard was sent after this UAV's last decision, or within
+    /// the clock's lookahead before it (at most the latency: a decision taken in the same
+    /// batch); after a restart, the replay rebuilds the track the same way.
+    pub(super) fn prune_track(&mut self, t_s: f64) {
+        const AT_LEAST: usize = 64;
+        if self.track.len() < AT_LEAST {
+            return;
+        }
+        let oldest_held = self
+            .held
+            .iter()
+            .map(PeerMessage::t_s)
+            .fold(f64::INFINITY, f64::min);
+        let horizon = oldest_held.min(t_s - self.config.channel.latency_s);
+        // Kept: the last decision before the horizon, and every one after it.
+        let keep_from = self
+            .track
+            .partition_point(|&(t, _)| t < horizon)
+            .saturating_sub(1);
+        if keep_from > self.track.len() / 2 {
+            self.track.drain(..keep_from);
+        }
+    }
+
     /// What the channel does with held message `msg` as of this UAV's decision at `t_s`:
     /// `None` while it cannot be judged yet (sent at or after this decision in event order),
     /// `Some(None)` when it is dropped, `Some(Some(t))` when it is delivered at `t`.
