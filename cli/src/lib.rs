@@ -31,6 +31,10 @@ pub struct Cli {
 pub enum Command {
     /// Run Monte Carlo searches of one configuration and print their statistics.
     Run(Box<run::RunArgs>),
+    /// Estimate a lower bound on the mean search time of any policy for a configuration (the
+    /// `run` flags; policy, engine and faults do not enter it): `c_s E[S*] / M`, from max
+    /// posterior sampling over the same seeds. See docs/POLICIES.md.
+    Bound(Box<run::RunArgs>),
     /// Run a sweep file: every cell of its axes for every policy, into an output folder.
     Sweep(sweep::SweepArgs),
     /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
@@ -52,6 +56,7 @@ pub enum Command {
 pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run_command(&args),
+        Command::Bound(args) => run::bound_command(&args),
         Command::Sweep(args) => sweep::sweep_command(&args),
         Command::Merge(args) => sweep::merge_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),

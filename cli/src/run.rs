@@ -218,17 +218,50 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
 }
 
 /// Runs `arson run`.
-pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+/// The validated configuration of `args` (its file overlaid with its flags), or the refusal.
+fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
     let file = match &args.config {
-        Some(path) => match RawConfig::from_file(path) {
-            Ok(raw) => raw,
-            Err(e) => return Ok(refuse(&e)),
-        },
+        Some(path) => RawConfig::from_file(path).map_err(|e| refuse(&e))?,
         None => RawConfig::default(),
     };
-    let cfg = match validate(&file.overlaid_with(&args.raw())) {
+    validate(&file.overlaid_with(&args.raw())).map_err(|e| refuse(&e))
+}
+
+/// Runs `arson bound`: the lower bound on the mean search time of any policy for the
+/// configuration (`orchestrator::bound`), over the same seeds as `arson run`.
+pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let cfg = match config_of(args) {
         Ok(cfg) => cfg,
-        Err(e) => return Ok(refuse(&e)),
+        Err(code) => return Ok(code),
+    };
+    let b = arson_orchestrator::bound::bound(&cfg);
+    let text = if args.json {
+        let mut s = serde_json::to_string_pretty(&b).context("encoding the bound as JSON")?;
+        s.push('\n');
+        s
+    } else {
+        format!(
+            "lower bound on the mean search time of any policy: {:.1} s (standard error {:.1} s)\n\
+             max posterior took {:.1} samples a run on average over {} runs ({} censored), at \
+             {:.3} s a sample, shared by {} UAV(s)\n",
+            b.bound_s, b.se_s, b.samples_mean, b.runs, b.censored, b.sample_cost_s, cfg.agents
+        )
+    };
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        Err(e) => Err(e).context("writing the bound"),
+    }
+}
+
+pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let cfg = match config_of(args) {
+        Ok(cfg) => cfg,
+        Err(code) => return Ok(code),
     };
     let options = match ipc_options(args, &cfg) {
         Ok(o) => o,

@@ -15,6 +15,7 @@
 //! `arson-cli`'s. Everything but the engines' process and transport handling is pure: no I/O, no
 //! wall clock.
 
+pub mod bound;
 pub mod clock;
 pub mod config;
 pub mod engine;

@@ -436,3 +436,43 @@ fn a_traced_run_is_the_same_run_and_can_be_drawn() {
     );
     assert_eq!(missing.status.code(), Some(2));
 }
+
+/// Issue 15: `arson bound` prints `c_s E[S*] / M` with its standard error, the same whatever the
+/// thread count, divided by M, and refuses bad input like `arson run`.
+#[test]
+fn the_bound_is_a_function_of_the_configuration_and_refuses_bad_input() {
+    let args = [
+        "bound", "--ptp", "0.75", "--pfp", "0.1", "--runs", "300", "--json",
+    ];
+    let one = arson(&args, Some(1));
+    let two = arson(&args, Some(2));
+    assert!(
+        one.status.success(),
+        "{}",
+        String::from_utf8_lossy(&one.stderr)
+    );
+    assert_eq!(one.stdout, two.stdout, "the thread count changed the bound");
+    let v: Value = serde_json::from_slice(&one.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        keys(&v),
+        [
+            "bound_s",
+            "censored",
+            "runs",
+            "sample_cost_s",
+            "samples_mean",
+            "se_s"
+        ]
+    );
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert!((f("sample_cost_s") - 100.0 / 22.0).abs() < 1e-12);
+    assert!((f("bound_s") - f("sample_cost_s") * f("samples_mean")).abs() < 1e-9);
+    assert!(f("se_s") > 0.0 && f("se_s") < f("bound_s") / 10.0);
+    let mut four = args.to_vec();
+    four.extend(["--agents", "4"]);
+    let v4 = json_of(&four);
+    assert_eq!(v4["samples_mean"], v["samples_mean"]);
+    assert!((v4["bound_s"].as_f64().unwrap_or(f64::NAN) * 4.0 - f("bound_s")).abs() < 1e-9);
+    refused(&["bound", "--ptp", "1.5"], "ptp");
+    refused(&["bound", "--runs", "0"], "runs");
+}
