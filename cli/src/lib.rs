@@ -8,6 +8,7 @@
 //!   each with its clap options.
 //! - [`refuse`]: how bad input is refused (exit code 2).
 
+pub mod compare;
 pub mod coverage;
 pub mod refuse;
 pub mod run;
@@ -31,10 +32,15 @@ pub struct Cli {
 pub enum Command {
     /// Run Monte Carlo searches of one configuration and print their statistics.
     Run(Box<run::RunArgs>),
-    /// Estimate a lower bound on the mean search time of any policy for a configuration (the
+    /// Estimate a lower bound on the mean search time of any policy that acts on the evidence
+    /// (not psychic, which is told the fires) for a configuration (the
     /// `run` flags; policy, engine and faults do not enter it): `c_s E[S*] / M`, from max
     /// posterior sampling over the same seeds. See docs/POLICIES.md.
     Bound(Box<run::RunArgs>),
+    /// Compare two policies over the same runs, paired run by run (the `run` flags): the mean
+    /// difference with its standard error and 95% CI, the share of runs A wins, the error ratios,
+    /// the lower bound and the psychic time beside them.
+    Compare(Box<compare::CompareArgs>),
     /// Run a sweep file: every cell of its axes for every policy, into an output folder.
     Sweep(sweep::SweepArgs),
     /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
@@ -57,6 +63,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run_command(&args),
         Command::Bound(args) => run::bound_command(&args),
+        Command::Compare(args) => compare::compare_command(&args),
         Command::Sweep(args) => sweep::sweep_command(&args),
         Command::Merge(args) => sweep::merge_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),

@@ -18,7 +18,7 @@ use crate::refuse::{EXIT_INTERRUPTED, refuse};
 
 /// Options of `arson run`. Every option may also be given in `--config FILE.toml` under the same
 /// name without dashes; flags override the file.
-#[derive(Debug, Args, Default)]
+#[derive(Debug, Clone, Args, Default)]
 pub struct RunArgs {
     /// TOML file with any of the options below (e.g. `ptp = 0.75`); flags override it.
     #[arg(long, value_name = "FILE.toml")]
@@ -188,7 +188,7 @@ impl RunArgs {
     }
 }
 
-fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigError> {
+pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigError> {
     let mut options = IpcOptions::new(AgentCommand::resolve(args.agent_bin.clone()), cfg.agents);
     if let Some(name) = &args.ipc_name {
         if !arson_protocol::services::is_valid_experiment_name(name) {
@@ -219,7 +219,7 @@ fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigErro
 
 /// Runs `arson run`.
 /// The validated configuration of `args` (its file overlaid with its flags), or the refusal.
-fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
+pub(crate) fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
     let file = match &args.config {
         Some(path) => RawConfig::from_file(path).map_err(|e| refuse(&e))?,
         None => RawConfig::default(),
@@ -247,14 +247,20 @@ pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             b.bound_s, b.se_s, b.samples_mean, b.runs, b.censored, b.sample_cost_s, cfg.agents
         )
     };
+    print_out(&text, "the bound")?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `text` to standard output; a closed pipe (e.g. `| head`) is not an error.
+pub(crate) fn print_out(text: &str, what: &str) -> anyhow::Result<()> {
     let mut stdout = std::io::stdout().lock();
     match stdout
         .write_all(text.as_bytes())
         .and_then(|()| stdout.flush())
     {
-        Ok(()) => Ok(ExitCode::SUCCESS),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
-        Err(e) => Err(e).context("writing the bound"),
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(e).with_context(|| format!("writing {what}")),
     }
 }
 
@@ -343,14 +349,6 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         report::human_summary(&result)
     };
-    let mut stdout = std::io::stdout().lock();
-    match stdout
-        .write_all(text.as_bytes())
-        .and_then(|()| stdout.flush())
-    {
-        Ok(()) => Ok(exit),
-        // A closed pipe (e.g. `| head`) is not an error of the experiment.
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(exit),
-        Err(e) => Err(e).context("writing the results"),
-    }
+    print_out(&text, "the results")?;
+    Ok(exit)
 }

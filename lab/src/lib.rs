@@ -14,6 +14,7 @@
 //!
 //! Everything here is deterministic but the manifest: the same jobs give the same bytes.
 
+pub mod compare;
 pub mod coverage_figures;
 pub mod coverage_plots;
 pub mod figures;

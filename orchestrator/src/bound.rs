@@ -1,4 +1,5 @@
-//! A lower bound on the mean search time of any policy (issue 15).
+//! A lower bound on the mean search time of any policy that acts on the evidence (issue 15;
+//! `psychic`, told where the fires are, is not bound by it).
 //!
 //! Every sample costs at least `c_s = min(d_circle, d_cell) / v` of one UAV's time: a loiter and
 //! a move to a neighbour are the cheapest legs. Sampling the cell of highest posterior ("max

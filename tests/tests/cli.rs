@@ -476,3 +476,55 @@ fn the_bound_is_a_function_of_the_configuration_and_refuses_bad_input() {
     refused(&["bound", "--ptp", "1.5"], "ptp");
     refused(&["bound", "--runs", "0"], "runs");
 }
+
+/// Issue 15: `arson compare A B` pairs the two policies run by run: a policy against itself
+/// differs by nothing; against another the difference is the difference of the means; the
+/// bound and the psychic time come beside them; bad input is refused.
+#[test]
+fn compare_pairs_two_policies_run_by_run_and_refuses_bad_input() {
+    let base = ["--runs", "60", "--transport", "inproc", "--json"];
+    let run = |a: &str, b: &str| {
+        let mut args = vec!["compare", a, b];
+        args.extend_from_slice(&base);
+        json_of(&args)
+    };
+    let same = run("greedy", "greedy");
+    assert_eq!(same["diff_s"].as_f64(), Some(0.0));
+    assert_eq!(same["a_faster_share"].as_f64(), Some(0.0));
+    let v = run("greedy", "random");
+    assert_eq!(
+        keys(&v),
+        [
+            "a",
+            "a_faster_share",
+            "b",
+            "bound_s",
+            "diff_ci95_s",
+            "diff_s",
+            "diff_se_s",
+            "error_ratio_a",
+            "error_ratio_b",
+            "error_ratio_diff_ci95",
+            "mean_a_s",
+            "mean_b_s",
+            "psychic_s",
+            "rel_change",
+            "runs"
+        ]
+    );
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert!((f("diff_s") - (f("mean_a_s") - f("mean_b_s"))).abs() < 1e-6);
+    // The same runs as `arson run` gives for each.
+    let mean_of = |policy: &str| {
+        let mut args = vec!["run", "--policy", policy];
+        args.extend_from_slice(&base);
+        json_of(&args)["summary"]["mean_search_time_s"].as_f64()
+    };
+    assert_eq!(mean_of("greedy"), v["mean_a_s"].as_f64());
+    assert_eq!(mean_of("psychic"), v["psychic_s"].as_f64());
+    refused(&["compare", "greedy", "clever"], "policy");
+    refused(
+        &["compare", "greedy", "random", "--policy", "greedy"],
+        "--policy",
+    );
+}
