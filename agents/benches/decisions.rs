@@ -94,6 +94,8 @@ fn greedy_decision(bencher: Bencher, side: u32) {
         offsets: &offsets,
         belief: &belief,
         fee: None,
+        claims: &[],
+        circle_m: 100.0,
         position: grid.index(side / 3, side / 2),
         arrived: true,
     };
@@ -108,6 +110,8 @@ fn greedy_fee_decision(bencher: Bencher, side: u32) {
         offsets: &offsets,
         belief: &belief,
         fee: Some(&fee),
+        claims: &[],
+        circle_m: 100.0,
         position: grid.index(side / 3, side / 2),
         arrived: true,
     };
@@ -123,6 +127,8 @@ fn planned_fee_decision(bencher: Bencher, side: u32) {
         offsets: &offsets,
         belief: &belief,
         fee: Some(&fee),
+        claims: &[],
+        circle_m: 100.0,
         position: 0,
         arrived: true,
     };

@@ -58,6 +58,8 @@ pub struct AgentConfig {
     pub pso: PsoParams,
     /// The radio link between UAVs.
     pub channel: ChannelParams,
+    /// Loiter circle length `d_circle`, metres.
+    pub circle_m: f64,
 }
 
 /// Why a [`Setup`] was refused.
@@ -116,6 +118,9 @@ impl AgentConfig {
         }
         if !(s.cell_m.is_finite() && s.cell_m > 0.0) {
             return Err(invalid("cell_m", s.cell_m, "a positive finite length"));
+        }
+        if !(s.circle_m.is_finite() && s.circle_m > 0.0) {
+            return Err(invalid("circle_m", s.circle_m, "a positive finite length"));
         }
         let unit = |p: f64| (0.0..=1.0).contains(&p);
         if !unit(s.p_tp) || !unit(s.p_fp) || s.p_tp <= s.p_fp {
@@ -196,6 +201,7 @@ impl AgentConfig {
                 p_sure: s.p_sure,
             },
             policy,
+            circle_m: s.circle_m,
             plan_len: s.plan_len,
             replan_every: s.replan_every,
             pso: PsoParams {
@@ -241,6 +247,7 @@ impl AgentConfig {
             range_m: self.channel.range_m,
             latency_s: self.channel.latency_s,
             bandwidth_per_s: self.channel.bandwidth_per_s,
+            circle_m: self.circle_m,
         }
     }
 }

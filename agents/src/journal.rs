@@ -720,6 +720,7 @@ mod tests {
                 ..PsoParams::default()
             },
             channel: arson_protocol::channel::ChannelParams::PERFECT,
+            circle_m: 100.0,
         }
     }
 

@@ -29,7 +29,8 @@ pub struct RunArgs {
     /// Number of UAVs M [default: 1].
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub agents: Option<i64>,
-    /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee [default: greedy].
+    /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee, odds-time,
+    /// odds-time-claim [default: greedy].
     #[arg(long, value_name = "NAME")]
     pub policy: Option<String>,
     /// Grid of A x B cells [default: 10x10].

@@ -417,6 +417,7 @@ impl RunConfig {
                 p_sure: self.p_sure,
             },
             policy: self.policy,
+            circle_m: self.circle_m,
             plan_len: self.plan_len,
             replan_every: self.replan_every,
             pso: PsoParams {

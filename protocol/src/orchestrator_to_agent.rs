@@ -25,11 +25,15 @@ pub enum PolicyKind {
     Planned = 5,
     /// Planned with future evidence estimation (4-3-6).
     PlannedFee = 6,
+    /// The unconfirmed cell of highest log-odds per log of the time to sample it (issue 15).
+    OddsTime = 7,
+    /// [`PolicyKind::OddsTime`] over the cells no other UAV has announced as its next target.
+    OddsTimeClaim = 8,
 }
 
 impl PolicyKind {
     /// Every policy, in the order of their discriminants.
-    pub const ALL: [PolicyKind; 7] = [
+    pub const ALL: [PolicyKind; 9] = [
         PolicyKind::Psychic,
         PolicyKind::Random,
         PolicyKind::Coverage,
@@ -37,6 +41,8 @@ impl PolicyKind {
         PolicyKind::GreedyFee,
         PolicyKind::Planned,
         PolicyKind::PlannedFee,
+        PolicyKind::OddsTime,
+        PolicyKind::OddsTimeClaim,
     ];
 
     /// The name used on the command line and in every output.
@@ -49,6 +55,8 @@ impl PolicyKind {
             PolicyKind::GreedyFee => "greedy-fee",
             PolicyKind::Planned => "planned",
             PolicyKind::PlannedFee => "planned-fee",
+            PolicyKind::OddsTime => "odds-time",
+            PolicyKind::OddsTimeClaim => "odds-time-claim",
         }
     }
 
@@ -118,6 +126,8 @@ pub struct Setup {
     pub latency_s: f64,
     /// Channel: messages per UAV per second (`f64::INFINITY`: unlimited).
     pub bandwidth_per_s: f64,
+    /// Loiter circle length `d_circle`, metres (the odds-time policies' cost of a loiter).
+    pub circle_m: f64,
 }
 
 /// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
@@ -364,6 +374,7 @@ impl Setup {
             range_m: 0.0,
             latency_s: 0.0,
             bandwidth_per_s: 0.0,
+            circle_m: 0.0,
         }
     }
 }

@@ -85,7 +85,13 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     // Random and coverage keep state in their policies (a stream, a place on the path), planned
     // also its plan: the restarted agent must rebuild all of it from its journal.
-    for policy in ["random", "coverage", "greedy-fee", "planned-fee"] {
+    for policy in [
+        "random",
+        "coverage",
+        "greedy-fee",
+        "planned-fee",
+        "odds-time-claim",
+    ] {
         let args = [
             "--policy",
             policy,

@@ -84,6 +84,16 @@ fn ipc_equals_inproc_planned_fee() {
 }
 
 #[test]
+fn ipc_equals_inproc_odds_time() {
+    determinism("odds-time");
+}
+
+#[test]
+fn ipc_equals_inproc_odds_time_claim() {
+    determinism("odds-time-claim");
+}
+
+#[test]
 fn ipc_equals_inproc_with_many_fires_and_confirmations() {
     // Many fires and a prior near p_sure: decisions confirm many cells at once, more than one
     // reply carries (64), so the chunked replies are exercised.

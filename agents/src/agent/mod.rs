@@ -155,6 +155,9 @@ pub struct Agent {
     last_seq: Vec<Option<u64>>,
     /// Per sender: lost, with the first of its sequence numbers that no longer counts.
     lost: Vec<Option<u64>>,
+    /// Per UAV: the next target of the last plan applied from it (`None` before any, and once
+    /// it is lost): the claims of the odds-time-claim policy.
+    claims: Vec<Option<u32>>,
     digest: u64,
     seq: u64,
     out: Outbox,
@@ -192,6 +195,7 @@ impl Agent {
             settled: Vec::new(),
             last_seq: vec![None; config.agents as usize],
             lost: vec![None; config.agents as usize],
+            claims: vec![None; config.agents as usize],
             digest: 0,
             seq: 0,
             out: Outbox::empty(header),
@@ -241,6 +245,7 @@ impl Agent {
         self.send_queue.clear();
         self.last_seq.fill(None);
         self.lost.fill(None);
+        self.claims.fill(None);
         self.digest = 0;
         self.seq = 0;
     }
@@ -258,6 +263,9 @@ impl Agent {
         *slot = Some(first_invalid_seq);
         self.held
             .retain(|m| m.header().sender != uav || m.header().seq < first_invalid_seq);
+        if let Some(claim) = self.claims.get_mut(uav as usize) {
+            *claim = None;
+        }
         if let Some(fee) = &mut self.fee {
             fee.set_plan(uav, &[], &self.belief);
         }
@@ -399,6 +407,9 @@ impl Agent {
                     if let Some(fee) = &mut self.fee {
                         fee.set_plan(p.header.sender, p.cells(), &self.belief);
                     }
+                    if let Some(claim) = self.claims.get_mut(p.header.sender as usize) {
+                        *claim = p.cells().first().copied();
+                    }
                 }
                 PeerMessage::Plan(_) => {}
             }
@@ -428,6 +439,8 @@ impl Agent {
                 offsets: &self.offsets,
                 belief: &self.belief,
                 fee: self.fee.as_ref(),
+                claims: &self.claims,
+                circle_m: self.config.circle_m,
                 position: self.position,
                 arrived,
             };
@@ -522,6 +535,7 @@ mod tests {
                 ..PsoParams::default()
             },
             channel: ChannelParams::PERFECT,
+            circle_m: 100.0,
         }
     }
 

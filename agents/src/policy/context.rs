@@ -16,6 +16,11 @@ pub struct DecisionContext<'a> {
     pub belief: &'a Belief,
     /// The other UAVs' plans, for the FEE policies.
     pub fee: Option<&'a FutureEvidence>,
+    /// Per UAV, the next target of its last plan heard (`None` for this UAV, before any plan
+    /// and once it is lost).
+    pub claims: &'a [Option<u32>],
+    /// Loiter circle length `d_circle`, metres.
+    pub circle_m: f64,
     /// The cell the UAV is at.
     pub position: u32,
     /// Whether the UAV has just arrived at a waypoint (false for the decision at `t = 0`).

@@ -131,6 +131,8 @@ mod tests {
             offsets,
             belief,
             fee,
+            claims: &[],
+            circle_m: 100.0,
             position,
             arrived: true,
         }

@@ -8,6 +8,7 @@
 mod context;
 pub mod coverage;
 pub mod greedy;
+pub mod odds_time;
 pub mod planned;
 pub mod psychic;
 pub mod random;
@@ -33,6 +34,8 @@ pub enum Policy {
     Greedy(greedy::Greedy),
     /// [`planned::Planned`].
     Planned(planned::Planned),
+    /// [`odds_time::OddsTime`].
+    OddsTime(odds_time::OddsTime),
 }
 
 impl Policy {
@@ -48,6 +51,8 @@ impl Policy {
             )),
             PolicyKind::Greedy => Policy::Greedy(greedy::Greedy { fee: false }),
             PolicyKind::GreedyFee => Policy::Greedy(greedy::Greedy { fee: true }),
+            PolicyKind::OddsTime => Policy::OddsTime(odds_time::OddsTime { claim: false }),
+            PolicyKind::OddsTimeClaim => Policy::OddsTime(odds_time::OddsTime { claim: true }),
             PolicyKind::Planned | PolicyKind::PlannedFee => Policy::Planned(planned::Planned::new(
                 config.uav_id,
                 config.policy == PolicyKind::PlannedFee,
@@ -64,7 +69,7 @@ impl Policy {
             Policy::Psychic(p) => p.start_run(fires),
             Policy::Random(p) => p.start_run(run_seed),
             Policy::Coverage(p) => p.start_run(),
-            Policy::Greedy(_) => {}
+            Policy::Greedy(_) | Policy::OddsTime(_) => {}
             Policy::Planned(p) => p.start_run(run_seed),
         }
     }
@@ -76,6 +81,7 @@ impl Policy {
             Policy::Random(p) => p.decide(ctx, route),
             Policy::Coverage(p) => p.decide(route),
             Policy::Greedy(p) => route.push_back(p.choose(ctx)),
+            Policy::OddsTime(p) => route.push_back(p.choose(ctx)),
             Policy::Planned(p) => p.decide(ctx, route),
         }
         if route.is_empty() {

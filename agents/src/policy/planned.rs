@@ -286,6 +286,8 @@ mod tests {
             offsets: &t,
             belief: &b,
             fee: None,
+            claims: &[],
+            circle_m: 100.0,
             position: 0,
             arrived: true,
         };
@@ -330,6 +332,8 @@ mod tests {
                 offsets: &t,
                 belief: &b,
                 fee: with_fee.then_some(&fee),
+                claims: &[],
+                circle_m: 100.0,
                 position: 17,
                 arrived: true,
             };
@@ -365,6 +369,8 @@ mod tests {
             offsets: &t,
             belief: &b,
             fee: None,
+            claims: &[],
+            circle_m: 100.0,
             position: 0,
             arrived: true,
         };
@@ -391,6 +397,8 @@ mod tests {
             offsets: &t,
             belief: &b,
             fee: None,
+            claims: &[],
+            circle_m: 100.0,
             position: 0,
             arrived: false,
         };

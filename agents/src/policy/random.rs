@@ -74,6 +74,8 @@ mod tests {
                 offsets: &t,
                 belief: &b,
                 fee: None,
+                claims: &[],
+                circle_m: 100.0,
                 position,
                 arrived: true,
             };
@@ -119,6 +121,8 @@ mod tests {
             offsets: &t,
             belief: &b,
             fee: None,
+            claims: &[],
+            circle_m: 100.0,
             position: 40,
             arrived: true,
         };
