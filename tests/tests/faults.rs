@@ -670,8 +670,10 @@ fn a_hung_agent_is_killed_and_lost_and_the_experiment_goes_on() {
         "greedy-fee",
         "--restart-after",
         "60s",
+        // Long enough that a busy machine (the suite runs tests side by side) hangs nobody
+        // else; the stopped agent is waited for that long once.
         "--ipc-timeout-s",
-        "2",
+        "5",
         "--ipc-name",
         &name,
         "--json",
