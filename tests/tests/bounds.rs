@@ -25,6 +25,22 @@ fn arson_limited(args: &[&str], limit_mib: u64) -> Output {
         .unwrap_or_else(|e| panic!("cannot start sh: {e}"))
 }
 
+/// `arson sweep PATH --out DIR` is refused (in 1 GiB), saying each of `says`; returns DIR.
+fn refused_sweep(path: &Path, says: &[&str]) -> std::path::PathBuf {
+    let out = path.with_extension("out");
+    refused_within(
+        &[
+            "sweep",
+            &path.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ],
+        1024,
+        says,
+    );
+    out
+}
+
 fn refused_within(args: &[&str], limit_mib: u64, says: &[&str]) {
     let out = arson_limited(args, limit_mib);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -54,17 +70,7 @@ fn a_sweep_file_larger_than_its_bound_is_refused_unread() {
     let text = format!("[axes]\nfires = [{}]\n", values.join(", "));
     assert!(text.len() > 1 << 20);
     std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
-    let out = dir.path().join("out");
-    refused_within(
-        &[
-            "sweep",
-            &path.display().to_string(),
-            "--out",
-            &out.display().to_string(),
-        ],
-        1024,
-        &["huge.toml", "more than 1 MiB", "sweep file"],
-    );
+    let out = refused_sweep(&path, &["huge.toml", "more than 1 MiB", "sweep file"]);
     assert!(!out.exists(), "a refused sweep made its folder");
 }
 
@@ -96,21 +102,15 @@ fn a_sweep_of_a_billion_jobs_is_refused_before_it_is_built() {
         )
         .collect();
     std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
-    let out = dir.path().join("out");
-    refused_within(
-        &[
-            "sweep",
-            &path.display().to_string(),
-            "--out",
-            &out.display().to_string(),
-        ],
-        1024,
+    let out = refused_sweep(
+        &path,
         &[
             "the product of the axes",
             "ptp (10) x pfp (10)",
             "more than 100000 jobs",
         ],
     );
+    assert!(!out.exists(), "a refused sweep made its folder");
 }
 
 /// A trace is read up to its bound (1 GiB), then refused.

@@ -217,11 +217,9 @@ fn agents_exit_by_themselves_when_the_orchestrator_is_killed() {
     );
 }
 
-#[test]
-fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
-    let name = unique_name("killed-all");
-    let (orchestrator, agents) = long_experiment(&name, 3);
-    // Every process at once: nobody is left to clean up.
+/// SIGKILLs the orchestrator and its agents at once (nobody is left to clean up) and waits for
+/// the agents to be gone.
+fn kill_all(orchestrator: Guard, agents: &[u32]) {
     let mut pids: Vec<String> = agents.iter().map(u32::to_string).collect();
     pids.push(orchestrator.pid().to_string());
     let _ = std::process::Command::new("kill")
@@ -232,6 +230,13 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
         .iter()
         .all(|&p| !is_running(p))));
     drop(orchestrator);
+}
+
+#[test]
+fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
+    let name = unique_name("killed-all");
+    let (orchestrator, agents) = long_experiment(&name, 3);
+    kill_all(orchestrator, &agents);
     assert!(
         !leftovers(&name).is_empty(),
         "a SIGKILLed experiment should leave stale resources"
@@ -259,16 +264,7 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
 fn damaged_shared_memory_of_a_killed_experiment_never_leaves_its_name_unusable() {
     let name = unique_name("damaged");
     let (orchestrator, agents) = long_experiment(&name, 2);
-    let mut pids: Vec<String> = agents.iter().map(u32::to_string).collect();
-    pids.push(orchestrator.pid().to_string());
-    let _ = std::process::Command::new("kill")
-        .arg("-9")
-        .args(&pids)
-        .status();
-    assert!(eventually(Duration::from_secs(5), || agents
-        .iter()
-        .all(|&p| !is_running(p))));
-    drop(orchestrator);
+    kill_all(orchestrator, &agents);
     // Every byte of every file of the experiment, the persistent counter included.
     let prefix = arson_protocol::services::file_prefix(&name);
     let mut files: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")

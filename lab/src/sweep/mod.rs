@@ -345,29 +345,22 @@ mod tests {
     /// is built, naming each axis's length.
     #[test]
     fn a_product_of_a_billion_jobs_is_refused_before_it_is_built() {
-        let axis = (1..=10)
-            .map(|i| format!("{}", 0.5 + f64::from(i) / 100.0))
-            .collect::<Vec<_>>();
-        let axes: String = [
-            "ptp",
-            "pfp",
-            "prior",
-            "cell-m",
-            "speed",
-            "circle-m",
-            "p-sure",
-            "max-time-h",
-            "pso-w",
-        ]
-        .iter()
-        .map(|k| format!("{k} = [{}]\n", axis.join(", ")))
-        .collect();
-        let e = parse(&format!("[axes]\n{axes}"))
+        // Three axes of 1000 values: 10^9 cells, counted, never built.
+        let values = (1..=1000)
+            .map(|i| format!("{}", 100.0 + f64::from(i)))
+            .collect::<Vec<_>>()
+            .join(",");
+        let text =
+            format!("[axes]\ncell-m = [{values}]\nspeed = [{values}]\ncircle-m = [{values}]\n");
+        let e = parse(&text)
             .err()
-            .map(|e| e.to_string());
-        let e = e.unwrap_or_default();
+            .map(|e| e.to_string())
+            .unwrap_or_default();
         assert!(e.contains("the product of the axes"), "{e}");
-        assert!(e.contains("ptp (10) x pfp (10)"), "{e}");
+        assert!(
+            e.contains("cell-m (1000) x speed (1000) x circle-m (1000) x policies (1)"),
+            "{e}"
+        );
         assert!(
             e.contains(&format!("more than {MAX_SWEEP_JOBS} jobs")),
             "{e}"
