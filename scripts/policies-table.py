@@ -1,0 +1,54 @@
+#!/usr/bin/env python3
+"""The table of docs/POLICIES.md: every fast policy at three sensor settings and M = 1, 2, 4, 10.
+
+Each cell: the mean search time (4000 runs, seed 0, 10x10, in-process), its ratio to the lower
+bound (`arson bound`, same seeds), the paired change against greedy (M = 1) or greedy-fee
+(M > 1) with its 95% CI (`arson compare`), and the error ratio. planned and planned-fee are left
+out: a PSO plan per decision makes 4000 runs at M = 10 take hours, and Fig 4-9 already puts them
+far behind greedy.
+
+Usage: scripts/policies-table.py [ARSON] (default target/release/arson).
+"""
+import json
+import subprocess
+import sys
+
+ARSON = sys.argv[1] if len(sys.argv) > 1 else "target/release/arson"
+SENSORS = [(0.9, 0.05), (0.75, 0.10), (0.5, 0.15)]
+AGENTS = [1, 2, 4, 10]
+POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim"]
+RUNS = "4000"
+
+
+def arson(*args):
+    out = subprocess.run([ARSON, *args], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def main():
+    print("| sensor | M | policy | mean s | / bound | paired change (95% CI) | error ratio |")
+    print("|---|---|---|---|---|---|---|")
+    for ptp, pfp in SENSORS:
+        for m in AGENTS:
+            base = ["--ptp", str(ptp), "--pfp", str(pfp), "--agents", str(m),
+                    "--runs", RUNS, "--transport", "inproc", "--json"]
+            bound = arson("bound", *base)["bound_s"]
+            ref = "greedy" if m == 1 else "greedy-fee"
+            for policy in POLICIES:
+                if policy == "coverage" and m > 10:
+                    continue
+                if policy == ref:
+                    run = arson("run", "--policy", policy, *base)["summary"]
+                    mean, errors, change = run["mean_search_time_s"], run["error_ratio"], "(reference)"
+                else:
+                    c = arson("compare", policy, ref, *base)
+                    lo, hi = c["diff_ci95_s"]
+                    mean, errors = c["mean_a_s"], c["error_ratio_a"]
+                    change = f"{100 * c['rel_change']:+.1f} % ([{lo:.1f}, {hi:.1f}] s)"
+                print(f"| ({ptp}, {pfp}) | {m} | {policy} | {mean:.1f} | {mean / bound:.2f} | "
+                      f"{change} | {errors:.3f} |", flush=True)
+            print(f"| ({ptp}, {pfp}) | {m} | *bound* | {bound:.1f} | 1.00 | | |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
