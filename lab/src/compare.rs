@@ -4,7 +4,7 @@
 //! difference is taken run by run: its mean, standard error and 95% confidence interval are
 //! those of the paired differences, far tighter than two independent means would give.
 
-use arson_orchestrator::scoring::{RunRecord, mean_ci95};
+use arson_orchestrator::scoring::{RunRecord, mean_ci95, mean_se};
 use serde::Serialize;
 
 /// What `arson compare A B` reports (differences are A - B).
@@ -79,12 +79,7 @@ pub fn compare(
     let (ta, tb) = (times(a), times(b));
     let diffs: Vec<f64> = ta.iter().zip(&tb).map(|(x, y)| x - y).collect();
     let (diff_s, diff_ci95_s) = mean_ci95(&diffs);
-    let diff_se_s = if n > 1 {
-        let var = diffs.iter().map(|d| (d - diff_s).powi(2)).sum::<f64>() / (n - 1) as f64;
-        (var / n as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let diff_se_s = mean_se(&diffs).1;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let (mean_a_s, mean_b_s) = (mean(&ta), mean(&tb));
     let errors = |r: &[RunRecord]| -> Vec<f64> { r.iter().map(|x| f64::from(x.errors)).collect() };

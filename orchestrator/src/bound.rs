@@ -113,19 +113,13 @@ pub fn bound(cfg: &RunConfig) -> Bound {
         .into_par_iter()
         .map(|run| max_posterior_run(cfg, run))
         .collect();
-    let n = runs.len() as f64;
     let samples: Vec<f64> = runs.iter().map(|r| r.samples as f64).collect();
-    let mean = samples.iter().sum::<f64>() / n;
-    let var = if runs.len() > 1 {
-        samples.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        f64::NAN
-    };
+    let (mean, se) = crate::scoring::mean_se(&samples);
     let c_s = sample_cost_s(cfg);
     let per_uav = c_s / f64::from(cfg.agents);
     Bound {
         bound_s: per_uav * mean,
-        se_s: per_uav * (var / n).sqrt(),
+        se_s: per_uav * se,
         runs: cfg.runs,
         samples_mean: mean,
         censored: runs.iter().filter(|r| r.censored).count() as u64,

@@ -225,18 +225,28 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
-/// Mean and 95% confidence interval of the mean (Student's t) of `values`.
-pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
+/// Mean and standard error of the mean of `values` (NaN for what fewer than 1 and 2 values
+/// cannot give).
+pub fn mean_se(values: &[f64]) -> (f64, f64) {
     let n = values.len();
     if n == 0 {
-        return (f64::NAN, None);
+        return (f64::NAN, f64::NAN);
     }
     let mean = values.iter().sum::<f64>() / n as f64;
     if n < 2 {
-        return (mean, None);
+        return (mean, f64::NAN);
     }
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    let se = (var / n as f64).sqrt();
+    (mean, (var / n as f64).sqrt())
+}
+
+/// Mean and 95% confidence interval of the mean (Student's t) of `values`.
+pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
+    let n = values.len();
+    let (mean, se) = mean_se(values);
+    if n < 2 {
+        return (mean, None);
+    }
     let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
         .map(|d| d.inverse_cdf(0.975))
         .unwrap_or(1.96);
