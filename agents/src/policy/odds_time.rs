@@ -37,7 +37,7 @@ fn best(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32>
     let mut top: Option<(u32, f64)> = None;
     for (i, &weight) in ctx.belief.target_weights().iter().enumerate() {
         let cell = i as u32;
-        if weight == CONFIRMED_WEIGHT || !allowed(cell) {
+        if weight == CONFIRMED_WEIGHT {
             continue;
         }
         let p = posteriors[i];
@@ -48,7 +48,9 @@ fn best(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32>
             f64::from(x.abs_diff(px)).hypot(f64::from(y.abs_diff(py))) * grid.cell_m
         };
         let score = (p / (1.0 - p)).ln() - dist_m.ln();
-        if top.is_none_or(|(_, s)| score > s) {
+        // Whether it is allowed is asked only of a cell that would lead (the claims are M
+        // entries; asking every cell would cost cells x M a decision).
+        if top.is_none_or(|(_, s)| score > s) && allowed(cell) {
             top = Some((cell, score));
         }
     }
