@@ -8,7 +8,7 @@
 //! sensors `P_FP = 0` (a positive proves a fire) and `P_TP = 1` (a negative proves none).
 
 /// The sensor and the belief thresholds.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SensorModel {
     /// True-positive rate `P_TP`, in `(P_FP, 1]`.
     pub p_tp: f64,
@@ -80,7 +80,7 @@ pub enum UpdateOutcome {
 }
 
 /// One UAV's belief over the grid.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Belief {
     model: SensorModel,
     /// `[n_pos, n_neg]` per cell.

@@ -9,7 +9,7 @@ use crate::belief::SensorModel;
 use crate::grid::Grid;
 
 /// Parameters of the particle swarm.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PsoParams {
     /// Particles in the swarm. Default 30.
     pub particles: u32,

@@ -8,7 +8,7 @@
 use crate::belief::{Belief, CONFIRMED_WEIGHT};
 
 /// The other UAVs' announced plans and the estimated posteriors they imply.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FutureEvidence {
     /// Latest announced plan of every UAV (this UAV's own entry stays empty).
     peer_plans: Vec<Vec<u32>>,

@@ -93,7 +93,7 @@ pub fn delivery_time(params: &ChannelParams, tx: &Transmission) -> Option<f64> {
 
 /// One sender's queue under a bandwidth limit: message `k` leaves `1 / bandwidth` seconds after
 /// message `k - 1`, and never before it was made.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SendQueue {
     /// Release times of the messages still waiting, oldest first.
     waiting: VecDeque<f64>,

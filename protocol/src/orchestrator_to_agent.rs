@@ -239,8 +239,25 @@ pub struct Command {
     /// its last decision. The agent checks that it drained exactly these, so nothing is lost
     /// silently.
     pub expected_messages: u64,
+    /// With `DECIDE`: messages (of any sender) made before this time, seconds, will never be
+    /// asked for again by a catch-up or a rebuild: the agent may forget them (`0`: keep all).
+    /// See [`checkpoint_every`].
+    pub keep_from_t_s: f64,
     /// With `DECIDE`.
     pub observation: Observation,
+}
+
+/// After how many completed decisions of a run an agent of an `agents`-UAV experiment
+/// checkpoints its state into its journal (after decision `n` when `n` is a multiple of this),
+/// so that its journal and what it keeps for others are bounded by the grid and `M`, not by the
+/// length of the run. Both sides compute it: the orchestrator places the
+/// [`Command::keep_from_t_s`] mark by it.
+///
+/// Each agent keeps the messages of every sender back to the older of the two last checkpoints
+/// of the slowest UAV, about `2 * checkpoint_every * 2 * M` messages, so the interval shrinks
+/// as `M` grows (4096 / M decisions, at least 16): some 16 000 messages each whatever `M`.
+pub fn checkpoint_every(agents: u32) -> u64 {
+    (4096 / u64::from(agents.max(1))).max(16)
 }
 
 impl Command {
@@ -253,6 +270,7 @@ impl Command {
             first_invalid_seq: u64::MAX,
             completed_decisions: 0,
             expected_messages: 0,
+            keep_from_t_s: 0.0,
             observation: Observation {
                 header,
                 t_s: 0.0,

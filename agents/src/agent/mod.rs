@@ -33,7 +33,10 @@ use crate::fee::FutureEvidence;
 use crate::grid::OffsetTable;
 use crate::policy::{DecisionContext, Policy};
 
+mod checkpoint;
 mod radio;
+
+pub use checkpoint::RestoreError;
 
 /// Why a call on a running agent was refused. The agent's state is unchanged.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -466,6 +469,9 @@ impl Agent {
         for (slot, &cell) in plan.cells.iter_mut().zip(self.route.iter()) {
             *slot = cell;
         }
+        // The slots past the plan are zero, so a plan's bytes do not depend on the earlier
+        // ones (a plan taken again after a checkpoint equals the original).
+        plan.cells[plan.len as usize..].fill(0);
         Ok(&self.out)
     }
 

@@ -44,7 +44,7 @@ pub fn ping_pong(k: u64, n: u64) -> u64 {
 }
 
 /// The coverage policy.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Coverage {
     order: Vec<u32>,
     step: u64,

@@ -8,7 +8,7 @@
 use super::context::DecisionContext;
 
 /// The greedy policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Greedy {
     /// Whether the weights are the FEE posteriors `O'`.
     pub fee: bool,

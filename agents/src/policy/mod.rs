@@ -22,7 +22,7 @@ pub use context::DecisionContext;
 use crate::config::AgentConfig;
 
 /// One UAV's policy and its private state.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Policy {
     /// [`psychic::Psychic`].
     Psychic(psychic::Psychic),

@@ -11,7 +11,7 @@ use crate::belief::CONFIRMED_WEIGHT;
 use super::context::DecisionContext;
 
 /// The odds-time policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct OddsTime {
     /// Whether the other UAVs' next targets are left to them.
     pub claim: bool,

@@ -24,7 +24,7 @@ use crate::config::PsoParams;
 const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
 
 /// The planned policy: flies `replan_every` waypoints of each plan, then plans again.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Planned {
     uav_id: u32,
     fee: bool,
@@ -33,6 +33,8 @@ pub struct Planned {
     params: PsoParams,
     reached_since_plan: usize,
     rng: ChaCha8Rng,
+    /// Scratch of each plan (cleared before use): not part of a checkpoint.
+    #[serde(skip)]
     swarm: Swarm,
 }
 

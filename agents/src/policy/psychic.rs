@@ -6,7 +6,7 @@ use std::collections::VecDeque;
 use super::context::DecisionContext;
 
 /// The psychic policy: the fire cells are its oracle.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Psychic {
     /// Fire cells, ascending.
     fires: Vec<u32>,

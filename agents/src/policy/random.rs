@@ -13,7 +13,7 @@ use super::context::DecisionContext;
 pub const STEPS: [(i32, i32); 4] = [(0, 1), (0, -1), (1, 0), (-1, 0)];
 
 /// The random-walk policy with its own random stream.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RandomWalk {
     uav_id: u32,
     rng: ChaCha8Rng,
