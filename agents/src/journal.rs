@@ -168,6 +168,19 @@ pub enum Record {
         /// Its sample code.
         sample: u32,
     },
+    /// The agent's whole state after a number of decisions: replay restores it and goes on from
+    /// there, so what came before it is no longer needed ([`Journal::compact`]).
+    Checkpoint {
+        /// Decisions of the run completed before it.
+        decisions: u64,
+        /// Time of the last of them, seconds.
+        t_s: f64,
+        /// [`Agent::checkpoint`]'s bytes.
+        state: Vec<u8>,
+        /// The messages the agent kept to serve catch-ups (every sender, in sender then
+        /// sequence order); the older of a journal's two checkpoints keeps none.
+        store: Vec<JournaledMessage>,
+    },
 }
 
 impl Record {
@@ -227,6 +240,14 @@ pub enum ReplayError {
         /// Completed.
         expected: u64,
     },
+    /// A checkpoint could not be restored, or is of more decisions than completed.
+    #[error("checkpoint of {decisions} decisions: {why}")]
+    Checkpoint {
+        /// The checkpoint's decisions.
+        decisions: u64,
+        /// Why it cannot be used.
+        why: String,
+    },
     /// A journaled decision was refused on replay (the journal does not fit this agent).
     #[error("decision {index} of the journal was refused on replay: {source}")]
     Refused {
@@ -259,6 +280,8 @@ pub struct Journal {
     path: PathBuf,
     file: File,
     retention: Retention,
+    /// Where the run under way starts in the file (0 under [`Retention::LastRun`]).
+    run_offset: usize,
     /// Framed records not yet written.
     pending: Vec<u8>,
     scratch: Vec<u8>,
@@ -302,6 +325,7 @@ impl Journal {
             path: path.to_path_buf(),
             file,
             retention,
+            run_offset: 0,
             pending: Vec::new(),
             scratch: Vec::new(),
         })
@@ -314,7 +338,40 @@ impl Journal {
         if self.retention == Retention::LastRun {
             self.file.set_len(0).map_err(io_err(&self.path))?;
         }
+        let len = self.file.metadata().map_err(io_err(&self.path))?.len();
+        self.run_offset = usize::try_from(len).unwrap_or(usize::MAX);
         self.append(&Record::run_start(start))
+    }
+
+    /// Replaces the run under way with `records` (its run start and checkpoints): what the
+    /// file held of the run, and what was appended and not yet written, is superseded. Written
+    /// to a temporary file first, then renamed, so a crash leaves the old or the new journal
+    /// whole. Under [`Retention::AllRuns`] the earlier runs are copied along (the cost grows
+    /// with them).
+    pub fn compact(&mut self, records: &[Record]) -> Result<(), JournalError> {
+        let tmp = self.path.with_extension("journal.tmp");
+        let mut bytes = if self.run_offset > 0 {
+            let mut earlier = std::fs::read(&self.path).map_err(io_err(&self.path))?;
+            earlier.truncate(self.run_offset);
+            earlier
+        } else {
+            Vec::new()
+        };
+        for r in records {
+            encode_frame(r, &mut self.scratch, &mut bytes)?;
+        }
+        self.replace_with(&tmp, &bytes)
+    }
+
+    fn replace_with(&mut self, tmp: &Path, bytes: &[u8]) -> Result<(), JournalError> {
+        std::fs::write(tmp, bytes).map_err(io_err(tmp))?;
+        std::fs::rename(tmp, &self.path).map_err(io_err(&self.path))?;
+        self.file = File::options()
+            .append(true)
+            .open(&self.path)
+            .map_err(io_err(&self.path))?;
+        self.pending.clear();
+        Ok(())
     }
 
     /// Replaces the records of the run that `read` (this file, read) holds from record
@@ -328,18 +385,12 @@ impl Journal {
         records: &[Record],
     ) -> Result<(), JournalError> {
         let tmp = self.path.with_extension("journal.tmp");
-        let mut bytes = read.bytes[..read.offset_of(from_record)].to_vec();
+        self.run_offset = read.offset_of(from_record);
+        let mut bytes = read.bytes[..self.run_offset].to_vec();
         for r in records {
             encode_frame(r, &mut self.scratch, &mut bytes)?;
         }
-        std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
-        std::fs::rename(&tmp, &self.path).map_err(io_err(&self.path))?;
-        self.file = File::options()
-            .append(true)
-            .open(&self.path)
-            .map_err(io_err(&self.path))?;
-        self.pending.clear();
-        Ok(())
+        self.replace_with(&tmp, &bytes)
     }
 
     /// Appends one record (written out by the next [`Journal::flush`]).
@@ -368,8 +419,12 @@ pub struct ReadJournal {
     pub records: Vec<Record>,
     /// Byte offset of each record's frame in the file.
     pub offsets: Vec<usize>,
-    /// Bytes after the last whole record (a torn or corrupt tail), skipped.
+    /// Bytes that are not whole records (a torn tail, or corrupt frames), skipped.
     pub skipped_bytes: usize,
+    /// Indices of the records that follow skipped bytes (a corrupt stretch before them).
+    pub gaps: Vec<usize>,
+    /// Where the last whole record ends.
+    end: usize,
     /// The file's bytes.
     bytes: Vec<u8>,
 }
@@ -377,10 +432,7 @@ pub struct ReadJournal {
 impl ReadJournal {
     /// Where record `index` starts (the end of the whole records for `index == records.len()`).
     pub fn offset_of(&self, index: usize) -> usize {
-        self.offsets
-            .get(index)
-            .copied()
-            .unwrap_or(self.bytes.len() - self.skipped_bytes)
+        self.offsets.get(index).copied().unwrap_or(self.end)
     }
 
     /// The records of run `run` of experiment `experiment_id`: from its last run start up to the
@@ -400,6 +452,43 @@ impl ReadJournal {
             .map_or(self.records.len(), |k| start + 1 + k);
         (start, &self.records[start..end])
     }
+
+    /// The records of run `run` that can be replayed as one, as `(index of its run start,
+    /// records)`: all of them when nothing was skipped; else the run start, then from the last
+    /// whole checkpoint (which restores everything before it) up to the next skipped stretch,
+    /// or from the start up to the first one when there is no checkpoint. A replay of less than
+    /// the completed decisions falls back on what the other UAVs hold.
+    pub fn restorable(&self, experiment_id: u64, run: u32) -> (usize, Vec<Record>) {
+        let (at, records) = self.run(experiment_id, run);
+        let gap_after = |from: usize| {
+            self.gaps
+                .iter()
+                .filter_map(|&g| g.checked_sub(at))
+                .find(|&g| g > from && g <= records.len())
+                .unwrap_or(records.len())
+        };
+        let last_checkpoint = records
+            .iter()
+            .rposition(|r| matches!(r, Record::Checkpoint { .. }));
+        let kept = match last_checkpoint {
+            Some(c) => {
+                // From the start of the stretch that holds the checkpoint (so the one before
+                // it stays when nothing between them was skipped).
+                let from = self
+                    .gaps
+                    .iter()
+                    .filter_map(|&g| g.checked_sub(at))
+                    .filter(|&g| g > 0 && g <= c)
+                    .max()
+                    .unwrap_or(1);
+                let mut kept = vec![records[0].clone()];
+                kept.extend_from_slice(&records[from..gap_after(c)]);
+                kept
+            }
+            None => records[..gap_after(0)].to_vec(),
+        };
+        (at, kept)
+    }
 }
 
 /// Reads the whole records of the journal at `path`; a missing file has none.
@@ -412,52 +501,81 @@ pub fn read(path: &Path) -> Result<ReadJournal, JournalError> {
     Ok(decode_owned(bytes))
 }
 
-/// Decodes frames until the first one that is torn, fails its checksum or does not decode.
+/// Decodes every whole frame: one that is torn, fails its checksum or does not decode is
+/// skipped up to the next offset where a whole frame begins (a gap), or to the end.
 pub fn decode(bytes: &[u8]) -> ReadJournal {
     decode_owned(bytes.to_vec())
+}
+
+/// The record of the whole frame at `at` and the frame's length, if one begins there.
+fn frame_at(bytes: &[u8], at: usize) -> Option<(Record, usize)> {
+    let head = bytes.get(at..at.checked_add(8)?)?;
+    let len = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
+    let crc = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+    let payload = bytes.get(at + 8..(at + 8).checked_add(len)?)?;
+    if crc32fast::hash(payload) != crc {
+        return None;
+    }
+    let record = postcard::from_bytes::<Record>(payload).ok()?;
+    Some((record, 8 + len))
 }
 
 /// [`decode`] of bytes it keeps (for [`Journal::rewrite_run`]) without copying them.
 fn decode_owned(bytes: Vec<u8>) -> ReadJournal {
     let mut records = Vec::new();
     let mut offsets = Vec::new();
-    let mut at = 0;
-    while let Some(head) = bytes.get(at..at + 8) {
-        let len = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
-        let crc = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
-        let Some(payload) = bytes.get(at + 8..at + 8 + len) else {
-            break;
-        };
-        if crc32fast::hash(payload) != crc {
-            break;
+    let mut gaps = Vec::new();
+    let (mut at, mut end, mut skipped) = (0, 0, 0);
+    while at < bytes.len() {
+        if let Some((record, len)) = frame_at(&bytes, at) {
+            records.push(record);
+            offsets.push(at);
+            at += len;
+            end = at;
+            continue;
         }
-        match postcard::from_bytes::<Record>(payload) {
-            Ok(r) => {
-                records.push(r);
-                offsets.push(at);
+        match (at + 1..bytes.len()).find(|&o| frame_at(&bytes, o).is_some()) {
+            Some(next) => {
+                skipped += next - at;
+                gaps.push(records.len());
+                at = next;
             }
-            Err(_) => break,
+            None => {
+                skipped += bytes.len() - at;
+                break;
+            }
         }
-        at += 8 + len;
     }
     ReadJournal {
         records,
         offsets,
-        skipped_bytes: bytes.len() - at,
+        skipped_bytes: skipped,
+        gaps,
+        end,
         bytes,
     }
 }
 
-/// The messages a journal says its UAV published, in order, with headers of `experiment_id`,
-/// run `run`.
-pub fn published(records: &[Record], experiment_id: u64, run: u32) -> Vec<PeerMessage> {
-    records
-        .iter()
-        .filter_map(|r| match r {
-            Record::Published(m) => Some(m.message(experiment_id, run)),
-            _ => None,
-        })
-        .collect()
+/// The messages a journal says its UAV `uav` published, in order, with headers of
+/// `experiment_id`, run `run`: those its checkpoint kept, then those published after it.
+pub fn published(records: &[Record], uav: u32, experiment_id: u64, run: u32) -> Vec<PeerMessage> {
+    let mut out = Vec::new();
+    for r in records {
+        match r {
+            Record::Published(m) => out.push(m.message(experiment_id, run)),
+            Record::Checkpoint { store, .. } if !store.is_empty() => {
+                out.clear();
+                out.extend(
+                    store
+                        .iter()
+                        .map(|m| m.message(experiment_id, run))
+                        .filter(|m| m.header().sender == uav),
+                );
+            }
+            _ => {}
+        }
+    }
+    out
 }
 
 /// The records of UAV `me`'s run `start` rebuilt from what others hold, for a restart whose
@@ -469,20 +587,52 @@ pub fn published(records: &[Record], experiment_id: u64, run: u32) -> Vec<PeerMe
 /// the rest at the end; duplicate messages are taken once. [`replay`] of these records takes
 /// the same decisions as the lost journal did under the perfect channel, which its caller checks
 /// against `mine`.
+///
+/// With `from` (a [`Record::Checkpoint`] and the agent it restores), the records go on from
+/// that checkpoint: only what the agent had not yet taken is placed (its own messages from its
+/// next sequence number, the others' after the last it accepted from each, the notices after
+/// its checkpointed decision in event order).
 pub fn records_from_messages(
     start: &RunStart,
     me: u32,
     mine: &[PeerMessage],
     others: &[PeerMessage],
     notices: &[Notice],
+    from: Option<(&Record, &Agent)>,
 ) -> Vec<Record> {
     let key = |m: &PeerMessage| (m.header().sender, m.header().seq);
-    let mut mine: Vec<PeerMessage> = mine.to_vec();
+    let mut records = vec![Record::run_start(start)];
+    let mut decisions = 0u64;
+    let mut after: Option<(f64, u8, u32, u64)> = None;
+    let taken = |m: &PeerMessage| {
+        from.is_some_and(|(_, agent)| {
+            let h = m.header();
+            if h.sender == me {
+                h.seq < agent.next_seq()
+            } else {
+                agent
+                    .last_seq_from(h.sender)
+                    .is_some_and(|last| h.seq <= last)
+            }
+        })
+    };
+    if let Some((
+        checkpoint @ Record::Checkpoint {
+            decisions: n, t_s, ..
+        },
+        _,
+    )) = from
+    {
+        records.push(checkpoint.clone());
+        decisions = *n;
+        after = Some((*t_s, 1, me, 0));
+    }
+    let mut mine: Vec<PeerMessage> = mine.iter().filter(|m| !taken(m)).copied().collect();
     mine.sort_by_key(key);
     mine.dedup_by_key(|m| key(m));
     let mut others: Vec<PeerMessage> = others
         .iter()
-        .filter(|m| m.header().sender != me)
+        .filter(|m| m.header().sender != me && !taken(m))
         .copied()
         .collect();
     others.sort_by_key(key);
@@ -520,11 +670,13 @@ pub fn records_from_messages(
             .then(a.2.cmp(&b.2))
             .then(a.3.cmp(&b.3))
     };
+    // A notice the checkpoint already holds is not placed again.
+    inputs.retain(|(place, record)| {
+        matches!(record, Record::Delivered(_)) || after.is_none_or(|a| order(place, &a).is_gt())
+    });
     inputs.sort_by(|a, b| order(&a.0, &b.0));
-    let mut records = vec![Record::run_start(start)];
     let mut inputs = inputs.into_iter().peekable();
     let mut evidence: Option<Evidence> = None;
-    let mut decisions = 0u64;
     for msg in &mine {
         let plan = match msg {
             PeerMessage::Evidence(e) => {
@@ -572,10 +724,17 @@ pub struct Replayed {
     /// The records that remain true (the run start, every delivery and notice, and the completed
     /// decisions); the journal is rewritten with them.
     pub records: Vec<Record>,
-    /// What the agent published in the replayed decisions, in order (it serves them to others).
+    /// What the agent published in the replayed decisions after its last checkpoint (or all
+    /// of them), in order (it serves them to others).
     pub published: Vec<PeerMessage>,
-    /// The messages delivered to it, in order.
+    /// The messages delivered to it after its last checkpoint (or all of them), in order.
     pub received: Vec<PeerMessage>,
+    /// The messages its last checkpoint kept for others (every sender).
+    pub kept: Vec<PeerMessage>,
+    /// Decisions of its last checkpoint (0 without one).
+    pub checkpoint_decisions: u64,
+    /// Time of its last completed decision, seconds (0 before any).
+    pub last_decision_t_s: f64,
 }
 
 /// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
@@ -595,6 +754,9 @@ pub fn replay(
         records: Vec::with_capacity(records.len()),
         published: Vec::new(),
         received: Vec::new(),
+        kept: Vec::new(),
+        checkpoint_decisions: 0,
+        last_decision_t_s: 0.0,
     };
     match records.first() {
         Some(Record::RunStart {
@@ -648,6 +810,42 @@ pub fn replay(
                     out.records.push(r.clone());
                 }
             }
+            Record::Checkpoint {
+                decisions: at,
+                t_s,
+                state,
+                store,
+            } => {
+                let why = |why: String| ReplayError::Checkpoint {
+                    decisions: *at,
+                    why,
+                };
+                if *at > completed_decisions {
+                    return Err(why(format!(
+                        "the orchestrator saw only {completed_decisions} decisions complete"
+                    )));
+                }
+                agent = Agent::restore(config, state).map_err(|e| why(e.to_string()))?;
+                decisions = *at;
+                out.last_decision_t_s = *t_s;
+                incomplete = false;
+                out.published.clear();
+                out.received.clear();
+                out.kept = store
+                    .iter()
+                    .map(|m| m.message(experiment_id, run))
+                    .collect();
+                out.checkpoint_decisions = *at;
+                // What stays true: the run start, the checkpoint before this one, and this one.
+                let previous = out
+                    .records
+                    .iter()
+                    .rposition(|r| matches!(r, Record::Checkpoint { .. }))
+                    .map(|i| out.records[i].clone());
+                out.records.truncate(1);
+                out.records.extend(previous);
+                out.records.push(r.clone());
+            }
             Record::Decide {
                 seq,
                 t_s,
@@ -673,6 +871,7 @@ pub fn replay(
                 }
                 out.published.push(PeerMessage::Plan(outbox.plan));
                 decisions += 1;
+                out.last_decision_t_s = *t_s;
                 out.records.push(r.clone());
             }
         }
@@ -737,6 +936,12 @@ mod tests {
     /// Drives UAV 0 through `steps` decisions with a peer's evidence between them, journaling
     /// every input; returns the agent and the records.
     fn drive(steps: u64) -> (Agent, Vec<Record>) {
+        drive_checkpointed(steps, None)
+    }
+
+    /// [`drive`], with a checkpoint (no store) journaled after `checkpoint_at` decisions, as an
+    /// agent process does at its next command.
+    fn drive_checkpointed(steps: u64, checkpoint_at: Option<u64>) -> (Agent, Vec<Record>) {
         let mut a = Agent::new(config(0));
         let s = start();
         a.begin_run(&s);
@@ -745,6 +950,14 @@ mod tests {
         let mut code = sample::NONE;
         let mut cell = 0;
         for k in 0..steps {
+            if checkpoint_at == Some(k) {
+                records.push(Record::Checkpoint {
+                    decisions: k,
+                    t_s: t_s - 5.0,
+                    state: a.checkpoint().unwrap_or_else(|e| panic!("{e}")),
+                    store: Vec::new(),
+                });
+            }
             // Sent by UAV 1 a second before UAV 0's decision.
             let peer = PeerMessage::Evidence(Evidence::new(
                 Header::new(1, 9, 3, k),
@@ -820,7 +1033,7 @@ mod tests {
         mine.reverse();
         mine.push(live.published[3]);
         let others: Vec<PeerMessage> = live.received.iter().rev().copied().collect();
-        let rebuilt = records_from_messages(&start(), 0, &mine, &others, &[]);
+        let rebuilt = records_from_messages(&start(), 0, &mine, &others, &[], None);
         let r = replay(config(0), &start(), &rebuilt, 12).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(r.published, live.published);
         assert_eq!(r.agent.belief_digest(), a.belief_digest());
@@ -861,7 +1074,8 @@ mod tests {
                 kind: notice::BACK,
             },
         ];
-        let rebuilt = records_from_messages(&start(), 0, &live.published, &live.received, &notices);
+        let rebuilt =
+            records_from_messages(&start(), 0, &live.published, &live.received, &notices, None);
         let kinds: Vec<String> = rebuilt
             .iter()
             .filter_map(|r| match r {
@@ -961,7 +1175,8 @@ mod tests {
         let d = decode(torn);
         assert_eq!(d.records, records[..records.len() - 1]);
         assert!(d.skipped_bytes > 0);
-        // A flipped byte in the third record's payload ends the journal there.
+        // A flipped byte in the third record's payload: skipped, the records after it found
+        // again, and a replay uses those before it only.
         let mut corrupt = whole.clone();
         let mut at = 0;
         for _ in 0..2 {
@@ -974,7 +1189,11 @@ mod tests {
             at += 8 + len;
         }
         corrupt[at + 9] ^= 0x40;
-        assert_eq!(decode(&corrupt).records, records[..2]);
+        let d = decode(&corrupt);
+        assert_eq!(d.records[..2], records[..2]);
+        assert_eq!(d.records[2..], records[3..]);
+        assert_eq!(d.gaps, vec![2]);
+        assert_eq!(d.restorable(9, 3).1, records[..2]);
         assert_eq!(
             read(&dir.path().join("missing"))
                 .map(|r| r.records.len())
@@ -1038,5 +1257,139 @@ mod tests {
                 Some(again.records)
             );
         }
+    }
+
+    /// Issue 14 (a run's journal bounded by checkpoints): the run start, a checkpoint and the
+    /// records after it replay to the agent the whole journal gives, and so does the whole
+    /// journal with the checkpoint inside it.
+    #[test]
+    fn a_checkpoint_and_its_tail_replay_to_the_same_agent() {
+        let (a, records) = drive_checkpointed(12, Some(7));
+        let c = records
+            .iter()
+            .position(|r| matches!(r, Record::Checkpoint { .. }))
+            .unwrap_or_else(|| panic!("no checkpoint"));
+        let mut compacted = vec![records[0].clone()];
+        compacted.extend_from_slice(&records[c..]);
+        for journal in [&records, &compacted] {
+            let r = replay(config(0), &start(), journal, 12).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(r.agent.belief_digest(), a.belief_digest());
+            assert_eq!(r.checkpoint_decisions, 7);
+            assert_eq!(
+                r.published.len(),
+                5 + 5,
+                "decisions 8 to 12: 5 plans, 5 samples"
+            );
+            assert_eq!(r.records.len(), compacted.len());
+            assert_same_next_plan(a.clone(), r.agent);
+        }
+        // A checkpoint past what the orchestrator saw complete cannot be taken back.
+        assert!(matches!(
+            replay(config(0), &start(), &compacted, 6),
+            Err(ReplayError::Checkpoint { decisions: 7, .. })
+        ));
+    }
+
+    /// Issue 14: a rebuild from the peers' messages that starts at a checkpoint places only
+    /// what came after it, and replays to the same agent.
+    #[test]
+    fn records_rebuilt_after_a_checkpoint_replay_to_the_same_agent() {
+        let (a, records) = drive_checkpointed(12, Some(7));
+        let whole = replay(config(0), &start(), &records[..1], 0).map(|_| ());
+        assert!(whole.is_ok());
+        let (_, plain) = drive(12);
+        let live = replay(config(0), &start(), &plain, 12).unwrap_or_else(|e| panic!("{e}"));
+        let checkpoint = records
+            .iter()
+            .find(|r| matches!(r, Record::Checkpoint { .. }))
+            .unwrap_or_else(|| panic!("no checkpoint"));
+        let Record::Checkpoint { state, .. } = checkpoint else {
+            unreachable!()
+        };
+        let restored = Agent::restore(config(0), state).unwrap_or_else(|e| panic!("{e}"));
+        let rebuilt = records_from_messages(
+            &start(),
+            0,
+            &live.published,
+            &live.received,
+            &[],
+            Some((checkpoint, &restored)),
+        );
+        let decisions = rebuilt
+            .iter()
+            .filter(|r| matches!(r, Record::Decide { .. }))
+            .count();
+        assert_eq!(decisions, 5, "only the decisions after the checkpoint");
+        let r = replay(config(0), &start(), &rebuilt, 12).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.agent.belief_digest(), a.belief_digest());
+        assert_eq!(r.published, live.published[live.published.len() - 10..]);
+        assert_same_next_plan(a, r.agent);
+    }
+
+    fn framed(records: &[Record]) -> (Vec<u8>, Vec<usize>) {
+        let (mut bytes, mut scratch, mut starts) = (Vec::new(), Vec::new(), Vec::new());
+        for r in records {
+            starts.push(bytes.len());
+            encode_frame(r, &mut scratch, &mut bytes).unwrap_or_else(|e| panic!("{e}"));
+        }
+        (bytes, starts)
+    }
+
+    /// Issue 14: a corrupt stretch mid-file no longer ends the journal: the records after it
+    /// are found again, and a replay starts from the last whole checkpoint.
+    #[test]
+    fn a_corrupt_stretch_is_skipped_and_the_last_whole_checkpoint_restores() {
+        let (_, records) = drive_checkpointed(6, Some(3));
+        let checkpoint = records
+            .iter()
+            .find(|r| matches!(r, Record::Checkpoint { .. }))
+            .cloned()
+            .unwrap_or_else(|| panic!("no checkpoint"));
+        let later = match &checkpoint {
+            Record::Checkpoint { state, .. } => Record::Checkpoint {
+                decisions: 4,
+                t_s: 15.0,
+                state: state.clone(),
+                store: Vec::new(),
+            },
+            _ => unreachable!(),
+        };
+        let tail = records[records.len() - 3..].to_vec();
+        // Run start, checkpoints A and B, three records after them.
+        let mut journal = vec![records[0].clone(), checkpoint.clone(), later.clone()];
+        journal.extend(tail.clone());
+        let (bytes, starts) = framed(&journal);
+        let corrupt = |index: usize| {
+            let mut b = bytes.clone();
+            let at = starts[index] + 10;
+            b[at] ^= 0xff;
+            decode(&b)
+        };
+        let clean = decode(&bytes);
+        assert_eq!((clean.records.len(), clean.gaps.len()), (6, 0));
+        assert_eq!(clean.restorable(9, 3).1, journal);
+        // B corrupt: A restores, and what follows B cannot follow A.
+        let read = corrupt(2);
+        assert_eq!(read.gaps, vec![2]);
+        assert!(read.skipped_bytes > 0);
+        assert_eq!(
+            read.records.len(),
+            5,
+            "the records after the stretch are found"
+        );
+        assert_eq!(read.restorable(9, 3).1, journal[..2].to_vec());
+        // A corrupt: B and its tail.
+        let mut expected = vec![journal[0].clone(), later.clone()];
+        expected.extend(tail.clone());
+        assert_eq!(corrupt(1).restorable(9, 3).1, expected);
+        // A record of the tail corrupt: A, B and the tail before it.
+        assert_eq!(corrupt(4).restorable(9, 3).1, journal[..4].to_vec());
+        // No checkpoint: from the start up to the stretch (as before).
+        let (plain_bytes, plain_starts) = framed(&records[..1]);
+        assert_eq!(decode(&plain_bytes).restorable(9, 3).1.len(), 1);
+        let _ = plain_starts;
+        // A torn tail is skipped without a gap.
+        let torn = decode(&bytes[..bytes.len() - 3]);
+        assert_eq!((torn.records.len(), torn.gaps.len()), (5, 0));
     }
 }

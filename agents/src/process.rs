@@ -20,7 +20,7 @@ use arson_protocol::agent_to_agent::{
 };
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{
-    Command, MAX_NOTICES, Notice, RunStart, Setup, command, set_contains,
+    Command, MAX_NOTICES, Notice, RunStart, Setup, checkpoint_every, command, set_contains,
 };
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
@@ -117,6 +117,10 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         reported: [0; KINDS],
         notices: Vec::new(),
         held: Vec::new(),
+        decisions: 0,
+        last_decision_t_s: 0.0,
+        run_start: None,
+        last_checkpoint: None,
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let waits = Waits {
@@ -217,6 +221,14 @@ struct Host {
     notices: Vec<Record>,
     /// Packets of another run drained while waiting, for the next run start.
     held: Vec<PeerPacket>,
+    /// Decisions of the run completed.
+    decisions: u64,
+    /// Time of the last of them, seconds.
+    last_decision_t_s: f64,
+    /// The journal record of the run's start (the first of a compacted journal).
+    run_start: Option<Record>,
+    /// The run's last checkpoint, without its store: the older one of the next compaction.
+    last_checkpoint: Option<Record>,
 }
 
 impl Host {
@@ -442,6 +454,10 @@ impl Host {
         }
         self.run = Some(start.header.run);
         self.store.iter_mut().for_each(Vec::clear);
+        self.decisions = 0;
+        self.last_decision_t_s = 0.0;
+        self.run_start = Some(Record::run_start(start));
+        self.last_checkpoint = None;
         if let Some(j) = &mut self.journal {
             j.begin_run(start)?;
         }
@@ -465,18 +481,22 @@ impl Host {
         let start = &start;
         let path = journal_path(&dir, self.uav);
         let read = journal::read(&path)?;
-        let (run_at, run_records) = read.run(config.experiment_id, start.header.run);
+        let (run_at, run_records) = read.restorable(config.experiment_id, start.header.run);
         if read.skipped_bytes > 0 {
             tracing::warn!(
                 uav = self.uav,
                 bytes = read.skipped_bytes,
-                "journal {} ends in a torn or corrupt record: skipped",
+                stretches = read.gaps.len() + 1,
+                "journal {} holds torn or corrupt records: skipped",
                 path.display()
             );
         }
-        let replayed = match journal::replay(config, start, run_records, cmd.completed_decisions) {
+        let replayed = match journal::replay(config, start, &run_records, cmd.completed_decisions) {
             Ok(r) => r,
             Err(e) => {
+                let checkpoint = run_records
+                    .iter()
+                    .rfind(|r| matches!(r, Record::Checkpoint { .. }));
                 // The journal is corrupt or gone: the other UAVs hold everything this one
                 // published and heard (under the perfect channel), so the run is taken again
                 // from that.
@@ -493,6 +513,7 @@ impl Host {
                     &alive,
                     notices.as_deref(),
                     cmd.completed_decisions,
+                    checkpoint,
                 ) {
                     Ok(r) => r,
                     Err(why) => {
@@ -536,14 +557,24 @@ impl Host {
             }
         }
         self.store = vec![Vec::new(); config.agents as usize];
-        for msg in replayed.published.iter().chain(&replayed.received) {
+        let held = replayed.kept.iter().chain(&replayed.published);
+        for msg in held.chain(&replayed.received) {
             if let Some(list) = self.store.get_mut(msg.header().sender as usize) {
                 list.push(*msg);
             }
         }
-        self.store
-            .iter_mut()
-            .for_each(|l| l.sort_by_key(|m| m.header().seq));
+        for list in &mut self.store {
+            list.sort_by_key(|m| m.header().seq);
+            list.dedup_by_key(|m| m.header().seq);
+        }
+        self.decisions = cmd.completed_decisions;
+        self.last_decision_t_s = replayed.last_decision_t_s;
+        self.run_start = records.first().cloned();
+        self.last_checkpoint = records
+            .iter()
+            .rfind(|r| matches!(r, Record::Checkpoint { .. }))
+            .cloned()
+            .map(without_store);
         match &mut self.journal {
             Some(j) => j.rewrite_run(&read, run_at, &records)?,
             None => return self.refuse(ports, error::OUT_OF_ORDER, 0),
@@ -603,11 +634,12 @@ impl Host {
                 let read = journal::read(&journal_path(&dir, peer))?;
                 let from = next_wanted(self, peer);
                 let experiment_id = config.experiment_id;
-                let (_, records) = read.run(experiment_id, run);
-                let batch: Vec<PeerMessage> = journal::published(records, experiment_id, run)
-                    .into_iter()
-                    .filter(|m| m.header().seq >= from)
-                    .collect();
+                let (_, records) = read.restorable(experiment_id, run);
+                let batch: Vec<PeerMessage> =
+                    journal::published(&records, peer, experiment_id, run)
+                        .into_iter()
+                        .filter(|m| m.header().seq >= from)
+                        .collect();
                 got += batch.len() as u64;
                 self.take_all(batch)?;
             }
@@ -647,10 +679,13 @@ impl Host {
     }
 
     /// The run so far rebuilt without this agent's journal: every live UAV is asked for every
-    /// message of the run it holds (its own, this UAV's, the others'), and this UAV's decisions
-    /// are taken again from them ([`journal::records_from_messages`]). What they publish again
-    /// must be what the others heard from it, else the rebuild is refused (a limited channel
-    /// may have kept some of it from every live UAV).
+    /// message of the run it holds (its own, this UAV's, the others') from `checkpoint` on (the
+    /// last whole one of the journal, if any; else from the start), and this UAV's decisions
+    /// after it are taken again from them ([`journal::records_from_messages`]). What they
+    /// publish again must be what the others heard from it, else the rebuild is refused (a
+    /// limited channel may have kept some of it from every live UAV; the others keep messages
+    /// only back to the checkpoints the orchestrator's mark allows).
+    #[allow(clippy::too_many_arguments)]
     fn rebuild_from_peers(
         &mut self,
         ports: &AgentPorts,
@@ -659,20 +694,39 @@ impl Host {
         alive: &[u64; AGENT_SET_WORDS],
         notices: Option<&[Notice]>,
         completed_decisions: u64,
+        checkpoint: Option<&Record>,
     ) -> Result<journal::Replayed, String> {
         let notices = notices.ok_or_else(|| {
             format!(
                 "the run had more than {MAX_NOTICES} losses and returns, more than RESUME carries"
             )
         })?;
+        let restored = match checkpoint {
+            Some(record @ Record::Checkpoint { state, .. }) => match Agent::restore(*config, state)
+            {
+                Ok(agent) => Some((record, agent)),
+                Err(e) => {
+                    tracing::warn!(uav = self.uav, "its last checkpoint cannot be used: {e}");
+                    None
+                }
+            },
+            _ => None,
+        };
         self.run = Some(start.header.run);
         let senders = (config.agents as usize).min(CATCHUP_SENDERS);
+        let me = self.uav;
+        let wanted_from = |sender: u32| match &restored {
+            Some((_, agent)) if sender == me => agent.next_seq(),
+            Some((_, agent)) => agent.last_seq_from(sender).map_or(0, |s| s + 1),
+            None => 0,
+        };
         let mut held = Vec::new();
         let mut asked = 0;
-        let me = self.uav;
         for peer in (0..senders as u32).filter(|&p| p != me && set_contains(alive, p)) {
             let mut request = CatchupRequest::new(self.header());
-            request.wanted[..senders].fill(0);
+            for (sender, w) in request.wanted[..senders].iter_mut().enumerate() {
+                *w = wanted_from(sender as u32);
+            }
             held.extend(
                 self.fetch_from(ports, peer, request)
                     .map_err(|e| format!("asking UAV {peer}: {e}"))?,
@@ -684,11 +738,20 @@ impl Host {
         }
         let (mut mine, others): (Vec<PeerMessage>, Vec<PeerMessage>) =
             held.into_iter().partition(|m| m.header().sender == me);
-        let records = journal::records_from_messages(start, me, &mine, &others, notices);
-        let replayed = journal::replay(*config, start, &records, completed_decisions)
-            .map_err(|e| e.to_string())?;
         mine.sort_by_key(|m| m.header().seq);
         mine.dedup_by_key(|m| m.header().seq);
+        let first = wanted_from(me);
+        if mine.first().is_some_and(|m| m.header().seq > first) {
+            return Err(format!(
+                "the other UAVs hold its messages from #{} on, not from #{first}: they keep \
+                 messages only back to the checkpoints of the slowest UAV",
+                mine[0].header().seq
+            ));
+        }
+        let from = restored.as_ref().map(|(record, agent)| (*record, agent));
+        let records = journal::records_from_messages(start, me, &mine, &others, notices, from);
+        let replayed = journal::replay(*config, start, &records, completed_decisions)
+            .map_err(|e| e.to_string())?;
         let again = &replayed.published;
         if mine.get(..again.len()) != Some(&again[..]) {
             return Err(format!(
@@ -701,6 +764,7 @@ impl Host {
         tracing::info!(
             uav = self.uav,
             decisions = completed_decisions,
+            from_checkpoint = replayed.checkpoint_decisions,
             messages = mine.len() + others.len(),
             "run rebuilt from the other UAVs"
         );
@@ -748,10 +812,62 @@ impl Host {
         chunk.len = n as u32;
     }
 
+    /// Forgets the messages (of every sender) made before `t_s`: nobody will ask for them again
+    /// (the orchestrator's mark, see [`checkpoint_every`]).
+    fn forget_before(&mut self, t_s: f64) {
+        for list in &mut self.store {
+            let n = list.partition_point(|m| m.t_s() < t_s);
+            if n > 0 {
+                list.drain(..n);
+            }
+        }
+    }
+
+    /// Every [`checkpoint_every`] decisions: the journal is compacted to the run start, the
+    /// last checkpoint (without its store) and a new one (the agent's state and its store), so
+    /// it stays bounded however long the run.
+    fn checkpoint_if_due(&mut self) -> Result<(), ProcessError> {
+        let (Some(agent), Some(journal), Some(run_start)) =
+            (&self.agent, &mut self.journal, &self.run_start)
+        else {
+            return Ok(());
+        };
+        let n = self.decisions;
+        let every = checkpoint_every(agent.config().agents);
+        let done = matches!(self.last_checkpoint, Some(Record::Checkpoint { decisions, .. })
+            if decisions == n);
+        if n == 0 || !n.is_multiple_of(every) || done {
+            return Ok(());
+        }
+        let state = agent
+            .checkpoint()
+            .map_err(|e| JournalError::Encode(e.to_string()))?;
+        let new = Record::Checkpoint {
+            decisions: n,
+            t_s: self.last_decision_t_s,
+            state,
+            store: self
+                .store
+                .iter()
+                .flatten()
+                .map(JournaledMessage::new)
+                .collect(),
+        };
+        let mut records = vec![run_start.clone()];
+        records.extend(self.last_checkpoint.take());
+        records.push(new);
+        journal.compact(&records)?;
+        self.last_checkpoint = records.pop().map(without_store);
+        Ok(())
+    }
+
     fn decide(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
         if self.agent.is_none() || self.run.is_none() {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         }
+        self.forget_before(cmd.keep_from_t_s);
+        // The orchestrator took the last decision: it completed, a checkpoint of it is safe.
+        self.checkpoint_if_due()?;
         // Everything the other UAVs published before this command is in the queue: drain it.
         self.drain(ports)?;
         let Some(agent) = &mut self.agent else {
@@ -783,6 +899,8 @@ impl Host {
         if let Some(list) = self.store.get_mut(self.uav as usize) {
             list.extend(packet.messages());
         }
+        self.decisions += 1;
+        self.last_decision_t_s = cmd.observation.t_s;
         ports.publish(&packet)?;
         let mut rejected = [0; KINDS];
         for (i, r) in rejected.iter_mut().enumerate() {
@@ -810,6 +928,24 @@ impl Host {
                 return Ok(());
             }
         }
+    }
+}
+
+/// A checkpoint record with an empty store (the older checkpoint of a journal keeps none).
+fn without_store(record: Record) -> Record {
+    match record {
+        Record::Checkpoint {
+            decisions,
+            t_s,
+            state,
+            ..
+        } => Record::Checkpoint {
+            decisions,
+            t_s,
+            state,
+            store: Vec::new(),
+        },
+        other => other,
     }
 }
 

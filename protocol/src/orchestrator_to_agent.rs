@@ -240,7 +240,8 @@ pub struct Command {
     /// silently.
     pub expected_messages: u64,
     /// With `DECIDE`: messages (of any sender) made before this time, seconds, will never be
-    /// asked for again by a catch-up or a rebuild: the agent may forget them (`0`: keep all).
+    /// asked for again by a catch-up or a rebuild: the agent may forget them (`0` or less:
+    /// keep all).
     /// See [`checkpoint_every`].
     pub keep_from_t_s: f64,
     /// With `DECIDE`.

@@ -162,3 +162,30 @@ pub fn runs_of(out: &Output) -> serde_json::Value {
         serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON: {e}"));
     v["runs"].clone()
 }
+
+/// A shell script in `dir` that starts the real agent after overwriting 8 bytes of its own
+/// journal (when it has one: a restart) at byte `seek`, a shell arithmetic expression of the
+/// journal's `size` (e.g. `size / 2`), saying `corrupted PATH` on stderr.
+pub fn corrupting_agent(dir: &std::path::Path, seek: &str) -> PathBuf {
+    let wrapper = dir.join(format!(
+        "corrupting-agent-{}.sh",
+        seek.replace(['/', ' ', '*', '-', '+'], "_")
+    ));
+    let script = format!(
+        "#!/bin/sh\ndir=\"\"; uav=\"\"; prev=\"\"\nfor a in \"$@\"; do\n  \
+         [ \"$prev\" = --journal-dir ] && dir=\"$a\"\n  [ \"$prev\" = --uav-id ] && uav=\"$a\"\n  \
+         prev=\"$a\"\ndone\nf=\"$dir/uav-$uav.journal\"\nif [ -s \"$f\" ]; then\n  \
+         size=$(stat -c %s \"$f\")\n  printf '\\377\\377\\377\\377\\377\\377\\377\\377' | \
+         dd of=\"$f\" bs=1 seek=$(({seek})) conv=notrunc status=none\n  \
+         echo \"corrupted $f\" >&2\nfi\nexec {} \"$@\"\n",
+        agent_bin().display()
+    );
+    std::fs::write(&wrapper, script).unwrap_or_else(|e| panic!("{e}"));
+    let status = Command::new("chmod")
+        .arg("+x")
+        .arg(&wrapper)
+        .status()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(status.success(), "chmod +x {}", wrapper.display());
+    wrapper
+}

@@ -5,8 +5,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use arson_tests::ipc::{
-    Guard, arson_command, arson_output, children_of, eventually, kill_9, leftovers, runs_of,
-    unique_name,
+    Guard, arson_command, arson_output, children_of, corrupting_agent, eventually, kill_9,
+    leftovers, runs_of, unique_name,
 };
 use arson_tests::trace::sample_term;
 use serde_json::Value;
@@ -794,23 +794,7 @@ fn an_agent_that_crashes_is_reported_as_a_crash_not_as_a_lost_uav_only() {
 #[test]
 fn a_restart_whose_journal_is_corrupt_mid_file_rebuilds_from_the_other_uavs() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let wrapper = dir.path().join("corrupting-agent.sh");
-    std::fs::write(
-        &wrapper,
-        format!(
-            "#!/bin/sh\ndir=\"\"; uav=\"\"; prev=\"\"\nfor a in \"$@\"; do\n  \
-             [ \"$prev\" = --journal-dir ] && dir=\"$a\"\n  [ \"$prev\" = --uav-id ] && uav=\"$a\"\n  \
-             prev=\"$a\"\ndone\nf=\"$dir/uav-$uav.journal\"\nif [ -s \"$f\" ]; then\n  \
-             size=$(stat -c %s \"$f\")\n  printf '\\377\\377\\377\\377\\377\\377\\377\\377' | \
-             dd of=\"$f\" bs=1 seek=$((size / 2)) conv=notrunc status=none\n  \
-             echo \"corrupted $f\" >&2\nfi\nexec {} \"$@\"\n",
-            arson_tests::agent_bin().display()
-        ),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let _ = std::process::Command::new("chmod")
-        .args(["+x", wrapper.to_str().unwrap_or_default()])
-        .status();
+    let wrapper = corrupting_agent(dir.path(), "size / 2");
     let args = RESTARTS_IN_EVERY_RUN;
     let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
     let name = unique_name("corrupt");

@@ -78,7 +78,8 @@ impl Agent {
 
     /// The agent of `config` in the state of [`Agent::checkpoint`]'s `bytes`.
     pub fn restore(config: AgentConfig, bytes: &[u8]) -> Result<Agent, RestoreError> {
-        let s: State = postcard::from_bytes(bytes).map_err(|e| RestoreError::Decode(e.to_string()))?;
+        let s: State =
+            postcard::from_bytes(bytes).map_err(|e| RestoreError::Decode(e.to_string()))?;
         let agents = config.agents as usize;
         if s.uav_id != config.uav_id || s.experiment_id != config.experiment_id {
             return Err(RestoreError::Other("another UAV or experiment"));
@@ -188,8 +189,9 @@ mod tests {
         for round in 0..60 {
             if split == Some(round) {
                 for a in &mut agents {
-                    let bytes = a.checkpoint().expect("encodes");
-                    *a = Agent::restore(*a.config(), &bytes).expect("restores");
+                    let bytes = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
+                    *a = Agent::restore(*a.config(), &bytes)
+                        .unwrap_or_else(|e| panic!("restores: {e:?}"));
                 }
             }
             for u in 0..3 {
@@ -205,9 +207,17 @@ mod tests {
                     cell: next[u as usize],
                     sample,
                 };
-                let out = agents[u as usize].decide(&obs).expect("decides").clone();
+                let out = agents[u as usize]
+                    .decide(&obs)
+                    .unwrap_or_else(|e| panic!("decides: {e:?}"))
+                    .clone();
                 next[u as usize] = out.next_cell();
-                seen.push((u, out.next_cell(), out.belief_digest, out.plan.cells().to_vec()));
+                seen.push((
+                    u,
+                    out.next_cell(),
+                    out.belief_digest,
+                    out.plan.cells().to_vec(),
+                ));
                 let msgs: Vec<PeerMessage> = out
                     .evidence
                     .map(PeerMessage::Evidence)
@@ -217,7 +227,9 @@ mod tests {
                 for (v, other) in agents.iter_mut().enumerate() {
                     if v as u32 != u {
                         for m in &msgs {
-                            other.deliver(*m).expect("accepted");
+                            other
+                                .deliver(*m)
+                                .unwrap_or_else(|e| panic!("accepted: {e:?}"));
                         }
                     }
                 }
@@ -262,7 +274,7 @@ mod tests {
     #[test]
     fn a_checkpoint_of_another_agent_or_garbage_is_refused() {
         let mut a = Agent::new(config(PolicyKind::GreedyFee, 1, ChannelParams::PERFECT));
-        let before_run = a.checkpoint().expect("encodes");
+        let before_run = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
         let c = *a.config();
         assert!(matches!(
             Agent::restore(c, &before_run),
@@ -275,7 +287,7 @@ mod tests {
             reserved: 0,
             fires: [0; MAX_FIRES],
         });
-        let bytes = a.checkpoint().expect("encodes");
+        let bytes = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
         assert!(Agent::restore(c, &bytes).is_ok());
         let other_uav = AgentConfig { uav_id: 2, ..c };
         assert!(Agent::restore(other_uav, &bytes).is_err());

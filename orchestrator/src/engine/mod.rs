@@ -38,7 +38,7 @@ use arson_agents::{Grid, Outbox};
 use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, PeerMessage};
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
 use arson_protocol::orchestrator_to_agent::{
-    Notice, Observation, PolicyKind, RunStart, notice, sample, set_insert,
+    Notice, Observation, PolicyKind, RunStart, checkpoint_every, notice, sample, set_insert,
 };
 use arson_protocol::rejection::KINDS;
 use arson_protocol::{AGENT_SET_WORDS, Header, MAX_FIRES, ORCHESTRATOR_ID};
@@ -120,6 +120,11 @@ pub trait Fleet {
         Ok(())
     }
 
+    /// Messages made before `t_s` will never be asked for again by a restarted UAV (see
+    /// [`arson_protocol::orchestrator_to_agent::checkpoint_every`]): agents that keep messages
+    /// for catch-ups may forget them. Never decreases within a run. Does nothing by default.
+    fn keep_from(&mut self, _t_s: f64) {}
+
     /// Lets `uav` decide on `obs`, applying the `expected` messages the channel delivered to it
     /// by then; the decision is taken with [`Fleet::collect`]. Other UAVs may be dispatched in
     /// between, when the clock's lookahead says their decisions cannot influence each other.
@@ -168,7 +173,7 @@ enum Status {
 }
 
 /// Where one UAV is in the run.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Flight {
     /// Legs flown since `base_t_s` (the run's start, or the last restart).
     ledger: TravelLedger,
@@ -185,8 +190,33 @@ struct Flight {
     status: Status,
     /// Decisions completed in this run.
     decisions: u64,
+    /// Time of the last of them, seconds.
+    decided_t_s: f64,
+    /// Times of the decisions of its agent's two last checkpoints, older first (`-inf` for
+    /// one not taken yet).
+    checkpoints_t_s: [f64; 2],
     /// Sequence number of its last message the loop saw.
     last_seq: Option<u64>,
+}
+
+impl Default for Flight {
+    fn default() -> Self {
+        Self {
+            ledger: TravelLedger::default(),
+            base_t_s: 0.0,
+            earlier_m: 0.0,
+            position: 0,
+            radio_cell: 0,
+            target: 0,
+            in_flight: false,
+            arrival_t_s: 0.0,
+            status: Status::default(),
+            decisions: 0,
+            decided_t_s: 0.0,
+            checkpoints_t_s: [f64::NEG_INFINITY; 2],
+            last_seq: None,
+        }
+    }
 }
 
 impl Flight {
@@ -249,6 +279,8 @@ struct Run<'c> {
     /// The clock's lookahead: arrivals less than this apart cannot influence each other, seconds
     /// (0: one at a time).
     window_s: f64,
+    /// Messages made before this time are never asked for again ([`Fleet::keep_from`]).
+    keep_from_t_s: f64,
 }
 
 impl<'c> Run<'c> {
@@ -285,6 +317,33 @@ impl<'c> Run<'c> {
             seq: 0,
             unsampled: 0,
             window_s: cfg.lookahead_s(),
+            keep_from_t_s: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Moves the [`Fleet::keep_from`] mark: a restarted UAV restores its last checkpoint (or,
+    /// when that one is damaged, the one before) and asks for what it had not taken by then,
+    /// all made at most the lookahead before its decision. So the oldest of the checkpoints of
+    /// the UAVs that may come back, less the lookahead, is the mark; without restarts nobody
+    /// asks.
+    fn update_keep_from<F: Fleet>(&mut self, fleet: &mut F) {
+        let mark = if self.cfg.faults.restart_after_s.is_some() {
+            let may_come_back = |f: &&Flight| match f.status {
+                Status::Flying => true,
+                Status::Down { resume_t_s, .. } => resume_t_s.is_some(),
+            };
+            self.flights
+                .iter()
+                .filter(may_come_back)
+                .map(|f| f.checkpoints_t_s[0])
+                .fold(f64::INFINITY, f64::min)
+                - self.window_s
+        } else {
+            f64::INFINITY
+        };
+        if mark > self.keep_from_t_s {
+            self.keep_from_t_s = mark;
+            fleet.keep_from(mark);
         }
     }
 
@@ -422,6 +481,7 @@ impl<'c> Run<'c> {
         if resume_t_s.is_none() {
             self.queues[uav].clear();
         }
+        self.update_keep_from(fleet);
         self.lost.push(LostUav {
             uav: uav as u32,
             t_s,
@@ -601,15 +661,25 @@ impl<'c> Run<'c> {
             }
             self.share(fleet, uav, PeerMessage::Plan(self.out.plan))?;
         }
+        let every = checkpoint_every(self.cfg.agents);
         let f = &mut self.flights[uav];
+        // Its agent checkpointed its previous decision when it took this one.
+        let checkpointed = f.decisions > 0 && f.decisions.is_multiple_of(every);
+        if checkpointed {
+            f.checkpoints_t_s = [f.checkpoints_t_s[1], f.decided_t_s];
+        }
         f.radio_cell = f.position;
         f.decisions += 1;
+        f.decided_t_s = t_s;
         f.last_seq = Some(self.out.plan.header.seq);
         f.target = self.out.next_cell();
         let (dx, dy) = self.grid.offset(f.position, f.target);
         f.ledger.add_leg(dx, dy);
         f.in_flight = true;
         f.arrival_t_s = f.base_t_s + f.ledger.time_s(&self.kin);
+        if checkpointed {
+            self.update_keep_from(fleet);
+        }
         Ok(())
     }
 

@@ -118,6 +118,8 @@ pub struct IpcFleet {
     children: Vec<Option<Child>>,
     /// Per UAV: the time of the decision it was dispatched for and has not been collected.
     pub(super) dispatched: Vec<Option<f64>>,
+    /// The run's [`Fleet::keep_from`] mark, told with every `DECIDE`.
+    keep_from_t_s: f64,
     /// Per UAV: replies read while waiting for another UAV's (several decide at once).
     pub(super) early: Vec<std::collections::VecDeque<Reply>>,
     /// Sequence number of the last reply accepted from each agent process.
@@ -259,6 +261,7 @@ impl IpcFleet {
                 .collect(),
             children: (0..m).map(|_| None).collect(),
             dispatched: vec![None; m],
+            keep_from_t_s: f64::NEG_INFINITY,
             early: vec![std::collections::VecDeque::new(); m],
             last_reply_seq: vec![None; m],
             noticed: Vec::new(),
@@ -614,6 +617,7 @@ impl Fleet for IpcFleet {
 
     fn begin_run(&mut self, start: &RunStart) -> Result<(), IpcError> {
         self.run = start.header.run;
+        self.keep_from_t_s = f64::NEG_INFINITY;
         self.dispatched.fill(None);
         self.early
             .iter_mut()
@@ -676,9 +680,14 @@ impl Fleet for IpcFleet {
         let mut cmd = Command::new(self.header(), command::DECIDE);
         cmd.observation = *obs;
         cmd.expected_messages = expected;
+        cmd.keep_from_t_s = self.keep_from_t_s;
         self.ports()?.send(uav, &cmd)?;
         self.dispatched[uav as usize] = Some(obs.t_s);
         Ok(Outcome::Done)
+    }
+
+    fn keep_from(&mut self, t_s: f64) {
+        self.keep_from_t_s = t_s;
     }
 
     fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, IpcError> {

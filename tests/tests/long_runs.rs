@@ -1,0 +1,186 @@
+//! Issue 14, item 2: a long run under real agent processes keeps its journals and its agents
+//! bounded (checkpoints, and the orchestrator's keep-from mark), and its restarts, from a
+//! checkpoint and even from a damaged journal, give the in-process engine's results.
+
+use std::path::Path;
+
+use arson_agents::journal::{self, Record};
+use arson_protocol::orchestrator_to_agent::checkpoint_every;
+use arson_tests::arson_bin;
+use arson_tests::ipc::{arson_output, corrupting_agent, leftovers, unique_name};
+use serde_json::Value;
+
+/// Twelve hours of a sensor that tells nothing (no cell is ever confirmed): about 9 600
+/// decisions a UAV, nine checkpoints (one every 1 024 at M = 4), three losses with restarts.
+const LONG: [&str; 18] = [
+    "--agents",
+    "4",
+    "--grid",
+    "10x10",
+    "--ptp",
+    "0.500001",
+    "--pfp",
+    "0.5",
+    "--max-time-h",
+    "12",
+    "--runs",
+    "1",
+    "--seed",
+    "5",
+    "--kill",
+    "1@3h,2@5h,1@8h",
+    "--restart-after",
+    "10min",
+];
+
+fn events(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+/// `arson run LONG EXTRA --json --trace DIR/TAG.jsonl`: its JSON, trace and stderr.
+fn run(dir: &Path, tag: &str, extra: &[&str]) -> (Value, Vec<Value>, String) {
+    let trace = dir.join(format!("{tag}.jsonl"));
+    let mut all = vec!["run"];
+    all.extend_from_slice(&LONG);
+    all.extend_from_slice(extra);
+    all.extend(["--json", "--trace", trace.to_str().unwrap_or_default()]);
+    let out = arson_output(&all);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{tag}: {stderr}");
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    (json, events(&trace), stderr)
+}
+
+fn decisions_of(events: &[Value], uav: u64) -> usize {
+    events
+        .iter()
+        .filter(|e| e["type"] == "decision" && e["uav"] == uav)
+        .count()
+}
+
+#[test]
+fn a_long_run_keeps_its_journals_bounded_and_restarts_from_checkpoints() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (inproc, inproc_events, _) = run(dir.path(), "inproc", &["--transport", "inproc"]);
+    let kept = dir.path().join("journals");
+    let name = unique_name("long");
+    let (ipc, ipc_events, stderr) = run(
+        dir.path(),
+        "ipc",
+        &[
+            "--transport",
+            "ipc",
+            "--ipc-name",
+            &name,
+            "--journal-dir",
+            kept.to_str().unwrap_or_default(),
+        ],
+    );
+    assert_eq!(ipc["runs"], inproc["runs"], "{stderr}");
+    assert_eq!(ipc_events, inproc_events, "traces differ");
+    assert_eq!(
+        ipc["runs"][0]["restarted"].as_array().map(Vec::len),
+        Some(3)
+    );
+    let every = checkpoint_every(4);
+    assert!(
+        decisions_of(&ipc_events, 0) as u64 > 8 * every,
+        "the run is too short to checkpoint often"
+    );
+    for uav in 0..4 {
+        let path = journal::journal_path(&kept, uav);
+        let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+        // A run start, two checkpoints (the newer one with the messages kept for others:
+        // about 2 x 1 024 decisions of 4 UAVs, 2 messages each, some 40 bytes a message) and
+        // at most 1 024 decisions with what was heard between them (about 300 kB). Without
+        // checkpoints this journal held every message of the run: 2.4 MB.
+        assert!(
+            bytes < 1_200_000,
+            "{} holds {bytes} bytes: not bounded by the checkpoints",
+            path.display()
+        );
+        let read = journal::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        let checkpoints = read
+            .records
+            .iter()
+            .filter(|r| matches!(r, Record::Checkpoint { .. }))
+            .count();
+        assert_eq!(checkpoints, 2, "{}", path.display());
+        assert_eq!(read.skipped_bytes, 0);
+    }
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+/// A restart late in a long run whose journal is damaged, in its newer checkpoint or in the
+/// records after it: the last whole checkpoint restores, the rest is rebuilt from what the
+/// other UAVs still hold (their keep-from mark leaves them the messages since the older
+/// checkpoint), with the in-process results.
+#[test]
+fn a_damaged_journal_late_in_a_long_run_rebuilds_from_its_last_whole_checkpoint() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (inproc, inproc_events, _) = run(dir.path(), "inproc", &["--transport", "inproc"]);
+    for seek in ["size / 2", "size - 200"] {
+        let wrapper = corrupting_agent(dir.path(), seek);
+        let name = unique_name("longc");
+        let (ipc, ipc_events, stderr) = run(
+            dir.path(),
+            "ipc-corrupt",
+            &[
+                "--transport",
+                "ipc",
+                "--ipc-name",
+                &name,
+                "--agent-bin",
+                wrapper.to_str().unwrap_or_default(),
+            ],
+        );
+        assert!(stderr.contains("corrupted "), "{seek}: {stderr}");
+        assert!(
+            stderr.contains("rebuilding the run from what the other UAVs hold"),
+            "{seek}: {stderr}"
+        );
+        assert_eq!(ipc["runs"], inproc["runs"], "{seek}: {stderr}");
+        assert_eq!(ipc_events, inproc_events, "{seek}: traces differ");
+        assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    }
+}
+
+/// Each process of a 60-hour run (about 48 000 decisions a UAV) within 96 MiB of address space:
+/// without the keep-from mark every agent kept every message of the run for catch-ups, some
+/// 380 000 of them (over 100 MB), and did not fit.
+#[test]
+fn every_process_of_a_long_run_fits_in_bounded_memory() {
+    let name = unique_name("longm");
+    let mut args: Vec<String> = vec!["run".into()];
+    args.extend(LONG.iter().map(|a| a.to_string()));
+    let at = args.iter().position(|a| a == "12").unwrap_or(0);
+    args[at] = "60".into();
+    args.extend(
+        ["--transport", "ipc", "--ipc-name", &name]
+            .iter()
+            .map(|a| a.to_string()),
+    );
+    let quoted: Vec<String> = std::iter::once(arson_bin().display().to_string())
+        .chain(args)
+        .map(|a| format!("'{a}'"))
+        .collect();
+    let script = format!(
+        "ulimit -v {}; exec timeout 300 {}",
+        96 * 1024,
+        quoted.join(" ")
+    );
+    let out = std::process::Command::new("sh")
+        .args(["-c", &script])
+        .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start sh: {e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("censored"), "{text}");
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
