@@ -140,6 +140,18 @@ pub fn leftovers(name: &str) -> Vec<PathBuf> {
     }
 }
 
+/// Whether iceoryx2's management file of experiment `name` (its counter of node ids,
+/// `/dev/shm/<name>.<hash>_node.<...>global_mgmt`) is still there. Regression (issue 14): every
+/// experiment name left one behind, so unique names piled up in `/dev/shm`.
+pub fn management_file_left(name: &str) -> bool {
+    std::fs::read_dir("/dev/shm").is_ok_and(|entries| {
+        entries.flatten().any(|e| {
+            let file = e.file_name().to_string_lossy().to_string();
+            arson_protocol::services::belongs_to(&file, name) && file.ends_with("global_mgmt")
+        })
+    })
+}
+
 /// Whether the lock file of experiment `name` is still there (regression, issue 14: lock files
 /// were never removed; 223 had piled up).
 pub fn lock_file_left(name: &str) -> bool {

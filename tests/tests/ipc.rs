@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use arson_tests::ipc::{
     Guard, arson_command, arson_output, children_of, eventually, is_running, kill_9, leftovers,
-    lock_file_left, runs_of, unique_name,
+    lock_file_left, management_file_left, runs_of, unique_name,
 };
 
 fn compare(policy: &str, agents: u32, seed: u64, runs: u32, extra: &[&str]) {
@@ -254,6 +254,10 @@ fn what_a_killed_experiment_left_is_removed_by_the_next_one() {
     assert_eq!(runs_of(&out).as_array().map(Vec::len), Some(2));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
     assert!(!lock_file_left(&name), "the lock file of {name} is left");
+    assert!(
+        !management_file_left(&name),
+        "the management file of {name} is left"
+    );
 }
 
 /// Regression (issue 14): random bytes in the shared memory a killed experiment left made every
@@ -301,6 +305,7 @@ fn damaged_shared_memory_of_a_killed_experiment_never_leaves_its_name_unusable()
     assert_eq!(runs_of(&out), runs_of(&reference));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
     assert!(!lock_file_left(&name));
+    assert!(!management_file_left(&name));
 }
 
 #[test]
@@ -323,6 +328,10 @@ fn ctrl_c_and_sigterm_shut_the_agents_down_cleanly() {
             "{signal}"
         );
         assert!(!lock_file_left(&name), "{signal}: the lock file is left");
+        assert!(
+            !management_file_left(&name),
+            "{signal}: the management file is left"
+        );
     }
 }
 
@@ -342,6 +351,7 @@ fn a_missing_agent_binary_is_an_error_not_a_hang() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot start agent process"));
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
     assert!(!lock_file_left(&name), "the lock file is left");
+    assert!(!management_file_left(&name), "the management file is left");
 }
 
 #[test]

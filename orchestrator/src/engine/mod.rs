@@ -823,6 +823,8 @@ pub fn run_one_traced<F: Fleet>(
     let mut r = Run::new(cfg, run);
     let start = r.start_message();
     fleet.begin_run(&start)?;
+    // Without restarts nobody asks for an old message: the mark is at infinity from the start.
+    r.update_keep_from(fleet);
     if let Some(t) = trace.as_deref_mut() {
         t(TraceEvent::Start {
             run,

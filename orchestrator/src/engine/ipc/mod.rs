@@ -584,6 +584,11 @@ impl IpcFleet {
         self.children.clear();
         drop(self.ports.take());
         clean(&self.experiment, "dead agents left", true);
+        // iceoryx2's counter of node ids outlives the last node: removed with the name's other
+        // files once no process of the experiment is left (issue 14: every name left one).
+        if self.experiment.alive_nodes().is_ok_and(|n| n == 0) {
+            self.experiment.wipe_all();
+        }
         if !self.keep_journals {
             let _ = std::fs::remove_dir_all(&self.journal_dir);
         }
