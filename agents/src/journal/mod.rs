@@ -24,12 +24,12 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use arson_protocol::agent_to_agent::{Evidence, PeerMessage, Plan};
-use arson_protocol::orchestrator_to_agent::{Notice, Observation, RunStart, notice, sample};
-use arson_protocol::{Header, MAX_FIRES, MAX_PLAN_LEN, ORCHESTRATOR_ID};
+use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use arson_protocol::{Header, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Agent, ArrivalError, Delivery};
-use crate::config::AgentConfig;
+mod rebuild;
+mod replay;
 
 /// A peer message as journaled (it was accepted, so version, experiment and run are the run's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -175,7 +175,7 @@ pub enum Record {
         decisions: u64,
         /// Time of the last of them, seconds.
         t_s: f64,
-        /// [`Agent::checkpoint`]'s bytes.
+        /// [`Agent::checkpoint`](crate::agent::Agent::checkpoint)'s bytes.
         state: Vec<u8>,
         /// The messages the agent kept to serve catch-ups (every sender, in sender then
         /// sequence order); the older of a journal's two checkpoints keeps none.
@@ -219,43 +219,6 @@ pub enum JournalError {
     /// A record could not be encoded.
     #[error("cannot encode a journal record: {0}")]
     Encode(String),
-}
-
-/// Why a journal could not be replayed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ReplayError {
-    /// The journal does not start with the run's start.
-    #[error("the journal is not of experiment {experiment_id:#x}, run {run}")]
-    OtherRun {
-        /// The experiment expected.
-        experiment_id: u64,
-        /// The run expected.
-        run: u32,
-    },
-    /// Fewer decisions are journaled than the orchestrator saw completed.
-    #[error("the journal holds {found} decisions, the orchestrator saw {expected} complete")]
-    MissingDecisions {
-        /// Journaled.
-        found: u64,
-        /// Completed.
-        expected: u64,
-    },
-    /// A checkpoint could not be restored, or is of more decisions than completed.
-    #[error("checkpoint of {decisions} decisions: {why}")]
-    Checkpoint {
-        /// The checkpoint's decisions.
-        decisions: u64,
-        /// Why it cannot be used.
-        why: String,
-    },
-    /// A journaled decision was refused on replay (the journal does not fit this agent).
-    #[error("decision {index} of the journal was refused on replay: {source}")]
-    Refused {
-        /// Which decision (0-based).
-        index: u64,
-        /// Why.
-        source: ArrivalError,
-    },
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> JournalError + '_ {
@@ -578,321 +541,20 @@ pub fn published(records: &[Record], uav: u32, experiment_id: u64, run: u32) -> 
     out
 }
 
-/// The records of UAV `me`'s run `start` rebuilt from what others hold, for a restart whose
-/// own journal is corrupt or missing: `mine` (what `me` published, as its peers received it)
-/// gives each of its decisions (a plan per decision, after the evidence of its sample), `others`
-/// what the other UAVs published, `notices` the losses and returns the orchestrator told (in
-/// that order). Each input goes before the first decision of `me` that comes after it in event
-/// order (time; at one time a loss first, then by UAV id, a return before that UAV's messages),
-/// the rest at the end; duplicate messages are taken once. [`replay`] of these records takes
-/// the same decisions as the lost journal did under the perfect channel, which its caller checks
-/// against `mine`.
-///
-/// With `from` (a [`Record::Checkpoint`] and the agent it restores), the records go on from
-/// that checkpoint: only what the agent had not yet taken is placed (its own messages from its
-/// next sequence number, the others' after the last it accepted from each, the notices after
-/// its checkpointed decision in event order).
-pub fn records_from_messages(
-    start: &RunStart,
-    me: u32,
-    mine: &[PeerMessage],
-    others: &[PeerMessage],
-    notices: &[Notice],
-    from: Option<(&Record, &Agent)>,
-) -> Vec<Record> {
-    let key = |m: &PeerMessage| (m.header().sender, m.header().seq);
-    let mut records = vec![Record::run_start(start)];
-    let mut decisions = 0u64;
-    let mut after: Option<(f64, u8, u32, u64)> = None;
-    let taken = |m: &PeerMessage| {
-        from.is_some_and(|(_, agent)| {
-            let h = m.header();
-            if h.sender == me {
-                h.seq < agent.next_seq()
-            } else {
-                agent
-                    .last_seq_from(h.sender)
-                    .is_some_and(|last| h.seq <= last)
-            }
-        })
-    };
-    if let Some((
-        checkpoint @ Record::Checkpoint {
-            decisions: n, t_s, ..
-        },
-        _,
-    )) = from
-    {
-        records.push(checkpoint.clone());
-        decisions = *n;
-        after = Some((*t_s, 1, me, 0));
-    }
-    let mut mine: Vec<PeerMessage> = mine.iter().filter(|m| !taken(m)).copied().collect();
-    mine.sort_by_key(key);
-    mine.dedup_by_key(|m| key(m));
-    let mut others: Vec<PeerMessage> = others
-        .iter()
-        .filter(|m| m.header().sender != me && !taken(m))
-        .copied()
-        .collect();
-    others.sort_by_key(key);
-    others.dedup_by_key(|m| key(m));
-    // Every input with its place in event order: (time, rank, UAV, then 0 for a return or
-    // 1 + seq for a message); a loss ranks first at its time.
-    type Place = (f64, u8, u32, u64);
-    let mut inputs: Vec<(Place, Record)> = others
-        .iter()
-        .map(|m| {
-            let h = m.header();
-            (
-                (m.t_s(), 1, h.sender, 1 + h.seq),
-                Record::Delivered(JournaledMessage::new(m)),
-            )
-        })
-        .collect();
-    for (i, n) in notices.iter().enumerate().filter(|(_, n)| n.uav != me) {
-        let (place, record) = if n.kind == notice::LOST {
-            (
-                (n.t_s, 0, n.uav, i as u64),
-                Record::PeerLost {
-                    uav: n.uav,
-                    first_invalid_seq: n.first_invalid_seq,
-                },
-            )
-        } else {
-            ((n.t_s, 1, n.uav, 0), Record::PeerBack { uav: n.uav })
-        };
-        inputs.push((place, record));
-    }
-    let order = |a: &Place, b: &Place| {
-        a.0.total_cmp(&b.0)
-            .then(a.1.cmp(&b.1))
-            .then(a.2.cmp(&b.2))
-            .then(a.3.cmp(&b.3))
-    };
-    // A notice the checkpoint already holds is not placed again.
-    inputs.retain(|(place, record)| {
-        matches!(record, Record::Delivered(_)) || after.is_none_or(|a| order(place, &a).is_gt())
-    });
-    inputs.sort_by(|a, b| order(&a.0, &b.0));
-    let mut inputs = inputs.into_iter().peekable();
-    let mut evidence: Option<Evidence> = None;
-    for msg in &mine {
-        let plan = match msg {
-            PeerMessage::Evidence(e) => {
-                evidence = Some(*e);
-                continue;
-            }
-            PeerMessage::Plan(plan) => plan,
-        };
-        let t_s = plan.t_s;
-        let decision: Place = (t_s, 1, me, 0);
-        while let Some((_, record)) = inputs.next_if(|(place, _)| order(place, &decision).is_lt()) {
-            records.push(record);
-        }
-        let sample = match evidence.filter(|e| e.t_s == t_s) {
-            Some(e) if e.positive != 0 => sample::POSITIVE,
-            Some(_) => sample::NEGATIVE,
-            None if decisions == 0 => sample::NONE,
-            None => sample::RESUME,
-        };
-        records.push(Record::Decide {
-            seq: 0,
-            t_s,
-            cell: plan.from_cell,
-            sample,
-        });
-        decisions += 1;
-        // What a decision published is journaled after it (as the agent does).
-        if let Some(e) = evidence.take() {
-            records.push(Record::Published(JournaledMessage::new(
-                &PeerMessage::Evidence(e),
-            )));
-        }
-        records.push(Record::Published(JournaledMessage::new(msg)));
-    }
-    records.extend(inputs.map(|(_, record)| record));
-    records
-}
-
-/// An agent rebuilt from its journal.
-#[derive(Debug)]
-pub struct Replayed {
-    /// The agent, as after its last completed decision, with the messages delivered since then
-    /// waiting in its inbox.
-    pub agent: Agent,
-    /// The records that remain true (the run start, every delivery and notice, and the completed
-    /// decisions); the journal is rewritten with them.
-    pub records: Vec<Record>,
-    /// What the agent published in the replayed decisions after its last checkpoint (or all
-    /// of them), in order (it serves them to others).
-    pub published: Vec<PeerMessage>,
-    /// The messages delivered to it after its last checkpoint (or all of them), in order.
-    pub received: Vec<PeerMessage>,
-    /// The messages its last checkpoint kept for others (every sender).
-    pub kept: Vec<PeerMessage>,
-    /// Decisions of its last checkpoint (0 without one).
-    pub checkpoint_decisions: u64,
-    /// Time of its last completed decision, seconds (0 before any).
-    pub last_decision_t_s: f64,
-}
-
-/// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
-/// the first `completed_decisions` decisions (a journaled decision beyond those never completed:
-/// its inputs stay, the decision itself is taken again).
-pub fn replay(
-    config: AgentConfig,
-    start: &RunStart,
-    records: &[Record],
-    completed_decisions: u64,
-) -> Result<Replayed, ReplayError> {
-    let (experiment_id, run) = (start.header.experiment_id, start.header.run);
-    let other_run = ReplayError::OtherRun { experiment_id, run };
-    let mut agent = Agent::new(config);
-    let mut out = Replayed {
-        agent: Agent::new(config),
-        records: Vec::with_capacity(records.len()),
-        published: Vec::new(),
-        received: Vec::new(),
-        kept: Vec::new(),
-        checkpoint_decisions: 0,
-        last_decision_t_s: 0.0,
-    };
-    match records.first() {
-        Some(Record::RunStart {
-            experiment_id: e,
-            run: r,
-            run_seed,
-            fires,
-        }) if *e == experiment_id && *r == run && *run_seed == start.run_seed => {
-            let mut rs = *start;
-            let n = fires.len().min(MAX_FIRES);
-            rs.n_fires = n as u32;
-            rs.fires[..n].copy_from_slice(&fires[..n]);
-            agent.begin_run(&rs);
-            out.records.push(records[0].clone());
-        }
-        None if completed_decisions == 0 => {
-            agent.begin_run(start);
-            out.records.push(Record::run_start(start));
-        }
-        _ => return Err(other_run),
-    }
-    let mut decisions = 0u64;
-    // Past a decision that did not complete: what it published is dropped (taken again, it
-    // publishes the same).
-    let mut incomplete = false;
-    // The first record was the run start, unless the journal was empty.
-    let rest = records.get(1..).unwrap_or(&[]);
-    for r in rest {
-        match r {
-            Record::RunStart { .. } => return Err(other_run),
-            Record::Delivered(m) => {
-                let msg = m.message(experiment_id, run);
-                if agent.deliver(msg) == Ok(Delivery::Accepted) {
-                    out.received.push(msg);
-                    out.records.push(r.clone());
-                }
-            }
-            Record::PeerLost {
-                uav,
-                first_invalid_seq,
-            } => {
-                agent.peer_lost(*uav, *first_invalid_seq);
-                out.records.push(r.clone());
-            }
-            Record::PeerBack { uav } => {
-                agent.peer_back(*uav);
-                out.records.push(r.clone());
-            }
-            Record::Published(_) => {
-                if !incomplete {
-                    out.records.push(r.clone());
-                }
-            }
-            Record::Checkpoint {
-                decisions: at,
-                t_s,
-                state,
-                store,
-            } => {
-                let why = |why: String| ReplayError::Checkpoint {
-                    decisions: *at,
-                    why,
-                };
-                if *at > completed_decisions {
-                    return Err(why(format!(
-                        "the orchestrator saw only {completed_decisions} decisions complete"
-                    )));
-                }
-                agent = Agent::restore(config, state).map_err(|e| why(e.to_string()))?;
-                decisions = *at;
-                out.last_decision_t_s = *t_s;
-                incomplete = false;
-                out.published.clear();
-                out.received.clear();
-                out.kept = store
-                    .iter()
-                    .map(|m| m.message(experiment_id, run))
-                    .collect();
-                out.checkpoint_decisions = *at;
-                // What stays true: the run start, the checkpoint before this one, and this one.
-                let previous = out
-                    .records
-                    .iter()
-                    .rposition(|r| matches!(r, Record::Checkpoint { .. }))
-                    .map(|i| out.records[i].clone());
-                out.records.truncate(1);
-                out.records.extend(previous);
-                out.records.push(r.clone());
-            }
-            Record::Decide {
-                seq,
-                t_s,
-                cell,
-                sample,
-            } => {
-                if decisions == completed_decisions {
-                    incomplete = true;
-                    continue;
-                }
-                let obs = Observation {
-                    header: Header::new(ORCHESTRATOR_ID, experiment_id, run, *seq),
-                    t_s: *t_s,
-                    cell: *cell,
-                    sample: *sample,
-                };
-                let outbox = agent.decide(&obs).map_err(|source| ReplayError::Refused {
-                    index: decisions,
-                    source,
-                })?;
-                if let Some(e) = outbox.evidence {
-                    out.published.push(PeerMessage::Evidence(e));
-                }
-                out.published.push(PeerMessage::Plan(outbox.plan));
-                decisions += 1;
-                out.last_decision_t_s = *t_s;
-                out.records.push(r.clone());
-            }
-        }
-    }
-    if decisions < completed_decisions {
-        return Err(ReplayError::MissingDecisions {
-            found: decisions,
-            expected: completed_decisions,
-        });
-    }
-    out.agent = agent;
-    Ok(out)
-}
+pub use rebuild::records_from_messages;
+pub use replay::{ReplayError, Replayed, replay};
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::{Agent, Delivery};
     use crate::belief::SensorModel;
+    use crate::config::AgentConfig;
     use crate::config::PsoParams;
     use crate::grid::Grid;
+    use arson_protocol::orchestrator_to_agent::{Notice, notice};
     use arson_protocol::orchestrator_to_agent::{PolicyKind, sample};
+    use arson_protocol::{MAX_FIRES, ORCHESTRATOR_ID};
 
     fn config(uav_id: u32) -> AgentConfig {
         AgentConfig {

@@ -1,0 +1,217 @@
+//! The replay of a journal's records on a fresh agent: the restart of an agent process.
+
+use arson_protocol::agent_to_agent::PeerMessage;
+use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
+use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
+
+use super::Record;
+use crate::agent::{Agent, ArrivalError, Delivery};
+use crate::config::AgentConfig;
+
+/// Why a journal could not be replayed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// The journal does not start with the run's start.
+    #[error("the journal is not of experiment {experiment_id:#x}, run {run}")]
+    OtherRun {
+        /// The experiment expected.
+        experiment_id: u64,
+        /// The run expected.
+        run: u32,
+    },
+    /// Fewer decisions are journaled than the orchestrator saw completed.
+    #[error("the journal holds {found} decisions, the orchestrator saw {expected} complete")]
+    MissingDecisions {
+        /// Journaled.
+        found: u64,
+        /// Completed.
+        expected: u64,
+    },
+    /// A checkpoint could not be restored, or is of more decisions than completed.
+    #[error("checkpoint of {decisions} decisions: {why}")]
+    Checkpoint {
+        /// The checkpoint's decisions.
+        decisions: u64,
+        /// Why it cannot be used.
+        why: String,
+    },
+    /// A journaled decision was refused on replay (the journal does not fit this agent).
+    #[error("decision {index} of the journal was refused on replay: {source}")]
+    Refused {
+        /// Which decision (0-based).
+        index: u64,
+        /// Why.
+        source: ArrivalError,
+    },
+}
+
+/// An agent rebuilt from its journal.
+#[derive(Debug)]
+pub struct Replayed {
+    /// The agent, as after its last completed decision, with the messages delivered since then
+    /// waiting in its inbox.
+    pub agent: Agent,
+    /// The records that remain true (the run start, every delivery and notice, and the completed
+    /// decisions); the journal is rewritten with them.
+    pub records: Vec<Record>,
+    /// What the agent published in the replayed decisions after its last checkpoint (or all
+    /// of them), in order (it serves them to others).
+    pub published: Vec<PeerMessage>,
+    /// The messages delivered to it after its last checkpoint (or all of them), in order.
+    pub received: Vec<PeerMessage>,
+    /// The messages its last checkpoint kept for others (every sender).
+    pub kept: Vec<PeerMessage>,
+    /// Decisions of its last checkpoint (0 without one).
+    pub checkpoint_decisions: u64,
+    /// Time of its last completed decision, seconds (0 before any).
+    pub last_decision_t_s: f64,
+}
+
+/// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
+/// the first `completed_decisions` decisions (a journaled decision beyond those never completed:
+/// its inputs stay, the decision itself is taken again).
+pub fn replay(
+    config: AgentConfig,
+    start: &RunStart,
+    records: &[Record],
+    completed_decisions: u64,
+) -> Result<Replayed, ReplayError> {
+    let (experiment_id, run) = (start.header.experiment_id, start.header.run);
+    let other_run = ReplayError::OtherRun { experiment_id, run };
+    let mut agent = Agent::new(config);
+    let mut out = Replayed {
+        agent: Agent::new(config),
+        records: Vec::with_capacity(records.len()),
+        published: Vec::new(),
+        received: Vec::new(),
+        kept: Vec::new(),
+        checkpoint_decisions: 0,
+        last_decision_t_s: 0.0,
+    };
+    match records.first() {
+        Some(Record::RunStart {
+            experiment_id: e,
+            run: r,
+            run_seed,
+            fires,
+        }) if *e == experiment_id && *r == run && *run_seed == start.run_seed => {
+            let mut rs = *start;
+            let n = fires.len().min(MAX_FIRES);
+            rs.n_fires = n as u32;
+            rs.fires[..n].copy_from_slice(&fires[..n]);
+            agent.begin_run(&rs);
+            out.records.push(records[0].clone());
+        }
+        None if completed_decisions == 0 => {
+            agent.begin_run(start);
+            out.records.push(Record::run_start(start));
+        }
+        _ => return Err(other_run),
+    }
+    let mut decisions = 0u64;
+    // Past a decision that did not complete: what it published is dropped (taken again, it
+    // publishes the same).
+    let mut incomplete = false;
+    // The first record was the run start, unless the journal was empty.
+    let rest = records.get(1..).unwrap_or(&[]);
+    for r in rest {
+        match r {
+            Record::RunStart { .. } => return Err(other_run),
+            Record::Delivered(m) => {
+                let msg = m.message(experiment_id, run);
+                if agent.deliver(msg) == Ok(Delivery::Accepted) {
+                    out.received.push(msg);
+                    out.records.push(r.clone());
+                }
+            }
+            Record::PeerLost {
+                uav,
+                first_invalid_seq,
+            } => {
+                agent.peer_lost(*uav, *first_invalid_seq);
+                out.records.push(r.clone());
+            }
+            Record::PeerBack { uav } => {
+                agent.peer_back(*uav);
+                out.records.push(r.clone());
+            }
+            Record::Published(_) => {
+                if !incomplete {
+                    out.records.push(r.clone());
+                }
+            }
+            Record::Checkpoint {
+                decisions: at,
+                t_s,
+                state,
+                store,
+            } => {
+                let why = |why: String| ReplayError::Checkpoint {
+                    decisions: *at,
+                    why,
+                };
+                if *at > completed_decisions {
+                    return Err(why(format!(
+                        "the orchestrator saw only {completed_decisions} decisions complete"
+                    )));
+                }
+                agent = Agent::restore(config, state).map_err(|e| why(e.to_string()))?;
+                decisions = *at;
+                out.last_decision_t_s = *t_s;
+                incomplete = false;
+                out.published.clear();
+                out.received.clear();
+                out.kept = store
+                    .iter()
+                    .map(|m| m.message(experiment_id, run))
+                    .collect();
+                out.checkpoint_decisions = *at;
+                // What stays true: the run start, the checkpoint before this one, and this one.
+                let previous = out
+                    .records
+                    .iter()
+                    .rposition(|r| matches!(r, Record::Checkpoint { .. }))
+                    .map(|i| out.records[i].clone());
+                out.records.truncate(1);
+                out.records.extend(previous);
+                out.records.push(r.clone());
+            }
+            Record::Decide {
+                seq,
+                t_s,
+                cell,
+                sample,
+            } => {
+                if decisions == completed_decisions {
+                    incomplete = true;
+                    continue;
+                }
+                let obs = Observation {
+                    header: Header::new(ORCHESTRATOR_ID, experiment_id, run, *seq),
+                    t_s: *t_s,
+                    cell: *cell,
+                    sample: *sample,
+                };
+                let outbox = agent.decide(&obs).map_err(|source| ReplayError::Refused {
+                    index: decisions,
+                    source,
+                })?;
+                if let Some(e) = outbox.evidence {
+                    out.published.push(PeerMessage::Evidence(e));
+                }
+                out.published.push(PeerMessage::Plan(outbox.plan));
+                decisions += 1;
+                out.last_decision_t_s = *t_s;
+                out.records.push(r.clone());
+            }
+        }
+    }
+    if decisions < completed_decisions {
+        return Err(ReplayError::MissingDecisions {
+            found: decisions,
+            expected: completed_decisions,
+        });
+    }
+    out.agent = agent;
+    Ok(out)
+}

@@ -1,0 +1,322 @@
+//! Taking up a run after a restart: the journal's replay, the catch-up from the live UAVs, and
+//! the rebuild from what they hold when the journal cannot be replayed.
+
+use arson_protocol::AGENT_SET_WORDS;
+use arson_protocol::agent_to_agent::{CATCHUP_SENDERS, CatchupEntry, CatchupRequest, PeerMessage};
+use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
+use arson_protocol::orchestrator_to_agent::{Command, MAX_NOTICES, Notice, RunStart, set_contains};
+use arson_protocol::transport::AgentPorts;
+
+use super::store::without_store;
+use super::{CATCHUP_TIMEOUT, Host, ProcessError};
+use crate::agent::Agent;
+use crate::config::AgentConfig;
+use crate::journal::{self, Record, journal_path};
+
+impl Host {
+    /// Takes up a run after a restart: replay, then catch up from the live UAVs.
+    pub(super) fn resume(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+        let (Some(agent), Some(dir)) = (&self.agent, &self.journal_dir) else {
+            return self.refuse(ports, error::OUT_OF_ORDER, 0);
+        };
+        let config = *agent.config();
+        let dir = dir.clone();
+        let Some((start, alive, notices)) = ports.take_control(&cmd.header, |c| {
+            (c.run_start, c.alive, c.notices().map(<[_]>::to_vec))
+        })?
+        else {
+            return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
+        };
+        let start = &start;
+        let path = journal_path(&dir, self.uav);
+        let read = journal::read(&path)?;
+        let (run_at, run_records) = read.restorable(config.experiment_id, start.header.run);
+        if read.skipped_bytes > 0 {
+            tracing::warn!(
+                uav = self.uav,
+                bytes = read.skipped_bytes,
+                stretches = read.gaps.len() + 1,
+                "journal {} holds torn or corrupt records: skipped",
+                path.display()
+            );
+        }
+        let replayed = match journal::replay(config, start, &run_records, cmd.completed_decisions) {
+            Ok(r) => r,
+            Err(e) => {
+                let checkpoint = run_records
+                    .iter()
+                    .rfind(|r| matches!(r, Record::Checkpoint { .. }));
+                // The journal is corrupt or gone: the other UAVs hold everything this one
+                // published and heard (under the perfect channel), so the run is taken again
+                // from that.
+                tracing::warn!(
+                    uav = self.uav,
+                    "journal {} cannot be replayed ({e}): rebuilding the run from what the \
+                     other UAVs hold",
+                    path.display()
+                );
+                match self.rebuild_from_peers(
+                    ports,
+                    &config,
+                    start,
+                    &alive,
+                    notices.as_deref(),
+                    cmd.completed_decisions,
+                    checkpoint,
+                ) {
+                    Ok(r) => r,
+                    Err(why) => {
+                        tracing::error!(
+                            uav = self.uav,
+                            "cannot resume: the journal cannot be replayed ({e}) and the run \
+                             cannot be rebuilt from the other UAVs ({why})"
+                        );
+                        return self.refuse(ports, error::RESUME_FAILED, 0);
+                    }
+                }
+            }
+        };
+        let mut agent = replayed.agent;
+        let mut records = replayed.records;
+        // Notices sent while this process was down: who is lost now, and who is alive.
+        for notice in std::mem::take(&mut self.notices) {
+            match notice {
+                Record::PeerLost {
+                    uav,
+                    first_invalid_seq,
+                } => agent.peer_lost(uav, first_invalid_seq),
+                Record::PeerBack { uav } => agent.peer_back(uav),
+                _ => continue,
+            }
+            records.push(notice);
+        }
+        for peer in 0..config.agents {
+            if peer == self.uav {
+                continue;
+            }
+            if set_contains(&alive, peer) {
+                agent.peer_back(peer);
+                records.push(Record::PeerBack { uav: peer });
+            } else if !agent.is_lost(peer) {
+                agent.peer_lost(peer, u64::MAX);
+                records.push(Record::PeerLost {
+                    uav: peer,
+                    first_invalid_seq: u64::MAX,
+                });
+            }
+        }
+        self.store = vec![Vec::new(); config.agents as usize];
+        let held = replayed.kept.iter().chain(&replayed.published);
+        for msg in held.chain(&replayed.received) {
+            if let Some(list) = self.store.get_mut(msg.header().sender as usize) {
+                list.push(*msg);
+            }
+        }
+        for list in &mut self.store {
+            list.sort_by_key(|m| m.header().seq);
+            list.dedup_by_key(|m| m.header().seq);
+        }
+        self.decisions = cmd.completed_decisions;
+        self.last_decision_t_s = replayed.last_decision_t_s;
+        self.run_start = records.first().cloned();
+        self.last_checkpoint = records
+            .iter()
+            .rfind(|r| matches!(r, Record::Checkpoint { .. }))
+            .cloned()
+            .map(without_store);
+        match &mut self.journal {
+            Some(j) => j.rewrite_run(&read, run_at, &records)?,
+            None => return self.refuse(ports, error::OUT_OF_ORDER, 0),
+        }
+        self.agent = Some(agent);
+        self.run = Some(start.header.run);
+
+        let caught_up = match self.catch_up(ports, &config, &alive) {
+            Ok(n) => n,
+            Err(ProcessError::Transport(e)) => {
+                tracing::error!(uav = self.uav, "catch-up failed: {e}");
+                return self.refuse(ports, error::RESUME_FAILED, 1);
+            }
+            Err(e) => return Err(e),
+        };
+        tracing::info!(
+            uav = self.uav,
+            run = start.header.run,
+            decisions = cmd.completed_decisions,
+            caught_up,
+            "resumed"
+        );
+        self.flush_journal()?;
+        let mut r = Reply::new(self.header(), reply::RESUMED);
+        r.detail = caught_up.min(u64::from(u32::MAX)) as u32;
+        Ok(ports.send_reply(&r)?)
+    }
+
+    /// Asks every live UAV (request-response) for what it published after its last message this
+    /// agent holds, and reads what each lost UAV published from that UAV's own journal. Returns
+    /// how many messages came.
+    fn catch_up(
+        &mut self,
+        ports: &AgentPorts,
+        config: &AgentConfig,
+        alive: &[u64; AGENT_SET_WORDS],
+    ) -> Result<u64, ProcessError> {
+        let run = self.run.unwrap_or(0);
+        let next_wanted = |host: &Host, p: u32| {
+            host.agent
+                .as_ref()
+                .and_then(|a| a.last_seq_from(p))
+                .map_or(0, |s| s + 1)
+        };
+        let mut got = 0;
+        let me = self.uav;
+        for peer in (0..config.agents).filter(|&p| p != me) {
+            if set_contains(alive, peer) && peer < CATCHUP_SENDERS as u32 {
+                let mut request = CatchupRequest::new(self.header());
+                request.wanted[peer as usize] = next_wanted(self, peer);
+                let batch = self.fetch_from(ports, peer, request)?;
+                got += batch.len() as u64;
+                self.take_all(batch)?;
+            } else if let Some(dir) = self.journal_dir.clone() {
+                // A lost UAV cannot answer; its journal holds every message it published (those
+                // of a decision that never completed are ignored by the state machine).
+                let read = journal::read(&journal_path(&dir, peer))?;
+                let from = next_wanted(self, peer);
+                let experiment_id = config.experiment_id;
+                let (_, records) = read.restorable(experiment_id, run);
+                let batch: Vec<PeerMessage> =
+                    journal::published(&records, peer, experiment_id, run)
+                        .into_iter()
+                        .filter(|m| m.header().seq >= from)
+                        .collect();
+                got += batch.len() as u64;
+                self.take_all(batch)?;
+            }
+        }
+        Ok(got)
+    }
+
+    /// Every message live UAV `peer` holds that `request` wants, chunk after chunk.
+    fn fetch_from(
+        &mut self,
+        ports: &AgentPorts,
+        peer: u32,
+        mut request: CatchupRequest,
+    ) -> Result<Vec<PeerMessage>, ProcessError> {
+        let mut all = Vec::new();
+        loop {
+            let (batch, more) = ports.catch_up_from(peer, &request, CATCHUP_TIMEOUT, |chunk| {
+                let batch: Vec<PeerMessage> = chunk
+                    .entries()
+                    .iter()
+                    .filter_map(CatchupEntry::message)
+                    .collect();
+                (batch, chunk.more != 0 && chunk.len != 0)
+            })?;
+            for msg in &batch {
+                let h = *msg.header();
+                if let Some(w) = request.wanted.get_mut(h.sender as usize) {
+                    *w = (*w).max(h.seq + 1);
+                }
+            }
+            all.extend(batch);
+            if !more {
+                return Ok(all);
+            }
+            request.header = self.header();
+        }
+    }
+
+    /// The run so far rebuilt without this agent's journal: every live UAV is asked for every
+    /// message of the run it holds (its own, this UAV's, the others') from `checkpoint` on (the
+    /// last whole one of the journal, if any; else from the start), and this UAV's decisions
+    /// after it are taken again from them ([`journal::records_from_messages`]). What they
+    /// publish again must be what the others heard from it, else the rebuild is refused (a
+    /// limited channel may have kept some of it from every live UAV; the others keep messages
+    /// only back to the checkpoints the orchestrator's mark allows).
+    #[allow(clippy::too_many_arguments)]
+    fn rebuild_from_peers(
+        &mut self,
+        ports: &AgentPorts,
+        config: &AgentConfig,
+        start: &RunStart,
+        alive: &[u64; AGENT_SET_WORDS],
+        notices: Option<&[Notice]>,
+        completed_decisions: u64,
+        checkpoint: Option<&Record>,
+    ) -> Result<journal::Replayed, String> {
+        let notices = notices.ok_or_else(|| {
+            format!(
+                "the run had more than {MAX_NOTICES} losses and returns, more than RESUME carries"
+            )
+        })?;
+        let restored = match checkpoint {
+            Some(record @ Record::Checkpoint { state, .. }) => match Agent::restore(*config, state)
+            {
+                Ok(agent) => Some((record, agent)),
+                Err(e) => {
+                    tracing::warn!(uav = self.uav, "its last checkpoint cannot be used: {e}");
+                    None
+                }
+            },
+            _ => None,
+        };
+        self.run = Some(start.header.run);
+        let senders = (config.agents as usize).min(CATCHUP_SENDERS);
+        let me = self.uav;
+        let wanted_from = |sender: u32| match &restored {
+            Some((_, agent)) if sender == me => agent.next_seq(),
+            Some((_, agent)) => agent.last_seq_from(sender).map_or(0, |s| s + 1),
+            None => 0,
+        };
+        let mut held = Vec::new();
+        let mut asked = 0;
+        for peer in (0..senders as u32).filter(|&p| p != me && set_contains(alive, p)) {
+            let mut request = CatchupRequest::new(self.header());
+            for (sender, w) in request.wanted[..senders].iter_mut().enumerate() {
+                *w = wanted_from(sender as u32);
+            }
+            held.extend(
+                self.fetch_from(ports, peer, request)
+                    .map_err(|e| format!("asking UAV {peer}: {e}"))?,
+            );
+            asked += 1;
+        }
+        if asked == 0 {
+            return Err("no other UAV is alive to ask".into());
+        }
+        let (mut mine, others): (Vec<PeerMessage>, Vec<PeerMessage>) =
+            held.into_iter().partition(|m| m.header().sender == me);
+        mine.sort_by_key(|m| m.header().seq);
+        mine.dedup_by_key(|m| m.header().seq);
+        let first = wanted_from(me);
+        if mine.first().is_some_and(|m| m.header().seq > first) {
+            return Err(format!(
+                "the other UAVs hold its messages from #{} on, not from #{first}: they keep \
+                 messages only back to the checkpoints of the slowest UAV",
+                mine[0].header().seq
+            ));
+        }
+        let from = restored.as_ref().map(|(record, agent)| (*record, agent));
+        let records = journal::records_from_messages(start, me, &mine, &others, notices, from);
+        let replayed = journal::replay(*config, start, &records, completed_decisions)
+            .map_err(|e| e.to_string())?;
+        let again = &replayed.published;
+        if mine.get(..again.len()) != Some(&again[..]) {
+            return Err(format!(
+                "its {} decisions taken again published other messages than the {} the other \
+                 UAVs heard from it",
+                completed_decisions,
+                mine.len()
+            ));
+        }
+        tracing::info!(
+            uav = self.uav,
+            decisions = completed_decisions,
+            from_checkpoint = replayed.checkpoint_decisions,
+            messages = mine.len() + others.len(),
+            "run rebuilt from the other UAVs"
+        );
+        Ok(replayed)
+    }
+}
