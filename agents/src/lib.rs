@@ -19,6 +19,7 @@ pub mod config;
 pub mod fee;
 pub mod grid;
 pub mod journal;
+pub mod journaled;
 pub mod policy;
 pub mod process;
 

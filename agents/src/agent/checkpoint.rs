@@ -12,7 +12,7 @@ use super::Agent;
 use crate::belief::Belief;
 use crate::config::AgentConfig;
 use crate::fee::FutureEvidence;
-use crate::journal::JournaledMessage;
+use crate::journaled::JournaledMessage;
 use crate::policy::Policy;
 
 /// Why checkpoint bytes could not be made into an agent.

@@ -33,10 +33,8 @@ use crate::fee::FutureEvidence;
 use crate::grid::OffsetTable;
 use crate::policy::{DecisionContext, Policy};
 
-mod checkpoint;
+pub mod checkpoint;
 mod radio;
-
-pub use checkpoint::RestoreError;
 
 /// Why a call on a running agent was refused. The agent's state is unchanged.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

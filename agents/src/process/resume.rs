@@ -40,42 +40,43 @@ impl Host {
                 path.display()
             );
         }
-        let replayed = match journal::replay(config, start, &run_records, cmd.completed_decisions) {
-            Ok(r) => r,
-            Err(e) => {
-                let checkpoint = run_records
-                    .iter()
-                    .rfind(|r| matches!(r, Record::Checkpoint { .. }));
-                // The journal is corrupt or gone: the other UAVs hold everything this one
-                // published and heard (under the perfect channel), so the run is taken again
-                // from that.
-                tracing::warn!(
-                    uav = self.uav,
-                    "journal {} cannot be replayed ({e}): rebuilding the run from what the \
+        let replayed =
+            match journal::replay::replay(config, start, &run_records, cmd.completed_decisions) {
+                Ok(r) => r,
+                Err(e) => {
+                    let checkpoint = run_records
+                        .iter()
+                        .rfind(|r| matches!(r, Record::Checkpoint { .. }));
+                    // The journal is corrupt or gone: the other UAVs hold everything this one
+                    // published and heard (under the perfect channel), so the run is taken again
+                    // from that.
+                    tracing::warn!(
+                        uav = self.uav,
+                        "journal {} cannot be replayed ({e}): rebuilding the run from what the \
                      other UAVs hold",
-                    path.display()
-                );
-                match self.rebuild_from_peers(
-                    ports,
-                    &config,
-                    start,
-                    &alive,
-                    notices.as_deref(),
-                    cmd.completed_decisions,
-                    checkpoint,
-                ) {
-                    Ok(r) => r,
-                    Err(why) => {
-                        tracing::error!(
-                            uav = self.uav,
-                            "cannot resume: the journal cannot be replayed ({e}) and the run \
+                        path.display()
+                    );
+                    match self.rebuild_from_peers(
+                        ports,
+                        &config,
+                        start,
+                        &alive,
+                        notices.as_deref(),
+                        cmd.completed_decisions,
+                        checkpoint,
+                    ) {
+                        Ok(r) => r,
+                        Err(why) => {
+                            tracing::error!(
+                                uav = self.uav,
+                                "cannot resume: the journal cannot be replayed ({e}) and the run \
                              cannot be rebuilt from the other UAVs ({why})"
-                        );
-                        return self.refuse(ports, error::RESUME_FAILED, 0);
+                            );
+                            return self.refuse(ports, error::RESUME_FAILED, 0);
+                        }
                     }
                 }
-            }
-        };
+            };
         let mut agent = replayed.agent;
         let mut records = replayed.records;
         // Notices sent while this process was down: who is lost now, and who is alive.
@@ -230,7 +231,7 @@ impl Host {
     /// The run so far rebuilt without this agent's journal: every live UAV is asked for every
     /// message of the run it holds (its own, this UAV's, the others') from `checkpoint` on (the
     /// last whole one of the journal, if any; else from the start), and this UAV's decisions
-    /// after it are taken again from them ([`journal::records_from_messages`]). What they
+    /// after it are taken again from them ([`journal::rebuild::records_from_messages`]). What they
     /// publish again must be what the others heard from it, else the rebuild is refused (a
     /// limited channel may have kept some of it from every live UAV; the others keep messages
     /// only back to the checkpoints the orchestrator's mark allows).
@@ -244,7 +245,7 @@ impl Host {
         notices: Option<&[Notice]>,
         completed_decisions: u64,
         checkpoint: Option<&Record>,
-    ) -> Result<journal::Replayed, String> {
+    ) -> Result<journal::replay::Replayed, String> {
         let notices = notices.ok_or_else(|| {
             format!(
                 "the run had more than {MAX_NOTICES} losses and returns, more than RESUME carries"
@@ -298,8 +299,9 @@ impl Host {
             ));
         }
         let from = restored.as_ref().map(|(record, agent)| (*record, agent));
-        let records = journal::records_from_messages(start, me, &mine, &others, notices, from);
-        let replayed = journal::replay(*config, start, &records, completed_decisions)
+        let records =
+            journal::rebuild::records_from_messages(start, me, &mine, &others, notices, from);
+        let replayed = journal::replay::replay(*config, start, &records, completed_decisions)
             .map_err(|e| e.to_string())?;
         let again = &replayed.published;
         if mine.get(..again.len()) != Some(&again[..]) {
