@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """The table of docs/POLICIES.md: every fast policy at three sensor settings and M = 1, 2, 4, 10.
 
+The region policies (greedy-split, odds-time-split, odds-time-mass) are run at M > 1 only.
+
 Each cell: the mean search time (4000 runs, seed 0, 10x10, in-process), its ratio to the lower
 bound (`arson bound`, same seeds), the paired change against greedy (M = 1) or greedy-fee
 (M > 1) with its 95% CI (`arson compare`), and the error ratio. planned and planned-fee are left
@@ -16,7 +18,10 @@ import sys
 ARSON = sys.argv[1] if len(sys.argv) > 1 else "target/release/arson"
 SENSORS = [(0.9, 0.05), (0.75, 0.10), (0.5, 0.15)]
 AGENTS = [1, 2, 4, 10]
-POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim"]
+POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim",
+            "greedy-split", "odds-time-split", "odds-time-mass"]
+# With one UAV these are greedy, odds-time and odds-time-claim: not run again.
+SPLIT = {"greedy-split", "odds-time-split", "odds-time-mass"}
 RUNS = "4000"
 
 
@@ -35,7 +40,7 @@ def main():
             bound = arson("bound", *base)["bound_s"]
             ref = "greedy" if m == 1 else "greedy-fee"
             for policy in POLICIES:
-                if policy == "coverage" and m > 10:
+                if policy in SPLIT and m == 1:
                     continue
                 if policy == ref:
                     run = arson("run", "--policy", policy, *base)["summary"]

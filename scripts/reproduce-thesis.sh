@@ -5,7 +5,8 @@
 # Fig 4-8's "theoretical individual" line is made as the thesis made it, from the grid-size data
 # (Fig 4-7): single-UAV greedy on A B / M cells, interpolated linearly in A B between the measured
 # grid sizes; it is written to results/thesis/fig4-8/theoretical_individual.csv and drawn into that
-# figure's mean plot.
+# figure's mean plot, labelled "theoretical individual (thesis)"; the fair split (global prior, common
+# start) is the policy greedy-split of the same sweep (docs/POLICIES.md).
 #
 # Usage: scripts/reproduce-thesis.sh [--transport ipc|inproc]   (default inproc: fastest)
 set -euo pipefail
@@ -41,7 +42,7 @@ awk -F, '
 for fig in fig4-8 fig4-9; do
   rm -rf "${out:?}/$fig"
   ref=()
-  if [ "$fig" = fig4-8 ]; then ref=(--reference "theoretical individual=$out/theoretical_individual.csv"); fi
+  if [ "$fig" = fig4-8 ]; then ref=(--reference "theoretical individual (thesis)=$out/theoretical_individual.csv"); fi
   "$arson" sweep "experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet "${ref[@]}"
 done
 mv "$out/theoretical_individual.csv" "$out/fig4-8/theoretical_individual.csv"

@@ -99,7 +99,8 @@ fn greedy_decision(bencher: Bencher, side: u32) {
         position: grid.index(side / 3, side / 2),
         arrived: true,
     };
-    bencher.bench_local(|| Greedy { fee: false }.choose(black_box(&ctx)));
+    let mut greedy = Greedy::new(false, None);
+    bencher.bench_local(|| greedy.choose(black_box(&ctx)));
 }
 
 #[divan::bench(args = SIDES)]
@@ -115,7 +116,8 @@ fn greedy_fee_decision(bencher: Bencher, side: u32) {
         position: grid.index(side / 3, side / 2),
         arrived: true,
     };
-    bencher.bench_local(|| Greedy { fee: true }.choose(black_box(&ctx)));
+    let mut greedy = Greedy::new(true, None);
+    bencher.bench_local(|| greedy.choose(black_box(&ctx)));
 }
 
 /// One PSO plan at the defaults (30 particles, 50 iterations, L = 5).

@@ -29,11 +29,19 @@ pub enum PolicyKind {
     OddsTime = 7,
     /// [`PolicyKind::OddsTime`] over the cells no other UAV has announced as its next target.
     OddsTimeClaim = 8,
+    /// Greedy over the UAV's own run of an equal split of the cells (issue 15: the "fair split"
+    /// theoretical individual, every UAV from the common start).
+    GreedySplit = 9,
+    /// [`PolicyKind::OddsTime`] over the UAV's own run of an equal split of the cells.
+    OddsTimeSplit = 10,
+    /// [`PolicyKind::OddsTimeClaim`] over the UAV's own share of the posterior mass, split
+    /// again at every decision.
+    OddsTimeMass = 11,
 }
 
 impl PolicyKind {
     /// Every policy, in the order of their discriminants.
-    pub const ALL: [PolicyKind; 9] = [
+    pub const ALL: [PolicyKind; 12] = [
         PolicyKind::Psychic,
         PolicyKind::Random,
         PolicyKind::Coverage,
@@ -43,6 +51,9 @@ impl PolicyKind {
         PolicyKind::PlannedFee,
         PolicyKind::OddsTime,
         PolicyKind::OddsTimeClaim,
+        PolicyKind::GreedySplit,
+        PolicyKind::OddsTimeSplit,
+        PolicyKind::OddsTimeMass,
     ];
 
     /// The name used on the command line and in every output.
@@ -57,6 +68,9 @@ impl PolicyKind {
             PolicyKind::PlannedFee => "planned-fee",
             PolicyKind::OddsTime => "odds-time",
             PolicyKind::OddsTimeClaim => "odds-time-claim",
+            PolicyKind::GreedySplit => "greedy-split",
+            PolicyKind::OddsTimeSplit => "odds-time-split",
+            PolicyKind::OddsTimeMass => "odds-time-mass",
         }
     }
 

@@ -91,6 +91,7 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
         "greedy-fee",
         "planned-fee",
         "odds-time-claim",
+        "odds-time-mass",
     ] {
         let args = [
             "--policy",

@@ -94,6 +94,21 @@ fn ipc_equals_inproc_odds_time_claim() {
 }
 
 #[test]
+fn ipc_equals_inproc_greedy_split() {
+    determinism("greedy-split");
+}
+
+#[test]
+fn ipc_equals_inproc_odds_time_split() {
+    determinism("odds-time-split");
+}
+
+#[test]
+fn ipc_equals_inproc_odds_time_mass() {
+    determinism("odds-time-mass");
+}
+
+#[test]
 fn ipc_equals_inproc_with_many_fires_and_confirmations() {
     // Many fires and a prior near p_sure: decisions confirm many cells at once, more than one
     // reply carries (64), so the chunked replies are exercised.

@@ -6,21 +6,52 @@
 //! precomputed table of distance factors, finds the maximum.
 
 use super::context::DecisionContext;
+use super::regions;
+use crate::belief::CONFIRMED_WEIGHT;
 
 /// The greedy policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Greedy {
     /// Whether the weights are the FEE posteriors `O'`.
     pub fee: bool,
+    /// With `greedy-split`, this UAV and the number of UAVs: it looks only at its run of the
+    /// equal split of the cells in snake order (the whole grid once that run is confirmed).
+    pub split: Option<(u32, u32)>,
+    /// Scratch of a decision: the weights outside its run set to confirmed.
+    #[serde(skip)]
+    masked: Vec<f64>,
 }
 
 impl Greedy {
+    /// Greedy (with `fee`, greedy-FEE), over the whole grid or (with `split`) a region.
+    pub fn new(fee: bool, split: Option<(u32, u32)>) -> Self {
+        Self {
+            fee,
+            split,
+            masked: Vec::new(),
+        }
+    }
+
     /// The next waypoint; the current cell (a loiter) when every cell is confirmed.
-    pub fn choose(&self, ctx: &DecisionContext<'_>) -> u32 {
+    pub fn choose(&mut self, ctx: &DecisionContext<'_>) -> u32 {
         let weights = match (self.fee, ctx.fee) {
             (true, Some(fee)) => fee.weights(),
             _ => ctx.belief.target_weights(),
         };
+        if let Some((uav, agents)) = self.split {
+            self.masked.clear();
+            self.masked
+                .extend(weights.iter().enumerate().map(|(cell, &w)| {
+                    if regions::in_split(ctx.grid, cell as u32, uav, agents) {
+                        w
+                    } else {
+                        CONFIRMED_WEIGHT
+                    }
+                }));
+            if let Some(cell) = argmax_weighted(ctx, &self.masked) {
+                return cell;
+            }
+        }
         argmax_weighted(ctx, weights).unwrap_or(ctx.position)
     }
 }
@@ -170,8 +201,14 @@ mod tests {
         };
         let t = OffsetTable::new(&g);
         let b = Belief::new(M, 100);
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 0)), 0);
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 57)), 57);
+        assert_eq!(
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, 0)),
+            0
+        );
+        assert_eq!(
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, 57)),
+            57
+        );
     }
 
     #[test]
@@ -185,7 +222,10 @@ mod tests {
         let mut b = Belief::new(M, 25);
         // The centre's own cell gets a negative: its four neighbours tie, the lowest index wins.
         b.update(12, false);
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 12)), 7);
+        assert_eq!(
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, 12)),
+            7
+        );
     }
 
     #[test]
@@ -201,13 +241,19 @@ mod tests {
             b.update(0, true);
         }
         assert!(b.is_confirmed(0));
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 0)), 1);
+        assert_eq!(
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, 0)),
+            1
+        );
         for c in 1..3 {
             for _ in 0..3 {
                 b.update(c, true);
             }
         }
-        assert_eq!(Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, 2)), 2);
+        assert_eq!(
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, 2)),
+            2
+        );
     }
 
     #[test]
@@ -222,17 +268,17 @@ mod tests {
         b.update(5, true);
         let mut fee = FutureEvidence::new(2, &b);
         assert_eq!(
-            Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0)),
+            Greedy::new(true, None).choose(&ctx(&g, &t, &b, Some(&fee), 0)),
             5
         );
         fee.set_plan(1, &[5, 5], &b);
         // O(5) = 0.154, K = 2: round(0.31) = 0 positives, two negatives: O' = 0.002.
         assert_eq!(fee.weights()[5], M.posterior(1, 2));
-        let choice = Greedy { fee: true }.choose(&ctx(&g, &t, &b, Some(&fee), 0));
+        let choice = Greedy::new(true, None).choose(&ctx(&g, &t, &b, Some(&fee), 0));
         assert_eq!(choice, reference(&g, fee.weights(), 0));
         assert_ne!(choice, 5);
         assert_eq!(
-            Greedy { fee: false }.choose(&ctx(&g, &t, &b, Some(&fee), 0)),
+            Greedy::new(false, None).choose(&ctx(&g, &t, &b, Some(&fee), 0)),
             5
         );
     }
@@ -263,7 +309,7 @@ mod tests {
                 let c = rng.random_range(0..g.cells() as u32);
                 b.update(c, rng.random_bool(0.3));
                 let pos = rng.random_range(0..g.cells() as u32);
-                let got = Greedy { fee: false }.choose(&ctx(&g, &t, &b, None, pos));
+                let got = Greedy::new(false, None).choose(&ctx(&g, &t, &b, None, pos));
                 if b.confirmed_count() < g.cells() {
                     assert_eq!(got, reference(&g, b.target_weights(), pos));
                 }

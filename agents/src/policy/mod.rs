@@ -12,6 +12,7 @@ pub mod odds_time;
 pub mod planned;
 pub mod psychic;
 pub mod random;
+pub mod regions;
 
 use std::collections::VecDeque;
 
@@ -20,6 +21,7 @@ use arson_protocol::orchestrator_to_agent::PolicyKind;
 pub use context::DecisionContext;
 
 use crate::config::AgentConfig;
+use odds_time::Regions;
 
 /// One UAV's policy and its private state.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -49,10 +51,29 @@ impl Policy {
                 config.uav_id,
                 config.agents,
             )),
-            PolicyKind::Greedy => Policy::Greedy(greedy::Greedy { fee: false }),
-            PolicyKind::GreedyFee => Policy::Greedy(greedy::Greedy { fee: true }),
-            PolicyKind::OddsTime => Policy::OddsTime(odds_time::OddsTime { claim: false }),
-            PolicyKind::OddsTimeClaim => Policy::OddsTime(odds_time::OddsTime { claim: true }),
+            PolicyKind::Greedy => Policy::Greedy(greedy::Greedy::new(false, None)),
+            PolicyKind::GreedyFee => Policy::Greedy(greedy::Greedy::new(true, None)),
+            PolicyKind::GreedySplit => Policy::Greedy(greedy::Greedy::new(
+                false,
+                Some((config.uav_id, config.agents)),
+            )),
+            PolicyKind::OddsTime
+            | PolicyKind::OddsTimeClaim
+            | PolicyKind::OddsTimeSplit
+            | PolicyKind::OddsTimeMass => {
+                let (claim, regions) = match config.policy {
+                    PolicyKind::OddsTime => (false, Regions::All),
+                    PolicyKind::OddsTimeClaim => (true, Regions::All),
+                    PolicyKind::OddsTimeSplit => (false, Regions::Split),
+                    _ => (true, Regions::Mass),
+                };
+                Policy::OddsTime(odds_time::OddsTime::new(
+                    claim,
+                    regions,
+                    config.uav_id,
+                    config.agents,
+                ))
+            }
             PolicyKind::Planned | PolicyKind::PlannedFee => Policy::Planned(planned::Planned::new(
                 config.uav_id,
                 config.policy == PolicyKind::PlannedFee,

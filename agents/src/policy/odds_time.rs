@@ -9,22 +9,81 @@
 use crate::belief::CONFIRMED_WEIGHT;
 
 use super::context::DecisionContext;
+use super::regions;
+
+/// Which cells a UAV of the odds-time family looks at first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Regions {
+    /// The whole grid.
+    All,
+    /// Its run of the equal split of the cells in snake order (`odds-time-split`).
+    Split,
+    /// Its run of the split of the unconfirmed cells in snake order into M equal shares of
+    /// posterior mass, made again at every decision (`odds-time-mass`).
+    Mass,
+}
 
 /// The odds-time policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OddsTime {
     /// Whether the other UAVs' next targets are left to them.
     pub claim: bool,
+    /// Which cells it looks at first.
+    pub regions: Regions,
+    /// This UAV.
+    pub uav_id: u32,
+    /// UAVs of the experiment.
+    pub agents: u32,
+    /// Scratch of a decision: the equal-mass region.
+    #[serde(skip)]
+    mask: Vec<bool>,
 }
 
 impl OddsTime {
-    /// The next waypoint; the current cell (a loiter) when every cell is confirmed.
-    pub fn choose(&self, ctx: &DecisionContext<'_>) -> u32 {
+    /// The policy of UAV `uav_id` of `agents`.
+    pub fn new(claim: bool, regions: Regions, uav_id: u32, agents: u32) -> Self {
+        Self {
+            claim,
+            regions,
+            uav_id,
+            agents,
+            mask: Vec::new(),
+        }
+    }
+
+    /// The next waypoint; the current cell (a loiter) when every cell is confirmed. The cells
+    /// looked at narrow down by region, then by the others' claims; a narrowing that leaves no
+    /// cell is dropped (the claims first, then the region).
+    pub fn choose(&mut self, ctx: &DecisionContext<'_>) -> u32 {
         let claimed = |cell: u32| ctx.claims.iter().flatten().any(|&c| c == cell);
-        let pick = |exclude: bool| best(ctx, |cell| !(exclude && claimed(cell)));
         let exclude = self.claim && ctx.claims.iter().any(Option::is_some);
-        pick(exclude)
-            .or_else(|| pick(false))
+        if self.regions == Regions::Mass {
+            let b = ctx.belief;
+            regions::mass_region(
+                ctx.grid,
+                b.posteriors(),
+                b.target_weights(),
+                self.uav_id,
+                self.agents,
+                &mut self.mask,
+            );
+        }
+        let (uav, agents, mask) = (self.uav_id, self.agents, &self.mask);
+        let in_region = |cell: u32| match self.regions {
+            Regions::All => true,
+            Regions::Split => regions::in_split(ctx.grid, cell, uav, agents),
+            Regions::Mass => mask[cell as usize],
+        };
+        let narrowed = self.regions != Regions::All;
+        let pick = |region: bool, claims: bool| {
+            best(ctx, |cell| {
+                (!region || in_region(cell)) && !(claims && claimed(cell))
+            })
+        };
+        pick(narrowed, exclude)
+            .or_else(|| pick(narrowed, false))
+            .or_else(|| pick(false, exclude))
+            .or_else(|| pick(false, false))
             .unwrap_or(ctx.position)
     }
 }
@@ -73,6 +132,16 @@ mod tests {
     }
 
     fn decide(belief: &Belief, position: u32, claims: &[Option<u32>], claim: bool) -> u32 {
+        choose(
+            belief,
+            position,
+            claims,
+            OddsTime::new(claim, Regions::All, 0, 2),
+        )
+    }
+
+    /// What `policy` chooses on a 4 x 3 grid from `position`.
+    fn choose(belief: &Belief, position: u32, claims: &[Option<u32>], mut policy: OddsTime) -> u32 {
         let grid = Grid {
             a: 4,
             b: 3,
@@ -89,7 +158,20 @@ mod tests {
             position,
             arrived: true,
         };
-        OddsTime { claim }.choose(&ctx)
+        policy.choose(&ctx)
+    }
+
+    /// A sensor one positive confirms with.
+    fn sure_sensor() -> Belief {
+        Belief::new(
+            SensorModel {
+                p_tp: 0.99,
+                p_fp: 0.01,
+                prior: 0.5,
+                p_sure: 0.9,
+            },
+            12,
+        )
     }
 
     #[test]
@@ -116,15 +198,7 @@ mod tests {
         assert_eq!(decide(&belief, 0, &[None, Some(11)], true), 0);
         assert_eq!(decide(&belief, 0, &[None, Some(11)], false), 11);
         // Every cell but one confirmed, and that one claimed: the exclusion is dropped.
-        let mut sure = Belief::new(
-            SensorModel {
-                p_tp: 0.99,
-                p_fp: 0.01,
-                prior: 0.5,
-                p_sure: 0.9,
-            },
-            12,
-        );
+        let mut sure = sure_sensor();
         for c in 0..11 {
             sure.update(c, true);
         }
@@ -132,5 +206,36 @@ mod tests {
         // Nothing left at all: a loiter.
         sure.update(11, true);
         assert_eq!(decide(&sure, 4, &[None, Some(11)], true), 4);
+    }
+
+    fn decide_in(belief: &Belief, position: u32, regions: Regions, uav: u32) -> u32 {
+        choose(
+            belief,
+            position,
+            &[None, None],
+            OddsTime::new(false, regions, uav, 2),
+        )
+    }
+
+    #[test]
+    fn a_uav_of_a_split_looks_at_its_own_region_first() {
+        // 4 x 3 in snake order: 0 1 2 3 | 7 6 5 4 | 8 9 10 11; UAV 0 holds 0-3 and 7, 6, UAV 1
+        // holds 5, 4 and the last row.
+        let mut belief = Belief::new(model(), 12);
+        belief.update(11, true);
+        assert_eq!(decide_in(&belief, 0, Regions::All, 0), 11);
+        assert_eq!(decide_in(&belief, 0, Regions::Split, 1), 11);
+        // UAV 0 stays in its region: at the prior everywhere there, the loiter at 0 (lowest
+        // index of the 100 m ties).
+        assert_eq!(decide_in(&belief, 0, Regions::Split, 0), 0);
+        // By mass: cell 11's positive puts it in the second half, UAV 0 keeps the rest nearby.
+        assert_eq!(decide_in(&belief, 0, Regions::Mass, 1), 11);
+        assert_eq!(decide_in(&belief, 0, Regions::Mass, 0), 0);
+        // A region all confirmed is dropped: the whole grid again.
+        let mut sure = sure_sensor();
+        for c in [0, 1, 2, 3, 7, 6] {
+            sure.update(c, true);
+        }
+        assert!(!([0, 1, 2, 3, 7, 6].contains(&decide_in(&sure, 0, Regions::Split, 0))));
     }
 }
