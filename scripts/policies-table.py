@@ -6,16 +6,20 @@ The region policies (greedy-split, odds-time-split, odds-time-mass) are run at M
 Each cell: the mean search time (4000 runs, seed 0, 10x10, in-process), its ratio to the lower
 bound (`arson bound`, same seeds), the paired change against greedy (M = 1) or greedy-fee
 (M > 1) with its 95% CI (`arson compare`), and the error ratio. planned and planned-fee are left
-out: a PSO plan per decision makes 4000 runs at M = 10 take hours, and Fig 4-9 already puts them
-far behind greedy.
+out of the main table (a PSO plan per decision makes 4000 runs at M = 10 take hours); `--planned
+RUNS` gives their rows over fewer runs (their bound and reference on the same RUNS seeds).
 
-Usage: scripts/policies-table.py [ARSON] (default target/release/arson).
+Usage: scripts/policies-table.py [--planned RUNS] [ARSON] (default target/release/arson).
 """
 import json
 import subprocess
 import sys
 
-ARSON = sys.argv[1] if len(sys.argv) > 1 else "target/release/arson"
+ARGS = sys.argv[1:]
+PLANNED_RUNS = None
+if ARGS[:1] == ["--planned"]:
+    PLANNED_RUNS, ARGS = ARGS[1], ARGS[2:]
+ARSON = ARGS[0] if ARGS else "target/release/arson"
 SENSORS = [(0.9, 0.05), (0.75, 0.10), (0.5, 0.15)]
 AGENTS = [1, 2, 4, 10]
 POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim",
@@ -31,15 +35,18 @@ def arson(*args):
 
 
 def main():
+    policies, runs = POLICIES, RUNS
+    if PLANNED_RUNS is not None:
+        policies, runs = ["planned", "planned-fee"], PLANNED_RUNS
     print("| sensor | M | policy | mean s | / bound | paired change (95% CI) | error ratio |")
     print("|---|---|---|---|---|---|---|")
     for ptp, pfp in SENSORS:
         for m in AGENTS:
             base = ["--ptp", str(ptp), "--pfp", str(pfp), "--agents", str(m),
-                    "--runs", RUNS, "--transport", "inproc", "--json"]
+                    "--runs", runs, "--transport", "inproc", "--json"]
             bound = arson("bound", *base)["bound_s"]
             ref = "greedy" if m == 1 else "greedy-fee"
-            for policy in POLICIES:
+            for policy in policies:
                 if policy in SPLIT and m == 1:
                     continue
                 if policy == ref:
