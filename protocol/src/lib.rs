@@ -12,6 +12,7 @@ pub mod agent_to_agent;
 pub mod agent_to_orchestrator;
 pub mod channel;
 pub mod keys;
+pub mod link;
 pub mod orchestrator_to_agent;
 pub mod rejection;
 pub mod services;

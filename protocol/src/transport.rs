@@ -76,38 +76,7 @@ type CatchupService = iceoryx2::service::port_factory::request_response::PortFac
     (),
 >;
 
-/// A failure of the transport.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum TransportError {
-    /// The hard limit of open files is below what the agents need.
-    #[error(
-        "{needed} open files are needed (iceoryx2 keeps one per connection) but the hard limit is \
-         {hard} (soft {soft}): raise it (`ulimit -Hn`, limits.conf or the service's LimitNOFILE), \
-         use fewer agents, or --transport inproc"
-    )]
-    OpenFiles {
-        /// Files needed.
-        needed: u64,
-        /// The soft limit found.
-        soft: u64,
-        /// The hard limit.
-        hard: u64,
-    },
-    /// The experiment name is not usable as a file prefix.
-    #[error(
-        "invalid experiment name {0:?}: use 1 to {max} ASCII letters, digits, '-' or '_'",
-        max = services::MAX_EXPERIMENT_NAME_LEN
-    )]
-    Name(String),
-    /// An iceoryx2 call failed.
-    #[error("iceoryx2 {what} failed: {message}")]
-    Iceoryx {
-        /// What was attempted.
-        what: String,
-        /// iceoryx2's error.
-        message: String,
-    },
-}
+pub use crate::link::TransportError;
 
 fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
     let what = what.into();
@@ -530,74 +499,6 @@ impl OrchestratorPorts {
             _node: node,
         })
     }
-
-    /// Publishes the control part of the next command to agent `uav` (before the command), written
-    /// in place in shared memory by `fill` (the sample starts as [`Control::new`] of `header`).
-    pub fn send_control(
-        &self,
-        uav: u32,
-        header: crate::Header,
-        fill: impl FnOnce(&mut Control),
-    ) -> Result<(), TransportError> {
-        let publisher = self
-            .controls
-            .get(uav as usize)
-            .ok_or_else(|| TransportError::Iceoryx {
-                what: "send".into(),
-                message: format!("no UAV {uav}"),
-            })?;
-        let sample = publisher
-            .loan_uninit()
-            .map_err(iox("loaning a control sample"))?;
-        let mut sample = sample.write_payload(Control::new(header));
-        fill(sample.payload_mut());
-        sample.send().map_err(iox("sending a control sample"))?;
-        Ok(())
-    }
-
-    /// Sends `cmd` to agent `uav` and wakes it. A command of 112 bytes is copied into shared
-    /// memory (`send_copy`): a loan would write the same bytes.
-    pub fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
-        let (publisher, notifier) =
-            self.commands
-                .get(uav as usize)
-                .ok_or_else(|| TransportError::Iceoryx {
-                    what: "send".into(),
-                    message: format!("no UAV {uav}"),
-                })?;
-        publisher
-            .send_copy(*cmd)
-            .map_err(iox("sending a command"))?;
-        notifier.notify().map_err(iox("waking an agent"))?;
-        Ok(())
-    }
-
-    /// Wakes agent `uav` without a command (it is likely to be the next to decide: it then polls
-    /// for a while instead of sleeping, so its command does not wait for a wake-up).
-    pub fn wake(&self, uav: u32) -> Result<(), TransportError> {
-        if let Some((_, notifier)) = self.commands.get(uav as usize) {
-            notifier.notify().map_err(iox("waking an agent"))?;
-        }
-        Ok(())
-    }
-
-    /// The next reply, if one is queued.
-    pub fn try_reply(&self) -> Result<Option<Reply>, TransportError> {
-        Ok(self
-            .reply
-            .receive()
-            .map_err(iox("receiving a reply"))?
-            .map(|s| *s))
-    }
-
-    /// Sleeps until an agent signals a reply or `timeout` passes.
-    pub fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
-        match self.reply_listener.timed_wait(|_| {}, timeout) {
-            // A signal (e.g. Ctrl-C) ends the wait early; the caller checks why.
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(iox("waiting for a reply")(e)),
-        }
-    }
 }
 
 /// One agent's ports.
@@ -702,11 +603,83 @@ impl AgentPorts {
             node,
         })
     }
+}
 
+impl crate::link::OrchestratorLink for OrchestratorPorts {
+    /// Publishes the control part of the next command to agent `uav` (before the command), written
+    /// in place in shared memory by `fill` (the sample starts as [`Control::new`] of `header`).
+    fn send_control(
+        &self,
+        uav: u32,
+        header: crate::Header,
+        fill: impl FnOnce(&mut Control),
+    ) -> Result<(), TransportError> {
+        let publisher = self
+            .controls
+            .get(uav as usize)
+            .ok_or_else(|| TransportError::Iceoryx {
+                what: "send".into(),
+                message: format!("no UAV {uav}"),
+            })?;
+        let sample = publisher
+            .loan_uninit()
+            .map_err(iox("loaning a control sample"))?;
+        let mut sample = sample.write_payload(Control::new(header));
+        fill(sample.payload_mut());
+        sample.send().map_err(iox("sending a control sample"))?;
+        Ok(())
+    }
+
+    /// Sends `cmd` to agent `uav` and wakes it. A command of 112 bytes is copied into shared
+    /// memory (`send_copy`): a loan would write the same bytes.
+    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
+        let (publisher, notifier) =
+            self.commands
+                .get(uav as usize)
+                .ok_or_else(|| TransportError::Iceoryx {
+                    what: "send".into(),
+                    message: format!("no UAV {uav}"),
+                })?;
+        publisher
+            .send_copy(*cmd)
+            .map_err(iox("sending a command"))?;
+        notifier.notify().map_err(iox("waking an agent"))?;
+        Ok(())
+    }
+
+    /// Wakes agent `uav` without a command (it is likely to be the next to decide: it then polls
+    /// for a while instead of sleeping, so its command does not wait for a wake-up).
+    fn wake(&self, uav: u32) -> Result<(), TransportError> {
+        if let Some((_, notifier)) = self.commands.get(uav as usize) {
+            notifier.notify().map_err(iox("waking an agent"))?;
+        }
+        Ok(())
+    }
+
+    /// The next reply, if one is queued.
+    fn try_reply(&self) -> Result<Option<Reply>, TransportError> {
+        Ok(self
+            .reply
+            .receive()
+            .map_err(iox("receiving a reply"))?
+            .map(|s| *s))
+    }
+
+    /// Sleeps until an agent signals a reply or `timeout` passes.
+    fn wait(&self, timeout: Duration) -> Result<(), TransportError> {
+        match self.reply_listener.timed_wait(|_| {}, timeout) {
+            // A signal (e.g. Ctrl-C) ends the wait early; the caller checks why.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(iox("waiting for a reply")(e)),
+        }
+    }
+}
+
+impl crate::link::AgentLink for AgentPorts {
     /// Answers every catch-up request queued for this agent; returns how many. Each answer is
     /// loaned in shared memory as an empty chunk and filled there by `answer` (a chunk is some
     /// 25 KB: it is neither built on the stack nor copied).
-    pub fn serve_catchups(
+    fn serve_catchups(
         &self,
         mut answer: impl FnMut(&CatchupRequest, &mut CatchupChunk),
     ) -> Result<usize, TransportError> {
@@ -735,7 +708,7 @@ impl AgentPorts {
 
     /// Asks agent `peer` for one chunk of what `request` wants, waking it; waits at most
     /// `timeout` for the answer, which `read` reads in place.
-    pub fn catch_up_from<R>(
+    fn catch_up_from<R>(
         &self,
         peer: u32,
         request: &CatchupRequest,
@@ -787,7 +760,7 @@ impl AgentPorts {
     }
 
     /// The next command, if one is queued.
-    pub fn try_command(&self) -> Result<Option<Command>, TransportError> {
+    fn try_command(&self) -> Result<Option<Command>, TransportError> {
         Ok(self
             .command
             .receive()
@@ -798,7 +771,7 @@ impl AgentPorts {
     /// The control part of the command with header `header` (published before it), read in
     /// place; older control samples (of no command still to come) are skipped. `None` if it is
     /// not there.
-    pub fn take_control<R>(
+    fn take_control<R>(
         &self,
         header: &crate::Header,
         read: impl FnOnce(&Control) -> R,
@@ -817,7 +790,7 @@ impl AgentPorts {
 
     /// Sleeps until the orchestrator (or a peer asking for a catch-up) signals, or `timeout`
     /// passes; whether a signal came.
-    pub fn wait(&self, timeout: Duration) -> Result<bool, TransportError> {
+    fn wait(&self, timeout: Duration) -> Result<bool, TransportError> {
         match self.command_listener.timed_wait(|_| {}, timeout) {
             Ok(n) => Ok(n > 0),
             Err(ListenerWaitError::InterruptSignal) => Ok(false),
@@ -826,7 +799,7 @@ impl AgentPorts {
     }
 
     /// Sends a reply to the orchestrator and wakes it.
-    pub fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
+    fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
         self.reply
             .send_copy(*reply)
             .map_err(iox("sending a reply"))?;
@@ -837,7 +810,7 @@ impl AgentPorts {
     }
 
     /// Publishes a packet to the other agents (wakes nobody).
-    pub fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {
+    fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {
         self.peers_out
             .send_copy(*packet)
             .map_err(iox("publishing a peer packet"))?;
@@ -845,7 +818,7 @@ impl AgentPorts {
     }
 
     /// The next packet from a peer (or this agent's own), if one is queued.
-    pub fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
+    fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError> {
         Ok(self
             .peers_in
             .receive()

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 use arson_protocol::agent_to_agent::{PeerMessage, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
+use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
@@ -157,7 +158,7 @@ struct Waits {
 /// requests of restarted peers (which wake this agent through its command event) are answered
 /// while it waits.
 fn next_command(
-    ports: &AgentPorts,
+    ports: &impl AgentLink,
     host: &mut Host,
     waits: Waits,
     orchestrator: u32,
@@ -235,7 +236,12 @@ impl Host {
         h
     }
 
-    fn refuse(&mut self, ports: &AgentPorts, code: u32, detail: u64) -> Result<(), ProcessError> {
+    fn refuse(
+        &mut self,
+        ports: &impl AgentLink,
+        code: u32,
+        detail: u64,
+    ) -> Result<(), ProcessError> {
         let mut r = Reply::new(self.header(), reply::ERROR);
         r.error = code;
         r.detail = detail.min(u64::from(u32::MAX)) as u32;
@@ -292,7 +298,7 @@ impl Host {
     /// its original) never reaches the state machine before an earlier message of the same
     /// sender: it can only be refused as a duplicate, never make a real message look out of
     /// order.
-    fn drain(&mut self, ports: &AgentPorts) -> Result<(), ProcessError> {
+    fn drain(&mut self, ports: &impl AgentLink) -> Result<(), ProcessError> {
         let Some(run) = self.run else {
             return Ok(());
         };
@@ -313,7 +319,7 @@ impl Host {
     /// Regression: a waiting agent drained packets of the next run before reading its
     /// `RUN_START`, refused them as of a wrong run, and then refused its first decision with
     /// `LOST_MESSAGES`; it showed once the orchestrator woke agents ahead of their commands.
-    fn drain_waiting(&mut self, ports: &AgentPorts) -> Result<(), ProcessError> {
+    fn drain_waiting(&mut self, ports: &impl AgentLink) -> Result<(), ProcessError> {
         let Some(run) = self.run else {
             return Ok(());
         };
@@ -348,7 +354,7 @@ impl Host {
         Ok(())
     }
 
-    fn handle(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+    fn handle(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
         if cmd.header.version != PROTOCOL_VERSION {
             tracing::error!(
                 uav = self.uav,
@@ -406,7 +412,7 @@ impl Host {
         }
     }
 
-    fn setup(&mut self, ports: &AgentPorts, setup: &Setup) -> Result<(), ProcessError> {
+    fn setup(&mut self, ports: &impl AgentLink, setup: &Setup) -> Result<(), ProcessError> {
         match AgentConfig::from_setup(setup) {
             Ok(config) if config.uav_id == self.uav => {
                 if let (Some(dir), None) = (&self.journal_dir, &self.journal) {
@@ -426,7 +432,7 @@ impl Host {
         }
     }
 
-    fn run_start(&mut self, ports: &AgentPorts, start: &RunStart) -> Result<(), ProcessError> {
+    fn run_start(&mut self, ports: &impl AgentLink, start: &RunStart) -> Result<(), ProcessError> {
         if self.agent.is_none() {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         }
@@ -461,7 +467,7 @@ impl Host {
         self.flush_journal()
     }
 
-    fn decide(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+    fn decide(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
         if self.agent.is_none() || self.run.is_none() {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         }

@@ -4,8 +4,8 @@
 use arson_protocol::AGENT_SET_WORDS;
 use arson_protocol::agent_to_agent::{CATCHUP_SENDERS, CatchupEntry, CatchupRequest, PeerMessage};
 use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
+use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, MAX_NOTICES, Notice, RunStart, set_contains};
-use arson_protocol::transport::AgentPorts;
 
 use super::store::without_store;
 use super::{CATCHUP_TIMEOUT, Host, ProcessError};
@@ -15,7 +15,11 @@ use crate::journal::{self, Record, journal_path};
 
 impl Host {
     /// Takes up a run after a restart: replay, then catch up from the live UAVs.
-    pub(super) fn resume(&mut self, ports: &AgentPorts, cmd: &Command) -> Result<(), ProcessError> {
+    pub(super) fn resume(
+        &mut self,
+        ports: &impl AgentLink,
+        cmd: &Command,
+    ) -> Result<(), ProcessError> {
         let (Some(agent), Some(dir)) = (&self.agent, &self.journal_dir) else {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         };
@@ -158,7 +162,7 @@ impl Host {
     /// how many messages came.
     fn catch_up(
         &mut self,
-        ports: &AgentPorts,
+        ports: &impl AgentLink,
         config: &AgentConfig,
         alive: &[u64; AGENT_SET_WORDS],
     ) -> Result<u64, ProcessError> {
@@ -200,7 +204,7 @@ impl Host {
     /// Every message live UAV `peer` holds that `request` wants, chunk after chunk.
     fn fetch_from(
         &mut self,
-        ports: &AgentPorts,
+        ports: &impl AgentLink,
         peer: u32,
         mut request: CatchupRequest,
     ) -> Result<Vec<PeerMessage>, ProcessError> {
@@ -238,7 +242,7 @@ impl Host {
     #[allow(clippy::too_many_arguments)]
     fn rebuild_from_peers(
         &mut self,
-        ports: &AgentPorts,
+        ports: &impl AgentLink,
         config: &AgentConfig,
         start: &RunStart,
         alive: &[u64; AGENT_SET_WORDS],

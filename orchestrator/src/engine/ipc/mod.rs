@@ -30,6 +30,7 @@ use std::time::{Duration, Instant};
 use arson_agents::Outbox;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
+use arson_protocol::link::OrchestratorLink;
 use arson_protocol::orchestrator_to_agent::{
     Command, Control, Observation, RunStart, Setup, command,
 };

@@ -1,0 +1,114 @@
+//! The transport seam (issue 16): what an agent process and the orchestrator need from whatever
+//! carries their messages, so that the agent's command loop and the fleet do not name a
+//! transport library. [`crate::transport`] implements it over iceoryx2 on one host; every
+//! message is one of this crate's fixed-layout types, validated on receipt by its user.
+
+use std::time::Duration;
+
+use crate::Header;
+use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
+use crate::agent_to_orchestrator::Reply;
+use crate::orchestrator_to_agent::{Command, Control};
+use crate::services;
+
+/// An agent's end: its commands and their control parts, its replies, the peer topic, and the
+/// catch-up service (as server for its own messages, as client of the other agents').
+pub trait AgentLink {
+    /// The next command, if one is queued.
+    fn try_command(&self) -> Result<Option<Command>, TransportError>;
+
+    /// The control part of the command with header `header` (sent before it), read by `read`;
+    /// older control parts (of no command still to come) are skipped. `None` if it is not there.
+    fn take_control<R>(
+        &self,
+        header: &Header,
+        read: impl FnOnce(&Control) -> R,
+    ) -> Result<Option<R>, TransportError>;
+
+    /// Sleeps until the orchestrator (or a peer asking for a catch-up) signals, or `timeout`
+    /// passes; whether a signal came.
+    fn wait(&self, timeout: Duration) -> Result<bool, TransportError>;
+
+    /// Sends a reply to the orchestrator and wakes it.
+    fn send_reply(&self, reply: &Reply) -> Result<(), TransportError>;
+
+    /// Publishes a packet to the other agents.
+    fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError>;
+
+    /// The next packet from a peer (or this agent's own), if one is queued.
+    fn try_peer(&self) -> Result<Option<PeerPacket>, TransportError>;
+
+    /// Answers every catch-up request queued for this agent with `answer` (which fills an empty
+    /// chunk); returns how many.
+    fn serve_catchups(
+        &self,
+        answer: impl FnMut(&CatchupRequest, &mut CatchupChunk),
+    ) -> Result<usize, TransportError>;
+
+    /// Asks agent `peer` for one chunk of what `request` wants, waking it; waits at most
+    /// `timeout` for the answer, which `read` reads.
+    fn catch_up_from<R>(
+        &self,
+        peer: u32,
+        request: &CatchupRequest,
+        timeout: Duration,
+        read: impl FnOnce(&CatchupChunk) -> R,
+    ) -> Result<R, TransportError>;
+}
+
+/// The orchestrator's end: a command (with its control part) to each agent, the replies of all.
+pub trait OrchestratorLink {
+    /// Sends the control part of the next command to agent `uav` (before the command), filled
+    /// by `fill` from [`Control::new`] of `header`.
+    fn send_control(
+        &self,
+        uav: u32,
+        header: Header,
+        fill: impl FnOnce(&mut Control),
+    ) -> Result<(), TransportError>;
+
+    /// Sends `cmd` to agent `uav` and wakes it.
+    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError>;
+
+    /// Wakes agent `uav` without a command (a hint that it decides next).
+    fn wake(&self, uav: u32) -> Result<(), TransportError>;
+
+    /// The next reply, if one is queued.
+    fn try_reply(&self) -> Result<Option<Reply>, TransportError>;
+
+    /// Sleeps until an agent signals a reply or `timeout` passes.
+    fn wait(&self, timeout: Duration) -> Result<(), TransportError>;
+}
+
+/// A failure of the transport (today's variants are iceoryx2's; issue 16 adds Zenoh's).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransportError {
+    /// The hard limit of open files is below what the agents need.
+    #[error(
+        "{needed} open files are needed (iceoryx2 keeps one per connection) but the hard limit is \
+         {hard} (soft {soft}): raise it (`ulimit -Hn`, limits.conf or the service's LimitNOFILE), \
+         use fewer agents, or --transport inproc"
+    )]
+    OpenFiles {
+        /// Files needed.
+        needed: u64,
+        /// The soft limit found.
+        soft: u64,
+        /// The hard limit.
+        hard: u64,
+    },
+    /// The experiment name is not usable as a file prefix.
+    #[error(
+        "invalid experiment name {0:?}: use 1 to {max} ASCII letters, digits, '-' or '_'",
+        max = services::MAX_EXPERIMENT_NAME_LEN
+    )]
+    Name(String),
+    /// An iceoryx2 call failed.
+    #[error("iceoryx2 {what} failed: {message}")]
+    Iceoryx {
+        /// What was attempted.
+        what: String,
+        /// iceoryx2's error.
+        message: String,
+    },
+}
