@@ -11,3 +11,13 @@ pub fn sample_term(decision: &Value, grid_a: u64) -> Option<u64> {
     let cell = (b.checked_sub(1)? * grid_a + a.checked_sub(1)?) as u32;
     Some(arson_agents::agent::digest_term(cell, positive))
 }
+
+/// The events of the JSON-lines trace at `path`, in order (panics naming the file or the line
+/// that cannot be read).
+pub fn events(path: &std::path::Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}

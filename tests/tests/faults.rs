@@ -8,16 +8,8 @@ use arson_tests::ipc::{
     Guard, arson_command, arson_output, children_of, corrupting_agent, eventually, kill_9,
     leftovers, runs_of, unique_name,
 };
-use arson_tests::trace::sample_term;
+use arson_tests::trace::{events, sample_term};
 use serde_json::Value;
-
-fn events(path: &Path) -> Vec<Value> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()))
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
-        .collect()
-}
 
 /// Checks, event by event, that with a perfect channel every decision's belief holds exactly the
 /// samples taken so far (its own included): what a UAV that never died would hold. A restarted

@@ -8,6 +8,7 @@ use arson_agents::journal::{self, Record};
 use arson_protocol::orchestrator_to_agent::checkpoint_every;
 use arson_tests::arson_bin;
 use arson_tests::ipc::{arson_output, corrupting_agent, leftovers, unique_name};
+use arson_tests::trace::events;
 use serde_json::Value;
 
 /// Twelve hours of a sensor that tells nothing (no cell is ever confirmed): about 9 600
@@ -32,14 +33,6 @@ const LONG: [&str; 18] = [
     "--restart-after",
     "10min",
 ];
-
-fn events(path: &Path) -> Vec<Value> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()))
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
-        .collect()
-}
 
 /// `arson run LONG EXTRA --json --trace DIR/TAG.jsonl`: its JSON, trace and stderr.
 fn run(dir: &Path, tag: &str, extra: &[&str]) -> (Value, Vec<Value>, String) {

@@ -247,17 +247,7 @@ mod tests {
             bandwidth_per_s: 1.5,
             queue_len: 2,
         };
-        for policy in [
-            PolicyKind::Psychic,
-            PolicyKind::Random,
-            PolicyKind::Coverage,
-            PolicyKind::Greedy,
-            PolicyKind::GreedyFee,
-            PolicyKind::Planned,
-            PolicyKind::PlannedFee,
-            PolicyKind::OddsTime,
-            PolicyKind::OddsTimeClaim,
-        ] {
+        for policy in PolicyKind::ALL {
             for channel in [ChannelParams::PERFECT, limited] {
                 let whole = drive(policy, channel, None);
                 for split in [1, 17, 40] {
