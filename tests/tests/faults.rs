@@ -768,12 +768,18 @@ fn an_agent_that_crashes_is_reported_as_a_crash_not_as_a_lost_uav_only() {
             .is_some_and(|d| d.starts_with("SIGABRT")),
         "{incidents:?}"
     );
+    // The run it is reported for lost the UAV (also when the crash was found during that run's
+    // last decisions: a regression of stop 22's CI), unless it was found between two runs.
     let run_of = incidents[0]["run"].as_u64().unwrap_or(u64::MAX) as usize;
+    let between_runs = incidents[0]["detail"]
+        .as_str()
+        .is_some_and(|d| d.contains(&format!("found before run {run_of} started")));
     assert!(
-        v["runs"][run_of]["lost"]
-            .as_array()
-            .is_some_and(|l| l.iter().any(|u| u["uav"] == 1)),
-        "{}",
+        between_runs
+            || v["runs"][run_of]["lost"]
+                .as_array()
+                .is_some_and(|l| l.iter().any(|u| u["uav"] == 1)),
+        "{incidents:?} {}",
         v["runs"][run_of]
     );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());

@@ -495,14 +495,20 @@ impl<'c> Run<'c> {
         fleet.peer_lost(uav as u32, first_invalid_seq)
     }
 
-    /// Applies the scheduled losses due at or before `t_s`, and those the fleet noticed.
-    fn apply_faults<F: Fleet>(&mut self, fleet: &mut F, t_s: f64) -> Result<(), F::Error> {
+    /// Loses, at the current time, every UAV the fleet found dead since it was last asked.
+    fn apply_noticed<F: Fleet>(&mut self, fleet: &mut F) -> Result<(), F::Error> {
         for uav in fleet.take_lost() {
             if (uav as usize) < self.flights.len() && self.is_flying(uav as usize) {
                 tracing::warn!(uav, t_s = self.now_t_s, "agent found dead: UAV lost");
                 self.lose(fleet, uav as usize, self.now_t_s, sample::RESUME)?;
             }
         }
+        Ok(())
+    }
+
+    /// Applies the scheduled losses due at or before `t_s`, and those the fleet noticed.
+    fn apply_faults<F: Fleet>(&mut self, fleet: &mut F, t_s: f64) -> Result<(), F::Error> {
+        self.apply_noticed(fleet)?;
         while self.kills.front().is_some_and(|k| k.t_s <= t_s) {
             let Some(k) = self.kills.pop_front() else {
                 break;
@@ -958,6 +964,12 @@ pub fn run_one_traced<F: Fleet>(
             .map(|code| (uav, t_s, code));
         emit(&r, l0, r0, decided, &mut trace);
     }
+    // Regression (CI of stop 22): an agent found dead while the run's last decisions were
+    // taken was dropped from the run's losses, although its crash was reported for that run.
+    // It is lost at the time the search ended.
+    let (l0, r0) = (r.lost.len(), r.restarted.len());
+    r.apply_noticed(fleet)?;
+    emit(&r, l0, r0, None, &mut trace);
     let record = r.record(censored, fleet.take_rejected());
     if let Some(t) = trace {
         t(TraceEvent::End {
@@ -989,6 +1001,10 @@ mod tests {
         perfect: bool,
         /// `(uav, decision)`: that decision of that UAV reports its belief digest one bit off.
         wrong_digest: Option<(u32, usize)>,
+        /// `(collects, uav)`: `uav` is found dead once that many decisions were collected.
+        dies_after: Option<(usize, u32)>,
+        /// UAVs found dead and not yet taken by the loop.
+        noticed: Vec<u32>,
     }
 
     impl Fleet for Recorder {
@@ -1014,7 +1030,9 @@ mod tests {
             self.inner.peer_back(uav)
         }
         fn take_lost(&mut self) -> Vec<u32> {
-            self.inner.take_lost()
+            let mut lost = self.inner.take_lost();
+            lost.append(&mut self.noticed);
+            lost
         }
         fn take_rejected(&mut self) -> [u64; KINDS] {
             self.inner.take_rejected()
@@ -1051,6 +1069,11 @@ mod tests {
                 assert_eq!(seen, self.samples_so_far, "UAV {uav} at t = {}", obs.t_s);
             }
             self.decisions.push((uav, obs.t_s, obs.sample));
+            if let Some((collects, dead)) = self.dies_after
+                && self.decisions.len() == collects
+            {
+                self.noticed.push(dead);
+            }
             Ok(Outcome::Done)
         }
     }
@@ -1074,6 +1097,8 @@ mod tests {
             most_outstanding: 0,
             perfect: c.channel.is_perfect(),
             wrong_digest: None,
+            dies_after: None,
+            noticed: Vec::new(),
         }
     }
 
@@ -1081,6 +1106,31 @@ mod tests {
         let mut fleet = recorder(c);
         let rec = run_one(c, &mut fleet, run).unwrap_or_else(|e| panic!("{e}"));
         (rec, fleet)
+    }
+
+    /// Regression (stop 22's CI): an agent found dead while the last decisions of a run were
+    /// collected was dropped from the run's losses, while its crash was reported for that run.
+    /// It is now lost at the time the search ended; the search itself is unchanged.
+    #[test]
+    fn a_uav_found_dead_at_the_last_decision_is_lost_at_the_end_of_the_search() {
+        let c = cfg("greedy-fee", 3);
+        let (plain, fleet) = recorded(&c, 5);
+        let collects = fleet.decisions.len();
+        assert!(plain.lost.is_empty());
+        let last_uav = fleet.decisions[collects - 1].0;
+        let dead = (last_uav + 1) % 3;
+        let mut dying = recorder(&c);
+        dying.dies_after = Some((collects, dead));
+        let rec = run_one(&c, &mut dying, 5).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(rec.search_time_s, plain.search_time_s);
+        assert_eq!(rec.samples, plain.samples);
+        assert_eq!(
+            rec.lost,
+            vec![LostUav {
+                uav: dead,
+                t_s: plain.search_time_s
+            }]
+        );
     }
 
     /// Regression: the check of each reported belief digest was a `debug_assert`, off in release

@@ -629,7 +629,15 @@ impl Fleet for IpcFleet {
             .iter_mut()
             .for_each(std::collections::VecDeque::clear);
         // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
+        let before = self.incidents.len();
         self.check_children();
+        // A crash found between two runs costs no run a UAV: say so where it is reported.
+        for incident in &mut self.incidents[before..] {
+            incident.detail.push_str(&format!(
+                "; found before run {} started, which has all its UAVs",
+                self.run
+            ));
+        }
         if let Some(e) = self.take_failure() {
             return Err(e);
         }
