@@ -23,7 +23,7 @@ ARSON = ARGS[0] if ARGS else "target/release/arson"
 SENSORS = [(0.9, 0.05), (0.75, 0.10), (0.5, 0.15)]
 AGENTS = [1, 2, 4, 10]
 POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim",
-            "greedy-split", "odds-time-split", "odds-time-mass"]
+            "greedy-split", "odds-time-split", "odds-time-mass", "odds-time-pair"]
 # With one UAV these are greedy, odds-time and odds-time-claim: not run again.
 SPLIT = {"greedy-split", "odds-time-split", "odds-time-mass"}
 RUNS = "4000"

@@ -1,5 +1,6 @@
 //! Benchmarks of the UAV model: one belief update, one pass over the belief array, and one
-//! greedy, greedy-FEE and planned decision at 10x10, 50x50 and 200x200.
+//! greedy, greedy-FEE, odds-time-claim, odds-time-pair and planned decision at 10x10, 50x50 and
+//! 200x200.
 //!
 //! Run with `cargo bench -p arson-agents --bench decisions`.
 
@@ -9,6 +10,7 @@ use arson_agents::fee::FutureEvidence;
 use arson_agents::grid::{Grid, OffsetTable};
 use arson_agents::policy::DecisionContext;
 use arson_agents::policy::greedy::Greedy;
+use arson_agents::policy::odds_time::{OddsTime, Regions};
 use arson_agents::policy::planned::Planned;
 use divan::{Bencher, black_box};
 use rand::{Rng, SeedableRng};
@@ -118,6 +120,39 @@ fn greedy_fee_decision(bencher: Bencher, side: u32) {
     };
     let mut greedy = Greedy::new(true, None);
     bencher.bench_local(|| greedy.choose(black_box(&ctx)));
+}
+
+/// One odds-time decision with three of seven other UAVs' claims heard (`odds-time-claim`), or
+/// the pair lookahead over the same (`odds-time-pair`: 8 first cells, each against every cell).
+#[divan::bench(args = SIDES, consts = [false, true])]
+fn odds_time_decision<const PAIR: bool>(bencher: Bencher, side: u32) {
+    let (grid, offsets, belief, _) = setup(side);
+    let cells = grid.cells() as u32;
+    let claims = [
+        None,
+        Some(cells / 7),
+        None,
+        Some(cells / 3),
+        None,
+        Some(cells / 2),
+        None,
+    ];
+    let ctx = DecisionContext {
+        grid: &grid,
+        offsets: &offsets,
+        belief: &belief,
+        fee: None,
+        claims: &claims,
+        circle_m: 100.0,
+        position: grid.index(side / 3, side / 2),
+        arrived: true,
+    };
+    let mut policy = if PAIR {
+        OddsTime::pair(0, 8)
+    } else {
+        OddsTime::new(true, Regions::All, 0, 8)
+    };
+    bencher.bench_local(|| policy.choose(black_box(&ctx)));
 }
 
 /// One PSO plan at the defaults (30 particles, 50 iterations, L = 5).

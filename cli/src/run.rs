@@ -30,7 +30,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub agents: Option<i64>,
     /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee, odds-time,
-    /// odds-time-claim, greedy-split, odds-time-split, odds-time-mass [default: greedy].
+    /// odds-time-claim, greedy-split, odds-time-split, odds-time-mass, odds-time-pair
+    /// [default: greedy].
     #[arg(long, value_name = "NAME")]
     pub policy: Option<String>,
     /// Grid of A x B cells [default: 10x10].

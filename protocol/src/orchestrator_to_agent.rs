@@ -37,11 +37,14 @@ pub enum PolicyKind {
     /// [`PolicyKind::OddsTimeClaim`] over the UAV's own share of the posterior mass, split
     /// again at every decision.
     OddsTimeMass = 11,
+    /// [`PolicyKind::OddsTimeClaim`] scoring pairs of next samples: the first cell of the pair
+    /// of highest odds per time.
+    OddsTimePair = 12,
 }
 
 impl PolicyKind {
     /// Every policy, in the order of their discriminants.
-    pub const ALL: [PolicyKind; 12] = [
+    pub const ALL: [PolicyKind; 13] = [
         PolicyKind::Psychic,
         PolicyKind::Random,
         PolicyKind::Coverage,
@@ -54,6 +57,7 @@ impl PolicyKind {
         PolicyKind::GreedySplit,
         PolicyKind::OddsTimeSplit,
         PolicyKind::OddsTimeMass,
+        PolicyKind::OddsTimePair,
     ];
 
     /// The name used on the command line and in every output.
@@ -71,6 +75,7 @@ impl PolicyKind {
             PolicyKind::GreedySplit => "greedy-split",
             PolicyKind::OddsTimeSplit => "odds-time-split",
             PolicyKind::OddsTimeMass => "odds-time-mass",
+            PolicyKind::OddsTimePair => "odds-time-pair",
         }
     }
 

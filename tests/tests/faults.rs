@@ -84,6 +84,7 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
         "planned-fee",
         "odds-time-claim",
         "odds-time-mass",
+        "odds-time-pair",
     ] {
         let args = [
             "--policy",

@@ -109,6 +109,11 @@ fn ipc_equals_inproc_odds_time_mass() {
 }
 
 #[test]
+fn ipc_equals_inproc_odds_time_pair() {
+    determinism("odds-time-pair");
+}
+
+#[test]
 fn ipc_equals_inproc_with_many_fires_and_confirmations() {
     // Many fires and a prior near p_sure: decisions confirm many cells at once, more than one
     // reply carries (64), so the chunked replies are exercised.

@@ -74,6 +74,9 @@ impl Policy {
                     config.agents,
                 ))
             }
+            PolicyKind::OddsTimePair => {
+                Policy::OddsTime(odds_time::OddsTime::pair(config.uav_id, config.agents))
+            }
             PolicyKind::Planned | PolicyKind::PlannedFee => Policy::Planned(planned::Planned::new(
                 config.uav_id,
                 config.policy == PolicyKind::PlannedFee,

@@ -5,6 +5,12 @@
 //! it is left out. `odds-time-claim` scores only the cells no other UAV has announced as its
 //! next target (its last plan heard; a lost UAV's claim is released), and drops the exclusion
 //! when it leaves no cell. Confirmation is SPEC's, unchanged.
+//!
+//! `odds-time-pair` looks one sample further: of the [`PAIR_CANDIDATES`] cells of highest score,
+//! it flies to the first cell `i` of the pair `(i, j)` of highest odds per time,
+//! `(o_i + o_j) / (dt(cur, i) + dt(i, j))` with `o` the odds `p / (1 - p)`; `j` ranges over the
+//! unconfirmed cells the claims leave (`i` itself, a loiter, at the odds a negative sample would
+//! leave it). It leaves the others' claims to them like `odds-time-claim`.
 
 use crate::belief::CONFIRMED_WEIGHT;
 
@@ -30,6 +36,8 @@ pub struct OddsTime {
     pub claim: bool,
     /// Which cells it looks at first.
     pub regions: Regions,
+    /// Whether it scores pairs of next samples (`odds-time-pair`) rather than one.
+    pub pair: bool,
     /// This UAV.
     pub uav_id: u32,
     /// UAVs of the experiment.
@@ -40,14 +48,23 @@ pub struct OddsTime {
 }
 
 impl OddsTime {
-    /// The policy of UAV `uav_id` of `agents`.
+    /// The policy of UAV `uav_id` of `agents`, scoring one sample ahead.
     pub fn new(claim: bool, regions: Regions, uav_id: u32, agents: u32) -> Self {
         Self {
             claim,
             regions,
+            pair: false,
             uav_id,
             agents,
             mask: Vec::new(),
+        }
+    }
+
+    /// `odds-time-pair` for UAV `uav_id` of `agents`: two samples ahead, the claims left.
+    pub fn pair(uav_id: u32, agents: u32) -> Self {
+        Self {
+            pair: true,
+            ..Self::new(true, Regions::All, uav_id, agents)
         }
     }
 
@@ -75,10 +92,14 @@ impl OddsTime {
             Regions::Mass => mask[cell as usize],
         };
         let narrowed = self.regions != Regions::All;
+        let pair = self.pair;
         let pick = |region: bool, claims: bool| {
-            best(ctx, |cell| {
-                (!region || in_region(cell)) && !(claims && claimed(cell))
-            })
+            let allowed = |cell| (!region || in_region(cell)) && !(claims && claimed(cell));
+            if pair {
+                best_pair(ctx, allowed)
+            } else {
+                best(ctx, allowed)
+            }
         };
         pick(narrowed, exclude)
             .or_else(|| pick(narrowed, false))
@@ -88,10 +109,18 @@ impl OddsTime {
     }
 }
 
+/// The distance flown from `from` to the next sample at `to`: the circle for a loiter.
+fn leg_m(ctx: &DecisionContext<'_>, from: u32, to: u32) -> f64 {
+    if from == to {
+        return ctx.circle_m;
+    }
+    let (fx, fy) = ctx.grid.coords(from);
+    let (x, y) = ctx.grid.coords(to);
+    f64::from(x.abs_diff(fx)).hypot(f64::from(y.abs_diff(fy))) * ctx.grid.cell_m
+}
+
 /// The unconfirmed cell of highest score among those `allowed`, the lowest index among ties.
 fn best(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32> {
-    let grid = ctx.grid;
-    let (px, py) = grid.coords(ctx.position);
     let posteriors = ctx.belief.posteriors();
     let mut top: Option<(u32, f64)> = None;
     for (i, &weight) in ctx.belief.target_weights().iter().enumerate() {
@@ -100,17 +129,72 @@ fn best(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32>
             continue;
         }
         let p = posteriors[i];
-        let (x, y) = grid.coords(cell);
-        let dist_m = if cell == ctx.position {
-            ctx.circle_m
-        } else {
-            f64::from(x.abs_diff(px)).hypot(f64::from(y.abs_diff(py))) * grid.cell_m
-        };
-        let score = (p / (1.0 - p)).ln() - dist_m.ln();
+        let score = (p / (1.0 - p)).ln() - leg_m(ctx, ctx.position, cell).ln();
         // Whether it is allowed is asked only of a cell that would lead (the claims are M
         // entries; asking every cell would cost cells x M a decision).
         if top.is_none_or(|(_, s)| score > s) && allowed(cell) {
             top = Some((cell, score));
+        }
+    }
+    top.map(|(cell, _)| cell)
+}
+
+/// How many first cells `odds-time-pair` scores pairs for: those of highest one-sample score.
+/// (On 10 x 10 at (0.75, 0.10), one UAV, 4000 runs: 583.6 s with 6, 583.3 s with 12, 583.4 s
+/// with 25.)
+pub const PAIR_CANDIDATES: usize = 8;
+
+/// The first cell of the pair of highest odds per time (see the module's text) among the
+/// `allowed` unconfirmed cells; ties go to the first cell of higher one-sample score, then to
+/// the lowest index.
+fn best_pair(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32> {
+    let posteriors = ctx.belief.posteriors();
+    let weights = ctx.belief.target_weights();
+    let odds = |cell: usize| posteriors[cell] / (1.0 - posteriors[cell]);
+    let model = ctx.belief.model();
+    let after_negative = (1.0 - model.p_tp) / (1.0 - model.p_fp);
+    // The first cells, best score first, the lowest index among ties (a fixed-size list: no
+    // allocation per decision).
+    let mut firsts = [(u32::MAX, f64::NEG_INFINITY); PAIR_CANDIDATES];
+    for (i, &weight) in weights.iter().enumerate() {
+        let cell = i as u32;
+        if weight == CONFIRMED_WEIGHT {
+            continue;
+        }
+        let score = odds(i).ln() - leg_m(ctx, ctx.position, cell).ln();
+        let last = PAIR_CANDIDATES - 1;
+        if score > firsts[last].1 && allowed(cell) {
+            firsts[last] = (cell, score);
+            let mut k = last;
+            while k > 0 && firsts[k].1 > firsts[k - 1].1 {
+                firsts.swap(k, k - 1);
+                k -= 1;
+            }
+        }
+    }
+    let mut top: Option<(u32, f64)> = None;
+    for &(first, _) in firsts.iter().filter(|f| f.0 != u32::MAX) {
+        let o_first = odds(first as usize);
+        let to_first_m = leg_m(ctx, ctx.position, first);
+        let mut rate = f64::NEG_INFINITY;
+        for (j, &weight) in weights.iter().enumerate() {
+            let second = j as u32;
+            if weight == CONFIRMED_WEIGHT || (second != first && !allowed(second)) {
+                continue;
+            }
+            let o_second = if second == first {
+                o_first * after_negative
+            } else {
+                odds(j)
+            };
+            let r = (o_first + o_second) / (to_first_m + leg_m(ctx, first, second));
+            rate = rate.max(r);
+        }
+        // Ties go to the first cell of higher score (the candidates' order): of two pairs that
+        // take the same time for the same odds, the one that samples the likelier cell first
+        // finds the fire sooner.
+        if top.is_none_or(|(_, best)| rate > best) {
+            top = Some((first, rate));
         }
     }
     top.map(|(cell, _)| cell)
@@ -206,6 +290,41 @@ mod tests {
         // Nothing left at all: a loiter.
         sure.update(11, true);
         assert_eq!(decide(&sure, 4, &[None, Some(11)], true), 4);
+    }
+
+    #[test]
+    fn a_pair_prefers_a_good_cell_with_a_good_neighbour_and_leaves_claimed_seconds() {
+        // One positive each at 2 (2, 0), 8 (0, 2) and 9 (1, 2); from 0, 2 and 8 are 200 m away.
+        let mut belief = Belief::new(model(), 12);
+        for c in [2, 8, 9] {
+            belief.update(c, true);
+        }
+        // One sample ahead they tie, and 2 has the lower index.
+        assert_eq!(decide(&belief, 0, &[None, None], false), 2);
+        // Two ahead, 8 then 9 (300 m for two positives) beats 2 then 9 (424 m).
+        assert_eq!(choose(&belief, 0, &[None, None], OddsTime::pair(0, 2)), 8);
+        // With 9 claimed by the other UAV, 9 is no second cell: the best pairs are 1 then 2 and
+        // 4 then 8 (200 m each), whose first cells tie on one sample: the lower index.
+        assert_eq!(
+            choose(&belief, 0, &[None, Some(9)], OddsTime::pair(0, 2)),
+            1
+        );
+    }
+
+    #[test]
+    fn a_pair_picks_up_a_near_cell_on_the_way_to_a_far_one() {
+        // Two positives at 0 (0, 0), one at 1 (1, 0); the UAV is at 5 (1, 1).
+        let mut belief = Belief::new(model(), 12);
+        belief.update(0, true);
+        belief.update(0, true);
+        belief.update(1, true);
+        // One sample ahead: 0 (odds 7.5 times 1's, 141 m) beats 1 (100 m).
+        assert_eq!(decide(&belief, 5, &[], false), 0);
+        // Two ahead: 1 then 0 (200 m) beats 0 then 1 (241 m) for the same odds.
+        assert_eq!(choose(&belief, 5, &[], OddsTime::pair(0, 1)), 1);
+        // At 0 itself, the loiter's pair (the second look at the odds a negative leaves)
+        // still beats moving on.
+        assert_eq!(choose(&belief, 0, &[], OddsTime::pair(0, 1)), 0);
     }
 
     fn decide_in(belief: &Belief, position: u32, regions: Regions, uav: u32) -> u32 {
