@@ -37,8 +37,8 @@ pub enum PolicyKind {
     /// [`PolicyKind::OddsTimeClaim`] over the UAV's own share of the posterior mass, split
     /// again at every decision.
     OddsTimeMass = 11,
-    /// [`PolicyKind::OddsTimeClaim`] scoring pairs of next samples: the first cell of the pair
-    /// of highest odds per time.
+    /// [`PolicyKind::OddsTimeClaim`] scoring pairs of next samples: it flies to the first cell
+    /// of the pair of highest odds per time and announces both, which the others leave to it.
     OddsTimePair = 12,
 }
 

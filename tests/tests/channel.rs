@@ -187,8 +187,8 @@ fn ipc_equals_inproc_under_every_channel_setting() {
         ("bandwidth", "--bandwidth 0.1 --bandwidth-queue 2"),
         ("all", all.as_str()),
     ];
-    // odds-time-claim: the claims it uses are those its radio delivered.
-    for policy in ["greedy", "greedy-fee", "odds-time-claim"] {
+    // odds-time-claim and odds-time-pair: the claims they use are those their radio delivered.
+    for policy in ["greedy", "greedy-fee", "odds-time-claim", "odds-time-pair"] {
         for (tag, limit) in settings {
             let mut args = vec!["--policy", policy, "--agents", "4", "--runs", "4"];
             args.extend(limit.split_whitespace());

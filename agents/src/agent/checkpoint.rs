@@ -14,6 +14,7 @@ use crate::config::AgentConfig;
 use crate::fee::FutureEvidence;
 use crate::journaled::JournaledMessage;
 use crate::policy::Policy;
+use crate::policy::odds_time::CLAIM_DEPTH;
 
 /// Why checkpoint bytes could not be made into an agent.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -87,7 +88,9 @@ impl Agent {
         if s.belief.cells() != config.grid.cells() {
             return Err(RestoreError::Other("another grid"));
         }
-        if [s.last_seq.len(), s.lost.len(), s.claims.len()] != [agents; 3] {
+        if [s.last_seq.len(), s.lost.len(), s.claims.len() / CLAIM_DEPTH] != [agents; 3]
+            || s.claims.len() % CLAIM_DEPTH != 0
+        {
             return Err(RestoreError::Other("another number of UAVs"));
         }
         if s.fee.is_some() != config.policy.uses_fee() {

@@ -31,6 +31,7 @@ use crate::belief::{Belief, UpdateOutcome};
 use crate::config::AgentConfig;
 use crate::fee::FutureEvidence;
 use crate::grid::OffsetTable;
+use crate::policy::odds_time::CLAIM_DEPTH;
 use crate::policy::{DecisionContext, Policy};
 
 pub mod checkpoint;
@@ -156,8 +157,9 @@ pub struct Agent {
     last_seq: Vec<Option<u64>>,
     /// Per sender: lost, with the first of its sequence numbers that no longer counts.
     lost: Vec<Option<u64>>,
-    /// Per UAV: the next target of the last plan applied from it (`None` before any, and once
-    /// it is lost): the claims of the odds-time-claim policy.
+    /// Per UAV, [`CLAIM_DEPTH`] slots: the first waypoints of the last plan applied from it
+    /// (`None` before any, past its length, and once it is lost): the claims of the odds-time
+    /// policies.
     claims: Vec<Option<u32>>,
     digest: u64,
     seq: u64,
@@ -196,7 +198,7 @@ impl Agent {
             settled: Vec::new(),
             last_seq: vec![None; config.agents as usize],
             lost: vec![None; config.agents as usize],
-            claims: vec![None; config.agents as usize],
+            claims: vec![None; CLAIM_DEPTH * config.agents as usize],
             digest: 0,
             seq: 0,
             out: Outbox::empty(header),
@@ -251,6 +253,12 @@ impl Agent {
         self.seq = 0;
     }
 
+    /// The claim slots of `uav`, if it is one of the experiment's.
+    fn claims_of(&mut self, uav: u32) -> Option<&mut [Option<u32>]> {
+        let start = CLAIM_DEPTH * uav as usize;
+        self.claims.get_mut(start..start + CLAIM_DEPTH)
+    }
+
     /// UAV `uav` is lost: its plan no longer counts in the future evidence estimate, and its
     /// messages numbered `first_invalid_seq` or above (sent in a decision that never completed)
     /// are dropped, queued or still to come. What it sent before stays.
@@ -264,8 +272,8 @@ impl Agent {
         *slot = Some(first_invalid_seq);
         self.held
             .retain(|m| m.header().sender != uav || m.header().seq < first_invalid_seq);
-        if let Some(claim) = self.claims.get_mut(uav as usize) {
-            *claim = None;
+        if let Some(claims) = self.claims_of(uav) {
+            claims.fill(None);
         }
         if let Some(fee) = &mut self.fee {
             fee.set_plan(uav, &[], &self.belief);
@@ -408,8 +416,10 @@ impl Agent {
                     if let Some(fee) = &mut self.fee {
                         fee.set_plan(p.header.sender, p.cells(), &self.belief);
                     }
-                    if let Some(claim) = self.claims.get_mut(p.header.sender as usize) {
-                        *claim = p.cells().first().copied();
+                    if let Some(claims) = self.claims_of(p.header.sender) {
+                        for (k, claim) in claims.iter_mut().enumerate() {
+                            *claim = p.cells().get(k).copied();
+                        }
                     }
                 }
                 PeerMessage::Plan(_) => {}
@@ -796,6 +806,43 @@ mod tests {
             confirmed.push(cells);
         }
         assert_eq!(confirmed, vec![vec![3], vec![3], vec![3]]);
+    }
+
+    /// Issue 15: odds-time-pair announces its pair, and both cells of another UAV's pair are
+    /// left to it (with only the first claimed, UAV 1 would fly to cell 1).
+    #[test]
+    fn a_pair_is_announced_and_both_of_its_cells_are_claims_until_its_uav_is_lost() {
+        let uav = |id| {
+            let mut a = Agent::new(AgentConfig {
+                uav_id: id,
+                ..config(PolicyKind::OddsTimePair, 2)
+            });
+            a.begin_run(&start(0));
+            a
+        };
+        let mut a0 = uav(0);
+        // Uniform prior from cell 0 (5 x 4): the loiter, 1 and 5 tie on one sample; the loiter
+        // (first candidate) then 1.
+        let plan0 = a0
+            .decide(&obs(0, 0.0, 0, sample::NONE))
+            .map(|o| o.plan)
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        assert_eq!(plan0.cells(), [0, 1]);
+        let mut a1 = uav(1);
+        assert!(a1.deliver(PeerMessage::Plan(plan0)).is_ok());
+        let plan1 = a1
+            .decide(&obs(0, 0.0, 0, sample::NONE))
+            .map(|o| o.plan.cells().to_vec())
+            .unwrap_or_default();
+        assert_eq!(plan1, [5, 6]);
+        // UAV 0 lost after that plan: its claims are released. From 5 (0, 1) after a negative
+        // there, 0, 6 and 10 tie on one sample: 0 then 1 (with the claims kept: 6 then 7).
+        a1.peer_lost(0, plan0.header.seq + 1);
+        let plan1 = a1
+            .decide(&obs(0, 4.5, 5, sample::NEGATIVE))
+            .map(|o| o.plan.cells().to_vec())
+            .unwrap_or_default();
+        assert_eq!(plan1, [0, 1]);
     }
 
     #[test]

@@ -16,8 +16,9 @@ pub struct DecisionContext<'a> {
     pub belief: &'a Belief,
     /// The other UAVs' plans, for the FEE policies.
     pub fee: Option<&'a FutureEvidence>,
-    /// Per UAV, the next target of its last plan heard (`None` for this UAV, before any plan
-    /// and once it is lost).
+    /// The cells the other UAVs claim: per UAV, the first [`super::odds_time::CLAIM_DEPTH`]
+    /// waypoints of its last plan heard, UAV after UAV (`None` for this UAV, for a plan shorter
+    /// than that, before any plan and once it is lost). Only their set matters.
     pub claims: &'a [Option<u32>],
     /// Loiter circle length `d_circle`, metres.
     pub circle_m: f64,

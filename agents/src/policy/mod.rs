@@ -105,7 +105,7 @@ impl Policy {
             Policy::Random(p) => p.decide(ctx, route),
             Policy::Coverage(p) => p.decide(route),
             Policy::Greedy(p) => route.push_back(p.choose(ctx)),
-            Policy::OddsTime(p) => route.push_back(p.choose(ctx)),
+            Policy::OddsTime(p) => p.decide(ctx, route),
             Policy::Planned(p) => p.decide(ctx, route),
         }
         if route.is_empty() {

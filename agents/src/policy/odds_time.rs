@@ -10,12 +10,19 @@
 //! it flies to the first cell `i` of the pair `(i, j)` of highest odds per time,
 //! `(o_i + o_j) / (dt(cur, i) + dt(i, j))` with `o` the odds `p / (1 - p)`; `j` ranges over the
 //! unconfirmed cells the claims leave (`i` itself, a loiter, at the odds a negative sample would
-//! leave it). It leaves the others' claims to them like `odds-time-claim`.
+//! leave it). It announces the pair as its plan (`[i, j]`, decided again at `i`), and both
+//! cells are claims: a claim is any of the first [`CLAIM_DEPTH`] waypoints of a plan (the
+//! others' plans of odds-time-claim hold one).
+
+use std::collections::VecDeque;
 
 use crate::belief::CONFIRMED_WEIGHT;
 
 use super::context::DecisionContext;
 use super::regions;
+
+/// How many waypoints of another UAV's plan count as its claims: the pair of odds-time-pair.
+pub const CLAIM_DEPTH: usize = 2;
 
 /// Which cells a UAV of the odds-time family looks at first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -68,10 +75,24 @@ impl OddsTime {
         }
     }
 
-    /// The next waypoint; the current cell (a loiter) when every cell is confirmed. The cells
-    /// looked at narrow down by region, then by the others' claims; a narrowing that leaves no
-    /// cell is dropped (the claims first, then the region).
+    /// Decides: `route` becomes the next waypoint, then for odds-time-pair the second cell of
+    /// its pair (announced with the plan; the policy decides again at the first).
+    pub fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+        let (next, then) = self.choose_pair(ctx);
+        route.clear();
+        route.push_back(next);
+        route.extend(then);
+    }
+
+    /// The next waypoint; the current cell (a loiter) when every cell is confirmed.
     pub fn choose(&mut self, ctx: &DecisionContext<'_>) -> u32 {
+        self.choose_pair(ctx).0
+    }
+
+    /// The next waypoint, and for odds-time-pair the second cell of its pair. The cells looked
+    /// at narrow down by region, then by the others' claims; a narrowing that leaves no cell is
+    /// dropped (the claims first, then the region).
+    fn choose_pair(&mut self, ctx: &DecisionContext<'_>) -> (u32, Option<u32>) {
         let claimed = |cell: u32| ctx.claims.iter().flatten().any(|&c| c == cell);
         let exclude = self.claim && ctx.claims.iter().any(Option::is_some);
         if self.regions == Regions::Mass {
@@ -96,16 +117,16 @@ impl OddsTime {
         let pick = |region: bool, claims: bool| {
             let allowed = |cell| (!region || in_region(cell)) && !(claims && claimed(cell));
             if pair {
-                best_pair(ctx, allowed)
+                best_pair(ctx, allowed).map(|(next, then)| (next, Some(then)))
             } else {
-                best(ctx, allowed)
+                best(ctx, allowed).map(|next| (next, None))
             }
         };
         pick(narrowed, exclude)
             .or_else(|| pick(narrowed, false))
             .or_else(|| pick(false, exclude))
             .or_else(|| pick(false, false))
-            .unwrap_or(ctx.position)
+            .unwrap_or((ctx.position, None))
     }
 }
 
@@ -144,10 +165,10 @@ fn best(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32>
 /// with 25.)
 pub const PAIR_CANDIDATES: usize = 8;
 
-/// The first cell of the pair of highest odds per time (see the module's text) among the
-/// `allowed` unconfirmed cells; ties go to the first cell of higher one-sample score, then to
-/// the lowest index.
-fn best_pair(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<u32> {
+/// The pair of highest odds per time (see the module's text) among the `allowed` unconfirmed
+/// cells; ties go to the first cell of higher one-sample score, then to the lowest index, and
+/// among second cells to the lowest index.
+fn best_pair(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option<(u32, u32)> {
     let posteriors = ctx.belief.posteriors();
     let weights = ctx.belief.target_weights();
     let odds = |cell: usize| posteriors[cell] / (1.0 - posteriors[cell]);
@@ -172,10 +193,12 @@ fn best_pair(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option
             }
         }
     }
-    let mut top: Option<(u32, f64)> = None;
+    let mut top: Option<(u32, u32, f64)> = None;
     for &(first, _) in firsts.iter().filter(|f| f.0 != u32::MAX) {
         let o_first = odds(first as usize);
         let to_first_m = leg_m(ctx, ctx.position, first);
+        // The loiter is always a candidate second: never left without one.
+        let mut then = first;
         let mut rate = f64::NEG_INFINITY;
         for (j, &weight) in weights.iter().enumerate() {
             let second = j as u32;
@@ -188,16 +211,19 @@ fn best_pair(ctx: &DecisionContext<'_>, allowed: impl Fn(u32) -> bool) -> Option
                 odds(j)
             };
             let r = (o_first + o_second) / (to_first_m + leg_m(ctx, first, second));
-            rate = rate.max(r);
+            if r > rate {
+                rate = r;
+                then = second;
+            }
         }
         // Ties go to the first cell of higher score (the candidates' order): of two pairs that
         // take the same time for the same odds, the one that samples the likelier cell first
         // finds the fire sooner.
-        if top.is_none_or(|(_, best)| rate > best) {
-            top = Some((first, rate));
+        if top.is_none_or(|(_, _, best)| rate > best) {
+            top = Some((first, then, rate));
         }
     }
-    top.map(|(cell, _)| cell)
+    top.map(|(first, then, _)| (first, then))
 }
 
 #[cfg(test)]
