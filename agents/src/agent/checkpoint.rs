@@ -89,7 +89,7 @@ impl Agent {
             return Err(RestoreError::Other("another grid"));
         }
         if [s.last_seq.len(), s.lost.len(), s.claims.len() / CLAIM_DEPTH] != [agents; 3]
-            || s.claims.len() % CLAIM_DEPTH != 0
+            || !s.claims.len().is_multiple_of(CLAIM_DEPTH)
         {
             return Err(RestoreError::Other("another number of UAVs"));
         }
