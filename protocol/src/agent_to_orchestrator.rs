@@ -1,5 +1,6 @@
 //! Messages an agent sends to the orchestrator.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::Header;
@@ -7,7 +8,7 @@ use crate::agent_to_agent::{PeerPacket, Plan};
 use crate::rejection::KINDS;
 
 /// The UAV's belief reached `p_sure` for `cell` at `t_s`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 pub struct Confirmation {
     /// Message header (sender = the confirming UAV).
@@ -59,7 +60,7 @@ pub mod error {
 pub const MAX_CONFIRMATIONS_PER_REPLY: usize = 64;
 
 /// The one payload of the reply topic.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 pub struct Reply {
     /// Message header (sender = the UAV).

@@ -17,7 +17,9 @@ pub mod orchestrator_to_agent;
 pub mod rejection;
 pub mod services;
 pub mod transport;
+pub mod zenoh_link;
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
@@ -36,7 +38,7 @@ pub const MAX_AGENTS: usize = 1024;
 pub const AGENT_SET_WORDS: usize = MAX_AGENTS / 64;
 
 /// The header every message starts with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 pub struct Header {
     /// Must equal [`PROTOCOL_VERSION`].

@@ -80,7 +80,7 @@ pub trait OrchestratorLink {
     fn wait(&self, timeout: Duration) -> Result<(), TransportError>;
 }
 
-/// A failure of the transport (today's variants are iceoryx2's; issue 16 adds Zenoh's).
+/// A failure of the transport.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TransportError {
     /// The hard limit of open files is below what the agents need.
@@ -103,6 +103,14 @@ pub enum TransportError {
         max = services::MAX_EXPERIMENT_NAME_LEN
     )]
     Name(String),
+    /// A Zenoh call failed, or a Zenoh peer did not answer.
+    #[error("zenoh: {what} failed: {message}")]
+    Zenoh {
+        /// What was attempted.
+        what: String,
+        /// Zenoh's error, or what went wrong.
+        message: String,
+    },
     /// An iceoryx2 call failed.
     #[error("iceoryx2 {what} failed: {message}")]
     Iceoryx {

@@ -62,6 +62,21 @@ pub fn peers(experiment: &str) -> String {
     format!("arson/{experiment}/peers")
 }
 
+/// One agent's liveliness token (Zenoh): held while its session lives.
+pub fn agent_alive(experiment: &str, uav: u32) -> String {
+    format!("{}{uav}/alive", agent_alive_prefix(experiment))
+}
+
+/// What every agent's liveliness token starts with (then its UAV id and `/alive`).
+pub fn agent_alive_prefix(experiment: &str) -> String {
+    format!("arson/{experiment}/uav/")
+}
+
+/// The orchestrator's liveliness token (Zenoh).
+pub fn orchestrator_alive(experiment: &str) -> String {
+    format!("arson/{experiment}/orchestrator/alive")
+}
+
 /// The orchestrator's node name.
 pub fn orchestrator_node() -> String {
     "arson-orchestrator".to_string()
