@@ -91,9 +91,14 @@ pub struct RunArgs {
     /// Censoring time, hours of simulation time [default: 100].
     #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub max_time_h: Option<f64>,
-    /// Engine: ipc (one process per UAV) or inproc [default: ipc].
+    /// Engine: ipc (one process per UAV, iceoryx2), zenoh (one process per UAV, over Zenoh;
+    /// see --listen) or inproc [default: ipc].
     #[arg(long, value_name = "NAME")]
     pub transport: Option<String>,
+    /// With --transport zenoh: the endpoint the orchestrator listens on and the agents connect
+    /// to, e.g. tcp/10.0.0.1:7447 [default: loopback, a free port].
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
     /// Agent program for --transport ipc [default: $ARSON_AGENT_BIN, else arson-agent beside
     /// this executable, else this executable in agent mode].
     #[arg(long, value_name = "PATH")]
@@ -205,6 +210,27 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
         }
         options.experiment = Some(name.clone());
     }
+    if let Some(listen) = &args.listen {
+        if cfg.transport != Transport::Zenoh {
+            return Err(ConfigError::Invalid {
+                key: "listen",
+                value: format!("{listen:?}"),
+                allowed: "only with --transport zenoh".into(),
+            });
+        }
+        let valid = listen
+            .strip_prefix("tcp/")
+            .and_then(|addr| addr.rsplit_once(':'))
+            .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok());
+        if !valid {
+            return Err(ConfigError::Invalid {
+                key: "listen",
+                value: format!("{listen:?}"),
+                allowed: "a Zenoh TCP endpoint tcp/HOST:PORT, e.g. tcp/10.0.0.1:7447".into(),
+            });
+        }
+        options.zenoh_listen = Some(listen.clone());
+    }
     if let Some(t) = args.ipc_timeout_s {
         if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
             return Err(ConfigError::Invalid {
@@ -275,7 +301,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(o) => o,
         Err(e) => return Ok(refuse(&e)),
     };
-    if cfg.transport == Transport::Ipc {
+    if cfg.transport.is_multi_process() {
         arson_protocol::transport::quiet_logs();
         if let Err(e) = ctrlc::set_handler(arson_orchestrator::engine::ipc::interrupt) {
             tracing::warn!("cannot install the Ctrl-C handler: {e}");

@@ -27,9 +27,10 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         None => None,
         Some("inproc") => Some(Transport::Inproc),
         Some("ipc") => Some(Transport::Ipc),
+        Some("zenoh") => Some(Transport::Zenoh),
         Some(other) => {
             return Ok(refuse(&format!(
-                "invalid transport = {other:?}: ipc or inproc"
+                "invalid transport = {other:?}: ipc, zenoh or inproc"
             )));
         }
     };
@@ -87,7 +88,7 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         bar.set_message(job.id.to_string());
         let runs = match job.config.transport {
             Transport::Inproc => run_inproc(&job.config).context("in-process engine")?,
-            Transport::Ipc => {
+            Transport::Ipc | Transport::Zenoh => {
                 let options = IpcOptions::new(
                     AgentCommand::resolve(args.agent_bin.clone()),
                     job.config.agents,

@@ -30,6 +30,8 @@ pub enum Transport {
     Inproc,
     /// One `arson-agent` process per UAV, over iceoryx2.
     Ipc,
+    /// One `arson-agent` process per UAV, over Zenoh (on this host or others; issue 16).
+    Zenoh,
 }
 
 impl Transport {
@@ -38,7 +40,13 @@ impl Transport {
         match self {
             Transport::Inproc => "inproc",
             Transport::Ipc => "ipc",
+            Transport::Zenoh => "zenoh",
         }
+    }
+
+    /// Whether every UAV is an `arson-agent` process (`ipc` or `zenoh`).
+    pub fn is_multi_process(self) -> bool {
+        self != Transport::Inproc
     }
 }
 
@@ -675,15 +683,23 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let transport = match raw.transport.as_deref().unwrap_or("ipc") {
         "inproc" => Transport::Inproc,
         "ipc" => Transport::Ipc,
-        other => return Err(invalid("transport", format!("{other:?}"), "ipc or inproc")),
+        "zenoh" => Transport::Zenoh,
+        other => {
+            return Err(invalid(
+                "transport",
+                format!("{other:?}"),
+                "ipc, zenoh or inproc",
+            ));
+        }
     };
-    if transport == Transport::Ipc && agents > crate::ipc_limits::MAX_IPC_AGENTS {
+    if transport.is_multi_process() && agents > crate::ipc_limits::MAX_IPC_AGENTS {
         return Err(invalid(
             "agents",
             agents,
             format!(
-                "at most {} with --transport ipc (use inproc for more)",
-                crate::ipc_limits::MAX_IPC_AGENTS
+                "at most {} with --transport {} (use inproc for more)",
+                crate::ipc_limits::MAX_IPC_AGENTS,
+                transport.name()
             ),
         ));
     }
@@ -724,7 +740,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         max_time_h,
         transport,
     };
-    if transport == Transport::Ipc && cfg.peer_buffer() > crate::ipc_limits::MAX_PEER_BUFFER {
+    if transport.is_multi_process() && cfg.peer_buffer() > crate::ipc_limits::MAX_PEER_BUFFER {
         return Err(invalid(
             "circle-m",
             circle_m,

@@ -128,7 +128,7 @@ pub fn run_experiment(
 ) -> Result<ExperimentResult, ExperimentError> {
     let (runs, incidents, stopped) = match cfg.transport {
         Transport::Inproc => (run_inproc(cfg)?, Vec::new(), None),
-        Transport::Ipc => run_ipc(cfg, ipc_options)?,
+        Transport::Ipc | Transport::Zenoh => run_ipc(cfg, ipc_options)?,
     };
     Ok(ExperimentResult::new(cfg, runs, incidents, stopped))
 }
@@ -169,7 +169,7 @@ pub fn run_experiment_traced(
             }
             (runs, Vec::new(), None)
         }
-        Transport::Ipc => {
+        Transport::Ipc | Transport::Zenoh => {
             let mut fleet = IpcFleet::start(cfg, ipc_options.clone())?;
             runs_in_order(cfg, &mut fleet, &mut |cfg, fleet, run| {
                 run_one_traced(cfg, fleet, run, Some(&mut *trace))

@@ -205,7 +205,8 @@ pub struct ZenohOrchestrator {
     to_uav: Vec<Publisher<'static>>,
     replies: Arc<Inbox<Reply>>,
     signal: Arc<Signal>,
-    alive: Arc<Mutex<Vec<bool>>>,
+    /// Per UAV: `None` before its token was seen, then whether it holds it.
+    alive: Arc<Mutex<Vec<Option<bool>>>>,
     _replies: zenoh::pubsub::Subscriber<()>,
     _liveliness: zenoh::pubsub::Subscriber<()>,
     _token: zenoh::liveliness::LivelinessToken,
@@ -251,7 +252,7 @@ impl ZenohOrchestrator {
                     .map_err(zerr(format!("the command publisher of UAV {uav}")))?,
             );
         }
-        let alive = Arc::new(Mutex::new(vec![false; agents as usize]));
+        let alive = Arc::new(Mutex::new(vec![None; agents as usize]));
         let seen = alive.clone();
         let prefix = services::agent_alive_prefix(experiment);
         let live_signal = signal.clone();
@@ -271,7 +272,7 @@ impl ZenohOrchestrator {
                         .lock()
                         .unwrap_or_else(std::sync::PoisonError::into_inner);
                     if let Some(slot) = alive.get_mut(uav) {
-                        *slot = sample.kind() == SampleKind::Put;
+                        *slot = Some(sample.kind() == SampleKind::Put);
                     }
                 }
                 live_signal.raise();
@@ -297,12 +298,30 @@ impl ZenohOrchestrator {
 
     /// Whether agent `uav` holds its liveliness token (it connected and has not vanished).
     pub fn is_alive(&self, uav: u32) -> bool {
+        self.liveliness(uav) == Some(true)
+    }
+
+    /// Whether agent `uav` held its liveliness token and no longer does (its process ended, or
+    /// the link to it was cut and Zenoh's lease ran out). Cleared by [`Self::forget`].
+    pub fn has_vanished(&self, uav: u32) -> bool {
+        self.liveliness(uav) == Some(false)
+    }
+
+    /// Forgets what was seen of agent `uav` (before it is started again).
+    pub fn forget(&self, uav: u32) {
+        if let Some(slot) = self.lock_alive().get_mut(uav as usize) {
+            *slot = None;
+        }
+    }
+
+    fn lock_alive(&self) -> MutexGuard<'_, Vec<Option<bool>>> {
         self.alive
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .get(uav as usize)
-            .copied()
-            .unwrap_or(false)
+    }
+
+    fn liveliness(&self, uav: u32) -> Option<bool> {
+        self.lock_alive().get(uav as usize).copied().flatten()
     }
 
     fn put(&self, uav: u32, bytes: Vec<u8>, what: &str) -> Result<(), TransportError> {

@@ -201,3 +201,29 @@ pub fn corrupting_agent(dir: &std::path::Path, seek: &str) -> PathBuf {
     assert!(status.success(), "chmod +x {}", wrapper.display());
     wrapper
 }
+
+/// The `arson run` flags of the kills-and-restarts check (faults and Zenoh tests): `policy` on
+/// 16x16 with four UAVs over two runs, UAV 1 killed at 60 s and 240 s and UAV 2 at 120 s, each
+/// back 90 s later.
+pub fn kills_and_restarts(policy: &str) -> Vec<&str> {
+    vec![
+        "--policy",
+        policy,
+        "--agents",
+        "4",
+        "--grid",
+        "16x16",
+        "--runs",
+        "2",
+        "--seed",
+        "5",
+        "--ptp",
+        "0.6",
+        "--pfp",
+        "0.15",
+        "--kill",
+        "1@60s,2@120s,1@240s",
+        "--restart-after",
+        "90s",
+    ]
+}

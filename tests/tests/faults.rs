@@ -50,26 +50,7 @@ fn every_belief_holds_every_sample(events: &[Value]) -> usize {
 }
 
 fn traced(args: &[&str], transport: &str, dir: &Path) -> (Value, Vec<Value>) {
-    let trace = dir.join(format!("{transport}.jsonl"));
-    let name = unique_name("faults");
-    let mut all = vec!["run"];
-    all.extend_from_slice(args);
-    let t = trace.to_str().unwrap_or_default();
-    all.extend(["--transport", transport, "--json", "--trace", t]);
-    if transport == "ipc" {
-        all.extend(["--ipc-name", &name]);
-    }
-    let out = arson_output(&all);
-    assert!(
-        out.status.success(),
-        "{args:?} {transport}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    if transport == "ipc" {
-        assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
-    }
-    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
-    (json, events(&trace))
+    arson_tests::trace::traced(args, transport, &dir.join(format!("{transport}.jsonl")))
 }
 
 #[test]
@@ -86,26 +67,7 @@ fn scheduled_kills_and_restarts_agree_across_engines_and_lose_no_evidence() {
         "odds-time-mass",
         "odds-time-pair",
     ] {
-        let args = [
-            "--policy",
-            policy,
-            "--agents",
-            "4",
-            "--grid",
-            "16x16",
-            "--runs",
-            "2",
-            "--seed",
-            "5",
-            "--ptp",
-            "0.6",
-            "--pfp",
-            "0.15",
-            "--kill",
-            "1@60s,2@120s,1@240s",
-            "--restart-after",
-            "90s",
-        ];
+        let args = arson_tests::ipc::kills_and_restarts(policy);
         let (inproc, inproc_events) = traced(&args, "inproc", dir.path());
         let (ipc, ipc_events) = traced(&args, "ipc", dir.path());
         assert_eq!(ipc["runs"], inproc["runs"], "{policy}");

@@ -20,6 +20,7 @@ use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
+use arson_protocol::zenoh_link::{Endpoint, ZenohAgent};
 use arson_protocol::{Header, PROTOCOL_VERSION};
 
 mod resume;
@@ -36,11 +37,16 @@ pub struct AgentArgs {
     #[arg(long)]
     pub experiment: String,
     /// This agent's UAV id.
-    #[arg(long)]
+    #[arg(long, visible_alias = "uav")]
     pub uav_id: u32,
-    /// Process id of the orchestrator; the agent exits when it is no longer its parent.
+    /// Process id of the orchestrator; the agent exits when it is no longer its parent. Required
+    /// without `--connect`.
     #[arg(long)]
-    pub orchestrator_pid: u32,
+    pub orchestrator_pid: Option<u32>,
+    /// Talk to the orchestrator over Zenoh at this endpoint (e.g. `tcp/10.0.0.1:7447`) instead
+    /// of iceoryx2 on this host; the agent exits when the orchestrator's session vanishes.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Option<String>,
     /// Microseconds to poll for the next command before sleeping on the event [default: 0].
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
@@ -66,7 +72,25 @@ pub enum ProcessError {
     /// The journal could not be written.
     #[error(transparent)]
     Journal(#[from] JournalError),
+    /// Neither `--orchestrator-pid` nor `--connect` was given.
+    #[error(
+        "give --orchestrator-pid (iceoryx2, started by the orchestrator) or --connect ENDPOINT (Zenoh)"
+    )]
+    NoOrchestrator,
+    /// The orchestrator's session was not seen within [`CONNECT_BOUND`].
+    #[error(
+        "no orchestrator of experiment {experiment:?} answered at {endpoint} within {CONNECT_BOUND:?}"
+    )]
+    NotConnected {
+        /// The experiment asked for.
+        experiment: String,
+        /// Where.
+        endpoint: String,
+    },
 }
+
+/// Longest wait of an agent started with `--connect` for the orchestrator's session.
+pub const CONNECT_BOUND: Duration = Duration::from_secs(20);
 
 /// Longest wait for one catch-up answer of a peer.
 pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(2);
@@ -93,10 +117,47 @@ fn orchestrator_alive(pid: u32) -> bool {
     std::os::unix::process::parent_id() == pid
 }
 
-/// Runs the agent process until shutdown.
+/// Runs the agent process until shutdown, over Zenoh with `--connect`, else over iceoryx2.
 pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
+    if let Some(endpoint) = &args.connect {
+        if !arson_protocol::services::is_valid_experiment_name(&args.experiment) {
+            return Err(TransportError::Name(args.experiment.clone()).into());
+        }
+        let link = ZenohAgent::connect(&args.experiment, args.uav_id, &Endpoint(endpoint.clone()))?;
+        if !link.await_orchestrator(CONNECT_BOUND) {
+            return Err(ProcessError::NotConnected {
+                experiment: args.experiment.clone(),
+                endpoint: endpoint.clone(),
+            });
+        }
+        return serve_on(&link, args, || !link.orchestrator_gone(), || {});
+    }
+    let pid = args.orchestrator_pid.ok_or(ProcessError::NoOrchestrator)?;
     let exp = Experiment::new(&args.experiment)?;
     let ports = AgentPorts::open(&exp, args.uav_id)?;
+    serve_on(
+        &ports,
+        args,
+        || orchestrator_alive(pid),
+        || {
+            // Nobody else will remove what the dead orchestrator left: the agents do, each as it
+            // leaves (bounded, so that it leaves within its 2 s).
+            if let Err(e) = exp.remove_dead_nodes_within(ORPHAN_CLEANUP_BOUND) {
+                tracing::warn!(uav = args.uav_id, "cleanup after the orchestrator: {e}");
+            }
+        },
+    )
+}
+
+/// The command loop on `link` until shutdown or until `orchestrator_alive` says no (then
+/// `orphaned` runs).
+fn serve_on(
+    link: &impl AgentLink,
+    args: &AgentArgs,
+    orchestrator_alive: impl Fn() -> bool,
+    orphaned: impl FnOnce(),
+) -> Result<Exit, ProcessError> {
+    let ports = link;
     let mut host = Host {
         uav: args.uav_id,
         agent: None,
@@ -125,21 +186,17 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         warm: Duration::from_micros(args.warm_us),
     };
     loop {
-        let cmd = match next_command(&ports, &mut host, waits, args.orchestrator_pid)? {
+        let cmd = match next_command(ports, &mut host, waits, &orchestrator_alive)? {
             Some(cmd) => cmd,
             None => {
-                // Nobody else will remove what the dead orchestrator left: the agents do, each
-                // as it leaves (bounded, so that it leaves within its 2 s).
-                if let Err(e) = exp.remove_dead_nodes_within(ORPHAN_CLEANUP_BOUND) {
-                    tracing::warn!(uav = args.uav_id, "cleanup after the orchestrator: {e}");
-                }
+                orphaned();
                 return Ok(Exit::OrchestratorGone);
             }
         };
         if cmd.kind == command::SHUTDOWN {
             return Ok(Exit::Shutdown);
         }
-        host.handle(&ports, &cmd)?;
+        host.handle(ports, &cmd)?;
     }
 }
 
@@ -161,7 +218,7 @@ fn next_command(
     ports: &impl AgentLink,
     host: &mut Host,
     waits: Waits,
-    orchestrator: u32,
+    orchestrator_alive: &impl Fn() -> bool,
 ) -> Result<Option<Command>, ProcessError> {
     let start = Instant::now();
     loop {
@@ -191,7 +248,7 @@ fn next_command(
         host.drain_waiting(ports)?;
         host.flush_journal()?;
         ports.serve_catchups(|request, chunk| host.answer(request, chunk))?;
-        if !orchestrator_alive(orchestrator) {
+        if !orchestrator_alive() {
             return Ok(None);
         }
     }

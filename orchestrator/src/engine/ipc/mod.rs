@@ -16,6 +16,7 @@
 //! agents lost in the previous run are started afresh. Replies are checked (version, experiment
 //! and run, sender, sequence number); refused ones are counted per kind and logged once per kind.
 
+mod link;
 mod options;
 mod phase;
 mod replies;
@@ -36,15 +37,17 @@ use arson_protocol::orchestrator_to_agent::{
 };
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
+use arson_protocol::zenoh_link::{Endpoint, ZenohOrchestrator};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
 
+use link::Link;
 pub use options::{AgentCommand, IpcError, IpcOptions};
 use phase::{Phase, WaitError};
 pub use slots::LOCK_DIR;
 use slots::{NameLock, clean, lock_name};
 
 use super::{Fleet, Outcome, Resume};
-use crate::config::RunConfig;
+use crate::config::{RunConfig, Transport};
 
 pub use crate::ipc_limits::{MAX_IPC_AGENTS, MAX_PEER_BUFFER, SLOTS};
 
@@ -111,7 +114,7 @@ const NODE_SCAN_PERIOD: Duration = Duration::from_secs(2);
 /// M agent processes.
 #[derive(Debug)]
 pub struct IpcFleet {
-    ports: Option<OrchestratorPorts>,
+    ports: Option<Link>,
     experiment: Experiment,
     /// Each UAV's setup message (sent again to a restarted agent).
     setups: Vec<Setup>,
@@ -225,29 +228,19 @@ impl IpcFleet {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
         };
-        let ports = match OrchestratorPorts::create(&experiment, sizing) {
-            Ok(ports) => ports,
-            Err(first) => {
-                // What a dead run left may be damaged beyond iceoryx2's own cleanup (random
-                // bytes in its segments, a broken node-id counter): the name is ours and none
-                // of its processes runs, so all of it goes, and the services are made again.
-                let removed = experiment.wipe_all();
-                tracing::warn!(
-                    experiment = %name,
-                    removed,
-                    "cannot create the experiment's services ({first}): removed all its shared \
-                     memory, trying again"
-                );
-                OrchestratorPorts::create(&experiment, sizing).map_err(|e| IpcError::Damaged {
-                    name: name.clone(),
-                    message: format!(
-                        "its shared memory is damaged and removing it did not help ({e}); \
-                         look at /dev/shm/{}* and {}",
-                        arson_protocol::services::file_prefix(&name),
-                        experiment.root_dir().display()
-                    ),
-                })?
-            }
+        let mut options = options;
+        let ports = if cfg.transport == Transport::Zenoh {
+            let at = match &options.zenoh_listen {
+                Some(listen) => Endpoint(listen.clone()),
+                None => Endpoint::free_loopback()?,
+            };
+            let link = ZenohOrchestrator::listen(&name, cfg.agents, &at)?;
+            // The agents are told to connect where it listens.
+            options.zenoh_listen = Some(at.0);
+            Link::Zenoh(link)
+        } else {
+            options.zenoh_listen = None;
+            Link::Shm(Box::new(Self::create_ports(&experiment, sizing, &name)?))
         };
         let m = cfg.agents as usize;
         let experiment_id = cfg.experiment_id();
@@ -337,7 +330,44 @@ impl IpcFleet {
             kind: IncidentKind::Hung,
             detail: format!("no answer within {timeout:?} {during}; killed"),
         });
-        clean(&self.experiment, "a hung agent left", false);
+        self.clean("a hung agent left", false);
+    }
+
+    /// The experiment's iceoryx2 services, made again from scratch when what a dead run left
+    /// is damaged.
+    fn create_ports(
+        experiment: &Experiment,
+        sizing: Sizing,
+        name: &str,
+    ) -> Result<OrchestratorPorts, IpcError> {
+        OrchestratorPorts::create(experiment, sizing).or_else(|first| {
+            // What a dead run left may be damaged beyond iceoryx2's own cleanup (random bytes
+            // in its segments, a broken node-id counter): the name is ours and none of its
+            // processes runs, so all of it goes, and the services are made again.
+            let removed = experiment.wipe_all();
+            tracing::warn!(
+                experiment = %name,
+                removed,
+                "cannot create the experiment's services ({first}): removed all its shared \
+                 memory, trying again"
+            );
+            OrchestratorPorts::create(experiment, sizing).map_err(|e| IpcError::Damaged {
+                name: name.to_string(),
+                message: format!(
+                    "its shared memory is damaged and removing it did not help ({e}); look at \
+                     /dev/shm/{}* and {}",
+                    arson_protocol::services::file_prefix(name),
+                    experiment.root_dir().display()
+                ),
+            })
+        })
+    }
+
+    /// Removes what dead agents left in shared memory (nothing to do over Zenoh).
+    fn clean(&self, what: &str, wipe: bool) {
+        if self.ports.as_ref().is_none_or(Link::is_shm) {
+            clean(&self.experiment, what, wipe);
+        }
     }
 
     /// The experiment's name.
@@ -353,7 +383,7 @@ impl IpcFleet {
             .collect()
     }
 
-    fn ports(&self) -> Result<&OrchestratorPorts, IpcError> {
+    fn ports(&self) -> Result<&Link, IpcError> {
         self.ports.as_ref().ok_or(IpcError::Interrupted)
     }
 
@@ -376,6 +406,14 @@ impl IpcFleet {
             .args(["--experiment", self.experiment.name()])
             .args(["--uav-id", &uav.to_string()])
             .args(["--orchestrator-pid", &pid])
+            .args(
+                self.options
+                    .zenoh_listen
+                    .as_ref()
+                    .map(|at| ["--connect".to_string(), at.clone()])
+                    .into_iter()
+                    .flatten(),
+            )
             .args([
                 "--spin-us",
                 &self.options.agent_spin.as_micros().to_string(),
@@ -415,11 +453,18 @@ impl IpcFleet {
         self.last_check = Instant::now();
         let mut any = false;
         for (uav, slot) in self.children.iter_mut().enumerate() {
+            let vanished = self.ports.as_ref().is_some_and(|l| l.vanished(uav as u32));
             let exited = match slot {
                 Some(child) => match child.try_wait() {
                     // Killed (by a signal), or exited by itself: with an error, since nothing
                     // but a shutdown or a dead orchestrator ends an agent normally.
                     Ok(Some(status)) => Some((status.to_string(), status.signal().is_none())),
+                    // Over Zenoh: its session is gone (the link to its host cut, the host
+                    // down) while the process we started (e.g. ssh) still runs.
+                    Ok(None) if vanished => {
+                        kill_and_reap(child);
+                        Some(("its Zenoh session vanished".to_string(), false))
+                    }
                     Ok(None) => None,
                     Err(e) => Some((e.to_string(), false)),
                 },
@@ -456,7 +501,7 @@ impl IpcFleet {
         }
         if any {
             // The dead node's ports, so that a restarted agent finds room and nobody waits on it.
-            clean(&self.experiment, "a dead agent left", false);
+            self.clean("a dead agent left", false);
         }
         any
     }
@@ -502,7 +547,10 @@ impl IpcFleet {
             kill_and_reap(&mut child);
         }
         self.noticed.retain(|&u| u != uav);
-        clean(&self.experiment, "a dead agent left", false);
+        self.clean("a dead agent left", false);
+        if let Some(link) = &self.ports {
+            link.forget(uav);
+        }
         // What the dead process sent and nobody read (no other agent is talking now).
         self.inbox.clear();
         while self.ports()?.try_reply()?.is_some() {}
@@ -584,7 +632,7 @@ impl IpcFleet {
         }
         self.children.clear();
         drop(self.ports.take());
-        clean(&self.experiment, "dead agents left", true);
+        self.clean("dead agents left", true);
         // iceoryx2's counter of node ids outlives the last node: removed with the name's other
         // files once no process of the experiment is left (issue 14: every name left one).
         if self.experiment.alive_nodes().is_ok_and(|n| n == 0) {
@@ -683,7 +731,7 @@ impl Fleet for IpcFleet {
             }
             if self.last_scan.elapsed() >= NODE_SCAN_PERIOD {
                 self.last_scan = Instant::now();
-                clean(&self.experiment, "dead processes left", false);
+                self.clean("dead processes left", false);
             }
         }
         if !self.is_alive(uav) {
@@ -759,7 +807,7 @@ impl Fleet for IpcFleet {
         if let Some(mut child) = self.children[uav as usize].take() {
             tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
             kill_and_reap(&mut child);
-            clean(&self.experiment, "a killed agent left", false);
+            self.clean("a killed agent left", false);
         }
         self.noticed.retain(|&u| u != uav);
         Ok(())

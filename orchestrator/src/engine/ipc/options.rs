@@ -61,6 +61,9 @@ pub struct IpcOptions {
     /// Folder for the agents' run journals, kept afterwards; without it a temporary folder is
     /// used and removed at the end.
     pub journal_dir: Option<PathBuf>,
+    /// Zenoh instead of iceoryx2 (issue 16): the endpoint the orchestrator listens on, which
+    /// the agents are told to connect to (`tcp/HOST:PORT`).
+    pub zenoh_listen: Option<String>,
 }
 
 impl IpcOptions {
@@ -91,6 +94,7 @@ impl IpcOptions {
             agent_spin: spin,
             prewake: (!spin_everywhere).then_some(Duration::from_micros(200)),
             journal_dir: None,
+            zenoh_listen: None,
         }
     }
 }
