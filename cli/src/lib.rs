@@ -54,7 +54,7 @@ pub enum Command {
     /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
     CoverageFigures(coverage::CoverageFiguresArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
-    #[command(hide = true)]
+    #[command(hide = true, args_override_self = true)]
     Agent(arson_agents::process::AgentArgs),
 }
 

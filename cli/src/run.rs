@@ -11,7 +11,7 @@ use arson_lab::report;
 use arson_orchestrator::config::{
     ConfigError, RawConfig, RunConfig, TimeValue, Transport, validate,
 };
-use arson_orchestrator::engine::ipc::{AgentCommand, IpcError, IpcOptions};
+use arson_orchestrator::engine::ipc::{AgentCommand, IpcError, IpcOptions, Launch};
 use arson_orchestrator::experiment::{ExperimentError, run_experiment};
 
 use crate::refuse::{EXIT_INTERRUPTED, refuse};
@@ -99,13 +99,24 @@ pub struct RunArgs {
     /// to, e.g. tcp/10.0.0.1:7447 [default: loopback, a free port].
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
+    /// With --transport zenoh: start each agent through this shell command instead of as a
+    /// child, `{uav}` replaced by its UAV id (from 0) and `{args}` by its arguments, quoted,
+    /// e.g. 'ssh host{uav} arson-agent {args}' or 'ip netns exec ns{uav} arson-agent {args}'.
+    #[arg(long, value_name = "TEMPLATE")]
+    pub agent_launch: Option<String>,
+    /// With --transport zenoh, --listen and --ipc-name: start no agent, wait at most T (300,
+    /// 300s, 5min, 1h) for agents started by hand with `arson-agent --connect ENDPOINT
+    /// --experiment NAME --uav ID`, and for each one lost to be started again [default when
+    /// given without T: 5min].
+    #[arg(long, value_name = "T", num_args = 0..=1, default_missing_value = "5min")]
+    pub wait_for_agents: Option<String>,
     /// Agent program for --transport ipc [default: $ARSON_AGENT_BIN, else arson-agent beside
     /// this executable, else this executable in agent mode].
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
-    /// Experiment name for --transport ipc, instead of a free slot arson0..arson63 (1 to 22
+    /// Experiment name of the agent processes, instead of a free slot arson0..arson63 (1 to 22
     /// letters, digits, '-', '_').
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME", visible_alias = "experiment")]
     pub ipc_name: Option<String>,
     /// Write every event of every run to FILE.jsonl (one JSON object a line); runs one after the
     /// other.
@@ -231,6 +242,9 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
         }
         options.zenoh_listen = Some(listen.clone());
     }
+    if let Some(launch) = launch_of(args, cfg)? {
+        options.launch = launch;
+    }
     if let Some(t) = args.ipc_timeout_s {
         if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
             return Err(ConfigError::Invalid {
@@ -245,7 +259,75 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
     Ok(options)
 }
 
-/// Runs `arson run`.
+/// `--agent-launch` or `--wait-for-agents`, checked against the other flags.
+fn launch_of(args: &RunArgs, cfg: &RunConfig) -> Result<Option<Launch>, ConfigError> {
+    let zenoh_only = |key: &'static str, value: &str| ConfigError::Invalid {
+        key,
+        value: format!("{value:?}"),
+        allowed: "only with --transport zenoh (iceoryx2 agents are children of the \
+                  orchestrator on its host)"
+            .into(),
+    };
+    match (&args.agent_launch, &args.wait_for_agents) {
+        (None, None) => Ok(None),
+        (Some(_), Some(wait)) => Err(ConfigError::Invalid {
+            key: "wait-for-agents",
+            value: format!("{wait:?}"),
+            allowed: "not with --agent-launch: agents are either launched or started by hand"
+                .into(),
+        }),
+        (Some(template), None) => {
+            if cfg.transport != Transport::Zenoh {
+                return Err(zenoh_only("agent-launch", template));
+            }
+            if !template.contains("{args}") {
+                return Err(ConfigError::Invalid {
+                    key: "agent-launch",
+                    value: format!("{template:?}"),
+                    allowed: "a shell command holding {args} (the agent's arguments) and \
+                              optionally {uav}, e.g. 'ssh host{uav} arson-agent {args}'"
+                        .into(),
+                });
+            }
+            Ok(Some(Launch::Template(template.clone())))
+        }
+        (None, Some(wait)) => {
+            if cfg.transport != Transport::Zenoh {
+                return Err(zenoh_only("wait-for-agents", wait));
+            }
+            let bound = arson_orchestrator::faults::parse_duration_s(wait)
+                .ok()
+                .filter(|s| *s > 0.0 && *s <= 86_400.0)
+                .ok_or_else(|| ConfigError::Invalid {
+                    key: "wait-for-agents",
+                    value: format!("{wait:?}"),
+                    allowed: "a positive duration up to 24h: 300, 300s, 5min, 1h".into(),
+                })?;
+            if args.listen.is_none() {
+                return Err(ConfigError::Invalid {
+                    key: "wait-for-agents",
+                    value: format!("{wait:?}"),
+                    allowed: "only with --listen tcp/HOST:PORT, the address the agents \
+                              started by hand connect to"
+                        .into(),
+                });
+            }
+            if args.ipc_name.is_none() {
+                return Err(ConfigError::Invalid {
+                    key: "wait-for-agents",
+                    value: format!("{wait:?}"),
+                    allowed: "only with --experiment NAME, the name the agents started by \
+                              hand give"
+                        .into(),
+                });
+            }
+            Ok(Some(Launch::Hand {
+                wait: std::time::Duration::from_secs_f64(bound),
+            }))
+        }
+    }
+}
+
 /// The validated configuration of `args` (its file overlaid with its flags), or the refusal.
 pub(crate) fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
     let file = match &args.config {
@@ -301,6 +383,16 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(o) => o,
         Err(e) => return Ok(refuse(&e)),
     };
+    if let (Launch::Hand { wait }, Some(at), Some(name)) =
+        (&options.launch, &options.zenoh_listen, &options.experiment)
+    {
+        eprintln!(
+            "waiting up to {wait:?} for {m} agent(s) started by hand, on any host that reaches \
+             {at}: arson-agent --connect {at} --experiment {name} --uav ID (ID 0 to {last})",
+            m = cfg.agents,
+            last = cfg.agents - 1
+        );
+    }
     if cfg.transport.is_multi_process() {
         arson_protocol::transport::quiet_logs();
         if let Err(e) = ctrlc::set_handler(arson_orchestrator::engine::ipc::interrupt) {

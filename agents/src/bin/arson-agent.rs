@@ -6,7 +6,7 @@ use clap::Parser;
 
 /// One ARSOn UAV: owns its belief and policy, talks to the orchestrator over iceoryx2.
 #[derive(Debug, Parser)]
-#[command(name = "arson-agent", version, about)]
+#[command(name = "arson-agent", version, about, args_override_self = true)]
 struct Cli {
     #[command(flatten)]
     args: arson_agents::process::AgentArgs,
@@ -15,8 +15,11 @@ struct Cli {
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new(
+                    "warn,zenoh=error,zenoh_transport=error,zenoh_link_tcp=error",
+                )
+            }),
         )
         .with_writer(std::io::stderr)
         .init();

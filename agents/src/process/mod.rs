@@ -30,7 +30,9 @@ use crate::agent::{Agent, ArrivalError, Delivery};
 use crate::config::AgentConfig;
 use crate::journal::{Journal, JournalError, JournaledMessage, Record, Retention, journal_path};
 
-/// How an agent process was started.
+/// How an agent process was started. An option given twice takes its last value (the binaries
+/// set `args_override_self`), so that a launch template can override what `{args}` says, e.g. a
+/// `--journal-dir` on the remote host.
 #[derive(Debug, Clone, clap::Args)]
 pub struct AgentArgs {
     /// The experiment's name (its iceoryx2 prefix).
@@ -89,7 +91,8 @@ pub enum ProcessError {
     },
 }
 
-/// Longest wait of an agent started with `--connect` for the orchestrator's session.
+/// Longest wait of an agent started with `--connect` for the orchestrator to listen and its
+/// session to appear.
 pub const CONNECT_BOUND: Duration = Duration::from_secs(20);
 
 /// Longest wait for one catch-up answer of a peer.
@@ -123,8 +126,18 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         if !arson_protocol::services::is_valid_experiment_name(&args.experiment) {
             return Err(TransportError::Name(args.experiment.clone()).into());
         }
-        let link = ZenohAgent::connect(&args.experiment, args.uav_id, &Endpoint(endpoint.clone()))?;
-        if !link.await_orchestrator(CONNECT_BOUND) {
+        // Started by hand, it may come before the orchestrator listens: it tries again until
+        // the bound.
+        let deadline = Instant::now() + CONNECT_BOUND;
+        let at = Endpoint(endpoint.clone());
+        let link = loop {
+            match ZenohAgent::connect(&args.experiment, args.uav_id, &at) {
+                Ok(link) => break link,
+                Err(e) if Instant::now() >= deadline => return Err(e.into()),
+                Err(_) => std::thread::sleep(Duration::from_millis(250)),
+            }
+        };
+        if !link.await_orchestrator(deadline.saturating_duration_since(Instant::now())) {
             return Err(ProcessError::NotConnected {
                 experiment: args.experiment.clone(),
                 endpoint: endpoint.clone(),

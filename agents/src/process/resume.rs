@@ -54,12 +54,22 @@ impl Host {
                     // The journal is corrupt or gone: the other UAVs hold everything this one
                     // published and heard (under the perfect channel), so the run is taken again
                     // from that.
-                    tracing::warn!(
-                        uav = self.uav,
-                        "journal {} cannot be replayed ({e}): rebuilding the run from what the \
-                     other UAVs hold",
-                        path.display()
-                    );
+                    if !run_records.is_empty() {
+                        tracing::warn!(
+                            uav = self.uav,
+                            "journal {} cannot be replayed ({e}): rebuilding the run from what \
+                             the other UAVs hold",
+                            path.display()
+                        );
+                    } else {
+                        // Restarted on another host (or with another --journal-dir).
+                        tracing::info!(
+                            uav = self.uav,
+                            "journal {} holds nothing of this run (a restart on another host?): \
+                             rebuilding the run from what the other UAVs hold",
+                            path.display()
+                        );
+                    }
                     match self.rebuild_from_peers(
                         ports,
                         &config,
@@ -158,8 +168,9 @@ impl Host {
     }
 
     /// Asks every live UAV (request-response) for what it published after its last message this
-    /// agent holds, and reads what each lost UAV published from that UAV's own journal. Returns
-    /// how many messages came.
+    /// agent holds, and reads what each lost UAV published from that UAV's own journal if it is
+    /// on this host; then asks the live UAVs for what they heard from the lost ones after that
+    /// (all of it when no journal is at hand). Returns how many messages came.
     fn catch_up(
         &mut self,
         ports: &impl AgentLink,
@@ -197,6 +208,26 @@ impl Host {
                 got += batch.len() as u64;
                 self.take_all(batch)?;
             }
+        }
+        // A lost UAV's journal on another host (or a restart on a host without the others'
+        // journals) is out of reach: what the live UAVs heard from it stands in for it. On one
+        // host with every journal this finds nothing more.
+        let lost: Vec<u32> = (0..config.agents.min(CATCHUP_SENDERS as u32))
+            .filter(|&p| p != me && !set_contains(alive, p))
+            .collect();
+        if lost.is_empty() {
+            return Ok(got);
+        }
+        let live = (0..config.agents.min(CATCHUP_SENDERS as u32))
+            .filter(|&p| p != me && set_contains(alive, p));
+        for peer in live {
+            let mut request = CatchupRequest::new(self.header());
+            for &l in &lost {
+                request.wanted[l as usize] = next_wanted(self, l);
+            }
+            let batch = self.fetch_from(ports, peer, request)?;
+            got += batch.len() as u64;
+            self.take_all(batch)?;
         }
         Ok(got)
     }

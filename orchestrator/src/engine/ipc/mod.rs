@@ -19,12 +19,13 @@
 mod link;
 mod options;
 mod phase;
+mod process;
 mod replies;
 mod slots;
 
 use std::os::unix::process::ExitStatusExt as _;
 use std::path::PathBuf;
-use std::process::{Child, Stdio};
+use std::process::Stdio;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -41,8 +42,9 @@ use arson_protocol::zenoh_link::{Endpoint, ZenohOrchestrator};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
 
 use link::Link;
-pub use options::{AgentCommand, IpcError, IpcOptions};
+pub use options::{AgentCommand, IpcError, IpcOptions, Launch};
 use phase::{Phase, WaitError};
+use process::AgentProcess;
 pub use slots::LOCK_DIR;
 use slots::{NameLock, clean, lock_name};
 
@@ -57,19 +59,6 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// [`IpcError::Interrupted`], and the fleet shuts down on drop.
 pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// Longest wait for a SIGKILLed agent process to be reaped.
-const REAP_BOUND: Duration = Duration::from_secs(2);
-
-/// Sends SIGKILL to `child` and reaps it, waiting at most [`REAP_BOUND`] (a process stuck in the
-/// kernel is left to the system rather than waited for).
-fn kill_and_reap(child: &mut Child) {
-    let _ = child.kill();
-    let deadline = Instant::now() + REAP_BOUND;
-    while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(1));
-    }
 }
 
 /// How often, at least, the agents' processes are checked between decisions.
@@ -119,7 +108,7 @@ pub struct IpcFleet {
     /// Each UAV's setup message (sent again to a restarted agent).
     setups: Vec<Setup>,
     /// Each UAV's process; `None` while it is dead.
-    children: Vec<Option<Child>>,
+    children: Vec<Option<AgentProcess>>,
     /// Per UAV: the time of the decision it was dispatched for and has not been collected.
     pub(super) dispatched: Vec<Option<f64>>,
     /// The run's [`Fleet::keep_from`] mark, told with every `DECIDE`.
@@ -229,6 +218,9 @@ impl IpcFleet {
             peer_buffer: cfg.peer_buffer(),
         };
         let mut options = options;
+        if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
+            return Err(IpcError::LaunchNeedsZenoh);
+        }
         let ports = if cfg.transport == Transport::Zenoh {
             let at = match &options.zenoh_listen {
                 Some(listen) => Endpoint(listen.clone()),
@@ -292,7 +284,7 @@ impl IpcFleet {
                 tracing::warn!("an agent died while starting: starting the agents one by one");
                 for slot in &mut fleet.children {
                     if let Some(mut child) = slot.take() {
-                        kill_and_reap(&mut child);
+                        child.kill_and_reap();
                     }
                 }
                 for uav in 0..cfg.agents {
@@ -321,7 +313,7 @@ impl IpcFleet {
              the UAV is lost"
         );
         if let Some(mut child) = self.children[uav as usize].take() {
-            kill_and_reap(&mut child);
+            self.stop(uav, &mut child);
         }
         self.configured[uav as usize] = false;
         self.noticed.push(uav);
@@ -379,7 +371,7 @@ impl IpcFleet {
     pub fn agent_pids(&self) -> Vec<u32> {
         self.children
             .iter()
-            .map(|c| c.as_ref().map_or(0, Child::id))
+            .map(|c| c.as_ref().map_or(0, AgentProcess::id))
             .collect()
     }
 
@@ -397,54 +389,98 @@ impl IpcFleet {
         self.children.get(uav as usize).is_some_and(Option::is_some)
     }
 
+    /// The arguments agent `uav` is started with (`{args}` of a launch template).
+    fn agent_args(&self, uav: u32) -> Vec<String> {
+        let mut args = vec![
+            "--experiment".to_string(),
+            self.experiment.name().to_string(),
+            "--uav-id".to_string(),
+            uav.to_string(),
+        ];
+        if self.options.launch == Launch::Spawn {
+            // Its parent: it exits when that is gone (a launched one watches the Zenoh
+            // session instead, its parent being a shell or ssh).
+            args.extend([
+                "--orchestrator-pid".to_string(),
+                std::process::id().to_string(),
+            ]);
+        }
+        if let Some(at) = &self.options.zenoh_listen {
+            args.extend(["--connect".to_string(), at.clone()]);
+        }
+        args.extend([
+            "--spin-us".to_string(),
+            self.options.agent_spin.as_micros().to_string(),
+            "--warm-us".to_string(),
+            self.options
+                .prewake
+                .unwrap_or_default()
+                .as_micros()
+                .to_string(),
+            "--journal-dir".to_string(),
+            self.journal_dir.display().to_string(),
+        ]);
+        if self.keep_journals {
+            args.push("--journal-all-runs".to_string());
+        }
+        args
+    }
+
+    /// Starts UAV `uav`'s agent as the launch says: a child, a child through the template, or
+    /// (by hand) nothing to do but forget the last session and wait for its first message.
     fn spawn(&mut self, uav: u32) -> Result<(), IpcError> {
         use std::os::unix::process::CommandExt as _;
-        let pid = std::process::id().to_string();
         let a = &self.options.agent;
-        let child = std::process::Command::new(&a.program)
-            .args(&a.leading_args)
-            .args(["--experiment", self.experiment.name()])
-            .args(["--uav-id", &uav.to_string()])
-            .args(["--orchestrator-pid", &pid])
-            .args(
-                self.options
-                    .zenoh_listen
-                    .as_ref()
-                    .map(|at| ["--connect".to_string(), at.clone()])
-                    .into_iter()
-                    .flatten(),
-            )
-            .args([
-                "--spin-us",
-                &self.options.agent_spin.as_micros().to_string(),
-            ])
-            .args([
-                "--warm-us",
-                &self
-                    .options
-                    .prewake
-                    .unwrap_or_default()
-                    .as_micros()
-                    .to_string(),
-            ])
-            .arg("--journal-dir")
-            .arg(&self.journal_dir)
-            .args(self.keep_journals.then_some("--journal-all-runs"))
+        let args = self.agent_args(uav);
+        let (program, mut command) = match &self.options.launch {
+            Launch::Hand { .. } => {
+                self.children[uav as usize] = Some(AgentProcess::Remote);
+                self.last_reply_seq[uav as usize] = None;
+                return Ok(());
+            }
+            Launch::Spawn => {
+                let mut c = std::process::Command::new(&a.program);
+                c.args(&a.leading_args).args(&args);
+                (a.program.clone(), c)
+            }
+            Launch::Template(template) => {
+                let line = Launch::command_line(template, uav, &args);
+                tracing::debug!(uav, %line, "launching the agent");
+                let mut c = std::process::Command::new("sh");
+                c.args(["-c", &line]);
+                (PathBuf::from(line), c)
+            }
+        };
+        let child = command
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             // Their own process group: a Ctrl-C reaches the orchestrator only, which then
-            // shuts the agents down in order.
+            // shuts the agents down in order (and a kill reaches all a template started).
             .process_group(0)
             .spawn()
             .map_err(|e| IpcError::Spawn {
                 uav,
-                program: a.program.clone(),
+                program,
                 message: e.to_string(),
             })?;
-        self.children[uav as usize] = Some(child);
+        self.children[uav as usize] = Some(AgentProcess::Child(child));
         self.last_reply_seq[uav as usize] = None;
         Ok(())
+    }
+
+    /// Ends agent `uav`'s process: SIGKILL to a child, `SHUTDOWN` to a hand-started one (the
+    /// fleet cannot signal a process on another host).
+    fn stop(&self, uav: u32, process: &mut AgentProcess) {
+        if process.is_child() {
+            process.kill_and_reap();
+        } else if let Some(ports) = &self.ports {
+            let cmd = Command::new(
+                Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, 0),
+                command::SHUTDOWN,
+            );
+            let _ = ports.send(uav, &cmd);
+        }
     }
 
     /// Reaps every agent that exited: marks it dead and notes it for the loop. Returns whether
@@ -462,7 +498,7 @@ impl IpcFleet {
                     // Over Zenoh: its session is gone (the link to its host cut, the host
                     // down) while the process we started (e.g. ssh) still runs.
                     Ok(None) if vanished => {
-                        kill_and_reap(child);
+                        child.kill_and_reap();
                         Some(("its Zenoh session vanished".to_string(), false))
                     }
                     Ok(None) => None,
@@ -506,9 +542,35 @@ impl IpcFleet {
         any
     }
 
-    /// Waits until every agent is ready, then configures them all.
+    /// Runs `f` with the reply timeout set to `bound`, then restores it.
+    fn with_timeout<T>(
+        &mut self,
+        bound: Duration,
+        f: impl FnOnce(&mut Self) -> Result<T, WaitError>,
+    ) -> Result<T, WaitError> {
+        let timeout = std::mem::replace(&mut self.options.timeout, bound);
+        let result = f(self);
+        self.options.timeout = timeout;
+        result
+    }
+
+    /// Waits until every agent is ready (hand-started ones within their bound), then configures
+    /// them all.
     fn configure_all(&mut self) -> Result<(), WaitError> {
-        self.await_all(reply::READY, &Phase::Starting)?;
+        if let Launch::Hand { wait } = self.options.launch {
+            tracing::info!(
+                "waiting up to {wait:?} for {} hand-started agents: arson-agent --connect {} \
+                 --experiment {} --uav ID",
+                self.children.len(),
+                self.options.zenoh_listen.as_deref().unwrap_or("ENDPOINT"),
+                self.experiment.name()
+            );
+            self.with_timeout(wait, |fleet| {
+                fleet.await_all(reply::READY, &Phase::WaitingForAgents)
+            })?;
+        } else {
+            self.await_all(reply::READY, &Phase::Starting)?;
+        }
         for uav in 0..self.children.len() as u32 {
             let setup = self.setups[uav as usize];
             self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
@@ -544,7 +606,7 @@ impl IpcFleet {
     /// Starts UAV `uav`'s agent process (again) and configures it.
     fn respawn(&mut self, uav: u32, during: &Phase) -> Result<(), WaitError> {
         if let Some(mut child) = self.children[uav as usize].take() {
-            kill_and_reap(&mut child);
+            self.stop(uav, &mut child);
         }
         self.noticed.retain(|&u| u != uav);
         self.clean("a dead agent left", false);
@@ -555,7 +617,20 @@ impl IpcFleet {
         self.inbox.clear();
         while self.ports()?.try_reply()?.is_some() {}
         self.spawn(uav)?;
-        self.await_one(uav, reply::READY, during)?;
+        if let Launch::Hand { wait } = self.options.launch {
+            tracing::warn!(
+                uav,
+                "waiting up to {wait:?} for UAV {uav}'s agent to be started again by hand (or \
+                 by its host's supervisor): arson-agent --connect {} --experiment {} --uav {uav}",
+                self.options.zenoh_listen.as_deref().unwrap_or("ENDPOINT"),
+                self.experiment.name()
+            );
+            self.with_timeout(wait, |fleet| {
+                fleet.await_one(uav, reply::READY, &Phase::WaitingForAgents)
+            })?;
+        } else {
+            self.await_one(uav, reply::READY, during)?;
+        }
         let setup = self.setups[uav as usize];
         self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
         self.await_one(uav, reply::SETUP_OK, during)?;
@@ -616,7 +691,8 @@ impl IpcFleet {
             }
         }
         let deadline = Instant::now() + Duration::from_secs(2);
-        for child in self.children.iter_mut().filter_map(Option::as_mut) {
+        let children = self.children.iter_mut().filter_map(Option::as_mut);
+        for child in children.filter(|c| c.is_child()) {
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) => break,
@@ -624,7 +700,7 @@ impl IpcFleet {
                         std::thread::sleep(Duration::from_millis(2))
                     }
                     _ => {
-                        kill_and_reap(child);
+                        child.kill_and_reap();
                         break;
                     }
                 }
@@ -749,7 +825,12 @@ impl Fleet for IpcFleet {
     }
 
     fn keep_from(&mut self, t_s: f64) {
-        self.keep_from_t_s = t_s;
+        // A launched or hand-started agent may come back on a host without its journal (and
+        // so without its checkpoints): it rebuilds the run from the start out of what the
+        // others hold, so they keep all of the run.
+        if self.options.launch == Launch::Spawn {
+            self.keep_from_t_s = t_s;
+        }
     }
 
     fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, IpcError> {
@@ -806,7 +887,7 @@ impl Fleet for IpcFleet {
     fn kill(&mut self, uav: u32) -> Result<(), IpcError> {
         if let Some(mut child) = self.children[uav as usize].take() {
             tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
-            kill_and_reap(&mut child);
+            self.stop(uav, &mut child);
             self.clean("a killed agent left", false);
         }
         self.noticed.retain(|&u| u != uav);

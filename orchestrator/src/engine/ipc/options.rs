@@ -42,11 +42,50 @@ impl AgentCommand {
     }
 }
 
+/// How the agent processes come to be.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Launch {
+    /// The fleet starts each as its child on this host (the default).
+    #[default]
+    Spawn,
+    /// The fleet starts each through `sh -c TEMPLATE`, with `{uav}` replaced by the UAV id and
+    /// `{args}` by the agent's arguments, shell-quoted (`ssh host{uav} arson-agent {args}`,
+    /// `ip netns exec ns{uav} arson-agent {args}`). Zenoh only.
+    Template(String),
+    /// Someone starts each by hand (`arson-agent --connect ENDPOINT --experiment NAME --uav
+    /// ID`); the fleet waits at most this long for all of them. Such agents cannot be started
+    /// again by the fleet (no restarts); a scheduled loss shuts one down. Zenoh only.
+    Hand {
+        /// The bound on the wait for every agent's first message.
+        wait: Duration,
+    },
+}
+
+impl Launch {
+    /// `{args}` of the template: each argument in single quotes (a quote inside written as
+    /// `'\''`), so that one more shell (`ssh`'s on the remote host) reads them back unchanged.
+    pub fn shell_quote(args: &[String]) -> String {
+        args.iter()
+            .map(|a| format!("'{}'", a.replace('\'', "'\\''")))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    /// The shell command that starts UAV `uav` with `args` under [`Launch::Template`].
+    pub fn command_line(template: &str, uav: u32, args: &[String]) -> String {
+        template
+            .replace("{uav}", &uav.to_string())
+            .replace("{args}", &Self::shell_quote(args))
+    }
+}
+
 /// Options of the multi-process engine.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IpcOptions {
     /// How to start agents.
     pub agent: AgentCommand,
+    /// Who starts them: the fleet, a command template, or a human (Zenoh only for the last two).
+    pub launch: Launch,
     /// The experiment name to use instead of a free slot.
     pub experiment: Option<String>,
     /// Longest wait for any one reply of an agent.
@@ -88,6 +127,7 @@ impl IpcOptions {
         let spin = Duration::from_micros(if spin_everywhere { 50 } else { 0 });
         Self {
             agent,
+            launch: Launch::Spawn,
             experiment: None,
             timeout: Duration::from_secs(30),
             orchestrator_spin: spin,
@@ -102,6 +142,31 @@ impl IpcOptions {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn template_arguments_survive_one_more_shell() {
+        let args = vec![
+            "--journal-dir".to_string(),
+            "/tmp/it's here".to_string(),
+            "a b".to_string(),
+        ];
+        let line = Launch::command_line("echo {uav} {args}", 3, &args);
+        assert_eq!(line, "echo 3 '--journal-dir' '/tmp/it'\\''s here' 'a b'");
+        // What the shell gives the program is the arguments unchanged.
+        let out = std::process::Command::new("sh")
+            .args([
+                "-c",
+                &Launch::command_line("printf '%s\\n' {uav} {args}", 3, &args),
+            ])
+            .output()
+            .unwrap_or_else(|e| panic!("sh: {e}"));
+        let words: Vec<String> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::to_string)
+            .collect();
+        assert_eq!(words[0], "3");
+        assert_eq!(&words[1..], &args[..]);
+    }
 
     #[test]
     fn the_wake_up_strategy_follows_the_cores_and_m() {
@@ -211,6 +276,9 @@ pub enum IpcError {
     /// A check of the event loop failed.
     #[error(transparent)]
     Loop(#[from] crate::engine::LoopError),
+    /// `--agent-launch` or `--wait-for-agents` without Zenoh.
+    #[error("agents launched by a template or started by hand need --transport zenoh")]
+    LaunchNeedsZenoh,
     /// The experiment was interrupted (Ctrl-C).
     #[error("interrupted")]
     Interrupted,

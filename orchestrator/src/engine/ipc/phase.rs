@@ -9,6 +9,7 @@ use super::options::IpcError;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Phase {
     Starting,
+    WaitingForAgents,
     Configuring,
     Restarting { run: u32 },
     Deciding { t_s: f64, run: u32 },
@@ -18,6 +19,11 @@ impl std::fmt::Display for Phase {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Phase::Starting => write!(f, "while starting"),
+            Phase::WaitingForAgents => write!(
+                f,
+                "while waiting for the hand-started agents (each started with arson-agent \
+                 --connect ENDPOINT --experiment NAME --uav ID)"
+            ),
             Phase::Configuring => write!(f, "while configuring"),
             Phase::Restarting { run } => write!(f, "while restarting in run {run}"),
             Phase::Deciding { t_s, run } => write!(f, "deciding at t = {t_s} s in run {run}"),
