@@ -55,6 +55,41 @@ impl Guard {
     }
 }
 
+impl Guard {
+    /// Waits at most `bound` for a child started with piped output (`arson run --json`) to
+    /// succeed and returns its standard output as JSON; panics with its standard error, naming
+    /// `what`, when it fails or does not end. Both pipes are read while it runs, so a large
+    /// output cannot block it.
+    pub fn finished_json(mut self, bound: Duration, what: &str) -> serde_json::Value {
+        fn drain(
+            pipe: Option<impl std::io::Read + Send + 'static>,
+        ) -> std::thread::JoinHandle<String> {
+            std::thread::spawn(move || {
+                let mut text = String::new();
+                if let Some(mut p) = pipe {
+                    let _ = p.read_to_string(&mut text);
+                }
+                text
+            })
+        }
+        let out = drain(self.0.stdout.take());
+        let err = drain(self.0.stderr.take());
+        let status = self.wait_for(bound);
+        if status.is_none() {
+            // Killed, so that the readers see the pipes close.
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+        let stdout = out.join().unwrap_or_default();
+        let stderr = err.join().unwrap_or_default();
+        assert!(
+            status.is_some_and(|s| s.success()),
+            "{what}: {status:?} (None: still running after {bound:?})\n{stderr}"
+        );
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{what}: {e}: {stdout}"))
+    }
+}
+
 impl Drop for Guard {
     fn drop(&mut self) {
         let _ = self.0.kill();

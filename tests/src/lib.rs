@@ -7,11 +7,13 @@
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
 //!   checkout.
 //! - [`ipc`]: helpers for tests that start real agent processes.
+//! - [`netns`]: hosts on one machine (network namespaces joined by `veth` pairs).
 //! - [`trace`]: reading the events of `arson run --trace`.
 
 pub mod architecture;
 pub mod exact;
 pub mod ipc;
+pub mod netns;
 pub mod trace;
 
 use std::path::PathBuf;

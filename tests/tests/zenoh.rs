@@ -5,7 +5,6 @@
 //! Every test uses its own experiment name and its own port (the orchestrator picks a free
 //! one), every wait has a bound, and no test asserts a run time.
 
-use std::io::Read as _;
 use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
@@ -94,24 +93,6 @@ fn zenoh_equals_inproc_through_scheduled_kills_and_restarts() {
         assert_eq!(run0["lost"][0]["uav"], 1, "{policy}");
         assert_eq!(run0["restarted"][0]["uav"], 1, "{policy}");
     }
-}
-
-/// The JSON runs of a finished `arson run --json` guarded child.
-fn finished_runs(mut orchestrator: Guard, what: &str) -> Value {
-    let status = orchestrator.wait_for(Duration::from_secs(240));
-    let mut stdout = String::new();
-    let mut stderr = String::new();
-    if let Some(out) = orchestrator.0.stdout.as_mut() {
-        let _ = out.read_to_string(&mut stdout);
-    }
-    if let Some(err) = orchestrator.0.stderr.as_mut() {
-        let _ = err.read_to_string(&mut stderr);
-    }
-    assert!(
-        status.is_some_and(|s| s.success()),
-        "{what}: {status:?}\n{stderr}"
-    );
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{what}: {e}: {stdout}"))
 }
 
 /// `arson run ARGS --json` in the background with its output piped.
@@ -210,7 +191,7 @@ fn hand_started_agents_are_waited_for_and_give_the_runs_of_inproc() {
     all.extend(waiting(&at, &name, "60s"));
     let orch = orchestrator(&all);
     agents.push(hand_started(&at, &name, 1));
-    let zenoh = finished_runs(orch, "hand-started");
+    let zenoh = orch.finished_json(Duration::from_secs(240), "hand-started");
     assert_eq!(zenoh["runs"], inproc["runs"]);
     // Told to shut down at the end, every one exits by itself.
     for agent in &mut agents {

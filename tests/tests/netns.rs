@@ -1,0 +1,135 @@
+//! The swarm across hosts (issue 16), on one machine: the orchestrator in one network
+//! namespace, every agent in a namespace of its own, real TCP over `veth` pairs and a bridge
+//! between them (`arson_tests::netns`). Needs root and iproute2 (`.ci/run` installs it); every
+//! namespace is made by the test under a unique prefix and removed when it ends, also when it
+//! fails.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use arson_tests::ipc::{Guard, arson_command, eventually, unique_name};
+use arson_tests::netns::{Hosts, ORCHESTRATOR_ADDR};
+
+/// `arson run ARGS --transport zenoh` in the orchestrator's namespace, its agents launched one
+/// per agent namespace, traced to `trace`; started, not waited for.
+fn across(hosts: &Hosts, args: &[&str], trace: &Path) -> Guard {
+    let listen = format!("tcp/{ORCHESTRATOR_ADDR}:7447");
+    let mut cmd = arson_command();
+    cmd.arg("run")
+        .args(args)
+        .args(["--transport", "zenoh", "--listen", &listen, "--json"])
+        .args(["--ipc-name", &unique_name("ns")])
+        .arg("--agent-launch")
+        .arg(hosts.launch_template(&arson_tests::agent_bin()))
+        .arg("--trace")
+        .arg(trace);
+    let mut wrapped = hosts.in_orchestrator(&cmd);
+    wrapped.stdout(Stdio::piped()).stderr(Stdio::piped());
+    Guard::spawn(wrapped)
+}
+
+fn hosts(tag: &str, agents: u32) -> Hosts {
+    Hosts::new(tag, agents).unwrap_or_else(|e| {
+        panic!("cannot make network namespaces (root and iproute2 are needed): {e}")
+    })
+}
+
+#[test]
+fn agents_in_four_namespaces_give_the_runs_and_traces_of_inproc() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let hosts = hosts("same", 4);
+    let plain = ["--agents", "4", "--runs", "3", "--seed", "2"];
+    let mut cases: Vec<(String, Vec<&str>)> = Vec::new();
+    for policy in ["greedy-fee", "odds-time-pair"] {
+        let mut args = plain.to_vec();
+        args.extend(["--policy", policy]);
+        cases.push((format!("plain-{policy}"), args));
+    }
+    let mut channel = plain.to_vec();
+    channel.extend([
+        "--policy",
+        "greedy-fee",
+        "--drop",
+        "0.2",
+        "--latency-s",
+        "7.5",
+    ]);
+    cases.push(("channel".into(), channel));
+    cases.push((
+        "kills".into(),
+        arson_tests::ipc::kills_and_restarts("greedy-fee"),
+    ));
+    for (tag, args) in cases {
+        let trace = dir.path().join(format!("{tag}-ns.jsonl"));
+        let run = across(&hosts, &args, &trace);
+        let zenoh = run.finished_json(Duration::from_secs(120), &tag);
+        let (inproc, inproc_events) = arson_tests::trace::traced(
+            &args,
+            "inproc",
+            &dir.path().join(format!("{tag}-inproc.jsonl")),
+        );
+        assert_eq!(zenoh["runs"], inproc["runs"], "{tag}: runs differ");
+        assert_eq!(
+            arson_tests::trace::events(&trace),
+            inproc_events,
+            "{tag}: traces differ"
+        );
+    }
+}
+
+#[test]
+fn a_cut_link_loses_its_uav_within_the_lease_and_the_search_goes_on() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let hosts = hosts("cut", 3);
+    let trace = dir.path().join("cut.jsonl");
+    // One long run (a weak sensor on a large grid), so that the cut falls inside it.
+    let args = [
+        "--agents",
+        "3",
+        "--runs",
+        "1",
+        "--seed",
+        "1",
+        "--grid",
+        "30x30",
+        "--ptp",
+        "0.7",
+        "--pfp",
+        "0.3",
+        "--max-time-h",
+        "1000",
+        "--ipc-timeout-s",
+        "60",
+    ];
+    let run = across(&hosts, &args, &trace);
+    // Under way: decisions in the trace.
+    let started = eventually(Duration::from_secs(60), || {
+        std::fs::metadata(&trace).is_ok_and(|m| m.len() > 64 * 1024)
+    });
+    assert!(started, "the run did not start");
+    let cut_at = Instant::now();
+    hosts.cut(1).unwrap_or_else(|e| panic!("{e}"));
+    let json = run.finished_json(Duration::from_secs(300), "cut");
+    let waited = cut_at.elapsed();
+    let run0 = &json["runs"][0];
+    let lost: Vec<u64> = run0["lost"]
+        .as_array()
+        .map(|l| l.iter().filter_map(|x| x["uav"].as_u64()).collect())
+        .unwrap_or_default();
+    assert_eq!(lost, vec![1], "{run0}");
+    // Found by the other two, or censored: the search went on without UAV 1.
+    assert!(
+        run0["search_time_s"].as_f64().is_some_and(|t| t > 0.0),
+        "{run0}"
+    );
+    eprintln!("cut link: experiment over {waited:?} after the cut");
+    // The cut host's agent saw the orchestrator vanish and left: nothing runs in it.
+    let gone = eventually(Duration::from_secs(30), || {
+        Command::new("ip")
+            .args(["netns", "pids", &hosts.agent(1)])
+            .output()
+            .is_ok_and(|o| o.stdout.is_empty())
+    });
+    assert!(gone, "the cut agent did not exit by itself");
+}
