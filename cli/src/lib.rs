@@ -10,6 +10,7 @@
 
 pub mod compare;
 pub mod coverage;
+pub mod keygen;
 pub mod refuse;
 pub mod run;
 pub mod sweep;
@@ -53,6 +54,9 @@ pub enum Command {
     Coverage(coverage::CoverageArgs),
     /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
     CoverageFigures(coverage::CoverageFiguresArgs),
+    /// Make a new experiment secret (a TLS authority for one experiment over Zenoh): the file
+    /// that `arson run --key-file` and hand-started agents' `--key-file` are given.
+    Keygen(keygen::KeygenArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true, args_override_self = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -69,6 +73,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::PlotRun(args) => sweep::plot_run_command(&args),
         Command::Coverage(args) => coverage::coverage_command(&args),
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args),
+        Command::Keygen(args) => keygen::keygen_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }

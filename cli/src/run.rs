@@ -110,6 +110,11 @@ pub struct RunArgs {
     /// given without T: 5min].
     #[arg(long, value_name = "T", num_args = 0..=1, default_missing_value = "5min")]
     pub wait_for_agents: Option<String>,
+    /// With --transport zenoh: the experiment's secret, a file from `arson keygen` (required
+    /// with --wait-for-agents: the hand-started agents are given the same file) [default: a new
+    /// secret for this experiment, handed to the agents it starts on their standard input].
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<PathBuf>,
     /// Agent program for --transport ipc [default: $ARSON_AGENT_BIN, else arson-agent beside
     /// this executable, else this executable in agent mode].
     #[arg(long, value_name = "PATH")]
@@ -229,18 +234,32 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
                 allowed: "only with --transport zenoh".into(),
             });
         }
-        let valid = listen
-            .strip_prefix("tcp/")
-            .and_then(|addr| addr.rsplit_once(':'))
-            .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok());
-        if !valid {
+        if arson_protocol::zenoh_link::Endpoint::parse(listen).is_none() {
             return Err(ConfigError::Invalid {
                 key: "listen",
                 value: format!("{listen:?}"),
-                allowed: "a Zenoh TCP endpoint tcp/HOST:PORT, e.g. tcp/10.0.0.1:7447".into(),
+                allowed: arson_protocol::zenoh_link::ENDPOINT_ALLOWED.into(),
             });
         }
         options.zenoh_listen = Some(listen.clone());
+    }
+    if let Some(path) = &args.key_file {
+        if cfg.transport != Transport::Zenoh {
+            return Err(ConfigError::Invalid {
+                key: "key-file",
+                value: format!("{:?}", path.display().to_string()),
+                allowed: "only with --transport zenoh (iceoryx2 stays on one host, behind its \
+                          user's file permissions)"
+                    .into(),
+            });
+        }
+        let secret =
+            arson_protocol::secret::Secret::read(path).map_err(|e| ConfigError::Invalid {
+                key: "key-file",
+                value: format!("{:?}", path.display().to_string()),
+                allowed: e.to_string(),
+            })?;
+        options.zenoh_secret = Some(secret);
     }
     if let Some(launch) = launch_of(args, cfg)? {
         options.launch = launch;
@@ -321,6 +340,16 @@ fn launch_of(args: &RunArgs, cfg: &RunConfig) -> Result<Option<Launch>, ConfigEr
                         .into(),
                 });
             }
+            if args.key_file.is_none() {
+                return Err(ConfigError::Invalid {
+                    key: "wait-for-agents",
+                    value: format!("{wait:?}"),
+                    allowed: "only with --key-file FILE, the experiment's secret that the agents \
+                              started by hand are given too (make one with `arson keygen --out \
+                              FILE`)"
+                        .into(),
+                });
+            }
             Ok(Some(Launch::Hand {
                 wait: std::time::Duration::from_secs_f64(bound),
             }))
@@ -388,7 +417,8 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     {
         eprintln!(
             "waiting up to {wait:?} for {m} agent(s) started by hand, on any host that reaches \
-             {at}: arson-agent --connect {at} --experiment {name} --uav ID (ID 0 to {last})",
+             {at}: arson-agent --connect {at} --experiment {name} --uav ID --key-file FILE \
+             (ID 0 to {last}, FILE a copy of this experiment's secret)",
             m = cfg.agents,
             last = cfg.agents - 1
         );
@@ -438,6 +468,14 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e).context("running the experiment"),
     };
+    if let Some(strangers) = result.strangers.as_ref().filter(|s| s.refused > 0) {
+        eprintln!(
+            "warning: the orchestrator refused {} connection(s) that did not hold the \
+             experiment's secret ({}); the experiment went on without them",
+            strangers.refused,
+            strangers.reasons.join("; ")
+        );
+    }
     // An experiment that stopped early still prints the runs it finished, then says why.
     let exit = match &result.stopped {
         None => ExitCode::SUCCESS,

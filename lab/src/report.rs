@@ -126,6 +126,7 @@ mod tests {
             summary: summarize(&[]),
             incidents,
             stopped,
+            strangers: None,
         }
     }
 

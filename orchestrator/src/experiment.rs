@@ -5,6 +5,7 @@
 //! depend on the thread count; the multi-process engine runs them one after the other on one
 //! fleet of agent processes. Both give identical `runs`.
 
+use arson_protocol::zenoh_link::{Refusals, refused_links};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -30,6 +31,52 @@ pub struct ExperimentResult {
     /// finished before it; not in the JSON when every run finished).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped: Option<Stopped>,
+    /// Under `--transport zenoh`: the connections the orchestrator refused because they did
+    /// not hold the experiment's secret (not in the JSON under other transports, or when the
+    /// process counts no refusals: see [`arson_protocol::zenoh_link::refusal_layer`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strangers: Option<Strangers>,
+}
+
+/// Connections refused during an experiment over Zenoh.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Strangers {
+    /// How many TLS handshakes the orchestrator's listener refused.
+    pub refused: u64,
+    /// Zenoh's reasons, distinct (the first few of the process).
+    pub reasons: Vec<String>,
+}
+
+/// Counts what the Zenoh listener refuses from its creation to [`StrangerCount::finish`].
+struct StrangerCount(Option<Refusals>);
+
+impl StrangerCount {
+    fn start(cfg: &RunConfig) -> Self {
+        Self(if cfg.transport == Transport::Zenoh {
+            let counted = refused_links();
+            if counted.is_none() {
+                tracing::warn!(
+                    "refused connections are not counted: this process installs no refusal layer"
+                );
+            }
+            counted
+        } else {
+            None
+        })
+    }
+
+    fn finish(self) -> Option<Strangers> {
+        let before = self.0?;
+        let now = refused_links()?;
+        Some(Strangers {
+            refused: now.count - before.count,
+            reasons: now
+                .reasons
+                .into_iter()
+                .filter(|r| !before.reasons.contains(r))
+                .collect(),
+        })
+    }
 }
 
 /// An [`Incident`] of one run.
@@ -59,6 +106,7 @@ impl ExperimentResult {
         runs: Vec<RunRecord>,
         incidents: Vec<RunIncident>,
         stopped: Option<Stopped>,
+        strangers: Option<Strangers>,
     ) -> Self {
         let summary = summarize(&runs);
         ExperimentResult {
@@ -67,6 +115,7 @@ impl ExperimentResult {
             summary,
             incidents,
             stopped,
+            strangers,
         }
     }
 }
@@ -126,11 +175,18 @@ pub fn run_experiment(
     cfg: &RunConfig,
     ipc_options: &IpcOptions,
 ) -> Result<ExperimentResult, ExperimentError> {
+    let count = StrangerCount::start(cfg);
     let (runs, incidents, stopped) = match cfg.transport {
         Transport::Inproc => (run_inproc(cfg)?, Vec::new(), None),
         Transport::Ipc | Transport::Zenoh => run_ipc(cfg, ipc_options)?,
     };
-    Ok(ExperimentResult::new(cfg, runs, incidents, stopped))
+    Ok(ExperimentResult::new(
+        cfg,
+        runs,
+        incidents,
+        stopped,
+        count.finish(),
+    ))
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.
@@ -160,6 +216,7 @@ pub fn run_experiment_traced(
     ipc_options: &IpcOptions,
     trace: &mut dyn FnMut(TraceEvent),
 ) -> Result<ExperimentResult, ExperimentError> {
+    let count = StrangerCount::start(cfg);
     let (runs, incidents, stopped) = match cfg.transport {
         Transport::Inproc => {
             let mut fleet = InprocFleet::new(cfg);
@@ -176,5 +233,11 @@ pub fn run_experiment_traced(
             })
         }
     };
-    Ok(ExperimentResult::new(cfg, runs, incidents, stopped))
+    Ok(ExperimentResult::new(
+        cfg,
+        runs,
+        incidents,
+        stopped,
+        count.finish(),
+    ))
 }

@@ -15,6 +15,7 @@ pub mod keys;
 pub mod link;
 pub mod orchestrator_to_agent;
 pub mod rejection;
+pub mod secret;
 pub mod services;
 pub mod transport;
 pub mod zenoh_link;

@@ -111,6 +111,9 @@ pub enum TransportError {
         /// Zenoh's error, or what went wrong.
         message: String,
     },
+    /// The experiment's secret could not be used (Zenoh's TLS).
+    #[error(transparent)]
+    Secret(#[from] crate::secret::SecretError),
     /// An iceoryx2 call failed.
     #[error("iceoryx2 {what} failed: {message}")]
     Iceoryx {

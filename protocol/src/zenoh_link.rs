@@ -14,6 +14,16 @@
 //! `.../orchestrator/alive`: each side sees the other vanish (process killed, link cut) when
 //! Zenoh's session lease runs out.
 //!
+//! Every link is QUIC, TLS 1.3 inside, with mutual authentication against the experiment's own
+//! certificate authority ([`crate::secret`]): the orchestrator's certificate names the host it
+//! listens on (the agents check it), each agent's is signed by the same authority (the
+//! orchestrator checks it). An endpoint `quic/HOST:PORT` (or `tcp/HOST:PORT`, the same) is served
+//! as Zenoh's `quic/HOST:PORT` (UDP); nothing listens in the clear. Not Zenoh's `tls/` link over
+//! TCP: zenoh 1.10 reads and writes one rustls stream from two tasks at once (eclipse-zenoh/zenoh
+//! issue 2557, unsound), and under this engine's traffic its links broke ("handshake not
+//! complete"), losing live agents. Zenoh refuses a handshake that fails and logs it;
+//! [`refusal_layer`] counts those refusals ([`refused_links`]) for the experiment's report.
+//!
 //! What arrives is queued by Zenoh's callbacks in bounded queues ([`MAX_QUEUED`] messages of each
 //! kind); a queue that overflows is reported as an error by the next read, never dropped silently.
 
@@ -22,6 +32,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use base64::Engine as _;
 use bytemuck::Pod;
 use zenoh::Wait;
 use zenoh::pubsub::Publisher;
@@ -34,7 +45,13 @@ use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
 use crate::agent_to_orchestrator::Reply;
 use crate::link::{AgentLink, OrchestratorLink, TransportError};
 use crate::orchestrator_to_agent::{Command, Control};
+use crate::secret::{Identity, Secret};
 use crate::services;
+
+/// Zenoh's session lease: a session that sent nothing for this long (four keep-alives a lease)
+/// has vanished, its liveliness tokens with it. A link cut, a host down or, over QUIC (UDP), a
+/// killed process is seen within it.
+pub const LEASE: Duration = Duration::from_secs(3);
 
 /// Most messages of one kind held for a reader before the queue counts as overflowing.
 pub const MAX_QUEUED: usize = 1 << 16;
@@ -49,15 +66,51 @@ mod tag {
     pub(super) const WAKE: u8 = 3;
 }
 
-/// How the sessions of an experiment find each other.
+/// How the sessions of an experiment find each other: `quic/HOST:PORT` or `tcp/HOST:PORT` (the
+/// same: every link is QUIC on that UDP port).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Endpoint(pub String);
 
+/// What an endpoint may be, for error messages.
+pub const ENDPOINT_ALLOWED: &str = "quic/HOST:PORT or tcp/HOST:PORT (the same: served as QUIC, \
+     TLS 1.3 over UDP, on that port), HOST the IP address or DNS name the agents connect to (not \
+     0.0.0.0 or [::]: the orchestrator's certificate names it), e.g. tcp/10.0.0.1:7447";
+
 impl Endpoint {
-    /// A loopback endpoint on a port that was free a moment ago (the system's pick; another
+    /// `text` if it is an endpoint of [`ENDPOINT_ALLOWED`]'s form, else `None`.
+    pub fn parse(text: &str) -> Option<Self> {
+        let rest = text
+            .strip_prefix("tcp/")
+            .or_else(|| text.strip_prefix("quic/"))?;
+        let (host, port) = rest.rsplit_once(':')?;
+        let bare = host.trim_start_matches('[').trim_end_matches(']');
+        let unspecified = bare
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_unspecified());
+        let valid = !bare.is_empty()
+            && !unspecified
+            && !bare.contains(['/', '#', '?', ' '])
+            && port.parse::<u16>().is_ok_and(|p| p > 0);
+        valid.then(|| Self(text.to_string()))
+    }
+
+    /// The host part: what the orchestrator's certificate names.
+    pub fn host(&self) -> &str {
+        let rest = self.0.split_once('/').map_or(self.0.as_str(), |(_, r)| r);
+        let host = rest.rsplit_once(':').map_or(rest, |(h, _)| h);
+        host.trim_start_matches('[').trim_end_matches(']')
+    }
+
+    /// The Zenoh locator: QUIC (TLS 1.3 inside, over UDP) at the same address and port.
+    fn tls_locator(&self) -> String {
+        let rest = self.0.split_once('/').map_or(self.0.as_str(), |(_, r)| r);
+        format!("quic/{rest}")
+    }
+
+    /// A loopback endpoint on a (UDP) port that was free a moment ago (the system's pick; another
     /// process could take it before the session listens, which then fails clearly).
     pub fn free_loopback() -> Result<Self, TransportError> {
-        let port = std::net::TcpListener::bind(("127.0.0.1", 0))
+        let port = std::net::UdpSocket::bind(("127.0.0.1", 0))
             .and_then(|l| l.local_addr())
             .map_err(|e| TransportError::Zenoh {
                 what: "finding a free loopback port".into(),
@@ -90,11 +143,14 @@ fn decode<T: Pod>(bytes: &[u8]) -> Option<T> {
     (bytes.len() == size_of::<T>()).then(|| bytemuck::pod_read_unaligned(bytes))
 }
 
-/// A session configured for one end of an experiment.
+/// A session configured for one end of an experiment, its TLS links authenticated by `identity`
+/// and checking the other end against `secret`'s authority.
 fn open(
     mode: &str,
     listen: Option<&Endpoint>,
     connect: Option<&Endpoint>,
+    secret: &Secret,
+    identity: &Identity,
 ) -> Result<zenoh::Session, TransportError> {
     let mut config = zenoh::Config::default();
     let set = |config: &mut zenoh::Config, key: &str, value: String| {
@@ -109,11 +165,54 @@ fn open(
     set(&mut config, "scouting/multicast/enabled", "false".into())?;
     set(&mut config, "scouting/gossip/enabled", "false".into())?;
     let list = |e: Option<&Endpoint>| match e {
-        Some(e) => format!("[{:?}]", e.0),
+        Some(e) => format!("[{:?}]", e.tls_locator()),
         None => "[]".into(),
     };
+    // A killed process sends nothing over UDP: its session ends when the lease runs out.
+    set(
+        &mut config,
+        "transport/link/tx/lease",
+        LEASE.as_millis().to_string(),
+    )?;
+    // One priority lane: over QUIC Zenoh would give each priority its own stream, and a
+    // declaration could then overtake... or be overtaken by the data that uses it ("unknown
+    // scope"); one lane keeps everything a session sends in order, as over TCP.
+    set(&mut config, "transport/unicast/qos/enabled", "false".into())?;
     set(&mut config, "listen/endpoints", list(listen))?;
     set(&mut config, "connect/endpoints", list(connect))?;
+    let b64 = |pem: &str| {
+        format!(
+            "{:?}",
+            base64::engine::general_purpose::STANDARD.encode(pem)
+        )
+    };
+    let tls = "transport/link/tls";
+    set(
+        &mut config,
+        &format!("{tls}/root_ca_certificate_base64"),
+        b64(secret.authority_pem()),
+    )?;
+    set(&mut config, &format!("{tls}/enable_mtls"), "true".into())?;
+    set(
+        &mut config,
+        &format!("{tls}/verify_name_on_connect"),
+        "true".into(),
+    )?;
+    let side = if listen.is_some() {
+        "listen"
+    } else {
+        "connect"
+    };
+    set(
+        &mut config,
+        &format!("{tls}/{side}_certificate_base64"),
+        b64(&identity.cert_pem),
+    )?;
+    set(
+        &mut config,
+        &format!("{tls}/{side}_private_key_base64"),
+        b64(&identity.key_pem),
+    )?;
     zenoh::open(config)
         .wait()
         .map_err(zerr("opening a Zenoh session"))
@@ -221,13 +320,15 @@ impl std::fmt::Debug for ZenohOrchestrator {
 }
 
 impl ZenohOrchestrator {
-    /// Listens on `listen` for the `agents` agents of `experiment`.
+    /// Listens on `listen` for the `agents` agents of `experiment` that hold `secret`.
     pub fn listen(
         experiment: &str,
         agents: u32,
         listen: &Endpoint,
+        secret: &Secret,
     ) -> Result<Self, TransportError> {
-        let session = open("router", Some(listen), None)?;
+        let identity = secret.identity(listen.host(), true)?;
+        let session = open("router", Some(listen), None, secret, &identity)?;
         let signal = Arc::new(Signal::default());
         let replies = Inbox::new(signal.clone());
         let inbox = replies.clone();
@@ -397,9 +498,16 @@ impl std::fmt::Debug for ZenohAgent {
 }
 
 impl ZenohAgent {
-    /// Connects UAV `uav` of `experiment` to the orchestrator at `connect`.
-    pub fn connect(experiment: &str, uav: u32, connect: &Endpoint) -> Result<Self, TransportError> {
-        let session = open("client", None, Some(connect))?;
+    /// Connects UAV `uav` of `experiment` to the orchestrator at `connect`, both holding
+    /// `secret`.
+    pub fn connect(
+        experiment: &str,
+        uav: u32,
+        connect: &Endpoint,
+        secret: &Secret,
+    ) -> Result<Self, TransportError> {
+        let identity = secret.identity(&format!("arson uav {uav}"), false)?;
+        let session = open("client", None, Some(connect), secret, &identity)?;
         let signal = Arc::new(Signal::default());
         let commands = Inbox::new(signal.clone());
         let controls = Inbox::new(signal.clone());
@@ -615,6 +723,97 @@ impl AgentLink for ZenohAgent {
     }
 }
 
+/// The refusals counted since the process started: how many, and the first few distinct reasons.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Refusals {
+    /// Connections whose TLS handshake Zenoh refused.
+    pub count: u64,
+    /// Zenoh's reasons, distinct, at most [`MAX_REFUSAL_REASONS`].
+    pub reasons: Vec<String>,
+}
+
+/// Most distinct refusal reasons kept.
+pub const MAX_REFUSAL_REASONS: usize = 8;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static REFUSALS: Mutex<Refusals> = Mutex::new(Refusals {
+    count: 0,
+    reasons: Vec::new(),
+});
+
+/// The tracing target of Zenoh's QUIC listener, whose accept loop reports each failed handshake.
+const TLS_TARGET: &str = "zenoh_link_commons::quic";
+/// The start and the end of that report (zenoh 1.10's accept loop; the stranger tests fail if
+/// they change).
+const REFUSAL_START: &str = "QUIC acceptor failed: ";
+const REFUSAL_MARK: &str = " Hint: increase the system open file limit.";
+
+/// The refusals counted so far, or `None` when no [`refusal_layer`] is installed (then nothing
+/// is counted).
+pub fn refused_links() -> Option<Refusals> {
+    COUNTING.load(Ordering::Acquire).then(|| {
+        REFUSALS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    })
+}
+
+/// Counts every TLS handshake Zenoh's listener refuses (a connection without the experiment's
+/// secret, or not TLS at all): a `tracing` layer, filtered to Zenoh's TLS warnings only, that a
+/// binary adds to its subscriber. Zenoh reports a refusal only as a log line; this turns it
+/// into a number the experiment's report gives ([`refused_links`]).
+pub fn refusal_layer<S>() -> impl tracing_subscriber::Layer<S>
+where
+    S: tracing::Subscriber + for<'a> tracing_subscriber::registry::LookupSpan<'a>,
+{
+    use tracing_subscriber::Layer as _;
+    COUNTING.store(true, Ordering::Release);
+    RefusalCounter.with_filter(
+        tracing_subscriber::filter::Targets::new().with_target(TLS_TARGET, tracing::Level::WARN),
+    )
+}
+
+/// See [`refusal_layer`].
+struct RefusalCounter;
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for RefusalCounter {
+    fn on_event(
+        &self,
+        event: &tracing::Event<'_>,
+        _ctx: tracing_subscriber::layer::Context<'_, S>,
+    ) {
+        struct Message(String);
+        impl tracing::field::Visit for Message {
+            fn record_debug(&mut self, field: &tracing::field::Field, value: &dyn std::fmt::Debug) {
+                if field.name() == "message" {
+                    self.0 = format!("{value:?}");
+                }
+            }
+        }
+        if *event.metadata().level() != tracing::Level::WARN {
+            return;
+        }
+        let mut message = Message(String::new());
+        event.record(&mut message);
+        let Some(reason) = message.0.strip_suffix(REFUSAL_MARK) else {
+            return;
+        };
+        let reason = reason.strip_prefix(REFUSAL_START).unwrap_or(reason);
+        // Without Zenoh's " at <source file>:<line>." tail.
+        let reason = reason.split(" at /").next().unwrap_or(reason);
+        let mut refusals = REFUSALS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        refusals.count += 1;
+        if refusals.reasons.len() < MAX_REFUSAL_REASONS
+            && !refusals.reasons.iter().any(|r| r == reason)
+        {
+            refusals.reasons.push(reason.to_string());
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -627,8 +826,11 @@ mod tests {
     fn messages_cross_a_real_loopback_session_in_order() {
         let exp = "ztest";
         let at = Endpoint::free_loopback().unwrap_or_else(|e| panic!("{e}"));
-        let orch = ZenohOrchestrator::listen(exp, 2, &at).unwrap_or_else(|e| panic!("{e}"));
-        let agent = |uav| ZenohAgent::connect(exp, uav, &at).unwrap_or_else(|e| panic!("{e}"));
+        let secret = Secret::generate().unwrap_or_else(|e| panic!("{e}"));
+        let orch =
+            ZenohOrchestrator::listen(exp, 2, &at, &secret).unwrap_or_else(|e| panic!("{e}"));
+        let agent =
+            |uav| ZenohAgent::connect(exp, uav, &at, &secret).unwrap_or_else(|e| panic!("{e}"));
         let (a0, a1) = (agent(0), agent(1));
         assert!(a0.await_orchestrator(Duration::from_secs(5)));
         let deadline = Instant::now() + Duration::from_secs(5);
@@ -723,6 +925,58 @@ mod tests {
                 "the orchestrator still seen alive"
             );
             let _ = a0.wait(Duration::from_millis(20));
+        }
+    }
+
+    /// A session with another experiment's secret is refused by the listener and counted; what
+    /// is not QUIC at all finds nothing to talk to; a member still joins after them.
+    #[test]
+    fn connections_without_the_secret_are_refused_and_counted() {
+        use tracing_subscriber::layer::SubscriberExt as _;
+        use tracing_subscriber::util::SubscriberInitExt as _;
+        let _ = tracing_subscriber::registry()
+            .with(refusal_layer())
+            .try_init();
+        let exp = "zstrangers";
+        let at = Endpoint::free_loopback().unwrap_or_else(|e| panic!("{e}"));
+        let secret = Secret::generate().unwrap_or_else(|e| panic!("{e}"));
+        let orch =
+            ZenohOrchestrator::listen(exp, 2, &at, &secret).unwrap_or_else(|e| panic!("{e}"));
+        let counted = || refused_links().map(|r| r.count);
+        let before = counted().unwrap_or_else(|| panic!("the counting layer is installed"));
+
+        let stranger = Secret::generate().unwrap_or_else(|e| panic!("{e}"));
+        match ZenohAgent::connect(exp, 0, &at, &stranger) {
+            Err(e) => eprintln!("the stranger's session did not open: {e}"),
+            Ok(agent) => assert!(
+                !agent.await_orchestrator(Duration::from_secs(2)),
+                "a stranger saw the orchestrator"
+            ),
+        }
+        let addr = at.0.trim_start_matches("tcp/");
+        // Nothing listens in the clear; datagrams that are not QUIC are dropped, uncounted.
+        assert!(std::net::TcpStream::connect(addr).is_err());
+        let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+        udp.send_to(b"PUT arson/** HTTP/1.0\r\n\r\n", addr)
+            .unwrap_or_else(|e| panic!("{e}"));
+
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while counted().unwrap_or(0) < before + 1 {
+            assert!(
+                Instant::now() < deadline,
+                "refusals counted: {:?}, before {before}",
+                refused_links()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        eprintln!("{:?}", refused_links());
+        assert!(!orch.is_alive(0), "the stranger is not an agent");
+        let member = ZenohAgent::connect(exp, 1, &at, &secret).unwrap_or_else(|e| panic!("{e}"));
+        assert!(member.await_orchestrator(Duration::from_secs(5)));
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while !orch.is_alive(1) {
+            assert!(Instant::now() < deadline, "the member is not seen");
+            let _ = orch.wait(Duration::from_millis(20));
         }
     }
 

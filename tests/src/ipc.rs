@@ -31,6 +31,20 @@ pub fn arson_output(args: &[&str]) -> Output {
         .unwrap_or_else(|e| panic!("cannot start arson: {e}"))
 }
 
+/// A new experiment secret at `path`, made by `arson keygen` (as a user makes one).
+pub fn new_secret(path: &std::path::Path) -> PathBuf {
+    let Some(text) = path.to_str() else {
+        panic!("not UTF-8: {}", path.display())
+    };
+    let out = arson_output(&["keygen", "--out", text]);
+    assert!(
+        out.status.success(),
+        "arson keygen: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    path.to_path_buf()
+}
+
 /// A child process that is killed and reaped when the guard drops.
 #[derive(Debug)]
 pub struct Guard(pub Child);

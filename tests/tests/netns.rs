@@ -133,3 +133,90 @@ fn a_cut_link_loses_its_uav_within_the_lease_and_the_search_goes_on() {
     });
     assert!(gone, "the cut agent did not exit by itself");
 }
+
+/// `arson-agent` in namespace `ns`, started by hand: `--connect` to the orchestrator's address,
+/// `--key-file key`, plus `extra`.
+fn agent_in(ns: &str, name: &str, uav: u32, key: &Path, extra: &[&str]) -> Command {
+    let mut cmd = Command::new("ip");
+    cmd.args(["netns", "exec", ns])
+        .arg(arson_tests::agent_bin())
+        .args(["--connect", &format!("tcp/{ORCHESTRATOR_ADDR}:7447")])
+        .args(["--experiment", name, "--uav", &uav.to_string()])
+        .arg("--key-file")
+        .arg(key)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null());
+    cmd
+}
+
+#[test]
+fn a_stranger_on_another_host_is_refused_counted_and_changes_nothing() {
+    // Three member hosts and a stranger's host. The orchestrator waits for the members; before
+    // they come, the stranger finds nothing listening in the clear (TCP) and sends plain text
+    // to its QUIC port across the bridge, then runs an agent of another experiment (another
+    // secret) as UAV 1 until it gives up. The members then run the experiment: the runs and the
+    // trace are those of inproc, the refusals are counted.
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let hosts = hosts("stranger", 4);
+    let stranger = hosts.agent(3);
+    let key = arson_tests::ipc::new_secret(&dir.path().join("exp.key"));
+    let foreign = arson_tests::ipc::new_secret(&dir.path().join("foreign.key"));
+    let name = unique_name("nsx");
+    let args = [
+        "--agents",
+        "3",
+        "--runs",
+        "3",
+        "--seed",
+        "5",
+        "--policy",
+        "greedy-fee",
+    ];
+    let trace = dir.path().join("stranger-ns.jsonl");
+    let mut cmd = arson_command();
+    cmd.arg("run")
+        .args(args)
+        .args(["--transport", "zenoh", "--json", "--experiment", &name])
+        .args(["--listen", &format!("tcp/{ORCHESTRATOR_ADDR}:7447")])
+        .args(["--wait-for-agents", "90s"])
+        .arg("--key-file")
+        .arg(&key)
+        .arg("--trace")
+        .arg(&trace);
+    let mut wrapped = hosts.in_orchestrator(&cmd);
+    wrapped.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let run = Guard::spawn(wrapped);
+    // From the stranger's host: nothing answers TCP; plain text to the QUIC port.
+    let plain = Command::new("ip")
+        .args(["netns", "exec", &stranger, "bash", "-c"])
+        .arg(format!(
+            "(echo > /dev/tcp/{ORCHESTRATOR_ADDR}/7447) 2>/dev/null && exit 1; \
+             for i in 1 2 3; do printf 'PUT arson/** HTTP/1.0\\r\\n\\r\\n' > \
+             /dev/udp/{ORCHESTRATOR_ADDR}/7447; done; exit 0"
+        ))
+        .status()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(plain.success(), "something listens in the clear");
+    let impostor = agent_in(&stranger, &name, 1, &foreign, &["--connect-timeout-s", "5"])
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let said = String::from_utf8_lossy(&impostor.stderr);
+    assert_eq!(impostor.status.code(), Some(1), "{said}");
+    assert!(said.contains("no orchestrator of experiment"), "{said}");
+    let _members: Vec<Guard> = (0..3)
+        .map(|uav| Guard::spawn(agent_in(&hosts.agent(uav), &name, uav, &key, &[])))
+        .collect();
+    let zenoh = run.finished_json(Duration::from_secs(120), "stranger");
+    let (inproc, inproc_events) =
+        arson_tests::trace::traced(&args, "inproc", &dir.path().join("stranger-inproc.jsonl"));
+    assert_eq!(zenoh["runs"], inproc["runs"], "the runs changed");
+    assert_eq!(
+        arson_tests::trace::events(&trace),
+        inproc_events,
+        "the trace changed"
+    );
+    let refused = zenoh["strangers"]["refused"].as_u64().unwrap_or(0);
+    assert!(refused >= 1, "{}", zenoh["strangers"]);
+}

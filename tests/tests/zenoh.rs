@@ -137,8 +137,13 @@ fn launched_agents_restarted_without_their_journals_give_the_runs_of_inproc() {
     assert!(launches > 2 * 4, "{launches} launch folders");
 }
 
-/// `arson-agent --connect AT --experiment NAME --uav UAV`, as a user starts it by hand.
-fn hand_started(at: &str, name: &str, uav: u32) -> Guard {
+/// `arson-agent --connect AT --experiment NAME --uav UAV --key-file KEY`, as a user starts it by
+/// hand.
+fn hand_started(at: &str, name: &str, uav: u32, key: &Path) -> Guard {
+    Guard::spawn(hand_command(at, name, uav, key))
+}
+
+fn hand_command(at: &str, name: &str, uav: u32, key: &Path) -> std::process::Command {
     let mut cmd = std::process::Command::new(arson_tests::agent_bin());
     cmd.args([
         "--connect",
@@ -148,13 +153,16 @@ fn hand_started(at: &str, name: &str, uav: u32) -> Guard {
         "--uav",
         &uav.to_string(),
     ])
+    .arg("--key-file")
+    .arg(key)
     .stdin(Stdio::null())
     .stdout(Stdio::null());
-    Guard::spawn(cmd)
+    cmd
 }
 
-/// The flags of an orchestrator that waits at most `wait` for hand-started agents.
-fn waiting<'a>(at: &'a str, name: &'a str, wait: &'a str) -> [&'a str; 8] {
+/// The flags of an orchestrator that waits at most `wait` for hand-started agents holding the
+/// secret `key`.
+fn waiting<'a>(at: &'a str, name: &'a str, wait: &'a str, key: &'a Path) -> [&'a str; 10] {
     [
         "--transport",
         "zenoh",
@@ -164,6 +172,9 @@ fn waiting<'a>(at: &'a str, name: &'a str, wait: &'a str) -> [&'a str; 8] {
         name,
         "--wait-for-agents",
         wait,
+        "--key-file",
+        key.to_str()
+            .unwrap_or_else(|| panic!("not UTF-8: {}", key.display())),
     ]
 }
 
@@ -185,12 +196,16 @@ fn hand_started_agents_are_waited_for_and_give_the_runs_of_inproc() {
         .unwrap_or_else(|e| panic!("{e}"))
         .0;
     let name = arson_tests::ipc::unique_name("hand");
+    let key = arson_tests::ipc::new_secret(&dir.path().join("exp.key"));
     // Two agents before the orchestrator listens (they try again), one after.
-    let mut agents = vec![hand_started(&at, &name, 0), hand_started(&at, &name, 2)];
+    let mut agents = vec![
+        hand_started(&at, &name, 0, &key),
+        hand_started(&at, &name, 2, &key),
+    ];
     let mut all = args.to_vec();
-    all.extend(waiting(&at, &name, "60s"));
+    all.extend(waiting(&at, &name, "60s", &key));
     let orch = orchestrator(&all);
-    agents.push(hand_started(&at, &name, 1));
+    agents.push(hand_started(&at, &name, 1, &key));
     let zenoh = orch.finished_json(Duration::from_secs(240), "hand-started");
     assert_eq!(zenoh["runs"], inproc["runs"]);
     // Told to shut down at the end, every one exits by itself.
@@ -205,10 +220,12 @@ fn a_hand_started_agent_that_never_comes_is_named_within_the_bound() {
     let at = Endpoint::free_loopback()
         .unwrap_or_else(|e| panic!("{e}"))
         .0;
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let name = arson_tests::ipc::unique_name("missing");
-    let mut only = hand_started(&at, &name, 1);
+    let key = arson_tests::ipc::new_secret(&dir.path().join("exp.key"));
+    let mut only = hand_started(&at, &name, 1, &key);
     let mut all = vec!["run", "--agents", "3"];
-    all.extend(waiting(&at, &name, "3s"));
+    all.extend(waiting(&at, &name, "3s", &key));
     let orch = arson_tests::ipc::arson_output(&all);
     let stderr = String::from_utf8_lossy(&orch.stderr);
     assert!(!orch.status.success(), "{stderr}");
@@ -222,9 +239,29 @@ fn a_hand_started_agent_that_never_comes_is_named_within_the_bound() {
 
 #[test]
 fn launch_options_are_refused_where_they_cannot_work() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let key = arson_tests::ipc::new_secret(&dir.path().join("exp.key"));
+    let key = key.to_str().unwrap_or_else(|| panic!("not UTF-8"));
+    let open_key = dir.path().join("open.key");
+    std::fs::copy(key, &open_key).unwrap_or_else(|e| panic!("{e}"));
+    let open_key = open_key.to_str().unwrap_or_else(|| panic!("not UTF-8"));
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        std::fs::set_permissions(open_key, std::fs::Permissions::from_mode(0o644))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    let not_a_key = dir.path().join("plain.txt");
+    std::fs::write(&not_a_key, "hello").unwrap_or_else(|e| panic!("{e}"));
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        std::fs::set_permissions(&not_a_key, std::fs::Permissions::from_mode(0o600))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    let not_a_key = not_a_key.to_str().unwrap_or_else(|| panic!("not UTF-8"));
     let zenoh = ["--transport", "zenoh"];
     let listen = ["--listen", "tcp/127.0.0.1:7447"];
-    let cases: [(Vec<&str>, &str); 5] = [
+    let hand = ["--experiment", "x", "--wait-for-agents", "3s"];
+    let cases: [(Vec<&str>, &str); 12] = [
         (vec!["--agent-launch", "ssh h {args}"], "agent-launch = "),
         (
             [&zenoh[..], &["--agent-launch", "ssh h arson-agent"]].concat(),
@@ -244,6 +281,33 @@ fn launch_options_are_refused_where_they_cannot_work() {
             .concat(),
             "a positive duration",
         ),
+        // The secret: hand-started agents need one, it must be private and be a secret.
+        (
+            [&zenoh[..], &listen, &hand].concat(),
+            "only with --key-file FILE",
+        ),
+        (vec!["--key-file", key], "key-file = "),
+        (
+            [&zenoh[..], &["--key-file", open_key]].concat(),
+            "chmod 600",
+        ),
+        (
+            [&zenoh[..], &["--key-file", not_a_key]].concat(),
+            "is not an ARSOn experiment secret",
+        ),
+        (
+            [&zenoh[..], &["--key-file", "/nonexistent/exp.key"]].concat(),
+            "reading the experiment secret",
+        ),
+        // The orchestrator's certificate names the address the agents connect to.
+        (
+            [&zenoh[..], &["--listen", "tcp/0.0.0.0:7447"]].concat(),
+            "not 0.0.0.0",
+        ),
+        (
+            [&zenoh[..], &["--listen", "udp/10.0.0.1:7447"]].concat(),
+            "tcp/HOST:PORT",
+        ),
     ];
     for (args, said) in cases {
         let mut all = vec!["run"];
@@ -253,4 +317,123 @@ fn launch_options_are_refused_where_they_cannot_work() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(said), "{args:?}: {stderr}");
     }
+    // `arson keygen` never overwrites a secret.
+    let out = arson_tests::ipc::arson_output(&["keygen", "--out", key]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("never overwritten"));
+    // An agent over Zenoh without a usable secret refuses to start.
+    let agent = |extra: &[&str]| {
+        let out = std::process::Command::new(arson_tests::agent_bin())
+            .args([
+                "--connect",
+                "tcp/127.0.0.1:7447",
+                "--experiment",
+                "x",
+                "--uav",
+                "0",
+            ])
+            .args(extra)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, stderr) = agent(&[]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("needs the experiment's secret"), "{stderr}");
+    let (code, stderr) = agent(&["--key-file", open_key]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("chmod 600"), "{stderr}");
+    let (code, stderr) = agent(&["--key-file", "-"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("standard input is not an ARSOn experiment secret"),
+        "{stderr}"
+    );
+}
+
+/// What a stranger without QUIC tries at `at` (`tcp/HOST:PORT`): TCP finds nothing listening
+/// in the clear, and a datagram of plain text goes to the QUIC port (dropped, as it is not QUIC).
+fn send_plain_text_to(at: &str) {
+    let addr = at.trim_start_matches("tcp/");
+    assert!(
+        std::net::TcpStream::connect(addr).is_err(),
+        "something listens in the clear at {addr}"
+    );
+    let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+    for _ in 0..3 {
+        udp.send_to(b"PUT arson/** HTTP/1.0\r\n\r\n", addr)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+#[test]
+fn strangers_without_the_secret_are_refused_counted_and_change_nothing() {
+    // The orchestrator waits for three agents started by hand. Before they come, a stranger
+    // sends plain text to its port (TCP finds nothing, UDP datagrams are not QUIC), and an agent
+    // of another experiment (another secret) tries to join as UAV 1 until it gives up (5 s, the
+    // orchestrator listening within them); then the three members come. The stranger read
+    // nothing and changed nothing: the runs and the trace are those of inproc, and every
+    // refusal is counted in the report.
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let args = [
+        "--policy",
+        "greedy-fee",
+        "--agents",
+        "3",
+        "--runs",
+        "4",
+        "--seed",
+        "6",
+    ];
+    let (inproc, inproc_events) = traced(&args, "inproc", "strangers", dir.path());
+    let at = Endpoint::free_loopback()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .0;
+    let name = arson_tests::ipc::unique_name("strangers");
+    let key = arson_tests::ipc::new_secret(&dir.path().join("exp.key"));
+    let foreign = arson_tests::ipc::new_secret(&dir.path().join("foreign.key"));
+    let trace = dir.path().join("strangers-zenoh.jsonl");
+    let mut all = args.to_vec();
+    all.extend(waiting(&at, &name, "60s", &key));
+    all.extend([
+        "--trace",
+        trace.to_str().unwrap_or_else(|| panic!("not UTF-8")),
+    ]);
+    let orch = orchestrator(&all);
+    send_plain_text_to(&at);
+    let mut impostor = hand_command(&at, &name, 1, &foreign);
+    impostor
+        .args(["--connect-timeout-s", "5"])
+        .stderr(Stdio::piped());
+    let impostor = impostor.output().unwrap_or_else(|e| panic!("{e}"));
+    let said = String::from_utf8_lossy(&impostor.stderr);
+    assert_eq!(impostor.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("no orchestrator of experiment") && said.contains("--key-file"),
+        "{said}"
+    );
+    let _members: Vec<Guard> = (0..3)
+        .map(|uav| hand_started(&at, &name, uav, &key))
+        .collect();
+    let zenoh = orch.finished_json(Duration::from_secs(120), "strangers");
+    assert_eq!(zenoh["runs"], inproc["runs"], "the runs changed");
+    assert_eq!(
+        arson_tests::trace::events(&trace),
+        inproc_events,
+        "the trace changed"
+    );
+    let refused = zenoh["strangers"]["refused"].as_u64().unwrap_or(0);
+    // At least one attempt of the impostor, each with its reason.
+    assert!(refused >= 1, "{}", zenoh["strangers"]);
+    let reasons = zenoh["strangers"]["reasons"].as_array().map_or(0, Vec::len);
+    assert!(reasons >= 1, "{}", zenoh["strangers"]);
+    // Nobody else was counted in a run with no stranger.
+    assert_eq!(
+        same(&args, "members-only", dir.path())["strangers"]["refused"],
+        0
+    );
 }

@@ -19,6 +19,7 @@ use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, 
 use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
+use arson_protocol::secret::Secret;
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::zenoh_link::{Endpoint, ZenohAgent};
 use arson_protocol::{Header, PROTOCOL_VERSION};
@@ -49,6 +50,15 @@ pub struct AgentArgs {
     /// of iceoryx2 on this host; the agent exits when the orchestrator's session vanishes.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Option<String>,
+    /// With `--connect`: the experiment's secret (a file from `arson keygen`, readable by its
+    /// owner only), or `-` to read it on standard input (how launched agents get it).
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<PathBuf>,
+    /// With `--connect`: seconds to keep trying to reach the orchestrator (it may start later)
+    /// before giving up [default: 20].
+    #[arg(long, value_name = "S", default_value_t = CONNECT_BOUND.as_secs_f64(),
+          value_parser = parse_connect_timeout)]
+    pub connect_timeout_s: f64,
     /// Microseconds to poll for the next command before sleeping on the event [default: 0].
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
@@ -79,21 +89,41 @@ pub enum ProcessError {
         "give --orchestrator-pid (iceoryx2, started by the orchestrator) or --connect ENDPOINT (Zenoh)"
     )]
     NoOrchestrator,
-    /// The orchestrator's session was not seen within [`CONNECT_BOUND`].
+    /// `--connect` without `--key-file`.
     #[error(
-        "no orchestrator of experiment {experiment:?} answered at {endpoint} within {CONNECT_BOUND:?}"
+        "an agent over Zenoh needs the experiment's secret: --key-file FILE (the file the \
+         orchestrator was given, from `arson keygen`) or --key-file - (on standard input)"
+    )]
+    NoSecret,
+    /// `--connect` with an endpoint of the wrong form.
+    #[error("--connect {0:?}: allowed: {allowed}", allowed = arson_protocol::zenoh_link::ENDPOINT_ALLOWED)]
+    Endpoint(String),
+    /// The orchestrator's session was not seen within `--connect-timeout-s`.
+    #[error(
+        "no orchestrator of experiment {experiment:?} answered at {endpoint} within {bound:?} \
+         (if it runs there, check that --key-file is its secret: a session without it is \
+         refused)"
     )]
     NotConnected {
         /// The experiment asked for.
         experiment: String,
         /// Where.
         endpoint: String,
+        /// How long it tried.
+        bound: Duration,
     },
 }
 
 /// Longest wait of an agent started with `--connect` for the orchestrator to listen and its
-/// session to appear.
+/// session to appear, unless `--connect-timeout-s` says otherwise.
 pub const CONNECT_BOUND: Duration = Duration::from_secs(20);
+
+fn parse_connect_timeout(text: &str) -> Result<f64, String> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0 && *s <= 86_400.0)
+        .ok_or_else(|| format!("{text:?}: allowed: seconds, more than 0 and at most 86400"))
+}
 
 /// Longest wait for one catch-up answer of a peer.
 pub const CATCHUP_TIMEOUT: Duration = Duration::from_secs(2);
@@ -106,6 +136,10 @@ pub const MAX_HELD: usize = 4096;
 
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
+
+/// Exit code of an agent that saw its orchestrator vanish (its parent died, or over Zenoh its
+/// session's token vanished: the orchestrator ended or the link to it was cut).
+pub const EXIT_ORCHESTRATOR_GONE: u8 = 3;
 
 /// How an agent process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -128,12 +162,22 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
         }
         // Started by hand, it may come before the orchestrator listens: it tries again until
         // the bound.
-        let deadline = Instant::now() + CONNECT_BOUND;
-        let at = Endpoint(endpoint.clone());
+        let bound = Duration::from_secs_f64(args.connect_timeout_s);
+        let deadline = Instant::now() + bound;
+        let at =
+            Endpoint::parse(endpoint).ok_or_else(|| ProcessError::Endpoint(endpoint.clone()))?;
+        let key_file = args.key_file.as_ref().ok_or(ProcessError::NoSecret)?;
+        let secret = Secret::read(key_file).map_err(TransportError::from)?;
         let link = loop {
-            match ZenohAgent::connect(&args.experiment, args.uav_id, &at) {
+            match ZenohAgent::connect(&args.experiment, args.uav_id, &at, &secret) {
                 Ok(link) => break link,
-                Err(e) if Instant::now() >= deadline => return Err(e.into()),
+                Err(_) if Instant::now() >= deadline => {
+                    return Err(ProcessError::NotConnected {
+                        experiment: args.experiment.clone(),
+                        endpoint: endpoint.clone(),
+                        bound,
+                    });
+                }
                 Err(_) => std::thread::sleep(Duration::from_millis(250)),
             }
         };
@@ -141,6 +185,7 @@ pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
             return Err(ProcessError::NotConnected {
                 experiment: args.experiment.clone(),
                 endpoint: endpoint.clone(),
+                bound,
             });
         }
         return serve_on(&link, args, || !link.orchestrator_gone(), || {});
@@ -608,18 +653,26 @@ impl Host {
 }
 
 /// The body of an agent binary: runs [`serve`] and maps its end to an exit code (0 on shutdown,
-/// 3 when the orchestrator vanished, 1 on error).
+/// 3 when the orchestrator vanished, 2 on refused input: a missing or unusable secret or
+/// endpoint; 1 on other errors).
 pub fn main(args: &AgentArgs) -> std::process::ExitCode {
     arson_protocol::transport::quiet_logs();
     match serve(args) {
         Ok(Exit::Shutdown) => std::process::ExitCode::SUCCESS,
         Ok(Exit::OrchestratorGone) => {
             tracing::warn!(uav = args.uav_id, "orchestrator gone: exiting");
-            std::process::ExitCode::from(3)
+            std::process::ExitCode::from(EXIT_ORCHESTRATOR_GONE)
         }
         Err(e) => {
             eprintln!("arson-agent {}: error: {e}", args.uav_id);
-            std::process::ExitCode::FAILURE
+            let refused = matches!(
+                e,
+                ProcessError::NoSecret
+                    | ProcessError::Endpoint(_)
+                    | ProcessError::NoOrchestrator
+                    | ProcessError::Transport(TransportError::Secret(_) | TransportError::Name(_))
+            );
+            std::process::ExitCode::from(if refused { 2 } else { 1 })
         }
     }
 }

@@ -37,6 +37,24 @@ impl Link {
 }
 
 impl Link {
+    /// Waits, at most twice Zenoh's lease, until agent `uav`'s last session is seen gone (a
+    /// killed process sends nothing over UDP: its session and tokens linger until the lease
+    /// runs out, and a restarted agent must not share its keys with them, nor be taken for lost
+    /// when the old token vanishes). Whether it is gone; at once under iceoryx2.
+    pub(super) fn await_gone(&self, uav: u32) -> bool {
+        let Link::Zenoh(z) = self else {
+            return true;
+        };
+        let deadline = std::time::Instant::now() + 2 * arson_protocol::zenoh_link::LEASE;
+        while z.is_alive(uav) {
+            if std::time::Instant::now() >= deadline {
+                return false;
+            }
+            let _ = z.wait(std::time::Duration::from_millis(20));
+        }
+        true
+    }
+
     /// Forgets what was seen of agent `uav`'s session, before it is started again.
     pub(super) fn forget(&self, uav: u32) {
         if let Link::Zenoh(z) = self {

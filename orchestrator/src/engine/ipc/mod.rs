@@ -37,6 +37,7 @@ use arson_protocol::orchestrator_to_agent::{
     Command, Control, Observation, RunStart, Setup, command,
 };
 use arson_protocol::rejection::{KINDS, RejectionCounts};
+use arson_protocol::secret::Secret;
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
 use arson_protocol::zenoh_link::{Endpoint, ZenohOrchestrator};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
@@ -223,10 +224,21 @@ impl IpcFleet {
         }
         let ports = if cfg.transport == Transport::Zenoh {
             let at = match &options.zenoh_listen {
-                Some(listen) => Endpoint(listen.clone()),
+                Some(listen) => Endpoint::parse(listen).ok_or_else(|| IpcError::Endpoint {
+                    endpoint: listen.clone(),
+                    allowed: arson_protocol::zenoh_link::ENDPOINT_ALLOWED,
+                })?,
                 None => Endpoint::free_loopback()?,
             };
-            let link = ZenohOrchestrator::listen(&name, cfg.agents, &at)?;
+            let secret = match (&options.zenoh_secret, &options.launch) {
+                (Some(secret), _) => secret.clone(),
+                (None, Launch::Hand { .. }) => return Err(IpcError::HandNeedsSecret),
+                (None, _) => {
+                    Secret::generate().map_err(arson_protocol::link::TransportError::from)?
+                }
+            };
+            let link = ZenohOrchestrator::listen(&name, cfg.agents, &at, &secret)?;
+            options.zenoh_secret = Some(secret);
             // The agents are told to connect where it listens.
             options.zenoh_listen = Some(at.0);
             Link::Zenoh(link)
@@ -407,6 +419,11 @@ impl IpcFleet {
         }
         if let Some(at) = &self.options.zenoh_listen {
             args.extend(["--connect".to_string(), at.clone()]);
+            if !matches!(self.options.launch, Launch::Hand { .. }) {
+                // The secret comes on its standard input, never in its arguments (which every
+                // user of the host may read).
+                args.extend(["--key-file".to_string(), "-".to_string()]);
+            }
         }
         args.extend([
             "--spin-us".to_string(),
@@ -451,8 +468,17 @@ impl IpcFleet {
                 (PathBuf::from(line), c)
             }
         };
-        let child = command
-            .stdin(Stdio::null())
+        let secret = self
+            .options
+            .zenoh_secret
+            .as_ref()
+            .filter(|_| self.options.zenoh_listen.is_some());
+        let mut child = command
+            .stdin(if secret.is_some() {
+                Stdio::piped()
+            } else {
+                Stdio::null()
+            })
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             // Their own process group: a Ctrl-C reaches the orchestrator only, which then
@@ -464,6 +490,14 @@ impl IpcFleet {
                 program,
                 message: e.to_string(),
             })?;
+        if let (Some(secret), Some(mut stdin)) = (secret, child.stdin.take()) {
+            use std::io::Write as _;
+            // About 1 KB, within any pipe's buffer: this does not block. An agent that died
+            // before reading it is found lost like any other.
+            if let Err(e) = stdin.write_all(secret.to_pem().as_bytes()) {
+                tracing::debug!(uav, "handing the secret to the agent: {e}");
+            }
+        }
         self.children[uav as usize] = Some(AgentProcess::Child(child));
         self.last_reply_seq[uav as usize] = None;
         Ok(())
@@ -493,7 +527,20 @@ impl IpcFleet {
             let exited = match slot {
                 Some(child) => match child.try_wait() {
                     // Killed (by a signal), or exited by itself: with an error, since nothing
-                    // but a shutdown or a dead orchestrator ends an agent normally.
+                    // but a shutdown or a dead orchestrator ends an agent normally. One that
+                    // says it lost the orchestrator, which is alive, lost its link (over Zenoh,
+                    // cut: its side of the lease may run out before ours): a lost UAV, not a
+                    // failure (regression: the cut-link test failed when the agent exited
+                    // first).
+                    Ok(Some(status))
+                        if status.code()
+                            == Some(i32::from(arson_agents::process::EXIT_ORCHESTRATOR_GONE)) =>
+                    {
+                        Some((
+                            format!("{status}: it lost its link to the orchestrator"),
+                            false,
+                        ))
+                    }
                     Ok(Some(status)) => Some((status.to_string(), status.signal().is_none())),
                     // Over Zenoh: its session is gone (the link to its host cut, the host
                     // down) while the process we started (e.g. ssh) still runs.
@@ -611,6 +658,13 @@ impl IpcFleet {
         self.noticed.retain(|&u| u != uav);
         self.clean("a dead agent left", false);
         if let Some(link) = &self.ports {
+            if !link.await_gone(uav) {
+                tracing::warn!(
+                    uav,
+                    "the last session of UAV {uav}'s agent is still seen alive twice Zenoh's \
+                     lease after it ended; starting it again anyway"
+                );
+            }
             link.forget(uav);
         }
         // What the dead process sent and nobody read (no other agent is talking now).

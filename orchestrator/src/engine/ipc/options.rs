@@ -103,6 +103,10 @@ pub struct IpcOptions {
     /// Zenoh instead of iceoryx2 (issue 16): the endpoint the orchestrator listens on, which
     /// the agents are told to connect to (`tcp/HOST:PORT`).
     pub zenoh_listen: Option<String>,
+    /// Zenoh only: the experiment's secret (its TLS authority). Without it the fleet makes a
+    /// new one and hands it to the agents it starts (on their standard input); agents started
+    /// by hand need it given here and to each of them as a key file.
+    pub zenoh_secret: Option<arson_protocol::secret::Secret>,
 }
 
 impl IpcOptions {
@@ -135,6 +139,7 @@ impl IpcOptions {
             prewake: (!spin_everywhere).then_some(Duration::from_micros(200)),
             journal_dir: None,
             zenoh_listen: None,
+            zenoh_secret: None,
         }
     }
 }
@@ -279,6 +284,20 @@ pub enum IpcError {
     /// `--agent-launch` or `--wait-for-agents` without Zenoh.
     #[error("agents launched by a template or started by hand need --transport zenoh")]
     LaunchNeedsZenoh,
+    /// `--wait-for-agents` without the secret the hand-started agents hold.
+    #[error(
+        "agents started by hand need the experiment's secret: make one with `arson keygen --out \
+         FILE`, give --key-file FILE here and to every agent"
+    )]
+    HandNeedsSecret,
+    /// The Zenoh endpoint is not one the fleet can listen on.
+    #[error("cannot listen on {endpoint:?}; allowed: {allowed}")]
+    Endpoint {
+        /// What was given.
+        endpoint: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
     /// The experiment was interrupted (Ctrl-C).
     #[error("interrupted")]
     Interrupted,
