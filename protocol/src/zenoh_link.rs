@@ -953,6 +953,38 @@ mod tests {
                 "a stranger saw the orchestrator"
             ),
         }
+        // One that trusts the experiment's authority (its certificate is no secret) but has no
+        // certificate signed by it: the orchestrator's own check refuses it (a stranger who
+        // refuses the orchestrator first, as above, would pass even without that check).
+        let forged = stranger
+            .identity("arson uav 0", false)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let counted_before = counted().unwrap_or(0);
+        let seen = Arc::new(AtomicBool::new(false));
+        let saw = seen.clone();
+        let forged_session = open("client", None, Some(&at), &secret, &forged).ok();
+        let _sub = forged_session.as_ref().map(|session| {
+            session
+                .liveliness()
+                .declare_subscriber(services::orchestrator_alive(exp))
+                .history(true)
+                .callback(move |_| saw.store(true, Ordering::Release))
+                .wait()
+        });
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while counted().unwrap_or(0) <= counted_before {
+            assert!(
+                Instant::now() < deadline,
+                "the forged client was not refused: {:?}",
+                refused_links()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // Refused in the handshake: it never had a session to see the orchestrator's token on.
+        assert!(
+            !seen.load(Ordering::Acquire),
+            "a forged client saw the orchestrator"
+        );
         let addr = at.0.trim_start_matches("tcp/");
         // Nothing listens in the clear; datagrams that are not QUIC are dropped, uncounted.
         assert!(std::net::TcpStream::connect(addr).is_err());
@@ -961,7 +993,7 @@ mod tests {
             .unwrap_or_else(|e| panic!("{e}"));
 
         let deadline = Instant::now() + Duration::from_secs(5);
-        while counted().unwrap_or(0) < before + 1 {
+        while counted().unwrap_or(0) < before + 2 {
             assert!(
                 Instant::now() < deadline,
                 "refusals counted: {:?}, before {before}",
