@@ -607,7 +607,7 @@ impl IpcFleet {
         if let Launch::Hand { wait } = self.options.launch {
             tracing::info!(
                 "waiting up to {wait:?} for {} hand-started agents: arson-agent --connect {} \
-                 --experiment {} --uav ID",
+                 --experiment {} --uav ID --key-file FILE",
                 self.children.len(),
                 self.options.zenoh_listen.as_deref().unwrap_or("ENDPOINT"),
                 self.experiment.name()
@@ -675,7 +675,8 @@ impl IpcFleet {
             tracing::warn!(
                 uav,
                 "waiting up to {wait:?} for UAV {uav}'s agent to be started again by hand (or \
-                 by its host's supervisor): arson-agent --connect {} --experiment {} --uav {uav}",
+                 by its host's supervisor): arson-agent --connect {} --experiment {} --uav {uav} \
+                 --key-file FILE",
                 self.options.zenoh_listen.as_deref().unwrap_or("ENDPOINT"),
                 self.experiment.name()
             );
