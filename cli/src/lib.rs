@@ -4,6 +4,7 @@
 //! `arson-coverage` (chapter 3).
 //!
 //! - [`run`] (`arson run`), [`sweep`] (`arson sweep`, `arson merge`, `arson plot-run`),
+//!   [`replay`] (`arson replay`),
 //!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
 //!   each with its clap options.
 //! - [`refuse`]: how bad input is refused (exit code 2).
@@ -12,6 +13,7 @@ pub mod compare;
 pub mod coverage;
 pub mod keygen;
 pub mod refuse;
+pub mod replay;
 pub mod run;
 pub mod sweep;
 
@@ -49,6 +51,10 @@ pub enum Command {
     /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
     /// confirmations.
     PlotRun(sweep::PlotRunArgs),
+    /// Write a page that plays one traced run (one self-contained HTML file): a time slider,
+    /// every UAV's path, the belief at that time (shared or one UAV's), fires, confirmations,
+    /// messages delivered and dropped, lost and restarted UAVs.
+    Replay(replay::ReplayArgs),
     /// Plan deterministic coverage (perfect sensors, thesis chapter 3): hexagonal observation
     /// points and closed paths from a common depot, certified.
     Coverage(coverage::CoverageArgs),
@@ -71,6 +77,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(args) => sweep::sweep_command(&args),
         Command::Merge(args) => sweep::merge_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),
+        Command::Replay(args) => replay::replay_command(&args),
         Command::Coverage(args) => coverage::coverage_command(&args),
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args),
         Command::Keygen(args) => keygen::keygen_command(&args),

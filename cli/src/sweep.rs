@@ -213,20 +213,11 @@ fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
 
 /// Runs `arson plot-run`: rebuilds one traced run and draws it.
 pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
-    let text = match arson_orchestrator::input::read_text(
-        &args.trace,
-        arson_orchestrator::input::MAX_TRACE_BYTES,
-        "trace",
-    ) {
+    let text = match crate::replay::read_trace(&args.trace) {
         Ok(t) => t,
-        Err(e) => {
-            return Ok(refuse(&format!(
-                "cannot read trace {}: {e}",
-                args.trace.display()
-            )));
-        }
+        Err(refused) => return Ok(refused),
     };
-    let picture = match arson_lab::replay::run_picture(&text, args.run) {
+    let picture = match arson_lab::replay::picture::run_picture(&text, args.run) {
         Ok(p) => p,
         Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
     };

@@ -2,6 +2,7 @@
 //!
 //! - [`architecture`]: the crates' dependencies and the files' import graph, read from the
 //!   sources.
+//! - [`browser`]: headless Chromium for the pages ARSOn writes.
 //! - [`exact`]: expected search times derived by hand (not by the engine) for the policies whose
 //!   paths are fixed in advance, against which the Monte Carlo means are checked.
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
@@ -11,6 +12,7 @@
 //! - [`trace`]: reading the events of `arson run --trace`.
 
 pub mod architecture;
+pub mod browser;
 pub mod exact;
 pub mod ipc;
 pub mod netns;

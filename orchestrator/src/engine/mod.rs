@@ -30,7 +30,7 @@ pub mod ipc;
 mod spread;
 mod trace;
 
-pub use trace::TraceEvent;
+pub use trace::{MessageKind, TraceEvent};
 
 use std::collections::VecDeque;
 
@@ -281,6 +281,8 @@ struct Run<'c> {
     window_s: f64,
     /// Messages made before this time are never asked for again ([`Fleet::keep_from`]).
     keep_from_t_s: f64,
+    /// With a trace: the messages shared since the last trace event, as events.
+    traced_messages: Option<Vec<TraceEvent>>,
 }
 
 impl<'c> Run<'c> {
@@ -318,6 +320,7 @@ impl<'c> Run<'c> {
             unsampled: 0,
             window_s: cfg.lookahead_s(),
             keep_from_t_s: f64::NEG_INFINITY,
+            traced_messages: None,
         }
     }
 
@@ -699,8 +702,33 @@ impl<'c> Run<'c> {
     ) -> Result<(), F::Error> {
         fleet.broadcast(&msg)?;
         let (t_s, t_send_s) = (msg.t_s(), msg.released_t_s());
+        let mut traced = self.traced_messages.is_some().then(|| {
+            let (kind, cell, positive) = match &msg {
+                PeerMessage::Evidence(e) => (
+                    MessageKind::Evidence,
+                    Some(self.grid.one_based(e.cell)),
+                    Some(e.positive != 0),
+                ),
+                PeerMessage::Plan(_) => (MessageKind::Plan, None, None),
+            };
+            TraceEvent::Message {
+                run: u64::from(self.run),
+                t_s,
+                uav: sender as u32,
+                kind,
+                cell,
+                positive,
+                sent_s: (t_send_s != DROPPED_AT_SENDER).then_some(t_send_s),
+                to: Vec::new(),
+                due_s: Vec::new(),
+                dropped: Vec::new(),
+            }
+        });
         if t_send_s == DROPPED_AT_SENDER {
             self.messages.queue_dropped += 1;
+            if let (Some(log), Some(event)) = (self.traced_messages.as_mut(), traced) {
+                log.push(event);
+            }
             return Ok(());
         }
         if t_send_s > t_s {
@@ -737,7 +765,8 @@ impl<'c> Run<'c> {
                 t_send_s,
             };
             self.messages.sent += 1;
-            match delivery_time(&self.channel, &tx) {
+            let due = delivery_time(&self.channel, &tx);
+            match due {
                 Some(t_due_s) => self.queues[receiver].push(InFlight {
                     t_due_s,
                     t_sent_s: t_s,
@@ -745,6 +774,26 @@ impl<'c> Run<'c> {
                 }),
                 None => self.messages.dropped += 1,
             }
+            if let Some(TraceEvent::Message {
+                to, due_s, dropped, ..
+            }) = traced.as_mut()
+            {
+                match due {
+                    Some(t_due_s) => {
+                        to.push(receiver as u32);
+                        due_s.push(t_due_s);
+                    }
+                    None => dropped.push(receiver as u32),
+                }
+            }
+        }
+        if let (Some(log), Some(mut event)) = (self.traced_messages.as_mut(), traced) {
+            if let TraceEvent::Message { due_s, .. } = &mut event
+                && due_s.iter().all(|&d| d == t_send_s)
+            {
+                due_s.clear();
+            }
+            log.push(event);
         }
         Ok(())
     }
@@ -827,6 +876,9 @@ pub fn run_one_traced<F: Fleet>(
     mut trace: Option<&mut dyn FnMut(TraceEvent)>,
 ) -> Result<RunRecord, F::Error> {
     let mut r = Run::new(cfg, run);
+    if trace.is_some() {
+        r.traced_messages = Some(Vec::new());
+    }
     let start = r.start_message();
     fleet.begin_run(&start)?;
     // Without restarts nobody asks for an old message: the mark is at infinity from the start.
@@ -846,7 +898,7 @@ pub fn run_one_traced<F: Fleet>(
             sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
         });
     }
-    let emit = |r: &Run<'_>,
+    let emit = |r: &mut Run<'_>,
                 lost_before: usize,
                 restarted_before: usize,
                 decided: Option<(usize, f64, u32)>,
@@ -879,6 +931,12 @@ pub fn run_one_traced<F: Fleet>(
                 &r.out,
             ));
         }
+        // What the decision shared, after it.
+        if let Some(log) = r.traced_messages.as_mut() {
+            for event in log.drain(..) {
+                t(event);
+            }
+        }
     };
     for uav in 0..r.flights.len() {
         let (l0, r0) = (r.lost.len(), r.restarted.len());
@@ -889,7 +947,7 @@ pub fn run_one_traced<F: Fleet>(
         } else {
             None
         };
-        emit(&r, l0, r0, decided, &mut trace);
+        emit(&mut r, l0, r0, decided, &mut trace);
     }
     let max_time_s = cfg.max_time_s();
     let mut censored = false;
@@ -899,12 +957,12 @@ pub fn run_one_traced<F: Fleet>(
         let next_t_s = r.next_event().map_or(f64::INFINITY, |(_, t)| t);
         r.apply_faults(fleet, next_t_s.min(max_time_s))?;
         let Some((uav, t_s)) = r.next_event() else {
-            emit(&r, l0, r0, None, &mut trace);
+            emit(&mut r, l0, r0, None, &mut trace);
             censored = true;
             break;
         };
         if t_s > max_time_s {
-            emit(&r, l0, r0, None, &mut trace);
+            emit(&mut r, l0, r0, None, &mut trace);
             censored = true;
             break;
         }
@@ -954,7 +1012,7 @@ pub fn run_one_traced<F: Fleet>(
                     r.look(u as u32, cell, t);
                     r.finish(fleet, u, t, code, outcome)?;
                     let decided = r.is_flying(u).then_some((u, t, code));
-                    emit(&r, l0, r0, decided, &mut trace);
+                    emit(&mut r, l0, r0, decided, &mut trace);
                 }
                 continue;
             }
@@ -962,14 +1020,14 @@ pub fn run_one_traced<F: Fleet>(
         let decided = decided
             .filter(|_| r.is_flying(uav))
             .map(|code| (uav, t_s, code));
-        emit(&r, l0, r0, decided, &mut trace);
+        emit(&mut r, l0, r0, decided, &mut trace);
     }
     // Regression (CI of stop 22): an agent found dead while the run's last decisions were
     // taken was dropped from the run's losses, although its crash was reported for that run.
     // It is lost at the time the search ended.
     let (l0, r0) = (r.lost.len(), r.restarted.len());
     r.apply_noticed(fleet)?;
-    emit(&r, l0, r0, None, &mut trace);
+    emit(&mut r, l0, r0, None, &mut trace);
     let record = r.record(censored, fleet.take_rejected());
     if let Some(t) = trace {
         t(TraceEvent::End {

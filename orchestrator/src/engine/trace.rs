@@ -45,6 +45,33 @@ pub enum TraceEvent {
         /// A digest of its whole belief after the decision (equal digests: equal evidence).
         belief_digest: u64,
     },
+    /// A UAV shared what it decided: its evidence or its plan, put on its way to the other UAVs
+    /// as the channel judged it (only in traces; nothing else records single messages).
+    Message {
+        /// The run.
+        run: u64,
+        /// When the sender made it (its decision), seconds.
+        t_s: f64,
+        /// The sender.
+        uav: u32,
+        /// `evidence` or `plan`.
+        kind: MessageKind,
+        /// The sampled cell, for evidence.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cell: Option<[u32; 2]>,
+        /// The sample, for evidence.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        positive: Option<bool>,
+        /// When it left the sender's queue, seconds (none: the queue was full, it never left).
+        sent_s: Option<f64>,
+        /// The UAVs it is on its way to, in id order.
+        to: Vec<u32>,
+        /// When it reaches each of `to`, seconds; empty when every one is due at `sent_s`.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        due_s: Vec<f64>,
+        /// The UAVs the channel dropped it for (loss, range), in id order.
+        dropped: Vec<u32>,
+    },
     /// A UAV was lost.
     Lost {
         /// The run.
@@ -76,6 +103,16 @@ pub enum TraceEvent {
         /// False confirmations.
         errors: u32,
     },
+}
+
+/// What a traced message carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MessageKind {
+    /// One sample: the cell and whether it was positive.
+    Evidence,
+    /// The sender's planned waypoints.
+    Plan,
 }
 
 impl TraceEvent {

@@ -1,0 +1,336 @@
+//! One traced run, read back from the lines of `arson run --trace`: for its static picture
+//! ([`picture`], what `arson plot-run` draws) and for the page that plays it ([`page`], what
+//! `arson replay` writes).
+
+pub mod page;
+pub mod picture;
+
+use arson_orchestrator::engine::{MessageKind, TraceEvent};
+
+/// Why a trace gave no run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// A line is not a trace event.
+    #[error("line {line}: not a trace event: {source}")]
+    NotAnEvent {
+        /// The line's number, from 1.
+        line: usize,
+        /// What the JSON decoder said.
+        source: serde_json::Error,
+    },
+    /// The trace has no start event of that run.
+    #[error("holds no run {run} (it holds {})", runs_text(.held))]
+    NoRun {
+        /// The run asked for.
+        run: u64,
+        /// The runs the trace starts, in order.
+        held: Vec<u64>,
+    },
+}
+
+fn runs_text(held: &[u64]) -> String {
+    match held {
+        [] => "no run at all".to_string(),
+        [one] => format!("run {one} only"),
+        [first, .., last] if (last - first) as usize + 1 == held.len() => {
+            format!("runs {first} to {last}")
+        }
+        _ => format!(
+            "runs {}",
+            held.iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// One decision of a traced run (cells 1-based).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracedDecision {
+    /// Simulation time, seconds.
+    pub t_s: f64,
+    /// The UAV.
+    pub uav: u32,
+    /// Where it decided.
+    pub cell: [u32; 2],
+    /// Its sample there (none at the start).
+    pub sample: Option<bool>,
+    /// Where it flies next.
+    pub next: [u32; 2],
+    /// The cells it confirmed.
+    pub confirmed: Vec<[u32; 2]>,
+}
+
+/// One shared message of a traced run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracedMessage {
+    /// When it was made, seconds.
+    pub t_s: f64,
+    /// The sender.
+    pub uav: u32,
+    /// Evidence or plan.
+    pub kind: MessageKind,
+    /// The evidence: the cell (1-based) and the sample.
+    pub evidence: Option<([u32; 2], bool)>,
+    /// When it left the sender's queue (none: never).
+    pub sent_s: Option<f64>,
+    /// `(receiver, due time in seconds)` of every delivery.
+    pub delivered: Vec<(u32, f64)>,
+    /// The receivers the channel dropped it for.
+    pub dropped: Vec<u32>,
+}
+
+/// How a traced run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TracedEnd {
+    /// Every fire found.
+    pub found: bool,
+    /// Stopped at the time limit.
+    pub censored: bool,
+    /// The search time, seconds.
+    pub search_time_s: f64,
+    /// False confirmations.
+    pub errors: u32,
+}
+
+/// Everything a trace holds of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracedRun {
+    /// The run's number.
+    pub run: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// `[A, B]`.
+    pub grid: [u32; 2],
+    /// Number of UAVs.
+    pub agents: u32,
+    /// The sensor model.
+    pub model: arson_agents::SensorModel,
+    /// The fire cells, 1-based.
+    pub fires: Vec<[u32; 2]>,
+    /// Decisions in trace order (time order).
+    pub decisions: Vec<TracedDecision>,
+    /// Messages in trace order.
+    pub messages: Vec<TracedMessage>,
+    /// `(t_s, uav)` of every loss.
+    pub lost: Vec<(f64, u32)>,
+    /// `(t_s, uav)` of every restart.
+    pub restarted: Vec<(f64, u32)>,
+    /// The end; none when the trace stops before it (interrupted or cut short).
+    pub end: Option<TracedEnd>,
+    /// The trace's last line was cut in the middle (and ignored).
+    pub cut_line: bool,
+}
+
+impl TracedRun {
+    /// The time of the last thing that happened: the search time, or the last event's time.
+    pub fn duration_s(&self) -> f64 {
+        if let Some(end) = self.end {
+            return end.search_time_s;
+        }
+        let last = |x: f64, y: f64| x.max(y);
+        let d = self.decisions.iter().map(|d| d.t_s).fold(0.0, last);
+        let m = self
+            .messages
+            .iter()
+            .flat_map(|m| m.delivered.iter().map(|x| x.1))
+            .fold(d, last);
+        self.lost
+            .iter()
+            .chain(&self.restarted)
+            .map(|x| x.0)
+            .fold(m, last)
+    }
+}
+
+/// Reads run `run` of the JSON-lines `trace`. A last line cut in the middle (a trace of an
+/// interrupted run) is ignored and noted in [`TracedRun::cut_line`]; any other line that is not an
+/// event is refused.
+pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
+    let lines: Vec<(usize, &str)> = trace
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .collect();
+    let mut held = Vec::new();
+    let mut out: Option<TracedRun> = None;
+    let mut cut_line = false;
+    for (k, &(n, line)) in lines.iter().enumerate() {
+        let event: TraceEvent = match serde_json::from_str(line) {
+            Ok(e) => e,
+            Err(_) if k + 1 == lines.len() && !trace.ends_with('\n') => {
+                cut_line = true;
+                break;
+            }
+            Err(source) => {
+                return Err(ReplayError::NotAnEvent {
+                    line: n + 1,
+                    source,
+                });
+            }
+        };
+        match event {
+            TraceEvent::Start {
+                run: r,
+                seed,
+                fires,
+                grid,
+                agents,
+                sensor,
+            } => {
+                held.push(r);
+                if r == run {
+                    out = Some(TracedRun {
+                        run,
+                        seed,
+                        grid,
+                        agents,
+                        model: arson_agents::SensorModel {
+                            p_tp: sensor[0],
+                            p_fp: sensor[1],
+                            prior: sensor[2],
+                            p_sure: sensor[3],
+                        },
+                        fires,
+                        decisions: Vec::new(),
+                        messages: Vec::new(),
+                        lost: Vec::new(),
+                        restarted: Vec::new(),
+                        end: None,
+                        cut_line: false,
+                    });
+                }
+            }
+            TraceEvent::Decision {
+                run: r,
+                t_s,
+                uav,
+                cell,
+                sample,
+                next,
+                confirmed,
+                ..
+            } => {
+                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                    o.decisions.push(TracedDecision {
+                        t_s,
+                        uav,
+                        cell,
+                        sample,
+                        next,
+                        confirmed,
+                    });
+                }
+            }
+            TraceEvent::Message {
+                run: r,
+                t_s,
+                uav,
+                kind,
+                cell,
+                positive,
+                sent_s,
+                to,
+                due_s,
+                dropped,
+            } => {
+                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                    let due = |i: usize| due_s.get(i).copied().or(sent_s).unwrap_or(t_s);
+                    o.messages.push(TracedMessage {
+                        t_s,
+                        uav,
+                        kind,
+                        evidence: cell.zip(positive),
+                        sent_s,
+                        delivered: to.iter().enumerate().map(|(i, &u)| (u, due(i))).collect(),
+                        dropped,
+                    });
+                }
+            }
+            TraceEvent::Lost { run: r, t_s, uav } => {
+                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                    o.lost.push((t_s, uav));
+                }
+            }
+            TraceEvent::Restarted { run: r, t_s, uav } => {
+                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                    o.restarted.push((t_s, uav));
+                }
+            }
+            TraceEvent::End {
+                run: r,
+                found,
+                censored,
+                search_time_s,
+                errors,
+            } => {
+                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                    o.end = Some(TracedEnd {
+                        found,
+                        censored,
+                        search_time_s,
+                        errors,
+                    });
+                }
+            }
+        }
+    }
+    let mut out = out.ok_or(ReplayError::NoRun { run, held })?;
+    out.cut_line = cut_line;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRACE: &str = concat!(
+        r#"{"type":"start","run":0,"seed":1,"fires":[[2,1]],"grid":[2,2],"agents":2,"sensor":[0.9,0.1,0.25,0.95]}"#,
+        "\n",
+        r#"{"type":"decision","run":0,"t_s":0.0,"uav":0,"cell":[1,1],"sample":null,"posterior":null,"next":[2,1],"confirmed":[],"belief_digest":0}"#,
+        "\n",
+        r#"{"type":"message","run":0,"t_s":0.0,"uav":0,"kind":"plan","sent_s":0.0,"to":[1],"due_s":[5.0],"dropped":[]}"#,
+        "\n",
+        r#"{"type":"message","run":0,"t_s":4.0,"uav":0,"kind":"evidence","cell":[2,1],"positive":true,"sent_s":4.0,"to":[],"dropped":[1]}"#,
+        "\n",
+        r#"{"type":"lost","run":0,"t_s":6.0,"uav":1}"#,
+        "\n",
+        r#"{"type":"end","run":0,"found":true,"censored":false,"search_time_s":9.0,"errors":0}"#,
+        "\n",
+        r#"{"type":"start","run":1,"seed":2,"fires":[[1,1]],"grid":[2,2],"agents":2,"sensor":[0.9,0.1,0.25,0.95]}"#,
+        "\n",
+    );
+
+    #[test]
+    fn a_run_is_read_with_its_messages_losses_and_end() {
+        let r = read_run(TRACE, 0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.decisions.len(), 1);
+        assert_eq!(r.messages.len(), 2);
+        assert_eq!(r.messages[0].delivered, vec![(1, 5.0)]);
+        assert_eq!(r.messages[1].evidence, Some(([2, 1], true)));
+        assert_eq!(r.messages[1].dropped, vec![1]);
+        assert_eq!(r.lost, vec![(6.0, 1)]);
+        assert_eq!(r.end.map(|e| e.search_time_s), Some(9.0));
+        assert!(!r.cut_line);
+        // Run 1 has no end: its duration is that of its last event (none: 0).
+        let r1 = read_run(TRACE, 1).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((r1.end, r1.duration_s()), (None, 0.0));
+    }
+
+    #[test]
+    fn a_missing_run_names_the_runs_held_and_a_cut_last_line_is_noted() {
+        let e = read_run(TRACE, 7).err().map(|e| e.to_string());
+        assert_eq!(e.as_deref(), Some("holds no run 7 (it holds runs 0 to 1)"));
+        let cut = &TRACE[..TRACE.len() - 20];
+        let r = read_run(cut, 0).unwrap_or_else(|e| panic!("{e}"));
+        assert!(r.cut_line);
+        // A bad line elsewhere is refused with its number.
+        let bad = TRACE.replacen(r#"{"type":"lost""#, r#"{"type":"lose""#, 1);
+        let e = read_run(&bad, 0)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.starts_with("line 5: not a trace event"), "{e}");
+    }
+}

@@ -1,0 +1,54 @@
+//! One traced run rebuilt for its static picture: what `arson plot-run` draws.
+
+use super::{ReplayError, read_run};
+use crate::figures::RunPicture;
+
+/// The picture of run `run` of a trace: every UAV's sampled cells, the final shared belief
+/// rebuilt from every sample of the run (exact under the perfect channel, where every UAV holds
+/// every sample), the fires and the confirmed cells.
+pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
+    let traced = read_run(trace, run)?;
+    let [a, b] = traced.grid;
+    let cells = a as usize * b as usize;
+    let mut counts = vec![[0u32; 2]; cells];
+    let mut paths = vec![Vec::new(); traced.agents as usize];
+    let mut confirmed: Vec<[u32; 2]> = Vec::new();
+    for d in &traced.decisions {
+        let i = (d.cell[1] - 1) as usize * a as usize + (d.cell[0] - 1) as usize;
+        match d.sample {
+            Some(true) => counts[i][0] += 1,
+            Some(false) => counts[i][1] += 1,
+            None => {}
+        }
+        if d.sample.is_some()
+            && let Some(p) = paths.get_mut(d.uav as usize)
+        {
+            p.push(d.cell);
+        }
+        for cell in &d.confirmed {
+            if !confirmed.contains(cell) {
+                confirmed.push(*cell);
+            }
+        }
+    }
+    let posterior = counts
+        .iter()
+        .map(|[p, n]| traced.model.posterior(*p, *n))
+        .collect();
+    let outcome = match traced.end {
+        Some(end) => format!(
+            "{}, {:.3} h",
+            if end.found { "found" } else { "censored" },
+            end.search_time_s / 3600.0
+        ),
+        None => "unfinished".to_string(),
+    };
+    Ok(RunPicture {
+        title: format!("run {run} ({} UAVs): {outcome}", traced.agents),
+        grid: traced.grid,
+        posterior,
+        paths,
+        fires: traced.fires,
+        confirmed,
+    })
+}

@@ -1,0 +1,231 @@
+//! `arson replay` with the real binary, and its page in a real browser (headless Chromium): the
+//! page draws, shows another picture at another time, logs no error; bad input is refused with
+//! exit code 2.
+
+use std::path::Path;
+
+use arson_tests::browser;
+use arson_tests::ipc::arson_output;
+
+/// A traced run of 3 UAVs with a lossy, slow channel, a loss and a restart: every kind of event
+/// the page draws.
+fn traced_run(dir: &Path) -> std::path::PathBuf {
+    let trace = dir.join("trace.jsonl");
+    let t = trace.to_str().unwrap_or_default();
+    let out = arson_output(&[
+        "run",
+        "--agents",
+        "3",
+        "--grid",
+        "12x12",
+        "--runs",
+        "2",
+        "--seed",
+        "8",
+        "--drop",
+        "0.3",
+        "--latency-s",
+        "20",
+        "--kill",
+        "1@60s",
+        "--restart-after",
+        "45s",
+        "--trace",
+        t,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    trace
+}
+
+/// The RGB pixels of a PNG file.
+fn pixels(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader
+        .next_frame(&mut buf)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let step = info.color_type.samples();
+    assert!(step >= 3, "{}: not a colour image", path.display());
+    let px = buf[..info.buffer_size()]
+        .chunks(step)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (info.width, info.height, px)
+}
+
+#[test]
+fn the_replay_page_plays_the_run_in_a_real_browser() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = traced_run(dir.path());
+    let events = arson_tests::trace::events(&trace);
+    let of_run_1 = |kind: &str| {
+        events
+            .iter()
+            .filter(|e| e["run"] == 1 && e["type"] == kind)
+            .count()
+    };
+    // The run holds what the page is to show.
+    assert!(of_run_1("message") > 0 && of_run_1("lost") > 0 && of_run_1("restarted") > 0);
+    let dropped = events
+        .iter()
+        .filter(|e| e["run"] == 1 && e["type"] == "message")
+        .any(|e| e["dropped"].as_array().is_some_and(|d| !d.is_empty()));
+    assert!(dropped, "the channel dropped nothing in run 1");
+
+    let page = dir.path().join("run.html");
+    let out = arson_output(&[
+        "replay",
+        trace.to_str().unwrap_or_default(),
+        "--run",
+        "1",
+        "--out",
+        page.to_str().unwrap_or_default(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let html = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{e}"));
+    for outside in ["src=", "href=", "url(", "http://", "https://"] {
+        assert!(
+            !html.contains(outside),
+            "the page reaches outside: {outside}"
+        );
+    }
+
+    // Two moments of the run, the second in UAV 2's own view.
+    let url = format!("file://{}", page.display());
+    let mut shots = Vec::new();
+    for (k, fragment) in ["#t=0.15", "#t=0.85&view=uav2&msgs=all"].iter().enumerate() {
+        let png = dir.path().join(format!("shot-{k}.png"));
+        let profile = dir.path().join(format!("profile-{k}"));
+        let out = browser::screenshot(&profile, &format!("{url}{fragment}"), &png, 1200, 900);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "chromium {fragment}: {stderr}");
+        let logged = browser::console_messages(&stderr);
+        assert_eq!(logged.len(), 1, "{fragment}: the page logged {logged:?}");
+        assert!(
+            logged[0].starts_with("arson-replay: ready in "),
+            "{fragment}: the page logged {logged:?}"
+        );
+        shots.push(pixels(&png));
+    }
+    for (k, (w, h, px)) in shots.iter().enumerate() {
+        assert_eq!((*w, *h), (1200, 900), "screenshot {k}");
+        let mut colours: Vec<[u8; 3]> = px.clone();
+        colours.sort_unstable();
+        colours.dedup();
+        let light = px.iter().filter(|p| p.iter().all(|&c| c > 235)).count();
+        assert!(
+            colours.len() > 50,
+            "screenshot {k} is blank: {} colours",
+            colours.len()
+        );
+        assert!(
+            light < px.len() * 98 / 100,
+            "screenshot {k} is nearly blank: {light} of {} pixels light",
+            px.len()
+        );
+    }
+    let differ = shots[0]
+        .2
+        .iter()
+        .zip(&shots[1].2)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differ > shots[0].2.len() / 100,
+        "the two moments look the same: {differ} pixels differ"
+    );
+
+    // The document after the script: drawn, no error shown.
+    let out = browser::dom(&dir.path().join("profile-dom"), &url);
+    let dom = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        dom.contains("data-ready=\"1\""),
+        "the page never got ready: {dom}"
+    );
+    assert!(!dom.contains("data-error"), "the page failed: {dom}");
+
+    // Keep the screenshots of a run when asked (docs/figures holds the chapter 4 demo run's).
+    if let Some(keep) = std::env::var_os("ARSON_KEEP_SCREENSHOTS") {
+        for k in 0..2 {
+            let from = dir.path().join(format!("shot-{k}.png"));
+            let to = Path::new(&keep).join(format!("replay-{k}.png"));
+            std::fs::copy(&from, &to).unwrap_or_else(|e| panic!("{}: {e}", to.display()));
+        }
+    }
+}
+
+#[test]
+fn bad_replay_input_is_refused_with_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = traced_run(dir.path());
+    let t = trace.to_str().unwrap_or_default();
+    let html = dir.path().join("r.html");
+    let h = html.to_str().unwrap_or_default();
+    let missing = dir.path().join("none.jsonl");
+    let bad = dir.path().join("bad.jsonl");
+    let text = std::fs::read_to_string(&trace).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        &bad,
+        text.replacen("\"type\":\"decision\"", "\"type\":\"decide\"", 1),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let nowhere = dir.path().join("no-such-folder").join("r.html");
+    for (args, says) in [
+        (
+            vec!["replay", t, "--out", "r.svg"],
+            "the replay page is HTML; give a file name ending in .html",
+        ),
+        (
+            vec!["replay", t, "--out", nowhere.to_str().unwrap_or_default()],
+            "no folder",
+        ),
+        (
+            vec!["replay", missing.to_str().unwrap_or_default(), "--out", h],
+            "cannot read trace",
+        ),
+        (
+            vec!["replay", t, "--out", h, "--run", "5"],
+            "holds no run 5 (it holds runs 0 to 1)",
+        ),
+        (
+            vec!["replay", bad.to_str().unwrap_or_default(), "--out", h],
+            "line 2: not a trace event",
+        ),
+    ] {
+        let out = arson_output(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!html.exists(), "{args:?} wrote a page");
+    }
+    // A trace cut in the middle of a line (an interrupted run) still plays, with a warning.
+    let cut = dir.path().join("cut.jsonl");
+    let end = text.rfind("{\"type\":\"end\"").unwrap_or(text.len());
+    std::fs::write(&cut, &text[..end + 10]).unwrap_or_else(|e| panic!("{e}"));
+    let out = arson_output(&[
+        "replay",
+        cut.to_str().unwrap_or_default(),
+        "--run",
+        "1",
+        "--out",
+        h,
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("stops before run 1 ends (its last line is cut)"),
+        "{stderr}"
+    );
+    assert!(html.exists());
+}
