@@ -4,7 +4,7 @@
 //! `arson-coverage` (chapter 3).
 //!
 //! - [`run`] (`arson run`), [`sweep`] (`arson sweep`, `arson merge`, `arson plot-run`),
-//!   [`replay`] (`arson replay`),
+//!   [`plot`] (`arson plot`), [`replay`] (`arson replay`),
 //!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
 //!   each with its clap options.
 //! - [`refuse`]: how bad input is refused (exit code 2).
@@ -12,6 +12,7 @@
 pub mod compare;
 pub mod coverage;
 pub mod keygen;
+pub mod plot;
 pub mod refuse;
 pub mod replay;
 pub mod run;
@@ -48,6 +49,9 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
     Merge(sweep::MergeArgs),
+    /// Redraw a sweep's figures from its output folder, with another x axis, facet, scale, unit,
+    /// title or format (svg, png, pdf), without running anything.
+    Plot(plot::PlotArgs),
     /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
     /// confirmations.
     PlotRun(sweep::PlotRunArgs),
@@ -76,6 +80,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Compare(args) => compare::compare_command(&args),
         Command::Sweep(args) => sweep::sweep_command(&args),
         Command::Merge(args) => sweep::merge_command(&args),
+        Command::Plot(args) => plot::plot_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),
         Command::Replay(args) => replay::replay_command(&args),
         Command::Coverage(args) => coverage::coverage_command(&args),

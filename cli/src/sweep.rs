@@ -12,7 +12,7 @@ use serde_json::json;
 
 use arson_lab::manifest::{git_commit, machine, unix_s, write_manifest};
 use arson_lab::references::read_references;
-use arson_lab::sweep::plots::write_figures;
+use arson_lab::sweep::plots::{PlotOptions, write_figures};
 use arson_lab::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
 use arson_lab::sweep::{Sweep, parse_shard};
 use arson_orchestrator::config::Transport;
@@ -125,7 +125,7 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let jobs = read_jobs(out).context("reading the job files")?;
     write_tables(out, &jobs).context("writing the tables")?;
-    let figures = write_figures(out, &jobs, &references).context("drawing the figures")?;
+    let (figures, _) = draw_figures(out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
         "figures": figures,
         "arson_version": env!("CARGO_PKG_VERSION"),
@@ -172,7 +172,7 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
-    write_figures(&args.out, &jobs, &references).context("drawing the figures")?;
+    draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
         "arson_version": env!("CARGO_PKG_VERSION"),
         "git_commit": git_commit(),
@@ -209,6 +209,26 @@ fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
         runs += job.config.runs;
     }
     println!("{jobs} job(s), {runs} run(s) in all");
+}
+
+/// Draws the figures of the sweep in `out` (its jobs `jobs`), saying on standard error why any
+/// figure was not drawn; returns the files written and how many figures were not drawn.
+pub(crate) fn draw_figures(
+    out: &std::path::Path,
+    jobs: &std::collections::BTreeMap<usize, JobResult>,
+    references: &[arson_lab::figures::Line],
+    opts: &PlotOptions,
+) -> anyhow::Result<(Vec<String>, usize)> {
+    let figures = write_figures(out, jobs, references, opts).context("drawing the figures")?;
+    for note in &figures.notes {
+        eprintln!("note: {note}");
+    }
+    let written = figures
+        .written
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    Ok((written, figures.notes.len()))
 }
 
 /// Runs `arson plot-run`: rebuilds one traced run and draws it.

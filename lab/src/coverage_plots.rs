@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::figures::{FigureError, err, legend};
+use crate::figures::common::{FigureError, err, legend};
 use arson_coverage::study::{Best, COMPARED};
 
 /// Fig 3-3: the overlap ratio against N, with its limit dashed.

@@ -19,7 +19,7 @@ pub enum ReferenceError {
     },
 }
 
-/// Reads `LABEL=FILE.csv` reference lines, in hours (a reference has no spread).
+/// Reads `LABEL=FILE.csv` reference lines, in seconds (a reference has no spread).
 pub fn read_references(specs: &[String]) -> Result<Vec<Line>, ReferenceError> {
     let mut lines = Vec::new();
     for spec in specs {
@@ -49,12 +49,12 @@ pub fn read_references(specs: &[String]) -> Result<Vec<Line>, ReferenceError> {
                 .unwrap_or("")
                 .parse()
                 .map_err(|_| bad(format!("bad mean_s in {row:?}")))?;
-            let h = y / 3600.0;
-            points.push((x, h, h, h));
+            points.push((x, y, y, y));
         }
         lines.push(Line {
             label: label.to_string(),
             points,
+            reference: true,
         });
     }
     Ok(lines)

@@ -67,7 +67,22 @@ fn shards_merged_equal_the_unsharded_sweep() {
     for name in ["runs.csv", "summary.csv", "figures/boxplots.svg"] {
         assert_eq!(read(&whole, name), read(&merged, name), "{name}");
     }
-    assert!(read(&whole, "figures/boxplots.svg").contains("search time (h)"));
+    // The time unit follows the data: seconds below 2 min, minutes below 2 h, else hours.
+    let longest_s = read(&whole, "runs.csv")
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(9).and_then(|t| t.parse::<f64>().ok()))
+        .fold(0.0, f64::max);
+    let unit = match longest_s {
+        t if t < 120.0 => "s",
+        t if t < 7200.0 => "min",
+        _ => "h",
+    };
+    let boxes = read(&whole, "figures/boxplots.svg");
+    assert!(
+        boxes.contains(&format!("search time ({unit})")),
+        "{longest_s} s: not in {unit}"
+    );
     // 2 x 2 cells x 3 policies = 12 jobs, 7 runs each, plus the header.
     assert_eq!(read(&whole, "runs.csv").lines().count(), 12 * 7 + 1);
     assert_eq!(read(&whole, "summary.csv").lines().count(), 12 + 1);
@@ -240,8 +255,8 @@ fn channel_settings_are_sweep_axes() {
     for figure in ["mean", "duplicate_looks", "belief_gap"] {
         let svg = read(&whole, &format!("figures/{figure}.svg"));
         assert!(
-            svg.contains("drop = 1"),
-            "{figure}: a line per value of the first axis"
+            svg.contains("loss = 1") && svg.contains("loss = 0"),
+            "{figure}: a panel per value of the first axis"
         );
     }
 }

@@ -46,6 +46,7 @@ pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
     Ok(RunPicture {
         title: format!("run {run} ({} UAVs): {outcome}", traced.agents),
         grid: traced.grid,
+        prior: traced.model.prior,
         posterior,
         paths,
         fires: traced.fires,

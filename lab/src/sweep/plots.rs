@@ -1,12 +1,180 @@
-//! The figures of a sweep's output folder, drawn from its job files.
+//! The figures of a sweep's output folder, drawn from its job files: what `arson sweep` writes
+//! and `arson plot` redraws with other choices, without running anything.
+//!
+//! - `boxplots`: the search times of every cell, one box per policy, one scale for all panels.
+//! - `mean` (search time), `errors` (false confirmations per run) and, when the UAVs sent
+//!   messages, `duplicate_looks` and `belief_gap`: a statistic with its 95% CI against a numeric
+//!   axis, one line per policy, one panel per value of another axis (small multiples).
+//!
+//! A figure that cannot be drawn is never skipped in silence: [`Figures::notes`] says why.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::store::JobResult;
+use crate::figures::axis::TimeUnit;
 use crate::figures::{
-    COLOURS, FigureError, Line, Panel, boxplots, mean_lines, mean_with_ci, svg_to_png,
+    COLOURS, Facet, FigureError, Format, Line, LineFigure, Panel, boxplots, export, line_figure,
+    mean_with_ci,
 };
+use arson_orchestrator::scoring::RunRecord;
+
+/// A statistic a line figure draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Metric {
+    /// The mean search time (`mean`).
+    SearchTime,
+    /// False confirmations per run (`errors`).
+    Errors,
+    /// Duplicate looks per run (`duplicate_looks`).
+    DuplicateLooks,
+    /// The largest log-odds gap between UAVs at the end (`belief_gap`).
+    BeliefGap,
+}
+
+impl Metric {
+    /// Every metric, in the order figures are drawn.
+    pub const ALL: [Metric; 4] = [
+        Self::SearchTime,
+        Self::Errors,
+        Self::DuplicateLooks,
+        Self::BeliefGap,
+    ];
+
+    /// The metrics' names, for messages.
+    pub const ALLOWED: &'static str = "search-time, errors, duplicate-looks or belief-gap";
+
+    /// The metric named `text`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text {
+            "search-time" | "mean" => Some(Self::SearchTime),
+            "errors" => Some(Self::Errors),
+            "duplicate-looks" => Some(Self::DuplicateLooks),
+            "belief-gap" => Some(Self::BeliefGap),
+            _ => None,
+        }
+    }
+
+    /// Its figure's file stem.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Self::SearchTime => "mean",
+            Self::Errors => "errors",
+            Self::DuplicateLooks => "duplicate_looks",
+            Self::BeliefGap => "belief_gap",
+        }
+    }
+
+    /// Whether it means anything only when the UAVs sent messages.
+    fn needs_messages(self) -> bool {
+        matches!(self, Self::DuplicateLooks | Self::BeliefGap)
+    }
+
+    fn of_run(self, r: &RunRecord, unit: TimeUnit) -> f64 {
+        match self {
+            Self::SearchTime => r.search_time_s / unit.seconds(),
+            Self::Errors => f64::from(r.errors),
+            Self::DuplicateLooks => r.duplicate_looks as f64,
+            Self::BeliefGap => r.belief_spread.max_log_odds_gap,
+        }
+    }
+
+    fn describe(self, unit: TimeUnit) -> String {
+        match self {
+            Self::SearchTime => format!("mean search time ({}), 95% CI", unit.symbol()),
+            Self::Errors => "false confirmations per run, 95% CI".into(),
+            Self::DuplicateLooks => "duplicate looks per run, 95% CI".into(),
+            Self::BeliefGap => "largest log-odds gap between UAVs (nats), 95% CI".into(),
+        }
+    }
+
+    fn headline(self) -> &'static str {
+        match self {
+            Self::SearchTime => "mean search time",
+            Self::Errors => "false confirmations",
+            Self::DuplicateLooks => "duplicate looks",
+            Self::BeliefGap => "belief gap between UAVs",
+        }
+    }
+}
+
+/// The choices of a sweep's figures; the default is what `arson sweep` draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotOptions {
+    /// The title [default: from the sweep's name and axes].
+    pub title: Option<String>,
+    /// The axis along x [default: the last numeric axis].
+    pub x: Option<String>,
+    /// The axis whose values get a panel each, `policy`, or `none` [default: the first other
+    /// axis].
+    pub facet: Option<String>,
+    /// The line figures [default: every one that applies].
+    pub metrics: Vec<Metric>,
+    /// Log x: `None` leaves it to the data (more than two decades).
+    pub log_x: Option<bool>,
+    /// Log y on the line figures.
+    pub log_y: bool,
+    /// The time unit [default: from the data].
+    pub unit: Option<TimeUnit>,
+    /// The file formats.
+    pub formats: Vec<Format>,
+}
+
+impl Default for PlotOptions {
+    fn default() -> Self {
+        Self {
+            title: None,
+            x: None,
+            facet: None,
+            metrics: Vec::new(),
+            log_x: None,
+            log_y: false,
+            unit: None,
+            formats: vec![Format::Svg, Format::Png],
+        }
+    }
+}
+
+/// What [`write_figures`] wrote, and why any figure was not drawn.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Figures {
+    /// The files written.
+    pub written: Vec<PathBuf>,
+    /// Why a figure was not drawn, one sentence each.
+    pub notes: Vec<String>,
+}
+
+/// Why a sweep's figures were refused.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// No job files.
+    #[error("no finished jobs to draw")]
+    NoJobs,
+    /// An option names an axis the sweep does not have.
+    #[error("--{option} {axis}: the sweep has no axis {axis} (it has {allowed})")]
+    NoAxis {
+        /// `x` or `facet`.
+        option: &'static str,
+        /// The axis named.
+        axis: String,
+        /// The sweep's axes.
+        allowed: String,
+    },
+    /// The x axis has values that are not numbers.
+    #[error("--x {axis}: its values are not numbers ({value:?}), so it cannot be an x axis")]
+    NotNumeric {
+        /// The axis.
+        axis: String,
+        /// A value that is not a number.
+        value: String,
+    },
+    /// The facet is the x axis.
+    #[error("--facet {0}: that is the x axis; facet by another axis, policy or none")]
+    FacetIsX(String),
+    /// A figure failed to draw.
+    #[error(transparent)]
+    Figure(#[from] FigureError),
+}
 
 /// The number an axis value stands for on a plot: the value itself, or `A B` for a grid `AxB`.
 fn numeric(value: &str) -> Option<f64> {
@@ -17,57 +185,149 @@ fn numeric(value: &str) -> Option<f64> {
     Some(a.trim().parse::<f64>().ok()? * b.trim().parse::<f64>().ok()?)
 }
 
-/// Writes `figures/boxplots.svg` and, for a sweep whose last axis is numeric (of one axis, or of
-/// two with lines per value of the first), `figures/mean.svg` (with the `references` lines added)
-/// and `figures/errors.svg`, plus `figures/duplicate_looks.svg` and `figures/belief_gap.svg` when
-/// the UAVs sent messages, each also as PNG (the lines only while each gets its own colour).
-/// Returns the files written.
+/// How an axis reads on a figure: `P_TP`, `M (UAVs)`, ...
+pub fn axis_name(key: &str) -> String {
+    match key {
+        "ptp" => "P_TP".into(),
+        "pfp" => "P_FP".into(),
+        "agents" | "uavs" => "M (UAVs)".into(),
+        "grid" => "cells A x B".into(),
+        "drop" => "message loss probability".into(),
+        "latency-s" => "latency (s)".into(),
+        "range-m" => "radio range (m)".into(),
+        "cell-m" => "cell size (m)".into(),
+        "speed" => "speed (m/s)".into(),
+        other => other.replace('-', " "),
+    }
+}
+
+/// An axis in a panel's title, short: `M = 4, loss = 0.3`.
+fn axis_short(key: &str) -> String {
+    match key {
+        "agents" | "uavs" => "M".into(),
+        "drop" => "loss".into(),
+        "latency-s" => "latency (s)".into(),
+        "range-m" => "range (m)".into(),
+        other => axis_name(other),
+    }
+}
+
+/// The title of a sweep's figure: `Fig 4-8: mean search time against M (UAVs)` for a sweep named
+/// after a thesis figure, else the headline and the sweep's name.
+fn title_of(sweep: &str, what: &str) -> String {
+    let thesis = sweep
+        .strip_prefix("fig")
+        .and_then(|rest| rest.split_once('-'))
+        .and_then(|(a, b)| {
+            let b: String = b.chars().take_while(char::is_ascii_digit).collect();
+            (a.chars().all(|c| c.is_ascii_digit()) && !a.is_empty() && !b.is_empty())
+                .then(|| format!("Fig {a}-{b}"))
+        });
+    match thesis {
+        Some(fig) => format!("{fig}: {what}"),
+        None => format!("{what} ({sweep})"),
+    }
+}
+
+/// Writes the figures of the sweep whose jobs are `jobs` into `out/figures/`, with `references`
+/// (search times in seconds) on the mean search time figure. Returns the files written and why
+/// any figure was not drawn.
 pub fn write_figures(
     out: &Path,
     jobs: &BTreeMap<usize, JobResult>,
     references: &[Line],
-) -> Result<Vec<String>, FigureError> {
-    let title = jobs
-        .values()
-        .next()
-        .map(|j| j.sweep.clone())
-        .unwrap_or_default();
-    let title = title.as_str();
+    opts: &PlotOptions,
+) -> Result<Figures, PlotError> {
+    let first = jobs.values().next().ok_or(PlotError::NoJobs)?;
+    let sweep = first.sweep.clone();
+    let axes: Vec<String> = first.axes.iter().map(|(k, _)| k.clone()).collect();
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| FigureError {
         path: dir.display().to_string(),
         message: e.to_string(),
     })?;
-    let mut written = Vec::new();
-    // Cells in job order; within a cell, policies in job order.
+    let mut figures = Figures::default();
+    let unit = opts.unit.unwrap_or_else(|| {
+        let max_s = jobs
+            .values()
+            .flat_map(|j| j.runs.iter().map(|r| r.search_time_s))
+            .fold(0.0, f64::max);
+        TimeUnit::for_max_s(max_s)
+    });
+    let axis_index = |option: &'static str, name: &str| {
+        axes.iter()
+            .position(|a| a == name)
+            .ok_or_else(|| PlotError::NoAxis {
+                option,
+                axis: name.to_string(),
+                allowed: if axes.is_empty() {
+                    "none".into()
+                } else {
+                    axes.join(", ")
+                },
+            })
+    };
+    // The x axis: as asked, else the last whose values are all numbers.
+    let x_axis = match &opts.x {
+        Some(name) => {
+            let i = axis_index("x", name)?;
+            if let Some(j) = jobs.values().find(|j| numeric(&j.axes[i].1).is_none()) {
+                return Err(PlotError::NotNumeric {
+                    axis: name.clone(),
+                    value: j.axes[i].1.clone(),
+                });
+            }
+            Some(i)
+        }
+        None => (0..axes.len())
+            .rev()
+            .find(|&i| jobs.values().all(|j| numeric(&j.axes[i].1).is_some())),
+    };
+    // The facet: as asked (an axis, policy or none), else the first other axis.
+    #[derive(Clone, Copy, PartialEq)]
+    enum FacetBy {
+        None,
+        Policy,
+        Axis(usize),
+    }
+    let facet = match opts.facet.as_deref() {
+        Some("none") => FacetBy::None,
+        Some("policy") => FacetBy::Policy,
+        Some(name) => {
+            let i = axis_index("facet", name)?;
+            if Some(i) == x_axis {
+                return Err(PlotError::FacetIsX(name.to_string()));
+            }
+            FacetBy::Axis(i)
+        }
+        None => (0..axes.len())
+            .find(|&i| Some(i) != x_axis)
+            .map_or(FacetBy::None, FacetBy::Axis),
+    };
+
+    // Boxplots: a panel per cell, in job order; rows by the first axis when there are two.
     let mut cells: BTreeMap<usize, Vec<&JobResult>> = BTreeMap::new();
     for j in jobs.values() {
         cells.entry(j.cell).or_default().push(j);
     }
-    let hours = |j: &JobResult| {
-        j.runs
-            .iter()
-            .map(|r| r.search_time_s / 3600.0)
-            .collect::<Vec<f64>>()
-    };
     let panels: Vec<Panel> = cells
         .values()
         .map(|js| Panel {
             title: js[0]
                 .axes
                 .iter()
-                .map(|(k, v)| format!("{k} = {v}"))
+                .map(|(k, v)| format!("{} = {v}", axis_short(k)))
                 .collect::<Vec<_>>()
                 .join(", "),
-            boxes: js.iter().map(|j| (j.policy.clone(), hours(j))).collect(),
+            boxes: js
+                .iter()
+                .map(|j| {
+                    let v = j.runs.iter().map(|r| r.search_time_s / unit.seconds());
+                    (j.policy.clone(), v.collect())
+                })
+                .collect(),
         })
         .collect();
-    let axes = jobs
-        .values()
-        .next()
-        .map(|j| j.axes.clone())
-        .unwrap_or_default();
-    // Two axes: one row per value of the first, one column per value of the second (Fig 4-5).
     let columns = if axes.len() == 2 {
         let mut seen: Vec<&str> = jobs.values().map(|j| j.axes[1].1.as_str()).collect();
         seen.sort_unstable();
@@ -76,100 +336,148 @@ pub fn write_figures(
     } else {
         panels.len().min(4)
     };
-    let path = dir.join("boxplots.svg");
-    boxplots(&path, title, &panels, columns)?;
-    written.push(path.display().to_string());
-
-    // Lines against the last axis when it is numeric: one per policy (one axis), or one per
-    // policy and value of the first axis (two axes), as long as each line gets its own colour.
-    let x_axis = axes.len().checked_sub(1).filter(|&i| i <= 1);
-    let line_of = |j: &JobResult| -> Option<(String, f64)> {
-        let i = x_axis?;
-        let x = numeric(&j.axes[i].1)?;
-        let label = if i == 0 {
-            j.policy.clone()
-        } else {
-            format!("{}, {} = {}", j.policy, j.axes[0].0, j.axes[0].1)
-        };
-        Some((label, x))
+    let over = if axes.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " for each {}",
+            axes.iter()
+                .map(|a| axis_name(a))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        )
     };
-    let all_numeric = jobs.values().all(|j| line_of(j).is_some());
-    let mut labels: Vec<String> = jobs
-        .values()
-        .filter_map(|j| line_of(j).map(|l| l.0))
-        .collect();
-    labels.sort_unstable();
-    labels.dedup();
-    if all_numeric && x_axis.is_some() && labels.len() <= COLOURS {
-        let key = &axes[axes.len() - 1].0;
-        let x_desc = if key == "grid" {
-            "cells A B".to_string()
+    let title = opts
+        .title
+        .clone()
+        .unwrap_or_else(|| title_of(&sweep, &format!("search time of each policy{over}")));
+    let path = dir.join("boxplots.svg");
+    boxplots(
+        &path,
+        &title,
+        &format!("search time ({})", unit.symbol()),
+        &panels,
+        columns,
+    )?;
+    figures.written.extend(export(&path, &opts.formats)?);
+
+    let Some(x_axis) = x_axis else {
+        figures.notes.push(if axes.is_empty() {
+            "no line figures: the sweep has no axis to draw them against (boxplots only)".into()
         } else {
-            key.clone()
-        };
-        let lines_of = |value: &dyn Fn(&JobResult) -> (f64, f64, f64)| {
-            let mut lines: Vec<Line> = Vec::new();
-            for j in jobs.values() {
-                let Some((label, x)) = line_of(j) else {
-                    continue;
-                };
-                let (m, lo, hi) = value(j);
-                match lines.iter_mut().find(|l| l.label == label) {
-                    Some(l) => l.points.push((x, m, lo, hi)),
-                    None => lines.push(Line {
-                        label,
-                        points: vec![(x, m, lo, hi)],
-                    }),
+            format!(
+                "no line figures: no axis has numbers only ({}); boxplots only",
+                axes.join(", ")
+            )
+        });
+        return Ok(figures);
+    };
+    let messages = jobs
+        .values()
+        .any(|j| j.runs.iter().any(|r| r.messages.sent > 0));
+    let metrics: Vec<Metric> = if opts.metrics.is_empty() {
+        Metric::ALL.to_vec()
+    } else {
+        opts.metrics.clone()
+    };
+    let x_key = &axes[x_axis];
+    for metric in metrics {
+        if metric.needs_messages() && !messages {
+            // Asked for, it is said; by default these figures are only made when they apply.
+            if !opts.metrics.is_empty() {
+                figures.notes.push(format!(
+                    "{}: not drawn, the UAVs sent no messages (one UAV each, or a channel that \
+                     delivers nothing)",
+                    metric.stem()
+                ));
+            }
+            continue;
+        }
+        // Group the jobs into facets, then lines, then points.
+        let mut facets: Vec<Facet> = Vec::new();
+        for j in jobs.values() {
+            let facet_title = match facet {
+                FacetBy::None => String::new(),
+                FacetBy::Policy => j.policy.clone(),
+                FacetBy::Axis(i) => format!("{} = {}", axis_short(&j.axes[i].0), j.axes[i].1),
+            };
+            let mut label: Vec<String> = Vec::new();
+            if facet != FacetBy::Policy {
+                label.push(j.policy.clone());
+            }
+            for (i, (k, v)) in j.axes.iter().enumerate() {
+                if i != x_axis && facet != FacetBy::Axis(i) {
+                    label.push(format!("{} = {v}", axis_short(k)));
                 }
             }
-            for l in &mut lines {
+            let label = label.join(", ");
+            let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
+            let values: Vec<f64> = j.runs.iter().map(|r| metric.of_run(r, unit)).collect();
+            let (m, lo, hi) = mean_with_ci(&values);
+            let f = match facets.iter_mut().position(|f| f.title == facet_title) {
+                Some(k) => &mut facets[k],
+                None => {
+                    facets.push(Facet {
+                        title: facet_title,
+                        lines: Vec::new(),
+                    });
+                    facets.last_mut().ok_or(PlotError::NoJobs)?
+                }
+            };
+            match f.lines.iter_mut().find(|l| l.label == label) {
+                Some(l) => l.points.push((x, m, lo, hi)),
+                None => f.lines.push(Line {
+                    label,
+                    points: vec![(x, m, lo, hi)],
+                    reference: false,
+                }),
+            }
+        }
+        for f in &mut facets {
+            for l in &mut f.lines {
                 l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
-            lines
+            if metric == Metric::SearchTime {
+                f.lines.extend(references.iter().map(|r| {
+                    Line {
+                        points: r
+                            .points
+                            .iter()
+                            .map(|p| {
+                                let s = unit.seconds();
+                                (p.0, p.1 / s, p.2 / s, p.3 / s)
+                            })
+                            .collect(),
+                        ..r.clone()
+                    }
+                }));
+            }
+        }
+        let what = format!("{} against {}", metric.headline(), axis_name(x_key));
+        let figure = LineFigure {
+            title: opts
+                .title
+                .clone()
+                .unwrap_or_else(|| title_of(&sweep, &what)),
+            x_desc: axis_name(x_key),
+            y_desc: metric.describe(unit),
+            log_x: opts.log_x,
+            log_y: opts.log_y,
+            facets,
         };
-        let mut lines = lines_of(&|j| mean_with_ci(&hours(j)));
-        lines.extend(references.iter().cloned());
-        let mut figures = vec![("mean.svg", "mean search time (h), 95% CI", lines)];
-        // False confirmations per run (the thesis's error ratio), per policy.
-        let errors = lines_of(&|j| {
-            let r = j.summary.error_ratio;
-            (r, r, r)
-        });
-        figures.push((
-            "errors.svg",
-            "false confirmations per run (error ratio)",
-            errors,
-        ));
-        // With messages between UAVs: what cooperation did.
-        if jobs
-            .values()
-            .any(|j| j.runs.iter().any(|r| r.messages.sent > 0))
-        {
-            let per_run = |f: fn(&arson_orchestrator::scoring::RunRecord) -> f64| {
-                move |j: &JobResult| mean_with_ci(&j.runs.iter().map(f).collect::<Vec<f64>>())
-            };
-            figures.push((
-                "duplicate_looks.svg",
-                "duplicate looks per run, 95% CI",
-                lines_of(&per_run(|r| r.duplicate_looks as f64)),
+        if figure.most_lines() > COLOURS {
+            figures.notes.push(format!(
+                "{}: not drawn, {} lines in one panel and {COLOURS} colours to tell them apart; \
+                 choose a facet with --facet (policy or one of {})",
+                metric.stem(),
+                figure.most_lines(),
+                axes.join(", ")
             ));
-            figures.push((
-                "belief_gap.svg",
-                "largest log-odds gap between UAVs at the end (nats), 95% CI",
-                lines_of(&per_run(|r| r.belief_spread.max_log_odds_gap)),
-            ));
+            continue;
         }
-        for (name, y_desc, lines) in figures {
-            let path = dir.join(name);
-            mean_lines(&path, title, &x_desc, y_desc, &lines)?;
-            written.push(path.display().to_string());
-        }
+        let path = dir.join(format!("{}.svg", metric.stem()));
+        line_figure(&path, &figure)?;
+        figures.written.extend(export(&path, &opts.formats)?);
     }
-    for svg in written.clone() {
-        let svg = Path::new(&svg).to_path_buf();
-        let png = svg.with_extension("png");
-        svg_to_png(&svg, &png)?;
-        written.push(png.display().to_string());
-    }
-    Ok(written)
+    Ok(figures)
 }

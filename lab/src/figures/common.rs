@@ -1,0 +1,246 @@
+//! What every figure shares: the error, the palette, box statistics, and the export to PNG and
+//! PDF.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use arson_orchestrator::scoring::{mean_ci95, quantile};
+
+/// A failure drawing a figure.
+#[derive(Debug, thiserror::Error)]
+#[error("drawing {path}: {message}")]
+pub struct FigureError {
+    /// The file.
+    pub path: String,
+    /// What failed.
+    pub message: String,
+}
+
+/// One line of a figure: `(x, y, ci low, ci high)` points, in the figure's units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Line {
+    /// What it is (a policy, or a reference's name).
+    pub label: String,
+    /// Points in x order.
+    pub points: Vec<(f64, f64, f64, f64)>,
+    /// A reference (a bound, a theoretical value): drawn dashed, without error bars.
+    pub reference: bool,
+}
+
+/// Lines one figure can tell apart by colour.
+pub const COLOURS: usize = PALETTE.len();
+
+pub(crate) const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+    RGBColor(214, 39, 40),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
+];
+
+/// The error maker for plotters' errors drawing the figure at `path`.
+pub(crate) fn draw_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> FigureError + '_ {
+    move |x| FigureError {
+        path: path.display().to_string(),
+        message: x.to_string(),
+    }
+}
+
+/// The error maker of a figure written to `path`.
+pub(crate) fn err(path: &Path) -> impl Fn(String) -> FigureError + '_ {
+    move |message| FigureError {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Draws the legend of `chart` in its upper right corner, on a white ground of `opacity`.
+pub(crate) fn legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    opacity: f64,
+    path: &Path,
+) -> Result<(), FigureError>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(opacity))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| err(path)(x.to_string()))
+}
+
+/// Box statistics: `(q1, median, q3, whisker low, whisker high, outliers)`.
+pub fn box_stats(values: &[f64]) -> (f64, f64, f64, f64, f64, Vec<f64>) {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let (q1, med, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
+    let iqr = q3 - q1;
+    let (lo_fence, hi_fence) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
+    let inside: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| *x >= lo_fence && *x <= hi_fence)
+        .collect();
+    let w_lo = inside.first().copied().unwrap_or(q1);
+    let w_hi = inside.last().copied().unwrap_or(q3);
+    let outliers = v
+        .into_iter()
+        .filter(|x| *x < lo_fence || *x > hi_fence)
+        .collect();
+    (q1, med, q3, w_lo, w_hi, outliers)
+}
+
+/// The system's fonts, loaded once, with `sans-serif` mapped to the first sans family found.
+fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
+    static DB: std::sync::OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> =
+        std::sync::OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_system_fonts();
+        if let Ok(extra) = std::env::var("ARSON_FONT") {
+            let _ = db.load_font_file(extra);
+        }
+        let sans = db
+            .faces()
+            .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
+            .find(|name| name.contains("Sans") && !name.contains("Mono"));
+        if let Some(name) = sans {
+            db.set_sans_serif_family(name);
+        } else {
+            tracing::warn!(
+                "no sans-serif font found: PNG figures will have no text (set ARSON_FONT to a .ttf)"
+            );
+        }
+        std::sync::Arc::new(db)
+    })
+    .clone()
+}
+
+/// Renders the SVG figure `svg` to the PNG `png`, at twice its size.
+pub fn svg_to_png(svg: &Path, png: &Path) -> Result<(), FigureError> {
+    let e = err(png);
+    let tree = svg_tree(svg, png)?;
+    let size = tree.size().to_int_size();
+    let scale = 2.0;
+    let (w, h) = (
+        (size.width() as f32 * scale) as u32,
+        (size.height() as f32 * scale) as u32,
+    );
+    let mut pixmap =
+        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| e(format!("cannot allocate {w}x{h}")))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.save_png(png).map_err(|x| e(x.to_string()))
+}
+
+/// A file format for figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// SVG, as drawn.
+    Svg,
+    /// PNG, rendered at twice the SVG's size.
+    Png,
+    /// PDF (vector, text embedded): what journals take.
+    Pdf,
+}
+
+impl Format {
+    /// The format named `svg`, `png` or `pdf`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text {
+            "svg" => Some(Self::Svg),
+            "png" => Some(Self::Png),
+            "pdf" => Some(Self::Pdf),
+            _ => None,
+        }
+    }
+
+    /// The formats' names, for messages.
+    pub const ALLOWED: &'static str = "svg, png or pdf";
+
+    /// Its file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Svg => "svg",
+            Self::Png => "png",
+            Self::Pdf => "pdf",
+        }
+    }
+}
+
+/// Writes the figure drawn at `svg` in each of `formats` beside it (same stem), removing the SVG
+/// when it is not one of them; returns the files written, in the order of `formats`.
+pub fn export(svg: &Path, formats: &[Format]) -> Result<Vec<std::path::PathBuf>, FigureError> {
+    let mut written = Vec::new();
+    for &f in formats {
+        let out = svg.with_extension(f.extension());
+        match f {
+            Format::Svg => {}
+            Format::Png => svg_to_png(svg, &out)?,
+            Format::Pdf => svg_to_pdf(svg, &out)?,
+        }
+        written.push(out);
+    }
+    if !formats.contains(&Format::Svg) {
+        std::fs::remove_file(svg).map_err(|x| err(svg)(x.to_string()))?;
+    }
+    Ok(written)
+}
+
+fn svg_tree(svg: &Path, out: &Path) -> Result<resvg::usvg::Tree, FigureError> {
+    let e = err(out);
+    let text = std::fs::read_to_string(svg).map_err(|x| e(x.to_string()))?;
+    let options = resvg::usvg::Options {
+        fontdb: font_db(),
+        ..resvg::usvg::Options::default()
+    };
+    resvg::usvg::Tree::from_str(&text, &options).map_err(|x| e(x.to_string()))
+}
+
+/// Converts the SVG figure `svg` to the PDF `pdf` (vector; fonts embedded).
+pub fn svg_to_pdf(svg: &Path, pdf: &Path) -> Result<(), FigureError> {
+    let e = err(pdf);
+    let tree = svg_tree(svg, pdf)?;
+    let bytes = svg2pdf::to_pdf(
+        &tree,
+        svg2pdf::ConversionOptions::default(),
+        svg2pdf::PageOptions::default(),
+    )
+    .map_err(|x| e(x.to_string()))?;
+    std::fs::write(pdf, bytes).map_err(|x| e(x.to_string()))
+}
+
+/// `(mean, ci low, ci high)` of `values` (the mean itself for the bounds with fewer than 2).
+pub fn mean_with_ci(values: &[f64]) -> (f64, f64, f64) {
+    let (m, ci) = mean_ci95(values);
+    let [lo, hi] = ci.unwrap_or([m, m]);
+    (m, lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_statistics_follow_the_thesis_rule() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 100.0];
+        let (q1, med, q3, lo, hi, out) = box_stats(&v);
+        assert_eq!((q1, med, q3), (3.0, 5.0, 7.0));
+        assert_eq!((lo, hi), (1.0, 8.0));
+        assert_eq!(out, vec![100.0]);
+    }
+}

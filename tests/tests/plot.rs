@@ -1,0 +1,214 @@
+//! `arson plot` with the real binary: a sweep's figures redrawn from its folder (another x axis,
+//! facet, unit, scale, formats including PDF) without running anything, figures that cannot be
+//! drawn said and never skipped in silence, bad input refused with exit code 2.
+
+use std::path::Path;
+
+use arson_tests::ipc::arson_output;
+
+/// The texts of an SVG figure (titles, labels, ticks), trimmed.
+fn texts(svg: &str) -> Vec<String> {
+    svg.split("</text>")
+        .filter_map(|part| part.rsplit_once('>').map(|(_, t)| t.trim().to_string()))
+        .filter(|t| !t.is_empty())
+        .collect()
+}
+
+fn has(svg: &str, text: &str) -> bool {
+    texts(svg).iter().any(|t| t == text)
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap_or_default()
+}
+
+/// A sweep of 4 policies x 3 x 2 cells (12 lines if drawn in one panel) and one over the prior
+/// (three decades), in `dir`.
+fn sweeps(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let two = dir.join("two.toml");
+    std::fs::write(
+        &two,
+        "runs = 6\nseed = 5\npolicies = [\"psychic\", \"random\", \"coverage\", \"greedy\"]\n\
+         [base]\ngrid = \"5x5\"\n[axes]\nptp = [0.9, 0.6, 0.5]\npfp = [0.0, 0.1]\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let prior = dir.join("prior.toml");
+    std::fs::write(
+        &prior,
+        "runs = 6\nseed = 5\npolicies = [\"greedy\"]\n[base]\ngrid = \"5x5\"\n\
+         [axes]\nprior = [0.001, 0.01, 0.1, 0.5]\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut outs = Vec::new();
+    for file in [&two, &prior] {
+        let out = file.with_extension("");
+        let o = arson_output(&["sweep", path(file), "--out", path(&out), "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outs.push(out);
+    }
+    (outs[0].clone(), outs[1].clone())
+}
+
+#[test]
+fn plot_redraws_a_sweep_with_other_choices_and_every_format() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (two, prior) = sweeps(tmp.path());
+    let runs_before = std::fs::read(two.join("runs.csv")).unwrap_or_else(|e| panic!("{e}"));
+    // The sweep's own mean figure: 12 lines faceted into a panel per P_TP, never skipped.
+    let mean = std::fs::read_to_string(two.join("figures/mean.svg"))
+        .unwrap_or_else(|e| panic!("mean.svg of a 16-line sweep: {e}"));
+    assert!(
+        has(&mean, "P_TP = 0.9") && has(&mean, "P_TP = 0.5"),
+        "{:?}",
+        texts(&mean)
+    );
+
+    let redrawn = tmp.path().join("redrawn");
+    let out = arson_output(&[
+        "plot",
+        path(&two),
+        "--x",
+        "ptp",
+        "--facet",
+        "policy",
+        "--unit",
+        "s",
+        "--title",
+        "Sensor quality",
+        "--format",
+        "svg,pdf",
+        "--format",
+        "png",
+        "--out",
+        path(&redrawn),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for stem in ["boxplots", "mean", "errors"] {
+        for ext in ["svg", "pdf", "png"] {
+            let f = redrawn.join(format!("figures/{stem}.{ext}"));
+            let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            let magic: &[u8] = match ext {
+                "pdf" => b"%PDF-",
+                "png" => b"\x89PNG",
+                _ => b"<svg",
+            };
+            assert!(bytes.starts_with(magic), "{} is not {ext}", f.display());
+        }
+    }
+    let mean =
+        std::fs::read_to_string(redrawn.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(has(&mean, "Sensor quality"), "{:?}", texts(&mean));
+    assert!(has(&mean, "mean search time (s), 95% CI"));
+    assert!(
+        has(&mean, "greedy") && has(&mean, "P_FP = 0.1"),
+        "facets by policy, lines by P_FP: {:?}",
+        texts(&mean)
+    );
+    // Nothing ran: the tables are untouched.
+    let runs_after = std::fs::read(two.join("runs.csv")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(runs_before, runs_after);
+
+    // PDF only: no SVG left behind.
+    let pdf_only = tmp.path().join("pdf-only");
+    let out = arson_output(&[
+        "plot",
+        path(&prior),
+        "--format",
+        "pdf",
+        "--out",
+        path(&pdf_only),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(pdf_only.join("figures/mean.pdf").exists());
+    assert!(!pdf_only.join("figures/mean.svg").exists());
+
+    // The prior spans three decades: a log x axis by itself, with decade ticks; --linear-x
+    // gives a linear one.
+    let svg = |dir: &Path| {
+        std::fs::read_to_string(dir.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let log = svg(&prior);
+    assert!(
+        has(&log, "0.001") && has(&log, "0.01") && has(&log, "0.1"),
+        "{:?}",
+        texts(&log)
+    );
+    let linear = tmp.path().join("linear");
+    let out = arson_output(&["plot", path(&prior), "--linear-x", "--out", path(&linear)]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let linear = svg(&linear);
+    assert!(
+        has(&linear, "0.2") && has(&linear, "0.3") && !has(&linear, "0.001"),
+        "a linear axis ticks 0.1 apart: {:?}",
+        texts(&linear)
+    );
+    assert!(
+        !has(&log, "0.3"),
+        "a log axis has no 0.3 tick: {:?}",
+        texts(&log)
+    );
+}
+
+#[test]
+fn plot_says_what_it_cannot_draw_and_refuses_bad_input() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (two, _) = sweeps(tmp.path());
+    let d = path(&two);
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap_or_else(|e| panic!("{e}"));
+    let elsewhere = tmp.path().join("elsewhere");
+    let o = path(&elsewhere);
+    for (args, says) in [
+        (
+            vec!["plot", d, "--x", "nope", "--out", o],
+            "the sweep has no axis nope (it has ptp, pfp)",
+        ),
+        (
+            vec!["plot", d, "--facet", "pfp", "--out", o],
+            "--facet pfp: that is the x axis",
+        ),
+        (
+            vec!["plot", d, "--unit", "days", "--out", o],
+            "\"days\" is not a unit: s, min or h",
+        ),
+        (
+            vec!["plot", d, "--format", "jpg", "--out", o],
+            "\"jpg\" is not a format: svg, png or pdf",
+        ),
+        (
+            vec!["plot", d, "--y", "speed", "--out", o],
+            "is not a metric: search-time, errors",
+        ),
+        (vec!["plot", path(&empty)], "holds no job files"),
+        (
+            vec!["plot", path(&tmp.path().join("none"))],
+            "is not a folder",
+        ),
+        // Asked for and impossible: said, and refused.
+        (
+            vec!["plot", d, "--facet", "none", "--out", o],
+            "mean: not drawn, 12 lines in one panel and 10 colours to tell them apart",
+        ),
+        (
+            vec!["plot", d, "--y", "belief-gap", "--out", o],
+            "belief_gap: not drawn, the UAVs sent no messages",
+        ),
+    ] {
+        let out = arson_output(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
