@@ -73,7 +73,7 @@ pub fn write(out: &Path, built_sqrt_n: u32) -> Result<Vec<MapWins>, CoverageFigu
     )?;
     method_map(
         &svg("fig3-15-formula.svg"),
-        "Fig 3-15: loss ratio E_loss / N of the best method, formulas (log shade: black 1e-4, white 1)",
+        "Fig 3-15: loss ratio E_loss / N of the best method, formulas",
         &formula,
         true,
     )?;
@@ -102,7 +102,7 @@ pub fn write(out: &Path, built_sqrt_n: u32) -> Result<Vec<MapWins>, CoverageFigu
     )?;
     method_map(
         &svg("fig3-15-built.svg"),
-        "Fig 3-15: loss ratio of the best built plan (log shade: black 1e-4, white 1)",
+        "Fig 3-15: loss ratio of the best built plan",
         &cells,
         true,
     )?;

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use crate::figures::axis::tick;
 use crate::figures::common::{FigureError, err, legend};
 use arson_coverage::study::{Best, COMPARED};
 
@@ -21,12 +22,17 @@ pub fn overlap_figure(path: &Path, curve: &[(f64, f64)], limit: f64) -> Result<(
             ("sans-serif", 18),
         )
         .margin(12)
+        // Room for the last x tick's label at the right edge.
+        .margin_right(28)
         .x_label_area_size(40)
         .y_label_area_size(56)
         .build_cartesian_2d((1f64..n_max).log_scale(), 0f64..1f64)
         .map_err(|x| e(x.to_string()))?;
     chart
         .configure_mesh()
+        .light_line_style(TRANSPARENT)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .x_desc("number of circles N (A = B)")
         .y_desc("(O_max - O_hex) / O_max")
         .draw()
@@ -48,7 +54,11 @@ pub fn overlap_figure(path: &Path, curve: &[(f64, f64)], limit: f64) -> Result<(
         ))
         .map_err(|x| e(x.to_string()))?
         .label(format!("limit 1 - 3 sqrt(3) / (2 pi) = {limit:.3}"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+        .legend(|(x, y)| {
+            // Dashed, as the line it stands for.
+            let dash = |x0: i32| PathElement::new(vec![(x0, 0), (x0 + 5, 0)], BLACK);
+            EmptyElement::at((x, y)) + dash(0) + dash(8) + dash(16)
+        });
     legend(&mut chart, 0.9, path)?;
     root.present().map_err(|x| e(x.to_string()))
 }
@@ -66,14 +76,16 @@ pub struct MapCell {
     pub best: Best,
 }
 
+/// Boxes grey, Flower orange, Lanes blue: apart in print and for colour-blind readers.
 const METHOD_COLOURS: [RGBColor; 3] = [
-    RGBColor(150, 150, 150),
-    RGBColor(250, 250, 250),
-    RGBColor(70, 110, 200),
+    RGBColor(153, 153, 153),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 114, 178),
 ];
 
-/// Fig 3-14 (`loss = false`: the best method, Boxes grey, Flower white, Lanes blue) or Fig 3-15
-/// (`loss = true`: its loss ratio, darker is lower) over `M` (x) and `sqrt(N)` (y).
+/// Fig 3-14 (`loss = false`: the best method, Boxes grey, Flower orange, Lanes blue) or Fig 3-15
+/// (`loss = true`: its loss ratio, darker is lower, with a colour bar) over `M` (x) and `sqrt(N)`
+/// (y).
 pub fn method_map(
     path: &Path,
     title: &str,
@@ -83,8 +95,10 @@ pub fn method_map(
     let e = err(path);
     let m_max = cells.iter().map(|c| c.m).max().unwrap_or(1);
     let y_max = cells.iter().map(|c| c.sqrt_n_hi).fold(1.0, f64::max);
-    let root = SVGBackend::new(path, (760, 520)).into_drawing_area();
+    let bar_w = if loss { 110 } else { 0 };
+    let root = SVGBackend::new(path, (760 + bar_w, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let (root, bar) = root.split_horizontally(760);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 16))
         .margin(12)
@@ -95,6 +109,8 @@ pub fn method_map(
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .x_desc("UAVs M")
         .y_desc("sqrt(N)")
         .draw()
@@ -129,7 +145,40 @@ pub fn method_map(
             Rectangle::new([(x - 0.5, lo), (x + 0.5, hi)], col.filled())
         }))
         .map_err(|x| e(x.to_string()))?;
-    if !loss {
+    if loss {
+        // The colour bar: the 24 shades from 1e-4 (black) to 1 (white), decades labelled.
+        let (x0, y_top, h) = (14, 60, 380);
+        let font = ("sans-serif", 12).into_font().color(&BLACK);
+        bar.draw(&Text::new("loss ratio", (x0 - 4, y_top - 24), font.clone()))
+            .map_err(|x| e(x.to_string()))?;
+        for k in 0..24 {
+            let r = 10f64.powf(-4.0 + 4.0 * (f64::from(k) + 0.5) / 24.0);
+            let y1 = y_top + h - (k * h / 24);
+            let y0 = y_top + h - ((k + 1) * h / 24);
+            bar.draw(&Rectangle::new(
+                [(x0, y0), (x0 + 22, y1)],
+                shade(r).filled(),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+        }
+        bar.draw(&Rectangle::new(
+            [(x0, y_top), (x0 + 22, y_top + h)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|x| e(x.to_string()))?;
+        for d in 0..=4 {
+            let y = y_top + h - d * h / 4;
+            let label = if d == 4 {
+                "1".to_string()
+            } else {
+                format!("1e-{}", 4 - d)
+            };
+            bar.draw(&PathElement::new(vec![(x0 + 22, y), (x0 + 27, y)], BLACK))
+                .map_err(|x| e(x.to_string()))?;
+            bar.draw(&Text::new(label, (x0 + 30, y - 6), font.clone()))
+                .map_err(|x| e(x.to_string()))?;
+        }
+    } else {
         for (k, method) in COMPARED.iter().enumerate() {
             let c = METHOD_COLOURS[k];
             chart
@@ -140,7 +189,9 @@ pub fn method_map(
                 .map_err(|x| e(x.to_string()))?
                 .label(method.name())
                 .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 6), (x + 14, y + 6)], ShapeStyle::from(c).filled())
+                    EmptyElement::at((x, y))
+                        + Rectangle::new([(0, -6), (14, 6)], ShapeStyle::from(c).filled())
+                        + Rectangle::new([(0, -6), (14, 6)], BLACK.stroke_width(1))
                 });
         }
         legend(&mut chart, 0.9, path)?;
