@@ -36,11 +36,15 @@ pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
         .map(|[p, n]| traced.model.posterior(*p, *n))
         .collect();
     let outcome = match traced.end {
-        Some(end) => format!(
-            "{}, {:.3} h",
-            if end.found { "found" } else { "censored" },
-            end.search_time_s / 3600.0
-        ),
+        Some(end) => {
+            let unit = crate::figures::axis::TimeUnit::for_max_s(end.search_time_s);
+            format!(
+                "{} at {:.1} {}",
+                if end.found { "found" } else { "censored" },
+                end.search_time_s / unit.seconds(),
+                unit.symbol()
+            )
+        }
         None => "unfinished".to_string(),
     };
     Ok(RunPicture {
