@@ -2,14 +2,16 @@
 //!
 //! - [`sweep`]: sweep files into validated jobs ([`sweep::Sweep`]), the atomic job store with its
 //!   tables `runs.csv` and `summary.csv` and the merge of shards ([`sweep::store`]), and a sweep's
-//!   figures ([`sweep::plots`]).
+//!   figures and their choices, what `arson plot` redraws ([`sweep::plots`]).
 //! - [`manifest`]: the provenance of an output folder (`manifest.json`): the only wall-clock
 //!   reads.
-//! - [`figures`]: boxplots, mean and error plots, run pictures and coverage pictures (SVG with
-//!   plotters, PNG through resvg); [`coverage_plots`]: chapter 3's maps and overlap figure;
+//! - [`figures`]: boxplots, line figures in small multiples, run pictures and coverage pictures
+//!   (SVG with plotters, PNG through resvg, PDF through svg2pdf), with axis choices made from the
+//!   data ([`figures::axis`]); [`coverage_plots`]: chapter 3's maps and overlap figure;
 //!   [`coverage_figures`]: every figure of chapter 3 into one folder.
 //! - [`references`]: reference lines for the mean plots, read from CSV.
-//! - [`replay`]: one traced run rebuilt for its picture.
+//! - [`replay`]: one traced run read back from a trace, for its picture ([`replay::picture`])
+//!   and for the self-contained page that plays it ([`replay::page`]).
 //! - [`report`]: the human summary and the JSON report of `arson run`.
 //!
 //! Everything here is deterministic but the manifest: the same jobs give the same bytes.
