@@ -8,8 +8,8 @@ use clap::Args;
 
 use arson_lab::figures::Format;
 use arson_lab::figures::axis::TimeUnit;
-use arson_lab::references::read_references;
-use arson_lab::sweep::plots::{Metric, PlotError, PlotOptions};
+use arson_lab::references::{read_references, read_stored};
+use arson_lab::sweep::plots::{BaselineLines, Metric, PlotError, PlotOptions};
 use arson_lab::sweep::store::read_jobs;
 
 use crate::refuse::refuse;
@@ -53,9 +53,19 @@ pub struct PlotArgs {
     #[arg(long, value_name = "OUT")]
     pub out: Option<PathBuf>,
     /// An extra line for the mean search time figure: LABEL=FILE.csv, x in the first column and
-    /// the mean search time in seconds in a column `mean_s` (repeatable).
+    /// the mean search time in seconds in a column `mean_s` (repeatable; drawn beside those the
+    /// sweep was given, which DIR/references.csv keeps).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
+    /// When the mean search time figure draws each cell's psychic time and lower bound (dashed):
+    /// auto (on the figures against M), always or never [default: auto].
+    #[arg(long, value_name = "WHEN", value_parser = parse_baselines)]
+    pub baselines: Option<BaselineLines>,
+}
+
+fn parse_baselines(text: &str) -> Result<BaselineLines, String> {
+    BaselineLines::parse(text)
+        .ok_or_else(|| format!("{text:?} is not a choice: {}", BaselineLines::ALLOWED))
 }
 
 fn parse_metric(text: &str) -> Result<Metric, String> {
@@ -89,7 +99,10 @@ pub(crate) fn plot_command(args: &PlotArgs) -> anyhow::Result<ExitCode> {
             args.dir.display()
         )));
     }
-    let references = match read_references(&args.reference) {
+    let references = match read_stored(&args.dir).and_then(|mut kept| {
+        kept.extend(read_references(&args.reference)?);
+        Ok(kept)
+    }) {
         Ok(r) => r,
         Err(e) => return Ok(refuse(&e)),
     };
@@ -114,6 +127,7 @@ pub(crate) fn plot_command(args: &PlotArgs) -> anyhow::Result<ExitCode> {
         log_y: args.log_y,
         unit: args.unit,
         formats,
+        baselines: args.baselines.unwrap_or(BaselineLines::Auto),
     };
     match crate::sweep::draw_figures(&out, &jobs, &references, &opts) {
         Ok((written, not_drawn)) => {

@@ -1,6 +1,8 @@
 //! `arson sweep`, `arson merge` and `arson plot-run`: the parts of the command line that write an
 //! output folder or a figure.
 
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,6 +14,7 @@ use serde_json::json;
 
 use arson_lab::manifest::{git_commit, machine, unix_s, write_manifest};
 use arson_lab::references::read_references;
+use arson_lab::sweep::baselines::{Baselines, baselines};
 use arson_lab::sweep::plots::{PlotOptions, write_figures};
 use arson_lab::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
 use arson_lab::sweep::{Sweep, parse_shard};
@@ -84,7 +87,21 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         bar
     };
     tracing::info!(jobs = todo.len(), runs = total_runs, "sweep starts");
+    // Every job of a cell has the same baselines: computed once per cell.
+    let mut cell_baselines: BTreeMap<usize, Baselines> = BTreeMap::new();
     for job in &todo {
+        let baselines = if sweep.baselines {
+            if let Entry::Vacant(e) = cell_baselines.entry(job.cell) {
+                bar.set_message(format!("{} (psychic and lower bound)", job.id));
+                e.insert(
+                    baselines(&job.config)
+                        .with_context(|| format!("the baselines of job {}", job.id))?,
+                );
+            }
+            cell_baselines.get(&job.cell).cloned()
+        } else {
+            None
+        };
         bar.set_message(job.id.to_string());
         let runs = match job.config.transport {
             Transport::Inproc => run_inproc(&job.config).context("in-process engine")?,
@@ -118,13 +135,15 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
                 runs
             }
         };
-        write_job(out, &JobResult::new(&sweep, job, runs)).context("writing a job file")?;
+        write_job(out, &JobResult::new(&sweep, job, runs, baselines))
+            .context("writing a job file")?;
         bar.inc(job.config.runs);
         tracing::debug!(job = job.id, "job done");
     }
     bar.finish_and_clear();
     let jobs = read_jobs(out).context("reading the job files")?;
     write_tables(out, &jobs).context("writing the tables")?;
+    let references = store_references(out, &references)?;
     let (figures, _) = draw_figures(out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
         "figures": figures,
@@ -172,6 +191,7 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
+    let references = store_references(&args.out, &references)?;
     draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
         "arson_version": env!("CARGO_PKG_VERSION"),
@@ -211,6 +231,14 @@ fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
     println!("{jobs} job(s), {runs} run(s) in all");
 }
 
+/// Keeps the references given in the folder `out` beside those it keeps; returns them all.
+fn store_references(
+    out: &std::path::Path,
+    given: &[arson_lab::figures::Line],
+) -> anyhow::Result<Vec<arson_lab::figures::Line>> {
+    arson_lab::references::store(out, given).context("keeping the reference lines")
+}
+
 /// Draws the figures of the sweep in `out` (its jobs `jobs`), saying on standard error why any
 /// figure was not drawn; returns the files written and how many figures were not drawn.
 pub(crate) fn draw_figures(
@@ -220,7 +248,7 @@ pub(crate) fn draw_figures(
     opts: &PlotOptions,
 ) -> anyhow::Result<(Vec<String>, usize)> {
     let figures = write_figures(out, jobs, references, opts).context("drawing the figures")?;
-    for note in &figures.notes {
+    for note in figures.notes.iter().chain(&figures.remarks) {
         eprintln!("note: {note}");
     }
     let written = figures

@@ -212,3 +212,164 @@ fn plot_says_what_it_cannot_draw_and_refuses_bad_input() {
         assert!(stderr.contains(says), "{args:?}: {stderr}");
     }
 }
+
+/// The column `name` of a CSV table, row by row.
+fn column(table: &str, name: &str) -> Vec<String> {
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let Some(i) = header.iter().position(|h| *h == name) else {
+        panic!("no column {name} in {header:?}");
+    };
+    lines
+        .map(|l| l.split(',').nth(i).unwrap_or_default().to_string())
+        .collect()
+}
+
+fn number(text: &str) -> f64 {
+    text.parse()
+        .unwrap_or_else(|e| panic!("{text:?} is not a number: {e}"))
+}
+
+#[test]
+fn m_figures_draw_each_cells_psychic_time_and_lower_bound_and_kept_references() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let file = tmp.path().join("m.toml");
+    let sweep = "runs = 8\nseed = 3\npolicies = [\"greedy\", \"greedy-fee\"]\n\
+                 [base]\ngrid = \"6x6\"\n[axes]\nagents = [1, 2, 3]\n";
+    std::fs::write(&file, sweep).unwrap_or_else(|e| panic!("{e}"));
+    let reference = tmp.path().join("thesis.csv");
+    std::fs::write(&reference, "agents,mean_s\n1,900\n2,500\n3,400\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let out = tmp.path().join("m");
+    let spec = format!("printed line={}", path(&reference));
+    let o = arson_output(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&out),
+        "--quiet",
+        "--reference",
+        &spec,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // baselines.csv: a row per cell; psychic is exactly `arson run --policy psychic` on the
+    // same seeds and below greedy's mean; the bound is exactly `arson bound` of the cell.
+    let baselines =
+        std::fs::read_to_string(out.join("baselines.csv")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(column(&baselines, "cell"), ["0", "1", "2"]);
+    assert_eq!(column(&baselines, "agents"), ["1", "2", "3"]);
+    let summary =
+        std::fs::read_to_string(out.join("summary.csv")).unwrap_or_else(|e| panic!("{e}"));
+    let means = column(&summary, "mean_s");
+    for (cell, agents) in ["1", "2", "3"].iter().enumerate() {
+        let run = arson_output(&[
+            "run",
+            "--policy",
+            "psychic",
+            "--agents",
+            agents,
+            "--grid",
+            "6x6",
+            "--runs",
+            "8",
+            "--seed",
+            "3",
+            "--transport",
+            "inproc",
+            "--json",
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let v: serde_json::Value =
+            serde_json::from_slice(&run.stdout).unwrap_or_else(|e| panic!("{e}"));
+        let psychic = v["summary"]["mean_search_time_s"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        assert_eq!(number(&column(&baselines, "psychic_mean_s")[cell]), psychic);
+        let greedy = number(&means[2 * cell]);
+        assert!(
+            psychic < greedy,
+            "cell {cell}: psychic {psychic}, greedy {greedy}"
+        );
+        let bound = arson_output(&[
+            "bound", "--agents", agents, "--grid", "6x6", "--runs", "8", "--seed", "3", "--json",
+        ]);
+        assert!(
+            bound.status.success(),
+            "{}",
+            String::from_utf8_lossy(&bound.stderr)
+        );
+        let v: serde_json::Value =
+            serde_json::from_slice(&bound.stdout).unwrap_or_else(|e| panic!("{e}"));
+        let bound = v["bound_s"].as_f64().unwrap_or(f64::NAN);
+        assert_eq!(number(&column(&baselines, "bound_s")[cell]), bound);
+        assert!(bound > 0.0, "cell {cell}: bound {bound}");
+    }
+
+    // The M figure draws both, dashed, in its legend; and the reference the sweep was given.
+    let mean =
+        std::fs::read_to_string(out.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
+    for label in [
+        "psychic (told the fires)",
+        "lower bound (any policy on the evidence)",
+        "printed line",
+    ] {
+        assert!(has(&mean, label), "{label}: {:?}", texts(&mean));
+    }
+    assert!(out.join("references.csv").exists());
+
+    // `arson plot` redraws the kept reference without being told; --baselines never drops the
+    // baselines; --log-y puts the boxplots on a log axis (no 0 tick).
+    let redrawn = tmp.path().join("redrawn");
+    let o = arson_output(&[
+        "plot",
+        path(&out),
+        "--baselines",
+        "never",
+        "--log-y",
+        "--out",
+        path(&redrawn),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mean =
+        std::fs::read_to_string(redrawn.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(has(&mean, "printed line"), "{:?}", texts(&mean));
+    assert!(
+        !has(&mean, "psychic (told the fires)"),
+        "{:?}",
+        texts(&mean)
+    );
+    let boxes = |dir: &Path| {
+        std::fs::read_to_string(dir.join("figures/boxplots.svg")).unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert!(has(&boxes(&out), "0"), "linear: {:?}", texts(&boxes(&out)));
+    assert!(
+        !has(&boxes(&redrawn), "0"),
+        "log: {:?}",
+        texts(&boxes(&redrawn))
+    );
+    let o = arson_output(&["plot", path(&out), "--baselines", "sometimes"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("auto (against M only), always or never"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+
+    // `baselines = false`: none computed, and the M figure says so instead of staying silent.
+    let off = tmp.path().join("off.toml");
+    std::fs::write(&off, format!("baselines = false\n{sweep}")).unwrap_or_else(|e| panic!("{e}"));
+    let off_out = tmp.path().join("off");
+    let o = arson_output(&["sweep", path(&off), "--out", path(&off_out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!off_out.join("baselines.csv").exists());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("mean: no baselines in the job files"),
+        "{stderr}"
+    );
+}

@@ -46,6 +46,15 @@ impl LineFigure {
             .max()
             .unwrap_or(0)
     }
+
+    /// Whether its points fit a log y axis: every mean and lower end above 0 (else the figure
+    /// is drawn on a linear y axis).
+    pub fn log_y_possible(&self) -> bool {
+        self.facets
+            .iter()
+            .flat_map(|f| f.lines.iter().flat_map(|l| l.points.iter()))
+            .all(|p| p.1 > 0.0 && p.2 > 0.0)
+    }
 }
 
 const PANEL: (u32, u32) = (520, 360);
@@ -70,7 +79,7 @@ pub fn line_figure(path: &Path, figure: &LineFigure) -> Result<(), FigureError> 
     let x = AxisScale::of(points().map(|p| p.0), figure.log_x);
     let y_max = points().map(|p| p.3.max(p.1)).fold(0.0, f64::max);
     let (y_top, all_zero) = from_zero(y_max);
-    let y_log = figure.log_y && points().all(|p| p.1 > 0.0 && p.2 > 0.0);
+    let y_log = figure.log_y && figure.log_y_possible();
     let y_min_pos = points().map(|p| p.2.min(p.1)).fold(f64::INFINITY, f64::min);
 
     // The legend: every label once, in order of appearance.
@@ -175,6 +184,13 @@ fn colour(k: usize, reference: bool) -> RGBColor {
     }
 }
 
+/// The dash and gap lengths (pixels) of reference `k`: each reference its own pattern, so two
+/// greys never need telling apart by shade alone.
+fn dashes(k: usize) -> (u32, u32) {
+    const DASHES: [(u32, u32); 4] = [(7, 5), (2, 3), (12, 4), (4, 8)];
+    DASHES[k % DASHES.len()]
+}
+
 fn draw_panel<X, Y>(
     mut builder: ChartBuilder<'_, '_, SVGBackend<'_>>,
     x_range: X,
@@ -210,7 +226,12 @@ where
         let pts: Vec<(f64, f64)> = line.points.iter().map(|p| (p.0, p.1)).collect();
         if reference {
             chart
-                .draw_series(DashedLineSeries::new(pts.clone(), 7, 5, c.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(
+                    pts.clone(),
+                    dashes(k).0,
+                    dashes(k).1,
+                    c.stroke_width(2),
+                ))
                 .map_err(&e)?;
             chart
                 .draw_series(pts.iter().map(|&p| TriangleMarker::new(p, 4, c.filled())))
@@ -246,13 +267,13 @@ fn draw_legend(
         let y = 60 + row as i32 * LEGEND_ROW as i32;
         let c = colour(*k, *reference);
         if *reference {
-            for s in 0..3 {
-                let x0 = 8 + s * 10;
-                area.draw(&PathElement::new(
-                    vec![(x0, y), (x0 + 6, y)],
-                    c.stroke_width(2),
-                ))
-                .map_err(&e)?;
+            let (dash, gap) = dashes(*k);
+            let mut x0 = 8;
+            while x0 < 36 {
+                let x1 = (x0 + dash as i32).min(36);
+                area.draw(&PathElement::new(vec![(x0, y), (x1, y)], c.stroke_width(2)))
+                    .map_err(&e)?;
+                x0 = x1 + gap as i32;
             }
             area.draw(&TriangleMarker::new((22, y), 4, c.filled()))
                 .map_err(&e)?;

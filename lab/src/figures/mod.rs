@@ -15,7 +15,7 @@ pub mod coverage;
 pub mod lines;
 pub mod run;
 
-pub use boxplot::{Panel, boxplots};
+pub use boxplot::{Panel, boxplots, log_possible};
 pub use common::{
     COLOURS, FigureError, Format, Line, box_stats, export, mean_with_ci, svg_to_pdf, svg_to_png,
 };

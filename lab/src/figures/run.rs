@@ -152,11 +152,19 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
         }
     }
     let mark = (cell_px / 4).max(3);
-    let start = centre([1, 1]);
+    // The start marks the centre of its cell, unless a fire or a confirmation marks that centre
+    // too: then it moves to the cell's corner, smaller, so neither hides the other.
+    let crowded = pic.fires.contains(&[1, 1]) || pic.confirmed.contains(&[1, 1]);
+    let (start, start_size) = if crowded {
+        let (x, y) = centre([1, 1]);
+        ((x - 0.3, y - 0.3), mark as i32)
+    } else {
+        (centre([1, 1]), mark as i32 + 3)
+    };
     chart
         .draw_series(std::iter::once(TriangleMarker::new(
             start,
-            mark as i32 + 3,
+            start_size,
             BLACK.filled(),
         )))
         .map_err(&e)?;

@@ -1,12 +1,14 @@
 //! Sweeps: the cartesian product of axes over a base configuration, for several policies.
 //!
 //! A sweep file (TOML) holds `runs`, `seed`, `policies`, a `[base]` table with any `arson run` key
-//! and an `[axes]` table whose keys are `arson run` keys and whose values are lists. Every cell of
+//! and an `[axes]` table whose keys are `arson run` keys and whose values are lists; optionally
+//! `baselines = false` to skip each cell's psychic time and lower bound ([`baselines`]). Every cell of
 //! the product, for every policy, is one *job*: an experiment of `runs` runs seeded with `seed`
 //! (so every cell and policy sees the same fires, run by run). Jobs are numbered cell-major in
 //! the order the axes are written (first axis slowest), policies fastest. Every job's
 //! configuration is validated before any run, and a bad one is refused naming its key.
 
+pub mod baselines;
 pub mod plots;
 pub mod store;
 
@@ -33,6 +35,7 @@ struct SweepFile {
     policies: Option<Vec<String>>,
     base: Option<Table>,
     axes: Option<Table>,
+    baselines: Option<bool>,
 }
 
 /// Why a sweep file was refused.
@@ -111,6 +114,9 @@ pub struct Sweep {
     pub fingerprint: u64,
     /// The sweep's name: the file's stem (figure titles).
     pub name: String,
+    /// Compute every cell's psychic time and lower bound ([`baselines`]); the file's
+    /// `baselines = false` turns it off. Default true.
+    pub baselines: bool,
 }
 
 /// The text of a TOML value as a CSV cell or label (strings without quotes).
@@ -307,6 +313,7 @@ impl Sweep {
             source: text.to_string(),
             fingerprint: fingerprint(text),
             name,
+            baselines: file.baselines.unwrap_or(true),
         })
     }
 

@@ -15,7 +15,7 @@ use super::store::JobResult;
 use crate::figures::axis::TimeUnit;
 use crate::figures::{
     COLOURS, Facet, FigureError, Format, Line, LineFigure, Panel, boxplots, export, line_figure,
-    mean_with_ci,
+    log_possible, mean_with_ci,
 };
 use arson_orchestrator::scoring::RunRecord;
 
@@ -118,6 +118,35 @@ pub struct PlotOptions {
     pub unit: Option<TimeUnit>,
     /// The file formats.
     pub formats: Vec<Format>,
+    /// When the mean search time figure draws the cells' baselines.
+    pub baselines: BaselineLines,
+}
+
+/// When the mean search time figure draws each cell's psychic time and lower bound
+/// ([`super::baselines`]), dashed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BaselineLines {
+    /// On the figures against the number of UAVs (the M plots).
+    Auto,
+    /// On every mean search time figure.
+    Always,
+    /// Never.
+    Never,
+}
+
+impl BaselineLines {
+    /// The choices' names, for messages.
+    pub const ALLOWED: &'static str = "auto (against M only), always or never";
+
+    /// The choice named `text`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text {
+            "auto" => Some(Self::Auto),
+            "always" => Some(Self::Always),
+            "never" => Some(Self::Never),
+            _ => None,
+        }
+    }
 }
 
 impl Default for PlotOptions {
@@ -131,6 +160,7 @@ impl Default for PlotOptions {
             log_y: false,
             unit: None,
             formats: vec![Format::Svg, Format::Png],
+            baselines: BaselineLines::Auto,
         }
     }
 }
@@ -142,6 +172,9 @@ pub struct Figures {
     pub written: Vec<PathBuf>,
     /// Why a figure was not drawn, one sentence each.
     pub notes: Vec<String>,
+    /// How a figure drawn differs from what was asked (a linear axis for a log one, baselines
+    /// missing), one sentence each.
+    pub remarks: Vec<String>,
 }
 
 /// Why a sweep's figures were refused.
@@ -174,6 +207,35 @@ pub enum PlotError {
     /// A figure failed to draw.
     #[error(transparent)]
     Figure(#[from] FigureError),
+}
+
+/// Adds point `p` to the line `label` of the panel `facet`, making either when it is new.
+fn add_point(
+    facets: &mut Vec<Facet>,
+    facet: String,
+    label: String,
+    p: (f64, f64, f64, f64),
+    reference: bool,
+) {
+    let k = match facets.iter().position(|f| f.title == facet) {
+        Some(k) => k,
+        None => {
+            facets.push(Facet {
+                title: facet,
+                lines: Vec::new(),
+            });
+            facets.len() - 1
+        }
+    };
+    let lines = &mut facets[k].lines;
+    match lines.iter_mut().find(|l| l.label == label) {
+        Some(l) => l.points.push(p),
+        None => lines.push(Line {
+            label,
+            points: vec![p],
+            reference,
+        }),
+    }
 }
 
 /// The number an axis value stands for on a plot: the value itself, or `A B` for a grid `AxB`.
@@ -352,12 +414,20 @@ pub fn write_figures(
         .clone()
         .unwrap_or_else(|| title_of(&sweep, &format!("search time of each policy{over}")));
     let path = dir.join("boxplots.svg");
+    if opts.log_y && !log_possible(&panels) {
+        figures.remarks.push(
+            "boxplots: drawn on a linear y axis, not the log axis asked for: some search time \
+             is 0"
+                .into(),
+        );
+    }
     boxplots(
         &path,
         &title,
         &format!("search time ({})", unit.symbol()),
         &panels,
         columns,
+        opts.log_y,
     )?;
     figures.written.extend(export(&path, &opts.formats)?);
 
@@ -394,43 +464,76 @@ pub fn write_figures(
             continue;
         }
         // Group the jobs into facets, then lines, then points.
+        let facet_of = |j: &JobResult| match facet {
+            FacetBy::None => String::new(),
+            FacetBy::Policy => j.policy.clone(),
+            FacetBy::Axis(i) => format!("{} = {}", axis_short(&j.axes[i].0), j.axes[i].1),
+        };
+        // The axes a line stands for within its panel: neither x nor the facet.
+        let others_of = |j: &JobResult| -> Vec<String> {
+            j.axes
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| i != x_axis && facet != FacetBy::Axis(i))
+                .map(|(_, (k, v))| format!("{} = {v}", axis_short(k)))
+                .collect()
+        };
         let mut facets: Vec<Facet> = Vec::new();
         for j in jobs.values() {
-            let facet_title = match facet {
-                FacetBy::None => String::new(),
-                FacetBy::Policy => j.policy.clone(),
-                FacetBy::Axis(i) => format!("{} = {}", axis_short(&j.axes[i].0), j.axes[i].1),
-            };
             let mut label: Vec<String> = Vec::new();
             if facet != FacetBy::Policy {
                 label.push(j.policy.clone());
             }
-            for (i, (k, v)) in j.axes.iter().enumerate() {
-                if i != x_axis && facet != FacetBy::Axis(i) {
-                    label.push(format!("{} = {v}", axis_short(k)));
-                }
-            }
-            let label = label.join(", ");
+            label.extend(others_of(j));
             let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
             let values: Vec<f64> = j.runs.iter().map(|r| metric.of_run(r, unit)).collect();
             let (m, lo, hi) = mean_with_ci(&values);
-            let f = match facets.iter_mut().position(|f| f.title == facet_title) {
-                Some(k) => &mut facets[k],
-                None => {
-                    facets.push(Facet {
-                        title: facet_title,
-                        lines: Vec::new(),
-                    });
-                    facets.last_mut().ok_or(PlotError::NoJobs)?
+            add_point(
+                &mut facets,
+                facet_of(j),
+                label.join(", "),
+                (x, m, lo, hi),
+                false,
+            );
+        }
+        let wants_baselines = match opts.baselines {
+            BaselineLines::Never => false,
+            BaselineLines::Always => true,
+            BaselineLines::Auto => matches!(x_key.as_str(), "agents" | "uavs"),
+        };
+        if metric == Metric::SearchTime && wants_baselines {
+            // Psychic is left out when the sweep runs it: its own line is the same runs.
+            let has_psychic = jobs.values().any(|j| j.policy == "psychic");
+            let mut seen_cells = Vec::new();
+            for j in jobs.values() {
+                let Some(b) = &j.baselines else { continue };
+                if seen_cells.contains(&j.cell) {
+                    continue;
                 }
-            };
-            match f.lines.iter_mut().find(|l| l.label == label) {
-                Some(l) => l.points.push((x, m, lo, hi)),
-                None => f.lines.push(Line {
-                    label,
-                    points: vec![(x, m, lo, hi)],
-                    reference: false,
-                }),
+                seen_cells.push(j.cell);
+                let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
+                let lines = [
+                    ("psychic (told the fires)", b.psychic_mean_s, !has_psychic),
+                    ("lower bound (any policy on the evidence)", b.bound_s, true),
+                ];
+                for (what, value_s, drawn) in lines {
+                    if !drawn {
+                        continue;
+                    }
+                    let label = std::iter::once(what.to_string())
+                        .chain(others_of(j))
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    let m = value_s / unit.seconds();
+                    add_point(&mut facets, facet_of(j), label, (x, m, m, m), true);
+                }
+            }
+            if seen_cells.is_empty() {
+                figures.remarks.push(
+                    "mean: no baselines in the job files (a sweep with `baselines = false`, or \
+                     one run before they existed)"
+                        .into(),
+                );
             }
         }
         for f in &mut facets {
@@ -474,6 +577,13 @@ pub fn write_figures(
                 axes.join(", ")
             ));
             continue;
+        }
+        if figure.log_y && !figure.log_y_possible() {
+            figures.remarks.push(format!(
+                "{}: drawn on a linear y axis, not the log axis asked for: a value or the lower \
+                 end of its interval is 0 or below",
+                metric.stem()
+            ));
         }
         let path = dir.join(format!("{}.svg", metric.stem()));
         line_figure(&path, &figure)?;

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::baselines::Baselines;
 use super::{Job, Sweep, value_text};
 use arson_orchestrator::scoring::{RunRecord, Summary, summarize};
 
@@ -33,11 +34,20 @@ pub struct JobResult {
     pub runs: Vec<RunRecord>,
     /// Their statistics.
     pub summary: Summary,
+    /// The cell's psychic time and lower bound ([`super::baselines`]); absent in job files
+    /// written before they existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baselines: Option<Baselines>,
 }
 
 impl JobResult {
-    /// The result of `job` of `sweep` from its runs.
-    pub fn new(sweep: &Sweep, job: &Job, runs: Vec<RunRecord>) -> Self {
+    /// The result of `job` of `sweep` from its runs and its cell's baselines.
+    pub fn new(
+        sweep: &Sweep,
+        job: &Job,
+        runs: Vec<RunRecord>,
+        baselines: Option<Baselines>,
+    ) -> Self {
         Self {
             fingerprint: sweep.fingerprint,
             sweep: sweep.name.clone(),
@@ -52,6 +62,7 @@ impl JobResult {
                 .collect(),
             summary: summarize(&runs),
             runs,
+            baselines,
         }
     }
 }
@@ -278,6 +289,61 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             mean(|r| r.duplicate_looks as f64).to_string(),
             mean(|r| r.belief_spread.max_log_odds_gap).to_string(),
             mean(|r| r.belief_spread.confirmation_disagreements as f64).to_string(),
+        ]);
+        w.write_record(&row).map_err(csv_err(&path))?;
+    }
+    w.flush().map_err(io(&path))?;
+    write_baselines(out, jobs, &axis_keys)
+}
+
+/// Writes `baselines.csv`: a row per cell whose job files hold its baselines (the first job of
+/// the cell that has them; every job of a cell computes the same).
+fn write_baselines(
+    out: &Path,
+    jobs: &BTreeMap<usize, JobResult>,
+    axis_keys: &[String],
+) -> Result<(), StoreError> {
+    let mut cells: BTreeMap<usize, (&JobResult, &Baselines)> = BTreeMap::new();
+    for j in jobs.values() {
+        if let Some(b) = &j.baselines {
+            cells.entry(j.cell).or_insert((j, b));
+        }
+    }
+    let path = out.join("baselines.csv");
+    if cells.is_empty() {
+        return match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(&path)(e)),
+            _ => Ok(()),
+        };
+    }
+    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut header = vec!["cell".to_string()];
+    header.extend(axis_keys.iter().cloned());
+    header.extend(
+        [
+            "psychic_mean_s",
+            "psychic_ci95_lo_s",
+            "psychic_ci95_hi_s",
+            "bound_s",
+            "bound_se_s",
+        ]
+        .map(String::from),
+    );
+    w.write_record(&header).map_err(csv_err(&path))?;
+    for (cell, (j, b)) in cells {
+        let (lo, hi) = b
+            .psychic_ci95_s
+            .map_or((String::new(), String::new()), |[a, b]| {
+                (a.to_string(), b.to_string())
+            });
+        let mut row = vec![cell.to_string()];
+        row.extend(j.axes.iter().map(|(_, v)| v.clone()));
+        row.extend([
+            b.psychic_mean_s.to_string(),
+            lo,
+            hi,
+            b.bound_s.to_string(),
+            b.bound_se_s.to_string(),
         ]);
         w.write_record(&row).map_err(csv_err(&path))?;
     }
