@@ -83,6 +83,36 @@ fn shards_merged_equal_the_unsharded_sweep() {
         boxes.contains(&format!("search time ({unit})")),
         "{longest_s} s: not in {unit}"
     );
+    // The mean figure's unit follows the means' intervals, not the longest single run.
+    let summary = read(&whole, "summary.csv");
+    let header: Vec<&str> = summary
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or(usize::MAX);
+    let (mean_col, hi_col) = (col("mean_s"), col("ci95_hi_s"));
+    let highest_s = summary
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let hi = f.get(hi_col).and_then(|t| t.parse::<f64>().ok());
+            hi.or_else(|| f.get(mean_col).and_then(|t| t.parse().ok()))
+                .unwrap_or(0.0)
+        })
+        .fold(0.0, f64::max);
+    let unit = match highest_s {
+        t if t < 120.0 => "s",
+        t if t < 7200.0 => "min",
+        _ => "h",
+    };
+    let mean = read(&whole, "figures/mean.svg");
+    assert!(
+        mean.contains(&format!("mean search time ({unit}), 95% CI")),
+        "{highest_s} s: not in {unit}"
+    );
     // 2 x 2 cells x 3 policies = 12 jobs, 7 runs each, plus the header.
     assert_eq!(read(&whole, "runs.csv").lines().count(), 12 * 7 + 1);
     assert_eq!(read(&whole, "summary.csv").lines().count(), 12 + 1);

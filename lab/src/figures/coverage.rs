@@ -1,60 +1,173 @@
-//! The picture of one coverage plan (chapter 3): observation points and every UAV's path.
+//! The picture of one coverage plan (chapter 3): observation points, their sensor footprints
+//! when few, and every UAV's path, on equal x and y scales, with a legend beside the map.
 
 use std::path::Path;
 
 use plotters::prelude::*;
 
+use super::axis::tick;
 use super::common::{COLOURS, FigureError, PALETTE, err};
 
-/// Draws a coverage plan: the observation points (small circles, for up to 20 000 of them) and
-/// every UAV's path in its own colour, the depot marked.
+/// Most observation points drawn as dots (beyond, the paths alone).
+const MAX_DOTS: u64 = 20_000;
+/// Most observation points whose footprint (a disc of radius r) is drawn.
+const MAX_DISCS: u64 = 200;
+/// Most UAVs named one by one in the legend.
+const MAX_LEGEND_UAVS: usize = 12;
+
+/// How a method reads in a title.
+fn method_title(method: &str) -> String {
+    match method {
+        "hamiltonian" => "Hamiltonian cycle".into(),
+        "baseline" => "Baseline (one cycle cut into M)".into(),
+        other => {
+            let mut c = other.chars();
+            c.next().map_or_else(String::new, |f| {
+                f.to_uppercase().collect::<String>() + c.as_str()
+            })
+        }
+    }
+}
+
+/// The two title lines of a plan: what it is, and what it costs.
+fn titles(cert: &arson_coverage::Certificate) -> (String, String) {
+    let uavs = if cert.uavs == 1 {
+        "1 UAV".to_string()
+    } else {
+        format!("{} UAVs", cert.uavs)
+    };
+    let first = format!(
+        "{}: {uavs} over N = {} observation points (r = {} m)",
+        method_title(cert.method),
+        cert.points,
+        tick(cert.radius_m)
+    );
+    let above = match cert.loss_edges {
+        0 => "none more than N".to_string(),
+        k if k > 0 => format!("{k} more than N"),
+        k => format!("{} fewer than N", -k),
+    };
+    let second = if cert.uavs == 1 {
+        format!("{} legs of sqrt(3) r, {above}", cert.edges_total)
+    } else {
+        format!(
+            "{} legs of sqrt(3) r in all, {above}; the longest path, {} legs, ends the search",
+            cert.edges_total, cert.makespan_edges
+        )
+    };
+    (first, second)
+}
+
+/// Draws a coverage plan: the observation points (dots, for up to 20 000 of them; with their
+/// footprints for up to 200), every UAV's path in its own colour and the depot, with a legend.
 pub fn coverage_picture(
     path: &Path,
     cert: &arson_coverage::Certificate,
 ) -> Result<(), FigureError> {
     let e = err(path);
-    let all = cert.paths.iter().flatten();
-    let (x_max, y_max) = all.fold((0f64, 0f64), |(x, y), p| (x.max(p[0]), y.max(p[1])));
     let r = cert.radius_m;
-    let (w, h) = (x_max + r, y_max + r);
-    let scale = 760.0 / w.max(h);
-    let root = SVGBackend::new(path, ((w * scale) as u32 + 90, (h * scale) as u32 + 80))
-        .into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-    let title = format!(
-        "{} x {} UAV(s), N = {}, {} edges (loss {}), longest {}",
-        cert.method, cert.uavs, cert.points, cert.edges_total, cert.loss_edges, cert.makespan_edges
+    let s3 = 3f64.sqrt();
+    let [a, b] = cert.grid;
+    let points: Vec<(f64, f64)> = if cert.points <= MAX_DOTS {
+        (0..b)
+            .flat_map(|j| {
+                (0..a).map(move |i| {
+                    let shift = if j % 2 == 0 { 0.5 } else { 0.0 };
+                    (
+                        s3 * r * (f64::from(i) + shift),
+                        r * (1.5 * f64::from(j) + 0.5),
+                    )
+                })
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // The extent of everything drawn, with a radius of room (footprints fit inside).
+    let all = cert
+        .paths
+        .iter()
+        .flatten()
+        .map(|p| (p[0], p[1]))
+        .chain(points.iter().copied());
+    let (x_lo, x_hi, y_lo, y_hi) = all.fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(a, b, c, d), (x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 15))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0f64..w, 0f64..h)
+    if !x_lo.is_finite() {
+        return Err(e("the plan has no waypoints to draw".into()));
+    }
+    let (x_lo, x_hi, y_lo, y_hi) = (x_lo - r, x_hi + r, y_lo - r, y_hi + r);
+    // One scale for x and y: a map, not a chart.
+    let scale = (760.0 / (x_hi - x_lo)).min(560.0 / (y_hi - y_lo));
+    let (map_w, map_h) = (
+        ((x_hi - x_lo) * scale).round() as u32,
+        ((y_hi - y_lo) * scale).round() as u32,
+    );
+    let (y_label_w, x_label_h, margin, title_h, legend_w) = (54, 40, 12, 58, 230);
+    let size = (
+        map_w + y_label_w + 2 * margin + legend_w,
+        (map_h + x_label_h + 2 * margin + title_h).max(360),
+    );
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let (first, second) = titles(cert);
+    let centre_x = (size.0 / 2) as i32;
+    let style = |px: u32| {
+        ("sans-serif", px)
+            .into_font()
+            .color(&BLACK)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Top,
+            ))
+    };
+    root.draw(&Text::new(first, (centre_x, 8), style(17)))
+        .map_err(|x| e(x.to_string()))?;
+    root.draw(&Text::new(second, (centre_x, 32), style(13)))
+        .map_err(|x| e(x.to_string()))?;
+    let body = root.margin(title_h, 0, 0, 0);
+    let (map_area, legend_area) = body.split_horizontally(size.0 - legend_w);
+    let mut chart = ChartBuilder::on(&map_area)
+        .margin(margin)
+        .x_label_area_size(x_label_h)
+        .y_label_area_size(y_label_w)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
         .map_err(|x| e(x.to_string()))?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
         .draw()
         .map_err(|x| e(x.to_string()))?;
-    if cert.points <= 20_000 {
-        let [a, b] = cert.grid;
-        let s3 = 3f64.sqrt();
+    let discs = cert.points <= MAX_DISCS;
+    let disc_px = (r * scale).round() as i32;
+    if discs {
         chart
-            .draw_series((0..b).flat_map(|j| {
-                (0..a).map(move |i| {
-                    let shift = if j % 2 == 0 { 0.5 } else { 0.0 };
-                    let p = (
-                        s3 * r * (f64::from(i) + shift),
-                        r * (1.5 * f64::from(j) + 0.5),
-                    );
-                    Circle::new(p, 2, BLACK.mix(0.4))
-                })
-            }))
+            .draw_series(
+                points
+                    .iter()
+                    .map(|&p| Circle::new(p, disc_px, RGBColor(120, 120, 120).mix(0.5))),
+            )
             .map_err(|x| e(x.to_string()))?;
     }
+    chart
+        .draw_series(
+            points
+                .iter()
+                .map(|&p| Circle::new(p, 2, BLACK.mix(0.45).filled())),
+        )
+        .map_err(|x| e(x.to_string()))?;
     for (u, p) in cert.paths.iter().enumerate() {
         let colour = PALETTE[u % COLOURS];
         chart
@@ -73,5 +186,118 @@ pub fn coverage_picture(
             )))
             .map_err(|x| e(x.to_string()))?;
     }
+
+    // The legend: each UAV with its path's legs, then the marks.
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let mut y = margin as i32 + 14;
+    let row = |y: &mut i32| {
+        let at = *y;
+        *y += 22;
+        at
+    };
+    for (u, p) in cert.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
+        let at = row(&mut y);
+        let colour = PALETTE[u % COLOURS];
+        legend_area
+            .draw(&PathElement::new(
+                vec![(10, at), (36, at)],
+                colour.stroke_width(2),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+        let legs = p.len().saturating_sub(1);
+        let length_m = legs as f64 * s3 * r;
+        let length = if length_m >= 10_000.0 {
+            format!("{:.1} km", length_m / 1000.0)
+        } else {
+            format!("{length_m:.0} m")
+        };
+        legend_area
+            .draw(&Text::new(
+                format!("UAV {}: {legs} legs, {length}", u + 1),
+                (44, at - 7),
+                font.clone(),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    if cert.paths.len() > MAX_LEGEND_UAVS {
+        let at = row(&mut y);
+        legend_area
+            .draw(&Text::new(
+                format!("and {} more UAVs", cert.paths.len() - MAX_LEGEND_UAVS),
+                (44, at - 7),
+                font.clone(),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    y += 8;
+    let at = row(&mut y);
+    legend_area
+        .draw(&Circle::new((23, at), 6, BLACK.filled()))
+        .map_err(|x| e(x.to_string()))?;
+    legend_area
+        .draw(&Text::new(
+            "depot (start and end)",
+            (44, at - 7),
+            font.clone(),
+        ))
+        .map_err(|x| e(x.to_string()))?;
+    if !points.is_empty() {
+        let at = row(&mut y);
+        legend_area
+            .draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))
+            .map_err(|x| e(x.to_string()))?;
+        legend_area
+            .draw(&Text::new("observation point", (44, at - 7), font.clone()))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    if discs {
+        let at = row(&mut y) + 4;
+        legend_area
+            .draw(&Circle::new((23, at), 9, RGBColor(120, 120, 120).mix(0.5)))
+            .map_err(|x| e(x.to_string()))?;
+        legend_area
+            .draw(&Text::new(
+                "sensor footprint (radius r)",
+                (44, at - 7),
+                font.clone(),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+    }
     root.present().map_err(|x| e(x.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn titles_say_the_method_the_uavs_and_the_cost_in_words() {
+        let g = arson_coverage::hex::HexGrid {
+            a: 9,
+            b: 8,
+            r_m: 1.0,
+        };
+        let one = arson_coverage::plan(g, 1, arson_coverage::Method::Hamiltonian)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .certificate();
+        assert_eq!(
+            titles(&one),
+            (
+                "Hamiltonian cycle: 1 UAV over N = 72 observation points (r = 1 m)".to_string(),
+                "72 legs of sqrt(3) r, none more than N".to_string()
+            )
+        );
+        let four = arson_coverage::plan(g, 4, arson_coverage::Method::Flower)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .certificate();
+        let (first, second) = titles(&four);
+        assert!(first.starts_with("Flower: 4 UAVs over N = 72"), "{first}");
+        assert!(
+            second.ends_with(&format!(
+                "the longest path, {} legs, ends the search",
+                four.makespan_edges
+            )),
+            "{second}"
+        );
+    }
 }

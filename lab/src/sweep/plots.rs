@@ -451,6 +451,18 @@ pub fn write_figures(
         opts.metrics.clone()
     };
     let x_key = &axes[x_axis];
+    // The line figures draw means: their unit comes from the means' intervals, not from the
+    // longest single run the boxplots show (one run of 3 h should not put 10 min means in h).
+    let unit = opts.unit.unwrap_or_else(|| {
+        let max_s = jobs
+            .values()
+            .map(|j| {
+                let s = &j.summary;
+                s.ci95_mean_s.map_or(s.mean_search_time_s, |[_, hi]| hi)
+            })
+            .fold(0.0, f64::max);
+        TimeUnit::for_max_s(max_s)
+    });
     for metric in metrics {
         if metric.needs_messages() && !messages {
             // Asked for, it is said; by default these figures are only made when they apply.
@@ -590,4 +602,58 @@ pub fn write_figures(
         figures.written.extend(export(&path, &opts.formats)?);
     }
     Ok(figures)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arson_orchestrator::config::{RawConfig, validate};
+    use arson_orchestrator::experiment::run_inproc;
+    use arson_orchestrator::scoring::summarize;
+
+    /// Regression: the mean figure took its unit from the longest single run, so one run of
+    /// 2.5 h put means of about 12 min in hours (0.2 h) in comm-latency's figure.
+    #[test]
+    fn the_mean_figure_takes_its_unit_from_the_means_and_the_boxplots_from_the_runs() {
+        let raw = RawConfig {
+            grid: Some("4x4".into()),
+            runs: Some(30),
+            transport: Some("inproc".into()),
+            ..RawConfig::default()
+        };
+        let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let mut jobs = BTreeMap::new();
+        for (id, agents) in ["1", "2"].into_iter().enumerate() {
+            let mut runs = run_inproc(&cfg).unwrap_or_else(|e| panic!("{e}"));
+            for (k, r) in runs.iter_mut().enumerate() {
+                r.search_time_s = if k == 0 { 9000.0 } else { 600.0 };
+            }
+            jobs.insert(
+                id,
+                JobResult {
+                    fingerprint: 1,
+                    sweep: "unit".into(),
+                    job: id,
+                    cell: id,
+                    policy: "greedy".into(),
+                    axes: vec![("agents".into(), agents.into())],
+                    summary: summarize(&runs),
+                    runs,
+                    baselines: None,
+                },
+            );
+        }
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let opts = PlotOptions {
+            formats: vec![Format::Svg],
+            ..PlotOptions::default()
+        };
+        write_figures(dir.path(), &jobs, &[], &opts).unwrap_or_else(|e| panic!("{e}"));
+        let read = |name: &str| {
+            std::fs::read_to_string(dir.path().join("figures").join(name))
+                .unwrap_or_else(|e| panic!("{e}"))
+        };
+        assert!(read("boxplots.svg").contains("search time (h)"));
+        assert!(read("mean.svg").contains("mean search time (min), 95% CI"));
+    }
 }
