@@ -89,9 +89,7 @@ pub(crate) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
     )
     .context("pairing the runs")?;
     let text = if args.run.json {
-        let mut s = serde_json::to_string_pretty(&c).context("encoding the comparison")?;
-        s.push('\n');
-        s
+        crate::build_info::stamped_json(&c).context("encoding the comparison")?
     } else {
         summary(&c)
     };

@@ -24,10 +24,12 @@ pub struct CoverageArgs {
     /// Sensor radius r, metres [default: 1 with --hex; needed with --area].
     #[arg(long, value_name = "R", allow_negative_numbers = true)]
     pub radius: Option<f64>,
-    /// UAVs, all starting and ending at the depot W_hexa(1,1).
+    /// UAVs M, all starting and ending at the depot W_hexa(1,1); at most one per observation
+    /// point.
     #[arg(
         long,
-        value_name = "M",
+        value_name = "UAVS",
+        visible_alias = "agents",
         default_value_t = 1,
         allow_negative_numbers = true
     )]
@@ -124,6 +126,14 @@ fn validate(args: &CoverageArgs) -> Result<Request, String> {
         .ok()
         .filter(|m| (1..=MAX_UAVS).contains(m))
         .ok_or_else(|| format!("--uavs {} is invalid: 1..={MAX_UAVS}", args.uavs))?;
+    let points = u64::from(grid.a) * u64::from(grid.b);
+    if u64::from(uavs) > points {
+        return Err(format!(
+            "--uavs {uavs} is invalid: more UAVs than the {points} observation points of the \
+             {}x{} grid (at most {points})",
+            grid.a, grid.b
+        ));
+    }
     let method = match &args.method {
         None if uavs == 1 => Method::Hamiltonian,
         None => Method::Best,
@@ -173,6 +183,7 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
         v["coverage_check"] = serde_json::to_value(check)?;
         v["overlap_ratio"] = g.overlap_ratio().into();
         v["area_m"] = serde_json::json!([req.area_m.0, req.area_m.1]);
+        v["arson"] = crate::build_info::provenance();
         serde_json::to_writer(&mut out, &v)?;
         writeln!(out)?;
     } else {
@@ -237,7 +248,7 @@ pub struct CoverageFiguresArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Largest sqrt(N) of the maps from built paths (steps of 10) [default: 200].
+    /// Largest sqrt(N) of the maps from built paths (steps of 10).
     #[arg(long, value_name = "K", default_value_t = 200)]
     pub built_sqrt_n: u32,
 }

@@ -7,8 +7,11 @@
 //!   [`plot`] (`arson plot`), [`replay`] (`arson replay`),
 //!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
 //!   each with its clap options.
-//! - [`refuse`]: how bad input is refused (exit code 2).
+//! - [`shell`]: `arson completions` and `arson man`, made from the clap definitions.
+//! - [`refuse`]: how bad input is refused (exit code 2); [`build_info`]: the version and commit
+//!   the binary was built from, in `--version`, every JSON output and every manifest.
 
+pub mod build_info;
 pub mod compare;
 pub mod coverage;
 pub mod keygen;
@@ -16,6 +19,7 @@ pub mod plot;
 pub mod refuse;
 pub mod replay;
 pub mod run;
+pub mod shell;
 pub mod sweep;
 
 use std::process::ExitCode;
@@ -24,7 +28,7 @@ use clap::{Parser, Subcommand};
 
 /// ARSOn: multi-UAV search with stochastic sensors.
 #[derive(Debug, Parser)]
-#[command(name = "arson", version, about)]
+#[command(name = "arson", version = build_info::LONG_VERSION, about)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -67,6 +71,12 @@ pub enum Command {
     /// Make a new experiment secret (a TLS authority for one experiment over Zenoh): the file
     /// that `arson run --key-file` and hand-started agents' `--key-file` are given.
     Keygen(keygen::KeygenArgs),
+    /// Write shell completions for arson to standard output (bash, zsh, fish, elvish,
+    /// powershell).
+    Completions(shell::CompletionsArgs),
+    /// Write arson's man page (roff; its subcommands' pages after it) to standard output, e.g.
+    /// `arson man > arson.1 && man ./arson.1`.
+    Man(shell::ManArgs),
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true, args_override_self = true)]
     Agent(arson_agents::process::AgentArgs),
@@ -86,6 +96,8 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Coverage(args) => coverage::coverage_command(&args),
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args),
         Command::Keygen(args) => keygen::keygen_command(&args),
+        Command::Completions(args) => shell::completions_command(&args),
+        Command::Man(args) => shell::man_command(&args),
         Command::Agent(args) => Ok(arson_agents::process::main(&args)),
     }
 }

@@ -26,8 +26,18 @@ pub struct RunArgs {
     /// Print one JSON document instead of the human summary.
     #[arg(long)]
     pub json: bool,
-    /// Number of UAVs M [default: 1].
-    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    /// Set any option by its config-file name, e.g. --set ptp=0.75 --set grid=20x20
+    /// (repeatable); over --config, under the flags.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Number of UAVs M: 1 to 1024 in-process, at most 256 with one process each (ipc,
+    /// zenoh), and at most one per cell [default: 1].
+    #[arg(
+        long,
+        value_name = "UAVS",
+        visible_alias = "uavs",
+        allow_negative_numbers = true
+    )]
     pub agents: Option<i64>,
     /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee, odds-time,
     /// odds-time-claim, greedy-split, odds-time-split, odds-time-mass, odds-time-pair
@@ -35,7 +45,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "NAME")]
     pub policy: Option<String>,
     /// Grid of A x B cells [default: 10x10].
-    #[arg(long, value_name = "AxB")]
+    #[arg(long, value_name = "AxB", allow_hyphen_values = true)]
     pub grid: Option<String>,
     /// Cell width d_cell, metres [default: 100].
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
@@ -85,11 +95,11 @@ pub struct RunArgs {
     /// Monte Carlo runs [default: 100].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub runs: Option<i64>,
-    /// Experiment seed; run i is seeded from (seed, i) [default: 0].
-    #[arg(long, value_name = "N")]
+    /// Experiment seed, 0 to 2^64 - 1; run i is seeded from (seed, i) [default: 0].
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_seed)]
     pub seed: Option<u64>,
-    /// Censoring time, hours of simulation time [default: 100].
-    #[arg(long, value_name = "H", allow_negative_numbers = true)]
+    /// Censoring time of simulation time: hours, or with a unit (90min, 5400s) [default: 100].
+    #[arg(long, value_name = "T", allow_hyphen_values = true, value_parser = hours)]
     pub max_time_h: Option<f64>,
     /// Engine: ipc (one process per UAV, iceoryx2), zenoh (one process per UAV, over Zenoh;
     /// see --listen) or inproc [default: ipc].
@@ -127,8 +137,9 @@ pub struct RunArgs {
     /// other.
     #[arg(long, value_name = "FILE.jsonl")]
     pub trace: Option<PathBuf>,
-    /// Longest wait for one agent reply under --transport ipc, seconds [default: 30].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    /// Longest wait for one agent reply under --transport ipc: seconds, or with a unit (30s,
+    /// 2min) [default: 30].
+    #[arg(long, value_name = "T", allow_hyphen_values = true, value_parser = seconds)]
     pub ipc_timeout_s: Option<f64>,
     /// Lose UAVs at simulation times, e.g. 2@300s,5@20min (under ipc: SIGKILL to the agent).
     #[arg(long, value_name = "UAV@T,...")]
@@ -151,8 +162,9 @@ pub struct RunArgs {
     /// unlimited].
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub range_m: Option<f64>,
-    /// Delay from sending to delivery, seconds of simulation time [default: 0].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    /// Delay from sending to delivery, simulation time: seconds, or with a unit (5s, 2min)
+    /// [default: 0].
+    #[arg(long, value_name = "T", allow_hyphen_values = true, value_parser = seconds)]
     pub latency_s: Option<f64>,
     /// Messages one UAV can send per second of simulation time; the rest wait in its queue,
     /// oldest first [default: unlimited].
@@ -170,6 +182,26 @@ pub struct RunArgs {
     /// removed at the end].
     #[arg(long, value_name = "DIR")]
     pub journal_dir: Option<PathBuf>,
+}
+
+/// A time option named in hours (`--max-time-h`): hours, or a duration with a unit.
+fn hours(text: &str) -> Result<f64, String> {
+    arson_orchestrator::config::duration_in_unit(text, 3600.0)
+}
+
+/// A time option named in seconds: seconds, or a duration with a unit.
+fn seconds(text: &str) -> Result<f64, String> {
+    arson_orchestrator::config::duration_in_unit(text, 1.0)
+}
+
+/// A seed as the user wrote it: a whole number 0 to 2^64 - 1, refused by name otherwise.
+pub(crate) fn parse_seed(text: &str) -> Result<u64, String> {
+    text.trim().parse().map_err(|_| {
+        format!(
+            "invalid seed = {text}: a whole number from 0 to {} (2^64 - 1)",
+            u64::MAX
+        )
+    })
 }
 
 impl RunArgs {
@@ -363,7 +395,8 @@ pub(crate) fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
         Some(path) => RawConfig::from_file(path).map_err(|e| refuse(&e))?,
         None => RawConfig::default(),
     };
-    validate(&file.overlaid_with(&args.raw())).map_err(|e| refuse(&e))
+    let set = RawConfig::from_assignments(&args.set).map_err(|e| refuse(&e))?;
+    validate(&file.overlaid_with(&set).overlaid_with(&args.raw())).map_err(|e| refuse(&e))
 }
 
 /// Runs `arson bound`: the lower bound on the mean search time of any policy for the
@@ -375,9 +408,7 @@ pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     };
     let b = arson_orchestrator::bound::bound(&cfg);
     let text = if args.json {
-        let mut s = serde_json::to_string_pretty(&b).context("encoding the bound as JSON")?;
-        s.push('\n');
-        s
+        crate::build_info::stamped_json(&b).context("encoding the bound as JSON")?
     } else {
         format!(
             "lower bound on the mean search time of any policy: {:.1} s (standard error {:.1} s)\n\
@@ -501,9 +532,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let text = if args.json {
-        let mut s = report::json(&result).context("encoding the results as JSON")?;
-        s.push('\n');
-        s
+        crate::build_info::stamped_json(&result).context("encoding the results as JSON")?
     } else {
         report::human_summary(&result)
     };

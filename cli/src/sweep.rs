@@ -12,12 +12,17 @@ use anyhow::Context as _;
 use clap::Args;
 use serde_json::json;
 
-use arson_lab::manifest::{git_commit, machine, unix_s, write_manifest};
+use arson_lab::manifest::{machine, unix_s, write_manifest};
+
+use crate::build_info::provenance;
 use arson_lab::references::read_references;
 use arson_lab::sweep::baselines::{Baselines, baselines};
 use arson_lab::sweep::plots::{PlotOptions, write_figures};
-use arson_lab::sweep::store::{JobResult, completed, merge, read_jobs, write_job, write_tables};
-use arson_lab::sweep::{Sweep, parse_shard};
+use arson_lab::sweep::store::{
+    JobResult, completed, gather, id_ranges, missing_jobs, read_jobs, write_job, write_merged,
+    write_tables,
+};
+use arson_lab::sweep::{Overrides, Sweep, parse_shard};
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
 use arson_orchestrator::experiment::{run_inproc, run_ipc};
@@ -37,7 +42,12 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
             )));
         }
     };
-    let sweep = match Sweep::from_file(&args.file, transport) {
+    let overrides = Overrides {
+        runs: args.runs,
+        seed: args.seed,
+        set: args.set.clone(),
+    };
+    let sweep = match Sweep::from_file(&args.file, transport, &overrides) {
         Ok(s) => s,
         Err(e) => return Ok(refuse(&e)),
     };
@@ -147,11 +157,13 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     let (figures, _) = draw_figures(out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
         "figures": figures,
-        "arson_version": env!("CARGO_PKG_VERSION"),
-        "git_commit": git_commit(),
+        "arson": provenance(),
+        "arson_version": crate::build_info::VERSION,
+        "git_commit": crate::build_info::COMMIT,
         "command": std::env::args().collect::<Vec<_>>(),
         "sweep_file": args.file.display().to_string(),
         "sweep_source": sweep.source,
+        "overrides": {"runs": args.runs, "seed": args.seed, "set": args.set},
         "fingerprint": sweep.fingerprint,
         "shard": [shard, shards],
         "jobs_in_sweep": sweep.jobs.len(),
@@ -187,18 +199,47 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
             return Ok(refuse(&format!("{} is not a folder", dir.display())));
         }
     }
-    let jobs = match merge(&args.inputs, &args.out) {
+    let jobs = match gather(&args.inputs) {
         Ok(j) => j,
         Err(e) => return Ok(refuse(&e)),
     };
+    if jobs.is_empty() {
+        return Ok(refuse(&"the folders hold no job files (jobs/job-*.json)"));
+    }
+    let missing = missing_jobs(&jobs);
+    match &missing {
+        Some(ids) if !ids.is_empty() => {
+            let which = format!(
+                "{} of the sweep's {} jobs are missing: {}",
+                ids.len(),
+                ids.len() + jobs.len(),
+                id_ranges(ids, 12)
+            );
+            if !args.allow_partial {
+                return Ok(refuse(&format!(
+                    "{which} (a shard not given or not finished); give every shard's folder, \
+                     or --allow-partial to merge what there is"
+                )));
+            }
+            eprintln!("warning: merging a partial sweep: {which}");
+        }
+        Some(_) => {}
+        None => eprintln!(
+            "warning: these job files do not record how many jobs the sweep has (written by an \
+             older arson): whether the merge is complete is not checked"
+        ),
+    }
+    write_merged(&args.out, &jobs).context("writing the merged folder")?;
     let references = store_references(&args.out, &references)?;
     draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
     let manifest = json!({
-        "arson_version": env!("CARGO_PKG_VERSION"),
-        "git_commit": git_commit(),
+        "arson": provenance(),
+        "arson_version": crate::build_info::VERSION,
+        "git_commit": crate::build_info::COMMIT,
         "command": std::env::args().collect::<Vec<_>>(),
         "merged_from": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "jobs_in_folder": jobs.len(),
+        "missing_jobs": missing,
         "end_unix_s": unix_s(),
         "machine": machine(),
     });
@@ -261,18 +302,64 @@ pub(crate) fn draw_figures(
 
 /// Runs `arson plot-run`: rebuilds one traced run and draws it.
 pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
+    let extension = args
+        .out
+        .extension()
+        .and_then(|x| x.to_str())
+        .map(str::to_ascii_lowercase);
+    let Some(extension) = extension.filter(|x| ["svg", "png", "pdf"].contains(&x.as_str())) else {
+        return Ok(refuse(&format!(
+            "--out {}: name the figure FILE.svg (a PNG is written beside it), FILE.png or \
+             FILE.pdf",
+            args.out.display()
+        )));
+    };
     let text = match crate::replay::read_trace(&args.trace) {
         Ok(t) => t,
         Err(refused) => return Ok(refused),
     };
+    let traced = match arson_lab::replay::read_run(&text, args.run) {
+        Ok(t) => t,
+        Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
+    };
+    if traced.end.is_none() {
+        eprintln!(
+            "warning: trace {} stops before run {} ends{}: the picture shows it up to its last \
+             event",
+            args.trace.display(),
+            args.run,
+            if traced.cut_line {
+                " (its last line is cut)"
+            } else {
+                ""
+            }
+        );
+    }
     let picture = match arson_lab::replay::picture::run_picture(&text, args.run) {
         Ok(p) => p,
         Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
     };
-    arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
-    let png = args.out.with_extension("png");
-    arson_lab::figures::svg_to_png(&args.out, &png).context("rendering the PNG")?;
-    eprintln!("plot-run: {} and {}", args.out.display(), png.display());
+    if extension == "svg" {
+        arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
+        let png = args.out.with_extension("png");
+        arson_lab::figures::svg_to_png(&args.out, &png).context("rendering the PNG")?;
+        eprintln!("plot-run: {} and {}", args.out.display(), png.display());
+        return Ok(ExitCode::SUCCESS);
+    }
+    // PNG or PDF alone: drawn through an SVG of a name of its own, removed after.
+    let mut name = args.out.as_os_str().to_owned();
+    name.push(".drawing.svg");
+    let svg = PathBuf::from(name);
+    arson_lab::figures::run_picture(&svg, &picture).context("drawing the run")?;
+    let rendered = if extension == "png" {
+        arson_lab::figures::svg_to_png(&svg, &args.out).context("rendering the PNG")
+    } else {
+        arson_lab::figures::svg_to_pdf(&svg, &args.out).context("rendering the PDF")
+    };
+    let removed = std::fs::remove_file(&svg).with_context(|| format!("removing {}", svg.display()));
+    rendered?;
+    removed?;
+    eprintln!("plot-run: {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -292,6 +379,17 @@ pub struct SweepArgs {
     /// Engine for every job: inproc or ipc [default: the file's, else inproc].
     #[arg(long, value_name = "NAME")]
     pub transport: Option<String>,
+    /// Runs per job instead of the file's `runs` (e.g. 10 for a smoke test; another sweep:
+    /// its jobs never mix with the file's own in one folder).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub runs: Option<i64>,
+    /// The seed instead of the file's `seed`, 0 to 2^64 - 1.
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = crate::run::parse_seed)]
+    pub seed: Option<u64>,
+    /// Set an `arson run` option of every job over the file's `[base]`, e.g. --set grid=10x10
+    /// (repeatable; not an axis of the sweep).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Run only the jobs not yet complete in DIR.
     #[arg(long)]
     pub resume: bool,
@@ -316,10 +414,10 @@ pub struct PlotRunArgs {
     /// A trace written by `arson run --trace`.
     #[arg(value_name = "FILE.jsonl")]
     pub trace: PathBuf,
-    /// The figure (SVG; a PNG is written beside it).
-    #[arg(long, value_name = "FILE.svg")]
+    /// The figure: FILE.svg (a PNG is written beside it), FILE.png or FILE.pdf.
+    #[arg(long, value_name = "FILE.svg|png|pdf")]
     pub out: PathBuf,
-    /// Which run of the trace [default: 0].
+    /// Which run of the trace.
     #[arg(long, default_value_t = 0)]
     pub run: u64,
 }
@@ -336,4 +434,8 @@ pub struct MergeArgs {
     /// As for `arson sweep`.
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
+    /// Merge even when jobs of the sweep are missing (a shard not run yet); they are named
+    /// [default: refuse, naming them].
+    #[arg(long)]
+    pub allow_partial: bool,
 }

@@ -15,17 +15,6 @@ pub fn unix_s() -> f64 {
         .unwrap_or(0.0)
 }
 
-/// The commit of the git checkout the process runs in, if it runs in one and git answers.
-pub fn git_commit() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
 /// What the machine is: host name, logical CPUs, OS and architecture.
 pub fn machine() -> serde_json::Value {
     let hostname = std::fs::read_to_string("/etc/hostname")

@@ -5,10 +5,9 @@ use std::fmt::Write as _;
 use arson_orchestrator::engine::ipc::IncidentKind;
 use arson_orchestrator::experiment::ExperimentResult;
 
-/// Hours from seconds.
-fn h(s: f64) -> f64 {
-    s / 3600.0
-}
+/// Fewer runs than this and the summary says its interval means little (Student's t rests on
+/// a nearly normal mean; search times are skewed).
+pub const FEW_RUNS: u64 = 10;
 
 /// The human summary of an experiment.
 pub fn human_summary(result: &ExperimentResult) -> String {
@@ -36,18 +35,44 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         "runs {}   found {}   censored {} (at {} h)",
         s.runs, s.found, s.censored, c.max_time_h
     );
+    // One unit for every time of the line, chosen from the largest of them.
+    let largest = [s.mean_search_time_s, s.q3_s]
+        .into_iter()
+        .chain(s.ci95_mean_s.map(|[_, hi]| hi))
+        .fold(0.0, f64::max);
+    let unit = crate::figures::axis::TimeUnit::for_max_s(largest);
+    let t = |v: f64| {
+        let x = v / unit.seconds();
+        if x == 0.0 {
+            "0".to_string()
+        } else if x >= 100.0 {
+            format!("{x:.0}")
+        } else if x >= 10.0 {
+            format!("{x:.1}")
+        } else {
+            format!("{x:.2}")
+        }
+    };
+    let u = unit.symbol();
     let ci = match s.ci95_mean_s {
-        Some([lo, hi]) => format!("[{:.3}, {:.3}]", h(lo), h(hi)),
+        Some([lo, hi]) if s.runs < FEW_RUNS => format!(
+            "[{}, {}] {u} (only {} runs: too few for this interval to mean much; it rests on a \
+             nearly normal mean, use {FEW_RUNS} runs or more)",
+            t(lo),
+            t(hi),
+            s.runs
+        ),
+        Some([lo, hi]) => format!("[{}, {}] {u}", t(lo), t(hi)),
         None => "n/a (one run)".to_string(),
     };
     let _ = writeln!(
         out,
-        "search time: mean {:.3} h   median {:.3} h   95% CI of mean {}   q1 {:.3} h   q3 {:.3} h",
-        h(s.mean_search_time_s),
-        h(s.median_search_time_s),
+        "search time: mean {} {u}   median {} {u}   q1 {} {u}   q3 {} {u}   95% CI of mean {}",
+        t(s.mean_search_time_s),
+        t(s.median_search_time_s),
+        t(s.q1_s),
+        t(s.q3_s),
         ci,
-        h(s.q1_s),
-        h(s.q3_s)
     );
     let lost: usize = result.runs.iter().map(|r| r.lost.len()).sum();
     let restarted: usize = result.runs.iter().map(|r| r.restarted.len()).sum();

@@ -96,7 +96,9 @@ pub struct RawConfig {
     pub runs: Option<i64>,
     /// `--seed` (see [`RunConfig`] for units and default).
     pub seed: Option<u64>,
-    /// `--max-time-h` (see [`RunConfig`] for units and default).
+    /// `--max-time-h` (see [`RunConfig`] for units and default): hours, or a duration text
+    /// (`"90min"`, see [`duration_in_unit`]).
+    #[serde(default, deserialize_with = "de_hours")]
     pub max_time_h: Option<f64>,
     /// `--transport` (see [`RunConfig`] for units and default).
     pub transport: Option<String>,
@@ -112,7 +114,8 @@ pub struct RawConfig {
     pub drop: Option<f64>,
     /// `--range-m` (see [`Channel`]).
     pub range_m: Option<f64>,
-    /// `--latency-s` (see [`Channel`]).
+    /// `--latency-s` (see [`Channel`]): seconds, or a duration text (`"2min"`).
+    #[serde(default, deserialize_with = "de_seconds")]
     pub latency_s: Option<f64>,
     /// `--bandwidth` (see [`Channel`]).
     pub bandwidth: Option<f64>,
@@ -155,6 +158,51 @@ impl Channel {
     pub fn is_perfect(&self) -> bool {
         self.params().is_perfect()
     }
+}
+
+/// The value of a time option in its own unit (`unit_s` seconds each: 3600 for an option named
+/// `-h`, 1 for `-s`). One syntax for every time option: a bare number is in the unit the
+/// option's name says (`--max-time-h 2` is 2 h), a number with a unit is converted (`300s`,
+/// `5min`, `1.5h`). Negative bare numbers pass through, for validation to refuse by name.
+pub fn duration_in_unit(text: &str, unit_s: f64) -> Result<f64, String> {
+    let t = text.trim();
+    if let Ok(v) = t.parse::<f64>() {
+        return Ok(v);
+    }
+    parse_duration_s(t).map(|s| s / unit_s).map_err(|_| {
+        format!(
+            "{text:?} is not a duration: a number in the option's unit, or one with a unit: \
+             300s, 5min, 1.5h"
+        )
+    })
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum NumberOrText {
+    Number(f64),
+    Text(String),
+}
+
+fn de_duration<'de, D: serde::Deserializer<'de>>(
+    d: D,
+    unit_s: f64,
+) -> Result<Option<f64>, D::Error> {
+    match Option::<NumberOrText>::deserialize(d)? {
+        None => Ok(None),
+        Some(NumberOrText::Number(v)) => Ok(Some(v)),
+        Some(NumberOrText::Text(t)) => duration_in_unit(&t, unit_s)
+            .map(Some)
+            .map_err(serde::de::Error::custom),
+    }
+}
+
+fn de_hours<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    de_duration(d, 3600.0)
+}
+
+fn de_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    de_duration(d, 1.0)
 }
 
 /// A time option as given: seconds, or a text with a unit (`"5min"`).
@@ -245,8 +293,52 @@ impl RawConfig {
     }
 }
 
+/// `KEY=VALUE` assignments (`--set`) as a TOML table: KEY is any config-file key, VALUE is read
+/// as a TOML value (`0.75`, `true`, `"20x20"`) or else taken as text (`20x20`, `greedy`).
+pub fn assignments(list: &[String]) -> Result<toml::Table, ConfigError> {
+    let mut table = toml::Table::new();
+    for assignment in list {
+        let refuse = |message: &str| ConfigError::Set {
+            assignment: assignment.clone(),
+            message: message.to_string(),
+        };
+        let Some((key, value)) = assignment.split_once('=') else {
+            return Err(refuse(
+                "write KEY=VALUE, e.g. --set ptp=0.75 or --set grid=20x20",
+            ));
+        };
+        let (key, value) = (key.trim(), value.trim());
+        if key.is_empty() || value.is_empty() {
+            return Err(refuse(
+                "write KEY=VALUE, e.g. --set ptp=0.75 or --set grid=20x20",
+            ));
+        }
+        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_string()));
+        // Each key alone, so that a wrong one is named with what it should be.
+        let mut one = toml::Table::new();
+        one.insert(key.to_string(), parsed.clone());
+        RawConfig::deserialize(toml::Value::Table(one)).map_err(|e| refuse(e.message()))?;
+        table.insert(key.to_string(), parsed);
+    }
+    Ok(table)
+}
+
+impl RawConfig {
+    /// The configuration `--set KEY=VALUE ...` gives ([`assignments`]).
+    pub fn from_assignments(list: &[String]) -> Result<RawConfig, ConfigError> {
+        let table = assignments(list)?;
+        RawConfig::deserialize(toml::Value::Table(table)).map_err(|e| ConfigError::Set {
+            assignment: list.join(" "),
+            message: e.message().to_string(),
+        })
+    }
+}
+
 /// The TOML parser's message, with the line and the key it is about.
-fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
+pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     let Some(span) = e.span() else {
         return e.message().to_string();
     };
@@ -289,6 +381,14 @@ pub enum ConfigError {
         /// The file.
         path: PathBuf,
         /// What is wrong, from the TOML parser.
+        message: String,
+    },
+    /// A `--set KEY=VALUE` names no key, or gives it a value of the wrong type.
+    #[error("invalid --set {assignment}: {message}")]
+    Set {
+        /// The assignment as given.
+        assignment: String,
+        /// What is wrong.
         message: String,
     },
 }
@@ -652,7 +752,37 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("above pfp = {p_fp} (a sensor must be informative)"),
         ));
     }
-    let fires = count("fires", raw.fires, 1, cells.min(MAX_FIRES as u64))? as u32;
+    if cells < 2 {
+        return Err(invalid(
+            "grid",
+            format!("{grid_a}x{grid_b}"),
+            "at least 2 cells: with one, the fire is known before the search starts",
+        ));
+    }
+    if u64::from(agents) > cells {
+        return Err(invalid(
+            "agents",
+            agents,
+            format!("at most one UAV per cell: the grid {grid_a}x{grid_b} has {cells} cells"),
+        ));
+    }
+    // Fewer fires than cells: the default prior, fires / (A B), stays below 1.
+    let fires =
+        count("fires", raw.fires, 1, (cells - 1).min(MAX_FIRES as u64)).map_err(|e| match e {
+            ConfigError::Invalid { value, allowed, .. } => ConfigError::Invalid {
+                key: "fires",
+                value,
+                allowed: format!(
+                    "{allowed} (fewer than the grid's {cells} cells{})",
+                    if cells - 1 > MAX_FIRES as u64 {
+                        format!(", at most {MAX_FIRES}")
+                    } else {
+                        String::new()
+                    }
+                ),
+            },
+            other => other,
+        })? as u32;
     let prior = raw.prior.unwrap_or(f64::from(fires) / cells as f64);
     if !(prior > 0.0 && prior < 1.0) {
         return Err(invalid("prior", prior, "strictly between 0 and 1"));

@@ -257,6 +257,9 @@ pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
 pub fn summarize(records: &[RunRecord]) -> Summary {
     let mut times: Vec<f64> = records.iter().map(|r| r.search_time_s).collect();
     let (mean, ci) = mean_ci95(&times);
+    // A search time is never negative: neither is the interval of its mean (clipped at 0,
+    // which keeps its coverage).
+    let ci = ci.map(|[lo, hi]| [lo.max(0.0), hi]);
     times.sort_by(f64::total_cmp);
     let errors: u64 = records.iter().map(|r| u64::from(r.errors)).sum();
     Summary {

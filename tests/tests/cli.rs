@@ -48,7 +48,7 @@ fn json_follows_the_schema_for_every_policy() {
         let v = json_of(&[
             "run", "--policy", policy, "--agents", "3", "--runs", "6", "--json", "--seed", "4",
         ]);
-        assert_eq!(keys(&v), ["config", "runs", "summary"], "{policy}");
+        assert_eq!(keys(&v), ["arson", "config", "runs", "summary"], "{policy}");
         let config = &v["config"];
         assert_eq!(config["policy"], policy);
         assert_eq!(config["agents"], 3);
@@ -456,6 +456,7 @@ fn the_bound_is_a_function_of_the_configuration_and_refuses_bad_input() {
     assert_eq!(
         keys(&v),
         [
+            "arson",
             "bound_s",
             "censored",
             "runs",
@@ -497,6 +498,7 @@ fn compare_pairs_two_policies_run_by_run_and_refuses_bad_input() {
         [
             "a",
             "a_faster_share",
+            "arson",
             "b",
             "bound_s",
             "diff_ci95_s",

@@ -108,7 +108,15 @@ fn waypoints_go_to_csv_and_paths_to_svg() {
     });
     assert_eq!(lines.count(), waypoints);
     let picture = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"));
-    assert!(picture.contains("<svg") && picture.contains("lanes x 2 UAV(s)"));
+    assert!(picture.contains("<svg"));
+    for text in [
+        "Lanes: 2 UAVs over N = 96 observation points (r = 1 m)",
+        "UAV 2: ",
+        "depot (start and end)",
+        "sensor footprint (radius r)",
+    ] {
+        assert!(picture.contains(text), "the picture lacks {text:?}");
+    }
 }
 
 #[test]

@@ -55,15 +55,15 @@ pub struct AgentArgs {
     #[arg(long, value_name = "FILE")]
     pub key_file: Option<PathBuf>,
     /// With `--connect`: seconds to keep trying to reach the orchestrator (it may start later)
-    /// before giving up [default: 20].
+    /// before giving up.
     #[arg(long, value_name = "S", default_value_t = CONNECT_BOUND.as_secs_f64(),
           value_parser = parse_connect_timeout)]
     pub connect_timeout_s: f64,
-    /// Microseconds to poll for the next command before sleeping on the event [default: 0].
+    /// Microseconds to poll for the next command before sleeping on the event.
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
     /// Microseconds to poll (yielding the processor) after a wake-up that brought no command:
-    /// the orchestrator wakes the UAV likely to decide next ahead of its command [default: 0].
+    /// the orchestrator wakes the UAV likely to decide next ahead of its command.
     #[arg(long, default_value_t = 0)]
     pub warm_us: u64,
     /// Folder of the journals (`uav-<id>.journal`, one per agent for the experiment); without it

@@ -224,11 +224,13 @@ pub fn svg_to_pdf(svg: &Path, pdf: &Path) -> Result<(), FigureError> {
     std::fs::write(pdf, bytes).map_err(|x| e(x.to_string()))
 }
 
-/// `(mean, ci low, ci high)` of `values` (the mean itself for the bounds with fewer than 2).
+/// `(mean, ci low, ci high)` of non-negative `values` (the low end clipped at 0; the mean itself
+/// for the bounds with fewer than 2).
 pub fn mean_with_ci(values: &[f64]) -> (f64, f64, f64) {
     let (m, ci) = mean_ci95(values);
     let [lo, hi] = ci.unwrap_or([m, m]);
-    (m, lo, hi)
+    // Every statistic drawn (times, counts, gaps) is at least 0: so is its interval.
+    (m, lo.max(0.0), hi)
 }
 
 #[cfg(test)]

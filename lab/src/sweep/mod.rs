@@ -79,6 +79,33 @@ pub enum SweepError {
     },
 }
 
+/// What the command line changes in a sweep file (`arson sweep --runs --seed --set`), e.g. for
+/// a smoke test of a long sweep. A sweep with overrides is another sweep: its fingerprint
+/// differs, so its jobs never mix with the file's own.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// Runs per job instead of the file's `runs`.
+    pub runs: Option<i64>,
+    /// The seed instead of the file's `seed`.
+    pub seed: Option<u64>,
+    /// `KEY=VALUE` over the file's `[base]` (any `arson run` key that is not an axis).
+    pub set: Vec<String>,
+}
+
+impl Overrides {
+    fn is_empty(&self) -> bool {
+        *self == Overrides::default()
+    }
+
+    /// How they read in the fingerprint and the manifest.
+    fn text(&self) -> String {
+        format!(
+            "runs={:?} seed={:?} set={:?}",
+            self.runs, self.seed, self.set
+        )
+    }
+}
+
 /// One axis of a sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
@@ -141,9 +168,13 @@ fn raw_from(table: Table) -> Result<RawConfig, String> {
 }
 
 impl Sweep {
-    /// Reads and validates a sweep file; `transport` overrides the file's (sweeps default to
-    /// `inproc`).
-    pub fn from_file(path: &Path, transport: Option<Transport>) -> Result<Sweep, SweepError> {
+    /// Reads and validates a sweep file; `transport` and `overrides` override the file's
+    /// (sweeps default to `inproc`).
+    pub fn from_file(
+        path: &Path,
+        transport: Option<Transport>,
+        overrides: &Overrides,
+    ) -> Result<Sweep, SweepError> {
         let text = arson_orchestrator::input::read_text(
             path,
             arson_orchestrator::input::MAX_SWEEP_BYTES,
@@ -153,7 +184,7 @@ impl Sweep {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        Self::parse(path, &text, transport)
+        Self::parse_with(path, &text, transport, overrides)
     }
 
     /// Validates the text of a sweep file (`path` only names it in errors).
@@ -162,10 +193,20 @@ impl Sweep {
         text: &str,
         transport: Option<Transport>,
     ) -> Result<Sweep, SweepError> {
+        Self::parse_with(path, text, transport, &Overrides::default())
+    }
+
+    /// Validates the text of a sweep file with the command line's `overrides`.
+    pub fn parse_with(
+        path: &Path,
+        text: &str,
+        transport: Option<Transport>,
+        overrides: &Overrides,
+    ) -> Result<Sweep, SweepError> {
         let p = || path.to_path_buf();
         let file: SweepFile = toml::from_str(text).map_err(|e| SweepError::Parse {
             path: p(),
-            message: e.message().to_string(),
+            message: arson_orchestrator::config::describe_toml_error(text, &e),
         })?;
         let key_err = |what: String, message: String| SweepError::Key {
             path: p(),
@@ -173,7 +214,25 @@ impl Sweep {
             message,
         };
 
-        let base = file.base.unwrap_or_default();
+        let mut base = file.base.unwrap_or_default();
+        let set = arson_orchestrator::config::assignments(&overrides.set)
+            .map_err(|e| key_err("--set".into(), e.to_string()))?;
+        let axis_keys: Vec<&String> = file.axes.iter().flat_map(|a| a.keys()).collect();
+        for (key, value) in set {
+            if ["policy", "runs", "seed"].contains(&key.as_str()) {
+                return Err(key_err(
+                    format!("--set {key}"),
+                    "give --runs N or --seed S; the policies are the file's `policies`".into(),
+                ));
+            }
+            if axis_keys.contains(&&key) {
+                return Err(key_err(
+                    format!("--set {key}"),
+                    format!("`{key}` is an axis of the sweep; edit its list in the file"),
+                ));
+            }
+            base.insert(key, value);
+        }
         for reserved in ["policy", "runs", "seed"] {
             if base.contains_key(reserved) {
                 return Err(key_err(
@@ -235,8 +294,8 @@ impl Sweep {
                 "name at least one policy".into(),
             ));
         }
-        let runs = file.runs.unwrap_or(100);
-        let seed = file.seed.unwrap_or(0);
+        let runs = overrides.runs.or(file.runs).unwrap_or(100);
+        let seed = overrides.seed.or(file.seed).unwrap_or(0);
 
         let jobs_wanted = axes
             .iter()
@@ -311,7 +370,11 @@ impl Sweep {
             axes,
             jobs,
             source: text.to_string(),
-            fingerprint: fingerprint(text),
+            fingerprint: if overrides.is_empty() {
+                fingerprint(text)
+            } else {
+                fingerprint(&format!("{text}\n# overrides: {}", overrides.text()))
+            },
             name,
             baselines: file.baselines.unwrap_or(true),
         })

@@ -640,6 +640,7 @@ mod tests {
                     summary: summarize(&runs),
                     runs,
                     baselines: None,
+                    jobs_in_sweep: Some(2),
                 },
             );
         }

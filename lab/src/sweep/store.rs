@@ -38,6 +38,10 @@ pub struct JobResult {
     /// written before they existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baselines: Option<Baselines>,
+    /// How many jobs the whole sweep has (so a merge can tell a missing shard); absent in job
+    /// files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jobs_in_sweep: Option<usize>,
 }
 
 impl JobResult {
@@ -63,6 +67,7 @@ impl JobResult {
             summary: summarize(&runs),
             runs,
             baselines,
+            jobs_in_sweep: Some(sweep.jobs.len()),
         }
     }
 }
@@ -351,9 +356,41 @@ fn write_baselines(
     Ok(())
 }
 
-/// Joins the job files of shard folders into `out` and writes its tables; every job must come
-/// from the same sweep file, and a job found twice must be the same.
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
+/// The jobs of the sweep that `jobs` lack, when their files say how many it has.
+pub fn missing_jobs(jobs: &BTreeMap<usize, JobResult>) -> Option<Vec<usize>> {
+    let total = jobs.values().find_map(|j| j.jobs_in_sweep)?;
+    Some((0..total).filter(|id| !jobs.contains_key(id)).collect())
+}
+
+/// Job ids as short text: `3, 5-9, 12` (the first `most` runs of them, then how many more).
+pub fn id_ranges(ids: &[usize], most: usize) -> String {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &id in ids {
+        match runs.last_mut() {
+            Some((_, hi)) if *hi + 1 == id => *hi = id,
+            _ => runs.push((id, id)),
+        }
+    }
+    let mut parts: Vec<String> = runs
+        .iter()
+        .take(most)
+        .map(|&(lo, hi)| {
+            if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo}-{hi}")
+            }
+        })
+        .collect();
+    if runs.len() > most {
+        parts.push(format!("and {} more ranges", runs.len() - most));
+    }
+    parts.join(", ")
+}
+
+/// The job files of shard folders, checked to belong together: every job from the same sweep
+/// file, and a job found twice the same.
+pub fn gather(inputs: &[PathBuf]) -> Result<BTreeMap<usize, JobResult>, StoreError> {
     let mut all: BTreeMap<usize, JobResult> = BTreeMap::new();
     for dir in inputs {
         for (id, job) in read_jobs(dir)? {
@@ -377,9 +414,21 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult
             }
         }
     }
+    Ok(all)
+}
+
+/// Writes gathered jobs into `out` with their tables.
+pub fn write_merged(out: &Path, all: &BTreeMap<usize, JobResult>) -> Result<(), StoreError> {
     for job in all.values() {
         write_job(out, job)?;
     }
-    write_tables(out, &all)?;
+    write_tables(out, all)
+}
+
+/// Joins the job files of shard folders into `out` and writes its tables ([`gather`], then
+/// [`write_merged`]).
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
+    let all = gather(inputs)?;
+    write_merged(out, &all)?;
     Ok(all)
 }

@@ -1,0 +1,545 @@
+//! The command line a researcher expects (issue 18), through the real binary: provenance from
+//! the build, quick overrides, clear refusals (exit code 2, naming the parameter), shell
+//! completions and a man page.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use arson_tests::arson_bin;
+use serde_json::Value;
+
+fn arson_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(arson_bin())
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start arson: {e}"))
+}
+
+fn git(dir: &Path, args: &[&str]) -> String {
+    let out = Command::new("git")
+        .args([
+            "-c",
+            "user.name=t",
+            "-c",
+            "user.email=t@t",
+            "-c",
+            "init.defaultBranch=main",
+        ])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap_or_else(|e| panic!("git: {e}"));
+    assert!(
+        out.status.success(),
+        "git {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+fn stdout(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// Regression: `manifest.json` recorded the commit of the directory arson ran in (a paper's
+/// repository), and `arson run --json` no version at all.
+#[test]
+fn version_and_commit_are_the_builds_wherever_arson_runs() {
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap_or_else(|| panic!("the tests crate has a parent"));
+    let built_from = git(checkout, &["rev-parse", "HEAD"]);
+    // Run from another repository with another HEAD.
+    let paper = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    git(paper.path(), &["init", "-q"]);
+    git(
+        paper.path(),
+        &["commit", "-q", "--allow-empty", "-m", "paper"],
+    );
+    let paper_head = git(paper.path(), &["rev-parse", "HEAD"]);
+    assert_ne!(built_from, paper_head);
+
+    let version = stdout(&arson_in(paper.path(), &["--version"]));
+    assert!(
+        version.contains(env!("CARGO_PKG_VERSION")) && version.contains(&built_from),
+        "{version}"
+    );
+    for args in [
+        vec![
+            "run",
+            "--grid",
+            "4x4",
+            "--runs",
+            "2",
+            "--transport",
+            "inproc",
+            "--json",
+        ],
+        vec!["bound", "--grid", "4x4", "--runs", "2", "--json"],
+        vec![
+            "compare", "greedy", "random", "--grid", "4x4", "--runs", "2", "--json",
+        ],
+        vec!["coverage", "--hex", "4x4", "--json"],
+    ] {
+        let v: Value = serde_json::from_str(&stdout(&arson_in(paper.path(), &args)))
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+        assert_eq!(v["arson"]["git_commit"], built_from.as_str(), "{args:?}");
+        assert_eq!(v["arson"]["version"], env!("CARGO_PKG_VERSION"), "{args:?}");
+    }
+    let sweep = paper.path().join("s.toml");
+    std::fs::write(&sweep, "runs = 2\n[base]\ngrid = \"4x4\"\n").unwrap_or_else(|e| panic!("{e}"));
+    stdout(&arson_in(
+        paper.path(),
+        &["sweep", "s.toml", "--out", "out", "--quiet"],
+    ));
+    let manifest: Value = serde_json::from_str(
+        &std::fs::read_to_string(paper.path().join("out/manifest.json"))
+            .unwrap_or_else(|e| panic!("{e}")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(manifest["git_commit"], built_from.as_str());
+    assert_eq!(manifest["arson"]["git_commit"], built_from.as_str());
+}
+
+fn refused(dir: &Path, args: &[&str], says: &str) {
+    let out = arson_in(dir, args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(says),
+        "{args:?}: expected {says:?} in {stderr}"
+    );
+}
+
+#[test]
+fn a_sweep_is_shortened_by_runs_seed_and_set_and_a_run_takes_set() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    std::fs::write(
+        d.join("long.toml"),
+        "runs = 500\nseed = 1\npolicies = [\"greedy\", \"random\"]\n[base]\ngrid = \"20x20\"\n\
+         [axes]\nagents = [1, 2]\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let smoke = [
+        "sweep",
+        "long.toml",
+        "--runs",
+        "3",
+        "--seed",
+        "9",
+        "--set",
+        "grid=5x5",
+    ];
+    let listed = stdout(&arson_in(d, &[&smoke[..], &["--dry-run"]].concat()));
+    assert!(listed.contains("4 job(s), 12 run(s) in all"), "{listed}");
+    stdout(&arson_in(
+        d,
+        &[&smoke[..], &["--out", "smoke", "--quiet"]].concat(),
+    ));
+    let manifest: Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("smoke/manifest.json")).unwrap_or_else(|e| panic!("{e}")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let config = &manifest["configs"][3]["config"];
+    assert_eq!(
+        (
+            &config["runs"],
+            &config["seed"],
+            &config["grid_a"],
+            &config["agents"]
+        ),
+        (
+            &Value::from(3),
+            &Value::from(9),
+            &Value::from(5),
+            &Value::from(2)
+        )
+    );
+    assert_eq!(manifest["overrides"]["set"][0], "grid=5x5");
+    // The smoke test is another sweep: the file's own jobs never mix with it.
+    refused(
+        d,
+        &[
+            "sweep",
+            "long.toml",
+            "--out",
+            "smoke",
+            "--resume",
+            "--quiet",
+        ],
+        "holds job 0 of another sweep file",
+    );
+    refused(
+        d,
+        &["sweep", "long.toml", "--runs", "0", "--dry-run"],
+        "runs",
+    );
+    refused(
+        d,
+        &["sweep", "long.toml", "--set", "nope=1", "--dry-run"],
+        "nope",
+    );
+    refused(
+        d,
+        &["sweep", "long.toml", "--set", "agents=3", "--dry-run"],
+        "is an axis",
+    );
+    refused(
+        d,
+        &["sweep", "long.toml", "--set", "policy=greedy", "--dry-run"],
+        "--runs N or --seed S",
+    );
+    refused(
+        d,
+        &["sweep", "long.toml", "--seed", "-1", "--dry-run"],
+        "invalid seed = -1",
+    );
+
+    // `arson run --set`: any config-file key, over --config, under the flags.
+    let v: Value = serde_json::from_str(&stdout(&arson_in(
+        d,
+        &[
+            "run",
+            "--set",
+            "ptp=0.75",
+            "--set",
+            "grid=6x6",
+            "--set",
+            "pfp=0.2",
+            "--pfp",
+            "0.1",
+            "--runs",
+            "2",
+            "--transport",
+            "inproc",
+            "--json",
+        ],
+    )))
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["config"]["p_tp"], 0.75);
+    assert_eq!(v["config"]["grid_a"], 6);
+    assert_eq!(v["config"]["p_fp"], 0.1, "the flag wins over --set");
+    refused(
+        d,
+        &["run", "--set", "ptp=high", "--runs", "1"],
+        "--set ptp=high",
+    );
+    refused(d, &["run", "--set", "ptp"], "write KEY=VALUE");
+    refused(d, &["run", "--set", "ptpp=0.5"], "ptpp");
+}
+
+/// Regression: `--grid -5x10` and `--seed -1` were refused by the argument parser as an
+/// "unexpected argument '-5'", and sweep file syntax errors had no line number.
+#[test]
+fn negative_values_and_file_syntax_errors_are_refused_naming_the_parameter_and_line() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    refused(d, &["run", "--grid", "-5x10"], "invalid grid");
+    refused(d, &["run", "--seed", "-1"], "invalid seed = -1");
+    std::fs::write(d.join("bad.toml"), "runs = 3\nseed = x\n").unwrap_or_else(|e| panic!("{e}"));
+    refused(d, &["sweep", "bad.toml", "--dry-run"], "line 2, key `seed`");
+}
+
+/// Regression: `arson merge` of one shard out of two exited 0 and said nothing.
+#[test]
+fn a_partial_merge_is_refused_naming_the_missing_jobs_unless_allowed() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    std::fs::write(
+        d.join("s.toml"),
+        "runs = 2\n[base]\ngrid = \"4x4\"\n[axes]\nptp = [0.9, 0.8, 0.7, 0.6, 0.5]\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    for shard in ["0/2", "1/2"] {
+        let out = format!("shard{}", &shard[..1]);
+        stdout(&arson_in(
+            d,
+            &[
+                "sweep", "s.toml", "--shard", shard, "--out", &out, "--quiet",
+            ],
+        ));
+    }
+    refused(
+        d,
+        &["merge", "shard0", "--out", "merged"],
+        "2 of the sweep's 5 jobs are missing: 1, 3",
+    );
+    assert!(
+        !d.join("merged/runs.csv").exists(),
+        "nothing written when refused"
+    );
+    let partial = arson_in(
+        d,
+        &["merge", "shard0", "--out", "merged", "--allow-partial"],
+    );
+    assert!(partial.status.success());
+    assert!(
+        String::from_utf8_lossy(&partial.stderr).contains("merging a partial sweep"),
+        "{}",
+        String::from_utf8_lossy(&partial.stderr)
+    );
+    stdout(&arson_in(
+        d,
+        &["merge", "shard0", "shard1", "--out", "whole"],
+    ));
+    refused(d, &["merge", "shard0", "--out", "x", "--bogus"], "--bogus");
+}
+
+/// Regression: `plot-run --out x.png` wrote the SVG over the PNG, `--out xx` an SVG without an
+/// extension, and a truncated trace was drawn with no warning.
+#[test]
+fn plot_run_writes_the_format_its_out_names_and_warns_of_a_cut_trace() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    stdout(&arson_in(
+        d,
+        &[
+            "run",
+            "--grid",
+            "5x5",
+            "--runs",
+            "2",
+            "--transport",
+            "inproc",
+            "--trace",
+            "t.jsonl",
+        ],
+    ));
+    stdout(&arson_in(d, &["plot-run", "t.jsonl", "--out", "x.png"]));
+    let png = std::fs::read(d.join("x.png")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(png.starts_with(b"\x89PNG"), "x.png is a PNG");
+    stdout(&arson_in(d, &["plot-run", "t.jsonl", "--out", "x.pdf"]));
+    let pdf = std::fs::read(d.join("x.pdf")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(pdf.starts_with(b"%PDF-"));
+    let leftovers: Vec<String> = std::fs::read_dir(d)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".svg"))
+        .collect();
+    assert!(leftovers.is_empty(), "no SVG left behind: {leftovers:?}");
+    stdout(&arson_in(d, &["plot-run", "t.jsonl", "--out", "x.svg"]));
+    assert!(d.join("x.svg").exists() && d.join("x.png").exists());
+    refused(
+        d,
+        &["plot-run", "t.jsonl", "--out", "xx"],
+        "name the figure FILE.svg",
+    );
+    refused(
+        d,
+        &["plot-run", "t.jsonl", "--out", "x.jpg"],
+        "FILE.png or FILE.pdf",
+    );
+
+    // Cut the trace in the middle of run 0: drawn, with a warning.
+    let trace = std::fs::read_to_string(d.join("t.jsonl")).unwrap_or_else(|e| panic!("{e}"));
+    let first_run_end = trace
+        .lines()
+        .position(|l| l.contains("\"type\":\"end\""))
+        .unwrap_or_else(|| panic!("no end event in {trace}"));
+    let cut: String = trace
+        .lines()
+        .take(first_run_end / 2)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("cut.jsonl"), &cut[..cut.len() - 5]).unwrap_or_else(|e| panic!("{e}"));
+    let out = arson_in(d, &["plot-run", "cut.jsonl", "--out", "cut.svg"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("stops before run 0 ends (its last line is cut)"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn completions_and_the_man_page_come_from_the_command_definitions() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    for (shell, marker) in [
+        ("bash", "_arson()"),
+        ("zsh", "#compdef arson"),
+        ("fish", "complete -c arson"),
+    ] {
+        let text = stdout(&arson_in(d, &["completions", shell]));
+        assert!(text.contains(marker), "{shell}: no {marker}");
+        // Fish names options without their dashes (`-l allow-partial`).
+        for option in ["plot-run", "allow-partial", "baselines", "wait-for-agents"] {
+            assert!(text.contains(option), "{shell} completions lack {option}");
+        }
+    }
+    refused(d, &["completions", "tcsh"], "bash");
+    let man = stdout(&arson_in(d, &["man"]));
+    assert!(
+        man.contains(".TH arson 1"),
+        "not a man page: {}",
+        &man[..man.len().min(200)]
+    );
+    for page in [".TH arson-sweep", ".TH arson-run", ".TH arson-plot"] {
+        assert!(man.contains(page), "no {page}");
+    }
+    assert!(
+        man.contains("allow\\-partial"),
+        "the merge option in the man page"
+    );
+    assert!(
+        !man.contains(".TH arson-agent"),
+        "the hidden agent mode has no page"
+    );
+}
+
+/// Regression: `arson run --runs 2` printed a 95% CI of `[-0.668, 1.119] h`, below the least
+/// possible search time, and did not say that two runs are too few for it.
+#[test]
+fn an_interval_never_leaves_what_is_possible_and_few_runs_are_said() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    let args = ["run", "--runs", "2", "--seed", "3", "--transport", "inproc"];
+    let v: Value = serde_json::from_str(&stdout(&arson_in(d, &[&args[..], &["--json"]].concat())))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let times: Vec<f64> = v["runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no runs"))
+        .iter()
+        .map(|r| r["search_time_s"].as_f64().unwrap_or(f64::NAN))
+        .collect();
+    // Student's t with one degree of freedom: 12.706 standard errors each side.
+    let mean = (times[0] + times[1]) / 2.0;
+    let se = (times[0] - times[1]).abs() / 2.0;
+    assert!(
+        mean - 12.706 * se < 0.0,
+        "these runs need the clip: {times:?}"
+    );
+    let lo = v["summary"]["ci95_mean_s"][0].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(lo, 0.0, "clipped at the least possible time");
+    let text = stdout(&arson_in(d, &args));
+    assert!(text.contains("95% CI of mean [0, "), "{text}");
+    assert!(
+        text.contains("only 2 runs: too few for this interval"),
+        "{text}"
+    );
+    let many = stdout(&arson_in(
+        d,
+        &["run", "--runs", "40", "--transport", "inproc"],
+    ));
+    assert!(!many.contains("too few"), "{many}");
+}
+
+/// Regression: `--fires 100` on 10x10 and `--grid 1x1` were refused as an "invalid prior" (never
+/// given); more UAVs than cells, or than observation points, ran without a word.
+#[test]
+fn refusals_name_the_parameter_the_user_set_and_limits_are_in_the_help() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    for (args, says) in [
+        (
+            vec!["run", "--fires", "100"],
+            "invalid fires = 100: a whole number from 1 to 99",
+        ),
+        (
+            vec!["run", "--grid", "1x1"],
+            "invalid grid = 1x1: at least 2 cells",
+        ),
+        (
+            vec!["run", "--agents", "200", "--transport", "inproc"],
+            "invalid agents = 200: at most one UAV per cell: the grid 10x10 has 100 cells",
+        ),
+        (
+            vec!["coverage", "--hex", "3x3", "--uavs", "100"],
+            "more UAVs than the 9 observation points",
+        ),
+    ] {
+        let out = arson_in(d, &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(says),
+            "{args:?}: expected {says:?} in {stderr}"
+        );
+        assert!(
+            !stderr.contains("prior"),
+            "{args:?} blames the prior: {stderr}"
+        );
+    }
+    // One name for the UAVs everywhere: --agents and --uavs both work in both commands.
+    stdout(&arson_in(
+        d,
+        &[
+            "run",
+            "--uavs",
+            "2",
+            "--grid",
+            "4x4",
+            "--runs",
+            "1",
+            "--transport",
+            "inproc",
+        ],
+    ));
+    stdout(&arson_in(d, &["coverage", "--hex", "4x4", "--agents", "2"]));
+    let help = stdout(&arson_in(d, &["run", "--help"]));
+    let ipc_max = arson_orchestrator::ipc_limits::MAX_IPC_AGENTS.to_string();
+    let all_max = arson_protocol::MAX_AGENTS.to_string();
+    assert!(help.contains(&ipc_max) && help.contains(&all_max), "{help}");
+    for text in [help, stdout(&arson_in(d, &["coverage", "--help"]))] {
+        assert!(!text.contains("[default: 0] [default: 0]"), "{text}");
+        assert!(!text.contains("[default: 1] [default: 1]"), "{text}");
+    }
+}
+
+/// Regression: `--kill-window 5min` took a unit but `--latency-s 5s` and `--max-time-h 2h` were
+/// refused. One syntax now: a bare number in the option's own unit, or a number with a unit.
+#[test]
+fn every_time_option_takes_the_same_duration_syntax() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = tmp.path();
+    let config = |extra: &[&str]| -> Value {
+        let base = [
+            "run",
+            "--grid",
+            "4x4",
+            "--runs",
+            "1",
+            "--transport",
+            "inproc",
+            "--json",
+        ];
+        let v: Value = serde_json::from_str(&stdout(&arson_in(d, &[&base[..], extra].concat())))
+            .unwrap_or_else(|e| panic!("{e}"));
+        v["config"].clone()
+    };
+    let bare = config(&["--max-time-h", "2", "--latency-s", "120", "--agents", "2"]);
+    let units = config(&["--max-time-h", "2h", "--latency-s", "2min", "--agents", "2"]);
+    assert_eq!(bare["max_time_h"], 2.0);
+    assert_eq!(bare["channel"]["latency_s"], 120.0);
+    assert_eq!(bare, units);
+    assert_eq!(config(&["--max-time-h", "90min"])["max_time_h"], 1.5);
+    // The same in a config file, and the old names keep their meaning.
+    std::fs::write(
+        d.join("c.toml"),
+        "max-time-h = \"90min\"\nlatency-s = \"5s\"\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let file = config(&["--config", "c.toml"]);
+    assert_eq!(
+        (
+            file["max_time_h"].clone(),
+            file["channel"]["latency_s"].clone()
+        ),
+        (1.5.into(), 5.0.into())
+    );
+    refused(
+        d,
+        &["run", "--latency-s", "5parsecs"],
+        "\"5parsecs\" is not a duration",
+    );
+    refused(d, &["run", "--max-time-h", "-2h"], "not a duration");
+    refused(d, &["run", "--max-time-h", "-2"], "max-time-h");
+}
