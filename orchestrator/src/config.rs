@@ -752,13 +752,6 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("above pfp = {p_fp} (a sensor must be informative)"),
         ));
     }
-    if cells < 2 {
-        return Err(invalid(
-            "grid",
-            format!("{grid_a}x{grid_b}"),
-            "at least 2 cells: with one, the fire is known before the search starts",
-        ));
-    }
     if u64::from(agents) > cells {
         return Err(invalid(
             "agents",
@@ -766,23 +759,28 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("at most one UAV per cell: the grid {grid_a}x{grid_b} has {cells} cells"),
         ));
     }
-    // Fewer fires than cells: the default prior, fires / (A B), stays below 1.
-    let fires =
-        count("fires", raw.fires, 1, (cells - 1).min(MAX_FIRES as u64)).map_err(|e| match e {
-            ConfigError::Invalid { value, allowed, .. } => ConfigError::Invalid {
-                key: "fires",
-                value,
-                allowed: format!(
-                    "{allowed} (fewer than the grid's {cells} cells{})",
-                    if cells - 1 > MAX_FIRES as u64 {
-                        format!(", at most {MAX_FIRES}")
-                    } else {
-                        String::new()
-                    }
+    let fires = count("fires", raw.fires, 1, cells.min(MAX_FIRES as u64))? as u32;
+    // The default prior, fires / (A B), is below 1 only with fewer fires than cells: without
+    // --prior, that is what the user set wrong (the grid for one cell, else the fires).
+    if raw.prior.is_none() && u64::from(fires) >= cells {
+        return Err(if cells == 1 {
+            invalid(
+                "grid",
+                format!("{grid_a}x{grid_b}"),
+                "at least 2 cells: with one, the fire is known before the search starts",
+            )
+        } else {
+            invalid(
+                "fires",
+                fires,
+                format!(
+                    "fewer than the grid's {cells} cells (a whole number from 1 to {}): the \
+                     default prior, fires / (A B), must stay below 1",
+                    (cells - 1).min(MAX_FIRES as u64)
                 ),
-            },
-            other => other,
-        })? as u32;
+            )
+        });
+    }
     let prior = raw.prior.unwrap_or(f64::from(fires) / cells as f64);
     if !(prior > 0.0 && prior < 1.0) {
         return Err(invalid("prior", prior, "strictly between 0 and 1"));

@@ -176,31 +176,16 @@ fn a_sweep_is_shortened_by_runs_seed_and_set_and_a_run_takes_set() {
         ],
         "holds job 0 of another sweep file",
     );
-    refused(
-        d,
-        &["sweep", "long.toml", "--runs", "0", "--dry-run"],
-        "runs",
-    );
-    refused(
-        d,
-        &["sweep", "long.toml", "--set", "nope=1", "--dry-run"],
-        "nope",
-    );
-    refused(
-        d,
-        &["sweep", "long.toml", "--set", "agents=3", "--dry-run"],
-        "is an axis",
-    );
-    refused(
-        d,
-        &["sweep", "long.toml", "--set", "policy=greedy", "--dry-run"],
-        "--runs N or --seed S",
-    );
-    refused(
-        d,
-        &["sweep", "long.toml", "--seed", "-1", "--dry-run"],
-        "invalid seed = -1",
-    );
+    for (extra, says) in [
+        (["--runs", "0"], "runs"),
+        (["--set", "nope=1"], "nope"),
+        (["--set", "agents=3"], "is an axis"),
+        (["--set", "policy=greedy"], "--runs N or --seed S"),
+        (["--seed", "-1"], "invalid seed = -1"),
+    ] {
+        let args = [&["sweep", "long.toml", "--dry-run"][..], &extra[..]].concat();
+        refused(d, &args, says);
+    }
 
     // `arson run --set`: any config-file key, over --config, under the flags.
     let v: Value = serde_json::from_str(&stdout(&arson_in(
@@ -441,7 +426,7 @@ fn refusals_name_the_parameter_the_user_set_and_limits_are_in_the_help() {
     for (args, says) in [
         (
             vec!["run", "--fires", "100"],
-            "invalid fires = 100: a whole number from 1 to 99",
+            "invalid fires = 100: fewer than the grid's 100 cells (a whole number from 1 to 99)",
         ),
         (
             vec!["run", "--grid", "1x1"],
@@ -464,7 +449,7 @@ fn refusals_name_the_parameter_the_user_set_and_limits_are_in_the_help() {
             "{args:?}: expected {says:?} in {stderr}"
         );
         assert!(
-            !stderr.contains("prior"),
+            !stderr.contains("invalid prior"),
             "{args:?} blames the prior: {stderr}"
         );
     }

@@ -33,6 +33,8 @@ proptest! {
         run in 0u64..1000,
     ) {
         let policy = POLICIES[policy];
+        // At most one UAV per cell (more are refused), and per column for coverage.
+        let agents = agents.min(i64::from(a * b));
         let agents = if policy == "coverage" { agents.min(i64::from(a)) } else { agents };
         let raw = RawConfig {
             policy: Some(policy.into()),
