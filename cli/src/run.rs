@@ -26,6 +26,11 @@ pub struct RunArgs {
     /// Print one JSON document instead of the human summary.
     #[arg(long)]
     pub json: bool,
+    /// Print the configuration these options give, as the TOML that --config reads back to the
+    /// same run (every option set, derived defaults such as prior resolved), and exit without
+    /// running.
+    #[arg(long)]
+    pub print_config: bool,
     /// Set any option by its config-file name, e.g. --set ptp=0.75 --set grid=20x20
     /// (repeatable); over --config, under the flags.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -399,6 +404,18 @@ pub(crate) fn config_of(args: &RunArgs) -> Result<RunConfig, ExitCode> {
     validate(&file.overlaid_with(&set).overlaid_with(&args.raw())).map_err(|e| refuse(&e))
 }
 
+/// `--print-config`: the configuration as TOML, headed by the build that printed it.
+fn print_config(cfg: &RunConfig) -> anyhow::Result<ExitCode> {
+    let text = format!(
+        "# arson run configuration, printed by arson {}; run it again with\n\
+         # arson run --config FILE.toml (flags given with --config override these)\n{}",
+        crate::build_info::LONG_VERSION,
+        cfg.to_toml()
+    );
+    print_out(&text, "the configuration")?;
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs `arson bound`: the lower bound on the mean search time of any policy for the
 /// configuration (`orchestrator::bound`), over the same seeds as `arson run`.
 pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
@@ -406,6 +423,9 @@ pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(cfg) => cfg,
         Err(code) => return Ok(code),
     };
+    if args.print_config {
+        return print_config(&cfg);
+    }
     let b = arson_orchestrator::bound::bound(&cfg);
     let text = if args.json {
         crate::build_info::stamped_json(&b).context("encoding the bound as JSON")?
@@ -439,6 +459,9 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(cfg) => cfg,
         Err(code) => return Ok(code),
     };
+    if args.print_config {
+        return print_config(&cfg);
+    }
     let options = match ipc_options(args, &cfg) {
         Ok(o) => o,
         Err(e) => return Ok(refuse(&e)),

@@ -53,7 +53,10 @@ impl Transport {
 /// Options as given, before validation: every field optional, from flags or a TOML file.
 ///
 /// TOML keys are the flag names without the leading dashes (`cell-m = 100.0`).
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+/// The same names are used in the `config` object of every JSON output (`arson run --json`,
+/// manifests): a validated [`RunConfig`] serializes as the `RawConfig` that gives it
+/// ([`RunConfig::to_raw`]), and `arson run --print-config` prints that as TOML.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawConfig {
     /// `--agents` (see [`RunConfig`] for units and default).
@@ -94,7 +97,9 @@ pub struct RawConfig {
     pub pso_c2: Option<f64>,
     /// `--runs` (see [`RunConfig`] for units and default).
     pub runs: Option<i64>,
-    /// `--seed` (see [`RunConfig`] for units and default).
+    /// `--seed` (see [`RunConfig`] for units and default): a TOML integer, or a text for seeds
+    /// above 2^63 - 1 (TOML's integers are signed 64-bit).
+    #[serde(default, deserialize_with = "de_seed", serialize_with = "ser_seed")]
     pub seed: Option<u64>,
     /// `--max-time-h` (see [`RunConfig`] for units and default): hours, or a duration text
     /// (`"90min"`, see [`duration_in_unit`]).
@@ -205,8 +210,36 @@ fn de_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::
     de_duration(d, 1.0)
 }
 
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum IntegerOrText {
+    Integer(u64),
+    Text(String),
+}
+
+fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+    match Option::<IntegerOrText>::deserialize(d)? {
+        None => Ok(None),
+        Some(IntegerOrText::Integer(v)) => Ok(Some(v)),
+        Some(IntegerOrText::Text(t)) => t.trim().parse().map(Some).map_err(|_| {
+            serde::de::Error::custom(format!(
+                "{t:?} is not a seed: a whole number from 0 to {}",
+                u64::MAX
+            ))
+        }),
+    }
+}
+
+fn ser_seed<S: serde::Serializer>(seed: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
+    match seed {
+        None => s.serialize_none(),
+        Some(v) if i64::try_from(*v).is_ok() => s.serialize_some(v),
+        Some(v) => s.serialize_some(&v.to_string()),
+    }
+}
+
 /// A time option as given: seconds, or a text with a unit (`"5min"`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum TimeValue {
     /// Seconds.
@@ -414,7 +447,10 @@ fn readable_number(text: String) -> String {
 }
 
 /// A validated experiment: every parameter resolved, units in the names.
+///
+/// Serializes as [`RunConfig::to_raw`]: the option names of the command line and config files.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(into = "RawConfig")]
 pub struct RunConfig {
     /// Number of UAVs `M`. Default 1.
     pub agents: u32,
@@ -471,7 +507,66 @@ pub struct RunConfig {
     pub lockstep: bool,
 }
 
+impl From<RunConfig> for RawConfig {
+    fn from(cfg: RunConfig) -> RawConfig {
+        cfg.to_raw()
+    }
+}
+
 impl RunConfig {
+    /// The options that give this configuration: every one set, derived defaults (`prior`,
+    /// `replan-every`) resolved; an unlimited range or bandwidth, no kill schedule and no restart
+    /// are left unset. `validate(&cfg.to_raw())` is `cfg` again.
+    pub fn to_raw(&self) -> RawConfig {
+        let kills: Vec<String> = self
+            .faults
+            .kills
+            .iter()
+            .map(|k| format!("{}@{}s", k.uav, k.t_s))
+            .collect();
+        RawConfig {
+            agents: Some(i64::from(self.agents)),
+            policy: Some(self.policy.name().to_string()),
+            grid: Some(format!("{}x{}", self.grid_a, self.grid_b)),
+            cell_m: Some(self.cell_m),
+            speed: Some(self.speed_mps),
+            circle_m: Some(self.circle_m),
+            ptp: Some(self.p_tp),
+            pfp: Some(self.p_fp),
+            prior: Some(self.prior),
+            p_sure: Some(self.p_sure),
+            fires: Some(i64::from(self.fires)),
+            plan_len: Some(i64::from(self.plan_len)),
+            replan_every: Some(i64::from(self.replan_every)),
+            pso_particles: Some(i64::from(self.pso_particles)),
+            pso_iterations: Some(i64::from(self.pso_iterations)),
+            pso_w: Some(self.pso_w),
+            pso_c1: Some(self.pso_c1),
+            pso_c2: Some(self.pso_c2),
+            runs: i64::try_from(self.runs).ok(),
+            seed: Some(self.seed),
+            max_time_h: Some(self.max_time_h),
+            transport: Some(self.transport.name().to_string()),
+            kill: (!kills.is_empty()).then(|| kills.join(",")),
+            kill_random: Some(i64::from(self.faults.kill_random)),
+            kill_window: Some(TimeValue::Seconds(self.faults.kill_window_s)),
+            restart_after: self.faults.restart_after_s.map(TimeValue::Seconds),
+            drop: Some(self.channel.drop_p),
+            range_m: self.channel.range_m,
+            latency_s: Some(self.channel.latency_s),
+            bandwidth: self.channel.bandwidth_per_s,
+            bandwidth_queue: Some(i64::from(self.channel.queue_len)),
+            lockstep: Some(self.lockstep),
+        }
+    }
+
+    /// The configuration as a TOML file that `--config` reads back to this very configuration
+    /// ([`RunConfig::to_raw`]).
+    pub fn to_toml(&self) -> String {
+        // Every value is a number, a text or a bool of a flat table: TOML can hold each.
+        toml::to_string(&self.to_raw()).unwrap_or_else(|e| unreachable!("flat table: {e}"))
+    }
+
     /// SPEC section 9's defaults.
     pub fn defaults() -> RunConfig {
         validate(&RawConfig::default()).unwrap_or_else(|_| unreachable!("the defaults are valid"))
@@ -885,6 +980,98 @@ mod tests {
 
     fn raw() -> RawConfig {
         RawConfig::default()
+    }
+
+    /// Every option away from its default, and the awkward values: a seed above TOML's signed
+    /// integers, a kill time that is not a whole number of seconds, a derived prior.
+    fn unusual() -> RawConfig {
+        toml::from_str(
+            r#"
+            agents = 3
+            policy = "odds-time"
+            grid = "7x5"
+            cell-m = 80.5
+            speed = 17.25
+            circle-m = 63.0
+            ptp = 0.8
+            pfp = 0.1
+            fires = 2
+            p-sure = 0.97
+            plan-len = 4
+            replan-every = 2
+            pso-particles = 11
+            pso-iterations = 12
+            pso-w = 0.5
+            pso-c1 = 1.25
+            pso-c2 = 1.75
+            runs = 17
+            seed = "18446744073709551615"
+            max-time-h = "90min"
+            transport = "inproc"
+            kill = "2@300.125s,0@20min"
+            kill-random = 1
+            kill-window = "2h"
+            restart-after = "5min"
+            drop = 0.25
+            range-m = 450.0
+            latency-s = "2min"
+            bandwidth = 0.5
+            bandwidth-queue = 9
+            lockstep = true
+            "#,
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn a_configuration_reads_back_from_its_toml_to_itself() {
+        for raw in [raw(), unusual()] {
+            let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+            let text = cfg.to_toml();
+            let again: RawConfig = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            assert_eq!(validate(&again), Ok(cfg.clone()), "{text}");
+            assert_eq!(validate(&cfg.to_raw()), Ok(cfg));
+        }
+        let cfg = validate(&unusual()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(cfg.seed, u64::MAX);
+        assert_eq!(
+            cfg.prior,
+            2.0 / 35.0,
+            "the derived prior is printed resolved"
+        );
+        assert!(cfg.to_toml().contains("seed = \"18446744073709551615\""));
+        assert!(
+            raw().seed.is_none()
+                && validate(&raw()).is_ok_and(|c| c.to_toml().contains("seed = 0\n"))
+        );
+    }
+
+    #[test]
+    fn the_json_config_uses_the_option_names() {
+        let cfg = validate(&unusual()).unwrap_or_else(|e| panic!("{e}"));
+        let v = serde_json::to_value(&cfg).unwrap_or_else(|e| panic!("{e}"));
+        let keys: Vec<&str> = v
+            .as_object()
+            .map_or(vec![], |o| o.keys().map(String::as_str).collect());
+        for key in [
+            "ptp",
+            "pfp",
+            "cell-m",
+            "grid",
+            "speed",
+            "drop",
+            "latency-s",
+            "kill",
+            "max-time-h",
+        ] {
+            assert!(keys.contains(&key), "{key} missing from {keys:?}");
+        }
+        for old in ["p_tp", "grid_a", "cell_m", "speed_mps", "channel", "faults"] {
+            assert!(!keys.contains(&old), "{old} still in {keys:?}");
+        }
+        assert_eq!(v["grid"], "7x5");
+        assert_eq!(v["max-time-h"], 1.5);
+        assert_eq!(v["latency-s"], 120.0);
     }
 
     fn key_of(r: Result<RunConfig, ConfigError>) -> &'static str {

@@ -137,7 +137,7 @@ fn latency_delays_evidence_and_drops_are_keyed_per_link() {
         "d2",
     );
     assert_eq!(a1["runs"], a2["runs"]);
-    assert_eq!(a1["config"]["channel"]["drop_p"], 0.5);
+    assert_eq!(a1["config"]["drop"], 0.5);
 }
 
 /// `arson run` with `args` under both engines: the same `runs`, and nothing left behind.

@@ -53,20 +53,19 @@ fn json_follows_the_schema_for_every_policy() {
         assert_eq!(config["policy"], policy);
         assert_eq!(config["agents"], 3);
         for key in [
-            "grid_a",
-            "grid_b",
-            "cell_m",
-            "speed_mps",
-            "circle_m",
-            "p_tp",
-            "p_fp",
+            "grid",
+            "cell-m",
+            "speed",
+            "circle-m",
+            "ptp",
+            "pfp",
             "prior",
-            "p_sure",
+            "p-sure",
             "fires",
-            "plan_len",
+            "plan-len",
             "runs",
             "seed",
-            "max_time_h",
+            "max-time-h",
             "transport",
         ] {
             assert!(config.get(key).is_some(), "config lacks {key}");
@@ -326,17 +325,13 @@ fn config_file_keys_match_the_flags_and_flags_override_the_file() {
     let v = json_of(&["run", "--config", p, "--ptp", "0.6", "--json"]);
     let c = &v["config"];
     assert_eq!(c["policy"], "coverage");
-    assert_eq!(c["p_tp"], 0.6);
+    assert_eq!(c["ptp"], 0.6);
     assert_eq!(
-        (
-            c["runs"].as_u64(),
-            c["grid_a"].as_u64(),
-            c["grid_b"].as_u64()
-        ),
-        (Some(3), Some(6), Some(4))
+        (c["runs"].as_u64(), c["grid"].as_str()),
+        (Some(3), Some("6x4"))
     );
-    assert_eq!(c["cell_m"], 50.0);
-    assert_eq!(c["max_time_h"], 10.0);
+    assert_eq!(c["cell-m"], 50.0);
+    assert_eq!(c["max-time-h"], 10.0);
 
     let bad = |name: &str, text: &str, names: &str| {
         let f = dir.path().join(name);

@@ -152,13 +152,13 @@ fn a_sweep_is_shortened_by_runs_seed_and_set_and_a_run_takes_set() {
         (
             &config["runs"],
             &config["seed"],
-            &config["grid_a"],
+            &config["grid"],
             &config["agents"]
         ),
         (
             &Value::from(3),
             &Value::from(9),
-            &Value::from(5),
+            &Value::from("5x5"),
             &Value::from(2)
         )
     );
@@ -208,9 +208,9 @@ fn a_sweep_is_shortened_by_runs_seed_and_set_and_a_run_takes_set() {
         ],
     )))
     .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(v["config"]["p_tp"], 0.75);
-    assert_eq!(v["config"]["grid_a"], 6);
-    assert_eq!(v["config"]["p_fp"], 0.1, "the flag wins over --set");
+    assert_eq!(v["config"]["ptp"], 0.75);
+    assert_eq!(v["config"]["grid"], "6x6");
+    assert_eq!(v["config"]["pfp"], 0.1, "the flag wins over --set");
     refused(
         d,
         &["run", "--set", "ptp=high", "--runs", "1"],
@@ -502,10 +502,10 @@ fn every_time_option_takes_the_same_duration_syntax() {
     };
     let bare = config(&["--max-time-h", "2", "--latency-s", "120", "--agents", "2"]);
     let units = config(&["--max-time-h", "2h", "--latency-s", "2min", "--agents", "2"]);
-    assert_eq!(bare["max_time_h"], 2.0);
-    assert_eq!(bare["channel"]["latency_s"], 120.0);
+    assert_eq!(bare["max-time-h"], 2.0);
+    assert_eq!(bare["latency-s"], 120.0);
     assert_eq!(bare, units);
-    assert_eq!(config(&["--max-time-h", "90min"])["max_time_h"], 1.5);
+    assert_eq!(config(&["--max-time-h", "90min"])["max-time-h"], 1.5);
     // The same in a config file, and the old names keep their meaning.
     std::fs::write(
         d.join("c.toml"),
@@ -514,10 +514,7 @@ fn every_time_option_takes_the_same_duration_syntax() {
     .unwrap_or_else(|e| panic!("{e}"));
     let file = config(&["--config", "c.toml"]);
     assert_eq!(
-        (
-            file["max_time_h"].clone(),
-            file["channel"]["latency_s"].clone()
-        ),
+        (file["max-time-h"].clone(), file["latency-s"].clone()),
         (1.5.into(), 5.0.into())
     );
     refused(
@@ -527,4 +524,93 @@ fn every_time_option_takes_the_same_duration_syntax() {
     );
     refused(d, &["run", "--max-time-h", "-2h"], "not a duration");
     refused(d, &["run", "--max-time-h", "-2"], "max-time-h");
+}
+
+/// `arson run --print-config` prints the TOML that `--config` reads back to the same run, and the
+/// JSON `config` speaks the same names as the files and flags (was `p_tp`, `cell_m`, `grid_a`).
+#[test]
+fn a_printed_configuration_reads_back_to_the_same_run_under_the_same_names() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = dir.path();
+    let options = [
+        "run",
+        "--agents",
+        "2",
+        "--grid",
+        "6x5",
+        "--ptp",
+        "0.8",
+        "--fires",
+        "2",
+        "--kill",
+        "1@450.5s",
+        "--restart-after",
+        "10min",
+        "--latency-s",
+        "30s",
+        "--range-m",
+        "350",
+        "--seed",
+        "18446744073709551615",
+        "--runs",
+        "4",
+        "--transport",
+        "inproc",
+    ];
+    let printed = stdout(&arson_in(d, &[&options[..], &["--print-config"]].concat()));
+    assert!(
+        printed.starts_with("# arson run configuration"),
+        "{printed}"
+    );
+    assert!(!printed.contains("\"runs\""), "nothing was run: {printed}");
+    for line in [
+        "grid = \"6x5\"",
+        "ptp = 0.8",
+        "prior = 0.06666666666666667",
+        "kill = \"1@450.5s\"",
+        "restart-after = 600.0",
+        "latency-s = 30.0",
+        "seed = \"18446744073709551615\"",
+    ] {
+        assert!(
+            printed.lines().any(|l| l == line),
+            "{line} not in\n{printed}"
+        );
+    }
+    std::fs::write(d.join("saved.toml"), &printed).unwrap_or_else(|e| panic!("{e}"));
+
+    let json = |args: &[&str]| -> Value {
+        serde_json::from_str(&stdout(&arson_in(d, &[args, &["--json"]].concat())))
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let direct = json(&options);
+    let again = json(&["run", "--config", "saved.toml"]);
+    assert_eq!(direct["config"], again["config"]);
+    assert_eq!(
+        direct["runs"], again["runs"],
+        "the same runs, not only the same options"
+    );
+    assert_eq!(direct["summary"], again["summary"]);
+    // The JSON names are the file's names.
+    let table: toml::Table = toml::from_str(&printed).unwrap_or_else(|e| panic!("{e}"));
+    let config = direct["config"]
+        .as_object()
+        .unwrap_or_else(|| panic!("config is an object"));
+    for (key, value) in &table {
+        assert!(config.contains_key(key), "JSON config lacks {key}");
+        let as_json = serde_json::to_value(value).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(config[key], as_json, "{key}");
+    }
+    for (key, value) in config {
+        assert!(
+            table.contains_key(key) || value.is_null(),
+            "{key} = {value} is in the JSON but not in the printed file"
+        );
+    }
+    // `arson bound` takes the same options and prints the same file.
+    let bound = stdout(&arson_in(
+        d,
+        &[&["bound"][..], &options[1..], &["--print-config"]].concat(),
+    ));
+    assert_eq!(bound, printed);
 }
