@@ -10,7 +10,8 @@ use arson_orchestrator::config::RunConfig;
 use arson_orchestrator::experiment::{ExperimentResult, run_experiment};
 
 use crate::refuse::refuse;
-use crate::run::{RunArgs, config_of, ipc_options, print_out};
+use crate::run::{RUN_BAR, RunArgs, config_of, ipc_options, print_out};
+use crate::ui::Ui;
 
 /// Options of `arson compare`.
 #[derive(Debug, Args)]
@@ -36,13 +37,17 @@ fn config_with(args: &CompareArgs, policy: &str) -> Result<RunConfig, ExitCode> 
 fn experiment(
     args: &CompareArgs,
     cfg: &RunConfig,
+    ui: &Ui,
 ) -> anyhow::Result<Result<ExperimentResult, ExitCode>> {
     let options = match ipc_options(&args.run, cfg) {
         Ok(o) => o,
         Err(e) => return Ok(Err(refuse(&e))),
     };
-    let result =
-        run_experiment(cfg, &options).with_context(|| format!("running {}", cfg.policy.name()))?;
+    let bar = ui.bar(cfg.runs, RUN_BAR);
+    bar.set_message(cfg.policy.name());
+    let result = run_experiment(cfg, &options, &|| bar.inc(1))
+        .with_context(|| format!("running {}", cfg.policy.name()))?;
+    bar.finish_and_clear();
     if let Some(stop) = &result.stopped {
         anyhow::bail!(
             "{} stopped at run {}: {}",
@@ -55,7 +60,7 @@ fn experiment(
 }
 
 /// Runs `arson compare`.
-pub(crate) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn compare_command(args: &CompareArgs, ui: &Ui) -> anyhow::Result<ExitCode> {
     if args.run.policy.is_some() {
         return Ok(refuse(
             &"arson compare takes its two policies as arguments (arson compare POLICY_A POLICY_B ...), not --policy",
@@ -75,7 +80,7 @@ pub(crate) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
     }
     let mut results = Vec::with_capacity(3);
     for cfg in &valid {
-        match experiment(args, cfg)? {
+        match experiment(args, cfg, ui)? {
             Ok(r) => results.push(r),
             Err(code) => return Ok(code),
         }

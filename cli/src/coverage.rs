@@ -255,7 +255,10 @@ pub struct CoverageFiguresArgs {
 
 /// Runs `arson coverage-figures`: Fig 3-3, 3-14 and 3-15 from the formulas and from built paths,
 /// and a picture of each method.
-pub(crate) fn coverage_figures_command(args: &CoverageFiguresArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn coverage_figures_command(
+    args: &CoverageFiguresArgs,
+    ui: &crate::ui::Ui,
+) -> anyhow::Result<ExitCode> {
     if !(10..=2000).contains(&args.built_sqrt_n) {
         return Ok(refuse(&format!(
             "--built-sqrt-n {} is invalid: 10..=2000",
@@ -264,7 +267,13 @@ pub(crate) fn coverage_figures_command(args: &CoverageFiguresArgs) -> anyhow::Re
     }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let maps = arson_lab::coverage_figures::write(out, args.built_sqrt_n)?;
+    let bar = ui.bar(
+        arson_lab::coverage_figures::built_cells(args.built_sqrt_n),
+        "{elapsed_precise} [{bar:40}] {pos}/{len} plans of the built map, ETA {eta}",
+    );
+    let maps = arson_lab::coverage_figures::write(out, args.built_sqrt_n, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let maps = maps?;
     let mut stdout = std::io::stdout().lock();
     for map in &maps {
         let wins: Vec<String> = map

@@ -8,6 +8,7 @@
 //!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
 //!   each with its clap options.
 //! - [`shell`]: `arson completions` and `arson man`, made from the clap definitions.
+//! - [`ui`]: `-q` and `-v`, progress bars and the logger.
 //! - [`refuse`]: how bad input is refused (exit code 2); [`build_info`]: the version and commit
 //!   the binary was built from, in `--version`, every JSON output and every manifest.
 
@@ -21,6 +22,7 @@ pub mod replay;
 pub mod run;
 pub mod shell;
 pub mod sweep;
+pub mod ui;
 
 use std::process::ExitCode;
 
@@ -30,6 +32,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "arson", version = build_info::LONG_VERSION, about)]
 pub struct Cli {
+    /// Progress and logs (`-q`, `-v`), for every subcommand.
+    #[command(flatten)]
+    pub ui: ui::Ui,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -84,17 +89,18 @@ pub enum Command {
 
 /// Runs a parsed command line.
 pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
+    let ui = cli.ui;
     match cli.command {
-        Command::Run(args) => run::run_command(&args),
+        Command::Run(args) => run::run_command(&args, &ui),
         Command::Bound(args) => run::bound_command(&args),
-        Command::Compare(args) => compare::compare_command(&args),
-        Command::Sweep(args) => sweep::sweep_command(&args),
+        Command::Compare(args) => compare::compare_command(&args, &ui),
+        Command::Sweep(args) => sweep::sweep_command(&args, &ui),
         Command::Merge(args) => sweep::merge_command(&args),
         Command::Plot(args) => plot::plot_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),
         Command::Replay(args) => replay::replay_command(&args),
         Command::Coverage(args) => coverage::coverage_command(&args),
-        Command::CoverageFigures(args) => coverage::coverage_figures_command(&args),
+        Command::CoverageFigures(args) => coverage::coverage_figures_command(&args, &ui),
         Command::Keygen(args) => keygen::keygen_command(&args),
         Command::Completions(args) => shell::completions_command(&args),
         Command::Man(args) => shell::man_command(&args),

@@ -454,7 +454,11 @@ pub(crate) fn print_out(text: &str, what: &str) -> anyhow::Result<()> {
     }
 }
 
-pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+/// The progress bar of `arson run` and `arson compare` (`{msg}`: the policy).
+pub(crate) const RUN_BAR: &str =
+    "{elapsed_precise} [{bar:40}] {pos}/{len} runs of {msg}, ETA {eta}";
+
+pub(crate) fn run_command(args: &RunArgs, ui: &crate::ui::Ui) -> anyhow::Result<ExitCode> {
     let cfg = match config_of(args) {
         Ok(cfg) => cfg,
         Err(code) => return Ok(code),
@@ -489,8 +493,11 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         agents = cfg.agents,
         "experiment starts"
     );
+    let bar = ui.bar(cfg.runs, RUN_BAR);
+    bar.set_message(cfg.policy.name());
+    let on_run = || bar.inc(1);
     let traced = match &args.trace {
-        None => run_experiment(&cfg, &options),
+        None => run_experiment(&cfg, &options, &on_run),
         Some(path) => {
             let file = std::fs::File::create(path)
                 .with_context(|| format!("creating {}", path.display()))?;
@@ -504,8 +511,9 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
                     }
                 }
             };
-            let r =
-                arson_orchestrator::experiment::run_experiment_traced(&cfg, &options, &mut sink);
+            let r = arson_orchestrator::experiment::run_experiment_traced(
+                &cfg, &options, &on_run, &mut sink,
+            );
             if let Some(e) = write_error {
                 return Err(e).with_context(|| format!("writing {}", path.display()));
             }
@@ -514,6 +522,7 @@ pub(crate) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             r
         }
     };
+    bar.finish_and_clear();
     let result = match traced {
         Ok(r) => r,
         Err(ExperimentError::Ipc(IpcError::Interrupted)) => {

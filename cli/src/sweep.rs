@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 use std::collections::btree_map::Entry;
-use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -25,12 +24,12 @@ use arson_lab::sweep::store::{
 use arson_lab::sweep::{Overrides, Sweep, parse_shard};
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
-use arson_orchestrator::experiment::{run_inproc, run_ipc};
+use arson_orchestrator::experiment::{run_inproc_reporting, run_ipc};
 
 use crate::refuse::refuse;
 
 /// Runs `arson sweep`.
-pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Result<ExitCode> {
     let transport = match args.transport.as_deref() {
         None => None,
         Some("inproc") => Some(Transport::Inproc),
@@ -85,17 +84,11 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     let total_runs: u64 = todo.iter().map(|j| j.config.runs).sum();
     let started = unix_s();
     let clock = Instant::now();
-    let bar = if args.quiet || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let bar = indicatif::ProgressBar::new(total_runs);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, job {msg}, ETA {eta}",
-        ) {
-            bar.set_style(style);
-        }
-        bar
-    };
+    let bar = ui.bar(
+        total_runs,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} runs, job {msg}, ETA {eta}",
+    );
+    let on_run = || bar.inc(1);
     tracing::info!(jobs = todo.len(), runs = total_runs, "sweep starts");
     // Every job of a cell has the same baselines: computed once per cell.
     let mut cell_baselines: BTreeMap<usize, Baselines> = BTreeMap::new();
@@ -114,14 +107,16 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         };
         bar.set_message(job.id.to_string());
         let runs = match job.config.transport {
-            Transport::Inproc => run_inproc(&job.config).context("in-process engine")?,
+            Transport::Inproc => {
+                run_inproc_reporting(&job.config, &on_run).context("in-process engine")?
+            }
             Transport::Ipc | Transport::Zenoh => {
                 let options = IpcOptions::new(
                     AgentCommand::resolve(args.agent_bin.clone()),
                     job.config.agents,
                 );
-                let (runs, incidents, stopped) =
-                    run_ipc(&job.config, &options).with_context(|| format!("job {}", job.id))?;
+                let (runs, incidents, stopped) = run_ipc(&job.config, &options, &on_run)
+                    .with_context(|| format!("job {}", job.id))?;
                 for i in &incidents {
                     tracing::warn!(
                         job = job.id,
@@ -147,7 +142,6 @@ pub(crate) fn sweep_command(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         };
         write_job(out, &JobResult::new(&sweep, job, runs, baselines))
             .context("writing a job file")?;
-        bar.inc(job.config.runs);
         tracing::debug!(job = job.id, "job done");
     }
     bar.finish_and_clear();
@@ -396,9 +390,6 @@ pub struct SweepArgs {
     /// Run only shard i of n (jobs whose number is i modulo n), e.g. 0/4.
     #[arg(long, value_name = "i/n")]
     pub shard: Option<String>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
     /// Agent program for ipc jobs (as for `arson run`).
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,

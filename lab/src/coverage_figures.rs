@@ -44,10 +44,19 @@ pub struct MapWins {
     pub wins: Vec<(&'static str, usize)>,
 }
 
+/// How many (M, sqrt(N)) cells the built map of [`write`] plans: what its `on_cell` counts.
+pub fn built_cells(built_sqrt_n: u32) -> u64 {
+    100 * u64::from(built_sqrt_n / 10)
+}
+
 /// Writes every figure into `out` (which must exist), the built maps up to
 /// `sqrt(N) = built_sqrt_n` in steps of 10; returns the win counts of the formula map and of the
-/// built map.
-pub fn write(out: &Path, built_sqrt_n: u32) -> Result<Vec<MapWins>, CoverageFiguresError> {
+/// built map. `on_cell` is called as each cell of the built map is planned (from any thread).
+pub fn write(
+    out: &Path,
+    built_sqrt_n: u32,
+    on_cell: &(dyn Fn() + Sync),
+) -> Result<Vec<MapWins>, CoverageFiguresError> {
     let svg = |name: &str| out.join(name);
     overlap_figure(&svg("fig3-3.svg"), &overlap_curve(100), overlap_limit())?;
 
@@ -81,7 +90,13 @@ pub fn write(out: &Path, built_sqrt_n: u32) -> Result<Vec<MapWins>, CoverageFigu
     let steps: Vec<u32> = (1..=built_sqrt_n / 10).map(|k| k * 10).collect();
     let built: Vec<(u32, u32, Option<Best>)> = (1..=100u32)
         .into_par_iter()
-        .flat_map_iter(|m| steps.iter().map(move |&s| (m, s, built_best(m, s))))
+        .flat_map_iter(|m| {
+            steps.iter().map(move |&s| {
+                let best = built_best(m, s);
+                on_cell();
+                (m, s, best)
+            })
+        })
         .collect();
     let cells: Vec<MapCell> = built
         .iter()

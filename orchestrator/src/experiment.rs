@@ -128,6 +128,7 @@ pub type IpcRuns = (Vec<RunRecord>, Vec<RunIncident>, Option<Stopped>);
 fn runs_in_order(
     cfg: &RunConfig,
     fleet: &mut IpcFleet,
+    on_run: OnRun<'_>,
     run: &mut dyn FnMut(&RunConfig, &mut IpcFleet, u64) -> Result<RunRecord, IpcError>,
 ) -> IpcRuns {
     let mut records = Vec::with_capacity(cfg.runs as usize);
@@ -145,7 +146,10 @@ fn runs_in_order(
                 }),
         );
         match outcome {
-            Ok(record) => records.push(record),
+            Ok(record) => {
+                records.push(record);
+                on_run();
+            }
             Err(e) => {
                 stopped = Some(Stopped {
                     run: index,
@@ -170,15 +174,24 @@ pub enum ExperimentError {
     Ipc(#[from] IpcError),
 }
 
-/// Runs the experiment on the engine `cfg.transport` names (`ipc` uses `ipc_options`).
+/// Called once for every run that finishes (from any worker thread, in no particular order):
+/// what a progress bar counts. [`NO_PROGRESS`] does nothing.
+pub type OnRun<'a> = &'a (dyn Fn() + Sync);
+
+/// An [`OnRun`] that does nothing.
+pub const NO_PROGRESS: OnRun<'static> = &|| {};
+
+/// Runs the experiment on the engine `cfg.transport` names (`ipc` uses `ipc_options`), calling
+/// `on_run` as each run finishes.
 pub fn run_experiment(
     cfg: &RunConfig,
     ipc_options: &IpcOptions,
+    on_run: OnRun<'_>,
 ) -> Result<ExperimentResult, ExperimentError> {
     let count = StrangerCount::start(cfg);
     let (runs, incidents, stopped) = match cfg.transport {
-        Transport::Inproc => (run_inproc(cfg)?, Vec::new(), None),
-        Transport::Ipc | Transport::Zenoh => run_ipc(cfg, ipc_options)?,
+        Transport::Inproc => (run_inproc_reporting(cfg, on_run)?, Vec::new(), None),
+        Transport::Ipc | Transport::Zenoh => run_ipc(cfg, ipc_options, on_run)?,
     };
     Ok(ExperimentResult::new(
         cfg,
@@ -191,22 +204,42 @@ pub fn run_experiment(
 
 /// Every run of `cfg` on the in-process engine, in parallel.
 pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
+    run_inproc_reporting(cfg, NO_PROGRESS)
+}
+
+/// [`run_inproc`], calling `on_run` as each run finishes.
+pub fn run_inproc_reporting(
+    cfg: &RunConfig,
+    on_run: OnRun<'_>,
+) -> Result<Vec<RunRecord>, InprocError> {
     (0..cfg.runs)
         .into_par_iter()
         .map_init(
             || InprocFleet::new(cfg),
-            |fleet, run| run_one(cfg, fleet, run),
+            |fleet, run| {
+                let record = run_one(cfg, fleet, run);
+                on_run();
+                record
+            },
         )
         .collect()
 }
 
 /// Every run of `cfg` on one fleet of agent processes, in run order. An error once the fleet
-/// has started ends the runs there: the finished ones are kept, with the reason.
-pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<IpcRuns, IpcError> {
+/// has started ends the runs there: the finished ones are kept, with the reason. `on_run` is
+/// called as each run finishes.
+pub fn run_ipc(
+    cfg: &RunConfig,
+    options: &IpcOptions,
+    on_run: OnRun<'_>,
+) -> Result<IpcRuns, IpcError> {
     let mut fleet = IpcFleet::start(cfg, options.clone())?;
-    Ok(runs_in_order(cfg, &mut fleet, &mut |cfg, fleet, run| {
-        run_one(cfg, fleet, run)
-    }))
+    Ok(runs_in_order(
+        cfg,
+        &mut fleet,
+        on_run,
+        &mut |cfg, fleet, run| run_one(cfg, fleet, run),
+    ))
 }
 
 /// Runs the experiment one run after the other, handing every event to `trace` (for
@@ -214,6 +247,7 @@ pub fn run_ipc(cfg: &RunConfig, options: &IpcOptions) -> Result<IpcRuns, IpcErro
 pub fn run_experiment_traced(
     cfg: &RunConfig,
     ipc_options: &IpcOptions,
+    on_run: OnRun<'_>,
     trace: &mut dyn FnMut(TraceEvent),
 ) -> Result<ExperimentResult, ExperimentError> {
     let count = StrangerCount::start(cfg);
@@ -223,12 +257,13 @@ pub fn run_experiment_traced(
             let mut runs = Vec::with_capacity(cfg.runs as usize);
             for run in 0..cfg.runs {
                 runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
+                on_run();
             }
             (runs, Vec::new(), None)
         }
         Transport::Ipc | Transport::Zenoh => {
             let mut fleet = IpcFleet::start(cfg, ipc_options.clone())?;
-            runs_in_order(cfg, &mut fleet, &mut |cfg, fleet, run| {
+            runs_in_order(cfg, &mut fleet, on_run, &mut |cfg, fleet, run| {
                 run_one_traced(cfg, fleet, run, Some(&mut *trace))
             })
         }

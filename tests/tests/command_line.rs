@@ -614,3 +614,130 @@ fn a_printed_configuration_reads_back_to_the_same_run_under_the_same_names() {
     ));
     assert_eq!(bound, printed);
 }
+
+/// `args` run by arson on a pseudo-terminal (util-linux `script`): what the terminal shows,
+/// standard output and standard error together.
+fn on_a_terminal(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> String {
+    let line = std::iter::once(arson_bin().display().to_string())
+        .chain(args.iter().map(|a| (*a).to_string()))
+        .map(|a| format!("'{a}'"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let out = Command::new("script")
+        .args(["-q", "-e", "-c", &line, "/dev/null"])
+        .env_remove("RUST_LOG")
+        .envs(env.iter().copied())
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start script (util-linux): {e}"));
+    let shown = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{line}: {shown}");
+    shown
+}
+
+/// Regression: `arson run` printed nothing for minutes on long work, and `coverage-figures` for
+/// 12 s; there was no `-q` or `-v` outside `sweep`.
+#[test]
+fn long_work_shows_a_progress_bar_on_a_terminal_and_logs_follow_v_unless_rust_log() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = dir.path();
+    let run = [
+        "run",
+        "--grid",
+        "12x12",
+        "--runs",
+        "30",
+        "--transport",
+        "inproc",
+    ];
+    let shown = on_a_terminal(d, &run, &[]);
+    assert!(shown.contains("/30 runs of greedy, ETA"), "{shown}");
+    assert!(shown.contains("runs 30"), "the summary follows: {shown}");
+    for quiet in [&["-q"][..], &["--quiet"][..]] {
+        let shown = on_a_terminal(d, &[quiet, &run[..]].concat(), &[]);
+        assert!(
+            !shown.contains("runs of") && shown.contains("runs 30"),
+            "{shown}"
+        );
+    }
+    let shown = on_a_terminal(d, &[&run[..], &["--quiet"]].concat(), &[]);
+    assert!(
+        !shown.contains("runs of"),
+        "-q after the subcommand too: {shown}"
+    );
+    // Not a terminal: no bar, whatever the length.
+    let piped = arson_in(d, &run);
+    assert!(piped.status.success());
+    assert!(!String::from_utf8_lossy(&piped.stderr).contains("runs of"));
+    let figures = on_a_terminal(
+        d,
+        &["coverage-figures", "--out", "figs", "--built-sqrt-n", "10"],
+        &[],
+    );
+    assert!(figures.contains("/100 plans of the built map"), "{figures}");
+    let compare = on_a_terminal(
+        d,
+        &[
+            "compare",
+            "greedy",
+            "random",
+            "--grid",
+            "6x6",
+            "--runs",
+            "5",
+            "--transport",
+            "inproc",
+        ],
+        &[],
+    );
+    assert!(compare.contains("/5 runs of random"), "{compare}");
+
+    // Logs: none by default, arson's info with -v, its debug with -vv, and never a third
+    // party's below warn; RUST_LOG wins.
+    let stderr_of = |args: &[&str], env: &[(&str, &str)]| {
+        let out = Command::new(arson_bin())
+            .args(args)
+            .env_remove("RUST_LOG")
+            .envs(env.iter().copied())
+            .current_dir(d)
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let small = ["run", "--grid", "5x5", "--runs", "2", "--agents", "2"];
+    assert_eq!(stderr_of(&small, &[]), "");
+    let info = stderr_of(&[&["-v"][..], &small[..]].concat(), &[]);
+    assert!(
+        info.contains(" INFO arson_cli::run: experiment starts"),
+        "{info}"
+    );
+    assert!(
+        !info.contains("DEBUG") && !info.contains('\u{1b}'),
+        "plain text when piped: {info}"
+    );
+    let debug = stderr_of(&[&small[..], &["-vv"]].concat(), &[]);
+    assert!(debug.contains(" DEBUG arson_orchestrator"), "{debug}");
+    for line in debug
+        .lines()
+        .filter(|l| l.contains("DEBUG") || l.contains("INFO"))
+    {
+        let target = line.split_whitespace().nth(2).unwrap_or_default();
+        assert!(target.starts_with("arson"), "a third party's log: {line}");
+    }
+    assert_eq!(
+        stderr_of(
+            &[&["-v"][..], &small[..]].concat(),
+            &[("RUST_LOG", "error")]
+        ),
+        "",
+        "RUST_LOG wins over -v"
+    );
+    let theirs = stderr_of(&small, &[("RUST_LOG", "arson_cli=info")]);
+    assert!(theirs.contains("experiment starts"), "{theirs}");
+}
