@@ -271,6 +271,42 @@ macro_rules! overlay {
 }
 
 impl RawConfig {
+    /// Every key of a config file (and of `--set`), in the order of the fields.
+    pub const KEYS: [&'static str; 32] = [
+        "agents",
+        "policy",
+        "grid",
+        "cell-m",
+        "speed",
+        "circle-m",
+        "ptp",
+        "pfp",
+        "prior",
+        "p-sure",
+        "fires",
+        "plan-len",
+        "replan-every",
+        "pso-particles",
+        "pso-iterations",
+        "pso-w",
+        "pso-c1",
+        "pso-c2",
+        "runs",
+        "seed",
+        "max-time-h",
+        "transport",
+        "kill",
+        "kill-random",
+        "kill-window",
+        "restart-after",
+        "drop",
+        "range-m",
+        "latency-s",
+        "bandwidth",
+        "bandwidth-queue",
+        "lockstep",
+    ];
+
     /// `self` with every option that `top` sets replaced by `top`'s value.
     pub fn overlaid_with(mut self, top: &RawConfig) -> RawConfig {
         overlay!(
@@ -1044,6 +1080,18 @@ mod tests {
             raw().seed.is_none()
                 && validate(&raw()).is_ok_and(|c| c.to_toml().contains("seed = 0\n"))
         );
+    }
+
+    #[test]
+    fn keys_are_the_fields_of_a_config_file() {
+        let v = serde_json::to_value(RawConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        let mut fields: Vec<&str> = v
+            .as_object()
+            .map_or(vec![], |o| o.keys().map(String::as_str).collect());
+        let mut keys = RawConfig::KEYS.to_vec();
+        fields.sort_unstable();
+        keys.sort_unstable();
+        assert_eq!(fields, keys);
     }
 
     #[test]

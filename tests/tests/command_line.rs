@@ -741,3 +741,75 @@ fn long_work_shows_a_progress_bar_on_a_terminal_and_logs_follow_v_unless_rust_lo
     let theirs = stderr_of(&small, &[("RUST_LOG", "arson_cli=info")]);
     assert!(theirs.contains("experiment starts"), "{theirs}");
 }
+
+/// Regression: an unknown axis was refused with a list of allowed keys that named `policy`, and
+/// a `policy` axis was then refused.
+#[test]
+fn an_unknown_sweep_key_is_refused_with_the_keys_a_sweep_takes() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = dir.path();
+    for (name, text, extra, what) in [
+        (
+            "axis.toml",
+            "runs = 2\n[axes]\nfoo = [1, 2]\n",
+            None,
+            "axis `foo`",
+        ),
+        (
+            "base.toml",
+            "runs = 2\n[base]\nfoo = 1\n",
+            None,
+            "[base] key `foo`",
+        ),
+        ("set.toml", "runs = 2\n", Some("foo=1"), "--set foo"),
+    ] {
+        std::fs::write(d.join(name), text).unwrap_or_else(|e| panic!("{e}"));
+        let mut args = vec!["sweep", name, "--out", "out", "--dry-run"];
+        if let Some(set) = extra {
+            args.extend(["--set", set]);
+        }
+        let out = arson_in(d, &args);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("{what}: no option is called `foo`")),
+            "{err}"
+        );
+        let listed = err
+            .split_once(" take ")
+            .and_then(|(_, rest)| rest.split_once(" ("))
+            .map_or("", |(list, _)| list);
+        let keys: Vec<&str> = listed.split(", ").collect();
+        assert!(
+            keys.contains(&"ptp") && keys.contains(&"latency-s"),
+            "{err}"
+        );
+        for top_level in ["policy", "runs", "seed"] {
+            assert!(!keys.contains(&top_level), "{top_level} offered in {err}");
+        }
+        // Every key offered is one an axis takes.
+        for key in keys {
+            let value = match key {
+                "grid" => "\"4x4\"",
+                "transport" => "\"inproc\"",
+                "kill" => "\"0@5s\"",
+                "lockstep" => "true",
+                "kill-window" | "restart-after" | "latency-s" | "max-time-h" => "\"5min\"",
+                "agents" | "fires" | "plan-len" | "replan-every" | "pso-particles"
+                | "pso-iterations" | "bandwidth-queue" | "kill-random" => "1",
+                _ => "0.5",
+            };
+            std::fs::write(
+                d.join("one.toml"),
+                format!("runs = 1\n[axes]\n{key} = [{value}]\n"),
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+            let out = arson_in(d, &["sweep", "one.toml", "--out", "one", "--dry-run"]);
+            assert!(
+                out.status.success(),
+                "axis {key}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+}

@@ -163,6 +163,29 @@ fn fingerprint(text: &str) -> u64 {
     arson_protocol::keys::mix64(h)
 }
 
+/// The keys a sweep may set in `[base]`, `[axes]` or `--set`: those of `arson run` but the
+/// three the file sets at its top level.
+fn sweep_keys() -> impl Iterator<Item = &'static str> {
+    RawConfig::KEYS
+        .into_iter()
+        .filter(|k| !["policy", "runs", "seed"].contains(k))
+}
+
+/// Refuses a key no `arson run` option has, listing the keys a sweep takes.
+fn known_key(key: &str, what: impl FnOnce() -> String) -> Result<(), (String, String)> {
+    if RawConfig::KEYS.contains(&key) {
+        return Ok(());
+    }
+    Err((
+        what(),
+        format!(
+            "no option is called `{key}`; a sweep's [base], [axes] and --set take {} \
+             (policies, runs and seed are set at the top level)",
+            sweep_keys().collect::<Vec<_>>().join(", ")
+        ),
+    ))
+}
+
 fn raw_from(table: Table) -> Result<RawConfig, String> {
     RawConfig::deserialize(Value::Table(table)).map_err(|e| e.message().to_string())
 }
@@ -215,16 +238,24 @@ impl Sweep {
         };
 
         let mut base = file.base.unwrap_or_default();
-        let set = arson_orchestrator::config::assignments(&overrides.set)
-            .map_err(|e| key_err("--set".into(), e.to_string()))?;
-        let axis_keys: Vec<&String> = file.axes.iter().flat_map(|a| a.keys()).collect();
-        for (key, value) in set {
-            if ["policy", "runs", "seed"].contains(&key.as_str()) {
+        let unknown = |(what, message)| key_err(what, message);
+        // The keys first, so that one a sweep does not take is named with those it does.
+        for assignment in &overrides.set {
+            let key = assignment.split_once('=').map_or("", |(k, _)| k.trim());
+            if ["policy", "runs", "seed"].contains(&key) {
                 return Err(key_err(
                     format!("--set {key}"),
                     "give --runs N or --seed S; the policies are the file's `policies`".into(),
                 ));
             }
+            if !key.is_empty() {
+                known_key(key, || format!("--set {key}")).map_err(unknown)?;
+            }
+        }
+        let set = arson_orchestrator::config::assignments(&overrides.set)
+            .map_err(|e| key_err("--set".into(), e.to_string()))?;
+        let axis_keys: Vec<&String> = file.axes.iter().flat_map(|a| a.keys()).collect();
+        for (key, value) in set {
             if axis_keys.contains(&&key) {
                 return Err(key_err(
                     format!("--set {key}"),
@@ -247,6 +278,9 @@ impl Sweep {
                     ),
                 ));
             }
+        }
+        for key in base.keys() {
+            known_key(key, || format!("[base] key `{key}`")).map_err(unknown)?;
         }
         raw_from(base.clone()).map_err(|m| key_err("[base]".into(), m))?;
 
@@ -279,6 +313,7 @@ impl Sweep {
                     "policies, runs and seed are set at the top level".into(),
                 ));
             }
+            known_key(&key, || format!("axis `{key}`")).map_err(unknown)?;
             for v in &values {
                 let mut t = Table::new();
                 t.insert(key.clone(), v.clone());
