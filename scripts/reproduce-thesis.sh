@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates chapter 4's experiments (SPEC section 10) into results/thesis/: one folder per
-# figure with runs.csv, summary.csv, manifest.json and figures/*.svg.
+# Regenerates chapter 4's experiments (SPEC section 10): one folder per figure with runs.csv,
+# summary.csv, manifest.json and figures/*.svg.
 #
 # Fig 4-8's "theoretical individual" line is made as the thesis made it, from the grid-size data
 # (Fig 4-7): single-UAV greedy on A B / M cells, interpolated linearly in A B between the measured
@@ -8,20 +8,23 @@
 # figure's mean plot, labelled "theoretical individual (thesis)"; the fair split (global prior, common
 # start) is the policy greedy-split of the same sweep (docs/POLICIES.md).
 #
-# Usage: scripts/reproduce-thesis.sh [--transport ipc|inproc]   (default inproc: fastest)
+# Usage: scripts/reproduce-thesis.sh [--out DIR] [--transport ipc|inproc] [--runs N]
+#   --out DIR      where the folders go (default: the checkout's results/thesis/)
+#   --transport T  the engine (default inproc: fastest; ipc gives the same numbers)
+#   --runs N       N runs a cell instead of the sweep files' (a smoke run, not the figures)
+# ARSON_BIN: the arson to run (default: the release build, built first). See scripts/common.sh.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-transport=inproc
-if [ "${1:-}" = "--transport" ]; then transport="$2"; fi
-
-cargo build --release --bins --quiet
-arson=target/release/arson
-out=results/thesis
+source "$(dirname "$0")/common.sh"
+parse_options "" "$@"
+find_arson
+out=${out:-$checkout/results/thesis}
+experiments=$checkout/experiments
 mkdir -p "$out"
 start=$(date +%s.%N)
 for fig in fig4-5 fig4-6 fig4-7; do
   rm -rf "${out:?}/$fig"
-  "$arson" sweep "experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet
+  "$arson" sweep "$experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet \
+    "${runs_args[@]}"
 done
 
 # Theoretical individual: greedy mean (s) at A B / M cells from Fig 4-7's summary (A B = 100 here).
@@ -43,7 +46,8 @@ for fig in fig4-8 fig4-9; do
   rm -rf "${out:?}/$fig"
   ref=()
   if [ "$fig" = fig4-8 ]; then ref=(--reference "theoretical individual (thesis)=$out/theoretical_individual.csv"); fi
-  "$arson" sweep "experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet "${ref[@]}"
+  "$arson" sweep "$experiments/$fig.toml" --out "$out/$fig" --transport "$transport" --quiet \
+    "${runs_args[@]}" "${ref[@]}"
 done
 mv "$out/theoretical_individual.csv" "$out/fig4-8/theoretical_individual.csv"
 

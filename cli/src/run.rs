@@ -431,10 +431,17 @@ pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         crate::build_info::stamped_json(&b).context("encoding the bound as JSON")?
     } else {
         format!(
-            "lower bound on the mean search time of any policy: {:.1} s (standard error {:.1} s)\n\
+            "lower bound on the mean search time of any policy: {:.1} s (standard error {})\n\
              max posterior took {:.1} samples a run on average over {} runs ({} censored), at \
              {:.3} s a sample, shared by {} UAV(s)\n",
-            b.bound_s, b.se_s, b.samples_mean, b.runs, b.censored, b.sample_cost_s, cfg.agents
+            b.bound_s,
+            b.se_s
+                .map_or_else(|| "n/a: one run".to_string(), |se| format!("{se:.1} s")),
+            b.samples_mean,
+            b.runs,
+            b.censored,
+            b.sample_cost_s,
+            cfg.agents
         )
     };
     print_out(&text, "the bound")?;

@@ -23,7 +23,7 @@ pub struct Comparison {
     /// Mean of the paired differences A - B, seconds.
     pub diff_s: f64,
     /// Its standard error, seconds.
-    pub diff_se_s: f64,
+    pub diff_se_s: Option<f64>,
     /// Its 95% confidence interval (Student's t), seconds; `None` below two runs.
     pub diff_ci95_s: Option<[f64; 2]>,
     /// `diff_s / mean_b_s`.
@@ -112,7 +112,7 @@ pub fn summary(c: &Comparison) -> String {
     };
     format!(
         "{a} against {b}, {n} paired runs:\n\
-         mean search time: {a} {ma:.1} s, {b} {mb:.1} s; difference {d:+.1} s (s.e. {se:.1} s, \
+         mean search time: {a} {ma:.1} s, {b} {mb:.1} s; difference {d:+.1} s (s.e. {se} s, \
          95% CI {dci}), {rel:+.1} %\n\
          {a} faster in {share:.1} % of the runs\n\
          error ratio: {a} {ea:.3}, {b} {eb:.3} (difference 95% CI {eci})\n\
@@ -123,7 +123,9 @@ pub fn summary(c: &Comparison) -> String {
         ma = c.mean_a_s,
         mb = c.mean_b_s,
         d = c.diff_s,
-        se = c.diff_se_s,
+        se = c
+            .diff_se_s
+            .map_or_else(|| "n/a".to_string(), |se| format!("{se:.1}")),
         dci = ci(c.diff_ci95_s, " s"),
         rel = 100.0 * c.rel_change,
         share = 100.0 * c.a_faster_share,
@@ -168,7 +170,10 @@ mod tests {
         // Differences -2, +1, -6: mean -7/3, variance (1/9 + 100/9 + 121/9) / 2 = 37/3,
         // s.e. sqrt(37/9).
         assert!((c.diff_s + 7.0 / 3.0).abs() < 1e-12);
-        assert!((c.diff_se_s - (37.0_f64 / 9.0).sqrt()).abs() < 1e-12);
+        assert!(
+            c.diff_se_s
+                .is_some_and(|se| (se - (37.0_f64 / 9.0).sqrt()).abs() < 1e-12)
+        );
         let [lo, hi] = c.diff_ci95_s.unwrap_or([f64::NAN; 2]);
         // t(0.975, 2 d.o.f.) = 4.3027.
         assert!((hi - lo - 2.0 * 4.302_652_7 * (37.0_f64 / 9.0).sqrt()).abs() < 1e-5);

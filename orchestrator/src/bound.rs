@@ -39,8 +39,8 @@ pub struct SamplerRun {
 pub struct Bound {
     /// `c_s E[S*] / M`, seconds.
     pub bound_s: f64,
-    /// Its standard error, seconds.
-    pub se_s: f64,
+    /// Its standard error, seconds; `None` (JSON `null`) for a single run.
+    pub se_s: Option<f64>,
     /// Runs.
     pub runs: u64,
     /// Mean samples of max posterior per run.
@@ -119,7 +119,7 @@ pub fn bound(cfg: &RunConfig) -> Bound {
     let per_uav = c_s / f64::from(cfg.agents);
     Bound {
         bound_s: per_uav * mean,
-        se_s: per_uav * se,
+        se_s: se.map(|se| per_uav * se),
         runs: cfg.runs,
         samples_mean: mean,
         censored: runs.iter().filter(|r| r.censored).count() as u64,
@@ -184,7 +184,7 @@ mod tests {
         let (b1, b4) = (bound(&one), bound(&four));
         assert_eq!(b1.samples_mean, b4.samples_mean);
         assert!((b1.bound_s / 4.0 - b4.bound_s).abs() < 1e-9);
-        assert!(b1.se_s > 0.0 && b1.censored == 0);
+        assert!(b1.se_s.is_some_and(|se| se > 0.0) && b1.censored == 0);
         assert_eq!(bound(&one), b1);
     }
 

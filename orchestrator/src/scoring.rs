@@ -225,28 +225,29 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
-/// Mean and standard error of the mean of `values` (NaN for what fewer than 1 and 2 values
-/// cannot give).
-pub fn mean_se(values: &[f64]) -> (f64, f64) {
+/// Mean and standard error of the mean of `values`: the mean is NaN without values, the
+/// standard error `None` with fewer than 2 (one value says nothing of the spread; a NaN would
+/// become `null` in JSON, which no number reads back).
+pub fn mean_se(values: &[f64]) -> (f64, Option<f64>) {
     let n = values.len();
     if n == 0 {
-        return (f64::NAN, f64::NAN);
+        return (f64::NAN, None);
     }
     let mean = values.iter().sum::<f64>() / n as f64;
     if n < 2 {
-        return (mean, f64::NAN);
+        return (mean, None);
     }
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    (mean, (var / n as f64).sqrt())
+    (mean, Some((var / n as f64).sqrt()))
 }
 
 /// Mean and 95% confidence interval of the mean (Student's t) of `values`.
 pub fn mean_ci95(values: &[f64]) -> (f64, Option<[f64; 2]>) {
     let n = values.len();
     let (mean, se) = mean_se(values);
-    if n < 2 {
+    let Some(se) = se.filter(|_| n >= 2) else {
         return (mean, None);
-    }
+    };
     let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
         .map(|d| d.inverse_cdf(0.975))
         .unwrap_or(1.96);

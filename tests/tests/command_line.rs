@@ -813,3 +813,37 @@ fn an_unknown_sweep_key_is_refused_with_the_keys_a_sweep_takes() {
         }
     }
 }
+
+/// Regression: a one-run sweep cell's lower bound had a NaN standard error, written as `null`
+/// into its job file, which the sweep then could not read back ("invalid type: null, expected
+/// f64"); `arson bound --runs 1` printed "standard error NaN s".
+#[test]
+fn one_run_cells_have_no_standard_error_and_their_job_files_read_back() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let d = dir.path();
+    std::fs::write(d.join("one.toml"), "runs = 1\n[axes]\nagents = [1, 2]\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    stdout(&arson_in(
+        d,
+        &["sweep", "one.toml", "--out", "out", "--quiet"],
+    ));
+    let baselines =
+        std::fs::read_to_string(d.join("out/baselines.csv")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(baselines.lines().count(), 3, "{baselines}");
+    stdout(&arson_in(d, &["plot", "out"]));
+    let v: Value = serde_json::from_str(&stdout(&arson_in(d, &["bound", "--runs", "1", "--json"])))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        v["se_s"].is_null() && v["bound_s"].as_f64().is_some_and(|b| b > 0.0),
+        "{v}"
+    );
+    let text = stdout(&arson_in(d, &["bound", "--runs", "1"]));
+    assert!(
+        text.contains("standard error n/a: one run") && !text.contains("NaN"),
+        "{text}"
+    );
+    let two: Value =
+        serde_json::from_str(&stdout(&arson_in(d, &["bound", "--runs", "2", "--json"])))
+            .unwrap_or_else(|e| panic!("{e}"));
+    assert!(two["se_s"].as_f64().is_some_and(|se| se > 0.0), "{two}");
+}

@@ -24,8 +24,10 @@ pub struct Baselines {
     pub psychic_ci95_s: Option<[f64; 2]>,
     /// The lower bound on the mean search time of any policy acting on the evidence.
     pub bound_s: f64,
-    /// The bound's standard error (it is a Monte Carlo estimate over the same seeds).
-    pub bound_se_s: f64,
+    /// The bound's standard error (it is a Monte Carlo estimate over the same seeds); `None`
+    /// for a one-run cell (job files of such cells written before it was an option hold `null`,
+    /// which reads as `None`).
+    pub bound_se_s: Option<f64>,
 }
 
 /// Why the baselines of a cell could not be computed.

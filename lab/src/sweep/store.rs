@@ -348,7 +348,7 @@ fn write_baselines(
             lo,
             hi,
             b.bound_s.to_string(),
-            b.bound_se_s.to_string(),
+            b.bound_se_s.map_or_else(String::new, |se| se.to_string()),
         ]);
         w.write_record(&row).map_err(csv_err(&path))?;
     }
