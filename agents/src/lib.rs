@@ -9,6 +9,7 @@
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
 //! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
 //! - [`config`]: the validated parameters of one agent, made from the `Setup` message.
+//! - [`duration`]: the duration syntax of every time option (`300`, `5min`, `1.5h`).
 //! - [`agent`]: the state machine that ties them together.
 //! - [`journal`]: the durable journal of its inputs, replayed by a restarted agent process.
 //! - [`process`]: the state machine as an OS process behind iceoryx2 ports (`arson-agent`).
@@ -16,6 +17,7 @@
 pub mod agent;
 pub mod belief;
 pub mod config;
+pub mod duration;
 pub mod fee;
 pub mod grid;
 pub mod journal;

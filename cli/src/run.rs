@@ -509,7 +509,15 @@ pub(crate) fn run_command(args: &RunArgs, ui: &crate::ui::Ui) -> anyhow::Result<
             let file = std::fs::File::create(path)
                 .with_context(|| format!("creating {}", path.display()))?;
             let mut w = std::io::BufWriter::new(file);
-            let mut write_error = None;
+            let build = arson_orchestrator::engine::TraceEvent::Build {
+                version: crate::build_info::VERSION.to_string(),
+                git_commit: crate::build_info::COMMIT.to_string(),
+                git_dirty: crate::build_info::DIRTY,
+            };
+            let mut write_error = serde_json::to_string(&build)
+                .map_err(std::io::Error::other)
+                .and_then(|l| writeln!(w, "{l}"))
+                .err();
             let mut sink = |event: arson_orchestrator::engine::TraceEvent| {
                 if write_error.is_none() {
                     let line = serde_json::to_string(&event).map_err(std::io::Error::other);

@@ -1,4 +1,5 @@
-//! What `arson run` prints: a short human summary, or one JSON document.
+//! What `arson run` prints without `--json`: a short human summary (with `--json` it prints the
+//! [`ExperimentResult`] itself, stamped with the build by the command line).
 
 use std::fmt::Write as _;
 
@@ -130,11 +131,6 @@ pub fn human_summary(result: &ExperimentResult) -> String {
     out
 }
 
-/// The JSON document of an experiment.
-pub fn json(result: &ExperimentResult) -> Result<String, serde_json::Error> {
-    serde_json::to_string_pretty(result)
-}
-
 #[cfg(test)]
 mod tests {
     use arson_orchestrator::config::RunConfig;
@@ -200,9 +196,8 @@ mod tests {
 
     #[test]
     fn a_complete_experiment_has_no_incidents_or_stop_in_its_json() {
-        let v: serde_json::Value =
-            serde_json::from_str(&json(&result(Vec::new(), None)).unwrap_or_default())
-                .unwrap_or_else(|e| panic!("{e}"));
+        // `arson run --json` prints this serialization, stamped with the build.
+        let v = serde_json::to_value(result(Vec::new(), None)).unwrap_or_else(|e| panic!("{e}"));
         assert!(
             v.get("incidents").is_none() && v.get("stopped").is_none(),
             "{v}"

@@ -34,22 +34,9 @@ pub enum FaultParseError {
 }
 
 /// Parses a duration in seconds: a non-negative finite number with an optional unit `s`, `min`
-/// or `h`.
+/// or `h` ([`arson_agents::duration::parse_duration_s`], the agents' syntax too).
 pub fn parse_duration_s(text: &str) -> Result<f64, FaultParseError> {
-    let t = text.trim();
-    let (number, scale) = if let Some(n) = t.strip_suffix("min") {
-        (n, 60.0)
-    } else if let Some(n) = t.strip_suffix('h') {
-        (n, 3600.0)
-    } else if let Some(n) = t.strip_suffix('s') {
-        (n, 1.0)
-    } else {
-        (t, 1.0)
-    };
-    match number.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v * scale),
-        _ => Err(FaultParseError::Duration(text.to_string())),
-    }
+    arson_agents::duration::parse_duration_s(text).map_err(|e| FaultParseError::Duration(e.0))
 }
 
 /// Parses a kill schedule `UAV@TIME[,UAV@TIME...]` (an empty text is no kill).

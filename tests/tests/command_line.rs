@@ -105,6 +105,40 @@ fn version_and_commit_are_the_builds_wherever_arson_runs() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(manifest["git_commit"], built_from.as_str());
     assert_eq!(manifest["arson"]["git_commit"], built_from.as_str());
+
+    // A trace starts with the build, and replay and plot-run still read it.
+    stdout(&arson_in(
+        paper.path(),
+        &[
+            "run",
+            "--grid",
+            "4x4",
+            "--runs",
+            "2",
+            "--transport",
+            "inproc",
+            "--trace",
+            "t.jsonl",
+        ],
+    ));
+    let trace =
+        std::fs::read_to_string(paper.path().join("t.jsonl")).unwrap_or_else(|e| panic!("{e}"));
+    let first: Value = serde_json::from_str(trace.lines().next().unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(first["type"], "build");
+    assert_eq!(first["git_commit"], built_from.as_str());
+    assert_eq!(first["version"], env!("CARGO_PKG_VERSION"));
+    let second: Value = serde_json::from_str(trace.lines().nth(1).unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(second["type"], "start");
+    stdout(&arson_in(
+        paper.path(),
+        &["replay", "t.jsonl", "--run", "1", "--out", "r.html"],
+    ));
+    stdout(&arson_in(
+        paper.path(),
+        &["plot-run", "t.jsonl", "--run", "1", "--out", "r.svg"],
+    ));
 }
 
 fn refused(dir: &Path, args: &[&str], says: &str) {
@@ -524,6 +558,30 @@ fn every_time_option_takes_the_same_duration_syntax() {
     );
     refused(d, &["run", "--max-time-h", "-2h"], "not a duration");
     refused(d, &["run", "--max-time-h", "-2"], "max-time-h");
+    // The agent's --connect-timeout-s takes the same syntax.
+    for bad in ["0", "5parsecs", "25h"] {
+        let out = Command::new(arson_tests::agent_bin())
+            .args(["--connect-timeout-s", bad, "--help"])
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("at most 24h, in seconds or with a unit"),
+            "{bad}: {err}"
+        );
+    }
+    for good in ["90", "2min", "1.5h"] {
+        let out = Command::new(arson_tests::agent_bin())
+            .args(["--connect-timeout-s", good, "--help"])
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            out.status.success(),
+            "{good}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
 
 /// `arson run --print-config` prints the TOML that `--config` reads back to the same run, and the

@@ -54,8 +54,8 @@ pub struct AgentArgs {
     /// owner only), or `-` to read it on standard input (how launched agents get it).
     #[arg(long, value_name = "FILE")]
     pub key_file: Option<PathBuf>,
-    /// With `--connect`: seconds to keep trying to reach the orchestrator (it may start later)
-    /// before giving up.
+    /// With `--connect`: how long to keep trying to reach the orchestrator (it may start later)
+    /// before giving up: seconds, or a duration with a unit (90s, 2min).
     #[arg(long, value_name = "S", default_value_t = CONNECT_BOUND.as_secs_f64(),
           value_parser = parse_connect_timeout)]
     pub connect_timeout_s: f64,
@@ -119,10 +119,15 @@ pub enum ProcessError {
 pub const CONNECT_BOUND: Duration = Duration::from_secs(20);
 
 fn parse_connect_timeout(text: &str) -> Result<f64, String> {
-    text.parse::<f64>()
+    crate::duration::parse_duration_s(text)
         .ok()
-        .filter(|s| s.is_finite() && *s > 0.0 && *s <= 86_400.0)
-        .ok_or_else(|| format!("{text:?}: allowed: seconds, more than 0 and at most 86400"))
+        .filter(|s| *s > 0.0 && *s <= 86_400.0)
+        .ok_or_else(|| {
+            format!(
+                "{text:?}: allowed: a duration more than 0 and at most 24h, in seconds or with \
+                 a unit (20, 20s, 2min, 1.5h)"
+            )
+        })
 }
 
 /// Longest wait for one catch-up answer of a peer.
@@ -673,6 +678,25 @@ pub fn main(args: &AgentArgs) -> std::process::ExitCode {
                     | ProcessError::Transport(TransportError::Secret(_) | TransportError::Name(_))
             );
             std::process::ExitCode::from(if refused { 2 } else { 1 })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_connect_timeout_takes_the_duration_syntax() {
+        assert_eq!(parse_connect_timeout("20"), Ok(20.0));
+        assert_eq!(parse_connect_timeout("2min"), Ok(120.0));
+        assert_eq!(parse_connect_timeout("24h"), Ok(86_400.0));
+        for bad in ["0", "0s", "25h", "-3", "5parsecs"] {
+            let e = parse_connect_timeout(bad).err().unwrap_or_default();
+            assert!(
+                e.contains("at most 24h") && e.contains("2min"),
+                "{bad}: {e}"
+            );
         }
     }
 }

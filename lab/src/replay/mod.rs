@@ -171,6 +171,7 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
             }
         };
         match event {
+            TraceEvent::Build { .. } => {}
             TraceEvent::Start {
                 run: r,
                 seed,

@@ -9,6 +9,16 @@ use arson_agents::{Grid, Outbox};
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum TraceEvent {
+    /// The build of the program that wrote the trace: the first line `arson run --trace` writes
+    /// (the engines never emit it; traces written before it existed start with `start`).
+    Build {
+        /// arson's version.
+        version: String,
+        /// The git commit the binary was built from.
+        git_commit: String,
+        /// Whether tracked files differed from that commit.
+        git_dirty: bool,
+    },
     /// A run begins.
     Start {
         /// The run.
