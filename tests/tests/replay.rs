@@ -175,6 +175,13 @@ fn bad_replay_input_is_refused_with_what_is_wrong() {
     let missing = dir.path().join("none.jsonl");
     let bad = dir.path().join("bad.jsonl");
     let text = std::fs::read_to_string(&trace).unwrap_or_else(|e| panic!("{e}"));
+    // The first decision's line (after the build and start lines) is the one spoilt.
+    let first_decision = text
+        .lines()
+        .position(|l| l.contains("\"type\":\"decision\""))
+        .unwrap_or_else(|| panic!("the trace has a decision"));
+    assert_eq!(first_decision, 2, "build, start, then the first decision");
+    let bad_line = format!("line {}: not a trace event", first_decision + 1);
     std::fs::write(
         &bad,
         text.replacen("\"type\":\"decision\"", "\"type\":\"decide\"", 1),
@@ -200,7 +207,7 @@ fn bad_replay_input_is_refused_with_what_is_wrong() {
         ),
         (
             vec!["replay", bad.to_str().unwrap_or_default(), "--out", h],
-            "line 2: not a trace event",
+            bad_line.as_str(),
         ),
     ] {
         let out = arson_output(&args);
