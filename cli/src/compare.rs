@@ -66,6 +66,18 @@ pub(crate) fn compare_command(args: &CompareArgs, ui: &Ui) -> anyhow::Result<Exi
             &"arson compare takes its two policies as arguments (arson compare POLICY_A POLICY_B ...), not --policy",
         ));
     }
+    // Options of `arson run` that compare cannot honour are refused, never ignored.
+    if args.run.print_config || args.run.trace.is_some() {
+        return Ok(refuse(&format!(
+            "arson compare does not take {}: it runs three configurations (A, B, psychic); use \
+             arson run --policy POLICY with the same options",
+            if args.run.print_config {
+                "--print-config"
+            } else {
+                "--trace"
+            }
+        )));
+    }
     let configs = [
         config_with(args, &args.a),
         config_with(args, &args.b),

@@ -44,7 +44,7 @@ pub struct MapWins {
     pub wins: Vec<(&'static str, usize)>,
 }
 
-/// How many (M, sqrt(N)) cells the built map of [`write`] plans: what its `on_cell` counts.
+/// How many (M, sqrt(N)) cells the built map of [`write()`] plans: what its `on_cell` counts.
 pub fn built_cells(built_sqrt_n: u32) -> u64 {
     100 * u64::from(built_sqrt_n / 10)
 }

@@ -665,6 +665,16 @@ fn a_printed_configuration_reads_back_to_the_same_run_under_the_same_names() {
             "{key} = {value} is in the JSON but not in the printed file"
         );
     }
+    // `arson compare` runs three configurations: it refuses to print one, or to trace.
+    for flag in [&["--print-config"][..], &["--trace", "t.jsonl"][..]] {
+        let args = [&["compare", "greedy", "random", "--runs", "2"][..], flag].concat();
+        refused(
+            d,
+            &args,
+            &format!("arson compare does not take {}", flag[0]),
+        );
+    }
+    assert!(!d.join("t.jsonl").exists());
     // `arson bound` takes the same options and prints the same file.
     let bound = stdout(&arson_in(
         d,
