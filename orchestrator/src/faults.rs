@@ -112,13 +112,12 @@ mod tests {
 
     #[test]
     fn durations_and_kill_lists_parse() {
-        assert_eq!(parse_duration_s("300"), Ok(300.0));
-        assert_eq!(parse_duration_s("300s"), Ok(300.0));
+        // The syntax itself is tested with `arson_agents::duration`; here, its errors' mapping.
         assert_eq!(parse_duration_s("5min"), Ok(300.0));
-        assert_eq!(parse_duration_s(" 1.5h "), Ok(5400.0));
-        for bad in ["", "-1", "x", "5 m", "inf", "NaN"] {
-            assert!(parse_duration_s(bad).is_err(), "{bad}");
-        }
+        assert_eq!(
+            parse_duration_s("5 m"),
+            Err(FaultParseError::Duration("5 m".into()))
+        );
         assert_eq!(
             parse_kills("2@300s, 5@1200s"),
             Ok(vec![
