@@ -18,6 +18,45 @@ pub struct CoverageArgs {
     /// The rectangle to cover, metres, e.g. 2000x1500 (with --radius).
     #[arg(long, value_name = "LXxLY", conflicts_with = "hex")]
     pub area: Option<String>,
+    /// An area drawn on a map: a GeoJSON Polygon or MultiPolygon (or a Feature or
+    /// FeatureCollection of them); its holes are no-fly zones that no path enters. With --radius.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["area", "hex"])]
+    pub area_file: Option<PathBuf>,
+    /// How --area-file's coordinates are given: wgs84 ([longitude, latitude] in degrees,
+    /// GeoJSON's own) or metres ([east, north] of a local frame).
+    #[arg(long, value_name = "FRAME", default_value = "wgs84")]
+    pub coordinates: String,
+    /// Where every UAV takes off and lands, with --area-file: LAT,LON (degrees) for a WGS84
+    /// area, E,N (metres) for one in metres [default: the observation point nearest the area's
+    /// south-west corner]. A rectangle's depot is W_hexa(1,1).
+    #[arg(
+        long,
+        value_name = "LAT,LON",
+        requires = "area_file",
+        allow_hyphen_values = true
+    )]
+    pub depot: Option<String>,
+    /// The local east-north frame's origin, LAT,LON or LAT,LON,ALT (degrees; metres above the
+    /// WGS84 ellipsoid, the missions' home altitude, default 0) [default: the middle of a WGS84 area's
+    /// bounding box; needed by --export for an area in metres or a rectangle, whose 0,0 it is].
+    #[arg(long, value_name = "LAT,LON,ALT", allow_hyphen_values = true)]
+    pub origin: Option<String>,
+    /// Write the missions into this folder: per UAV uav-N.plan (QGroundControl) and
+    /// uav-N.waypoints (QGC WPL 110), and plan.geojson and plan.kml for the whole plan.
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
+    /// Flying altitude of the exported missions, metres above home.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
+    pub altitude_m: f64,
+    /// Speed over ground, metres per second: set in the exported missions, and the longest
+    /// path's duration is printed [default: none; the autopilot keeps its own].
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
+    pub speed: Option<f64>,
     /// The grid of observation points, e.g. 40x30 (A points per row, B rows).
     #[arg(long, value_name = "AxB")]
     pub hex: Option<String>,
@@ -156,6 +195,27 @@ pub const MAX_UAVS: u32 = 100_000;
 
 /// Runs `arson coverage`.
 pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> {
+    if args.coordinates != "wgs84" {
+        return Ok(refuse(&"--coordinates is for --area-file"));
+    }
+    let export_opts = match crate::export::export_options(args.altitude_m, args.speed) {
+        Ok(e) => e,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    let frame = match args
+        .origin
+        .as_deref()
+        .map(crate::export::parse_origin)
+        .transpose()
+    {
+        Ok(f) => f,
+        Err(e) => return Ok(refuse(&e)),
+    };
+    if args.export.is_some() && frame.is_none() {
+        return Ok(refuse(
+            &"--export of a rectangle needs --origin LAT,LON[,ALT]: where its corner 0,0 is",
+        ));
+    }
     let req = match validate(args) {
         Ok(r) => r,
         Err(e) => return Ok(refuse(&e)),
@@ -170,16 +230,49 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
     let per_side = ((req.area_m.0.max(req.area_m.1) / g.r_m) * 10.0).clamp(50.0, 3000.0) as u32;
     let check = g.coverage_check(req.area_m.0, req.area_m.1, per_side);
     if let Some(path) = &args.csv {
-        arson_lab::coverage_figures::write_waypoints(path, &cert)
+        arson_lab::coverage_figures::write_waypoints(path, &cert.paths)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &args.svg {
         arson_lab::figures::coverage_picture(path, &cert)
             .with_context(|| format!("drawing {}", path.display()))?;
     }
+    let mut exported = Vec::new();
+    if let (Some(dir), Some(frame)) = (&args.export, &frame) {
+        // The rectangle the points cover (3-7, 3-8), which holds the one asked for.
+        let (lx, ly) = g.covered_m();
+        let area = crate::export::rectangle(lx, ly);
+        let points: Vec<[f64; 2]> = (0..g.b)
+            .flat_map(|j| (0..g.a).map(move |i| [i, j]))
+            .map(|v| {
+                let p = g.position_m(v);
+                [p.x, p.y]
+            })
+            .collect();
+        let depot = g.position_m([0, 0]);
+        let mission = arson_field::mission::MissionPlan {
+            frame,
+            area_m: &area,
+            depot_m: [depot.x, depot.y],
+            points_m: &points,
+            paths_m: &cert.paths,
+            altitude_m: export_opts.altitude_m,
+            speed_mps: export_opts.speed_mps,
+        };
+        exported = crate::export::export(dir, &mission)?;
+    }
+    let makespan_m = cert.makespan_edges as f64 * g.dx_m();
+    let makespan_s = export_opts.speed_mps.map(|v| makespan_m / v);
     let mut out = std::io::stdout().lock();
     if args.json {
         let mut v = serde_json::to_value(&cert)?;
+        v["makespan_m"] = makespan_m.into();
+        v["total_length_m"] = (cert.edges_total as f64 * g.dx_m()).into();
+        v["speed_mps"] = serde_json::to_value(export_opts.speed_mps)?;
+        v["altitude_m"] = export_opts.altitude_m.into();
+        v["makespan_s"] = serde_json::to_value(makespan_s)?;
+        v["origin"] = serde_json::to_value(frame.map(|f| f.origin()))?;
+        v["exported"] = serde_json::to_value(&exported)?;
         v["coverage_check"] = serde_json::to_value(check)?;
         v["overlap_ratio"] = g.overlap_ratio().into();
         v["area_m"] = serde_json::json!([req.area_m.0, req.area_m.1]);
@@ -214,8 +307,15 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
             cert.formula_loss_edges
                 .map_or("none".to_string(), |f| format!("{f:.1}")),
             cert.makespan_edges,
-            cert.makespan_edges as f64 * g.dx_m()
+            makespan_m
         )?;
+        if let Some(s) = makespan_s {
+            writeln!(
+                out,
+                "longest path {s:.1} s at {} m/s",
+                export_opts.speed_mps.unwrap_or(0.0)
+            )?;
+        }
         writeln!(
             out,
             "sampled {} points of the area: {} farther than r, farthest {:.4} r",
@@ -223,17 +323,14 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
             check.uncovered,
             check.farthest_m / g.r_m
         )?;
-        if cert.valid {
-            writeln!(
-                out,
-                "valid: every path closed at the depot, every step one edge, every point visited"
-            )?;
-        } else {
-            writeln!(out, "INVALID:")?;
-            for v in &cert.violations {
-                writeln!(out, "  {v}")?;
-            }
-        }
+        crate::export::print_verdict(
+            &mut out,
+            cert.valid,
+            "valid: every path closed at the depot, every step one edge, every point visited",
+            &cert.violations,
+            args.export.as_deref(),
+            &exported,
+        )?;
     }
     Ok(if cert.valid && check.uncovered == 0 {
         ExitCode::SUCCESS

@@ -5,8 +5,8 @@
 //!
 //! - [`run`] (`arson run`), [`sweep`] (`arson sweep`, `arson merge`, `arson plot-run`),
 //!   [`plot`] (`arson plot`), [`replay`] (`arson replay`),
-//!   [`coverage`] (`arson coverage`, `arson coverage-figures`): one module per subcommand family,
-//!   each with its clap options.
+//!   [`coverage`] (`arson coverage`, `arson coverage-figures`; [`coverage_area`] for areas from
+//!   files, [`export`] for `--origin` and `--export`): one module per subcommand family, each with its clap options.
 //! - [`shell`]: `arson completions` and `arson man`, made from the clap definitions.
 //! - [`ui`]: `-q` and `-v`, progress bars and the logger.
 //! - [`refuse`]: how bad input is refused (exit code 2); [`build_info`]: the version and commit
@@ -15,6 +15,8 @@
 pub mod build_info;
 pub mod compare;
 pub mod coverage;
+pub mod coverage_area;
+pub mod export;
 pub mod keygen;
 pub mod plot;
 pub mod refuse;
@@ -99,7 +101,10 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plot(args) => plot::plot_command(&args),
         Command::PlotRun(args) => sweep::plot_run_command(&args),
         Command::Replay(args) => replay::replay_command(&args),
-        Command::Coverage(args) => coverage::coverage_command(&args),
+        Command::Coverage(args) => match &args.area_file {
+            Some(file) => coverage_area::area_command(&args, file),
+            None => coverage::coverage_command(&args),
+        },
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args, &ui),
         Command::Keygen(args) => keygen::keygen_command(&args),
         Command::Completions(args) => shell::completions_command(&args),

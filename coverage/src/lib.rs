@@ -1,4 +1,4 @@
-//! Deterministic coverage of a rectangle by UAVs with perfect sensors (the thesis's chapter 3,
+//! Deterministic coverage of a rectangle (or of a polygonal area with no-fly holes) by UAVs with perfect sensors (the thesis's chapter 3,
 //! SPEC section 11): the hexagonal observation points, the single-UAV Hamiltonian cycle, and
 //! closed paths for M UAVs from a common depot (Boxes, Flower, Lanes, and a general routing
 //! baseline), each plan checked by an independent validator ([`certify`]) and reported as a
@@ -13,6 +13,8 @@
 //! - [`formulas`]: the thesis's closed forms of each method's loss; [`study`]: the data of
 //!   Fig 3-3, 3-14 and 3-15.
 //! - [`certify`]: the validator, sharing no code with the constructions.
+//! - [`area`]: the same for a real area (polygons in metres whose holes are no-fly zones), checked
+//!   by [`certify_area`].
 //!
 //! # Example
 //!
@@ -31,9 +33,11 @@
 //! # Ok::<(), arson_coverage::PlanError>(())
 //! ```
 
+pub mod area;
 pub mod baseline;
 pub mod boxes;
 pub mod certify;
+pub mod certify_area;
 pub mod flower;
 pub mod formulas;
 pub mod hamiltonian;

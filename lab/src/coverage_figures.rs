@@ -11,7 +11,7 @@ use arson_coverage::hex::HexGrid;
 use arson_coverage::study::{
     Best, COMPARED, built_best, formula_best, overlap_curve, overlap_limit, square_area_grid,
 };
-use arson_coverage::{Certificate, Method, PlanError, plan};
+use arson_coverage::{Method, PlanError, plan};
 
 use crate::coverage_plots::{MapCell, method_map, overlap_figure};
 use crate::figures::FigureError;
@@ -174,11 +174,11 @@ pub fn write(
         .collect())
 }
 
-/// Writes every UAV's waypoints of `cert` in metres to a CSV file: `uav, seq, x_m, y_m`.
-pub fn write_waypoints(path: &Path, cert: &Certificate) -> Result<(), csv::Error> {
+/// Writes every UAV's waypoints (`paths`, metres) to a CSV file: `uav, seq, x_m, y_m`.
+pub fn write_waypoints(path: &Path, paths: &[Vec<[f64; 2]>]) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_path(path)?;
     w.write_record(["uav", "seq", "x_m", "y_m"])?;
-    for (u, p) in cert.paths.iter().enumerate() {
+    for (u, p) in paths.iter().enumerate() {
         for (k, [x, y]) in p.iter().enumerate() {
             w.write_record([u.to_string(), k.to_string(), x.to_string(), y.to_string()])?;
         }

@@ -16,6 +16,7 @@ pub mod browser;
 pub mod exact;
 pub mod ipc;
 pub mod netns;
+pub mod python;
 pub mod trace;
 
 use std::path::PathBuf;

@@ -1,6 +1,6 @@
 //! The layout's invariants (docs/ARCHITECTURE.md), read from the sources: the crates depend on
 //! each other in one direction only (protocol <- agents <- orchestrator <- lab <- cli, coverage
-//! alone), and no files of a crate import each other in a circle.
+//! alone, field on coverage), and no files of a crate import each other in a circle.
 
 use std::path::{Path, PathBuf};
 
@@ -14,9 +14,10 @@ fn workspace() -> PathBuf {
 }
 
 /// Each crate's folder, package name, and the ARSOn crates it may depend on.
-const LAYERS: [(&str, &str, &[&str]); 6] = [
+const LAYERS: [(&str, &str, &[&str]); 7] = [
     ("protocol", "arson-protocol", &[]),
     ("coverage", "arson-coverage", &[]),
+    ("field", "arson-field", &["arson-coverage"]),
     ("agents", "arson-agents", &["arson-protocol"]),
     (
         "orchestrator",
@@ -39,6 +40,7 @@ const LAYERS: [(&str, &str, &[&str]); 6] = [
         &[
             "arson-agents",
             "arson-coverage",
+            "arson-field",
             "arson-lab",
             "arson-orchestrator",
             "arson-protocol",
