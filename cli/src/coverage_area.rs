@@ -89,12 +89,6 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         Ok(o) => o,
         Err(e) => return Ok(refuse(&e)),
     };
-    if args.svg.is_some() {
-        return Ok(refuse(
-            &"--svg draws rectangles only; for an area use --export and open plan.geojson or \
-              plan.kml in a map tool",
-        ));
-    }
     let text = match std::fs::read_to_string(file) {
         Ok(t) => t,
         Err(e) => return Ok(refuse(&format!("--area-file {}: {e}", file.display()))),
@@ -171,6 +165,11 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         arson_lab::coverage_figures::write_waypoints(path, &cert.paths)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    let makespan_s = export_opts.speed_mps.map(|v| cert.verdict.makespan_m / v);
+    if let Some(path) = &args.svg {
+        draw(path, &area, &cert, makespan_s)
+            .with_context(|| format!("drawing {}", path.display()))?;
+    }
     let mut exported = Vec::new();
     if let Some(dir) = &args.export {
         let Some(frame) = &frame else {
@@ -189,7 +188,6 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         };
         exported = export(dir, &mission)?;
     }
-    let makespan_s = export_opts.speed_mps.map(|v| cert.verdict.makespan_m / v);
     let mut out = std::io::stdout().lock();
     if args.json {
         let mut v = serde_json::to_value(&cert)?;
@@ -258,4 +256,47 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
     } else {
         ExitCode::FAILURE
     })
+}
+
+/// Draws the plan over the area (`--svg`).
+fn draw(
+    path: &Path,
+    area: &Area,
+    cert: &arson_coverage::area::plan::AreaCertificate,
+    makespan_s: Option<f64>,
+) -> Result<(), arson_lab::figures::FigureError> {
+    let ring = |r: &geo::LineString<f64>| r.0.iter().map(|c| [c.x, c.y]).collect::<Vec<_>>();
+    let outlines: Vec<Vec<[f64; 2]>> = area.parts().0.iter().map(|p| ring(p.exterior())).collect();
+    let holes: Vec<Vec<[f64; 2]>> = area.holes().iter().map(|h| ring(h.exterior())).collect();
+    let uavs = if cert.uavs == 1 {
+        "1 UAV".to_string()
+    } else {
+        format!("{} UAVs", cert.uavs)
+    };
+    let zones = match holes.len() {
+        0 => String::new(),
+        1 => ", 1 no-fly zone".to_string(),
+        n => format!(", {n} no-fly zones"),
+    };
+    let title = format!(
+        "{}: {uavs} over {} observation points (r = {} m){zones}",
+        cert.method, cert.points, cert.radius_m
+    );
+    let time = makespan_s.map_or(String::new(), |s| format!(" ({:.0} s)", s));
+    let subtitle = format!(
+        "{:.2} km flown in all; the longest path, {:.2} km{time}, ends the search",
+        cert.verdict.total_length_m / 1000.0,
+        cert.verdict.makespan_m / 1000.0
+    );
+    arson_lab::figures::area_picture(
+        path,
+        &arson_lab::figures::AreaPicture {
+            title: &title,
+            subtitle: &subtitle,
+            outlines: &outlines,
+            holes: &holes,
+            points: &cert.observation_points_m,
+            paths: &cert.paths,
+        },
+    )
 }

@@ -1,11 +1,12 @@
 //! The local east-north frame: a tangent plane at an origin on the WGS84 ellipsoid, metres east
 //! and north of it. A position converts through Earth-centred coordinates (`map_3d`'s WGS84
-//! transforms, exact up to rounding) and the up component is dropped: a point of the area on the
-//! ellipsoid maps to its east and north, and back to the point on the ellipsoid with the same
-//! east and north (the origin's altitude is the missions' home altitude only; flying `h` metres
-//! up stretches ground distances by `h / R`, 0.008 % at 500 m). Distances in the plane differ from distances on the ellipsoid by the
-//! plane's distortion, which grows with the cube of the distance from the origin (measured in
-//! `docs/FIELD.md`: well under a millimetre per kilometre over a few kilometres).
+//! transforms, exact up to rounding) and the up component is dropped: a point on the ellipsoid
+//! maps to its east and north, and back to the point on the ellipsoid with the same east and
+//! north (a round trip is exact to a micrometre). Distances in the plane differ from geodesic
+//! distances on the ellipsoid by the plane's distortion, which grows with the cube of the
+//! distance from the origin: 4 um at 1 km, 0.5 mm at 5 km, 4 mm at 10 km, 6.5 cm at 25 km
+//! (tested below; `docs/FIELD.md`). The origin's altitude is the missions' home altitude only;
+//! flying `h` metres up lengthens a path by `h / R` (0.008 % at 500 m).
 
 /// Where the frame touches the ellipsoid.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -135,23 +136,35 @@ mod tests {
         );
     }
 
+    /// The figures docs/FIELD.md quotes: at 1, 2, 5, 10 and 25 km from the origin, the plane's
+    /// distance differs from the ellipsoid's geodesic one by at most 4 um, 33 um, 0.52 mm, 4.2 mm
+    /// and 6.5 cm (the worst of 16 bearings, at the equator, 46.87 and 65 degrees north).
     #[test]
     fn plane_distances_match_geodesic_ones_to_millimetres_over_kilometres() {
         use geo::{Distance, Geodesic, Point};
-        let f = frame();
-        let o = f.origin();
-        // The worst of several bearings, at 1, 3 and 5 km from the origin.
-        for (d_m, within_m) in [(1000.0, 1e-3), (3000.0, 2e-3), (5000.0, 5e-3)] {
-            for k in 0..8 {
-                let a = f64::from(k) * std::f64::consts::FRAC_PI_4;
-                let en = [d_m * a.cos(), d_m * a.sin()];
-                let [lat, lon] = f.to_wgs84(en);
-                let geodesic =
-                    Geodesic.distance(Point::new(o.lon_deg, o.lat_deg), Point::new(lon, lat));
-                assert!(
-                    (geodesic - d_m).abs() < within_m,
-                    "{d_m} m at {a} rad: geodesic {geodesic} m"
-                );
+        for lat in [0.0, 46.87, 65.0] {
+            let f = LocalFrame::new(Origin {
+                lat_deg: lat,
+                lon_deg: 6.95,
+                alt_m: 0.0,
+            })
+            .unwrap_or_else(|e| panic!("{e}"));
+            for (d_m, within_m) in [
+                (1000.0, 5e-6),
+                (2000.0, 4e-5),
+                (5000.0, 6e-4),
+                (10_000.0, 5e-3),
+                (25_000.0, 7e-2),
+            ] {
+                for k in 0..16 {
+                    let a = f64::from(k) * std::f64::consts::PI / 8.0;
+                    let [la, lo] = f.to_wgs84([d_m * a.cos(), d_m * a.sin()]);
+                    let geodesic = Geodesic.distance(Point::new(6.95, lat), Point::new(lo, la));
+                    assert!(
+                        (geodesic - d_m).abs() < within_m,
+                        "{lat} N, {d_m} m at {a} rad: geodesic {geodesic} m"
+                    );
+                }
             }
         }
     }

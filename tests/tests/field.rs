@@ -220,6 +220,30 @@ fn areas_in_metres_and_rectangles_export_with_an_origin() {
         String::from_utf8_lossy(&out.stdout)
     );
 
+    // The picture: the area, its hole and the paths.
+    let svg = tmp.path().join("field.svg");
+    certificate(&[
+        "--area-file",
+        text(&file),
+        "--coordinates",
+        "metres",
+        "--radius",
+        "30",
+        "--uavs",
+        "2",
+        "--svg",
+        text(&svg),
+    ]);
+    let drawn = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        drawn.contains("no-fly zone (hole)") && drawn.contains("UAV 2:"),
+        "{drawn}"
+    );
+    assert!(
+        drawn.contains("<polygon") || drawn.contains("<path"),
+        "no shapes drawn"
+    );
+
     // Refusals name what is wrong.
     let f = text(&file);
     refused(

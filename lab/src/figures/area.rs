@@ -1,0 +1,225 @@
+//! The picture of a coverage plan over a real area: the area (green) and its no-fly holes (blue),
+//! the observation points, every UAV's path and the depot, on equal east and north scales, with a
+//! legend giving each path's length in metres.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::axis::tick;
+use super::common::{COLOURS, FigureError, PALETTE, draw_err, err};
+
+/// Most UAVs named one by one in the legend.
+const MAX_LEGEND_UAVS: usize = 12;
+
+/// What an area picture shows, metres east and north of the plan's frame.
+#[derive(Debug, Clone, Copy)]
+pub struct AreaPicture<'a> {
+    /// First title line (what was planned).
+    pub title: &'a str,
+    /// Second title line (what it costs).
+    pub subtitle: &'a str,
+    /// The outer rings of the area's polygons.
+    pub outlines: &'a [Vec<[f64; 2]>],
+    /// The holes (no-fly zones).
+    pub holes: &'a [Vec<[f64; 2]>],
+    /// The observation points.
+    pub points: &'a [[f64; 2]],
+    /// Per UAV, its waypoints from the depot back to it.
+    pub paths: &'a [Vec<[f64; 2]>],
+}
+
+fn length_text(path: &[[f64; 2]]) -> String {
+    let m: f64 = path
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    if m >= 10_000.0 {
+        format!("{:.2} km", m / 1000.0)
+    } else {
+        format!("{m:.0} m")
+    }
+}
+
+/// Draws `pic` to an SVG file at `path`.
+pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureError> {
+    let e = draw_err(path);
+    let all = pic
+        .outlines
+        .iter()
+        .flatten()
+        .chain(pic.paths.iter().flatten())
+        .chain(pic.points);
+    let (x_lo, x_hi, y_lo, y_hi) = all.fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(a, b, c, d), p| (a.min(p[0]), b.max(p[0]), c.min(p[1]), d.max(p[1])),
+    );
+    if !x_lo.is_finite() || x_hi <= x_lo || y_hi <= y_lo {
+        return Err(err(path)("the plan has no extent to draw".into()));
+    }
+    let pad = 0.03 * (x_hi - x_lo).max(y_hi - y_lo);
+    let (x_lo, x_hi, y_lo, y_hi) = (x_lo - pad, x_hi + pad, y_lo - pad, y_hi + pad);
+    let scale = (760.0 / (x_hi - x_lo)).min(600.0 / (y_hi - y_lo));
+    let (map_w, map_h) = (
+        ((x_hi - x_lo) * scale).round() as u32,
+        ((y_hi - y_lo) * scale).round() as u32,
+    );
+    let (y_label_w, x_label_h, margin, title_h, legend_w) = (60, 40, 12, 58, 250);
+    let size = (
+        map_w + y_label_w + 2 * margin + legend_w,
+        (map_h + x_label_h + 2 * margin + title_h).max(360),
+    );
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let centre_x = (size.0 / 2) as i32;
+    let style = |px: u32| {
+        ("sans-serif", px)
+            .into_font()
+            .color(&BLACK)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Top,
+            ))
+    };
+    root.draw(&Text::new(pic.title, (centre_x, 8), style(17)))
+        .map_err(&e)?;
+    root.draw(&Text::new(pic.subtitle, (centre_x, 32), style(13)))
+        .map_err(&e)?;
+    let body = root.margin(title_h, 0, 0, 0);
+    let (map_area, legend_area) = body.split_horizontally(size.0 - legend_w);
+    let mut chart = ChartBuilder::on(&map_area)
+        .margin(margin)
+        .x_label_area_size(x_label_h)
+        .y_label_area_size(y_label_w)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("east (m)")
+        .y_desc("north (m)")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .draw()
+        .map_err(&e)?;
+    let land = RGBColor(214, 234, 200);
+    let water = RGBColor(170, 205, 240);
+    let ring = |r: &Vec<[f64; 2]>| r.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
+    chart
+        .draw_series(
+            pic.outlines
+                .iter()
+                .map(|r| Polygon::new(ring(r), land.filled())),
+        )
+        .map_err(&e)?;
+    chart
+        .draw_series(
+            pic.holes
+                .iter()
+                .map(|r| Polygon::new(ring(r), water.filled())),
+        )
+        .map_err(&e)?;
+    for r in pic.outlines.iter().chain(pic.holes) {
+        let mut closed = ring(r);
+        closed.extend(closed.first().copied());
+        chart
+            .draw_series(std::iter::once(PathElement::new(closed, BLACK.mix(0.6))))
+            .map_err(&e)?;
+    }
+    chart
+        .draw_series(
+            pic.points
+                .iter()
+                .map(|p| Circle::new((p[0], p[1]), 2, BLACK.mix(0.45).filled())),
+        )
+        .map_err(&e)?;
+    for (u, p) in pic.paths.iter().enumerate() {
+        chart
+            .draw_series(LineSeries::new(
+                p.iter().map(|q| (q[0], q[1])),
+                PALETTE[u % COLOURS].stroke_width(2),
+            ))
+            .map_err(&e)?;
+    }
+    if let Some(depot) = pic.paths.first().and_then(|p| p.first()) {
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (depot[0], depot[1]),
+                6,
+                BLACK.filled(),
+            )))
+            .map_err(&e)?;
+    }
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let mut y = margin as i32 + 14;
+    let mut row = || {
+        let at = y;
+        y += 22;
+        at
+    };
+    for (u, p) in pic.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
+        let at = row();
+        legend_area
+            .draw(&PathElement::new(
+                vec![(10, at), (36, at)],
+                PALETTE[u % COLOURS].stroke_width(2),
+            ))
+            .map_err(&e)?;
+        legend_area
+            .draw(&Text::new(
+                format!("UAV {}: {}", u + 1, length_text(p)),
+                (44, at - 7),
+                font.clone(),
+            ))
+            .map_err(&e)?;
+    }
+    if pic.paths.len() > MAX_LEGEND_UAVS {
+        let at = row();
+        legend_area
+            .draw(&Text::new(
+                format!("and {} more UAVs", pic.paths.len() - MAX_LEGEND_UAVS),
+                (44, at - 7),
+                font.clone(),
+            ))
+            .map_err(&e)?;
+    }
+    row();
+    let at = row();
+    legend_area
+        .draw(&Circle::new((23, at), 6, BLACK.filled()))
+        .map_err(&e)?;
+    legend_area
+        .draw(&Text::new(
+            "depot (start and end)",
+            (44, at - 7),
+            font.clone(),
+        ))
+        .map_err(&e)?;
+    let at = row();
+    legend_area
+        .draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))
+        .map_err(&e)?;
+    legend_area
+        .draw(&Text::new("observation point", (44, at - 7), font.clone()))
+        .map_err(&e)?;
+    for (label, colour) in [("area to search", land), ("no-fly zone (hole)", water)] {
+        let at = row();
+        legend_area
+            .draw(&Rectangle::new(
+                [(12, at - 7), (34, at + 7)],
+                colour.filled(),
+            ))
+            .map_err(&e)?;
+        legend_area
+            .draw(&Text::new(label, (44, at - 7), font.clone()))
+            .map_err(&e)?;
+    }
+    root.present().map_err(&e)
+}
