@@ -7,7 +7,10 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::axis::tick;
-use super::common::{COLOURS, FigureError, PALETTE, draw_err, err};
+use super::common::{
+    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, PALETTE, draw_err, err,
+    map_frame,
+};
 
 /// Most UAVs named one by one in the legend.
 const MAX_LEGEND_UAVS: usize = 12;
@@ -64,38 +67,18 @@ pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureErro
     }
     let pad = 0.03 * (x_hi - x_lo).max(y_hi - y_lo);
     let (x_lo, x_hi, y_lo, y_hi) = (x_lo - pad, x_hi + pad, y_lo - pad, y_hi + pad);
-    let scale = (760.0 / (x_hi - x_lo)).min(600.0 / (y_hi - y_lo));
-    let (map_w, map_h) = (
-        ((x_hi - x_lo) * scale).round() as u32,
-        ((y_hi - y_lo) * scale).round() as u32,
-    );
-    let (y_label_w, x_label_h, margin, title_h, legend_w) = (60, 40, 12, 58, 250);
-    let size = (
-        map_w + y_label_w + 2 * margin + legend_w,
-        (map_h + x_label_h + 2 * margin + title_h).max(360),
-    );
-    let root = SVGBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(&e)?;
-    let centre_x = (size.0 / 2) as i32;
-    let style = |px: u32| {
-        ("sans-serif", px)
-            .into_font()
-            .color(&BLACK)
-            .pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Top,
-            ))
-    };
-    root.draw(&Text::new(pic.title, (centre_x, 8), style(17)))
-        .map_err(&e)?;
-    root.draw(&Text::new(pic.subtitle, (centre_x, 32), style(13)))
-        .map_err(&e)?;
-    let body = root.margin(title_h, 0, 0, 0);
-    let (map_area, legend_area) = body.split_horizontally(size.0 - legend_w);
+    let (root, map_area, legend_area) = map_frame(
+        path,
+        (x_lo, x_hi, y_lo, y_hi),
+        (760.0, 600.0),
+        (pic.title, pic.subtitle),
+        250,
+    )?;
+    let margin = MAP_MARGIN;
     let mut chart = ChartBuilder::on(&map_area)
-        .margin(margin)
-        .x_label_area_size(x_label_h)
-        .y_label_area_size(y_label_w)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABEL_H)
+        .y_label_area_size(MAP_Y_LABEL_W)
         .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
         .map_err(&e)?;
     chart

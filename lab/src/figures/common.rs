@@ -233,6 +233,62 @@ pub fn mean_with_ci(values: &[f64]) -> (f64, f64, f64) {
     (m, lo.max(0.0), hi)
 }
 
+/// The areas of a map figure: the whole (to present), the map, the legend column on its right.
+pub(crate) type MapAreas<'a> = (
+    DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+);
+
+/// Label room and margins of a map figure, pixels.
+pub(crate) const MAP_Y_LABEL_W: u32 = 60;
+pub(crate) const MAP_X_LABEL_H: u32 = 40;
+pub(crate) const MAP_MARGIN: u32 = 12;
+
+/// Lays out a map figure at `path`: one scale for x and y over `extent` (x_lo, x_hi, y_lo, y_hi)
+/// fitting `max_w x max_h` pixels, a white ground, two centred title lines, and a legend column
+/// `legend_w` wide.
+pub(crate) fn map_frame<'a>(
+    path: &'a Path,
+    extent: (f64, f64, f64, f64),
+    (max_w, max_h): (f64, f64),
+    titles: (&str, &str),
+    legend_w: u32,
+) -> Result<MapAreas<'a>, FigureError> {
+    let e = draw_err(path);
+    let (x_lo, x_hi, y_lo, y_hi) = extent;
+    // One scale for x and y: a map, not a chart.
+    let scale = (max_w / (x_hi - x_lo)).min(max_h / (y_hi - y_lo));
+    let (map_w, map_h) = (
+        ((x_hi - x_lo) * scale).round() as u32,
+        ((y_hi - y_lo) * scale).round() as u32,
+    );
+    let title_h = 58;
+    let size = (
+        map_w + MAP_Y_LABEL_W + 2 * MAP_MARGIN + legend_w,
+        (map_h + MAP_X_LABEL_H + 2 * MAP_MARGIN + title_h).max(360),
+    );
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let centre_x = (size.0 / 2) as i32;
+    let style = |px: u32| {
+        ("sans-serif", px)
+            .into_font()
+            .color(&BLACK)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Top,
+            ))
+    };
+    root.draw(&Text::new(titles.0, (centre_x, 8), style(17)))
+        .map_err(&e)?;
+    root.draw(&Text::new(titles.1, (centre_x, 32), style(13)))
+        .map_err(&e)?;
+    let body = root.margin(title_h, 0, 0, 0);
+    let (map, legend) = body.split_horizontally(size.0 - legend_w);
+    Ok((root, map, legend))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::axis::tick;
-use super::common::{COLOURS, FigureError, PALETTE, err};
+use super::common::{
+    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, PALETTE, err, map_frame,
+};
 
 /// Most observation points drawn as dots (beyond, the paths alone).
 const MAX_DOTS: u64 = 20_000;
@@ -103,40 +105,20 @@ pub fn coverage_picture(
         return Err(e("the plan has no waypoints to draw".into()));
     }
     let (x_lo, x_hi, y_lo, y_hi) = (x_lo - r, x_hi + r, y_lo - r, y_hi + r);
-    // One scale for x and y: a map, not a chart.
     let scale = (760.0 / (x_hi - x_lo)).min(560.0 / (y_hi - y_lo));
-    let (map_w, map_h) = (
-        ((x_hi - x_lo) * scale).round() as u32,
-        ((y_hi - y_lo) * scale).round() as u32,
-    );
-    let (y_label_w, x_label_h, margin, title_h, legend_w) = (54, 40, 12, 58, 230);
-    let size = (
-        map_w + y_label_w + 2 * margin + legend_w,
-        (map_h + x_label_h + 2 * margin + title_h).max(360),
-    );
-    let root = SVGBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let (first, second) = titles(cert);
-    let centre_x = (size.0 / 2) as i32;
-    let style = |px: u32| {
-        ("sans-serif", px)
-            .into_font()
-            .color(&BLACK)
-            .pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Top,
-            ))
-    };
-    root.draw(&Text::new(first, (centre_x, 8), style(17)))
-        .map_err(|x| e(x.to_string()))?;
-    root.draw(&Text::new(second, (centre_x, 32), style(13)))
-        .map_err(|x| e(x.to_string()))?;
-    let body = root.margin(title_h, 0, 0, 0);
-    let (map_area, legend_area) = body.split_horizontally(size.0 - legend_w);
+    let (root, map_area, legend_area) = map_frame(
+        path,
+        (x_lo, x_hi, y_lo, y_hi),
+        (760.0, 560.0),
+        (&first, &second),
+        230,
+    )?;
+    let margin = MAP_MARGIN;
     let mut chart = ChartBuilder::on(&map_area)
-        .margin(margin)
-        .x_label_area_size(x_label_h)
-        .y_label_area_size(y_label_w)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABEL_H)
+        .y_label_area_size(MAP_Y_LABEL_W)
         .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
         .map_err(|x| e(x.to_string()))?;
     chart
