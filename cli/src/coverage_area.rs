@@ -89,7 +89,8 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         Ok(o) => o,
         Err(e) => return Ok(refuse(&e)),
     };
-    let text = match std::fs::read_to_string(file) {
+    let limit = arson_orchestrator::input::MAX_AREA_BYTES;
+    let text = match arson_orchestrator::input::read_text(file, limit, "GeoJSON area file") {
         Ok(t) => t,
         Err(e) => return Ok(refuse(&format!("--area-file {}: {e}", file.display()))),
     };

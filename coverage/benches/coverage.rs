@@ -1,5 +1,6 @@
 //! Benchmarks of deterministic coverage (issue 7): building and certifying a plan for
-//! N = 10^6 points and M = 100 UAVs, per method, and the sampling check of the area.
+//! N = 10^6 points and M = 100 UAVs, per method, and the sampling check of the area; and (issue
+//! 19) planning and certifying a field with a lake.
 //!
 //! Run with `cargo bench -p arson-coverage --bench coverage`.
 
@@ -46,4 +47,49 @@ fn hamiltonian_1e6_points(bencher: Bencher) {
 fn coverage_check_9e6_samples(bencher: Bencher) {
     let (lx, ly) = MILLION.covered_m();
     bencher.bench(|| black_box(MILLION).coverage_check(lx, ly, 3000).uncovered);
+}
+
+/// A 2 km x 1.5 km field with a 600 m x 400 m lake: the area planner's workload (issue 19).
+fn field_with_lake() -> arson_coverage::area::Area {
+    use geo::{LineString, MultiPolygon, Polygon};
+    let outer: LineString<f64> = vec![
+        (0.0, 0.0),
+        (2000.0, 0.0),
+        (2000.0, 1500.0),
+        (0.0, 1500.0),
+        (0.0, 0.0),
+    ]
+    .into();
+    let lake: LineString<f64> = vec![
+        (700.0, 550.0),
+        (1300.0, 550.0),
+        (1300.0, 950.0),
+        (700.0, 950.0),
+        (700.0, 550.0),
+    ]
+    .into();
+    arson_coverage::area::Area::new(MultiPolygon(vec![Polygon::new(outer, vec![lake])]))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Laying the observation points over the field (r = 20 m: about 2700 points).
+#[divan::bench(sample_count = 5)]
+fn area_points_r20(bencher: Bencher) {
+    let area = field_with_lake();
+    bencher
+        .bench(|| arson_coverage::area::points::observation_points(black_box(&area), 20.0).len());
+}
+
+/// Planning 4 UAVs over the field (points, routing around the lake) and certifying the plan.
+#[divan::bench(args = ["boxes", "baseline"], sample_count = 5)]
+fn area_plan_and_certify_r20_4_uavs(bencher: Bencher, method: &str) {
+    let area = field_with_lake();
+    let method = Method::from_name(method).unwrap_or(Method::Boxes);
+    bencher.bench(|| {
+        let p = arson_coverage::area::plan::plan_area(black_box(&area), 20.0, None, 4, method)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let c = p.certificate(&area);
+        assert!(c.verdict.valid);
+        c.verdict.makespan_m
+    });
 }

@@ -229,7 +229,7 @@ impl MissionPlan<'_> {
 
     /// The whole plan as a GeoJSON FeatureCollection in WGS84: the area (`role` `area`), each hole
     /// (`no-fly`), the depot, each observation point (`observation-point`, `index`), and each
-    /// UAV's path (`path`, `uav`, `length_m`, `waypoints`).
+    /// flying UAV's path (`path`, `uav`, `length_m`, `waypoints`).
     pub fn geojson(&self) -> String {
         use geojson::{Feature, FeatureCollection, Geometry, GeometryValue, JsonObject};
         let feature = |value: GeometryValue, props: Value| {
@@ -263,6 +263,10 @@ impl MissionPlan<'_> {
             ));
         }
         for (u, line) in self.path_lines().iter().enumerate() {
+            // A UAV that stays at the depot has no path (a LineString needs two positions).
+            if line.0.len() < 2 {
+                continue;
+            }
             let length: f64 = self.paths_m[u]
                 .windows(2)
                 .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
@@ -303,6 +307,9 @@ impl MissionPlan<'_> {
             Geometry::Point(Point::new(lon, lat).into()),
         ));
         for (u, line) in self.path_lines().into_iter().enumerate() {
+            if line.0.len() < 2 {
+                continue;
+            }
             let mut l: kml::types::LineString<f64> = line.into();
             for c in &mut l.coords {
                 c.z = Some(self.altitude_m);
@@ -441,9 +448,10 @@ mod tests {
             "{kml}"
         );
         let gj: Value = serde_json::from_str(&plan.geojson()).unwrap_or_else(|e| panic!("{e}"));
+        // Area, hole, depot, two points, and the path of the one UAV that flies.
         assert_eq!(
             gj["features"].as_array().map(Vec::len),
-            Some(1 + 1 + 1 + 2 + 2)
+            Some(1 + 1 + 1 + 2 + 1)
         );
     }
 }

@@ -10,6 +10,8 @@ pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 pub const MAX_SWEEP_BYTES: u64 = 1 << 20;
 /// Largest trace file (`plot-run`), in bytes: 1 GiB.
 pub const MAX_TRACE_BYTES: u64 = 1 << 30;
+/// Largest area file (`arson coverage --area-file`), in bytes: 64 MiB.
+pub const MAX_AREA_BYTES: u64 = 64 << 20;
 
 /// Why an input file could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -74,7 +74,8 @@ def main():
             check(not h.buffer(-TOL_DEG).contains(p), f"observation point {feat['properties']['index']} is in a hole")
     lines = sorted(by_role["path"], key=lambda f: f["properties"]["uav"])
     flying = [u for u, p in enumerate(paths) if len(p) > 1]
-    check(len(lines) == len(paths), f"{len(lines)} paths, certificate {len(paths)}")
+    check([f["properties"]["uav"] for f in lines] == flying,
+          f"paths of UAVs {[f['properties']['uav'] for f in lines]}, flying {flying}")
     for feat in lines:
         u = feat["properties"]["uav"]
         coords = feat["geometry"]["coordinates"]

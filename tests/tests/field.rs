@@ -328,4 +328,9 @@ fn areas_in_metres_and_rectangles_export_with_an_origin() {
         ],
         "missing.geojson",
     );
+    // An endless input is read only up to its bound.
+    refused(
+        &["--area-file", "/dev/zero", "--radius", "30"],
+        "the most a GeoJSON area file may hold",
+    );
 }
