@@ -5,9 +5,11 @@
 //! - [`area_file`]: areas from GeoJSON (WGS84 or local metres); holes are no-fly zones.
 //! - [`mission`]: a plan in metres as QGroundControl `.plan` and WPL 110 `.waypoints` per UAV,
 //!   and as GeoJSON and KML for the whole plan.
+//! - [`prior_zones`]: a per-cell prior map for the search from zones drawn on a map.
 //!
 //! The planning itself is [`arson_coverage::area`]'s; this crate converts and writes.
 
 pub mod area_file;
 pub mod frame;
 pub mod mission;
+pub mod prior_zones;

@@ -3,6 +3,7 @@
 //!
 //! - [`config`]: raw options, validation, the resolved [`config::RunConfig`].
 //! - [`world`]: fires and the common-random-number sensor.
+//! - [`prior_map`]: per-cell maps of fire probability read from text (issue 19, under way).
 //! - [`clock`]: exact travel times.
 //! - [`faults`]: which UAVs are lost when, and their restarts.
 //! - [`engine`]: the one event loop of a run, over any [`engine::Fleet`]; [`engine::inproc`] hosts
@@ -23,5 +24,6 @@ pub mod experiment;
 pub mod faults;
 pub mod input;
 pub mod ipc_limits;
+pub mod prior_map;
 pub mod scoring;
 pub mod world;

@@ -31,6 +31,42 @@ impl World {
         Self::with_fires(cells, fires)
     }
 
+    /// Draws `n_fires` distinct fire cells, cell `c` with probability proportional to
+    /// `weights[c]` among the cells not drawn yet (successive draws without replacement), from
+    /// `run_seed`: a fire map (`arson run --fire-map`, or the prior map). A cell of weight 0 is
+    /// never drawn; `n_fires` must be at most the cells of positive weight (the configuration
+    /// guarantees it), and beyond them no more are drawn.
+    pub fn draw_weighted(run_seed: u64, weights: &[f64], n_fires: usize) -> Self {
+        use rand::Rng as _;
+        let mut rng = ChaCha8Rng::seed_from_u64(derive(run_seed, Purpose::Fires, &[]));
+        let mut left: Vec<f64> = weights.iter().map(|w| w.max(0.0)).collect();
+        let mut fires = Vec::with_capacity(n_fires);
+        for _ in 0..n_fires {
+            let total: f64 = left.iter().sum();
+            if total.is_nan() || total <= 0.0 {
+                break;
+            }
+            let u = rng.random::<f64>() * total;
+            // The first cell whose running sum passes u; rounding can leave u at the very end,
+            // which goes to the last cell of positive weight.
+            let mut acc = 0.0;
+            let mut pick = None;
+            for (c, &w) in left.iter().enumerate() {
+                if w > 0.0 {
+                    acc += w;
+                    pick = Some(c);
+                    if u < acc {
+                        break;
+                    }
+                }
+            }
+            let Some(c) = pick else { break };
+            left[c] = 0.0;
+            fires.push(c as u32);
+        }
+        Self::with_fires(weights.len(), fires)
+    }
+
     /// A world with the given fire cells (each below `cells`).
     pub fn with_fires(cells: usize, mut fires: Vec<u32>) -> Self {
         fires.sort_unstable();
@@ -111,6 +147,34 @@ mod tests {
         assert!(hits.iter().all(|&h| (850..1150).contains(&h)), "{hits:?}");
         let w = World::draw(1, 20, 20);
         assert_eq!(w.fires(), (0..20).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn weighted_fires_follow_their_map_and_never_fall_where_it_is_zero() {
+        // Weights 0, 1, 2, 3, 4 (sum 10): one fire lands in cell c with probability c / 10.
+        let weights = [0.0, 0.1, 0.2, 0.3, 0.4];
+        assert_eq!(
+            World::draw_weighted(7, &weights, 2),
+            World::draw_weighted(7, &weights, 2)
+        );
+        let mut hits = [0u32; 5];
+        for seed in 0..20_000 {
+            let w = World::draw_weighted(seed, &weights, 1);
+            hits[w.fires()[0] as usize] += 1;
+        }
+        assert_eq!(hits[0], 0, "a zero-weight cell drawn");
+        for (c, &h) in hits.iter().enumerate().skip(1) {
+            // Expected 2000 c (sd at most 70).
+            let expected = 2000.0 * c as f64;
+            assert!(
+                (f64::from(h) - expected).abs() < 300.0,
+                "cell {c}: {hits:?}"
+            );
+        }
+        // Four fires among four cells of positive weight: all of them, the zero cell never.
+        let w = World::draw_weighted(3, &weights, 4);
+        assert_eq!(w.fires(), [1, 2, 3, 4]);
+        assert_eq!(World::draw_weighted(3, &weights, 9).fires(), [1, 2, 3, 4]);
     }
 
     #[test]
