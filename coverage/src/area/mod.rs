@@ -14,8 +14,8 @@ pub mod points;
 pub mod route;
 
 use geo::{
-    Area as _, BoundingRect, Contains, ContainsProperly, Intersects, MultiPolygon, Point, Polygon,
-    Rect, Validation,
+    Area as _, BoundingRect, ContainsProperly, Intersects, MultiPolygon, Point, Polygon, Rect,
+    Validation,
 };
 
 /// Why a set of polygons is not an area.
@@ -127,15 +127,6 @@ impl Area {
     pub fn in_hole(&self, p: [f64; 2]) -> bool {
         let p = Point::new(p[0], p[1]);
         self.holes.iter().any(|h| h.contains_properly(&p))
-    }
-
-    /// Whether `p` is strictly inside the outer rings, holes not excepted (for tests).
-    pub fn inside_outer(&self, p: [f64; 2]) -> bool {
-        let p = Point::new(p[0], p[1]);
-        self.parts
-            .0
-            .iter()
-            .any(|part| Polygon::new(part.exterior().clone(), vec![]).contains(&p))
     }
 }
 
