@@ -6,6 +6,13 @@
 //! This is exact and independent of the order in which evidence arrives, never underflows
 //! (after 10^5 negatives a cell still recovers with positives), and handles the deterministic
 //! sensors `P_FP = 0` (a positive proves a fire) and `P_TP = 1` (a negative proves none).
+//!
+//! With a [`PriorMap`] every cell starts from its own prior; a cell of prior 0 stays at 0 and is
+//! never a target (its weight is [`CONFIRMED_WEIGHT`], though it is not confirmed).
+
+use std::sync::Arc;
+
+use crate::prior::PriorMap;
 
 /// The sensor and the belief thresholds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -14,7 +21,8 @@ pub struct SensorModel {
     pub p_tp: f64,
     /// False-positive rate `P_FP`, in `[0, P_TP)`.
     pub p_fp: f64,
-    /// Prior fire probability of every cell, in `(0, 1)`.
+    /// Prior fire probability of every cell, in `(0, 1)` (with a [`PriorMap`], the map's mean;
+    /// the belief then starts each cell at its own prior).
     pub prior: f64,
     /// Posterior at which a cell is confirmed, in `(prior, 1)`.
     pub p_sure: f64,
@@ -40,13 +48,23 @@ impl SensorModel {
     /// With `P_FP = 0` one positive gives 1; with `P_TP = 1` one negative gives 0 (a sensor that
     /// is both cannot produce both, so the positive is taken first).
     pub fn posterior(&self, n_pos: u32, n_neg: u32) -> f64 {
+        self.posterior_from(self.prior, n_pos, n_neg)
+    }
+
+    /// The posterior of a cell of prior `prior` after `n_pos` positive and `n_neg` negative
+    /// samples ([`SensorModel::posterior`] of that prior; 0 for a prior of 0, whatever the
+    /// samples).
+    pub fn posterior_from(&self, prior: f64, n_pos: u32, n_neg: u32) -> f64 {
+        if prior <= 0.0 {
+            return 0.0;
+        }
         if self.p_fp == 0.0 && n_pos > 0 {
             return 1.0;
         }
         if self.p_tp == 1.0 && n_neg > 0 {
             return 0.0;
         }
-        let mut logit = Self::logit(self.prior);
+        let mut logit = Self::logit(prior);
         if n_pos > 0 {
             logit += f64::from(n_pos) * self.llr_positive();
         }
@@ -91,6 +109,10 @@ pub struct Belief {
     target_weight: Vec<f64>,
     confirmed: Vec<bool>,
     n_confirmed: usize,
+    /// The per-cell prior, if any (a constant of the experiment: not part of a checkpoint, put
+    /// back by [`Belief::attach_prior_map`]).
+    #[serde(skip)]
+    prior_map: Option<Arc<PriorMap>>,
 }
 
 impl Belief {
@@ -104,17 +126,65 @@ impl Belief {
             target_weight: vec![p0; cells],
             confirmed: vec![false; cells],
             n_confirmed: 0,
+            prior_map: None,
         }
+    }
+
+    /// A belief that starts every cell at its prior in `map` (uniform at `model.prior` without
+    /// one).
+    pub fn with_prior_map(model: SensorModel, cells: usize, map: Option<Arc<PriorMap>>) -> Self {
+        let mut belief = Self::new(model, cells);
+        belief.prior_map = map;
+        belief.reset();
+        belief
+    }
+
+    /// Gives a belief restored from a checkpoint its prior map back.
+    pub fn attach_prior_map(&mut self, map: Option<Arc<PriorMap>>) {
+        self.prior_map = map;
+    }
+
+    /// The prior of `cell`.
+    pub fn prior(&self, cell: u32) -> f64 {
+        self.prior_map
+            .as_ref()
+            .map_or(self.model.prior, |m| m.prior(cell))
+    }
+
+    /// The per-cell prior, if the experiment has one.
+    pub fn prior_map(&self) -> Option<&PriorMap> {
+        self.prior_map.as_deref()
+    }
+
+    /// Whether `cell` may hold a fire (a prior above 0).
+    pub fn is_open(&self, cell: u32) -> bool {
+        self.prior_map.as_ref().is_none_or(|m| m.is_open(cell))
+    }
+
+    /// Whether `cell` is out of the search: confirmed, or of prior 0.
+    pub fn is_settled(&self, cell: u32) -> bool {
+        self.confirmed[cell as usize] || !self.is_open(cell)
     }
 
     /// Back to the prior everywhere, keeping the allocation.
     pub fn reset(&mut self) {
-        let p0 = self.model.posterior(0, 0);
         self.counts.fill([0, 0]);
-        self.posterior.fill(p0);
-        self.target_weight.fill(p0);
         self.confirmed.fill(false);
         self.n_confirmed = 0;
+        match &self.prior_map {
+            None => {
+                let p0 = self.model.posterior(0, 0);
+                self.posterior.fill(p0);
+                self.target_weight.fill(p0);
+            }
+            Some(map) => {
+                for (i, &prior) in map.values().iter().enumerate() {
+                    let p0 = self.model.posterior_from(prior, 0, 0);
+                    self.posterior[i] = p0;
+                    self.target_weight[i] = if prior > 0.0 { p0 } else { CONFIRMED_WEIGHT };
+                }
+            }
+        }
     }
 
     /// The sensor model.
@@ -131,9 +201,13 @@ impl Belief {
         } else {
             c[1] = c[1].saturating_add(1);
         }
-        let p = self.model.posterior(c[0], c[1]);
+        let prior = self
+            .prior_map
+            .as_ref()
+            .map_or(self.model.prior, |m| m.prior(cell));
+        let p = self.model.posterior_from(prior, c[0], c[1]);
         self.posterior[i] = p;
-        if self.confirmed[i] {
+        if self.confirmed[i] || prior <= 0.0 {
             return UpdateOutcome::Updated;
         }
         if p >= self.model.p_sure {
@@ -191,7 +265,8 @@ impl Belief {
         }
         let est_pos = (self.posterior[i] * f64::from(k)).round() as u32;
         let [n_pos, n_neg] = self.counts[i];
-        self.model.posterior(
+        self.model.posterior_from(
+            self.prior(cell),
             n_pos.saturating_add(est_pos),
             n_neg.saturating_add(k - est_pos),
         )

@@ -5,8 +5,11 @@ use arson_protocol::channel::ChannelParams;
 use arson_protocol::orchestrator_to_agent::{PolicyKind, Setup};
 use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
 
+use std::sync::Arc;
+
 use crate::belief::SensorModel;
 use crate::grid::Grid;
+use crate::prior::{PriorMap, PriorMapError};
 
 /// Parameters of the particle swarm.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -36,7 +39,7 @@ impl Default for PsoParams {
 }
 
 /// The validated experiment parameters one agent runs with.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct AgentConfig {
     /// Identifies the experiment; copied into every header.
     pub experiment_id: u64,
@@ -60,6 +63,9 @@ pub struct AgentConfig {
     pub channel: ChannelParams,
     /// Loiter circle length `d_circle`, metres.
     pub circle_m: f64,
+    /// The per-cell prior (`None`: every cell at `model.prior`). Over the wire it follows the
+    /// setup in [`arson_protocol::orchestrator_to_agent::PriorChunk`]s.
+    pub prior_map: Option<Arc<PriorMap>>,
 }
 
 /// Why a [`Setup`] was refused.
@@ -74,6 +80,17 @@ pub enum SetupError {
     /// The policy code names no policy.
     #[error("unknown policy code {0}")]
     UnknownPolicy(u32),
+    /// The per-cell prior map is not valid for this setup.
+    #[error("prior map: {0}")]
+    PriorMap(#[from] PriorMapError),
+    /// The map's largest prior is not below the confirmation threshold.
+    #[error("prior map: the largest prior {max} is not below p_sure = {p_sure}")]
+    PriorAboveSure {
+        /// The largest prior of the map.
+        max: f64,
+        /// The confirmation threshold.
+        p_sure: f64,
+    },
     /// A parameter is outside its allowed range.
     #[error("setup parameter {name} = {value} is invalid: {allowed}")]
     Invalid {
@@ -218,7 +235,30 @@ impl AgentConfig {
                 bandwidth_per_s: s.bandwidth_per_s,
                 queue_len: s.queue_len,
             },
+            prior_map: None,
         })
+    }
+
+    /// This configuration with the per-cell prior `values` (linear index order), checked against
+    /// the grid and the threshold: one value per cell, each in `[0, 1)`, some above 0, every one
+    /// below `p_sure`.
+    pub fn with_prior_values(mut self, values: Vec<f64>) -> Result<Self, SetupError> {
+        let map = PriorMap::new(&self.grid, values)?;
+        if map.max() >= self.model.p_sure {
+            return Err(SetupError::PriorAboveSure {
+                max: map.max(),
+                p_sure: self.model.p_sure,
+            });
+        }
+        self.prior_map = Some(Arc::new(map));
+        Ok(self)
+    }
+
+    /// Cells of the per-cell prior the setup announces (0: none).
+    pub fn prior_cells(&self) -> u32 {
+        self.prior_map
+            .as_ref()
+            .map_or(0, |m| m.values().len() as u32)
     }
 
     /// The setup message that carries this configuration.
@@ -248,6 +288,8 @@ impl AgentConfig {
             latency_s: self.channel.latency_s,
             bandwidth_per_s: self.channel.bandwidth_per_s,
             circle_m: self.circle_m,
+            prior_cells: self.prior_cells(),
+            reserved: 0,
         }
     }
 }

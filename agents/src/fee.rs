@@ -14,7 +14,7 @@ pub struct FutureEvidence {
     peer_plans: Vec<Vec<u32>>,
     /// Visits still planned by the others, per cell.
     pending: Vec<u32>,
-    /// `O'` of unconfirmed cells, [`CONFIRMED_WEIGHT`] for confirmed ones.
+    /// `O'` of unconfirmed cells, [`CONFIRMED_WEIGHT`] for confirmed ones and those of prior 0.
     weight: Vec<f64>,
 }
 
@@ -59,7 +59,7 @@ impl FutureEvidence {
     }
 
     fn weight_of(cell: u32, pending: u32, belief: &Belief) -> f64 {
-        if belief.is_confirmed(cell) {
+        if belief.is_settled(cell) {
             CONFIRMED_WEIGHT
         } else {
             belief.posterior_after_estimate(cell, pending)

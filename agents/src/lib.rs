@@ -6,6 +6,7 @@
 //!
 //! - [`grid`]: the cell grid, waypoints and exact distances (SPEC section 1).
 //! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (SPEC section 4).
+//! - [`prior`]: a per-cell prior map, and the nearest cell above 0 of every cell.
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
 //! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
 //! - [`config`]: the validated parameters of one agent, made from the `Setup` message.
@@ -23,9 +24,11 @@ pub mod grid;
 pub mod journal;
 pub mod journaled;
 pub mod policy;
+pub mod prior;
 pub mod process;
 
 pub use agent::{Agent, ArrivalError, Outbox};
 pub use belief::{Belief, SensorModel};
 pub use config::{AgentConfig, PsoParams, SetupError};
 pub use grid::Grid;
+pub use prior::{PriorMap, PriorMapError};

@@ -19,6 +19,7 @@ pub mod coverage_area;
 pub mod export;
 pub mod keygen;
 pub mod plot;
+pub mod prior_map;
 pub mod refuse;
 pub mod replay;
 pub mod run;
@@ -75,6 +76,9 @@ pub enum Command {
     Coverage(coverage::CoverageArgs),
     /// Draw chapter 3's figures (3-3, 3-14, 3-15) from the formulas and from built paths.
     CoverageFigures(coverage::CoverageFiguresArgs),
+    /// Make a per-cell prior for run --prior-map from zones drawn on a map (GeoJSON polygons
+    /// with a prior property), written as the map file run reads.
+    PriorMap(prior_map::PriorMapArgs),
     /// Make a new experiment secret (a TLS authority for one experiment over Zenoh): the file
     /// that `arson run --key-file` and hand-started agents' `--key-file` are given.
     Keygen(keygen::KeygenArgs),
@@ -106,6 +110,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
             None => coverage::coverage_command(&args),
         },
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args, &ui),
+        Command::PriorMap(args) => prior_map::prior_map_command(&args),
         Command::Keygen(args) => keygen::keygen_command(&args),
         Command::Completions(args) => shell::completions_command(&args),
         Command::Man(args) => shell::man_command(&args),

@@ -70,6 +70,16 @@ pub struct RunArgs {
     /// Prior fire probability of every cell [default: fires / (A B)].
     #[arg(long, value_name = "P", allow_negative_numbers = true)]
     pub prior: Option<f64>,
+    /// A per-cell prior: a text file of B lines of A comma-separated probabilities in 0..1, the
+    /// first line the northern row (arson prior-map makes one from GeoJSON zones). A cell of 0
+    /// is never flown to; the fires are drawn from this map unless --fire-map [default: none,
+    /// every cell at --prior].
+    #[arg(long, value_name = "FILE")]
+    pub prior_map: Option<String>,
+    /// The map the fires are drawn from, in the format of --prior-map (each cell's weight), to
+    /// study a wrong prior [default: the prior map, else uniform].
+    #[arg(long, value_name = "FILE")]
+    pub fire_map: Option<String>,
     /// Posterior that confirms a cell [default: 0.95].
     #[arg(long, value_name = "P", allow_negative_numbers = true)]
     pub p_sure: Option<f64>,
@@ -221,6 +231,8 @@ impl RunArgs {
             ptp: self.ptp,
             pfp: self.pfp,
             prior: self.prior,
+            prior_map: self.prior_map.clone(),
+            fire_map: self.fire_map.clone(),
             p_sure: self.p_sure,
             fires: self.fires,
             plan_len: self.plan_len,

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::RunConfig;
-use crate::world::{Sensor, World};
+use crate::world::Sensor;
 
 /// What max posterior did in one run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,7 +71,7 @@ fn max_posterior(belief: &Belief) -> Option<u32> {
 pub fn max_posterior_run(cfg: &RunConfig, run: u64) -> SamplerRun {
     let run_seed = arson_protocol::keys::run_seed(cfg.seed, run);
     let cells = cfg.cells();
-    let world = World::draw(run_seed, cells, cfg.fires as usize);
+    let world = cfg.draw_world(run_seed);
     let mut sensor = Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, cells);
     let model = SensorModel {
         p_tp: cfg.p_tp,
@@ -79,7 +79,8 @@ pub fn max_posterior_run(cfg: &RunConfig, run: u64) -> SamplerRun {
         prior: cfg.prior,
         p_sure: cfg.p_sure,
     };
-    let mut belief = Belief::new(model, cells);
+    let mut belief =
+        Belief::with_prior_map(model, cells, cfg.prior_map.as_ref().map(|m| m.map.clone()));
     let cap = (cfg.max_time_s() * f64::from(cfg.agents) / sample_cost_s(cfg)).floor() as u64;
     let mut found = 0;
     let mut samples = 0;
@@ -148,7 +149,7 @@ mod tests {
         });
         for run in 0..c.runs {
             let seed = arson_protocol::keys::run_seed(c.seed, run);
-            let fire = World::draw(seed, c.cells(), 1).fires()[0];
+            let fire = crate::world::World::draw(seed, c.cells(), 1).fires()[0];
             assert_eq!(
                 max_posterior_run(&c, run),
                 SamplerRun {

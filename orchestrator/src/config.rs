@@ -15,6 +15,8 @@ use arson_protocol::channel::ChannelParams;
 
 use crate::clock::Kinematics;
 use crate::faults::{FaultPlan, parse_duration_s, parse_kills};
+use crate::prior_map::MapFile;
+use crate::world::World;
 
 /// Estimated model memory above which a configuration is refused, bytes (8 GiB).
 pub const MODEL_MEMORY_BUDGET_BYTES: u64 = 8 << 30;
@@ -77,6 +79,10 @@ pub struct RawConfig {
     pub pfp: Option<f64>,
     /// `--prior` (see [`RunConfig`] for units and default).
     pub prior: Option<f64>,
+    /// `--prior-map` (see [`RunConfig::prior_map`]): a file's path.
+    pub prior_map: Option<String>,
+    /// `--fire-map` (see [`RunConfig::fire_map`]): a file's path.
+    pub fire_map: Option<String>,
     /// `--p-sure` (see [`RunConfig`] for units and default).
     pub p_sure: Option<f64>,
     /// `--fires` (see [`RunConfig`] for units and default).
@@ -272,7 +278,7 @@ macro_rules! overlay {
 
 impl RawConfig {
     /// Every key of a config file (and of `--set`), in the order of the fields.
-    pub const KEYS: [&'static str; 32] = [
+    pub const KEYS: [&'static str; 34] = [
         "agents",
         "policy",
         "grid",
@@ -282,6 +288,8 @@ impl RawConfig {
         "ptp",
         "pfp",
         "prior",
+        "prior-map",
+        "fire-map",
         "p-sure",
         "fires",
         "plan-len",
@@ -321,6 +329,8 @@ impl RawConfig {
             ptp,
             pfp,
             prior,
+            prior_map,
+            fire_map,
             p_sure,
             fires,
             plan_len,
@@ -506,8 +516,17 @@ pub struct RunConfig {
     pub p_tp: f64,
     /// False-positive rate `P_FP`. Default 0.05.
     pub p_fp: f64,
-    /// Prior fire probability of a cell. Default `fires / (A B)`.
+    /// Prior fire probability of a cell. Default `fires / (A B)`; with a prior map, the map's
+    /// mean.
     pub prior: f64,
+    /// Per-cell prior (`--prior-map FILE`: `B` lines of `A` probabilities, the first line the
+    /// northern row, see [`crate::prior_map`]): every UAV starts each cell at its own prior, a
+    /// cell of 0 is never flown to, and the fires are drawn from it unless `fire_map` is set.
+    /// Default none (every cell at `prior`).
+    pub prior_map: Option<MapFile>,
+    /// The map the fires are drawn from (`--fire-map FILE`, same format: each cell's weight),
+    /// to study a prior that is wrong. Default the prior map, else uniform.
+    pub fire_map: Option<MapFile>,
     /// Posterior that confirms a cell. Default 0.95.
     pub p_sure: f64,
     /// Fires per run. Default 1.
@@ -551,7 +570,7 @@ impl From<RunConfig> for RawConfig {
 
 impl RunConfig {
     /// The options that give this configuration: every one set, derived defaults (`prior`,
-    /// `replan-every`) resolved; an unlimited range or bandwidth, no kill schedule and no restart
+    /// `replan-every`) resolved (`prior` left unset with a prior map, whose mean it is); an unlimited range or bandwidth, no kill schedule and no restart
     /// are left unset. `validate(&cfg.to_raw())` is `cfg` again.
     pub fn to_raw(&self) -> RawConfig {
         let kills: Vec<String> = self
@@ -569,7 +588,9 @@ impl RunConfig {
             circle_m: Some(self.circle_m),
             ptp: Some(self.p_tp),
             pfp: Some(self.p_fp),
-            prior: Some(self.prior),
+            prior: self.prior_map.is_none().then_some(self.prior),
+            prior_map: self.prior_map.as_ref().map(|m| m.path.clone()),
+            fire_map: self.fire_map.as_ref().map(|m| m.path.clone()),
             p_sure: Some(self.p_sure),
             fires: Some(i64::from(self.fires)),
             plan_len: Some(i64::from(self.plan_len)),
@@ -667,6 +688,16 @@ impl RunConfig {
                 c2: self.pso_c2,
             },
             channel: self.channel.params(),
+            prior_map: self.prior_map.as_ref().map(|m| m.map.clone()),
+        }
+    }
+
+    /// The fires of the run seeded `run_seed`: drawn from the fire map, else the prior map, else
+    /// uniformly.
+    pub fn draw_world(&self, run_seed: u64) -> World {
+        match self.fire_map.as_ref().or(self.prior_map.as_ref()) {
+            Some(m) => World::draw_weighted(run_seed, m.map.values(), self.fires as usize),
+            None => World::draw(run_seed, self.cells(), self.fires as usize),
         }
     }
 
@@ -828,7 +859,57 @@ fn validate_faults(raw: &RawConfig, agents: u32) -> Result<FaultPlan, ConfigErro
     Ok(plan)
 }
 
+/// The prior map and the fire map of `raw`, read and checked against the grid, the fires and
+/// each other: a fire map must not weigh a cell the prior map rules out.
+fn validate_maps(
+    raw: &RawConfig,
+    grid: &Grid,
+    fires: u32,
+) -> Result<(Option<MapFile>, Option<MapFile>), ConfigError> {
+    let read = |key: &'static str, path: &String| {
+        crate::prior_map::read(path, grid, fires)
+            .map_err(|e| invalid(key, format!("{path:?}"), e.to_string()))
+    };
+    let prior_map = raw
+        .prior_map
+        .as_ref()
+        .map(|p| read("prior-map", p))
+        .transpose()?;
+    if prior_map.is_some()
+        && let Some(prior) = raw.prior
+    {
+        return Err(invalid(
+            "prior",
+            prior,
+            "unset with --prior-map (each cell's prior comes from the map)",
+        ));
+    }
+    let fire_map = raw
+        .fire_map
+        .as_ref()
+        .map(|p| read("fire-map", p))
+        .transpose()?;
+    if let (Some(prior), Some(fire)) = (&prior_map, &fire_map)
+        && let Some(cell) =
+            (0..grid.cells() as u32).find(|&c| fire.map.is_open(c) && !prior.map.is_open(c))
+    {
+        let [a, b] = grid.one_based(cell);
+        return Err(invalid(
+            "fire-map",
+            format!("{:?}", fire.path),
+            format!(
+                "fires only where the prior map is above 0: cell ({a}, {b}) has weight {} in \
+                 the fire map and prior 0 in {:?}, so no UAV would ever search it",
+                fire.map.prior(cell),
+                prior.path
+            ),
+        ));
+    }
+    Ok((prior_map, fire_map))
+}
+
 /// Validates raw options into a configuration, or names the first parameter that is wrong.
+/// A prior map or a fire map is read from its file here.
 pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let agents = count("agents", raw.agents, 1, MAX_AGENTS as u64)? as u32;
     let policy_name = raw.policy.as_deref().unwrap_or("greedy");
@@ -912,16 +993,32 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             )
         });
     }
-    let prior = raw.prior.unwrap_or(f64::from(fires) / cells as f64);
+    let grid = Grid {
+        a: grid_a,
+        b: grid_b,
+        cell_m,
+    };
+    let (prior_map, fire_map) = validate_maps(raw, &grid, fires)?;
+    let prior = match &prior_map {
+        Some(m) => m.map.mean(),
+        None => raw.prior.unwrap_or(f64::from(fires) / cells as f64),
+    };
     if !(prior > 0.0 && prior < 1.0) {
         return Err(invalid("prior", prior, "strictly between 0 and 1"));
     }
     let p_sure = raw.p_sure.unwrap_or(0.95);
-    if !(p_sure > prior && p_sure < 1.0) {
+    let highest = prior_map.as_ref().map_or(prior, |m| m.map.max());
+    if !(p_sure > highest && p_sure < 1.0) {
         return Err(invalid(
             "p-sure",
             p_sure,
-            format!("above the prior ({prior}) and below 1"),
+            if prior_map.is_some() {
+                format!(
+                    "above every cell's prior (the prior map's largest is {highest}) and below 1"
+                )
+            } else {
+                format!("above the prior ({prior}) and below 1")
+            },
         ));
     }
     let plan_len = count("plan-len", raw.plan_len, 5, MAX_PLAN_LEN as u64)? as u32;
@@ -985,6 +1082,8 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         p_tp,
         p_fp,
         prior,
+        prior_map,
+        fire_map,
         p_sure,
         fires,
         plan_len,

@@ -5,6 +5,51 @@
 //! grid as it is drawn, like a raster image); blank lines and lines starting with `#` are
 //! skipped. Probabilities are in `[0, 1)`: a cell of 0 holds no fire and is never flown to.
 
+use std::path::Path;
+use std::sync::Arc;
+
+use arson_agents::grid::Grid;
+use arson_agents::prior::PriorMap;
+
+use crate::input::{ReadError, read_text};
+
+/// Largest map file, in bytes: 256 MiB.
+pub const MAX_MAP_BYTES: u64 = 256 << 20;
+
+/// A map read from a file, with the path it came from (which the configuration's outputs name).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapFile {
+    /// The path as given.
+    pub path: String,
+    /// The values, checked.
+    pub map: Arc<PriorMap>,
+}
+
+/// Why a map file was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MapFileError {
+    /// The file could not be read.
+    #[error("cannot read it: {0}")]
+    Read(#[from] ReadError),
+    /// Its contents are not a map of the grid.
+    #[error("{0}")]
+    Map(#[from] MapError),
+}
+
+/// Reads the map at `path` for `grid`, requiring at least `fires` cells above 0.
+pub fn read(path: &str, grid: &Grid, fires: u32) -> Result<MapFile, MapFileError> {
+    let text = read_text(Path::new(path), MAX_MAP_BYTES, "map file")?;
+    let values = parse(&text, grid.a, grid.b, fires)?;
+    // `parse` checked what `PriorMap` checks: the length, each value, some above 0.
+    let map = PriorMap::new(grid, values).map_err(|_| MapError::TooFewCells {
+        needed: fires.max(1),
+    })?;
+    Ok(MapFile {
+        path: path.to_string(),
+        map: Arc::new(map),
+    })
+}
+
 /// Why a map was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MapError {
@@ -97,9 +142,36 @@ pub fn parse(text: &str, a: u32, b: u32, fires: u32) -> Result<Vec<f64>, MapErro
     Ok(map)
 }
 
+/// `map` (linear index order over an `a x b` grid) as [`parse`] reads it: the northern row
+/// first, each value written exactly (Rust's shortest round-trip form). `comment` lines go first,
+/// each behind `# `.
+pub fn to_text(map: &[f64], a: u32, comment: &[String]) -> String {
+    let a = a.max(1) as usize;
+    let mut text = String::new();
+    for line in comment {
+        text.push_str("# ");
+        text.push_str(line);
+        text.push('\n');
+    }
+    for row in map.chunks(a).rev() {
+        let values: Vec<String> = row.iter().map(f64::to_string).collect();
+        text.push_str(&values.join(","));
+        text.push('\n');
+    }
+    text
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn text_written_reads_back_to_the_same_map() {
+        let map = [0.0, 0.5, 0.05, 0.1, 1.0 / 3.0, 0.3];
+        let text = to_text(&map, 3, &["zones.geojson".into()]);
+        assert!(text.starts_with("# zones.geojson\n0.1,0.3333333333333333,0.3\n"));
+        assert_eq!(parse(&text, 3, 2, 1), Ok(map.to_vec()));
+    }
 
     #[test]
     fn the_first_line_is_the_north_and_bad_maps_are_refused_by_line() {

@@ -34,6 +34,8 @@ pub mod reply {
     /// A restarted agent took up its run again ([`super::Reply::detail`]: messages it caught
     /// up on from the other UAVs).
     pub const RESUMED: u32 = 5;
+    /// A piece of the prior map was taken.
+    pub const PRIOR_OK: u32 = 6;
 }
 
 /// Why an agent refused a command ([`Reply::error`]).

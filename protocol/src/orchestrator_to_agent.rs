@@ -148,6 +148,48 @@ pub struct Setup {
     pub bandwidth_per_s: f64,
     /// Loiter circle length `d_circle`, metres (the odds-time policies' cost of a loiter).
     pub circle_m: f64,
+    /// Cells of the per-cell prior map sent before this setup in `PRIOR` commands (`A B`), or 0:
+    /// every cell at `prior`, which with a map is the map's mean.
+    pub prior_cells: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// Values of a per-cell prior map one `PRIOR` command carries (4 KiB).
+pub const PRIOR_CHUNK: usize = 512;
+
+/// One piece of a per-cell prior map: `values[..len]` are the priors of cells `offset ..
+/// offset + len` (linear index order). The pieces of a map come in order, before the `SETUP`
+/// that announces it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[repr(C)]
+pub struct PriorChunk {
+    /// The linear index of the first cell.
+    pub offset: u32,
+    /// Valid entries of `values`, `1..=PRIOR_CHUNK`.
+    pub len: u32,
+    /// The priors.
+    pub values: [f64; PRIOR_CHUNK],
+}
+
+impl PriorChunk {
+    /// The valid values (none when `len` is out of range).
+    pub fn values(&self) -> &[f64] {
+        self.values.get(..self.len as usize).unwrap_or(&[])
+    }
+
+    /// The chunks of `map`, in order.
+    pub fn split(map: &[f64]) -> impl Iterator<Item = PriorChunk> + '_ {
+        map.chunks(PRIOR_CHUNK).enumerate().map(|(k, part)| {
+            let mut values = [0.0; PRIOR_CHUNK];
+            values[..part.len()].copy_from_slice(part);
+            PriorChunk {
+                offset: (k * PRIOR_CHUNK) as u32,
+                len: part.len() as u32,
+                values,
+            }
+        })
+    }
 }
 
 /// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
@@ -222,6 +264,9 @@ pub mod command {
     /// [`super::Command::completed_decisions`] decisions, asks the live UAVs in
     /// [`super::Control::alive`] for what it missed, and replies `RESUMED`.
     pub const RESUME: u32 = 7;
+    /// The next piece of the prior map, the [`super::Control::prior`] published with the
+    /// command (offset 0 starts a new map). The agent replies `PRIOR_OK`.
+    pub const PRIOR: u32 = 8;
 }
 
 /// Whether UAV `uav` is in the bit set `set` (see [`Control::alive`]).
@@ -338,7 +383,7 @@ impl Notice {
     };
 }
 
-/// What `SETUP`, `RUN_START` and `RESUME` carry, on the UAV's control topic. Its header is that of
+/// What `SETUP`, `RUN_START`, `RESUME` and `PRIOR` carry, on the UAV's control topic. Its header is that of
 /// the command it belongs to, so the agent takes exactly the one its command names.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
@@ -358,6 +403,8 @@ pub struct Control {
     pub reserved: u32,
     /// With `RESUME`: the run's notices so far, in the order they were told.
     pub notices: [Notice; MAX_NOTICES],
+    /// With `PRIOR`.
+    pub prior: PriorChunk,
 }
 
 impl Control {
@@ -382,6 +429,11 @@ impl Control {
             n_notices: 0,
             reserved: 0,
             notices: [Notice::EMPTY; MAX_NOTICES],
+            prior: PriorChunk {
+                offset: 0,
+                len: 0,
+                values: [0.0; PRIOR_CHUNK],
+            },
         }
     }
 }
@@ -414,6 +466,8 @@ impl Setup {
             latency_s: 0.0,
             bandwidth_per_s: 0.0,
             circle_m: 0.0,
+            prior_cells: 0,
+            reserved: 0,
         }
     }
 }

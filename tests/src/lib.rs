@@ -8,6 +8,7 @@
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
 //!   checkout.
 //! - [`ipc`]: helpers for tests that start real agent processes.
+//! - [`maps`]: prior maps with a lake and a dry side, as files `arson run --prior-map` reads.
 //! - [`netns`]: hosts on one machine (network namespaces joined by `veth` pairs).
 //! - [`trace`]: reading the events of `arson run --trace`.
 
@@ -15,6 +16,7 @@ pub mod architecture;
 pub mod browser;
 pub mod exact;
 pub mod ipc;
+pub mod maps;
 pub mod netns;
 pub mod python;
 pub mod trace;

@@ -5,7 +5,7 @@
 
 use arson_orchestrator::config::{RawConfig, RunConfig, validate};
 use arson_orchestrator::experiment::run_inproc;
-use arson_tests::exact::{Setting, coverage_mean_s, psychic_mean_s};
+use arson_tests::exact::{assert_mean_near, coverage_mean_s, psychic_mean_s, setting_of};
 
 fn config(
     policy: &str,
@@ -33,45 +33,6 @@ fn config(
     }
 }
 
-fn setting(c: &RunConfig) -> Setting {
-    Setting {
-        a: c.grid_a,
-        b: c.grid_b,
-        cell_m: c.cell_m,
-        speed: c.speed_mps,
-        circle_m: c.circle_m,
-        p_tp: c.p_tp,
-        p_fp: c.p_fp,
-        prior: c.prior,
-        p_sure: c.p_sure,
-        agents: c.agents,
-    }
-}
-
-fn check(c: &RunConfig, exact_s: f64) {
-    let runs = run_inproc(c).unwrap_or_else(|e| panic!("{e}"));
-    let times: Vec<f64> = runs.iter().map(|r| r.search_time_s).collect();
-    assert!(runs.iter().all(|r| r.found && !r.censored));
-    let n = times.len() as f64;
-    let mean = times.iter().sum::<f64>() / n;
-    let sd = (times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let se = sd / n.sqrt();
-    let z = (mean - exact_s) / se;
-    eprintln!(
-        "{} M={} {}x{} P_TP={} P_FP={}: MC {mean:.2} s, exact {exact_s:.2} s, se {se:.2}, z {z:.2}",
-        c.policy.name(),
-        c.agents,
-        c.grid_a,
-        c.grid_b,
-        c.p_tp,
-        c.p_fp
-    );
-    assert!(
-        z.abs() < 4.0,
-        "Monte Carlo mean {mean} s is {z:.2} standard errors from exact {exact_s} s"
-    );
-}
-
 #[test]
 fn psychic_mean_matches_exact_expectation() {
     for (agents, grid, ptp, pfp, seed) in [
@@ -81,7 +42,7 @@ fn psychic_mean_matches_exact_expectation() {
         (4, "10x10", 0.6, 0.2, 4),
     ] {
         let c = config("psychic", agents, grid, ptp, pfp, 4000, seed);
-        check(&c, psychic_mean_s(&setting(&c)));
+        assert_mean_near(&c, psychic_mean_s(&setting_of(&c)));
     }
 }
 
@@ -94,7 +55,7 @@ fn coverage_mean_matches_exact_expectation() {
         (4, "9x6", 0.9, 0.0, 8),
     ] {
         let c = config("coverage", agents, grid, ptp, pfp, 4000, seed);
-        check(&c, coverage_mean_s(&setting(&c)));
+        assert_mean_near(&c, coverage_mean_s(&setting_of(&c)));
     }
 }
 

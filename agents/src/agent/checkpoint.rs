@@ -97,8 +97,10 @@ impl Agent {
             return Err(RestoreError::Other("another policy"));
         }
         let run = s.run.ok_or(RestoreError::Other("no run under way"))?;
+        let map = config.prior_map.clone();
         let mut agent = Agent::new(config);
         agent.belief = s.belief;
+        agent.belief.attach_prior_map(map);
         agent.fee = s.fee;
         agent.policy = s.policy;
         agent.run = s.run;
@@ -108,7 +110,7 @@ impl Agent {
         agent.held = s
             .held
             .iter()
-            .map(|m| m.message(config.experiment_id, run))
+            .map(|m| m.message(agent.config.experiment_id, run))
             .collect::<Vec<PeerMessage>>();
         agent.run_seed = s.run_seed;
         agent.track = s.track;
@@ -163,6 +165,7 @@ mod tests {
                 ..PsoParams::default()
             },
             channel,
+            prior_map: None,
             circle_m: 100.0,
         }
     }
@@ -193,7 +196,7 @@ mod tests {
             if split == Some(round) {
                 for a in &mut agents {
                     let bytes = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
-                    *a = Agent::restore(*a.config(), &bytes)
+                    *a = Agent::restore(a.config().clone(), &bytes)
                         .unwrap_or_else(|e| panic!("restores: {e:?}"));
                 }
             }
@@ -268,9 +271,9 @@ mod tests {
     fn a_checkpoint_of_another_agent_or_garbage_is_refused() {
         let mut a = Agent::new(config(PolicyKind::GreedyFee, 1, ChannelParams::PERFECT));
         let before_run = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
-        let c = *a.config();
+        let c = a.config().clone();
         assert!(matches!(
-            Agent::restore(c, &before_run),
+            Agent::restore(c.clone(), &before_run),
             Err(RestoreError::Other(_))
         ));
         a.begin_run(&RunStart {
@@ -281,16 +284,19 @@ mod tests {
             fires: [0; MAX_FIRES],
         });
         let bytes = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
-        assert!(Agent::restore(c, &bytes).is_ok());
-        let other_uav = AgentConfig { uav_id: 2, ..c };
+        assert!(Agent::restore(c.clone(), &bytes).is_ok());
+        let other_uav = AgentConfig {
+            uav_id: 2,
+            ..c.clone()
+        };
         assert!(Agent::restore(other_uav, &bytes).is_err());
         let other_policy = AgentConfig {
             policy: PolicyKind::Greedy,
-            ..c
+            ..c.clone()
         };
         assert!(Agent::restore(other_policy, &bytes).is_err());
         assert!(matches!(
-            Agent::restore(c, &bytes[..bytes.len() / 2]),
+            Agent::restore(c.clone(), &bytes[..bytes.len() / 2]),
             Err(RestoreError::Decode(_))
         ));
     }

@@ -176,7 +176,9 @@ pub fn digest_term(cell: u32, positive: bool) -> u64 {
 impl Agent {
     /// A UAV with the given configuration, at the start cell, before its first run.
     pub fn new(config: AgentConfig) -> Self {
-        let belief = Belief::new(config.model, config.grid.cells());
+        let belief =
+            Belief::with_prior_map(config.model, config.grid.cells(), config.prior_map.clone());
+        let agents = config.agents as usize;
         let fee = (config.policy.uses_fee())
             .then(|| FutureEvidence::new(config.agents as usize, &belief));
         let header = Header::new(config.uav_id, config.experiment_id, 0, 0);
@@ -196,9 +198,9 @@ impl Agent {
             send_queue: SendQueue::default(),
             order: Vec::new(),
             settled: Vec::new(),
-            last_seq: vec![None; config.agents as usize],
-            lost: vec![None; config.agents as usize],
-            claims: vec![None; CLAIM_DEPTH * config.agents as usize],
+            last_seq: vec![None; agents],
+            lost: vec![None; agents],
+            claims: vec![None; CLAIM_DEPTH * agents],
             digest: 0,
             seq: 0,
             out: Outbox::empty(header),
@@ -549,6 +551,7 @@ mod tests {
                 ..PsoParams::default()
             },
             channel: ChannelParams::PERFECT,
+            prior_map: None,
             circle_m: 100.0,
         }
     }

@@ -487,6 +487,7 @@ mod tests {
                 ..PsoParams::default()
             },
             channel: arson_protocol::channel::ChannelParams::PERFECT,
+            prior_map: None,
             circle_m: 100.0,
         }
     }

@@ -78,9 +78,9 @@ pub fn replay(
 ) -> Result<Replayed, ReplayError> {
     let (experiment_id, run) = (start.header.experiment_id, start.header.run);
     let other_run = ReplayError::OtherRun { experiment_id, run };
-    let mut agent = Agent::new(config);
+    let mut agent = Agent::new(config.clone());
     let mut out = Replayed {
-        agent: Agent::new(config),
+        agent: Agent::new(config.clone()),
         records: Vec::with_capacity(records.len()),
         published: Vec::new(),
         received: Vec::new(),
@@ -155,7 +155,7 @@ pub fn replay(
                         "the orchestrator saw only {completed_decisions} decisions complete"
                     )));
                 }
-                agent = Agent::restore(config, state).map_err(|e| why(e.to_string()))?;
+                agent = Agent::restore(config.clone(), state).map_err(|e| why(e.to_string()))?;
                 decisions = *at;
                 out.last_decision_t_s = *t_s;
                 incomplete = false;

@@ -4,11 +4,13 @@
 //! so on; it is flown as `S_1 .. S_N, S_{N-1} .. S_1, S_2 ..` without repeating the end cells. The
 //! first decision goes to `S_1`. With M UAVs the columns are split evenly (the first `A mod M`
 //! strips one column wider) and UAV `j` covers strip `j`, flying straight from the common start
-//! cell to its strip's first cell. The path ignores the belief.
+//! cell to its strip's first cell. The path ignores the belief; with a prior map, the cells of
+//! prior 0 are left out of the ox order (a strip of none is no path: its UAV loiters).
 
 use std::collections::VecDeque;
 
 use crate::grid::Grid;
+use crate::prior::PriorMap;
 
 /// The columns `[first, first + width)` of UAV `uav_id`'s strip among `agents` strips.
 pub fn strip_columns(a: u32, uav_id: u32, agents: u32) -> (u32, u32) {
@@ -51,12 +53,13 @@ pub struct Coverage {
 }
 
 impl Coverage {
-    pub(crate) fn new(grid: &Grid, uav_id: u32, agents: u32) -> Self {
+    pub(crate) fn new(grid: &Grid, uav_id: u32, agents: u32, map: Option<&PriorMap>) -> Self {
         let (first, width) = strip_columns(grid.a, uav_id, agents);
-        Self {
-            order: ox_order(grid, first, width),
-            step: 0,
+        let mut order = ox_order(grid, first, width);
+        if let Some(map) = map {
+            order.retain(|&cell| map.is_open(cell));
         }
+        Self { order, step: 0 }
     }
 
     pub(crate) fn start_run(&mut self) {
@@ -118,7 +121,7 @@ mod tests {
             b: 2,
             cell_m: 1.0,
         };
-        let mut c = Coverage::new(&g, 0, 1);
+        let mut c = Coverage::new(&g, 0, 1, None);
         let mut route = VecDeque::new();
         let mut seen = Vec::new();
         for _ in 0..16 {

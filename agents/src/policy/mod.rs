@@ -50,6 +50,7 @@ impl Policy {
                 &config.grid,
                 config.uav_id,
                 config.agents,
+                config.prior_map.as_deref(),
             )),
             PolicyKind::Greedy => Policy::Greedy(greedy::Greedy::new(false, None)),
             PolicyKind::GreedyFee => Policy::Greedy(greedy::Greedy::new(true, None)),

@@ -4,7 +4,8 @@
 //!
 //! A particle is a point in `D = 2L` dimensions, the `(column, row)` of every waypoint in
 //! continuous cell units; it is rounded to the nearest valid waypoint before every evaluation and
-//! for the returned plan. The swarm follows the standard update (4-22, 4-23) with the global best
+//! for the returned plan (with a prior map, a waypoint on a cell of prior 0 snaps to the nearest
+//! cell above 0). The swarm follows the standard update (4-22, 4-23) with the global best
 //! updated synchronously after each iteration. Confirmed cells add nothing to the sum. With FEE
 //! the posterior of a waypoint is `O'` after the visits the other UAVs still plan plus the
 //! visits earlier in the same candidate path. Choices the thesis leaves open: positions start
@@ -184,11 +185,12 @@ fn round_to_cells(ctx: &DecisionContext<'_>, x: &DVector<f64>, out: &mut Vec<u32
     out.clear();
     let max_a = f64::from(ctx.grid.a - 1);
     let max_b = f64::from(ctx.grid.b - 1);
+    let map = ctx.belief.prior_map();
     for pair in x.as_slice().chunks_exact(2) {
-        out.push(
-            ctx.grid
-                .index(nearest(pair[0], max_a), nearest(pair[1], max_b)),
-        );
+        let cell = ctx
+            .grid
+            .index(nearest(pair[0], max_a), nearest(pair[1], max_b));
+        out.push(map.map_or(cell, |m| m.nearest_open(cell)));
     }
 }
 
@@ -201,9 +203,13 @@ fn fitness_of(ctx: &DecisionContext<'_>, x: &DVector<f64>, fee: bool, cells: &mu
     let (mut pa, mut pb) = ctx.grid.coords(ctx.position);
     let mut distance_m = 0.0;
     let mut posterior_sum = 0.0;
+    let map = ctx.belief.prior_map();
     cells.clear();
     for (l, pair) in x.as_slice().chunks_exact(2).enumerate() {
-        let (ax, by) = (nearest(pair[0], max_a), nearest(pair[1], max_b));
+        let (mut ax, mut by) = (nearest(pair[0], max_a), nearest(pair[1], max_b));
+        if let Some(m) = map {
+            (ax, by) = ctx.grid.coords(m.nearest_open(ctx.grid.index(ax, by)));
+        }
         distance_m += ctx.offsets.distance_m(ax.abs_diff(pa), by.abs_diff(pb));
         (pa, pb) = (ax, by);
         let cell = ctx.grid.index(ax, by);
@@ -238,7 +244,7 @@ fn waypoint_weight(
     cell: u32,
     fee: bool,
 ) -> f64 {
-    if ctx.belief.is_confirmed(cell) {
+    if ctx.belief.is_settled(cell) {
         return 0.0;
     }
     match (fee, ctx.fee) {

@@ -1,5 +1,7 @@
 //! Random (4-3-2): a random walk of N, S, E or W steps, chosen uniformly; a step off the grid stays
-//! put (a loiter).
+//! put (a loiter). With a prior map a step over cells of prior 0 goes on in its direction to the
+//! first cell above 0 (across the lake to the far shore), and stays put if there is none before
+//! the edge: so a walk that starts among such cells is not trapped there.
 
 use std::collections::VecDeque;
 
@@ -35,7 +37,11 @@ impl RandomWalk {
     pub(crate) fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
         let (dx, dy) = STEPS[self.rng.random_range(0..STEPS.len())];
         route.clear();
-        route.push_back(ctx.grid.step(ctx.position, dx, dy).unwrap_or(ctx.position));
+        let mut next = ctx.grid.step(ctx.position, dx, dy);
+        while let Some(cell) = next.filter(|&c| !ctx.belief.is_open(c)) {
+            next = ctx.grid.step(cell, dx, dy);
+        }
+        route.push_back(next.unwrap_or(ctx.position));
     }
 }
 
@@ -140,5 +146,56 @@ mod tests {
         assert_eq!(walk_of(0, 1), walk_of(0, 1));
         assert_ne!(walk_of(0, 1), walk_of(1, 1));
         assert_ne!(walk_of(0, 1), walk_of(0, 2));
+    }
+
+    #[test]
+    fn steps_cross_cells_of_prior_zero_to_the_far_shore() {
+        // 5 x 3: a lake over columns 2 and 3 of every row, and the whole of column 1 above row 1.
+        let g = Grid {
+            a: 5,
+            b: 3,
+            cell_m: 100.0,
+        };
+        let t = OffsetTable::new(&g);
+        let values: Vec<f64> = (0..15u32)
+            .map(|c| {
+                let (x, y) = g.coords(c);
+                if (1..3).contains(&x) || (x == 0 && y > 0) {
+                    0.0
+                } else {
+                    0.1
+                }
+            })
+            .collect();
+        let map = crate::prior::PriorMap::new(&g, values).unwrap_or_else(|e| panic!("{e}"));
+        let model = SensorModel {
+            p_tp: 0.9,
+            p_fp: 0.05,
+            prior: 0.1,
+            p_sure: 0.95,
+        };
+        let b = Belief::with_prior_map(model, 15, Some(std::sync::Arc::new(map)));
+        let ctx = DecisionContext {
+            grid: &g,
+            offsets: &t,
+            belief: &b,
+            fee: None,
+            claims: &[],
+            circle_m: 100.0,
+            position: 0,
+            arrived: true,
+        };
+        let mut walk = RandomWalk::new(0);
+        walk.start_run(3);
+        let mut route = VecDeque::new();
+        let mut seen = [0u32; 15];
+        for _ in 0..4000 {
+            walk.decide(&ctx, &mut route);
+            seen[route[0] as usize] += 1;
+        }
+        // From (1, 1): E crosses the lake to (4, 1); N has no open cell before the edge, S and W
+        // leave the grid: those stay put.
+        assert!(seen[3] > 900 && seen[0] > 2900, "{seen:?}");
+        assert_eq!(seen[0] + seen[3], 4000, "{seen:?}");
     }
 }

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use arson_protocol::agent_to_agent::{PeerMessage, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
 use arson_protocol::link::AgentLink;
-use arson_protocol::orchestrator_to_agent::{Command, RunStart, Setup, command};
+use arson_protocol::orchestrator_to_agent::{Command, PriorChunk, RunStart, Setup, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 use arson_protocol::secret::Secret;
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
@@ -28,8 +28,9 @@ mod resume;
 mod store;
 
 use crate::agent::{Agent, ArrivalError, Delivery};
-use crate::config::AgentConfig;
+use crate::config::{AgentConfig, SetupError};
 use crate::journal::{Journal, JournalError, JournaledMessage, Record, Retention, journal_path};
+use crate::prior::PriorMapError;
 
 /// How an agent process was started. An option given twice takes its last value (the binaries
 /// set `args_override_self`), so that a launch template can override what `{args}` says, e.g. a
@@ -139,6 +140,9 @@ pub const ORPHAN_CLEANUP_BOUND: Duration = Duration::from_millis(800);
 /// Most packets of another run a waiting agent holds for its next run start.
 pub const MAX_HELD: usize = 4096;
 
+/// Most cells of a prior map an agent takes (the grid's own bound, `2^31`).
+pub const MAX_PRIOR_CELLS: usize = 1 << 31;
+
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 
@@ -242,6 +246,8 @@ fn serve_on(
         last_decision_t_s: 0.0,
         run_start: None,
         last_checkpoint: None,
+        pending_prior: Vec::new(),
+        told_experiment: 0,
     };
     ports.send_reply(&Reply::new(host.header(), reply::READY))?;
     let waits = Waits {
@@ -346,11 +352,19 @@ struct Host {
     run_start: Option<Record>,
     /// The run's last checkpoint, without its store: the older one of the next compaction.
     last_checkpoint: Option<Record>,
+    /// The prior map's pieces received so far, for the setup that announces it.
+    pending_prior: Vec<f64>,
+    /// The experiment id of the commands before the setup, for the headers of the replies to
+    /// them (the orchestrator refuses replies of another experiment).
+    told_experiment: u64,
 }
 
 impl Host {
     fn header(&mut self) -> Header {
-        let experiment = self.agent.as_ref().map_or(0, |a| a.config().experiment_id);
+        let experiment = self
+            .agent
+            .as_ref()
+            .map_or(self.told_experiment, |a| a.config().experiment_id);
         let h = Header::new(self.uav, experiment, self.run.unwrap_or(0), self.seq);
         self.seq += 1;
         h
@@ -483,6 +497,9 @@ impl Host {
             );
             return self.refuse(ports, error::VERSION, u64::from(cmd.header.version));
         }
+        if self.agent.is_none() {
+            self.told_experiment = cmd.header.experiment_id;
+        }
         match cmd.kind {
             command::SETUP => {
                 let Some(setup) = ports.take_control(&cmd.header, |c| c.setup)? else {
@@ -526,14 +543,60 @@ impl Host {
                 self.journal(&record)?;
                 self.flush_journal()
             }
+            command::PRIOR => match ports.take_control(&cmd.header, |c| c.prior)? {
+                Some(chunk) => self.prior_chunk(ports, &chunk),
+                None => self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind)),
+            },
             command::RESUME => self.resume(ports, cmd),
             command::DECIDE => self.decide(ports, cmd),
             other => self.refuse(ports, error::UNKNOWN_COMMAND, u64::from(other)),
         }
     }
 
+    /// Takes the next piece of the prior map (offset 0 starts a new one).
+    fn prior_chunk(
+        &mut self,
+        ports: &impl AgentLink,
+        chunk: &PriorChunk,
+    ) -> Result<(), ProcessError> {
+        if chunk.offset == 0 {
+            self.pending_prior.clear();
+        }
+        let values = chunk.values();
+        if chunk.offset as usize != self.pending_prior.len() || values.is_empty() {
+            tracing::error!(
+                uav = self.uav,
+                offset = chunk.offset,
+                len = chunk.len,
+                "prior map piece out of order"
+            );
+            self.pending_prior.clear();
+            return self.refuse(ports, error::OUT_OF_ORDER, u64::from(chunk.offset));
+        }
+        if self.pending_prior.len() + values.len() > MAX_PRIOR_CELLS {
+            self.pending_prior.clear();
+            return self.refuse(ports, error::BAD_SETUP, u64::from(chunk.offset));
+        }
+        self.pending_prior.extend_from_slice(values);
+        let r = Reply::new(self.header(), reply::PRIOR_OK);
+        Ok(ports.send_reply(&r)?)
+    }
+
     fn setup(&mut self, ports: &impl AgentLink, setup: &Setup) -> Result<(), ProcessError> {
-        match AgentConfig::from_setup(setup) {
+        let pending = std::mem::take(&mut self.pending_prior);
+        let config = AgentConfig::from_setup(setup).and_then(|config| {
+            if setup.prior_cells == 0 {
+                Ok(config)
+            } else if pending.len() != setup.prior_cells as usize {
+                Err(SetupError::PriorMap(PriorMapError::Length {
+                    got: pending.len(),
+                    cells: config.grid.cells(),
+                }))
+            } else {
+                config.with_prior_values(pending)
+            }
+        });
+        match config {
             Ok(config) if config.uav_id == self.uav => {
                 if let (Some(dir), None) = (&self.journal_dir, &self.journal) {
                     self.journal =

@@ -23,7 +23,7 @@ impl Host {
         let (Some(agent), Some(dir)) = (&self.agent, &self.journal_dir) else {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         };
-        let config = *agent.config();
+        let config = agent.config().clone();
         let dir = dir.clone();
         let Some((start, alive, notices)) = ports.take_control(&cmd.header, |c| {
             (c.run_start, c.alive, c.notices().map(<[_]>::to_vec))
@@ -44,53 +44,57 @@ impl Host {
                 path.display()
             );
         }
-        let replayed =
-            match journal::replay::replay(config, start, &run_records, cmd.completed_decisions) {
-                Ok(r) => r,
-                Err(e) => {
-                    let checkpoint = run_records
-                        .iter()
-                        .rfind(|r| matches!(r, Record::Checkpoint { .. }));
-                    // The journal is corrupt or gone: the other UAVs hold everything this one
-                    // published and heard (under the perfect channel), so the run is taken again
-                    // from that.
-                    if !run_records.is_empty() {
-                        tracing::warn!(
-                            uav = self.uav,
-                            "journal {} cannot be replayed ({e}): rebuilding the run from what \
+        let replayed = match journal::replay::replay(
+            config.clone(),
+            start,
+            &run_records,
+            cmd.completed_decisions,
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                let checkpoint = run_records
+                    .iter()
+                    .rfind(|r| matches!(r, Record::Checkpoint { .. }));
+                // The journal is corrupt or gone: the other UAVs hold everything this one
+                // published and heard (under the perfect channel), so the run is taken again
+                // from that.
+                if !run_records.is_empty() {
+                    tracing::warn!(
+                        uav = self.uav,
+                        "journal {} cannot be replayed ({e}): rebuilding the run from what \
                              the other UAVs hold",
-                            path.display()
-                        );
-                    } else {
-                        // Restarted on another host (or with another --journal-dir).
-                        tracing::info!(
-                            uav = self.uav,
-                            "journal {} holds nothing of this run (a restart on another host?): \
+                        path.display()
+                    );
+                } else {
+                    // Restarted on another host (or with another --journal-dir).
+                    tracing::info!(
+                        uav = self.uav,
+                        "journal {} holds nothing of this run (a restart on another host?): \
                              rebuilding the run from what the other UAVs hold",
-                            path.display()
-                        );
-                    }
-                    match self.rebuild_from_peers(
-                        ports,
-                        &config,
-                        start,
-                        &alive,
-                        notices.as_deref(),
-                        cmd.completed_decisions,
-                        checkpoint,
-                    ) {
-                        Ok(r) => r,
-                        Err(why) => {
-                            tracing::error!(
-                                uav = self.uav,
-                                "cannot resume: the journal cannot be replayed ({e}) and the run \
+                        path.display()
+                    );
+                }
+                match self.rebuild_from_peers(
+                    ports,
+                    &config,
+                    start,
+                    &alive,
+                    notices.as_deref(),
+                    cmd.completed_decisions,
+                    checkpoint,
+                ) {
+                    Ok(r) => r,
+                    Err(why) => {
+                        tracing::error!(
+                            uav = self.uav,
+                            "cannot resume: the journal cannot be replayed ({e}) and the run \
                              cannot be rebuilt from the other UAVs ({why})"
-                            );
-                            return self.refuse(ports, error::RESUME_FAILED, 0);
-                        }
+                        );
+                        return self.refuse(ports, error::RESUME_FAILED, 0);
                     }
                 }
-            };
+            }
+        };
         let mut agent = replayed.agent;
         let mut records = replayed.records;
         // Notices sent while this process was down: who is lost now, and who is alive.
@@ -287,14 +291,15 @@ impl Host {
             )
         })?;
         let restored = match checkpoint {
-            Some(record @ Record::Checkpoint { state, .. }) => match Agent::restore(*config, state)
-            {
-                Ok(agent) => Some((record, agent)),
-                Err(e) => {
-                    tracing::warn!(uav = self.uav, "its last checkpoint cannot be used: {e}");
-                    None
+            Some(record @ Record::Checkpoint { state, .. }) => {
+                match Agent::restore(config.clone(), state) {
+                    Ok(agent) => Some((record, agent)),
+                    Err(e) => {
+                        tracing::warn!(uav = self.uav, "its last checkpoint cannot be used: {e}");
+                        None
+                    }
                 }
-            },
+            }
             _ => None,
         };
         self.run = Some(start.header.run);
@@ -336,8 +341,9 @@ impl Host {
         let from = restored.as_ref().map(|(record, agent)| (*record, agent));
         let records =
             journal::rebuild::records_from_messages(start, me, &mine, &others, notices, from);
-        let replayed = journal::replay::replay(*config, start, &records, completed_decisions)
-            .map_err(|e| e.to_string())?;
+        let replayed =
+            journal::replay::replay(config.clone(), start, &records, completed_decisions)
+                .map_err(|e| e.to_string())?;
         let again = &replayed.published;
         if mine.get(..again.len()) != Some(&again[..]) {
             return Err(format!(

@@ -107,6 +107,8 @@ pub struct TracedRun {
     pub agents: u32,
     /// The sensor model.
     pub model: arson_agents::SensorModel,
+    /// The per-cell prior by linear index, if the run had a prior map.
+    pub prior_map: Option<Vec<f64>>,
     /// The fire cells, 1-based.
     pub fires: Vec<[u32; 2]>,
     /// Decisions in trace order (time order).
@@ -179,6 +181,7 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 grid,
                 agents,
                 sensor,
+                prior_map,
             } => {
                 held.push(r);
                 if r == run {
@@ -193,6 +196,7 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                             prior: sensor[2],
                             p_sure: sensor[3],
                         },
+                        prior_map,
                         fires,
                         decisions: Vec::new(),
                         messages: Vec::new(),

@@ -55,11 +55,13 @@
   const logit = (p) => Math.log(p / (1 - p));
   const llrPos = Math.log(m.p_tp / m.p_fp);
   const llrNeg = Math.log((1 - m.p_tp) / (1 - m.p_fp));
-  // As the agents' SensorModel::posterior.
-  function posterior(nPos, nNeg) {
+  // As the agents' SensorModel::posterior_from, with cell c's prior (a prior map's, if any).
+  function posterior(nPos, nNeg, c) {
+    const prior = m.priors ? m.priors[c] : m.prior;
+    if (!(prior > 0)) return 0;
     if (m.p_fp === 0 && nPos > 0) return 1;
     if (m.p_tp === 1 && nNeg > 0) return 0;
-    let x = logit(m.prior);
+    let x = logit(prior);
     if (nPos > 0) x += nPos * llrPos;
     if (nNeg > 0) x += nNeg * llrNeg;
     return x >= 0 ? 1 / (1 + Math.exp(-x)) : Math.exp(x) / (1 + Math.exp(x));
@@ -127,7 +129,7 @@
       }
     }
     const p = new Float64Array(A * B);
-    for (let c = 0; c < A * B; c++) p[c] = posterior(pos[c], neg[c]);
+    for (let c = 0; c < A * B; c++) p[c] = posterior(pos[c], neg[c], c);
     return p;
   }
 

@@ -46,6 +46,8 @@ struct Model {
     p_fp: f64,
     prior: f64,
     p_sure: f64,
+    /// Per cell, with a prior map (else every cell is at `prior`).
+    priors: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -142,6 +144,7 @@ pub fn replay_page(run: &TracedRun, title: &str) -> String {
             p_fp: run.model.p_fp,
             prior: run.model.prior,
             p_sure: run.model.p_sure,
+            priors: run.prior_map.clone(),
         },
         fires: run.fires.iter().map(|&c| index(c)).collect(),
         end: run.end.map(|e| End {

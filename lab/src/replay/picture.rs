@@ -33,7 +33,11 @@ pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
     }
     let posterior = counts
         .iter()
-        .map(|[p, n]| traced.model.posterior(*p, *n))
+        .enumerate()
+        .map(|(cell, [p, n])| match &traced.prior_map {
+            Some(map) => traced.model.posterior_from(map[cell], *p, *n),
+            None => traced.model.posterior(*p, *n),
+        })
         .collect();
     let outcome = match traced.end {
         Some(end) => {

@@ -289,7 +289,7 @@ impl<'c> Run<'c> {
     fn new(cfg: &'c RunConfig, run: u64) -> Self {
         let grid = cfg.grid();
         let run_seed = arson_protocol::keys::run_seed(cfg.seed, run);
-        let world = World::draw(run_seed, grid.cells(), cfg.fires as usize);
+        let world = cfg.draw_world(run_seed);
         let m = cfg.agents as usize;
         Self {
             cfg,
@@ -816,9 +816,11 @@ impl<'c> Run<'c> {
                 }
             }
         }
-        let belief_spread = self
-            .knowledge
-            .spread(&self.cfg.agent_config(0, 0).model, &flying);
+        let belief_spread = self.knowledge.spread(
+            &self.cfg.agent_config(0, 0).model,
+            self.cfg.prior_map.as_ref().map(|m| m.map.values()),
+            &flying,
+        );
         let grid = self.grid;
         let kin = self.kin;
         let distance_m = self
@@ -896,6 +898,7 @@ pub fn run_one_traced<F: Fleet>(
             grid: [r.grid.a, r.grid.b],
             agents: cfg.agents,
             sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
+            prior_map: cfg.prior_map.as_ref().map(|m| m.map.values().to_vec()),
         });
     }
     let emit = |r: &mut Run<'_>,

@@ -47,16 +47,23 @@ impl Knowledge {
 
     /// The spread between the beliefs of the UAVs in `uavs`: the largest log-odds gap of a cell,
     /// and the cells some of them have confirmed (or whose posterior reached `p_sure` with the
-    /// samples they hold) and others have not.
-    pub(crate) fn spread(&self, model: &SensorModel, uavs: &[usize]) -> BeliefSpread {
+    /// samples they hold) and others have not. `priors`: the per-cell prior, if not every cell
+    /// is at `model.prior`.
+    pub(crate) fn spread(
+        &self,
+        model: &SensorModel,
+        priors: Option<&[f64]>,
+        uavs: &[usize],
+    ) -> BeliefSpread {
         let mut out = BeliefSpread::default();
         if uavs.len() < 2 {
             return out;
         }
-        let prior = (model.prior / (1.0 - model.prior)).ln();
+        let logit = |p: f64| (p / (1.0 - p)).ln().clamp(-LOG_ODDS_BOUND, LOG_ODDS_BOUND);
+        let uniform = logit(model.prior);
         let sure = (model.p_sure / (1.0 - model.p_sure)).ln();
         let (llr_pos, llr_neg) = (model.llr_positive(), model.llr_negative());
-        let log_odds = |[n_neg, n_pos]: [u32; 2]| {
+        let log_odds = |prior: f64, [n_neg, n_pos]: [u32; 2]| {
             if n_pos > 0 && model.p_fp == 0.0 {
                 return LOG_ODDS_BOUND;
             }
@@ -73,11 +80,12 @@ impl Knowledge {
             l.clamp(-LOG_ODDS_BOUND, LOG_ODDS_BOUND)
         };
         for cell in 0..self.cells {
+            let prior = priors.map_or(uniform, |p| logit(p[cell]));
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
             let mut confirmed = 0;
             for &u in uavs {
                 let i = u * self.cells + cell;
-                let l = log_odds(self.counts[i]);
+                let l = log_odds(prior, self.counts[i]);
                 lo = lo.min(l);
                 hi = hi.max(l);
                 // Confirmed, or confirmed by the samples it holds now.
@@ -110,17 +118,17 @@ mod tests {
             k.sample(u, 2, true);
             k.confirm(u, 2);
         }
-        assert_eq!(k.spread(&MODEL, &[0, 1, 2]), BeliefSpread::default());
+        assert_eq!(k.spread(&MODEL, None, &[0, 1, 2]), BeliefSpread::default());
         assert_eq!(k.digest(0), k.digest(2));
         k.sample(1, 3, false);
         k.confirm(1, 3);
-        let s = k.spread(&MODEL, &[0, 1, 2]);
+        let s = k.spread(&MODEL, None, &[0, 1, 2]);
         assert!((s.max_log_odds_gap - 9f64.ln()).abs() < 1e-12, "{s:?}");
         assert_eq!(s.confirmation_disagreements, 1);
         assert_ne!(k.digest(0), k.digest(1));
         // Among UAVs 0 and 2 only, or one UAV: nothing apart.
-        assert_eq!(k.spread(&MODEL, &[0, 2]), BeliefSpread::default());
-        assert_eq!(k.spread(&MODEL, &[1]), BeliefSpread::default());
+        assert_eq!(k.spread(&MODEL, None, &[0, 2]), BeliefSpread::default());
+        assert_eq!(k.spread(&MODEL, None, &[1]), BeliefSpread::default());
     }
 
     #[test]
@@ -128,7 +136,7 @@ mod tests {
         let model = SensorModel { p_fp: 0.0, ..MODEL };
         let mut k = Knowledge::new(2, 1);
         k.sample(0, 0, true);
-        let s = k.spread(&model, &[0, 1]);
+        let s = k.spread(&model, None, &[0, 1]);
         assert_eq!(s.max_log_odds_gap, LOG_ODDS_BOUND);
     }
 }

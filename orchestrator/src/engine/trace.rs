@@ -31,8 +31,11 @@ pub enum TraceEvent {
         grid: [u32; 2],
         /// Number of UAVs.
         agents: u32,
-        /// The sensor model `[P_TP, P_FP, prior, p_sure]`.
+        /// The sensor model `[P_TP, P_FP, prior, p_sure]` (with a prior map, `prior` is its mean).
         sensor: [f64; 4],
+        /// The per-cell prior by linear index (`(b - 1) A + (a - 1)`), with `--prior-map`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        prior_map: Option<Vec<f64>>,
     },
     /// A UAV decided (at `t = 0`, or at an arrival after its sample).
     Decision {

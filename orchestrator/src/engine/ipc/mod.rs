@@ -26,15 +26,17 @@ mod slots;
 use std::os::unix::process::ExitStatusExt as _;
 use std::path::PathBuf;
 use std::process::Stdio;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use arson_agents::Outbox;
+use arson_agents::prior::PriorMap;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
 use arson_protocol::link::OrchestratorLink;
 use arson_protocol::orchestrator_to_agent::{
-    Command, Control, Observation, RunStart, Setup, command,
+    Command, Control, Observation, PriorChunk, RunStart, Setup, command,
 };
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::secret::Secret;
@@ -108,6 +110,8 @@ pub struct IpcFleet {
     experiment: Experiment,
     /// Each UAV's setup message (sent again to a restarted agent).
     setups: Vec<Setup>,
+    /// The per-cell prior, sent in pieces before every setup.
+    prior_map: Option<Arc<PriorMap>>,
     /// Each UAV's process; `None` while it is dead.
     children: Vec<Option<AgentProcess>>,
     /// Per UAV: the time of the decision it was dispatched for and has not been collected.
@@ -257,6 +261,7 @@ impl IpcFleet {
                         .to_setup(ORCHESTRATOR_ID)
                 })
                 .collect(),
+            prior_map: cfg.prior_map.as_ref().map(|m| m.map.clone()),
             children: (0..m).map(|_| None).collect(),
             dispatched: vec![None; m],
             keep_from_t_s: f64::NEG_INFINITY,
@@ -618,6 +623,14 @@ impl IpcFleet {
         } else {
             self.await_all(reply::READY, &Phase::Starting)?;
         }
+        if let Some(map) = self.prior_map.clone() {
+            for chunk in PriorChunk::split(map.values()) {
+                for uav in 0..self.children.len() as u32 {
+                    self.send_with_control(uav, command::PRIOR, |c| c.prior = chunk)?;
+                }
+                self.await_all(reply::PRIOR_OK, &Phase::Configuring)?;
+            }
+        }
         for uav in 0..self.children.len() as u32 {
             let setup = self.setups[uav as usize];
             self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
@@ -685,6 +698,12 @@ impl IpcFleet {
             })?;
         } else {
             self.await_one(uav, reply::READY, during)?;
+        }
+        if let Some(map) = self.prior_map.clone() {
+            for chunk in PriorChunk::split(map.values()) {
+                self.send_with_control(uav, command::PRIOR, |c| c.prior = chunk)?;
+                self.await_one(uav, reply::PRIOR_OK, during)?;
+            }
         }
         let setup = self.setups[uav as usize];
         self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
