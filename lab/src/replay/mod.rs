@@ -26,6 +26,16 @@ pub enum ReplayError {
         /// The runs the trace starts, in order.
         held: Vec<u64>,
     },
+    /// The run's prior map has not one value per cell.
+    #[error("run {run}: a prior map of {got} values for a grid of {cells} cells")]
+    PriorMap {
+        /// The run.
+        run: u64,
+        /// Values in the map.
+        got: usize,
+        /// Cells of the grid.
+        cells: usize,
+    },
 }
 
 fn runs_text(held: &[u64]) -> String {
@@ -184,6 +194,12 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 prior_map,
             } => {
                 held.push(r);
+                let cells = grid[0] as usize * grid[1] as usize;
+                if r == run
+                    && let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells)
+                {
+                    return Err(ReplayError::PriorMap { run, got, cells });
+                }
                 if r == run {
                     out = Some(TracedRun {
                         run,

@@ -61,3 +61,38 @@ pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
         confirmed,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (issue 19): a traced run with a prior map was drawn with every cell at the
+    /// map's mean; each cell's posterior starts from its own prior.
+    #[test]
+    fn a_prior_map_gives_each_cell_its_own_posterior() {
+        let trace = concat!(
+            r#"{"type":"start","run":0,"seed":1,"fires":[[2,1]],"grid":[2,1],"agents":1,"sensor":[0.9,0.1,0.05,0.95],"prior_map":[0.0,0.1]}"#,
+            "\n",
+            r#"{"type":"decision","run":0,"t_s":0.0,"uav":0,"cell":[1,1],"sample":null,"posterior":null,"next":[2,1],"confirmed":[],"belief_digest":0}"#,
+            "\n",
+            r#"{"type":"decision","run":0,"t_s":5.0,"uav":0,"cell":[2,1],"sample":true,"posterior":0.5,"next":[2,1],"confirmed":[],"belief_digest":1}"#,
+            "\n",
+        );
+        let pic = run_picture(trace, 0).unwrap_or_else(|e| panic!("{e}"));
+        // Cell (2, 1): prior 0.1, one positive: 0.9 * 0.1 / (0.9 * 0.1 + 0.1 * 0.9) = 0.5.
+        assert!(
+            (pic.posterior[1] - 0.5).abs() < 1e-12,
+            "{:?}",
+            pic.posterior
+        );
+        assert_eq!(pic.posterior[0], 0.0);
+        let short = trace.replacen("[0.0,0.1]", "[0.1]", 1);
+        assert_eq!(
+            run_picture(&short, 0)
+                .err()
+                .map(|e| e.to_string())
+                .as_deref(),
+            Some("run 0: a prior map of 1 values for a grid of 2 cells")
+        );
+    }
+}

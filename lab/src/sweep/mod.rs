@@ -190,6 +190,20 @@ fn raw_from(table: Table) -> Result<RawConfig, String> {
     RawConfig::deserialize(Value::Table(table)).map_err(|e| e.message().to_string())
 }
 
+/// The keys whose values are paths of files.
+const PATH_KEYS: [&str; 2] = ["prior-map", "fire-map"];
+
+/// `value` of `key` as the jobs take it: a relative path of a map file is the sweep file's
+/// `folder`'s (so a sweep runs from any folder); anything else as it is.
+fn from_folder(key: &str, value: &Value, folder: &Path) -> Value {
+    match value {
+        Value::String(text) if PATH_KEYS.contains(&key) && Path::new(text).is_relative() => {
+            Value::String(folder.join(text).to_string_lossy().into_owned())
+        }
+        other => other.clone(),
+    }
+}
+
 impl Sweep {
     /// Reads and validates a sweep file; `transport` and `overrides` override the file's
     /// (sweeps default to `inproc`).
@@ -238,6 +252,10 @@ impl Sweep {
         };
 
         let mut base = file.base.unwrap_or_default();
+        let folder = path.parent().unwrap_or(Path::new(""));
+        for (key, value) in base.iter_mut() {
+            *value = from_folder(key, value, folder);
+        }
         let unknown = |(what, message)| key_err(what, message);
         // The keys first, so that one a sweep does not take is named with those it does.
         for assignment in &overrides.set {
@@ -364,7 +382,7 @@ impl Sweep {
             for policy in &policies {
                 let mut table = base.clone();
                 for (axis, v) in axes.iter().zip(&axis_values) {
-                    table.insert(axis.key.clone(), v.clone());
+                    table.insert(axis.key.clone(), from_folder(&axis.key, v, folder));
                 }
                 table.insert("policy".into(), Value::String(policy.clone()));
                 let describe = || {
@@ -507,6 +525,24 @@ mod tests {
         assert_eq!(j.config.grid_a, 6);
         assert_eq!(j.config.transport, Transport::Inproc);
         assert_eq!(s.shard(1, 5).map(|j| j.id).collect::<Vec<_>>(), [1, 6, 11]);
+    }
+
+    #[test]
+    fn map_paths_are_the_sweep_files_folders_and_other_values_stay() {
+        let folder = Path::new("/data/sweeps");
+        let rel = Value::String("maps/right.csv".into());
+        assert_eq!(
+            from_folder("prior-map", &rel, folder),
+            Value::String("/data/sweeps/maps/right.csv".into())
+        );
+        assert_eq!(
+            from_folder("fire-map", &Value::String("/abs.csv".into()), folder),
+            Value::String("/abs.csv".into())
+        );
+        assert_eq!(
+            from_folder("grid", &Value::String("9x6".into()), folder),
+            Value::String("9x6".into())
+        );
     }
 
     #[test]
