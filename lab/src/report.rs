@@ -10,6 +10,18 @@ use arson_orchestrator::experiment::ExperimentResult;
 /// a nearly normal mean; search times are skewed).
 pub const FEW_RUNS: u64 = 10;
 
+/// The prior as the summary says it: one number, or the map files and the map's mean.
+fn prior_text(c: &arson_orchestrator::config::RunConfig) -> String {
+    let mut text = match &c.prior_map {
+        Some(m) => format!("prior map {} (mean {:.3e})", m.path, c.prior),
+        None => format!("prior {}", c.prior),
+    };
+    if let Some(f) = &c.fire_map {
+        text.push_str(&format!(", fires drawn from {}", f.path));
+    }
+    text
+}
+
 /// The human summary of an experiment.
 pub fn human_summary(result: &ExperimentResult) -> String {
     let c = &result.config;
@@ -17,7 +29,7 @@ pub fn human_summary(result: &ExperimentResult) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "ARSOn: {} x {} UAV(s), grid {}x{} of {} m, P_TP {}, P_FP {}, prior {}, p_sure {}, {} fire(s), seed {}, {}",
+        "ARSOn: {} x {} UAV(s), grid {}x{} of {} m, P_TP {}, P_FP {}, {}, p_sure {}, {} fire(s), seed {}, {}",
         c.policy.name(),
         c.agents,
         c.grid_a,
@@ -25,7 +37,7 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         c.cell_m,
         c.p_tp,
         c.p_fp,
-        c.prior,
+        prior_text(c),
         c.p_sure,
         c.fires,
         c.seed,

@@ -1117,6 +1117,51 @@ mod tests {
         RawConfig::default()
     }
 
+    #[test]
+    fn a_prior_map_is_read_checked_against_the_fire_map_and_round_trips() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let write = |name: &str, text: &str| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
+            path.to_string_lossy().into_owned()
+        };
+        // 3x2: the north row first; cell (1, 1) is 0.
+        let prior = write("prior.csv", "0.1,0.2,0.3\n0,0.2,0.2\n");
+        let fire = write("fire.csv", "0.5,0,0\n0,0,0.5\n");
+        let bad_fire = write("bad.csv", "0,0,0\n0.5,0,0\n");
+        let with = |prior_map: Option<&str>, fire_map: Option<&str>| RawConfig {
+            grid: Some("3x2".into()),
+            prior_map: prior_map.map(str::to_string),
+            fire_map: fire_map.map(str::to_string),
+            ..raw()
+        };
+        let c = validate(&with(Some(&prior), Some(&fire))).unwrap_or_else(|e| panic!("{e}"));
+        assert!((c.prior - 1.0 / 6.0).abs() < 1e-15, "the mean: {}", c.prior);
+        let map = c.prior_map.as_ref().map(|m| m.map.values().to_vec());
+        assert_eq!(map, Some(vec![0.0, 0.2, 0.2, 0.1, 0.2, 0.3]));
+        assert_eq!(validate(&c.to_raw()), Ok(c.clone()));
+        assert_eq!(c.to_raw().prior, None);
+        // Fires only where the fire map weighs a cell: (1, 2) and (3, 1).
+        for run in 0..50 {
+            let fires = c.draw_world(run).fires().to_vec();
+            assert!(fires == [2] || fires == [3], "{fires:?}");
+        }
+        let e = validate(&with(Some(&prior), Some(&bad_fire))).err();
+        assert!(
+            e.as_ref()
+                .is_some_and(|e| e.to_string().contains("cell (1, 1) has weight 0.5")),
+            "{e:?}"
+        );
+        // A fire map alone: the belief stays uniform at fires / (A B).
+        let c = validate(&with(None, Some(&bad_fire))).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((c.prior, c.draw_world(7).fires()), (1.0 / 6.0, &[0][..]));
+        let e = validate(&RawConfig {
+            p_sure: Some(0.25),
+            ..with(Some(&prior), None)
+        });
+        assert!(e.is_err_and(|e| e.to_string().contains("the prior map's largest is 0.3")));
+    }
+
     /// Every option away from its default, and the awkward values: a seed above TOML's signed
     /// integers, a kill time that is not a whole number of seconds, a derived prior.
     fn unusual() -> RawConfig {

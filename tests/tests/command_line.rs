@@ -855,10 +855,14 @@ fn an_unknown_sweep_key_is_refused_with_the_keys_a_sweep_takes() {
         for top_level in ["policy", "runs", "seed"] {
             assert!(!keys.contains(&top_level), "{top_level} offered in {err}");
         }
-        // Every key offered is one an axis takes.
+        // Every key offered is one an axis takes (a map: the default 10x10 grid's, beside the
+        // sweep file).
+        let map = "0.01,0.01,0.01,0.01,0.01,0.01,0.01,0.01,0.01,0.01\n".repeat(10);
+        std::fs::write(d.join("map.csv"), map).unwrap_or_else(|e| panic!("{e}"));
         for key in keys {
             let value = match key {
                 "grid" => "\"4x4\"",
+                "prior-map" | "fire-map" => "\"map.csv\"",
                 "transport" => "\"inproc\"",
                 "kill" => "\"0@5s\"",
                 "lockstep" => "true",

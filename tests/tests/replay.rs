@@ -236,3 +236,69 @@ fn bad_replay_input_is_refused_with_what_is_wrong() {
     );
     assert!(html.exists());
 }
+
+/// With a prior map the page starts each cell at its own prior: at the start of the run the lake
+/// (prior 0) is drawn in the scale's darkest blue, which a run without a map does not show.
+#[test]
+fn the_replay_page_draws_a_prior_map_in_a_real_browser() {
+    use arson_tests::maps::{Dry, lake_values, write_map};
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let map = write_map(
+        dir.path(),
+        "map.csv",
+        12,
+        12,
+        &lake_values(12, 12, Dry::East),
+    );
+    let darkest = |with_map: bool| {
+        let tag = if with_map { "map" } else { "flat" };
+        let trace = dir.path().join(format!("{tag}.jsonl"));
+        let page = dir.path().join(format!("{tag}.html"));
+        let mut args = vec![
+            "run",
+            "--grid",
+            "12x12",
+            "--runs",
+            "1",
+            "--transport",
+            "inproc",
+        ];
+        args.extend(["--trace", trace.to_str().unwrap_or_default()]);
+        if with_map {
+            args.extend(["--prior-map", map.to_str().unwrap_or_default()]);
+        }
+        let out = arson_output(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let (t, p) = (
+            trace.to_str().unwrap_or_default(),
+            page.to_str().unwrap_or_default(),
+        );
+        let out = arson_output(&["replay", t, "--run", "0", "--out", p]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let png = dir.path().join(format!("{tag}.png"));
+        let url = format!("file://{}#t=0", page.display());
+        let out = browser::screenshot(&dir.path().join(tag), &url, &png, 1200, 900);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "chromium: {stderr}");
+        let logged = browser::console_messages(&stderr);
+        assert!(
+            logged.len() == 1 && logged[0].starts_with("arson-replay: ready in "),
+            "{tag}: the page logged {logged:?}"
+        );
+        let (_, _, px) = pixels(&png);
+        px.iter().filter(|&&c| c == [8, 48, 107]).count()
+    };
+    let (with_map, without) = (darkest(true), darkest(false));
+    assert!(
+        with_map > 2000 && without * 10 < with_map,
+        "darkest blue pixels: {with_map} with the map, {without} without"
+    );
+}
