@@ -195,16 +195,13 @@ impl Belief {
     /// Adds one sample of `cell`.
     pub fn update(&mut self, cell: u32, positive: bool) -> UpdateOutcome {
         let i = cell as usize;
+        let prior = self.prior(cell);
         let c = &mut self.counts[i];
         if positive {
             c[0] = c[0].saturating_add(1);
         } else {
             c[1] = c[1].saturating_add(1);
         }
-        let prior = self
-            .prior_map
-            .as_ref()
-            .map_or(self.model.prior, |m| m.prior(cell));
         let p = self.model.posterior_from(prior, c[0], c[1]);
         self.posterior[i] = p;
         if self.confirmed[i] || prior <= 0.0 {

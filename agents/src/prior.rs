@@ -123,17 +123,14 @@ fn nearest_open(grid: &Grid, values: &[f64]) -> Vec<u32> {
                     break;
                 }
                 for y in (cy - r).max(0)..=(cy + r).min(b - 1) {
-                    let on_edge = (y - cy).abs() == r;
-                    let xs: Vec<i64> = if on_edge {
-                        ((cx - r).max(0)..=(cx + r).min(a - 1)).collect()
+                    // The top and bottom rows of the ring whole, its sides' two cells otherwise.
+                    let step = if (y - cy).abs() == r {
+                        1
                     } else {
-                        [cx - r, cx + r]
-                            .into_iter()
-                            .filter(|x| (0..a).contains(x))
-                            .collect()
+                        2 * r as usize
                     };
-                    for x in xs {
-                        if open(x, y) {
+                    for x in (cx - r..=cx + r).step_by(step) {
+                        if (0..a).contains(&x) && open(x, y) {
                             let d2 = (x - cx).pow(2) + (y - cy).pow(2);
                             let index = (y * a + x) as u32;
                             if best.is_none_or(|(bd, bi)| (d2, index) < (bd, bi)) {

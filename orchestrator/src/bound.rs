@@ -17,8 +17,8 @@
 //! time (`max_time * M / c_s` samples), or whose every cell is confirmed without the fires, is
 //! counted at the censoring time, as the runs are.
 
+use arson_agents::Belief;
 use arson_agents::belief::CONFIRMED_WEIGHT;
-use arson_agents::{Belief, SensorModel};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -73,14 +73,7 @@ pub fn max_posterior_run(cfg: &RunConfig, run: u64) -> SamplerRun {
     let cells = cfg.cells();
     let world = cfg.draw_world(run_seed);
     let mut sensor = Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, cells);
-    let model = SensorModel {
-        p_tp: cfg.p_tp,
-        p_fp: cfg.p_fp,
-        prior: cfg.prior,
-        p_sure: cfg.p_sure,
-    };
-    let mut belief =
-        Belief::with_prior_map(model, cells, cfg.prior_map.as_ref().map(|m| m.map.clone()));
+    let mut belief = Belief::with_prior_map(cfg.sensor_model(), cells, cfg.shared_prior_map());
     let cap = (cfg.max_time_s() * f64::from(cfg.agents) / sample_cost_s(cfg)).floor() as u64;
     let mut found = 0;
     let mut samples = 0;

@@ -2,11 +2,13 @@
 //! into a [`RunConfig`] before any work starts.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use arson_agents::SensorModel;
 use arson_agents::config::AgentConfig;
 use arson_agents::config::PsoParams;
 use arson_agents::grid::Grid;
+use arson_agents::prior::PriorMap;
 use arson_protocol::orchestrator_to_agent::PolicyKind;
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
@@ -670,12 +672,7 @@ impl RunConfig {
             uav_id,
             agents: self.agents,
             grid: self.grid(),
-            model: SensorModel {
-                p_tp: self.p_tp,
-                p_fp: self.p_fp,
-                prior: self.prior,
-                p_sure: self.p_sure,
-            },
+            model: self.sensor_model(),
             policy: self.policy,
             circle_m: self.circle_m,
             plan_len: self.plan_len,
@@ -688,8 +685,23 @@ impl RunConfig {
                 c2: self.pso_c2,
             },
             channel: self.channel.params(),
-            prior_map: self.prior_map.as_ref().map(|m| m.map.clone()),
+            prior_map: self.shared_prior_map(),
         }
+    }
+
+    /// The sensor and the belief thresholds (with a prior map, `prior` is its mean).
+    pub fn sensor_model(&self) -> SensorModel {
+        SensorModel {
+            p_tp: self.p_tp,
+            p_fp: self.p_fp,
+            prior: self.prior,
+            p_sure: self.p_sure,
+        }
+    }
+
+    /// The per-cell prior, shared (every agent of the experiment holds the same one).
+    pub fn shared_prior_map(&self) -> Option<Arc<PriorMap>> {
+        self.prior_map.as_ref().map(|m| m.map.clone())
     }
 
     /// The fires of the run seeded `run_seed`: drawn from the fire map, else the prior map, else

@@ -817,7 +817,7 @@ impl<'c> Run<'c> {
             }
         }
         let belief_spread = self.knowledge.spread(
-            &self.cfg.agent_config(0, 0).model,
+            &self.cfg.sensor_model(),
             self.cfg.prior_map.as_ref().map(|m| m.map.values()),
             &flying,
         );

@@ -261,7 +261,7 @@ impl IpcFleet {
                         .to_setup(ORCHESTRATOR_ID)
                 })
                 .collect(),
-            prior_map: cfg.prior_map.as_ref().map(|m| m.map.clone()),
+            prior_map: cfg.shared_prior_map(),
             children: (0..m).map(|_| None).collect(),
             dispatched: vec![None; m],
             keep_from_t_s: f64::NEG_INFINITY,
