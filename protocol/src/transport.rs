@@ -630,7 +630,7 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
         Ok(())
     }
 
-    /// Sends `cmd` to agent `uav` and wakes it. A command of 112 bytes is copied into shared
+    /// Sends `cmd` to agent `uav` and wakes it. A `Command` (120 bytes) is copied into shared
     /// memory (`send_copy`): a loan would write the same bytes.
     fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
         let (publisher, notifier) =

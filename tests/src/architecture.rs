@@ -194,6 +194,63 @@ pub fn import_graph(src: &Path) -> BTreeMap<ModulePath, Vec<ModulePath>> {
     graph
 }
 
+/// The standard library's modules for files, streams, sockets, processes, the environment and
+/// threads (sleeping): a path `std::<one of these>` (also inside `std::{...}`) is I/O.
+pub const STD_IO_MODULES: [&str; 6] = ["fs", "io", "net", "process", "env", "thread"];
+
+/// Names that are I/O or the wall clock wherever they stand: the clock types, files, printing.
+pub const IO_WORDS: [&str; 8] = [
+    "Instant",
+    "SystemTime",
+    "File",
+    "OpenOptions",
+    "println!",
+    "eprintln!",
+    "print!",
+    "eprint!",
+];
+
+/// Whether `code` holds `word` as a word of its own (not inside a longer name).
+fn holds_word(code: &str, word: &str) -> bool {
+    code.match_indices(word).any(|(at, _)| {
+        let before = code[..at].chars().next_back();
+        let after = code[at + word.len()..].chars().next();
+        !before.is_some_and(is_ident) && (word.ends_with('!') || !after.is_some_and(is_ident))
+    })
+}
+
+/// The marks of I/O in `code`: `std::<module>` for each module of [`STD_IO_MODULES`] it names,
+/// then each of [`IO_WORDS`] it holds.
+fn io_marks(code: &str) -> Vec<String> {
+    let std_paths = paths_from(code, "std");
+    STD_IO_MODULES
+        .iter()
+        .filter(|m| std_paths.iter().any(|p| p.first().is_some_and(|f| f == *m)))
+        .map(|m| format!("std::{m}"))
+        .chain(
+            IO_WORDS
+                .iter()
+                .filter(|w| holds_word(code, w))
+                .map(|w| w.to_string()),
+        )
+        .collect()
+}
+
+/// The modules of the crate whose sources are under `src` that do I/O or read the wall clock
+/// (their code, without comments and unit tests, names one of [`STD_IO_MODULES`] or holds one of
+/// [`IO_WORDS`]), with what marks them.
+pub fn io_modules(src: &Path) -> BTreeMap<ModulePath, Vec<String>> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    files
+        .iter()
+        .filter_map(|f| {
+            let marks = io_marks(&code_of(&std::fs::read_to_string(f).unwrap_or_default()));
+            (!marks.is_empty()).then(|| (module_of(src, f), marks))
+        })
+        .collect()
+}
+
 /// The circles of `graph`: every strongly connected set of more than one module, each sorted.
 pub fn circles(graph: &BTreeMap<ModulePath, Vec<ModulePath>>) -> Vec<Vec<ModulePath>> {
     // Kosaraju: finishing order on the graph, then components on the reversed graph.
@@ -270,6 +327,35 @@ mod tests {
         c.iter()
             .map(|m| m.iter().map(|p| p.join("::")).collect())
             .collect()
+    }
+
+    #[test]
+    fn io_is_found_by_its_marks_and_not_in_names_comments_or_tests() {
+        let dir = tree(&[
+            ("lib.rs", "pub mod a;\npub mod b;\npub mod c;\n"),
+            (
+                "a.rs",
+                "use std::{fs, io::Read};\nfn f() { let t = std::time::Instant::now(); }\n",
+            ),
+            (
+                "b.rs",
+                "pub struct MapFile; // std::fs\nfn g() { let _ = Profile::new(); }\n\
+                 #[cfg(test)]\nmod tests {\n    use std::fs;\n}\n",
+            ),
+            (
+                "c.rs",
+                "fn h() { eprintln!(\"x\"); std::fs::write(\"p\", b\"\").ok(); }\n",
+            ),
+        ]);
+        let found = io_modules(dir.path());
+        let named: Vec<String> = found
+            .into_iter()
+            .map(|(m, marks)| format!("{}: {}", m.join("::"), marks.join(" ")))
+            .collect();
+        assert_eq!(
+            named,
+            ["a: std::fs std::io Instant", "c: std::fs eprintln!"]
+        );
     }
 
     #[test]

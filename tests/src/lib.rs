@@ -35,31 +35,97 @@ fn profile_dir() -> PathBuf {
         .unwrap_or_default()
 }
 
-/// Builds the workspace's binaries once per test process, so a test never runs a stale binary:
+/// Builds the workspace's binaries once per test run, so a test never runs a stale binary:
 /// `cargo test` builds only the binaries of the packages whose integration tests it runs.
+///
+/// Under cargo-nextest every test is a process of its own; they share one build through a stamp
+/// named by `NEXTEST_RUN_ID` under `target/<profile>/arson-test-builds/`, written under a file
+/// lock by the first test of the run (the others wait for the lock and find the stamp). Under
+/// `cargo test` the key is this process, so each test binary builds once (a no-op after the
+/// first).
 fn build_binaries() -> &'static Result<(), String> {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     BUILT.get_or_init(|| {
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let dir = profile_dir();
-        let mut cmd = Command::new(cargo);
-        // `--workspace --bins`, as `.ci/run` builds them, so CI finds this build done.
-        cmd.args(["build", "--quiet", "--workspace", "--bins"]);
-        if dir.file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
+        let stamps = dir.join("arson-test-builds");
+        std::fs::create_dir_all(&stamps)
+            .map_err(|e| format!("cannot make {}: {e}", stamps.display()))?;
+        let lock_path = stamps.join("lock");
+        let lock = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(|e| format!("cannot open {}: {e}", lock_path.display()))?;
+        lock.lock()
+            .map_err(|e| format!("cannot lock {}: {e}", lock_path.display()))?;
+        let key = std::env::var("NEXTEST_RUN_ID")
+            .unwrap_or_else(|_| format!("process-{}", std::process::id()));
+        let stamp = stamps.join(key);
+        if stamp.exists() {
+            return Ok(());
         }
-        if let Some(target) = dir.parent() {
-            cmd.env("CARGO_TARGET_DIR", target);
+        cargo_build(&dir)?;
+        if std::env::var_os("NEXTEST_RUN_ID").is_some() {
+            // Only a run's stamp is worth keeping; old runs' are removed with it.
+            for old in std::fs::read_dir(&stamps).into_iter().flatten().flatten() {
+                if old.file_name() != "lock" {
+                    let _ = std::fs::remove_file(old.path());
+                }
+            }
+            std::fs::write(&stamp, b"")
+                .map_err(|e| format!("cannot write {}: {e}", stamp.display()))?;
         }
-        match cmd.output() {
-            Ok(out) if out.status.success() => Ok(()),
-            Ok(out) => Err(format!(
-                "cargo build failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            )),
-            Err(e) => Err(format!("cannot run cargo: {e}")),
-        }
+        Ok(())
     })
+}
+
+/// `cargo build --workspace --bins` into `dir`'s target folder and profile.
+fn cargo_build(dir: &std::path::Path) -> Result<(), String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    // `--workspace --bins`, as `scripts/test.sh` builds them, so the build is found done.
+    cmd.args(["build", "--quiet", "--workspace", "--bins"]);
+    if dir.file_name().is_some_and(|n| n == "release") {
+        cmd.arg("--release");
+    }
+    if let Some(target) = dir.parent() {
+        cmd.env("CARGO_TARGET_DIR", target);
+    }
+    // What cargo and nextest set for a test process is not the build's environment: build
+    // scripts that track a variable (ring's tracks CARGO_MANIFEST_DIR) would see it changed, and
+    // everything above them (ring, rustls, Zenoh, arson-protocol, ...) would be built again.
+    for (key, _) in std::env::vars_os() {
+        if key.to_str().is_some_and(set_for_tests) {
+            cmd.env_remove(&key);
+        }
+    }
+    match cmd.output() {
+        Ok(out) if out.status.success() => Ok(()),
+        Ok(out) => Err(format!(
+            "cargo build failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )),
+        Err(e) => Err(format!("cannot run cargo: {e}")),
+    }
+}
+
+/// Whether cargo or nextest sets the environment variable `key` for a test process (and not the
+/// user for a build): the package's own variables, the paths of its binaries, nextest's.
+fn set_for_tests(key: &str) -> bool {
+    const SET: [&str; 7] = [
+        "CARGO_MANIFEST_DIR",
+        "CARGO_MANIFEST_PATH",
+        "CARGO_CRATE_NAME",
+        "CARGO_BIN_NAME",
+        "CARGO_PRIMARY_PACKAGE",
+        "CARGO_TARGET_TMPDIR",
+        "CARGO_RUSTC_CURRENT_DIR",
+    ];
+    SET.contains(&key)
+        || key.starts_with("CARGO_PKG_")
+        || key.starts_with("CARGO_BIN_EXE_")
+        || key.starts_with("NEXTEST")
 }
 
 fn binary(env: &str, name: &str) -> PathBuf {

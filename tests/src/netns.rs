@@ -34,10 +34,25 @@ fn ip(args: &[&str]) -> Result<Output, String> {
     }
 }
 
+/// The effective user id of this process, from `/proc/self/status` (None where it cannot be read).
+fn effective_uid() -> Option<u32> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("Uid:"))?;
+    // Uid: real effective saved filesystem
+    line.split_whitespace().nth(2)?.parse().ok()
+}
+
 impl Hosts {
     /// Makes the namespaces `<prefix>-o` (the orchestrator's, bridge `br0`) and `<prefix>-a<k>`
     /// for k in 0..agents (interface `eth0` at 10.77.0.(k + 2)), every loopback up.
     pub fn new(tag: &str, agents: u32) -> Result<Self, String> {
+        if let Some(uid) = effective_uid().filter(|&u| u != 0) {
+            return Err(format!(
+                "network namespaces need root (`ip netns add`), and this test runs as uid {uid}: \
+                 run the suite as root (scripts/test.sh on the project's machines), or skip it \
+                 with -E 'not binary(netns)'"
+            ));
+        }
         let mut prefix = unique_name(tag);
         prefix.truncate(20);
         let hosts = Hosts { prefix, agents };

@@ -1,10 +1,11 @@
 //! The layout's invariants (docs/ARCHITECTURE.md), read from the sources: the crates depend on
 //! each other in one direction only (protocol <- agents <- orchestrator <- lab <- cli, coverage
-//! alone, field on coverage), and no files of a crate import each other in a circle.
+//! alone, field on coverage), no files of a crate import each other in a circle, and the model
+//! does no I/O.
 
 use std::path::{Path, PathBuf};
 
-use arson_tests::architecture::{arson_dependencies, circles, import_graph};
+use arson_tests::architecture::{arson_dependencies, circles, import_graph, io_modules};
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -70,8 +71,8 @@ fn no_files_of_a_crate_import_each_other_in_a_circle() {
         let src = workspace().join(dir).join("src");
         let graph = import_graph(&src);
         assert!(
-            graph.len() > 1 || dir == "protocol",
-            "{dir}: no modules read"
+            graph.len() > 1 && graph.values().any(|edges| !edges.is_empty()),
+            "{dir}: no modules or no imports read"
         );
         let found = circles(&graph);
         let shown: Vec<Vec<String>> = found
@@ -84,4 +85,215 @@ fn no_files_of_a_crate_import_each_other_in_a_circle() {
             .collect();
         assert!(shown.is_empty(), "import circles in {dir}: {shown:?}");
     }
+}
+
+/// The model is pure (docs/ARCHITECTURE.md, invariants): of the crates that hold it, only these
+/// modules (and what is under them) do I/O or read the wall clock.
+const IO_ALLOWED: [(&str, &[&str]); 3] = [
+    // The command loop of the agent process and the journal's files.
+    ("agents", &["process", "journal"]),
+    // Input files under a bound, and the multi-process engine.
+    ("orchestrator", &["input", "engine::ipc"]),
+    ("coverage", &[]),
+];
+
+#[test]
+fn only_the_named_modules_do_io_or_read_the_wall_clock() {
+    for (dir, allowed) in IO_ALLOWED {
+        let found = io_modules(&workspace().join(dir).join("src"));
+        for (module, marks) in &found {
+            let name = module.join("::");
+            let inside = allowed
+                .iter()
+                .any(|a| name == *a || name.starts_with(&format!("{a}::")));
+            assert!(
+                inside,
+                "{dir}::{name} does I/O ({}); only {allowed:?} may (docs/ARCHITECTURE.md)",
+                marks.join(", ")
+            );
+        }
+        for a in allowed {
+            assert!(
+                found
+                    .keys()
+                    .any(|m| m.join("::") == *a || m.join("::").starts_with(&format!("{a}::"))),
+                "{dir}::{a} is allowed I/O but does none: shorten the list and the doc"
+            );
+        }
+    }
+}
+
+/// The size of each wire type, as the code has it.
+fn wire_sizes() -> Vec<(&'static str, usize)> {
+    use arson_protocol::agent_to_agent::{
+        CatchupChunk, CatchupEntry, CatchupRequest, Evidence, PeerPacket, Plan,
+    };
+    use arson_protocol::agent_to_orchestrator::{Confirmation, Reply};
+    use arson_protocol::orchestrator_to_agent::{
+        Command, Control, Notice, Observation, PriorChunk, RunStart, Setup,
+    };
+    vec![
+        ("Header", size_of::<arson_protocol::Header>()),
+        ("Evidence", size_of::<Evidence>()),
+        ("Plan", size_of::<Plan>()),
+        ("PeerPacket", size_of::<PeerPacket>()),
+        ("CatchupRequest", size_of::<CatchupRequest>()),
+        ("CatchupEntry", size_of::<CatchupEntry>()),
+        ("CatchupChunk", size_of::<CatchupChunk>()),
+        ("Confirmation", size_of::<Confirmation>()),
+        ("Reply", size_of::<Reply>()),
+        ("Setup", size_of::<Setup>()),
+        ("PriorChunk", size_of::<PriorChunk>()),
+        ("RunStart", size_of::<RunStart>()),
+        ("Observation", size_of::<Observation>()),
+        ("Command", size_of::<Command>()),
+        ("Notice", size_of::<Notice>()),
+        ("Control", size_of::<Control>()),
+    ]
+}
+
+/// Every "`Type` (N bytes" and "N-byte `Type`" in `text`, N as written (digits, maybe spaced).
+fn stated_sizes(text: &str) -> Vec<(String, usize)> {
+    let mut found = Vec::new();
+    let words: Vec<&str> = text.split('`').collect();
+    // words[odd] are inside backticks.
+    for i in (1..words.len()).step_by(2) {
+        let name = words[i];
+        if !name.chars().all(|c| c.is_ascii_alphanumeric()) || name.is_empty() {
+            continue;
+        }
+        let after = words.get(i + 1).copied().unwrap_or_default();
+        if let Some(rest) = after.strip_prefix(" (") {
+            if let Some((n, _)) = rest.split_once(" bytes") {
+                if let Ok(v) = n.replace(' ', "").parse() {
+                    found.push((name.to_string(), v));
+                }
+            }
+        }
+        let before = words[i - 1];
+        if let Some(head) = before.strip_suffix("-byte ") {
+            let digits: String = head
+                .chars()
+                .rev()
+                .take_while(|c| c.is_ascii_digit() || *c == ' ')
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect();
+            if let Ok(v) = digits.trim().replace(' ', "").parse() {
+                found.push((name.to_string(), v));
+            }
+        }
+    }
+    found
+}
+
+/// Issue 30: ARCHITECTURE and `transport.rs` gave `Command` as 112 bytes after it had grown to
+/// 120. Every size the docs or the protocol's comments give a wire type is its `size_of`.
+#[test]
+fn the_sizes_the_docs_give_the_wire_types_are_theirs() {
+    let sizes = wire_sizes();
+    let root = workspace();
+    let mut files: Vec<PathBuf> = vec![root.join("README.md")];
+    for dir in ["docs", "protocol/src"] {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
+            .unwrap_or_else(|e| panic!("{dir}: {e}"))
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "md" || e == "rs"))
+            .collect();
+        entries.sort();
+        files.extend(entries);
+    }
+    let mut checked = 0;
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{e}"));
+        // Comments in code span lines: join them so that a size split over two lines is read.
+        let text = text
+            .lines()
+            .map(|l| {
+                l.trim_start()
+                    .trim_start_matches("///")
+                    .trim_start_matches("//!")
+            })
+            .collect::<Vec<_>>()
+            .join(" ");
+        for (name, stated) in stated_sizes(&text) {
+            if let Some((_, size)) = sizes.iter().find(|(n, _)| *n == name) {
+                assert_eq!(
+                    stated,
+                    *size,
+                    "{} says `{name}` is {stated} bytes; it is {size}",
+                    file.display()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked >= 3,
+        "only {checked} stated sizes found: is the scan broken?"
+    );
+}
+
+#[test]
+fn stated_sizes_are_read_in_both_forms() {
+    assert_eq!(
+        stated_sizes("the `Command` (1 480 bytes) and a 384-byte `PeerPacket`, `x` (no"),
+        [
+            ("Command".to_string(), 1480),
+            ("PeerPacket".to_string(), 384)
+        ]
+    );
+}
+
+/// Each package of the build and the features it is built with, as `cargo tree` resolves them
+/// with the given kinds of dependency edges.
+fn features_with(edges: &str) -> std::collections::BTreeMap<String, String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args([
+            "tree",
+            "--workspace",
+            "--locked",
+            "--offline",
+            "--prefix",
+            "none",
+        ])
+        .args(["-e", edges, "-f", "{p}|{f}"])
+        .current_dir(workspace())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cargo tree: {e}"));
+    assert!(
+        out.status.success(),
+        "cargo tree: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.trim_end_matches(" (*)").split_once('|'))
+        .map(|(p, f)| (p.trim().to_string(), f.trim().to_string()))
+        .collect()
+}
+
+/// Issue 30: the tests' dev-dependencies (proptest, tempfile, divan) turned on features of
+/// regex-syntax, rustix and clap, so `cargo build --bins` and `cargo test` built two variants of
+/// everything above them (tracing-subscriber, Zenoh, ARSOn's crates): minutes of a fresh
+/// build. With the features the workspace manifest names, both builds are one.
+#[test]
+fn dev_dependencies_change_no_features_of_the_build() {
+    let normal = features_with("normal,build");
+    let with_dev = features_with("normal,build,dev");
+    assert!(normal.len() > 100, "read only {} packages", normal.len());
+    let changed: Vec<String> = normal
+        .iter()
+        .filter_map(|(p, f)| {
+            let g = with_dev.get(p)?;
+            (g != f).then(|| format!("{p}: [{f}] without dev-dependencies, [{g}] with them"))
+        })
+        .collect();
+    assert!(
+        changed.is_empty(),
+        "dev-dependencies change features, so the build is made twice:\n{}",
+        changed.join("\n")
+    );
 }

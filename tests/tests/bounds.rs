@@ -1,28 +1,30 @@
 //! Issue 14: every input has a bound, and what exceeds it is refused (exit code 2) before it is
 //! read whole or built. Each test runs the real binary under an address-space limit
-//! (`ulimit -v`) and a time limit (`timeout 60`, exit code 124), so that a regression shows as a
-//! failed allocation or a timeout, not as a swapping machine or a sweep that runs for hours.
+//! (`ulimit -v`; a run's memory under a data limit, `ulimit -d`) and a time limit (`timeout 60`,
+//! exit code 124), so that a regression shows as a failed allocation or a timeout, not as a
+//! swapping machine or a sweep that runs for hours.
 
 use std::path::Path;
 use std::process::Output;
 
 use arson_tests::arson_bin;
 
-/// `arson ARGS` with at most `limit_mib` MiB of address space, killed after 60 s.
-fn arson_limited(args: &[&str], limit_mib: u64) -> Output {
+/// `arson ARGS` after the shell lines `prelude` (limits, environment), killed after 60 s.
+fn arson_after(prelude: &str, args: &[&str]) -> Output {
     let quoted: Vec<String> = std::iter::once(arson_bin().display().to_string())
         .chain(args.iter().map(|a| a.to_string()))
         .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
         .collect();
-    let script = format!(
-        "ulimit -v {}; exec timeout 60 {}",
-        limit_mib * 1024,
-        quoted.join(" ")
-    );
+    let script = format!("{prelude}; exec timeout 60 {}", quoted.join(" "));
     std::process::Command::new("sh")
         .args(["-c", &script])
         .output()
         .unwrap_or_else(|e| panic!("cannot start sh: {e}"))
+}
+
+/// `arson ARGS` with at most `limit_mib` MiB of address space, killed after 60 s.
+fn arson_limited(args: &[&str], limit_mib: u64) -> Output {
+    arson_after(&format!("ulimit -v {}", limit_mib * 1024), args)
 }
 
 /// `arson sweep PATH --out DIR` is refused (in 1 GiB), saying each of `says`; returns DIR.
@@ -126,8 +128,23 @@ fn an_endless_trace_is_refused_at_its_bound() {
     assert!(!Path::new(&out).exists());
 }
 
-/// One run of about 1.5 x 10^7 decisions (4 UAVs for 4 800 simulated hours, censored) with the
-/// extra flags, in 400 MiB of address space.
+/// `arson ARGS` on one thread (`RAYON_NUM_THREADS=1`: no thread stacks that grow with the
+/// machine's cores) with at most `limit_mib` MiB of data (`ulimit -d`: the heap, anonymous
+/// mappings, thread stacks), killed after 60 s.
+fn arson_with_data_limit(args: &[&str], limit_mib: u64) -> Output {
+    arson_after(
+        &format!("ulimit -d {}; export RAYON_NUM_THREADS=1", limit_mib * 1024),
+        args,
+    )
+}
+
+/// The data a run may use whatever its length: the fixed code's run below needs about 6 MiB.
+const RUN_DATA_MIB: u64 = 16;
+
+/// One run of about 1.5 x 10^6 decisions (4 UAVs for 480 simulated hours, censored) with the
+/// extra flags, in [`RUN_DATA_MIB`] of data. A UAV that kept 16 bytes a decision would need
+/// 24 MB more than that, so the limit catches the growth in a run a tenth as long as the one
+/// of the regression (which took 374 s of the suite's time under `ulimit -v 400 MiB`).
 fn a_long_run_fits_in_bounded_memory(extra: &[&str]) {
     let mut args = vec![
         "run",
@@ -136,7 +153,7 @@ fn a_long_run_fits_in_bounded_memory(extra: &[&str]) {
         "--pfp",
         "0.5",
         "--max-time-h",
-        "4800",
+        "480",
         "--runs",
         "1",
         "--agents",
@@ -146,7 +163,7 @@ fn a_long_run_fits_in_bounded_memory(extra: &[&str]) {
         "--json",
     ];
     args.extend_from_slice(extra);
-    let out = arson_limited(&args, 400);
+    let out = arson_with_data_limit(&args, RUN_DATA_MIB);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{extra:?}: {}: {err}", out.status);
     let v: serde_json::Value =
@@ -162,9 +179,11 @@ fn a_long_run_fits_in_bounded_memory(extra: &[&str]) {
 /// Regression (issue 14): one run's memory grew with its length (`--ptp 0.500001 --pfp 0.5
 /// --max-time-h 1e12` reached 18.6 GB in-process: each UAV kept its whole track of decisions,
 /// used only under a finite radio range). Now it is not kept without a range, and only the part
-/// a message can still be judged against with one.
+/// a message can still be judged against with one. The bound checked does not depend on the
+/// run's length, so the run is short (issue 30): with the track kept whole again (the code
+/// before the fix), both cases fail here, out of memory (docs/TESTING.md).
 #[test]
-fn a_run_of_fifteen_million_decisions_fits_in_bounded_memory() {
+fn a_run_of_a_million_decisions_fits_in_bounded_memory() {
     a_long_run_fits_in_bounded_memory(&[]);
     a_long_run_fits_in_bounded_memory(&["--range-m", "500", "--latency-s", "12"]);
 }

@@ -919,3 +919,79 @@ fn one_run_cells_have_no_standard_error_and_their_job_files_read_back() {
             .unwrap_or_else(|e| panic!("{e}"));
     assert!(two["se_s"].as_f64().is_some_and(|se| se > 0.0), "{two}");
 }
+
+/// Issue 30: the README's list of the options that are flags only (not config keys) missed
+/// `--key-file` and `--trace`. Every option `arson run --help` lists is a config key, a flag of
+/// that list, or one of the options about the invocation itself.
+#[test]
+fn every_run_flag_is_a_config_key_or_in_the_readmes_flag_only_list() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let help = stdout(&arson_in(dir.path(), &["run", "--help"]));
+    let flags: Vec<String> = help
+        .lines()
+        .filter_map(|l| {
+            let l = l.trim_start();
+            let l = l.split_once(", ").map_or(
+                l,
+                |(short, long)| {
+                    if short.len() == 2 { long } else { l }
+                },
+            );
+            l.strip_prefix("--")
+                .map(|f| {
+                    f.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+                        .next()
+                        .unwrap_or("")
+                })
+                .filter(|f| !f.is_empty())
+                .map(str::to_string)
+        })
+        .collect();
+    assert!(flags.len() > 40, "read only {flags:?} from {help}");
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md"))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let joined = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let sentence = joined
+        .split(". ")
+        .find(|s| s.contains("are flags only"))
+        .unwrap_or_else(|| panic!("the README has no sentence of the flags that are flags only"));
+    let flag_only: Vec<&str> = sentence
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter_map(|w| w.strip_prefix("--"))
+        .collect();
+    let keys = arson_orchestrator::config::RawConfig::KEYS;
+    // About the invocation, not the run: where options come from and how results are printed.
+    let invocation = [
+        "config",
+        "set",
+        "json",
+        "print-config",
+        "help",
+        "quiet",
+        "verbose",
+    ];
+    for flag in &flags {
+        assert!(
+            keys.contains(&flag.as_str())
+                || flag_only.contains(&flag.as_str())
+                || invocation.contains(&flag.as_str()),
+            "--{flag} is neither a config key nor in the README's flag-only list {flag_only:?}"
+        );
+        assert!(
+            !(keys.contains(&flag.as_str()) && flag_only.contains(&flag.as_str())),
+            "--{flag} is a config key, yet the README lists it as a flag only"
+        );
+    }
+    for f in &flag_only {
+        // An alias (`--experiment`) is in the help beside its option.
+        assert!(
+            flags.iter().any(|g| g == f)
+                || help.contains(&format!("--{f} "))
+                || help.contains(&format!("--{f}]")),
+            "the README lists --{f} as a flag only, but arson run has no such option"
+        );
+    }
+}

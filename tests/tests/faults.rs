@@ -606,6 +606,41 @@ fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
     );
 }
 
+/// A greedy-fee experiment of 3 agent processes named `name` with `extra` options, whose UAV 1
+/// is sent `signal` (`kill -SIGNAL`) as soon as the fleet is ready and the runs are under way
+/// (a UAV that fails while the fleet starts fails the start, naming it). Returns the JSON, the
+/// log and UAV 1's process id.
+fn uav_1_signalled_once_ready(
+    name: &str,
+    dir: &Path,
+    extra: &[&str],
+    signal: &str,
+) -> (Value, String, u32) {
+    let (out, out_path, log, log_path) = output_files(dir);
+    let mut cmd = arson_command();
+    cmd.args(["run", "--agents", "3", "--policy", "greedy-fee"])
+        .args(extra)
+        .args(["--ipc-name", name, "--json"])
+        .stdout(out)
+        .stderr(log);
+    cmd.env("RUST_LOG", "arson_orchestrator=info");
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    assert!(eventually(Duration::from_secs(30), || {
+        std::fs::read_to_string(&log_path).is_ok_and(|l| l.contains("agent processes ready"))
+    }));
+    let uav1 = pid_of_uav(&children_of(pid), 1);
+    let _ = std::process::Command::new("kill")
+        .args([format!("-{signal}"), uav1.to_string()])
+        .status();
+    let v = finish(orchestrator, &out_path, &log_path);
+    (
+        v,
+        std::fs::read_to_string(&log_path).unwrap_or_default(),
+        uav1,
+    )
+}
+
 /// Regression (issue 14): a hung agent (SIGSTOP) ended the whole experiment after
 /// `--ipc-timeout-s` ("UAV 1 did not answer within 3s", exit 1) and threw away every finished
 /// run. It is now a lost UAV: killed, recorded as hung, restarted when `--restart-after` says
@@ -614,41 +649,17 @@ fn an_agent_that_fails_by_itself_ends_the_experiment_with_an_error_naming_it() {
 fn a_hung_agent_is_killed_and_lost_and_the_experiment_goes_on() {
     let name = unique_name("hung");
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let (out, out_path, log, log_path) = output_files(dir.path());
-    let mut cmd = arson_command();
-    cmd.args([
-        "run",
-        "--agents",
-        "3",
+    // The wait is long enough that a busy machine (the suite runs tests side by side) hangs
+    // nobody else; the stopped agent is waited for that long once.
+    let runs = [
         "--runs",
         "400",
-        "--policy",
-        "greedy-fee",
         "--restart-after",
         "60s",
-        // Long enough that a busy machine (the suite runs tests side by side) hangs nobody
-        // else; the stopped agent is waited for that long once.
         "--ipc-timeout-s",
         "5",
-        "--ipc-name",
-        &name,
-        "--json",
-    ])
-    .stdout(out)
-    .stderr(log);
-    cmd.env("RUST_LOG", "arson_orchestrator=info");
-    let orchestrator = Guard::spawn(cmd);
-    let pid = orchestrator.pid();
-    // Stopped once the runs are under way (a UAV that hangs while the fleet starts fails the
-    // start, naming it).
-    assert!(eventually(Duration::from_secs(30), || {
-        std::fs::read_to_string(&log_path).is_ok_and(|l| l.contains("agent processes ready"))
-    }));
-    let uav1 = pid_of_uav(&children_of(pid), 1);
-    let _ = std::process::Command::new("kill")
-        .args(["-STOP", &uav1.to_string()])
-        .status();
-    let v = finish(orchestrator, &out_path, &log_path);
+    ];
+    let (v, _, uav1) = uav_1_signalled_once_ready(&name, dir.path(), &runs, "STOP");
     assert_eq!(v["runs"].as_array().map(Vec::len), Some(400));
     assert!(v.get("stopped").is_none(), "{}", v["stopped"]);
     let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
@@ -678,49 +689,20 @@ fn a_hung_agent_is_killed_and_lost_and_the_experiment_goes_on() {
 /// Issue 14: an agent that dies of SIGSEGV (or SIGBUS, SIGABRT) is a crash, a bug or damaged
 /// shared memory, not a fault injection: the UAV is lost like any other, and the crash is
 /// named in the JSON and warned about in the summary, apart from the lost UAVs.
+///
+/// UAV 1's agent is sent SIGABRT (a SIGSEGV sent by `kill` is taken once by the Rust runtime's
+/// stack-overflow handler) as soon as the fleet is ready, as the hung agent above is stopped:
+/// the crash lands while the runs are under way on a slow machine or a fast one. (It was sent by
+/// a wrapper a second after the agent started, and 8000 runs, 63 s here, made sure the
+/// experiment was still going then: issue 30.)
 #[test]
 fn an_agent_that_crashes_is_reported_as_a_crash_not_as_a_lost_uav_only() {
-    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    // UAV 1's agent, sent SIGABRT a second after it starts, the first time only (a SIGSEGV
-    // sent by `kill` is taken once by the Rust runtime's stack-overflow handler).
-    let wrapper = dir.path().join("crashing-agent.sh");
-    let marker = dir.path().join("crashed-once");
-    std::fs::write(
-        &wrapper,
-        format!(
-            "#!/bin/sh\ncase \" $* \" in\n  *\" --uav-id 1 \"*)\n    if [ ! -e {m} ]; then\n      \
-             touch {m}\n      (sleep 1; kill -ABRT $$) &\n    fi;;\nesac\nexec {agent} \"$@\"\n",
-            m = marker.display(),
-            agent = arson_tests::agent_bin().display()
-        ),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let _ = std::process::Command::new("chmod")
-        .args(["+x", wrapper.to_str().unwrap_or_default()])
-        .status();
     let name = unique_name("crash");
-    let out = {
-        let args = vec![
-            "run",
-            "--agents",
-            "3",
-            "--runs",
-            "8000",
-            "--policy",
-            "greedy-fee",
-            "--ipc-name",
-            &name,
-            "--agent-bin",
-            wrapper.to_str().unwrap_or_default(),
-            "--json",
-        ];
-        arson_output(&args)
-    };
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (v, stderr, _) = uav_1_signalled_once_ready(&name, dir.path(), &["--runs", "1000"], "ABRT");
     assert!(stderr.contains("crashed (SIGABRT)"), "{stderr}");
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(v["runs"].as_array().map(Vec::len), Some(8000));
+    assert_eq!(v["runs"].as_array().map(Vec::len), Some(1000));
+    assert!(v.get("stopped").is_none(), "{}", v["stopped"]);
     let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
     assert_eq!(incidents.len(), 1, "{incidents:?}");
     assert_eq!(incidents[0]["kind"].as_str(), Some("crashed"));

@@ -37,14 +37,18 @@ fn compare(policy: &str, agents: u32, seed: u64, runs: u32, extra: &[&str]) {
     );
 }
 
+/// `policy` under ipc equals inproc at every M of {1, 2, 4, 8, 16}, over 6 runs each.
+///
+/// The 6 runs are one experiment of seed 11 (runs 0 to 5), not two of 3 runs with seeds 11 and
+/// 12 (issue 30): a run's seed is drawn from (seed, run index), so they are as many independent
+/// runs through the same code, and one fleet of agent processes is started per M instead of
+/// two (the start was most of a 3-run experiment's time).
 fn determinism(policy: &str) {
     for agents in [1, 2, 4, 8, 16] {
         if policy == "coverage" && agents > 10 {
             continue;
         }
-        for seed in [11, 12] {
-            compare(policy, agents, seed, 3, &[]);
-        }
+        compare(policy, agents, 11, 6, &[]);
     }
 }
 

@@ -1,0 +1,126 @@
+#!/usr/bin/env bash
+# ARSOn's test command: installs what the tests need and this machine lacks, builds the binaries
+# the tests start once, runs the whole suite with cargo-nextest, and prints the ten slowest tests.
+#
+#   scripts/test.sh                      # everything (as root: tests/netns.rs makes namespaces)
+#   scripts/test.sh -E 'binary(zenoh)'   # arguments go to `cargo nextest run` (a filter, say)
+#   scripts/test.sh --no-install         # install nothing; say what is missing and stop (exit 2)
+#
+# What it may install, each only when missing (docs/TESTING.md says which tests need what):
+#   Debian's chromium        tests/replay.rs opens the replay page in a real headless browser
+#   Debian's iproute2        tests/netns.rs makes hosts in network namespaces (`ip netns`, root)
+#   Debian's python3-venv    the virtual environment below
+#   PyPI into target/py      tests/field.rs checks missions with pymavlink, shapely and geojson
+#   cargo-nextest (crates.io) the test runner
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+install=yes
+nextest_args=()
+for arg in "$@"; do
+    case "$arg" in
+        --no-install) install=no ;;
+        -h | --help)
+            sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
+            exit 0
+            ;;
+        *) nextest_args+=("$arg") ;;
+    esac
+done
+
+say() { printf '== %s\n' "$*"; }
+
+# --- what the tests need beyond Rust -------------------------------------------------------------
+debs=()
+why=()
+if [ -z "${ARSON_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
+    debs+=(chromium)
+    why+=("chromium: tests/replay.rs opens the replay page in headless Chromium")
+fi
+if ! command -v ip >/dev/null 2>&1; then
+    debs+=(iproute2)
+    why+=("iproute2: tests/netns.rs makes network namespaces with ip")
+fi
+if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
+    if ! command -v python3 >/dev/null 2>&1; then
+        debs+=(python3 python3-venv)
+        why+=("python3, python3-venv: the Python of tests/field.rs's outside parsers")
+    elif ! python3 -m venv --help >/dev/null 2>&1; then
+        debs+=(python3-venv)
+        why+=("python3-venv: a virtual environment for tests/field.rs's outside parsers")
+    fi
+fi
+
+if [ ${#debs[@]} -gt 0 ]; then
+    say "missing Debian packages: ${debs[*]}"
+    printf '   %s\n' "${why[@]}"
+    if [ "$install" = no ]; then
+        echo "scripts/test.sh: not installing (--no-install); install them, or run without it as root" >&2
+        exit 2
+    fi
+    sudo=()
+    if [ "$(id -u)" -ne 0 ]; then
+        if command -v sudo >/dev/null 2>&1; then
+            sudo=(sudo)
+        else
+            echo "scripts/test.sh: installing ${debs[*]} needs root (or sudo); run as root, or install them" >&2
+            exit 2
+        fi
+    fi
+    say "installing with apt-get: ${debs[*]}"
+    "${sudo[@]}" apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${debs[@]}" >/dev/null
+fi
+
+if ! cargo nextest --version >/dev/null 2>&1; then
+    say "missing cargo-nextest, the test runner"
+    if [ "$install" = no ]; then
+        echo "scripts/test.sh: not installing (--no-install): cargo install cargo-nextest --locked" >&2
+        exit 2
+    fi
+    say "installing cargo-nextest from crates.io (cargo install cargo-nextest --locked)"
+    cargo install cargo-nextest --locked --quiet
+fi
+
+if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
+    scripts/python-env.sh
+fi
+
+say "tools: $(cargo nextest --version 2>/dev/null | head -1); $(ip -V 2>/dev/null || echo 'no ip'); $("${ARSON_CHROMIUM:-chromium}" --version 2>/dev/null || echo 'no chromium')"
+if [ "$(id -u)" -ne 0 ]; then
+    say "not root: tests/netns.rs will fail (network namespaces need root)"
+fi
+
+# --- the binaries the tests start, built once for every test binary ------------------------------
+say "cargo build --workspace --bins"
+cargo build --workspace --bins --locked
+
+# --- the suite -----------------------------------------------------------------------------------
+# The profile (.config/nextest.toml) bounds every test, groups the tests that need the whole
+# machine and writes target/nextest/default/junit.xml, which the table below is read from.
+say "cargo nextest run --workspace"
+status=0
+cargo nextest run --workspace --locked --no-fail-fast "${nextest_args[@]}" || status=$?
+
+# Doctests: nextest does not run them.
+if [ ${#nextest_args[@]} -eq 0 ]; then
+    say "cargo test --doc --workspace"
+    cargo test --doc --workspace --locked --quiet || status=$?
+fi
+
+junit=target/nextest/default/junit.xml
+if [ -f "$junit" ]; then
+    say "the ten slowest tests"
+    python3 - "$junit" <<'PY' || true
+import sys, xml.etree.ElementTree as et
+cases = [(float(c.get("time", "0")), c.get("classname", ""), c.get("name", ""))
+         for c in et.parse(sys.argv[1]).getroot().iter("testcase")]
+cases.sort(reverse=True)
+total = sum(t for t, _, _ in cases)
+print(f"{len(cases)} tests, {total:.0f} s of test time in all")
+print(f"{'seconds':>8}  test")
+for t, binary, name in cases[:10]:
+    print(f"{t:8.1f}  {binary} {name}")
+PY
+fi
+exit "$status"
