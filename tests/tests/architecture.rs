@@ -163,12 +163,11 @@ fn stated_sizes(text: &str) -> Vec<(String, usize)> {
             continue;
         }
         let after = words.get(i + 1).copied().unwrap_or_default();
-        if let Some(rest) = after.strip_prefix(" (") {
-            if let Some((n, _)) = rest.split_once(" bytes") {
-                if let Ok(v) = n.replace(' ', "").parse() {
-                    found.push((name.to_string(), v));
-                }
-            }
+        if let Some(rest) = after.strip_prefix(" (")
+            && let Some((n, _)) = rest.split_once(" bytes")
+            && let Ok(v) = n.replace(' ', "").parse()
+        {
+            found.push((name.to_string(), v));
         }
         let before = words[i - 1];
         if let Some(head) = before.strip_suffix("-byte ") {
