@@ -245,8 +245,9 @@ fn stated_sizes_are_read_in_both_forms() {
     );
 }
 
-/// Each package of the build and the features it is built with, as `cargo tree` resolves them
-/// with the given kinds of dependency edges.
+/// Each package built for the target (not the proc macros, build scripts and their dependencies,
+/// which are built for the host with features of their own) and its features, as `cargo tree`
+/// resolves them with the given kinds of dependency edges.
 fn features_with(edges: &str) -> std::collections::BTreeMap<String, String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let out = std::process::Command::new(cargo)
@@ -258,7 +259,7 @@ fn features_with(edges: &str) -> std::collections::BTreeMap<String, String> {
             "--prefix",
             "none",
         ])
-        .args(["-e", edges, "-f", "{p}|{f}"])
+        .args(["-e", &format!("{edges},no-proc-macro"), "-f", "{p}|{f}"])
         .current_dir(workspace())
         .output()
         .unwrap_or_else(|e| panic!("cannot run cargo tree: {e}"));
@@ -280,8 +281,8 @@ fn features_with(edges: &str) -> std::collections::BTreeMap<String, String> {
 /// build. With the features the workspace manifest names, both builds are one.
 #[test]
 fn dev_dependencies_change_no_features_of_the_build() {
-    let normal = features_with("normal,build");
-    let with_dev = features_with("normal,build,dev");
+    let normal = features_with("normal");
+    let with_dev = features_with("normal,dev");
     assert!(normal.len() > 100, "read only {} packages", normal.len());
     let changed: Vec<String> = normal
         .iter()

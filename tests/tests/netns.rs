@@ -83,7 +83,10 @@ fn a_cut_link_loses_its_uav_within_the_lease_and_the_search_goes_on() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let hosts = hosts("cut", 3);
     let trace = dir.path().join("cut.jsonl");
-    // One long run (a weak sensor on a large grid), so that the cut falls inside it.
+    // One long run (a weak sensor on a large grid), so that the cut falls inside it: the cut
+    // comes after 64 KiB of trace, a few hundred decisions, and the run is censored at 4 h,
+    // some 8 000 decisions (it went on to 1 000 h, 77 s of the suite's time after the cut:
+    // issue 30).
     let args = [
         "--agents",
         "3",
@@ -98,7 +101,7 @@ fn a_cut_link_loses_its_uav_within_the_lease_and_the_search_goes_on() {
         "--pfp",
         "0.3",
         "--max-time-h",
-        "1000",
+        "4",
         "--ipc-timeout-s",
         "60",
     ];
