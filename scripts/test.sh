@@ -30,6 +30,20 @@ done
 
 say() { printf '== %s\n' "$*"; }
 
+# Each step says how long it took (what is slow, besides the tests' own table at the end).
+step_start=$SECONDS
+step_name=
+step() {
+    if [ -n "$step_name" ]; then
+        say "$step_name: $((SECONDS - step_start)) s"
+    fi
+    step_name=$1
+    step_start=$SECONDS
+    [ -n "$step_name" ] && say "$step_name"
+    return 0
+}
+step "what the tests need"
+
 # --- what the tests need beyond Rust -------------------------------------------------------------
 debs=()
 why=()
@@ -67,7 +81,7 @@ if [ ${#debs[@]} -gt 0 ]; then
             exit 2
         fi
     fi
-    say "installing with apt-get: ${debs[*]}"
+    step "installing with apt-get: ${debs[*]}"
     "${sudo[@]}" apt-get update -qq
     DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${debs[@]}" >/dev/null
 fi
@@ -78,13 +92,15 @@ if ! cargo nextest --version >/dev/null 2>&1; then
         echo "scripts/test.sh: not installing (--no-install): cargo install cargo-nextest --locked" >&2
         exit 2
     fi
-    say "installing cargo-nextest from crates.io (cargo install cargo-nextest --locked)"
+    step "installing cargo-nextest from crates.io (cargo install cargo-nextest --locked)"
     cargo install cargo-nextest --locked --quiet
 fi
 
 if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
+    step "scripts/python-env.sh (target/py)"
     scripts/python-env.sh
 fi
+step ""
 
 say "tools: $(cargo nextest --version 2>/dev/null | head -1); $(ip -V 2>/dev/null || echo 'no ip'); $("${ARSON_CHROMIUM:-chromium}" --version 2>/dev/null || echo 'no chromium')"
 if [ "$(id -u)" -ne 0 ]; then
@@ -92,21 +108,22 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 
 # --- the binaries the tests start, built once for every test binary ------------------------------
-say "cargo build --workspace --bins"
-cargo build --workspace --bins --locked
+step "cargo build --workspace --bins --tests (the binaries the tests start, and the tests)"
+cargo build --workspace --bins --tests --locked
 
 # --- the suite -----------------------------------------------------------------------------------
 # The profile (.config/nextest.toml) bounds every test, groups the tests that need the whole
 # machine and writes target/nextest/default/junit.xml, which the table below is read from.
-say "cargo nextest run --workspace"
+step "cargo nextest run --workspace"
 status=0
 cargo nextest run --workspace --locked --no-fail-fast "${nextest_args[@]}" || status=$?
 
 # Doctests: nextest does not run them.
 if [ ${#nextest_args[@]} -eq 0 ]; then
-    say "cargo test --doc --workspace"
+    step "cargo test --doc --workspace"
     cargo test --doc --workspace --locked --quiet || status=$?
 fi
+step ""
 
 junit=target/nextest/default/junit.xml
 if [ -f "$junit" ]; then
