@@ -93,8 +93,7 @@ if ! cargo nextest --version >/dev/null 2>&1; then
         exit 2
     fi
     step "installing cargo-nextest from crates.io (cargo install cargo-nextest --locked)"
-    # Not linted as ARSOn's crates are (.ci/run's clippy wrapper and -D warnings).
-    env -u RUSTC_WORKSPACE_WRAPPER -u RUSTFLAGS cargo install cargo-nextest --locked --quiet
+    cargo install cargo-nextest --locked --quiet
 fi
 
 if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
