@@ -289,7 +289,7 @@ impl AgentConfig {
             bandwidth_per_s: self.channel.bandwidth_per_s,
             circle_m: self.circle_m,
             prior_cells: self.prior_cells(),
-            reserved: 0,
+            in_flight: 1,
         }
     }
 }

@@ -193,6 +193,12 @@ pub struct RunArgs {
     /// measuring the lookahead; the results are the same).
     #[arg(long)]
     pub lockstep: bool,
+    /// Runs under way at once in the agent processes (ipc, zenoh): each agent holds its UAV in
+    /// each, and their decisions travel in batches; 1 runs them one after the other. The
+    /// results are the same [default: the runs, at most 32; 1 with --kill, --kill-random or
+    /// --restart-after].
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    pub in_flight: Option<i64>,
     /// Keep the agents' run journals in DIR under --transport ipc [default: a temporary folder,
     /// removed at the end].
     #[arg(long, value_name = "DIR")]
@@ -256,6 +262,7 @@ impl RunArgs {
             bandwidth: self.bandwidth,
             bandwidth_queue: self.bandwidth_queue,
             lockstep: self.lockstep.then_some(true),
+            in_flight: self.in_flight,
         }
     }
 }

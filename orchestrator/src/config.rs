@@ -9,7 +9,7 @@ use arson_agents::config::AgentConfig;
 use arson_agents::config::PsoParams;
 use arson_agents::grid::Grid;
 use arson_agents::prior::PriorMap;
-use arson_protocol::orchestrator_to_agent::PolicyKind;
+use arson_protocol::orchestrator_to_agent::{MAX_IN_FLIGHT, PolicyKind};
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
 
@@ -136,6 +136,8 @@ pub struct RawConfig {
     pub bandwidth_queue: Option<i64>,
     /// `--lockstep` (see [`RunConfig::lockstep`]).
     pub lockstep: Option<bool>,
+    /// `--in-flight` (see [`RunConfig::in_flight`]).
+    pub in_flight: Option<i64>,
 }
 
 /// The radio link between UAVs (SPEC section 7), as configured.
@@ -315,6 +317,7 @@ impl RawConfig {
         "bandwidth",
         "bandwidth-queue",
         "lockstep",
+        "in-flight",
     ];
 
     /// `self` with every option that `top` sets replaced by `top`'s value.
@@ -355,7 +358,8 @@ impl RawConfig {
             latency_s,
             bandwidth,
             bandwidth_queue,
-            lockstep
+            lockstep,
+            in_flight
         );
         self
     }
@@ -562,6 +566,34 @@ pub struct RunConfig {
     /// Take the UAVs' decisions one at a time even when the latency would let several run at
     /// once (see [`RunConfig::lookahead_s`]); the results are the same. Default false.
     pub lockstep: bool,
+    /// Runs under way at once in the agent processes (ipc, zenoh): each agent holds its UAV's
+    /// state in each of them, and a batch of their decisions costs one wake-up each way; 1
+    /// runs them one after the other. The results are the same. Default
+    /// [`default_in_flight`]; 1 in-process (where runs spread over the cores instead).
+    pub in_flight: u32,
+}
+
+/// Most runs in flight a default picks ([`default_in_flight`]).
+pub const DEFAULT_IN_FLIGHT_CAP: u32 = 32;
+
+/// The default of [`RunConfig::in_flight`]: every run up to [`DEFAULT_IN_FLIGHT_CAP`], within
+/// the depth of the peer queues (each agent's queue from each other holds the backlog of every
+/// run in flight: `peer_buffer` packets each, at most [`crate::ipc_limits::MAX_PEER_BUFFER`]),
+/// one with scheduled or random losses or restarts (runs in flight do not take faults yet), and
+/// 1 in-process.
+pub fn default_in_flight(
+    transport: Transport,
+    runs: u64,
+    peer_buffer: usize,
+    faults: &FaultPlan,
+) -> u32 {
+    if !transport.is_multi_process() || faults.has_any() {
+        return 1;
+    }
+    let by_queue = (crate::ipc_limits::MAX_PEER_BUFFER / peer_buffer.max(1)).max(1) as u64;
+    runs.min(u64::from(DEFAULT_IN_FLIGHT_CAP))
+        .min(by_queue)
+        .max(1) as u32
 }
 
 impl From<RunConfig> for RawConfig {
@@ -616,6 +648,7 @@ impl RunConfig {
             bandwidth: self.channel.bandwidth_per_s,
             bandwidth_queue: Some(i64::from(self.channel.queue_len)),
             lockstep: Some(self.lockstep),
+            in_flight: Some(i64::from(self.in_flight)),
         }
     }
 
@@ -1084,6 +1117,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         faults,
         channel,
         lockstep: raw.lockstep.unwrap_or(false),
+        in_flight: 1,
         agents,
         policy,
         grid_a,
@@ -1118,7 +1152,51 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
              could decide over 4096 times during another's longest flight (use inproc)",
         ));
     }
+    let mut cfg = cfg;
+    cfg.in_flight = validate_in_flight(raw.in_flight, &cfg)?;
     Ok(cfg)
+}
+
+/// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth, 1 with faults;
+/// more than the runs is the runs. In-process it must be 1 (or unset).
+fn validate_in_flight(given: Option<i64>, cfg: &RunConfig) -> Result<u32, ConfigError> {
+    let peer_buffer = cfg.peer_buffer();
+    let Some(k) = given else {
+        return Ok(default_in_flight(
+            cfg.transport,
+            cfg.runs,
+            peer_buffer,
+            &cfg.faults,
+        ));
+    };
+    let by_queue = (crate::ipc_limits::MAX_PEER_BUFFER / peer_buffer.max(1)).max(1) as i64;
+    let most = i64::from(MAX_IN_FLIGHT).min(by_queue);
+    if !(1..=most).contains(&k) {
+        return Err(invalid(
+            "in-flight",
+            k,
+            format!(
+                "1 to {most} runs (at most {MAX_IN_FLIGHT}, and {by_queue} for this grid, whose \
+                 peer queues hold {peer_buffer} packets of each run)"
+            ),
+        ));
+    }
+    if k > 1 && !cfg.transport.is_multi_process() {
+        return Err(invalid(
+            "in-flight",
+            k,
+            "1 with --transport inproc (runs spread over the cores there); more with ipc or zenoh",
+        ));
+    }
+    if k > 1 && cfg.faults.has_any() {
+        return Err(invalid(
+            "in-flight",
+            k,
+            "1 with --kill, --kill-random or --restart-after: runs in flight do not take \
+             scheduled faults yet",
+        ));
+    }
+    Ok((k as u64).min(cfg.runs) as u32)
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::config::{RunConfig, Transport};
 use crate::engine::inproc::{InprocError, InprocFleet};
-use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions};
+use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions, run_in_flight};
 use crate::engine::{TraceEvent, run_one, run_one_traced};
 use crate::scoring::{RunRecord, Summary, summarize};
 
@@ -234,12 +234,35 @@ pub fn run_ipc(
     on_run: OnRun<'_>,
 ) -> Result<IpcRuns, IpcError> {
     let mut fleet = IpcFleet::start(cfg, options.clone())?;
-    Ok(runs_in_order(
-        cfg,
-        &mut fleet,
-        on_run,
-        &mut |cfg, fleet, run| run_one(cfg, fleet, run),
-    ))
+    if cfg.in_flight <= 1 {
+        return Ok(runs_in_order(
+            cfg,
+            &mut fleet,
+            on_run,
+            &mut |cfg, fleet, run| run_one(cfg, fleet, run),
+        ));
+    }
+    let (outcomes, incidents) = run_in_flight(cfg, fleet, 0..cfg.runs, on_run);
+    let mut records = Vec::with_capacity(cfg.runs as usize);
+    let mut stopped = None;
+    for (run, outcome) in outcomes {
+        match outcome {
+            Ok(record) => records.push(record),
+            Err(e) => {
+                stopped = Some(Stopped {
+                    run,
+                    interrupted: matches!(e, IpcError::Interrupted),
+                    reason: e.to_string(),
+                });
+                break;
+            }
+        }
+    }
+    let incidents = incidents
+        .into_iter()
+        .map(|(run, incident)| RunIncident { run, incident })
+        .collect();
+    Ok((records, incidents, stopped))
 }
 
 /// Runs the experiment one run after the other, handing every event to `trace` (for

@@ -87,6 +87,11 @@ impl FaultPlan {
         self.kills.is_empty() && self.kill_random == 0
     }
 
+    /// Whether any loss is scheduled, or a restart after losses from outside.
+    pub fn has_any(&self) -> bool {
+        !self.is_empty() || self.restart_after_s.is_some()
+    }
+
     /// The losses of the run seeded `run_seed` among `agents` UAVs, by time then UAV id.
     pub fn schedule(&self, run_seed: u64, agents: u32) -> Vec<ScheduledKill> {
         let mut all = self.kills.clone();

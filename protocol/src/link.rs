@@ -29,8 +29,13 @@ pub trait AgentLink {
     /// passes; whether a signal came.
     fn wait(&self, timeout: Duration) -> Result<bool, TransportError>;
 
-    /// Sends a reply to the orchestrator and wakes it.
+    /// Sends a reply to the orchestrator without waking it: an agent answers every command it
+    /// has before it sleeps, then wakes the orchestrator once ([`AgentLink::wake_orchestrator`]).
     fn send_reply(&self, reply: &Reply) -> Result<(), TransportError>;
+
+    /// Wakes the orchestrator for the replies sent since the last wake-up (nothing to do where a
+    /// message wakes its receiver by itself, as over Zenoh).
+    fn wake_orchestrator(&self) -> Result<(), TransportError>;
 
     /// Publishes a packet to the other agents.
     fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError>;
@@ -68,7 +73,13 @@ pub trait OrchestratorLink {
     ) -> Result<(), TransportError>;
 
     /// Sends `cmd` to agent `uav` and wakes it.
-    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError>;
+    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
+        self.send_all(uav, std::slice::from_ref(cmd))
+    }
+
+    /// Sends every command of `cmds` to agent `uav`, in order, and wakes it once (a batch: the
+    /// decisions of several runs in flight cost one wake-up).
+    fn send_all(&self, uav: u32, cmds: &[Command]) -> Result<(), TransportError>;
 
     /// Wakes agent `uav` without a command (a hint that it decides next).
     fn wake(&self, uav: u32) -> Result<(), TransportError>;

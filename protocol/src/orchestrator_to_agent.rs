@@ -151,9 +151,13 @@ pub struct Setup {
     /// Cells of the per-cell prior map sent before this setup in `PRIOR` commands (`A B`), or 0:
     /// every cell at `prior`, which with a map is the map's mean.
     pub prior_cells: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// Runs of the experiment under way at once in this agent, `1..=MAX_IN_FLIGHT`: it holds
+    /// one state of its UAV for each (see [`RunStart::slot`]).
+    pub in_flight: u32,
 }
+
+/// Most runs one agent holds under way at once ([`Setup::in_flight`]).
+pub const MAX_IN_FLIGHT: u32 = 256;
 
 /// Values of a per-cell prior map one `PRIOR` command carries (4 KiB).
 pub const PRIOR_CHUNK: usize = 512;
@@ -202,8 +206,9 @@ pub struct RunStart {
     pub run_seed: u64,
     /// How many entries of `fires` are valid (only the psychic policy is told the fires).
     pub n_fires: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// Which of the agent's [`Setup::in_flight`] slots holds the run (`0..in_flight`): a run
+    /// start replaces the run its slot held, and the slot's journal is the run's.
+    pub slot: u32,
     /// Linear indices of the fire cells (oracle, psychic only).
     pub fires: [u32; MAX_FIRES],
 }
@@ -422,7 +427,7 @@ impl Control {
                 header,
                 run_seed: 0,
                 n_fires: 0,
-                reserved: 0,
+                slot: 0,
                 fires: [0; MAX_FIRES],
             },
             alive: [0; AGENT_SET_WORDS],
@@ -467,7 +472,7 @@ impl Setup {
             bandwidth_per_s: 0.0,
             circle_m: 0.0,
             prior_cells: 0,
-            reserved: 0,
+            in_flight: 0,
         }
     }
 }

@@ -338,9 +338,11 @@ fn remove_empty_dirs(dir: &std::path::Path) {
 pub struct Sizing {
     /// Number of agents M.
     pub agents: usize,
-    /// Depth of every peer queue (per sender and receiver): at least the number of decisions
-    /// another UAV can take between two decisions of one UAV.
+    /// Depth of every peer queue (per sender and receiver) for one run: at least the number of
+    /// decisions another UAV can take between two decisions of one UAV.
     pub peer_buffer: usize,
+    /// Runs under way at once: every queue holds what each of them may leave in it.
+    pub in_flight: usize,
 }
 
 fn node(config: &Config, name: &str) -> Result<Node<Ipc>, TransportError> {
@@ -395,18 +397,19 @@ impl OrchestratorPorts {
     /// Creates every service of the experiment, sized for `sizing`, and the orchestrator's ports.
     pub fn create(exp: &Experiment, sizing: Sizing) -> Result<Self, TransportError> {
         let m = sizing.agents;
+        let k = sizing.in_flight.max(1);
         let nodes = m + 4;
         let node = node(&exp.config, &services::orchestrator_node())?;
         let mut commands = Vec::with_capacity(m);
         let mut controls = Vec::with_capacity(m);
         let mut catchups = Vec::with_capacity(m);
         for uav in 0..m as u32 {
-            // At most one SETUP, one RUN_START and one RESUME wait at once (a run start is read
-            // before the agent's first decision of the run); 4 leaves room.
+            // At most one SETUP, and per run in flight one RUN_START or RESUME, wait at once (a
+            // run start is read before the agent's first decision of the run); 4 leaves room.
             let topic = orchestrator_to_agent_topic::<Control>(
                 &node,
                 &services::control(&exp.name, uav),
-                4,
+                4 + k,
             )?;
             controls.push(
                 topic
@@ -415,10 +418,12 @@ impl OrchestratorPorts {
                     .map_err(iox("control publisher"))?,
             );
             let name = service_name(&services::command(&exp.name, uav))?;
+            // A batch holds, per run in flight, a run start or a decision and the losses and
+            // returns before it.
             let topic = orchestrator_to_agent_topic::<Command>(
                 &node,
                 &services::command(&exp.name, uav),
-                8,
+                8 * k,
             )?;
             // Notifiers: the orchestrator, and any agent that asks this one for a catch-up.
             let event = node
@@ -458,7 +463,7 @@ impl OrchestratorPorts {
             .max_publishers(m + 2)
             .max_subscribers(2)
             .max_nodes(nodes)
-            .subscriber_max_buffer_size(16)
+            .subscriber_max_buffer_size(16 + 2 * k)
             .create()
             .map_err(iox("creating the reply service"))?;
         let reply_event = node
@@ -471,7 +476,7 @@ impl OrchestratorPorts {
             .map_err(iox("creating the reply event"))?;
         let reply = reply_topic
             .subscriber_builder()
-            .buffer_size(16)
+            .buffer_size(16 + 2 * k)
             .create()
             .map_err(iox("reply subscriber"))?;
         let reply_listener = reply_event
@@ -485,7 +490,7 @@ impl OrchestratorPorts {
             .max_publishers(m + 2)
             .max_subscribers(m + 2)
             .max_nodes(nodes)
-            .subscriber_max_buffer_size(sizing.peer_buffer)
+            .subscriber_max_buffer_size(sizing.peer_buffer * k)
             .create()
             .map_err(iox("creating the peer service"))?;
 
@@ -630,9 +635,9 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
         Ok(())
     }
 
-    /// Sends `cmd` to agent `uav` and wakes it. A `Command` (120 bytes) is copied into shared
-    /// memory (`send_copy`): a loan would write the same bytes.
-    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
+    /// Sends `cmds` to agent `uav`, then wakes it once. A `Command` (120 bytes) is copied into
+    /// shared memory (`send_copy`): a loan would write the same bytes.
+    fn send_all(&self, uav: u32, cmds: &[Command]) -> Result<(), TransportError> {
         let (publisher, notifier) =
             self.commands
                 .get(uav as usize)
@@ -640,9 +645,11 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
                     what: "send".into(),
                     message: format!("no UAV {uav}"),
                 })?;
-        publisher
-            .send_copy(*cmd)
-            .map_err(iox("sending a command"))?;
+        for cmd in cmds {
+            publisher
+                .send_copy(*cmd)
+                .map_err(iox("sending a command"))?;
+        }
         notifier.notify().map_err(iox("waking an agent"))?;
         Ok(())
     }
@@ -798,11 +805,16 @@ impl crate::link::AgentLink for AgentPorts {
         }
     }
 
-    /// Sends a reply to the orchestrator and wakes it.
+    /// Sends a reply to the orchestrator (without waking it).
     fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
         self.reply
             .send_copy(*reply)
             .map_err(iox("sending a reply"))?;
+        Ok(())
+    }
+
+    /// Wakes the orchestrator for the replies sent since the last wake-up.
+    fn wake_orchestrator(&self) -> Result<(), TransportError> {
         self.reply_notifier
             .notify()
             .map_err(iox("waking the orchestrator"))?;
@@ -844,6 +856,7 @@ mod tests {
         let sizing = Sizing {
             agents: 2,
             peer_buffer: 4,
+            in_flight: 1,
         };
         let ports = OrchestratorPorts::create(&exp, sizing);
         assert!(ports.is_ok(), "{name}: {:?}", ports.err());

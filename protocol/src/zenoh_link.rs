@@ -453,8 +453,12 @@ impl OrchestratorLink for ZenohOrchestrator {
         )
     }
 
-    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
-        self.put(uav, encode(Some(tag::COMMAND), cmd), "sending a command")
+    fn send_all(&self, uav: u32, cmds: &[Command]) -> Result<(), TransportError> {
+        // Each message wakes its receiver by itself.
+        for cmd in cmds {
+            self.put(uav, encode(Some(tag::COMMAND), cmd), "sending a command")?;
+        }
+        Ok(())
     }
 
     fn wake(&self, uav: u32) -> Result<(), TransportError> {
@@ -649,6 +653,11 @@ impl AgentLink for ZenohAgent {
             .put(encode(None, reply))
             .wait()
             .map_err(zerr("sending a reply"))
+    }
+
+    fn wake_orchestrator(&self) -> Result<(), TransportError> {
+        // A reply wakes the orchestrator when it arrives.
+        Ok(())
     }
 
     fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {

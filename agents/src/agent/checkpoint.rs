@@ -186,7 +186,7 @@ mod tests {
             header: Header::new(ORCHESTRATOR_ID, 7, 2, 0),
             run_seed: 99,
             n_fires: 1,
-            reserved: 0,
+            slot: 0,
             fires: [7; MAX_FIRES],
         };
         agents.iter_mut().for_each(|a| a.begin_run(&start));
@@ -280,7 +280,7 @@ mod tests {
             header: Header::new(ORCHESTRATOR_ID, 7, 0, 0),
             run_seed: 1,
             n_fires: 0,
-            reserved: 0,
+            slot: 0,
             fires: [0; MAX_FIRES],
         });
         let bytes = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));

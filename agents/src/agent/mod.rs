@@ -561,7 +561,7 @@ mod tests {
             header: Header::new(arson_protocol::ORCHESTRATOR_ID, 7, run, 0),
             run_seed: 11,
             n_fires: 0,
-            reserved: 0,
+            slot: 0,
             fires: [0; MAX_FIRES],
         }
     }

@@ -156,9 +156,21 @@ pub struct Journal {
     scratch: Vec<u8>,
 }
 
-/// The journal file of UAV `uav`, in folder `dir`.
+/// The journal file of UAV `uav`, in folder `dir`: that of its first slot of runs in flight
+/// (the only one with one run at a time), see [`slot_journal_path`].
 pub fn journal_path(dir: &Path, uav: u32) -> PathBuf {
-    dir.join(format!("uav-{uav}.journal"))
+    slot_journal_path(dir, uav, 0)
+}
+
+/// The journal file of slot `slot` of UAV `uav`'s runs in flight, in folder `dir`: each slot's
+/// runs follow each other in it (`uav-<id>.journal` for slot 0, `uav-<id>.slot-<n>.journal` for
+/// the others).
+pub fn slot_journal_path(dir: &Path, uav: u32, slot: u32) -> PathBuf {
+    if slot == 0 {
+        dir.join(format!("uav-{uav}.journal"))
+    } else {
+        dir.join(format!("uav-{uav}.slot-{slot}.journal"))
+    }
 }
 
 /// Appends the frame of `record` to `out`, encoding it in `scratch` (reused: no allocation once
@@ -497,7 +509,7 @@ mod tests {
             header: Header::new(ORCHESTRATOR_ID, 9, 3, 0),
             run_seed: 77,
             n_fires: 0,
-            reserved: 0,
+            slot: 0,
             fires: [0; MAX_FIRES],
         }
     }

@@ -7,11 +7,12 @@ use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
 use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, MAX_NOTICES, Notice, RunStart, set_contains};
 
+use super::host::Host;
 use super::store::without_store;
-use super::{CATCHUP_TIMEOUT, Host, ProcessError};
+use super::{CATCHUP_TIMEOUT, ProcessError};
 use crate::agent::Agent;
 use crate::config::AgentConfig;
-use crate::journal::{self, Record, journal_path};
+use crate::journal::{self, Record, slot_journal_path};
 
 impl Host {
     /// Takes up a run after a restart: replay, then catch up from the live UAVs.
@@ -19,20 +20,16 @@ impl Host {
         &mut self,
         ports: &impl AgentLink,
         cmd: &Command,
+        start: &RunStart,
+        alive: &[u64; AGENT_SET_WORDS],
+        notices: Option<&[Notice]>,
     ) -> Result<(), ProcessError> {
         let (Some(agent), Some(dir)) = (&self.agent, &self.journal_dir) else {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         };
         let config = agent.config().clone();
         let dir = dir.clone();
-        let Some((start, alive, notices)) = ports.take_control(&cmd.header, |c| {
-            (c.run_start, c.alive, c.notices().map(<[_]>::to_vec))
-        })?
-        else {
-            return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
-        };
-        let start = &start;
-        let path = journal_path(&dir, self.uav);
+        let path = slot_journal_path(&dir, self.uav, self.slot);
         let read = journal::read(&path)?;
         let (run_at, run_records) = read.restorable(config.experiment_id, start.header.run);
         if read.skipped_bytes > 0 {
@@ -78,8 +75,8 @@ impl Host {
                     ports,
                     &config,
                     start,
-                    &alive,
-                    notices.as_deref(),
+                    alive,
+                    notices,
                     cmd.completed_decisions,
                     checkpoint,
                 ) {
@@ -113,7 +110,7 @@ impl Host {
             if peer == self.uav {
                 continue;
             }
-            if set_contains(&alive, peer) {
+            if set_contains(alive, peer) {
                 agent.peer_back(peer);
                 records.push(Record::PeerBack { uav: peer });
             } else if !agent.is_lost(peer) {
@@ -150,7 +147,7 @@ impl Host {
         self.agent = Some(agent);
         self.run = Some(start.header.run);
 
-        let caught_up = match self.catch_up(ports, &config, &alive) {
+        let caught_up = match self.catch_up(ports, &config, alive) {
             Ok(n) => n,
             Err(ProcessError::Transport(e)) => {
                 tracing::error!(uav = self.uav, "catch-up failed: {e}");
@@ -168,7 +165,7 @@ impl Host {
         self.flush_journal()?;
         let mut r = Reply::new(self.header(), reply::RESUMED);
         r.detail = caught_up.min(u64::from(u32::MAX)) as u32;
-        Ok(ports.send_reply(&r)?)
+        self.send(ports, &r)
     }
 
     /// Asks every live UAV (request-response) for what it published after its last message this
@@ -200,7 +197,7 @@ impl Host {
             } else if let Some(dir) = self.journal_dir.clone() {
                 // A lost UAV cannot answer; its journal holds every message it published (those
                 // of a decision that never completed are ignored by the state machine).
-                let read = journal::read(&journal_path(&dir, peer))?;
+                let read = journal::read(&slot_journal_path(&dir, peer, self.slot))?;
                 let from = next_wanted(self, peer);
                 let experiment_id = config.experiment_id;
                 let (_, records) = read.restorable(experiment_id, run);

@@ -8,7 +8,8 @@ use arson_protocol::agent_to_agent::{
 use arson_protocol::orchestrator_to_agent::checkpoint_every;
 use arson_protocol::rejection::Rejection;
 
-use super::{Host, ProcessError};
+use super::ProcessError;
+use super::host::Host;
 use crate::journal::{JournalError, JournaledMessage, Record};
 
 impl Host {

@@ -39,8 +39,8 @@ impl<F: Fleet> Fleet for Timed<F> {
         self.started[uav as usize] = Some(Instant::now());
         self.inner.dispatch(uav, obs, expected)
     }
-    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, F::Error> {
-        let r = self.inner.collect(uav, out);
+    async fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, F::Error> {
+        let r = self.inner.collect(uav, out).await;
         if let Some(t0) = self.started[uav as usize].take() {
             self.decisions_ns.push(t0.elapsed().as_nanos() as u64);
         }
@@ -52,8 +52,8 @@ impl<F: Fleet> Fleet for Timed<F> {
     fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), F::Error> {
         self.inner.peer_lost(lost, first_invalid_seq)
     }
-    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, F::Error> {
-        self.inner.restart(uav, resume)
+    async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, F::Error> {
+        self.inner.restart(uav, resume).await
     }
     fn peer_back(&mut self, uav: u32) -> Result<(), F::Error> {
         self.inner.peer_back(uav)

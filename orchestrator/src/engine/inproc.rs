@@ -116,7 +116,7 @@ impl Fleet for InprocFleet {
         Ok(Outcome::Done)
     }
 
-    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
+    async fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
         let Some((obs, expected)) = self.dispatched[uav as usize].take() else {
             return Err(InprocError::NotDispatched { uav });
         };
@@ -147,7 +147,7 @@ impl Fleet for InprocFleet {
         Ok(())
     }
 
-    fn restart(&mut self, _uav: u32, _resume: &Resume) -> Result<Outcome, InprocError> {
+    async fn restart(&mut self, _uav: u32, _resume: &Resume) -> Result<Outcome, InprocError> {
         Ok(Outcome::Done)
     }
 

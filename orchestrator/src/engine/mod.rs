@@ -99,9 +99,26 @@ pub enum LoopError {
         /// The digest it reported.
         reported: u64,
     },
+    /// [`run_one`] drove a fleet that did not answer at once (one shared by runs in flight,
+    /// which only `engine::flight` drives): a bug of the caller.
+    #[error("run {run} waited for a fleet that only runs in flight can drive")]
+    WouldWait {
+        /// The run.
+        run: u64,
+    },
 }
 
 /// The M agents of an experiment, however they are hosted.
+///
+/// The two calls that wait for an agent's answer ([`Fleet::collect`], [`Fleet::restart`]) are
+/// `async`: a fleet that answers at once (in-process, or one run at a time over ipc) completes
+/// them in their first poll ([`run_one`]), and a fleet shared by several runs in flight returns
+/// `Pending` until the batch that carries the answer has come back, while the other runs go on
+/// (`engine::flight`).
+#[expect(
+    async_fn_in_trait,
+    reason = "a run's future is polled on the thread that made it: no fleet future crosses threads"
+)]
 pub trait Fleet {
     /// What can go wrong talking to an agent, or in the loop's own checks of what it said.
     type Error: std::error::Error + Send + Sync + 'static + From<LoopError>;
@@ -137,7 +154,7 @@ pub trait Fleet {
 
     /// Takes the decision `uav` was dispatched for; its outbox is copied into `out` when it is
     /// `Done`.
-    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, Self::Error>;
+    async fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, Self::Error>;
 
     /// Loses `uav` now (a scheduled fault: under ipc its process is killed).
     fn kill(&mut self, uav: u32) -> Result<(), Self::Error>;
@@ -147,7 +164,7 @@ pub trait Fleet {
     fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), Self::Error>;
 
     /// Starts `uav` again after a loss.
-    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, Self::Error>;
+    async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, Self::Error>;
 
     /// Tells the live UAVs that `uav` is back.
     fn peer_back(&mut self, uav: u32) -> Result<(), Self::Error>;
@@ -361,7 +378,7 @@ impl<'c> Run<'c> {
             header: self.header(),
             run_seed: self.run_seed,
             n_fires: 0,
-            reserved: 0,
+            slot: 0,
             fires: [0; MAX_FIRES],
         };
         // Only the psychic is told where the fires are.
@@ -526,7 +543,7 @@ impl<'c> Run<'c> {
     }
 
     /// Starts `uav` again at `t_s` and lets it take up its route.
-    fn resume<F: Fleet>(
+    async fn resume<F: Fleet>(
         &mut self,
         fleet: &mut F,
         uav: usize,
@@ -558,7 +575,7 @@ impl<'c> Run<'c> {
         let f = &mut self.flights[uav];
         f.status = Status::Flying;
         f.base_t_s = t_s;
-        if fleet.restart(uav as u32, &resume)? == Outcome::Lost {
+        if fleet.restart(uav as u32, &resume).await? == Outcome::Lost {
             // Died again while starting: lost again at the same point.
             return self.lose(fleet, uav, t_s, sample_code);
         }
@@ -573,11 +590,11 @@ impl<'c> Run<'c> {
             kind: notice::BACK,
         });
         fleet.peer_back(uav as u32)?;
-        self.turn(fleet, uav, t_s, sample_code)
+        self.turn(fleet, uav, t_s, sample_code).await
     }
 
     /// One UAV's turn at its current cell: decide, score, share, schedule its next arrival.
-    fn turn<F: Fleet>(
+    async fn turn<F: Fleet>(
         &mut self,
         fleet: &mut F,
         uav: usize,
@@ -587,6 +604,7 @@ impl<'c> Run<'c> {
         let cell = self.flights[uav].position;
         let dispatched = self.dispatch(fleet, uav, t_s, cell, sample_code)?;
         self.finish(fleet, uav, t_s, sample_code, dispatched)
+            .await
     }
 
     /// The first half of a turn: `uav` decides at `cell` on what the channel delivered to it by
@@ -611,7 +629,7 @@ impl<'c> Run<'c> {
 
     /// The second half of a turn: takes the decision, scores it, shares it and schedules the
     /// UAV's next arrival.
-    fn finish<F: Fleet>(
+    async fn finish<F: Fleet>(
         &mut self,
         fleet: &mut F,
         uav: usize,
@@ -620,7 +638,7 @@ impl<'c> Run<'c> {
         dispatched: Outcome,
     ) -> Result<(), F::Error> {
         let outcome = match dispatched {
-            Outcome::Done => fleet.collect(uav as u32, &mut self.out)?,
+            Outcome::Done => fleet.collect(uav as u32, &mut self.out).await?,
             Outcome::Lost => Outcome::Lost,
         };
         if outcome == Outcome::Lost {
@@ -865,13 +883,30 @@ impl<'c> Run<'c> {
     }
 }
 
-/// Runs run number `run` of the experiment `cfg` on `fleet`.
+/// Runs run number `run` of the experiment `cfg` on `fleet`, a fleet that answers every call at
+/// once (in-process, or one run at a time over ipc).
 pub fn run_one<F: Fleet>(cfg: &RunConfig, fleet: &mut F, run: u64) -> Result<RunRecord, F::Error> {
     run_one_traced(cfg, fleet, run, None)
 }
 
 /// [`run_one`], handing every event to `trace` as it happens.
 pub fn run_one_traced<F: Fleet>(
+    cfg: &RunConfig,
+    fleet: &mut F,
+    run: u64,
+    trace: Option<&mut dyn FnMut(TraceEvent)>,
+) -> Result<RunRecord, F::Error> {
+    let future = std::pin::pin!(drive_run(cfg, fleet, run, trace));
+    let mut context = std::task::Context::from_waker(std::task::Waker::noop());
+    match future.poll(&mut context) {
+        std::task::Poll::Ready(record) => record,
+        std::task::Poll::Pending => Err(LoopError::WouldWait { run }.into()),
+    }
+}
+
+/// The event loop of run number `run` of `cfg` on `fleet`, handing every event to `trace`: it
+/// waits where the fleet's answers are not there yet (see [`Fleet`]).
+pub async fn drive_run<F: Fleet>(
     cfg: &RunConfig,
     fleet: &mut F,
     run: u64,
@@ -945,7 +980,7 @@ pub fn run_one_traced<F: Fleet>(
         let (l0, r0) = (r.lost.len(), r.restarted.len());
         r.apply_faults(fleet, 0.0)?;
         let decided = if r.is_flying(uav) {
-            r.turn(fleet, uav, 0.0, sample::NONE)?;
+            r.turn(fleet, uav, 0.0, sample::NONE).await?;
             r.is_flying(uav).then_some((uav, 0.0, sample::NONE))
         } else {
             None
@@ -972,7 +1007,7 @@ pub fn run_one_traced<F: Fleet>(
         r.now_t_s = t_s;
         let decided = match r.flights[uav].status {
             Status::Down { sample_code, .. } => {
-                r.resume(fleet, uav, t_s, sample_code)?;
+                r.resume(fleet, uav, t_s, sample_code).await?;
                 Some(sample_code)
             }
             Status::Flying => {
@@ -999,7 +1034,7 @@ pub fn run_one_traced<F: Fleet>(
                         // happened. Its decision is taken (and dropped) to keep the fleet in step.
                         r.unsampled += 1;
                         if outcome == Outcome::Done {
-                            fleet.collect(u as u32, &mut r.out)?;
+                            fleet.collect(u as u32, &mut r.out).await?;
                         }
                         continue;
                     }
@@ -1013,7 +1048,7 @@ pub fn run_one_traced<F: Fleet>(
                     f.position = cell;
                     f.in_flight = false;
                     r.look(u as u32, cell, t);
-                    r.finish(fleet, u, t, code, outcome)?;
+                    r.finish(fleet, u, t, code, outcome).await?;
                     let decided = r.is_flying(u).then_some((u, t, code));
                     emit(&mut r, l0, r0, decided, &mut trace);
                 }
@@ -1084,8 +1119,8 @@ mod tests {
         fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), InprocError> {
             self.inner.peer_lost(lost, first_invalid_seq)
         }
-        fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
-            self.inner.restart(uav, resume)
+        async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
+            self.inner.restart(uav, resume).await
         }
         fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
             self.inner.peer_back(uav)
@@ -1109,8 +1144,8 @@ mod tests {
             self.most_outstanding = self.most_outstanding.max(outstanding);
             self.inner.dispatch(uav, obs, expected)
         }
-        fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
-            self.inner.collect(uav, out)?;
+        async fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, InprocError> {
+            self.inner.collect(uav, out).await?;
             let decision = self.decisions.iter().filter(|d| d.0 == uav).count();
             if self.wrong_digest == Some((uav, decision)) {
                 out.belief_digest ^= 1;

@@ -19,8 +19,10 @@
 mod link;
 mod options;
 mod phase;
+mod flight;
 mod process;
 mod replies;
+mod runs;
 mod slots;
 
 use std::os::unix::process::ExitStatusExt as _;
@@ -30,14 +32,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use arson_agents::Outbox;
 use arson_agents::prior::PriorMap;
-use arson_protocol::agent_to_agent::PeerMessage;
-use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
+use arson_protocol::agent_to_orchestrator::{Reply, reply};
 use arson_protocol::link::OrchestratorLink;
-use arson_protocol::orchestrator_to_agent::{
-    Command, Control, Observation, PriorChunk, RunStart, Setup, command,
-};
+use arson_protocol::orchestrator_to_agent::{Command, Control, PriorChunk, Setup, command};
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::secret::Secret;
 use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
@@ -51,7 +49,9 @@ use process::AgentProcess;
 pub use slots::LOCK_DIR;
 use slots::{NameLock, clean, lock_name};
 
-use super::{Fleet, Outcome, Resume};
+pub use flight::run_in_flight;
+use runs::RunSlot;
+
 use crate::config::{RunConfig, Transport};
 
 pub use crate::ipc_limits::{MAX_IPC_AGENTS, MAX_PEER_BUFFER, SLOTS};
@@ -114,16 +114,15 @@ pub struct IpcFleet {
     prior_map: Option<Arc<PriorMap>>,
     /// Each UAV's process; `None` while it is dead.
     children: Vec<Option<AgentProcess>>,
-    /// Per UAV: the time of the decision it was dispatched for and has not been collected.
-    pub(super) dispatched: Vec<Option<f64>>,
-    /// The run's [`Fleet::keep_from`] mark, told with every `DECIDE`.
-    keep_from_t_s: f64,
-    /// Per UAV: replies read while waiting for another UAV's (several decide at once).
-    pub(super) early: Vec<std::collections::VecDeque<Reply>>,
+    /// The runs in flight, one per slot of the agents (one run at a time: slot 0 only).
+    slots: Vec<RunSlot>,
+    /// Per UAV: commands not yet sent ([`IpcFleet::flush`] sends each agent's with one
+    /// wake-up).
+    pending: Vec<Vec<Command>>,
+    /// Agents to wake after the next flush (the loop's hints).
+    wakes: Vec<u32>,
     /// Sequence number of the last reply accepted from each agent process.
     last_reply_seq: Vec<Option<u64>>,
-    /// Agents found dead by the fleet itself, not yet reported to the loop.
-    noticed: Vec<u32>,
     /// Hangs and crashes since the last [`IpcFleet::take_incidents`].
     incidents: Vec<Incident>,
     /// Replies read but not yet taken.
@@ -140,7 +139,6 @@ pub struct IpcFleet {
     experiment_id: u64,
     /// Cells of the grid.
     cells: u32,
-    run: u32,
     seq: u64,
     journal_dir: PathBuf,
     keep_journals: bool,
@@ -221,6 +219,7 @@ impl IpcFleet {
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
+            in_flight: cfg.in_flight as usize,
         };
         let mut options = options;
         if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
@@ -251,23 +250,26 @@ impl IpcFleet {
             Link::Shm(Box::new(Self::create_ports(&experiment, sizing, &name)?))
         };
         let m = cfg.agents as usize;
+        let in_flight = cfg.in_flight;
         let experiment_id = cfg.experiment_id();
         let mut fleet = Self {
             ports: Some(ports),
             experiment,
             setups: (0..cfg.agents)
                 .map(|uav| {
-                    cfg.agent_config(uav, experiment_id)
-                        .to_setup(ORCHESTRATOR_ID)
+                    let mut setup = cfg
+                        .agent_config(uav, experiment_id)
+                        .to_setup(ORCHESTRATOR_ID);
+                    setup.in_flight = in_flight;
+                    setup
                 })
                 .collect(),
             prior_map: cfg.shared_prior_map(),
             children: (0..m).map(|_| None).collect(),
-            dispatched: vec![None; m],
-            keep_from_t_s: f64::NEG_INFINITY,
-            early: vec![std::collections::VecDeque::new(); m],
+            slots: (0..in_flight).map(|_| RunSlot::new(m)).collect(),
+            pending: vec![Vec::new(); m],
+            wakes: Vec::new(),
             last_reply_seq: vec![None; m],
-            noticed: Vec::new(),
             incidents: Vec::new(),
             inbox: std::collections::VecDeque::new(),
             configured: vec![false; m],
@@ -278,7 +280,6 @@ impl IpcFleet {
             reported: [0; KINDS],
             experiment_id,
             cells: cfg.cells() as u32,
-            run: 0,
             seq: 0,
             journal_dir,
             keep_journals,
@@ -305,12 +306,12 @@ impl IpcFleet {
                     }
                 }
                 for uav in 0..cfg.agents {
-                    fleet.respawn_retrying(uav, &Phase::Starting)?;
+                    fleet.respawn_retrying(0, uav, &Phase::Starting)?;
                 }
             }
             Err(WaitError::Failed(e)) => return Err(e),
         }
-        fleet.noticed.clear();
+        fleet.slots.iter_mut().for_each(|s| s.noticed.clear());
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
     }
@@ -333,7 +334,8 @@ impl IpcFleet {
             self.stop(uav, &mut child);
         }
         self.configured[uav as usize] = false;
-        self.noticed.push(uav);
+        self.pending[uav as usize].clear();
+        self.notice_everywhere(uav);
         self.incidents.push(Incident {
             uav,
             kind: IncidentKind::Hung,
@@ -396,10 +398,26 @@ impl IpcFleet {
         self.ports.as_ref().ok_or(IpcError::Interrupted)
     }
 
-    fn header(&mut self) -> Header {
-        let h = Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, self.seq);
+    /// A header of the run in slot `slot`.
+    fn header_in(&mut self, slot: usize) -> Header {
+        let run = self.slots.get(slot).map_or(0, |s| s.run);
+        let h = Header::new(ORCHESTRATOR_ID, self.experiment_id, run, self.seq);
         self.seq += 1;
         h
+    }
+
+    /// A header of the fleet's own commands (setups, prior maps).
+    fn header(&mut self) -> Header {
+        self.header_in(0)
+    }
+
+    /// Every run in flight is to hear that `uav` was found dead.
+    fn notice_everywhere(&mut self, uav: u32) {
+        for s in &mut self.slots {
+            if !s.noticed.contains(&uav) {
+                s.noticed.push(uav);
+            }
+        }
     }
 
     fn is_alive(&self, uav: u32) -> bool {
@@ -514,8 +532,9 @@ impl IpcFleet {
         if process.is_child() {
             process.kill_and_reap();
         } else if let Some(ports) = &self.ports {
+            let run = self.slots.first().map_or(0, |s| s.run);
             let cmd = Command::new(
-                Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, 0),
+                Header::new(ORCHESTRATOR_ID, self.experiment_id, run, 0),
                 command::SHUTDOWN,
             );
             let _ = ports.send(uav, &cmd);
@@ -583,7 +602,12 @@ impl IpcFleet {
                     self.failures.push((uav as u32, status.clone()));
                 }
                 self.configured[uav] = false;
-                self.noticed.push(uav as u32);
+                self.pending[uav].clear();
+                for s in &mut self.slots {
+                    if !s.noticed.contains(&(uav as u32)) {
+                        s.noticed.push(uav as u32);
+                    }
+                }
                 any = true;
             }
         }
@@ -643,10 +667,10 @@ impl IpcFleet {
     }
 
     /// [`IpcFleet::respawn`], tried again when the new process dies too (at most 5 times).
-    fn respawn_retrying(&mut self, uav: u32, during: &Phase) -> Result<(), IpcError> {
+    fn respawn_retrying(&mut self, slot: usize, uav: u32, during: &Phase) -> Result<(), IpcError> {
         const ATTEMPTS: u32 = 5;
         for attempt in 1..=ATTEMPTS {
-            match self.respawn(uav, during) {
+            match self.respawn(slot, uav, during) {
                 Ok(()) => return Ok(()),
                 Err(WaitError::Died) if attempt < ATTEMPTS => {
                     tracing::warn!(uav, attempt, "agent died while starting: starting it again");
@@ -663,12 +687,14 @@ impl IpcFleet {
         Ok(())
     }
 
-    /// Starts UAV `uav`'s agent process (again) and configures it.
-    fn respawn(&mut self, uav: u32, during: &Phase) -> Result<(), WaitError> {
+    /// Starts UAV `uav`'s agent process (again) for the run in `slot` and configures it.
+    fn respawn(&mut self, slot: usize, uav: u32, during: &Phase) -> Result<(), WaitError> {
         if let Some(mut child) = self.children[uav as usize].take() {
             self.stop(uav, &mut child);
+            self.notice_everywhere(uav);
         }
-        self.noticed.retain(|&u| u != uav);
+        self.slots[slot].noticed.retain(|&u| u != uav);
+        self.pending[uav as usize].clear();
         self.clean("a dead agent left", false);
         if let Some(link) = &self.ports {
             if !link.await_gone(uav) {
@@ -680,9 +706,14 @@ impl IpcFleet {
             }
             link.forget(uav);
         }
-        // What the dead process sent and nobody read (no other agent is talking now).
-        self.inbox.clear();
-        while self.ports()?.try_reply()?.is_some() {}
+        // What the dead process sent and nobody read goes; the others' replies (of other runs in
+        // flight) stay for their runs.
+        self.inbox.retain(|r| r.header.sender != uav);
+        while let Some(r) = self.ports()?.try_reply()? {
+            if r.header.sender != uav {
+                self.inbox.push_back(r);
+            }
+        }
         self.spawn(uav)?;
         if let Launch::Hand { wait } = self.options.launch {
             tracing::warn!(
@@ -694,20 +725,20 @@ impl IpcFleet {
                 self.experiment.name()
             );
             self.with_timeout(wait, |fleet| {
-                fleet.await_one(uav, reply::READY, &Phase::WaitingForAgents)
+                fleet.await_one(slot, uav, reply::READY, &Phase::WaitingForAgents)
             })?;
         } else {
-            self.await_one(uav, reply::READY, during)?;
+            self.await_one(slot, uav, reply::READY, during)?;
         }
         if let Some(map) = self.prior_map.clone() {
             for chunk in PriorChunk::split(map.values()) {
                 self.send_with_control(uav, command::PRIOR, |c| c.prior = chunk)?;
-                self.await_one(uav, reply::PRIOR_OK, during)?;
+                self.await_one(slot, uav, reply::PRIOR_OK, during)?;
             }
         }
         let setup = self.setups[uav as usize];
         self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
-        self.await_one(uav, reply::SETUP_OK, during)?;
+        self.await_one(slot, uav, reply::SETUP_OK, during)?;
         self.configured[uav as usize] = true;
         Ok(())
     }
@@ -719,10 +750,21 @@ impl IpcFleet {
         kind: u32,
         fill: impl FnOnce(&mut Control),
     ) -> Result<(), IpcError> {
-        let header = self.header();
-        let ports = self.ports()?;
-        ports.send_control(uav, header, fill)?;
-        ports.send(uav, &Command::new(header, kind))?;
+        self.send_with_control_in(0, uav, kind, fill)
+    }
+
+    /// [`IpcFleet::send_with_control`] for the run in `slot`: the control part goes at once, the
+    /// command with the next batch (after it).
+    fn send_with_control_in(
+        &mut self,
+        slot: usize,
+        uav: u32,
+        kind: u32,
+        fill: impl FnOnce(&mut Control),
+    ) -> Result<(), IpcError> {
+        let header = self.header_in(slot);
+        self.ports()?.send_control(uav, header, fill)?;
+        self.queue(uav, Command::new(header, kind));
         Ok(())
     }
 
@@ -743,22 +785,21 @@ impl IpcFleet {
         })
     }
 
-    /// Sends `cmd` (with a fresh header) to every live agent but `except`.
-    fn broadcast(&mut self, mut cmd: Command, except: u32) -> Result<(), IpcError> {
-        cmd.header = self.header();
+    /// Queues `cmd` for every live agent but `except`.
+    fn broadcast(&mut self, cmd: Command, except: u32) {
         for uav in 0..self.children.len() as u32 {
             if uav != except && self.is_alive(uav) {
-                self.ports()?.send(uav, &cmd)?;
+                self.queue(uav, cmd);
             }
         }
-        Ok(())
     }
 
     fn shutdown(&mut self) {
         if let Some(ports) = &self.ports {
+            let run = self.slots.first().map_or(0, |s| s.run);
             for uav in 0..self.children.len() as u32 {
                 let cmd = Command::new(
-                    Header::new(ORCHESTRATOR_ID, self.experiment_id, self.run, 0),
+                    Header::new(ORCHESTRATOR_ID, self.experiment_id, run, 0),
                     command::SHUTDOWN,
                 );
                 let _ = ports.send(uav, &cmd);
@@ -816,233 +857,8 @@ impl Drop for IpcFleet {
     }
 }
 
-impl Fleet for IpcFleet {
-    type Error = IpcError;
-
-    fn begin_run(&mut self, start: &RunStart) -> Result<(), IpcError> {
-        self.run = start.header.run;
-        self.keep_from_t_s = f64::NEG_INFINITY;
-        self.dispatched.fill(None);
-        self.early
-            .iter_mut()
-            .for_each(std::collections::VecDeque::clear);
-        // Every run starts with all M UAVs: agents lost in the previous run come back afresh.
-        let before = self.incidents.len();
-        self.check_children();
-        // A crash found between two runs costs no run a UAV: say so where it is reported.
-        for incident in &mut self.incidents[before..] {
-            incident.detail.push_str(&format!(
-                "; found before run {} started, which has all its UAVs",
-                self.run
-            ));
-        }
-        if let Some(e) = self.take_failure() {
-            return Err(e);
-        }
-        for uav in 0..self.children.len() as u32 {
-            if !self.is_alive(uav) {
-                self.respawn_retrying(uav, &Phase::Restarting { run: self.run })?;
-            }
-        }
-        self.noticed.clear();
-        for uav in 0..self.children.len() as u32 {
-            self.send_with_control(uav, command::RUN_START, |c| c.run_start = *start)?;
-        }
-        Ok(())
-    }
-
-    fn broadcast(&mut self, _msg: &PeerMessage) -> Result<(), IpcError> {
-        // The sender published it on the peer topic itself; every radio hears it there.
-        Ok(())
-    }
-
-    fn prepare(&mut self, uav: u32) -> Result<(), IpcError> {
-        let idle = self.is_alive(uav) && self.dispatched.get(uav as usize) == Some(&None);
-        if self.options.prewake.is_some() && idle {
-            self.ports()?.wake(uav)?;
-        }
-        Ok(())
-    }
-
-    fn dispatch(
-        &mut self,
-        uav: u32,
-        obs: &Observation,
-        expected: u64,
-    ) -> Result<Outcome, IpcError> {
-        // Once per decision, so a Ctrl-C is noticed even when no wait ever runs out.
-        if INTERRUPTED.load(Ordering::Relaxed) {
-            return Err(IpcError::Interrupted);
-        }
-        if self.last_check.elapsed() >= CHILD_CHECK_PERIOD {
-            self.check_children();
-            if let Some(e) = self.take_failure() {
-                return Err(e);
-            }
-            if self.last_scan.elapsed() >= NODE_SCAN_PERIOD {
-                self.last_scan = Instant::now();
-                self.clean("dead processes left", false);
-            }
-        }
-        if !self.is_alive(uav) {
-            // Found dead just now: the loop hears of it as a loss at this decision.
-            self.noticed.retain(|&u| u != uav);
-            return Ok(Outcome::Lost);
-        }
-        let mut cmd = Command::new(self.header(), command::DECIDE);
-        cmd.observation = *obs;
-        cmd.expected_messages = expected;
-        cmd.keep_from_t_s = self.keep_from_t_s;
-        self.ports()?.send(uav, &cmd)?;
-        self.dispatched[uav as usize] = Some(obs.t_s);
-        Ok(Outcome::Done)
-    }
-
-    fn keep_from(&mut self, t_s: f64) {
-        // A launched or hand-started agent may come back on a host without its journal (and
-        // so without its checkpoints): it rebuilds the run from the start out of what the
-        // others hold, so they keep all of the run.
-        if self.options.launch == Launch::Spawn {
-            self.keep_from_t_s = t_s;
-        }
-    }
-
-    fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, IpcError> {
-        let Some(t_s) = self.dispatched[uav as usize].take() else {
-            return Err(IpcError::Protocol {
-                uav,
-                message: "a decision was taken that was never asked for".into(),
-            });
-        };
-        out.confirmations.clear();
-        // Formatted only if something goes wrong: the critical path allocates nothing.
-        let during = Phase::Deciding { t_s, run: self.run };
-        let last = loop {
-            let r = match self.await_one(uav, reply::DECISION, &during) {
-                Ok(r) => r,
-                Err(WaitError::Died) => {
-                    self.noticed.retain(|&u| u != uav);
-                    out.confirmations.clear();
-                    return Ok(Outcome::Lost);
-                }
-                Err(WaitError::Failed(e)) => return Err(e),
-            };
-            out.confirmations
-                .extend(r.confirmed().iter().map(|&cell| Confirmation {
-                    header: r.header,
-                    t_s,
-                    cell,
-                    reserved: 0,
-                }));
-            if r.more == 0 {
-                break r;
-            }
-        };
-        let packet = last.packet;
-        if packet.plan.header.sender != uav
-            || packet.plan.len == 0
-            || packet.plan.cells[0] != last.next_cell
-        {
-            return Err(IpcError::Protocol {
-                uav,
-                message: "its plan and its reply disagree".into(),
-            });
-        }
-        let mut rejected = [0; KINDS];
-        rejected.copy_from_slice(&last.rejected);
-        self.rejected.add(&rejected);
-        out.posterior = (!last.posterior.is_nan()).then_some(last.posterior);
-        out.belief_digest = last.belief_digest;
-        out.evidence = (packet.has_evidence == 1).then_some(packet.evidence);
-        out.plan = packet.plan;
-        Ok(Outcome::Done)
-    }
-
-    fn kill(&mut self, uav: u32) -> Result<(), IpcError> {
-        if let Some(mut child) = self.children[uav as usize].take() {
-            tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
-            self.stop(uav, &mut child);
-            self.clean("a killed agent left", false);
-        }
-        self.noticed.retain(|&u| u != uav);
-        Ok(())
-    }
-
-    fn peer_lost(&mut self, lost: u32, first_invalid_seq: u64) -> Result<(), IpcError> {
-        let mut cmd = Command::new(Header::default(), command::PEER_LOST);
-        cmd.peer = lost;
-        cmd.first_invalid_seq = first_invalid_seq;
-        self.broadcast(cmd, lost)
-    }
-
-    fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, IpcError> {
-        let during = Phase::Restarting { run: self.run };
-        let restarted = self.respawn(uav, &during).and_then(|()| {
-            // Who is lost, and which of their messages count, before it takes up the run.
-            for &(peer, first_invalid_seq) in &resume.lost {
-                let mut cmd = Command::new(self.header(), command::PEER_LOST);
-                cmd.peer = peer;
-                cmd.first_invalid_seq = first_invalid_seq;
-                self.ports()?.send(uav, &cmd)?;
-            }
-            let header = self.header();
-            self.ports()?.send_control(uav, header, |c| {
-                c.run_start = resume.start;
-                c.alive = resume.alive;
-                if resume.notices.len() <= c.notices.len() {
-                    c.n_notices = resume.notices.len() as u32;
-                    c.notices[..resume.notices.len()].copy_from_slice(&resume.notices);
-                } else {
-                    c.n_notices = u32::MAX;
-                }
-            })?;
-            let mut cmd = Command::new(header, command::RESUME);
-            cmd.completed_decisions = resume.completed_decisions;
-            self.ports()?.send(uav, &cmd)?;
-            self.await_one(uav, reply::RESUMED, &during)
-        });
-        match restarted {
-            Ok(r) => {
-                tracing::info!(uav, caught_up = r.detail, "agent restarted");
-                Ok(Outcome::Done)
-            }
-            Err(WaitError::Died) => {
-                self.noticed.retain(|&u| u != uav);
-                Ok(Outcome::Lost)
-            }
-            // A peer it was catching up from died meanwhile: try again later, when that peer is
-            // known lost and its messages are asked of another.
-            Err(WaitError::Failed(IpcError::Refused { code, .. }))
-                if code == error::RESUME_FAILED
-                    && (self.check_children() || self.noticed.iter().any(|&u| u != uav)) =>
-            {
-                tracing::warn!(uav, "a peer died during the catch-up: restart put off");
-                self.kill(uav)?;
-                Ok(Outcome::Lost)
-            }
-            Err(WaitError::Failed(e)) => Err(e),
-        }
-    }
-
-    fn peer_back(&mut self, uav: u32) -> Result<(), IpcError> {
-        let mut cmd = Command::new(Header::default(), command::PEER_BACK);
-        cmd.peer = uav;
-        self.broadcast(cmd, uav)
-    }
-
-    fn take_lost(&mut self) -> Vec<u32> {
-        let mut lost = std::mem::take(&mut self.noticed);
-        lost.sort_unstable();
-        lost.dedup();
-        lost
-    }
-
-    fn take_rejected(&mut self) -> [u64; KINDS] {
-        let mut delta = [0; KINDS];
-        for (i, d) in delta.iter_mut().enumerate() {
-            *d = self.rejected.counts[i] - self.reported[i];
-        }
-        self.reported = self.rejected.counts;
-        delta
-    }
+/// Whether the fleet starts its agents as children on this host (the only launch that keeps
+/// their journals at hand for a restart).
+fn launch_is_spawn(options: &IpcOptions) -> bool {
+    options.launch == Launch::Spawn
 }

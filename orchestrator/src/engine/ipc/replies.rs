@@ -26,7 +26,8 @@ impl IpcFleet {
             Err(Rejection::Uav)
         } else if r.kind != reply::READY
             && (h.experiment_id != self.experiment_id
-                || (matches!(r.kind, reply::DECISION | reply::RESUMED) && h.run != self.run))
+                || (matches!(r.kind, reply::DECISION | reply::RESUMED)
+                    && self.slot_of(h.run).is_none()))
         {
             Err(Rejection::Run)
         } else {
@@ -105,6 +106,8 @@ impl IpcFleet {
         waiting_for: Option<u32>,
         during: &Phase,
     ) -> Result<Reply, WaitError> {
+        // Nothing is awaited that was not sent.
+        self.flush()?;
         let start = Instant::now();
         loop {
             if let Some(r) = self.try_reply()? {
@@ -204,17 +207,18 @@ impl IpcFleet {
         Ok(())
     }
 
-    /// Waits for a reply of `kind` from `uav`. A valid reply of another agent that was dispatched
-    /// a decision (the lookahead lets several decide at once) is kept for its turn; any other is
-    /// out of turn (counted as a wrong UAV id).
+    /// Waits for a reply of `kind` from `uav` in the run of `slot`. A valid reply of another
+    /// run's or agent's decision (several decide at once) is kept for its turn; any other is out
+    /// of turn (counted as a wrong UAV id).
     pub(super) fn await_one(
         &mut self,
+        slot: usize,
         uav: u32,
         kind: u32,
         during: &Phase,
     ) -> Result<Reply, WaitError> {
         loop {
-            if let Some(r) = self
+            if let Some(r) = self.slots[slot]
                 .early
                 .get_mut(uav as usize)
                 .and_then(VecDeque::pop_front)
@@ -223,22 +227,25 @@ impl IpcFleet {
                 return Ok(r);
             }
             let r = self.next_reply(Some(uav), during)?;
-            let sender = r.header.sender as usize;
-            if sender != uav as usize && self.dispatched.get(sender).is_some_and(Option::is_some) {
-                self.early[sender].push_back(r);
+            if self.keep_for_its_run(&r) {
                 continue;
             }
             if r.header.sender != uav {
-                if self.rejected.count(Rejection::Uav) {
-                    tracing::warn!(
-                        sender = r.header.sender,
-                        "reply out of turn refused (further ones are counted, not logged)"
-                    );
-                }
+                self.out_of_turn(&r);
                 continue;
             }
             expect_kind(&r, kind, during)?;
             return Ok(r);
+        }
+    }
+
+    /// Counts a reply nobody waits for (as a wrong UAV id).
+    pub(super) fn out_of_turn(&mut self, r: &Reply) {
+        if self.rejected.count(Rejection::Uav) {
+            tracing::warn!(
+                sender = r.header.sender,
+                "reply out of turn refused (further ones are counted, not logged)"
+            );
         }
     }
 }
