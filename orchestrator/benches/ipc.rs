@@ -14,7 +14,8 @@
 //! 5. the clock's lookahead under latency.
 //!
 //! `ARSON_BENCH_M=1,4` limits parts 2 and 3 to those M; `ARSON_BENCH_PART=lookahead` (or
-//! `strategies`, or `loan`: a loan filled in place against `send_copy`) runs one part,
+//! `strategies`, or `loan`: a loan filled in place against `send_copy`, or `flight`: the
+//! targets' workloads with one run at a time and with runs in flight) runs one part,
 //! `decisions` parts 1 to 3. The agent binary is `target/release/arson-agent` when it was
 //! built (`cargo build --release`), else this program serves as the agent itself.
 
@@ -24,6 +25,7 @@ use std::time::{Duration, Instant};
 use arson_orchestrator::config::{RawConfig, validate};
 use arson_orchestrator::engine::inproc::InprocFleet;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcFleet, IpcOptions};
+use arson_orchestrator::experiment::{NO_PROGRESS, run_ipc};
 use iceoryx2::prelude::*;
 
 mod common;
@@ -200,6 +202,66 @@ fn ping_once(spin: bool, warm: bool) -> (f64, f64) {
     (s.median_us, s.p99_us)
 }
 
+/// Runs in flight (issue 31): the targets' workloads under ipc with one run at a time and with
+/// the default number in flight, against the in-process engine on this one thread, and the end
+/// to end cost per decision against the warm event round trip.
+fn in_flight(agent: &AgentCommand, warm_us: f64) {
+    println!(
+        "runs in flight: whole experiments (agents' start included), in-process on one thread \
+         for reference:"
+    );
+    println!(
+        "{:>4} {:>11} {:>6} {:>6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>9}",
+        "M", "policy", "grid", "runs", "in flight", "decisions", "wall s", "us/dec", "/inproc",
+        "/warm rtt"
+    );
+    let workloads: [(u32, &str, &str, i64); 4] = [
+        (1, "greedy", "10x10", 5000),
+        (4, "greedy-fee", "10x10", 2000),
+        (16, "greedy-fee", "20x20", 300),
+        (64, "greedy-fee", "20x20", 40),
+    ];
+    for (m, policy, grid, runs) in workloads {
+        let raw = RawConfig {
+            agents: Some(i64::from(m)),
+            runs: Some(runs),
+            policy: Some(policy.into()),
+            grid: Some(grid.into()),
+            ..RawConfig::default()
+        };
+        let default_cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let inproc = run(&default_cfg, InprocFleet::new(&default_cfg));
+        let decisions = inproc.decisions;
+        let row = |k: &str, wall: f64| {
+            let per = wall * 1e6 / decisions as f64;
+            println!(
+                "{m:>4} {policy:>11} {grid:>6} {runs:>6} {k:>9} {decisions:>10} {wall:>10.3} \
+                 {per:>10.2} {:>8.2} {:>9.2}",
+                wall / inproc.wall.as_secs_f64(),
+                per / warm_us
+            );
+        };
+        row("inproc", inproc.wall.as_secs_f64());
+        for k in [1, default_cfg.in_flight] {
+            let mut cfg = default_cfg.clone();
+            cfg.in_flight = k;
+            let options = IpcOptions::new(agent.clone(), m);
+            let t0 = Instant::now();
+            let (records, _, stopped) =
+                run_ipc(&cfg, &options, NO_PROGRESS).unwrap_or_else(|e| panic!("{e}"));
+            let wall = t0.elapsed().as_secs_f64();
+            assert!(stopped.is_none(), "{stopped:?}");
+            assert_eq!(records.len() as i64, runs);
+            row(&k.to_string(), wall);
+        }
+    }
+    println!(
+        "targets: ipc at most 5 x inproc at M = 1 and 4, 8 x at M = 16; with the default in \
+         flight, per decision at most 2 x the warm round trip ({:.1} us) at M = 4 and 16",
+        2.0 * warm_us
+    );
+}
+
 /// The clock's lookahead under latency: the same runs one decision at a time and batched.
 fn lookahead(agent: &AgentCommand) {
     println!(
@@ -274,6 +336,10 @@ fn main() -> ExitCode {
     println!();
     if part == "strategies" {
         strategies(&agent, warm_med);
+        return ExitCode::SUCCESS;
+    }
+    if part == "flight" {
+        in_flight(&agent, warm_med);
         return ExitCode::SUCCESS;
     }
     // ARSON_BENCH_M=16 (comma-separated) measures only those M.

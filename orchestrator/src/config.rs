@@ -1294,6 +1294,58 @@ mod tests {
     }
 
     #[test]
+    fn runs_in_flight_default_to_every_run_up_to_the_cap_and_one_with_faults_or_in_process() {
+        let of = |raw: RawConfig| validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let runs = |n| RawConfig {
+            runs: Some(n),
+            ..RawConfig::default()
+        };
+        assert_eq!(of(runs(5)).in_flight, 5);
+        assert_eq!(of(runs(1000)).in_flight, DEFAULT_IN_FLIGHT_CAP);
+        let inproc = RawConfig {
+            transport: Some("inproc".into()),
+            ..runs(50)
+        };
+        assert_eq!(of(inproc).in_flight, 1);
+        let killed = RawConfig {
+            agents: Some(3),
+            kill: Some("1@5min".into()),
+            ..runs(50)
+        };
+        assert_eq!(of(killed).in_flight, 1);
+        let restarted = RawConfig {
+            restart_after: Some(TimeValue::Text("5min".into())),
+            ..runs(50)
+        };
+        assert_eq!(of(restarted).in_flight, 1);
+        // More than the runs is the runs.
+        let many = RawConfig {
+            in_flight: Some(10),
+            ..runs(3)
+        };
+        assert_eq!(of(many).in_flight, 3);
+        // Every run in flight leaves up to a peer buffer of packets in each queue: at most
+        // MAX_PEER_BUFFER in all.
+        let big = RawConfig {
+            grid: Some("50x50".into()),
+            ..runs(1000)
+        };
+        let most = (crate::ipc_limits::MAX_PEER_BUFFER / of(big.clone()).peer_buffer()) as i64;
+        assert!(most < i64::from(DEFAULT_IN_FLIGHT_CAP) * 2, "{most}");
+        let at_most = RawConfig {
+            in_flight: Some(most),
+            ..big.clone()
+        };
+        assert_eq!(i64::from(of(at_most).in_flight), most);
+        let beyond = RawConfig {
+            in_flight: Some(most + 1),
+            ..big
+        };
+        let e = validate(&beyond).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("in-flight") && e.contains(&format!("1 to {most}")), "{e}");
+    }
+
+    #[test]
     fn a_configuration_reads_back_from_its_toml_to_itself() {
         for raw in [raw(), unusual()] {
             let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));

@@ -117,6 +117,49 @@ fn ipc_equals_inproc_odds_time_pair() {
     determinism("odds-time-pair");
 }
 
+/// Issue 31: runs in flight give the runs of one run at a time and of the in-process engine,
+/// however many are in flight (one, a number that does not divide the runs, all of them),
+/// under the channel's drop, latency (the clock's lookahead) and range, and with decisions
+/// whose confirmations take several replies.
+#[test]
+fn runs_in_flight_give_the_runs_of_one_at_a_time_and_of_inproc() {
+    let channel: &[&str] = &["--drop", "0.3", "--latency-s", "20", "--range-m", "600"];
+    let confirmations: &[&str] = &[
+        "--grid", "12x12", "--fires", "100", "--prior", "0.5", "--p-sure", "0.6",
+    ];
+    let common = [
+        "run", "--policy", "greedy-fee", "--agents", "4", "--seed", "21", "--runs", "13",
+        "--json",
+    ];
+    for extra in [channel, confirmations] {
+        let mut inproc = common.to_vec();
+        inproc.extend_from_slice(extra);
+        inproc.extend(["--transport", "inproc"]);
+        let reference = runs_of(&arson_output(&inproc));
+        assert_eq!(reference.as_array().map(Vec::len), Some(13));
+        for in_flight in ["1", "5", "13"] {
+            let name = unique_name("flight");
+            let mut ipc = common.to_vec();
+            ipc.extend_from_slice(extra);
+            ipc.extend(["--transport", "ipc", "--ipc-name", &name, "--in-flight", in_flight]);
+            let out = arson_output(&ipc);
+            let runs = runs_of(&out);
+            let v: serde_json::Value =
+                serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(
+                v["config"]["in_flight"].as_u64(),
+                in_flight.parse().ok(),
+                "the configuration names the runs in flight"
+            );
+            assert_eq!(
+                runs, reference,
+                "{extra:?}, {in_flight} in flight: ipc and inproc differ"
+            );
+            assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+        }
+    }
+}
+
 #[test]
 fn ipc_equals_inproc_with_many_fires_and_confirmations() {
     // Many fires and a prior near p_sure: decisions confirm many cells at once, more than one

@@ -2,8 +2,13 @@
 //!
 //! The loop waits (blocking, no CPU) for a command from the orchestrator, with a short deadline so
 //! it notices when the orchestrator is gone; on `DECIDE` it drains the peer topic into the state
-//! machine, decides, publishes its packet for the other UAVs and replies. It exits on `SHUTDOWN`,
-//! or by itself when its parent (the orchestrator) has died.
+//! machine, decides, publishes its packet for the other UAVs and replies. It answers every
+//! command queued before it wakes the orchestrator, once. It exits on `SHUTDOWN`, or by itself
+//! when its parent (the orchestrator) has died.
+//!
+//! With runs in flight the process holds one [`Agent`](crate::agent::Agent) per slot
+//! (`host.rs`), and routes each command, packet and catch-up request to the slot of its run
+//! (`runs.rs`).
 //!
 //! Every input of the state machine goes to the run's [`Journal`] before it acts. A restarted
 //! process (`RESUME`) replays its journal up to the decisions the orchestrator saw complete, then
@@ -14,15 +19,12 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use arson_protocol::agent_to_agent::{PeerMessage, PeerPacket};
-use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
+use arson_protocol::agent_to_orchestrator::reply;
 use arson_protocol::link::AgentLink;
-use arson_protocol::orchestrator_to_agent::{Command, PriorChunk, RunStart, Setup, command};
-use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
+use arson_protocol::orchestrator_to_agent::{Command, command};
 use arson_protocol::secret::Secret;
 use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
 use arson_protocol::zenoh_link::{Endpoint, ZenohAgent};
-use arson_protocol::{Header, PROTOCOL_VERSION};
 
 mod host;
 mod resume;

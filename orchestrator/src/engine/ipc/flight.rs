@@ -46,8 +46,10 @@ impl Fleet for SlotFleet<'_> {
         Ok(())
     }
 
-    fn prepare(&mut self, uav: u32) -> Result<(), IpcError> {
-        self.fleet.borrow_mut().prepare_in(self.slot, uav)
+    fn prepare(&mut self, _uav: u32) -> Result<(), IpcError> {
+        // No hint: with runs in flight an agent's next command comes in a batch, and an agent
+        // woken ahead would poll for it while the others work (one run at a time takes it).
+        Ok(())
     }
 
     fn keep_from(&mut self, t_s: f64) {

@@ -76,10 +76,10 @@ impl OrchestratorLink for Link {
         }
     }
 
-    fn send(&self, uav: u32, cmd: &Command) -> Result<(), TransportError> {
+    fn send_all(&self, uav: u32, cmds: &[Command]) -> Result<(), TransportError> {
         match self {
-            Link::Shm(p) => p.send(uav, cmd),
-            Link::Zenoh(z) => z.send(uav, cmd),
+            Link::Shm(p) => p.send_all(uav, cmds),
+            Link::Zenoh(z) => z.send_all(uav, cmds),
         }
     }
 
