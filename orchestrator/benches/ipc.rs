@@ -212,7 +212,15 @@ fn in_flight(agent: &AgentCommand, warm_us: f64) {
     );
     println!(
         "{:>4} {:>11} {:>6} {:>6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>9}",
-        "M", "policy", "grid", "runs", "in flight", "decisions", "wall s", "us/dec", "/inproc",
+        "M",
+        "policy",
+        "grid",
+        "runs",
+        "in flight",
+        "decisions",
+        "wall s",
+        "us/dec",
+        "/inproc",
         "/warm rtt"
     );
     let workloads: [(u32, &str, &str, i64); 4] = [

@@ -282,7 +282,7 @@ macro_rules! overlay {
 
 impl RawConfig {
     /// Every key of a config file (and of `--set`), in the order of the fields.
-    pub const KEYS: [&'static str; 34] = [
+    pub const KEYS: [&'static str; 35] = [
         "agents",
         "policy",
         "grid",
@@ -1341,8 +1341,14 @@ mod tests {
             in_flight: Some(most + 1),
             ..big
         };
-        let e = validate(&beyond).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(e.contains("in-flight") && e.contains(&format!("1 to {most}")), "{e}");
+        let e = validate(&beyond)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains("in-flight") && e.contains(&format!("1 to {most}")),
+            "{e}"
+        );
     }
 
     #[test]

@@ -11,7 +11,8 @@ use serde::Serialize;
 
 use crate::config::{RunConfig, Transport};
 use crate::engine::inproc::{InprocError, InprocFleet};
-use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions, run_in_flight};
+use crate::engine::ipc::flight::run_in_flight;
+use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions};
 use crate::engine::{TraceEvent, run_one, run_one_traced};
 use crate::scoring::{RunRecord, Summary, summarize};
 

@@ -868,7 +868,7 @@ fn an_unknown_sweep_key_is_refused_with_the_keys_a_sweep_takes() {
                 "lockstep" => "true",
                 "kill-window" | "restart-after" | "latency-s" | "max-time-h" => "\"5min\"",
                 "agents" | "fires" | "plan-len" | "replan-every" | "pso-particles"
-                | "pso-iterations" | "bandwidth-queue" | "kill-random" => "1",
+                | "pso-iterations" | "bandwidth-queue" | "kill-random" | "in-flight" => "1",
                 _ => "0.5",
             };
             std::fs::write(

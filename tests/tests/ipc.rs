@@ -128,7 +128,15 @@ fn runs_in_flight_give_the_runs_of_one_at_a_time_and_of_inproc() {
         "--grid", "12x12", "--fires", "100", "--prior", "0.5", "--p-sure", "0.6",
     ];
     let common = [
-        "run", "--policy", "greedy-fee", "--agents", "4", "--seed", "21", "--runs", "13",
+        "run",
+        "--policy",
+        "greedy-fee",
+        "--agents",
+        "4",
+        "--seed",
+        "21",
+        "--runs",
+        "13",
         "--json",
     ];
     for extra in [channel, confirmations] {
@@ -141,13 +149,20 @@ fn runs_in_flight_give_the_runs_of_one_at_a_time_and_of_inproc() {
             let name = unique_name("flight");
             let mut ipc = common.to_vec();
             ipc.extend_from_slice(extra);
-            ipc.extend(["--transport", "ipc", "--ipc-name", &name, "--in-flight", in_flight]);
+            ipc.extend([
+                "--transport",
+                "ipc",
+                "--ipc-name",
+                &name,
+                "--in-flight",
+                in_flight,
+            ]);
             let out = arson_output(&ipc);
             let runs = runs_of(&out);
             let v: serde_json::Value =
                 serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(
-                v["config"]["in_flight"].as_u64(),
+                v["config"]["in-flight"].as_u64(),
                 in_flight.parse().ok(),
                 "the configuration names the runs in flight"
             );

@@ -12,7 +12,7 @@ use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, RunStart, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 
-use super::ProcessError;
+use super::args::ProcessError;
 use crate::agent::{Agent, ArrivalError, Delivery};
 use crate::journal::{Journal, JournaledMessage, Record};
 
@@ -230,7 +230,11 @@ impl Host {
     }
 
     /// Decides on `cmd`'s observation (the peer topic drained), publishes the packet and replies.
-    pub(super) fn decide(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
+    pub(super) fn decide(
+        &mut self,
+        ports: &impl AgentLink,
+        cmd: &Command,
+    ) -> Result<(), ProcessError> {
         let Some(agent) = &mut self.agent else {
             return Ok(());
         };

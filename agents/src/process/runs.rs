@@ -19,8 +19,8 @@ use arson_protocol::orchestrator_to_agent::{
 };
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
 
+use super::args::{AgentArgs, MAX_HELD, MAX_PRIOR_CELLS, ProcessError};
 use super::host::{Host, Shared};
-use super::{AgentArgs, MAX_HELD, MAX_PRIOR_CELLS, ProcessError};
 use crate::agent::Agent;
 use crate::config::{AgentConfig, SetupError};
 use crate::journal::{Journal, Record, Retention, slot_journal_path};
@@ -92,7 +92,12 @@ impl Process {
         host.send(ports, &r)
     }
 
-    fn refuse(&mut self, ports: &impl AgentLink, code: u32, detail: u64) -> Result<(), ProcessError> {
+    fn refuse(
+        &mut self,
+        ports: &impl AgentLink,
+        code: u32,
+        detail: u64,
+    ) -> Result<(), ProcessError> {
         self.hosts[0].refuse(ports, code, detail)
     }
 
@@ -170,7 +175,11 @@ impl Process {
         Ok(())
     }
 
-    pub(super) fn handle(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
+    pub(super) fn handle(
+        &mut self,
+        ports: &impl AgentLink,
+        cmd: &Command,
+    ) -> Result<(), ProcessError> {
         if cmd.header.version != PROTOCOL_VERSION {
             tracing::error!(
                 uav = self.uav,
@@ -225,7 +234,11 @@ impl Process {
     }
 
     /// Takes the next piece of the prior map (offset 0 starts a new one).
-    fn prior_chunk(&mut self, ports: &impl AgentLink, chunk: &PriorChunk) -> Result<(), ProcessError> {
+    fn prior_chunk(
+        &mut self,
+        ports: &impl AgentLink,
+        chunk: &PriorChunk,
+    ) -> Result<(), ProcessError> {
         if chunk.offset == 0 {
             self.pending_prior.clear();
         }

@@ -603,8 +603,7 @@ impl<'c> Run<'c> {
     ) -> Result<(), F::Error> {
         let cell = self.flights[uav].position;
         let dispatched = self.dispatch(fleet, uav, t_s, cell, sample_code)?;
-        self.finish(fleet, uav, t_s, sample_code, dispatched)
-            .await
+        self.finish(fleet, uav, t_s, sample_code, dispatched).await
     }
 
     /// The first half of a turn: `uav` decides at `cell` on what the channel delivered to it by

@@ -4,7 +4,7 @@
 //! Each run is the event loop of [`crate::engine::drive_run`], as a future over a [`SlotFleet`]
 //! (its slot of the shared [`IpcFleet`]). The runs are polled in turn on this thread; a run that
 //! needs an agent's decision queues the command and waits (`Pending`). When no run can go on,
-//! [`IpcFleet::pump`] sends every queued command, each agent's batch with one wake-up, and
+//! `IpcFleet::pump` sends every queued command, each agent's batch with one wake-up, and
 //! waits until some run's answer is back. The agents answer every command of a batch before
 //! they wake the orchestrator, once. So the wake-ups of the machine are paid once per batch of
 //! up to `in_flight` decisions, not once per decision, while each run's own order of events is
@@ -68,13 +68,13 @@ impl Fleet for SlotFleet<'_> {
     }
 
     async fn collect(&mut self, uav: u32, out: &mut Outbox) -> Result<Outcome, IpcError> {
-        std::future::poll_fn(|_| {
-            match self.fleet.borrow_mut().take_decision(self.slot, uav, out) {
+        std::future::poll_fn(
+            |_| match self.fleet.borrow_mut().take_decision(self.slot, uav, out) {
                 Ok(Some(outcome)) => Poll::Ready(Ok(outcome)),
                 Ok(None) => Poll::Pending,
                 Err(e) => Poll::Ready(Err(e)),
-            }
-        })
+            },
+        )
         .await
     }
 
@@ -195,7 +195,6 @@ pub fn run_in_flight(
             let earliest = under_way.iter().flatten().map(|(run, _)| *run).min();
             under_way.iter_mut().for_each(|place| *place = None);
             if let Some(run) = earliest {
-                failed = Some(failed.map_or(run, |f| f.min(run)));
                 outcomes.insert(run, Err(e));
             }
             break;

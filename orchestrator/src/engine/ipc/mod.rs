@@ -16,12 +16,13 @@
 //! agents lost in the previous run are started afresh. Replies are checked (version, experiment
 //! and run, sender, sequence number); refused ones are counted per kind and logged once per kind.
 
+pub mod flight;
 mod link;
 mod options;
 mod phase;
-mod flight;
 mod process;
 mod replies;
+mod run_slot;
 mod runs;
 mod slots;
 
@@ -49,8 +50,7 @@ use process::AgentProcess;
 pub use slots::LOCK_DIR;
 use slots::{NameLock, clean, lock_name};
 
-pub use flight::run_in_flight;
-use runs::RunSlot;
+use run_slot::RunSlot;
 
 use crate::config::{RunConfig, Transport};
 
@@ -404,11 +404,6 @@ impl IpcFleet {
         let h = Header::new(ORCHESTRATOR_ID, self.experiment_id, run, self.seq);
         self.seq += 1;
         h
-    }
-
-    /// A header of the fleet's own commands (setups, prior maps).
-    fn header(&mut self) -> Header {
-        self.header_in(0)
     }
 
     /// Every run in flight is to hear that `uav` was found dead.

@@ -18,46 +18,6 @@ use super::phase::{Phase, WaitError, expect_kind};
 use super::{CHILD_CHECK_PERIOD, INTERRUPTED, IpcError, IpcFleet, NODE_SCAN_PERIOD};
 use crate::engine::{Fleet, Outcome, Resume};
 
-/// What the fleet knows of the run in one slot of the agents' runs in flight.
-#[derive(Debug)]
-pub(super) struct RunSlot {
-    /// The run (0-based).
-    pub(super) run: u32,
-    /// Per UAV: the time of the decision it was dispatched for and has not been collected.
-    pub(super) dispatched: Vec<Option<f64>>,
-    /// Per UAV: this run's replies read and not yet taken.
-    pub(super) early: Vec<VecDeque<Reply>>,
-    /// The run's [`Fleet::keep_from`] mark, told with every `DECIDE`.
-    pub(super) keep_from_t_s: f64,
-    /// Agents found dead that this run's loop has not yet been told of.
-    pub(super) noticed: Vec<u32>,
-    /// What the agents reported refusing with this run's decisions, not yet taken.
-    pub(super) rejected: [u64; KINDS],
-    /// The UAV whose decision the run waits for, and since when.
-    pub(super) waiting: Option<(u32, Instant)>,
-}
-
-impl RunSlot {
-    pub(super) fn new(agents: usize) -> Self {
-        Self {
-            run: 0,
-            dispatched: vec![None; agents],
-            early: vec![VecDeque::new(); agents],
-            keep_from_t_s: f64::NEG_INFINITY,
-            noticed: Vec::new(),
-            rejected: [0; KINDS],
-            waiting: None,
-        }
-    }
-
-    /// Whether `early[uav]` holds a whole answer: a decision's last reply, or a refusal.
-    fn has_answer(&self, uav: u32) -> bool {
-        self.early
-            .get(uav as usize)
-            .is_some_and(|q| q.iter().any(|r| r.kind != reply::DECISION || r.more == 0))
-    }
-}
-
 impl IpcFleet {
     /// The slot holding run `run`.
     pub(super) fn slot_of(&self, run: u32) -> Option<usize> {
@@ -220,9 +180,10 @@ impl IpcFleet {
                 message: "a decision was taken that was never asked for".into(),
             });
         };
+        let alive = self.is_alive(uav);
         let s = &mut self.slots[slot];
         if !s.has_answer(uav) {
-            if self.is_alive(uav) {
+            if alive {
                 if s.waiting.is_none() {
                     s.waiting = Some((uav, Instant::now()));
                 }
