@@ -47,6 +47,7 @@ step "what the tests need"
 # --- what the tests need beyond Rust -------------------------------------------------------------
 debs=()
 why=()
+sudo=()
 if [ -z "${ARSON_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
     debs+=(chromium)
     why+=("chromium: tests/replay.rs opens the replay page in headless Chromium")
@@ -72,7 +73,6 @@ if [ ${#debs[@]} -gt 0 ]; then
         echo "scripts/test.sh: not installing (--no-install); install them, or run without it as root" >&2
         exit 2
     fi
-    sudo=()
     if [ "$(id -u)" -ne 0 ]; then
         if command -v sudo >/dev/null 2>&1; then
             sudo=(sudo)
@@ -81,9 +81,6 @@ if [ ${#debs[@]} -gt 0 ]; then
             exit 2
         fi
     fi
-    step "installing with apt-get: ${debs[*]}"
-    "${sudo[@]}" apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${debs[@]}" >/dev/null
 fi
 
 if ! cargo nextest --version >/dev/null 2>&1; then
@@ -96,13 +93,35 @@ if ! cargo nextest --version >/dev/null 2>&1; then
     cargo install cargo-nextest --locked --quiet
 fi
 
-if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
-    step "scripts/python-env.sh (target/py)"
-    scripts/python-env.sh
-fi
+# The Debian packages and the PyPI environment are installed while cargo builds (the build does
+# not need them; the downloads wait on the network, the build on the CPU): their output goes to
+# target/test-setup.log, printed when the build is done. A failed set-up stops the run before
+# the tests.
+setup_log=target/test-setup.log
+mkdir -p target
+setup() {
+    if [ ${#debs[@]} -gt 0 ]; then
+        echo "== installing with apt-get: ${debs[*]}"
+        "${sudo[@]}" apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${debs[@]}" >/dev/null
+    fi
+    if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
+        echo "== scripts/python-env.sh (target/py)"
+        scripts/python-env.sh
+    fi
+}
+setup_start=$SECONDS
+setup >"$setup_log" 2>&1 &
+setup_pid=$!
+# Never left running: a build that fails (or Ctrl-C) ends the set-up and what it started too.
+kill_tree() {
+    local child
+    for child in $(pgrep -P "$1" 2>/dev/null); do kill_tree "$child"; done
+    kill "$1" 2>/dev/null || true
+}
+trap 'kill_tree "$setup_pid"' EXIT
 step ""
-
-say "tools: $(cargo nextest --version 2>/dev/null | head -1); $(ip -V 2>/dev/null || echo 'no ip'); $("${ARSON_CHROMIUM:-chromium}" --version 2>/dev/null || echo 'no chromium')"
+say "set-up (apt-get: ${debs[*]:-nothing}; the PyPI environment) runs beside the build: $setup_log"
 if [ "$(id -u)" -ne 0 ]; then
     say "not root: tests/netns.rs will fail (network namespaces need root)"
 fi
@@ -110,6 +129,17 @@ fi
 # --- the binaries the tests start, built once for every test binary ------------------------------
 step "cargo build --workspace --bins --tests (the binaries the tests start, and the tests)"
 cargo build --workspace --bins --tests --locked
+
+setup_status=0
+wait "$setup_pid" || setup_status=$?
+trap - EXIT
+cat "$setup_log"
+say "set-up: done $((SECONDS - setup_start)) s after it started (beside the build)"
+if [ "$setup_status" -ne 0 ]; then
+    echo "scripts/test.sh: the set-up failed (exit $setup_status; its output is above and in $setup_log)" >&2
+    exit "$setup_status"
+fi
+say "tools: $(cargo nextest --version 2>/dev/null | head -1); $(ip -V 2>/dev/null || echo 'no ip'); $("${ARSON_CHROMIUM:-chromium}" --version 2>/dev/null || echo 'no chromium')"
 
 # --- the suite -----------------------------------------------------------------------------------
 # The profile (.config/nextest.toml) bounds every test, groups the tests that need the whole
