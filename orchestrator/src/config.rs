@@ -579,8 +579,9 @@ pub const DEFAULT_IN_FLIGHT_CAP: u32 = 32;
 /// The default of [`RunConfig::in_flight`]: every run up to [`DEFAULT_IN_FLIGHT_CAP`], within
 /// the depth of the peer queues (each agent's queue from each other holds the backlog of every
 /// run in flight: `peer_buffer` packets each, at most [`crate::ipc_limits::MAX_PEER_BUFFER`]),
-/// one with scheduled or random losses or restarts (runs in flight do not take faults yet), and
-/// 1 in-process.
+/// one with scheduled or random losses or restarts (so that by default a scheduled loss kills
+/// the UAV's process; with more in flight it drops the UAV's state of its run alone, the
+/// process kept for the others), and 1 in-process.
 pub fn default_in_flight(
     transport: Transport,
     runs: u64,
@@ -1157,8 +1158,8 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     Ok(cfg)
 }
 
-/// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth, 1 with faults;
-/// more than the runs is the runs. In-process it must be 1 (or unset).
+/// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth; more than the runs
+/// is the runs. In-process it must be 1 (or unset).
 fn validate_in_flight(given: Option<i64>, cfg: &RunConfig) -> Result<u32, ConfigError> {
     let peer_buffer = cfg.peer_buffer();
     let Some(k) = given else {
@@ -1186,14 +1187,6 @@ fn validate_in_flight(given: Option<i64>, cfg: &RunConfig) -> Result<u32, Config
             "in-flight",
             k,
             "1 with --transport inproc (runs spread over the cores there); more with ipc or zenoh",
-        ));
-    }
-    if k > 1 && cfg.faults.has_any() {
-        return Err(invalid(
-            "in-flight",
-            k,
-            "1 with --kill, --kill-random or --restart-after: runs in flight do not take \
-             scheduled faults yet",
         ));
     }
     Ok((k as u64).min(cfg.runs) as u32)

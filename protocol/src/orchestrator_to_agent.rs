@@ -272,6 +272,11 @@ pub mod command {
     /// The next piece of the prior map, the [`super::Control::prior`] published with the
     /// command (offset 0 starts a new map). The agent replies `PRIOR_OK`.
     pub const PRIOR: u32 = 8;
+    /// With runs in flight, a scheduled loss in the command's run only: the agent drops its
+    /// state of that run, as the run's process would be gone, and hears nothing more of it
+    /// (peer packets, notices) until a `RESUME` of the run takes it up again from its journal.
+    /// Its other runs in flight go on. No reply.
+    pub const FORGET: u32 = 9;
 }
 
 /// Whether UAV `uav` is in the bit set `set` (see [`Control::alive`]).

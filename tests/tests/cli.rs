@@ -301,14 +301,6 @@ fn every_invalid_input_is_refused_with_exit_code_2_naming_the_parameter() {
         (&["--in-flight", "-1"], "in-flight"),
         (&["--in-flight", "257"], "in-flight"),
         (&["--in-flight", "2", "--transport", "inproc"], "in-flight"),
-        (
-            &["--agents", "3", "--in-flight", "2", "--kill", "1@5min"],
-            "in-flight",
-        ),
-        (
-            &["--in-flight", "2", "--restart-after", "5min"],
-            "in-flight",
-        ),
     ];
     for (extra, names) in cases {
         let mut args = vec!["run"];

@@ -117,6 +117,31 @@ fn ipc_equals_inproc_odds_time_pair() {
     determinism("odds-time-pair");
 }
 
+/// The runs of `arson ARGS --transport ipc --in-flight K` under a name of its own, checked to
+/// name K in its configuration and to leave nothing behind.
+fn runs_in_flight(args: &[&str], in_flight: &str) -> serde_json::Value {
+    let name = unique_name("flight");
+    let mut ipc = args.to_vec();
+    ipc.extend([
+        "--transport",
+        "ipc",
+        "--ipc-name",
+        &name,
+        "--in-flight",
+        in_flight,
+    ]);
+    let out = arson_output(&ipc);
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        v["config"]["in-flight"].as_u64(),
+        in_flight.parse().ok(),
+        "the configuration names the runs in flight"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    runs_of(&out)
+}
+
 /// Issue 31: runs in flight give the runs of one run at a time and of the in-process engine,
 /// however many are in flight (one, a number that does not divide the runs, all of them),
 /// under the channel's drop, latency (the clock's lookahead) and range, and with decisions
@@ -146,32 +171,66 @@ fn runs_in_flight_give_the_runs_of_one_at_a_time_and_of_inproc() {
         let reference = runs_of(&arson_output(&inproc));
         assert_eq!(reference.as_array().map(Vec::len), Some(13));
         for in_flight in ["1", "5", "13"] {
-            let name = unique_name("flight");
-            let mut ipc = common.to_vec();
-            ipc.extend_from_slice(extra);
-            ipc.extend([
-                "--transport",
-                "ipc",
-                "--ipc-name",
-                &name,
-                "--in-flight",
-                in_flight,
-            ]);
-            let out = arson_output(&ipc);
-            let runs = runs_of(&out);
-            let v: serde_json::Value =
-                serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+            let mut args = common.to_vec();
+            args.extend_from_slice(extra);
             assert_eq!(
-                v["config"]["in-flight"].as_u64(),
-                in_flight.parse().ok(),
-                "the configuration names the runs in flight"
-            );
-            assert_eq!(
-                runs, reference,
+                runs_in_flight(&args, in_flight),
+                reference,
                 "{extra:?}, {in_flight} in flight: ipc and inproc differ"
             );
-            assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
         }
+    }
+}
+
+/// Issue 31: with runs in flight a scheduled loss (listed or random) drops the UAV in its own
+/// run only and the restart takes that run up again from the journal in the same process,
+/// while the process's other runs go on untouched: the runs of the in-process engine, under
+/// the channel too, with as many losses and restarts as one run at a time reports.
+#[test]
+fn runs_in_flight_through_scheduled_kills_and_restarts_give_the_runs_of_inproc() {
+    let listed = ["--kill", "1@60s,2@120s,1@240s", "--restart-after", "90s"];
+    let random = [
+        "--kill-random",
+        "2",
+        "--kill-window",
+        "600s",
+        "--restart-after",
+        "2min",
+    ];
+    let channel = ["--drop", "0.2", "--latency-s", "12", "--range-m", "600"];
+    let cases: [(&str, Vec<&str>); 4] = [
+        ("greedy-fee", listed.to_vec()),
+        ("odds-time-pair", listed.to_vec()),
+        ("greedy-fee", [&random[..], &channel[..]].concat()),
+        (
+            "planned-fee",
+            [&listed[..], &["--pso-iterations", "10"][..]].concat(),
+        ),
+    ];
+    for (policy, faults) in cases {
+        let mut args = vec![
+            "run", "--policy", policy, "--agents", "4", "--grid", "16x16", "--runs", "7", "--seed",
+            "5", "--ptp", "0.6", "--pfp", "0.15", "--json",
+        ];
+        args.extend_from_slice(&faults);
+        let mut inproc = args.clone();
+        inproc.extend(["--transport", "inproc"]);
+        let reference = runs_of(&arson_output(&inproc));
+        let runs = reference.as_array().cloned().unwrap_or_default();
+        assert_eq!(runs.len(), 7, "{policy} {faults:?}");
+        let restarts: usize = runs
+            .iter()
+            .map(|r| r["restarted"].as_array().map_or(0, Vec::len))
+            .sum();
+        assert!(
+            restarts >= 7,
+            "{policy} {faults:?}: only {restarts} restarts in 7 runs"
+        );
+        assert_eq!(
+            runs_in_flight(&args, "3"),
+            reference,
+            "{policy} {faults:?}, 3 in flight: ipc and inproc differ"
+        );
     }
 }
 

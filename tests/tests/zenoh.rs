@@ -100,6 +100,33 @@ fn zenoh_equals_inproc_through_scheduled_kills_and_restarts() {
     }
 }
 
+/// Issue 31 over Zenoh: three runs in flight through listed kills and restarts (each loss in its
+/// own run, the process kept for the others) give the runs of the in-process engine.
+#[test]
+fn zenoh_runs_in_flight_through_kills_and_restarts_equal_inproc() {
+    let mut args = vec!["run"];
+    args.extend(arson_tests::ipc::kills_and_restarts("greedy-fee"));
+    // Five runs instead of two, three of them in flight at once.
+    let at = args
+        .iter()
+        .position(|a| *a == "--runs")
+        .map_or(0, |i| i + 1);
+    args[at] = "5";
+    args.push("--json");
+    let mut inproc = args.clone();
+    inproc.extend(["--transport", "inproc"]);
+    let reference = arson_tests::ipc::runs_of(&arson_tests::ipc::arson_output(&inproc));
+    assert_eq!(reference.as_array().map(Vec::len), Some(5));
+    let mut zenoh = args.clone();
+    zenoh.extend(["--transport", "zenoh", "--in-flight", "3"]);
+    let out = arson_tests::ipc::arson_output(&zenoh);
+    assert_eq!(
+        arson_tests::ipc::runs_of(&out),
+        reference,
+        "zenoh, 3 in flight"
+    );
+}
+
 /// `arson run ARGS --json` in the background with its output piped.
 fn orchestrator(args: &[&str]) -> Guard {
     let mut cmd = arson_tests::ipc::arson_command();

@@ -597,7 +597,7 @@ mod tests {
             Setup { grid_a: 0, ..s },
             Setup {
                 header: Header {
-                    version: 9,
+                    version: arson_protocol::PROTOCOL_VERSION + 1,
                     ..s.header
                 },
                 ..s

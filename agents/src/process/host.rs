@@ -135,6 +135,7 @@ impl Host {
             tracing::warn!(
                 uav = self.uav,
                 sender,
+                run = self.run,
                 "peer message refused: {kind} (further ones of this kind are counted, not logged)"
             );
         }
@@ -220,6 +221,26 @@ impl Host {
         }
         self.take_all(early.iter().flat_map(PeerPacket::messages).collect())?;
         self.flush_journal()
+    }
+
+    /// Drops the state of the run under way (`FORGET`), as a new process would hold nothing
+    /// of it: a fresh state machine of the same configuration, no store, no counts. The journal
+    /// stays open with everything written so far, which a `RESUME` replays.
+    pub(super) fn forget(&mut self) -> Result<(), ProcessError> {
+        self.flush_journal()?;
+        if let Some(agent) = &self.agent {
+            self.agent = Some(Agent::new(agent.config().clone()));
+        }
+        self.run = None;
+        self.store.iter_mut().for_each(Vec::clear);
+        self.rejected = RejectionCounts::default();
+        self.reported = [0; KINDS];
+        self.notices.clear();
+        self.decisions = 0;
+        self.last_decision_t_s = 0.0;
+        self.run_start = None;
+        self.last_checkpoint = None;
+        Ok(())
     }
 
     /// Before the peer topic is drained for a decision: the orchestrator's mark, and the

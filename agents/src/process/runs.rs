@@ -47,6 +47,10 @@ pub(super) struct Process {
     /// was reported.
     stray: RejectionCounts,
     stray_reported: [u64; KINDS],
+    /// Runs this UAV is lost in while its process keeps its other runs in flight (`FORGET`),
+    /// with the slot that held each: their packets are dropped unheard, as a process gone
+    /// would never have read them, until a `RESUME` of the run or a new run in that slot.
+    forgotten: Vec<(usize, u32)>,
 }
 
 impl Process {
@@ -73,6 +77,7 @@ impl Process {
             pending_prior: Vec::new(),
             stray: RejectionCounts::default(),
             stray_reported: [0; KINDS],
+            forgotten: Vec::new(),
         }
     }
 
@@ -134,7 +139,8 @@ impl Process {
     /// for a run that may start next, or refused. Nothing is drained before a run is under way
     /// (a restarted process takes what it missed from the catch-up).
     pub(super) fn drain(&mut self, ports: &impl AgentLink) -> Result<(), ProcessError> {
-        if self.hosts.iter().all(|h| h.run.is_none()) {
+        // (Runs this UAV is lost in count: their packets are drained, unheard.)
+        if self.hosts.iter().all(|h| h.run.is_none()) && self.forgotten.is_empty() {
             return Ok(());
         }
         let mut batches: Vec<Vec<PeerMessage>> = Vec::new();
@@ -149,6 +155,8 @@ impl Process {
                     }
                     batches[i].extend(packet.messages());
                 }
+                // Of a run this UAV is lost in: unheard, not refused.
+                None if self.forgotten.iter().any(|&(_, r)| r == run) => {}
                 None if self.may_start(run) && self.held.len() < MAX_HELD => {
                     self.held.push(packet);
                 }
@@ -229,6 +237,7 @@ impl Process {
             },
             command::RESUME => self.resume(ports, cmd),
             command::DECIDE => self.decide(ports, cmd),
+            command::FORGET => self.forget(ports, cmd),
             other => self.refuse(ports, error::UNKNOWN_COMMAND, u64::from(other)),
         }
     }
@@ -330,7 +339,23 @@ impl Process {
             .into_iter()
             .partition(|p| p.plan.header.run == run);
         self.held = later;
+        self.forgotten.retain(|&(s, _)| s != slot);
         self.hosts[slot].begin(start, early)
+    }
+
+    /// `FORGET`: this UAV is lost in the command's run alone; the slot's state of it goes (its
+    /// journal stays, for the `RESUME`), and nothing more of the run is heard. Packets of it
+    /// still queued are not drained first: a process killed at this point would not have
+    /// read them either.
+    fn forget(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
+        let run = cmd.header.run;
+        let Some(i) = self.host_of(run).filter(|_| self.configured()) else {
+            return self.refuse(ports, error::OUT_OF_ORDER, u64::from(run));
+        };
+        self.hosts[i].forget()?;
+        self.notices.retain(|&(r, _)| r != run);
+        self.forgotten.push((i, run));
+        Ok(())
     }
 
     fn decide(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
@@ -366,6 +391,13 @@ impl Process {
         }
         let run = start.header.run;
         self.newest_run = Some(self.newest_run.map_or(run, |n| n.max(run)));
+        if self.forgotten.iter().any(|&(_, r)| r == run) {
+            // Taken up again in the same process: what others published of the run while it
+            // was lost goes unheard first (the catch-up brings it, as to a new process, which
+            // would not have had it queued); the other runs' packets go to their slots.
+            self.drain(ports)?;
+            self.forgotten.retain(|&(_, r)| r != run);
+        }
         let (mine, others): (Vec<_>, Vec<_>) = std::mem::take(&mut self.notices)
             .into_iter()
             .partition(|(r, _)| *r == run);

@@ -409,7 +409,8 @@ impl IpcFleet {
     /// Every run in flight is to hear that `uav` was found dead.
     fn notice_everywhere(&mut self, uav: u32) {
         for s in &mut self.slots {
-            if !s.noticed.contains(&uav) {
+            // A run that lost it already (a scheduled loss in that run alone) knows.
+            if !s.noticed.contains(&uav) && !s.lost.contains(&uav) {
                 s.noticed.push(uav);
             }
         }
@@ -782,8 +783,13 @@ impl IpcFleet {
 
     /// Queues `cmd` for every live agent but `except`.
     fn broadcast(&mut self, cmd: Command, except: u32) {
+        // Not to a UAV lost in the command's run alone: it hears nothing of that run.
+        let lost_here = self
+            .slot_of(cmd.header.run)
+            .map_or(&[][..], |slot| &self.slots[slot].lost[..])
+            .to_vec();
         for uav in 0..self.children.len() as u32 {
-            if uav != except && self.is_alive(uav) {
+            if uav != except && self.is_alive(uav) && !lost_here.contains(&uav) {
                 self.queue(uav, cmd);
             }
         }

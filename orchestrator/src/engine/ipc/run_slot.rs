@@ -19,6 +19,9 @@ pub(super) struct RunSlot {
     pub(super) keep_from_t_s: f64,
     /// Agents found dead that this run's loop has not yet been told of.
     pub(super) noticed: Vec<u32>,
+    /// UAVs lost in this run alone by a scheduled loss, their processes kept for the other
+    /// runs in flight (`FORGET`), until a restart takes them up again or the run ends.
+    pub(super) lost: Vec<u32>,
     /// What the agents reported refusing with this run's decisions, not yet taken.
     pub(super) rejected: [u64; KINDS],
     /// The UAV whose decision the run waits for, and since when.
@@ -33,6 +36,7 @@ impl RunSlot {
             early: vec![VecDeque::new(); agents],
             keep_from_t_s: f64::NEG_INFINITY,
             noticed: Vec::new(),
+            lost: Vec::new(),
             rejected: [0; KINDS],
             waiting: None,
         }

@@ -85,6 +85,7 @@ impl IpcFleet {
         s.early.iter_mut().for_each(VecDeque::clear);
         s.rejected = [0; KINDS];
         s.waiting = None;
+        s.lost.clear();
         // Every run starts with all M UAVs: agents lost before come back afresh.
         let before = self.incidents.len();
         self.check_children();
@@ -269,7 +270,28 @@ impl IpcFleet {
         }
     }
 
+    /// A scheduled loss of `uav` in the run of `slot`. One run at a time, its process is
+    /// killed. With runs in flight the process holds the UAV in the other runs too: it is told
+    /// to drop this run alone (`FORGET`), and hears nothing more of it, as if killed, until
+    /// [`IpcFleet::restart_in`] takes it up again from its journal; the other runs never
+    /// see a loss.
     pub(super) fn kill_in(&mut self, slot: usize, uav: u32) -> Result<(), IpcError> {
+        if self.slots.len() > 1 && self.is_alive(uav) {
+            let run = self.slots[slot].run;
+            tracing::info!(uav, run, "losing the UAV in its run (scheduled fault)");
+            // What was queued for it in this run would have died with a process.
+            self.pending[uav as usize].retain(|c| c.header.run != run);
+            let cmd = Command::new(self.header_in(slot), command::FORGET);
+            self.queue(uav, cmd);
+            let s = &mut self.slots[slot];
+            if !s.lost.contains(&uav) {
+                s.lost.push(uav);
+            }
+            s.dispatched[uav as usize] = None;
+            s.early[uav as usize].clear();
+            s.noticed.retain(|&u| u != uav);
+            return Ok(());
+        }
         if let Some(mut child) = self.children[uav as usize].take() {
             tracing::info!(uav, pid = child.id(), "killing the agent (scheduled fault)");
             self.stop(uav, &mut child);
@@ -277,7 +299,7 @@ impl IpcFleet {
             self.pending[uav as usize].clear();
             // The other runs in flight lose it too, as to a kill from outside.
             for (i, s) in self.slots.iter_mut().enumerate() {
-                if i != slot && !s.noticed.contains(&uav) {
+                if i != slot && !s.noticed.contains(&uav) && !s.lost.contains(&uav) {
                     s.noticed.push(uav);
                 }
             }
@@ -307,7 +329,15 @@ impl IpcFleet {
     ) -> Result<Outcome, IpcError> {
         let run = self.slots[slot].run;
         let during = Phase::Restarting { run };
-        let restarted = self.respawn(slot, uav, &during).and_then(|()| {
+        // Lost in this run alone, its process still up (runs in flight): no new process.
+        let in_place = self.slots[slot].lost.contains(&uav) && self.is_alive(uav);
+        self.slots[slot].lost.retain(|&u| u != uav);
+        let respawned = if in_place {
+            Ok(())
+        } else {
+            self.respawn(slot, uav, &during)
+        };
+        let restarted = respawned.and_then(|()| {
             // Who is lost, and which of their messages count, before it takes up the run.
             for &(peer, first_invalid_seq) in &resume.lost {
                 let mut cmd = Command::new(self.header_in(slot), command::PEER_LOST);
