@@ -100,6 +100,7 @@ fi
 setup_log=target/test-setup.log
 mkdir -p target
 setup() {
+    local began=$SECONDS
     if [ ${#debs[@]} -gt 0 ]; then
         echo "== installing with apt-get: ${debs[*]}"
         "${sudo[@]}" apt-get update -qq
@@ -109,6 +110,7 @@ setup() {
         echo "== scripts/python-env.sh (target/py)"
         scripts/python-env.sh
     fi
+    echo "== set-up: $((SECONDS - began)) s of its own"
 }
 setup_start=$SECONDS
 setup >"$setup_log" 2>&1 &
@@ -134,7 +136,7 @@ setup_status=0
 wait "$setup_pid" || setup_status=$?
 trap - EXIT
 cat "$setup_log"
-say "set-up: done $((SECONDS - setup_start)) s after it started (beside the build)"
+say "set-up and build both done $((SECONDS - setup_start)) s after the set-up started"
 if [ "$setup_status" -ne 0 ]; then
     echo "scripts/test.sh: the set-up failed (exit $setup_status; its output is above and in $setup_log)" >&2
     exit "$setup_status"
