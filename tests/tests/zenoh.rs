@@ -110,16 +110,24 @@ fn zenoh_runs_in_flight_through_kills_and_restarts_equal_inproc() {
     let at = args
         .iter()
         .position(|a| *a == "--runs")
-        .map_or(0, |i| i + 1);
-    args[at] = "5";
+        .unwrap_or_else(|| panic!("kills_and_restarts names no --runs: {args:?}"));
+    args[at + 1] = "5";
     args.push("--json");
     let mut inproc = args.clone();
     inproc.extend(["--transport", "inproc"]);
     let reference = arson_tests::ipc::runs_of(&arson_tests::ipc::arson_output(&inproc));
-    assert_eq!(reference.as_array().map(Vec::len), Some(5));
+    let runs = reference.as_array().cloned().unwrap_or_default();
+    assert_eq!(runs.len(), 5);
+    assert!(
+        runs.iter()
+            .all(|r| r["restarted"].as_array().is_some_and(|a| !a.is_empty())),
+        "every run has a restart to take up in flight"
+    );
     let mut zenoh = args.clone();
     zenoh.extend(["--transport", "zenoh", "--in-flight", "3"]);
     let out = arson_tests::ipc::arson_output(&zenoh);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["config"]["in-flight"].as_u64(), Some(3));
     assert_eq!(
         arson_tests::ipc::runs_of(&out),
         reference,

@@ -270,8 +270,8 @@ impl IpcFleet {
         }
     }
 
-    /// A scheduled loss of `uav` in the run of `slot`. One run at a time, its process is
-    /// killed. With runs in flight the process holds the UAV in the other runs too: it is told
+    /// A scheduled loss of `uav` in the run of `slot`. When the agents hold one run at a time
+    /// (`--in-flight 1`), its process is killed. With more slots the process holds the UAV in the other runs too: it is told
     /// to drop this run alone (`FORGET`), and hears nothing more of it, as if killed, until
     /// [`IpcFleet::restart_in`] takes it up again from its journal; the other runs never
     /// see a loss.
@@ -283,12 +283,12 @@ impl IpcFleet {
             self.pending[uav as usize].retain(|c| c.header.run != run);
             let cmd = Command::new(self.header_in(slot), command::FORGET);
             self.queue(uav, cmd);
+            // Losses fall between batches (`engine::drive_run`): no decision of it is
+            // outstanding in this run, so nothing dispatched or read early is left to drop.
             let s = &mut self.slots[slot];
             if !s.lost.contains(&uav) {
                 s.lost.push(uav);
             }
-            s.dispatched[uav as usize] = None;
-            s.early[uav as usize].clear();
             s.noticed.retain(|&u| u != uav);
             return Ok(());
         }
