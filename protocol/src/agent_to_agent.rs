@@ -76,6 +76,7 @@ impl Plan {
     }
 
     /// The planned cells.
+    #[inline]
     pub fn cells(&self) -> &[u32] {
         &self.cells[..(self.len as usize).min(MAX_PLAN_LEN)]
     }
@@ -95,6 +96,7 @@ pub enum PeerMessage {
 
 impl PeerMessage {
     /// The header of the message.
+    #[inline]
     pub fn header(&self) -> &Header {
         match self {
             PeerMessage::Evidence(e) => &e.header,
@@ -103,6 +105,7 @@ impl PeerMessage {
     }
 
     /// Send time of the message, seconds.
+    #[inline]
     pub fn t_s(&self) -> f64 {
         match self {
             PeerMessage::Evidence(e) => e.t_s,
@@ -111,6 +114,7 @@ impl PeerMessage {
     }
 
     /// When the message left its sender's queue, seconds ([`DROPPED_AT_SENDER`] if never).
+    #[inline]
     pub fn released_t_s(&self) -> f64 {
         match self {
             PeerMessage::Evidence(e) => e.released_t_s,
@@ -119,6 +123,7 @@ impl PeerMessage {
     }
 
     /// The cell the sender was at when it sent the message.
+    #[inline]
     pub fn from_cell(&self) -> u32 {
         match self {
             PeerMessage::Evidence(e) => e.from_cell,
@@ -172,6 +177,7 @@ impl PeerPacket {
     }
 
     /// The messages of the packet, evidence first.
+    #[inline]
     pub fn messages(&self) -> impl Iterator<Item = PeerMessage> + '_ {
         let evidence = (self.has_evidence == 1).then_some(PeerMessage::Evidence(self.evidence));
         evidence
@@ -283,6 +289,7 @@ impl CatchupChunk {
     }
 
     /// The valid entries.
+    #[inline]
     pub fn entries(&self) -> &[CatchupEntry] {
         &self.entries[..(self.len as usize).min(CATCHUP_CHUNK)]
     }

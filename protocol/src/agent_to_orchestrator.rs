@@ -116,6 +116,7 @@ impl Reply {
     }
 
     /// The confirmed cells carried.
+    #[inline]
     pub fn confirmed(&self) -> &[u32] {
         &self.confirmed[..(self.n_confirmed as usize).min(MAX_CONFIRMATIONS_PER_REPLY)]
     }

@@ -42,6 +42,7 @@ impl ChannelParams {
     };
 
     /// Whether this is the perfect channel.
+    #[inline]
     pub fn is_perfect(&self) -> bool {
         self.drop_p == 0.0
             && self.range_m == f64::INFINITY
@@ -74,6 +75,7 @@ pub struct Transmission {
 }
 
 /// When `tx` is delivered, in seconds of simulation time, or `None` when it is lost.
+#[inline]
 pub fn delivery_time(params: &ChannelParams, tx: &Transmission) -> Option<f64> {
     if tx.distance_m >= params.range_m || tx.distance_m.is_nan() {
         return None;
@@ -118,6 +120,7 @@ impl SendQueue {
     }
 
     /// When a message made at `t_s` leaves the sender. Calls come in time order.
+    #[inline]
     pub fn release(&mut self, params: &ChannelParams, t_s: f64) -> Release {
         if params.bandwidth_per_s == f64::INFINITY {
             return Release::At(t_s);

@@ -28,6 +28,7 @@ pub enum Purpose {
 const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// SplitMix64's output function: a bijective avalanche mix of one 64-bit word.
+#[inline]
 pub const fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -35,6 +36,7 @@ pub const fn mix64(mut z: u64) -> u64 {
 }
 
 /// A 64-bit value that depends on `seed`, `purpose` and every word of `words`, in order.
+#[inline]
 pub fn derive(seed: u64, purpose: Purpose, words: &[u64]) -> u64 {
     let mut h = mix64(seed.wrapping_add(GOLDEN_GAMMA));
     h = mix64(h ^ (purpose as u64).wrapping_mul(GOLDEN_GAMMA));
@@ -45,21 +47,25 @@ pub fn derive(seed: u64, purpose: Purpose, words: &[u64]) -> u64 {
 }
 
 /// Maps 64 random bits to a uniform `f64` in `[0, 1)` (53-bit resolution).
+#[inline]
 pub fn unit_f64(bits: u64) -> f64 {
     (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
 /// The seed of run `run` of an experiment seeded with `experiment_seed`.
+#[inline]
 pub fn run_seed(experiment_seed: u64, run: u64) -> u64 {
     derive(experiment_seed, Purpose::RunSeed, &[run])
 }
 
 /// The uniform draw in `[0, 1)` for the `k`-th sample (0-based) ever taken of `cell` in a run.
+#[inline]
 pub fn sensor_uniform(run_seed: u64, cell: u32, k: u64) -> f64 {
     unit_f64(derive(run_seed, Purpose::Sensor, &[u64::from(cell), k]))
 }
 
 /// The seed of one UAV's stream for `purpose` in a run.
+#[inline]
 pub fn agent_stream_seed(run_seed: u64, uav_id: u32, purpose: Purpose) -> u64 {
     derive(run_seed, purpose, &[u64::from(uav_id)])
 }

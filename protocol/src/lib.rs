@@ -61,6 +61,7 @@ pub const ORCHESTRATOR_ID: u32 = u32::MAX;
 
 impl Header {
     /// A header of the current protocol version.
+    #[inline]
     pub fn new(sender: u32, experiment_id: u64, run: u32, seq: u64) -> Self {
         Self {
             version: PROTOCOL_VERSION,

@@ -178,6 +178,7 @@ pub struct PriorChunk {
 
 impl PriorChunk {
     /// The valid values (none when `len` is out of range).
+    #[inline]
     pub fn values(&self) -> &[f64] {
         self.values.get(..self.len as usize).unwrap_or(&[])
     }
@@ -215,6 +216,7 @@ pub struct RunStart {
 
 impl RunStart {
     /// The fire cells carried by this message.
+    #[inline]
     pub fn fires(&self) -> &[u32] {
         &self.fires[..(self.n_fires as usize).min(MAX_FIRES)]
     }
@@ -280,12 +282,14 @@ pub mod command {
 }
 
 /// Whether UAV `uav` is in the bit set `set` (see [`Control::alive`]).
+#[inline]
 pub fn set_contains(set: &[u64; AGENT_SET_WORDS], uav: u32) -> bool {
     let i = uav as usize;
     i < AGENT_SET_WORDS * 64 && set[i / 64] & (1 << (i % 64)) != 0
 }
 
 /// Adds UAV `uav` to the bit set `set` (ids beyond [`crate::MAX_AGENTS`] are ignored).
+#[inline]
 pub fn set_insert(set: &mut [u64; AGENT_SET_WORDS], uav: u32) {
     let i = uav as usize;
     if i < AGENT_SET_WORDS * 64 {
@@ -419,6 +423,7 @@ pub struct Control {
 
 impl Control {
     /// The valid notices (`None` when the run had more than [`MAX_NOTICES`]).
+    #[inline]
     pub fn notices(&self) -> Option<&[Notice]> {
         self.notices.get(..self.n_notices as usize)
     }
