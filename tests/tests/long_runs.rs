@@ -142,18 +142,24 @@ fn a_damaged_journal_late_in_a_long_run_rebuilds_from_its_last_whole_checkpoint(
     }
 }
 
-/// Each process of a 60-hour run (about 48 000 decisions a UAV) within 96 MiB of address space:
-/// without the keep-from mark every agent kept every message of the run for catch-ups, some
-/// 380 000 of them (over 100 MB), and did not fit.
+/// Each process of a 24-hour run (about 19 000 decisions a UAV) within 96 MiB of address space,
+/// and no UAV lost but the three the schedule kills. The bug it guards: without the keep-from
+/// mark every agent kept every message of the run for catch-ups (some 150 000 in 24 hours, about
+/// 40 MB). The bound does not depend on the length (the fixed code ran 20 and 60 hours in 72 MiB
+/// but not in 68), so the run is 24 hours, not the 60 it was (issue 30: 42-82 s of the suite).
+/// With the mark ignored by the agent (the code before the fix, patched in and reverted), this
+/// run's agents aborted ("memory allocation of 2242426 bytes failed") from the eighth hour on and
+/// again after each restart, while the experiment itself still ended with exit 0: hence the
+/// check of `lost`, which then listed 150 losses instead of 3.
 #[test]
 fn every_process_of_a_long_run_fits_in_bounded_memory() {
     let name = unique_name("longm");
     let mut args: Vec<String> = vec!["run".into()];
     args.extend(LONG.iter().map(|a| a.to_string()));
     let at = args.iter().position(|a| a == "12").unwrap_or(0);
-    args[at] = "60".into();
+    args[at] = "24".into();
     args.extend(
-        ["--transport", "ipc", "--ipc-name", &name]
+        ["--transport", "ipc", "--ipc-name", &name, "--json"]
             .iter()
             .map(|a| a.to_string()),
     );
@@ -173,7 +179,26 @@ fn every_process_of_a_long_run_fits_in_bounded_memory() {
         .unwrap_or_else(|e| panic!("cannot start sh: {e}"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("censored"), "{text}");
+    assert!(!stderr.contains("crashed"), "{stderr}");
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let run = &json["runs"][0];
+    assert_eq!(run["censored"], true, "{run}");
+    let lost: Vec<(f64, u64)> = run["lost"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no lost list: {run}"))
+        .iter()
+        .map(|l| {
+            (
+                l["t_s"].as_f64().unwrap_or(-1.0),
+                l["uav"].as_u64().unwrap_or(99),
+            )
+        })
+        .collect();
+    // 1@3h, 2@5h, 1@8h of LONG, and no other.
+    assert_eq!(
+        lost,
+        vec![(10_800.0, 1), (18_000.0, 2), (28_800.0, 1)],
+        "{stderr}"
+    );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
