@@ -150,7 +150,7 @@ fn a_damaged_journal_late_in_a_long_run_rebuilds_from_its_last_whole_checkpoint(
 /// With the mark ignored by the agent (the code before the fix, patched in and reverted), this
 /// run's agents aborted ("memory allocation of 2242426 bytes failed") from the eighth hour on and
 /// again after each restart, while the experiment itself still ended with exit 0: hence the
-/// check of `lost`, which then listed 150 losses instead of 3.
+/// check of `lost`, which then listed 158 losses instead of 3.
 #[test]
 fn every_process_of_a_long_run_fits_in_bounded_memory() {
     let name = unique_name("longm");

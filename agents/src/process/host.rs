@@ -210,12 +210,7 @@ impl Host {
         if let Some(agent) = &mut self.agent {
             agent.begin_run(start);
         }
-        self.run = Some(start.header.run);
-        self.store.iter_mut().for_each(Vec::clear);
-        self.decisions = 0;
-        self.last_decision_t_s = 0.0;
-        self.run_start = Some(Record::run_start(start));
-        self.last_checkpoint = None;
+        self.clear_run(Some(start));
         if let Some(j) = &mut self.journal {
             j.begin_run(start)?;
         }
@@ -231,16 +226,21 @@ impl Host {
         if let Some(agent) = &self.agent {
             self.agent = Some(Agent::new(agent.config().clone()));
         }
-        self.run = None;
-        self.store.iter_mut().for_each(Vec::clear);
+        self.clear_run(None);
         self.rejected = RejectionCounts::default();
         self.reported = [0; KINDS];
         self.notices.clear();
+        Ok(())
+    }
+
+    /// The slot's state of one run: `start`'s, fresh, or none.
+    fn clear_run(&mut self, start: Option<&RunStart>) {
+        self.run = start.map(|s| s.header.run);
+        self.store.iter_mut().for_each(Vec::clear);
         self.decisions = 0;
         self.last_decision_t_s = 0.0;
-        self.run_start = None;
+        self.run_start = start.map(Record::run_start);
         self.last_checkpoint = None;
-        Ok(())
     }
 
     /// Before the peer topic is drained for a decision: the orchestrator's mark, and the

@@ -784,12 +784,10 @@ impl IpcFleet {
     /// Queues `cmd` for every live agent but `except`.
     fn broadcast(&mut self, cmd: Command, except: u32) {
         // Not to a UAV lost in the command's run alone: it hears nothing of that run.
-        let lost_here = self
-            .slot_of(cmd.header.run)
-            .map_or(&[][..], |slot| &self.slots[slot].lost[..])
-            .to_vec();
+        let slot = self.slot_of(cmd.header.run);
         for uav in 0..self.children.len() as u32 {
-            if uav != except && self.is_alive(uav) && !lost_here.contains(&uav) {
+            let lost_here = slot.is_some_and(|s| self.slots[s].lost.contains(&uav));
+            if uav != except && self.is_alive(uav) && !lost_here {
                 self.queue(uav, cmd);
             }
         }

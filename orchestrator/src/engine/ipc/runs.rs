@@ -271,10 +271,10 @@ impl IpcFleet {
     }
 
     /// A scheduled loss of `uav` in the run of `slot`. When the agents hold one run at a time
-    /// (`--in-flight 1`), its process is killed. With more slots the process holds the UAV in the other runs too: it is told
-    /// to drop this run alone (`FORGET`), and hears nothing more of it, as if killed, until
-    /// [`IpcFleet::restart_in`] takes it up again from its journal; the other runs never
-    /// see a loss.
+    /// (`--in-flight 1`), its process is killed. With more slots the process holds the UAV in
+    /// the other runs too: it is told to drop this run alone (`FORGET`), and hears nothing more
+    /// of it, as if killed, until [`IpcFleet::restart_in`] takes it up again from its journal;
+    /// the other runs never see a loss.
     pub(super) fn kill_in(&mut self, slot: usize, uav: u32) -> Result<(), IpcError> {
         if self.slots.len() > 1 && self.is_alive(uav) {
             let run = self.slots[slot].run;
