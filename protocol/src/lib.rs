@@ -24,7 +24,7 @@ use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
-pub const PROTOCOL_VERSION: u32 = 9;
+pub const PROTOCOL_VERSION: u32 = 10;
 
 /// Largest number of waypoints one announced plan may hold (bounds `--plan-len`).
 pub const MAX_PLAN_LEN: usize = 64;

@@ -274,10 +274,13 @@ pub mod command {
     /// The next piece of the prior map, the [`super::Control::prior`] published with the
     /// command (offset 0 starts a new map). The agent replies `PRIOR_OK`.
     pub const PRIOR: u32 = 8;
-    /// With runs in flight, a scheduled loss in the command's run only: the agent drops its
+    /// With runs in flight, the UAV is lost in the command's run only: the agent drops its
     /// state of that run, as the run's process would be gone, and hears nothing more of it
     /// (peer packets, notices) until a `RESUME` of the run takes it up again from its journal.
-    /// Its other runs in flight go on. No reply.
+    /// Its other runs in flight go on. The [`super::Control::run_start`] published with the
+    /// command names the run's slot (`slot`, the rest zero): a process started after the UAV
+    /// was lost in that run (its old process died while it held several runs) holds nothing of
+    /// the run and only keeps it as forgotten there. No reply.
     pub const FORGET: u32 = 9;
 }
 
@@ -406,7 +409,7 @@ pub struct Control {
     pub header: Header,
     /// With `SETUP`.
     pub setup: Setup,
-    /// With `RUN_START` and `RESUME`.
+    /// With `RUN_START` and `RESUME`; with `FORGET`, only its `slot`.
     pub run_start: RunStart,
     /// With `RESUME`: the UAVs alive now, a bit set over UAV ids.
     pub alive: [u64; AGENT_SET_WORDS],

@@ -214,6 +214,23 @@ fn random_kills_come_from_the_run_seed_and_a_fleet_with_no_uav_left_is_censored(
     }
 }
 
+/// Runs of 3 UAVs long enough to kill one of them from outside while they are under way.
+const LONG_RUN: [&str; 13] = [
+    "run",
+    "--agents",
+    "3",
+    "--policy",
+    "planned-fee",
+    "--pso-iterations",
+    "300",
+    "--grid",
+    "20x20",
+    "--ptp",
+    "0.6",
+    "--pfp",
+    "0.2",
+];
+
 /// Starts one long ipc run of 3 UAVs (traced to `trace`, output to `out`, logging to `log`) and
 /// waits until it is under way.
 fn long_run(
@@ -223,31 +240,19 @@ fn long_run(
     extra: &[&str],
 ) -> (Guard, Vec<u32>) {
     let mut cmd = arson_command();
-    cmd.args([
-        "run",
-        "--agents",
-        "3",
-        "--policy",
-        "planned-fee",
-        "--pso-iterations",
-        "300",
-        "--grid",
-        "20x20",
-        "--ptp",
-        "0.6",
-        "--pfp",
-        "0.2",
-        "--runs",
-        "1",
-        "--json",
-        "--ipc-name",
-        name,
-        "--trace",
-        trace.to_str().unwrap_or_default(),
-    ])
-    .args(extra)
-    .stdout(out)
-    .stderr(log);
+    cmd.args(LONG_RUN)
+        .args([
+            "--runs",
+            "1",
+            "--json",
+            "--ipc-name",
+            name,
+            "--trace",
+            trace.to_str().unwrap_or_default(),
+        ])
+        .args(extra)
+        .stdout(out)
+        .stderr(log);
     let orchestrator = Guard::spawn(cmd);
     let pid = orchestrator.pid();
     // The trace is buffered: bytes in it mean some forty decisions were taken.
@@ -371,6 +376,86 @@ fn an_agent_killed_from_outside_restarts_with_every_piece_of_evidence() {
     // The journals were kept where asked, one per UAV.
     let kept = std::fs::read_dir(&journals).map_or(0, |d| d.count());
     assert_eq!(kept, 3);
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+/// Issue 31: a `kill -9` from outside with runs in flight loses the UAV in every run its
+/// process held, each at its own time, and `--restart-after` brings it back in each: the first
+/// restart starts a new process, the others take their runs up in that same process (a second
+/// restart used to start yet another process, killing the first and losing the UAV a second
+/// time in the run that had it back). The new process hears nothing of the runs it is still
+/// lost in (no packet of theirs is refused as stray), and the runs started after the kill are
+/// those of the in-process engine.
+#[test]
+fn an_agent_killed_from_outside_with_runs_in_flight_is_lost_in_each_and_comes_back_in_each() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let name = unique_name("outside-flight");
+    let journals = dir.path().join("journals");
+    let (out, out_path, log, log_path) = output_files(dir.path());
+    let mut common = LONG_RUN.to_vec();
+    common.extend([
+        "--runs",
+        "4",
+        "--seed",
+        "9",
+        "--restart-after",
+        "60s",
+        "--json",
+    ]);
+    let mut cmd = arson_command();
+    cmd.args(&common)
+        .args(["--in-flight", "2", "--ipc-name", &name])
+        .args(["--journal-dir", journals.to_str().unwrap_or_default()])
+        .stdout(out)
+        .stderr(log);
+    let orchestrator = Guard::spawn(cmd);
+    let pid = orchestrator.pid();
+    // Both slots' journals of UAV 1 written to: both runs in flight are under way.
+    let slot_journal = |slot: &str| journals.join(format!("uav-1{slot}.journal"));
+    let under_way = eventually(Duration::from_secs(60), || {
+        children_of(pid).len() == 3
+            && ["", ".slot-1"]
+                .iter()
+                .all(|s| std::fs::metadata(slot_journal(s)).is_ok_and(|m| m.len() > 0))
+    });
+    assert!(under_way, "the two runs in flight did not get under way");
+    kill_9(pid_of_uav(&children_of(pid), 1));
+    let v = finish(orchestrator, &out_path, &log_path);
+    let runs = v["runs"].as_array().cloned().unwrap_or_default();
+    assert_eq!(runs.len(), 4, "{v}");
+    assert_eq!(v["incidents"].as_array().map_or(0, Vec::len), 0, "{v}");
+    let mut inproc = common.clone();
+    inproc.extend(["--transport", "inproc"]);
+    let reference = runs_of(&arson_output(&inproc));
+    let mut hit = 0;
+    for (run, expected) in runs.iter().zip(reference.as_array().into_iter().flatten()) {
+        let rejected: u64 = run["rejected_messages"]
+            .as_object()
+            .map_or(0, |kinds| kinds.values().filter_map(Value::as_u64).sum());
+        assert_eq!(rejected, 0, "a message was refused: {run}");
+        let lost = run["lost"].as_array().cloned().unwrap_or_default();
+        if lost.is_empty() {
+            assert_eq!(run, expected, "a run without the loss differs from inproc");
+            continue;
+        }
+        hit += 1;
+        assert_eq!(lost.len(), 1, "lost more than once: {run}");
+        assert_eq!(lost[0]["uav"], 1, "{run}");
+        let lost_t = lost[0]["t_s"].as_f64().unwrap_or(-1.0);
+        let end_t = run["search_time_s"].as_f64().unwrap_or(0.0);
+        let restarted = run["restarted"].as_array().cloned().unwrap_or_default();
+        if end_t > lost_t + 60.0 {
+            assert_eq!(restarted.len(), 1, "not back exactly once: {run}");
+            assert_eq!(restarted[0]["uav"], 1, "{run}");
+            assert_eq!(restarted[0]["t_s"].as_f64(), Some(lost_t + 60.0), "{run}");
+        } else {
+            assert!(restarted.is_empty(), "{run}");
+        }
+    }
+    assert!(
+        (1..=2).contains(&hit),
+        "{hit} runs lost the UAV; the two in flight should: {v}"
+    );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
 

@@ -346,15 +346,31 @@ impl Process {
     /// `FORGET`: this UAV is lost in the command's run alone; the slot's state of it goes (its
     /// journal stays, for the `RESUME`), and nothing more of the run is heard. Packets of it
     /// still queued are not drained first: a process killed at this point would not have
-    /// read them either.
+    /// read them either. A process started after the UAV was lost in the run (its old one died
+    /// holding several runs) holds nothing of it: the run is only marked forgotten in the
+    /// slot the command's control names.
     fn forget(&mut self, ports: &impl AgentLink, cmd: &Command) -> Result<(), ProcessError> {
         let run = cmd.header.run;
-        let Some(i) = self.host_of(run).filter(|_| self.configured()) else {
-            return self.refuse(ports, error::OUT_OF_ORDER, u64::from(run));
+        let Some(slot) = ports.take_control(&cmd.header, |c| c.run_start.slot)? else {
+            return self.refuse(ports, error::NO_CONTROL, u64::from(cmd.kind));
         };
-        self.hosts[i].forget()?;
+        let slot = slot as usize;
+        if !self.configured() || slot >= self.hosts.len() {
+            return self.refuse(ports, error::OUT_OF_ORDER, u64::from(run));
+        }
+        match self.host_of(run) {
+            Some(i) if i == slot => self.hosts[i].forget()?,
+            // Held in another slot than the orchestrator's: a confused or hostile command.
+            Some(_) => return self.refuse(ports, error::OUT_OF_ORDER, u64::from(run)),
+            None => {}
+        }
         self.notices.retain(|&(r, _)| r != run);
-        self.forgotten.push((i, run));
+        // Runs start in order: the runs a new process starts next come after the one it is
+        // lost in (their packets, sent before their run start is read, are held for them).
+        self.newest_run = Some(self.newest_run.map_or(run, |n| n.max(run)));
+        // A slot holds one run: one it forgot before has ended.
+        self.forgotten.retain(|&(s, _)| s != slot);
+        self.forgotten.push((slot, run));
         Ok(())
     }
 

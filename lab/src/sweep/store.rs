@@ -432,3 +432,24 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult
     write_merged(out, &all)?;
     Ok(all)
 }
+
+#[cfg(test)]
+mod tests {
+    /// Regression: serde_json's default float parser read about one f64 in eight back an ulp
+    /// off (100.47215172171107 came back as 100.47215172171109), so a resumed or merged
+    /// sweep's job files could differ from the runs that wrote them. These values are some it
+    /// misread.
+    #[test]
+    fn job_files_read_every_float_back_exactly() {
+        for v in [
+            100.47215172171107_f64,
+            231.40097516489666,
+            98.78108702314461,
+            51.62947941987389,
+        ] {
+            let text = serde_json::to_string(&v).unwrap_or_default();
+            let back: f64 = serde_json::from_str(&text).unwrap_or(f64::NAN);
+            assert_eq!(back.to_bits(), v.to_bits(), "{text}");
+        }
+    }
+}

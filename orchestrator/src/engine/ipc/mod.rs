@@ -406,20 +406,31 @@ impl IpcFleet {
         h
     }
 
-    /// Every run in flight is to hear that `uav` was found dead.
+    /// Every run in flight is to hear that `uav` was found dead, and holds it lost: a process
+    /// started again for one run holds nothing of the others, until each takes it up again.
     fn notice_everywhere(&mut self, uav: u32) {
-        for s in &mut self.slots {
-            // A run that lost it already (a scheduled loss in that run alone) knows.
-            if !s.noticed.contains(&uav) && !s.lost.contains(&uav) {
-                s.noticed.push(uav);
-            }
-        }
+        lose_everywhere(&mut self.slots, uav);
     }
 
     fn is_alive(&self, uav: u32) -> bool {
         self.children.get(uav as usize).is_some_and(Option::is_some)
     }
+}
 
+/// [`IpcFleet::notice_everywhere`] over the slots alone.
+fn lose_everywhere(slots: &mut [RunSlot], uav: u32) {
+    for s in slots {
+        // A run that lost it already (a scheduled loss in that run alone) knows.
+        if !s.lost.contains(&uav) {
+            if !s.noticed.contains(&uav) {
+                s.noticed.push(uav);
+            }
+            s.lost.push(uav);
+        }
+    }
+}
+
+impl IpcFleet {
     /// The arguments agent `uav` is started with (`{args}` of a launch template).
     fn agent_args(&self, uav: u32) -> Vec<String> {
         let mut args = vec![
@@ -599,11 +610,7 @@ impl IpcFleet {
                 }
                 self.configured[uav] = false;
                 self.pending[uav].clear();
-                for s in &mut self.slots {
-                    if !s.noticed.contains(&(uav as u32)) {
-                        s.noticed.push(uav as u32);
-                    }
-                }
+                lose_everywhere(&mut self.slots, uav as u32);
                 any = true;
             }
         }
@@ -689,7 +696,9 @@ impl IpcFleet {
             self.stop(uav, &mut child);
             self.notice_everywhere(uav);
         }
+        // Started for this run: its loop knows.
         self.slots[slot].noticed.retain(|&u| u != uav);
+        self.slots[slot].lost.retain(|&u| u != uav);
         self.pending[uav as usize].clear();
         self.clean("a dead agent left", false);
         if let Some(link) = &self.ports {
@@ -736,6 +745,13 @@ impl IpcFleet {
         self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
         self.await_one(slot, uav, reply::SETUP_OK, during)?;
         self.configured[uav as usize] = true;
+        // The other runs in flight it is lost in: the new process hears nothing of them until
+        // each takes it up again (`RESUME`) or ends.
+        for other in 0..self.slots.len() {
+            if other != slot && self.slots[other].lost.contains(&uav) {
+                self.forget_in(other, uav).map_err(WaitError::Failed)?;
+            }
+        }
         Ok(())
     }
 

@@ -19,8 +19,10 @@ pub(super) struct RunSlot {
     pub(super) keep_from_t_s: f64,
     /// Agents found dead that this run's loop has not yet been told of.
     pub(super) noticed: Vec<u32>,
-    /// UAVs lost in this run alone by a scheduled loss, their processes kept for the other
-    /// runs in flight (`FORGET`), until a restart takes them up again or the run ends.
+    /// UAVs lost in this run, until a restart takes them up again or the run ends: by a
+    /// scheduled loss in this run alone (their processes kept for the other runs in flight,
+    /// told to `FORGET` it), or found dead (a process started again for another run holds
+    /// nothing of this one, and is told to `FORGET` it too).
     pub(super) lost: Vec<u32>,
     /// What the agents reported refusing with this run's decisions, not yet taken.
     pub(super) rejected: [u64; KINDS],

@@ -41,12 +41,19 @@ impl IpcFleet {
         false
     }
 
-    /// Whether some run waiting for a decision can go on: the reply came, or the UAV is dead.
+    /// Whether some run waiting for a decision can go on: the reply came, or the UAV is dead
+    /// or lost in that run.
     pub(super) fn some_run_can_go(&self) -> bool {
-        self.slots.iter().any(|s| {
+        self.slots.iter().enumerate().any(|(slot, s)| {
             s.waiting
-                .is_some_and(|(uav, _)| s.has_answer(uav) || !self.is_alive(uav))
+                .is_some_and(|(uav, _)| s.has_answer(uav) || !self.holds(slot, uav))
         })
+    }
+
+    /// Whether agent `uav`'s process is alive and holds its UAV in the run of `slot` (not lost
+    /// there).
+    pub(super) fn holds(&self, slot: usize, uav: u32) -> bool {
+        self.is_alive(uav) && self.slots.get(slot).is_some_and(|s| !s.lost.contains(&uav))
     }
 
     /// Queues `cmd` for agent `uav` (sent, with one wake-up per agent, by [`IpcFleet::flush`]).
@@ -144,7 +151,7 @@ impl IpcFleet {
                 self.clean("dead processes left", false);
             }
         }
-        if !self.is_alive(uav) {
+        if !self.holds(slot, uav) {
             // Found dead just now: the loop hears of it as a loss at this decision.
             self.slots[slot].noticed.retain(|&u| u != uav);
             return Ok(Outcome::Lost);
@@ -181,7 +188,7 @@ impl IpcFleet {
                 message: "a decision was taken that was never asked for".into(),
             });
         };
-        let alive = self.is_alive(uav);
+        let alive = self.holds(slot, uav);
         let s = &mut self.slots[slot];
         if !s.has_answer(uav) {
             if alive {
@@ -281,8 +288,7 @@ impl IpcFleet {
             tracing::info!(uav, run, "losing the UAV in its run (scheduled fault)");
             // What was queued for it in this run would have died with a process.
             self.pending[uav as usize].retain(|c| c.header.run != run);
-            let cmd = Command::new(self.header_in(slot), command::FORGET);
-            self.queue(uav, cmd);
+            self.forget_in(slot, uav)?;
             // Losses fall between batches (`engine::drive_run`): no decision of it is
             // outstanding in this run, so nothing dispatched or read early is left to drop.
             let s = &mut self.slots[slot];
@@ -298,14 +304,19 @@ impl IpcFleet {
             self.clean("a killed agent left", false);
             self.pending[uav as usize].clear();
             // The other runs in flight lose it too, as to a kill from outside.
-            for (i, s) in self.slots.iter_mut().enumerate() {
-                if i != slot && !s.noticed.contains(&uav) && !s.lost.contains(&uav) {
-                    s.noticed.push(uav);
-                }
-            }
+            self.notice_everywhere(uav);
         }
+        // This run's loop made the loss: it needs no telling.
         self.slots[slot].noticed.retain(|&u| u != uav);
         Ok(())
+    }
+
+    /// Tells agent `uav` it is lost in the run of `slot` alone (`FORGET`, its control naming
+    /// the slot).
+    pub(super) fn forget_in(&mut self, slot: usize, uav: u32) -> Result<(), IpcError> {
+        self.send_with_control_in(slot, uav, command::FORGET, |c| {
+            c.run_start.slot = slot as u32;
+        })
     }
 
     pub(super) fn peer_lost_in(
