@@ -729,46 +729,71 @@ fn uav_1_signalled_once_ready(
 /// Regression (issue 14): a hung agent (SIGSTOP) ended the whole experiment after
 /// `--ipc-timeout-s` ("UAV 1 did not answer within 3s", exit 1) and threw away every finished
 /// run. It is now a lost UAV: killed, recorded as hung, restarted when `--restart-after` says
-/// so, and the experiment goes on to its last run.
+/// so, and the experiment goes on to its last run. With runs in flight (issue 31) the hung
+/// process held the UAV in each of them: it is lost in each (at most K runs), and each brings
+/// it back 60 s after its own loss, in one new process.
 #[test]
 fn a_hung_agent_is_killed_and_lost_and_the_experiment_goes_on() {
-    let name = unique_name("hung");
-    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    // The wait is long enough that a busy machine (the suite runs tests side by side) hangs
-    // nobody else; the stopped agent is waited for that long once.
-    let runs = [
-        "--runs",
-        "400",
-        "--restart-after",
-        "60s",
-        "--ipc-timeout-s",
-        "5",
-    ];
-    let (v, _, uav1) = uav_1_signalled_once_ready(&name, dir.path(), &runs, "STOP");
-    assert_eq!(v["runs"].as_array().map(Vec::len), Some(400));
-    assert!(v.get("stopped").is_none(), "{}", v["stopped"]);
-    let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
-    assert_eq!(incidents.len(), 1, "{incidents:?}");
-    assert_eq!(incidents[0]["uav"].as_u64(), Some(1));
-    assert_eq!(incidents[0]["kind"].as_str(), Some("hung"));
-    let run = incidents[0]["run"].as_u64().unwrap_or(u64::MAX) as usize;
-    let record = &v["runs"][run];
-    let lost_t_s = record["lost"]
-        .as_array()
-        .and_then(|l| l.iter().find(|u| u["uav"] == 1))
-        .and_then(|u| u["t_s"].as_f64())
-        .unwrap_or_else(|| panic!("UAV 1 is not lost in run {run}: {record}"));
-    // Back 60 s after its loss, if the run lasted that long.
-    let back = record["restarted"]
-        .as_array()
-        .is_some_and(|r| r.iter().any(|u| u["uav"] == 1));
-    let lasted = record["search_time_s"].as_f64().unwrap_or(0.0) > lost_t_s + 60.0;
-    assert_eq!(back, lasted, "run {run}: {record}");
-    assert!(
-        !arson_tests::ipc::is_running(uav1),
-        "the hung process was not killed"
-    );
-    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    for in_flight in ["1", "4"] {
+        let name = unique_name("hung");
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        // The wait is long enough that a busy machine (the suite runs tests side by side) hangs
+        // nobody else; the stopped agent is waited for that long once.
+        let runs = [
+            "--runs",
+            "400",
+            "--restart-after",
+            "60s",
+            "--ipc-timeout-s",
+            "5",
+            "--in-flight",
+            in_flight,
+        ];
+        let (v, _, uav1) = uav_1_signalled_once_ready(&name, dir.path(), &runs, "STOP");
+        let tag = format!("{in_flight} in flight");
+        assert_eq!(v["runs"].as_array().map(Vec::len), Some(400), "{tag}");
+        assert!(v.get("stopped").is_none(), "{tag}: {}", v["stopped"]);
+        let incidents = v["incidents"].as_array().cloned().unwrap_or_default();
+        assert_eq!(incidents.len(), 1, "{tag}: {incidents:?}");
+        assert_eq!(incidents[0]["uav"].as_u64(), Some(1));
+        assert_eq!(incidents[0]["kind"].as_str(), Some("hung"));
+        let run = incidents[0]["run"].as_u64().unwrap_or(u64::MAX) as usize;
+        let losing: Vec<usize> = (0..400)
+            .filter(|&r| {
+                v["runs"][r]["lost"]
+                    .as_array()
+                    .is_some_and(|l| l.iter().any(|u| u["uav"] == 1))
+            })
+            .collect();
+        let k: usize = in_flight.parse().unwrap_or(1);
+        assert!(
+            losing.contains(&run) && losing.len() <= k,
+            "{tag}: UAV 1 lost in runs {losing:?}, the incident is of run {run}"
+        );
+        assert!(
+            losing.iter().all(|&r| r >= run && r < run + k),
+            "{tag}: UAV 1 lost in runs {losing:?}, not all in flight with run {run}"
+        );
+        for &r in &losing {
+            let record = &v["runs"][r];
+            let lost_t_s = record["lost"]
+                .as_array()
+                .and_then(|l| l.iter().find(|u| u["uav"] == 1))
+                .and_then(|u| u["t_s"].as_f64())
+                .unwrap_or(f64::NAN);
+            // Back 60 s after its loss, if the run lasted that long.
+            let back = record["restarted"]
+                .as_array()
+                .is_some_and(|r| r.iter().any(|u| u["uav"] == 1));
+            let lasted = record["search_time_s"].as_f64().unwrap_or(0.0) > lost_t_s + 60.0;
+            assert_eq!(back, lasted, "{tag}, run {r}: {record}");
+        }
+        assert!(
+            !arson_tests::ipc::is_running(uav1),
+            "{tag}: the hung process was not killed"
+        );
+        assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new(), "{tag}");
+    }
 }
 
 /// Issue 14: an agent that dies of SIGSEGV (or SIGBUS, SIGABRT) is a crash, a bug or damaged

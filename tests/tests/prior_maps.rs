@@ -128,13 +128,17 @@ fn no_policy_flies_to_a_cell_of_prior_zero() {
     }
 }
 
-fn same_in_both(args: &[&str], transport: &str, tag: &str, dir: &Path) {
+/// `args` under the in-process engine and under `transport` with `in_flight` runs under way
+/// at once: the same runs and the same trace.
+fn same_in_both(args: &[&str], transport: &str, in_flight: &str, tag: &str, dir: &Path) {
     let (inproc, inproc_events) =
         arson_tests::trace::traced(args, "inproc", &dir.join(format!("{tag}-inproc.jsonl")));
+    let mut other_args = args.to_vec();
+    other_args.extend(["--in-flight", in_flight]);
     let (other, other_events) = arson_tests::trace::traced(
-        args,
+        &other_args,
         transport,
-        &dir.join(format!("{tag}-{transport}.jsonl")),
+        &dir.join(format!("{tag}-{transport}-{in_flight}.jsonl")),
     );
     assert!(!inproc_events.is_empty());
     assert_eq!(other["runs"], inproc["runs"], "{tag}: runs differ");
@@ -183,7 +187,7 @@ fn ipc_and_zenoh_equal_inproc_with_a_map_through_kills_and_restarts() {
             "--pso-iterations",
             "10",
         ];
-        same_in_both(&args, "ipc", policy, dir.path());
+        same_in_both(&args, "ipc", "2", policy, dir.path());
     }
     // The restarted agents are sent the map again.
     let square = write_map(
@@ -196,13 +200,18 @@ fn ipc_and_zenoh_equal_inproc_with_a_map_through_kills_and_restarts() {
     let square = square.to_string_lossy().into_owned();
     let mut faults = arson_tests::ipc::kills_and_restarts("greedy-fee");
     faults.extend(["--prior-map", &square]);
+    // One run at a time (a loss kills the process) and both runs in flight (issue 31: a
+    // scheduled loss drops the UAV's state of its run alone, taken up again from the journal).
     for transport in ["ipc", "zenoh"] {
-        same_in_both(
-            &faults,
-            transport,
-            &format!("faults-{transport}"),
-            dir.path(),
-        );
+        for in_flight in ["1", "2"] {
+            same_in_both(
+                &faults,
+                transport,
+                in_flight,
+                &format!("faults-{transport}-{in_flight}"),
+                dir.path(),
+            );
+        }
     }
 }
 

@@ -259,6 +259,7 @@ impl Host {
         let Some(agent) = &mut self.agent else {
             return Ok(());
         };
+        let alone = agent.config().agents == 1;
         // The radio must have heard every message the channel delivered by now.
         let outbox = match agent.decide_expecting(&cmd.observation, cmd.expected_messages) {
             Ok(o) => o,
@@ -287,7 +288,11 @@ impl Host {
         }
         self.decisions += 1;
         self.last_decision_t_s = cmd.observation.t_s;
-        ports.publish(&packet)?;
+        // A lone UAV has nobody to hear it (the orchestrator reads no packets): its packet
+        // would only come back to its own subscriber, to be dropped there.
+        if !alone {
+            ports.publish(&packet)?;
+        }
         let mut rejected = [0; KINDS];
         for (i, r) in rejected.iter_mut().enumerate() {
             *r = self.rejected.counts[i] - self.reported[i];
