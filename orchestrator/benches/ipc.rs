@@ -5,18 +5,22 @@
 //! 1. the round trip of two processes that bounce a 16-byte message over iceoryx2 pub/sub: woken
 //!    by an event on an idle machine ("cold": the vCPUs halt), woken by an event with one busy
 //!    thread beside ("warm"), and busy polling;
-//! 2. per decision at M = 1, 4, 16, 64, 128, 256 with the default options (greedy-fee, 20x20 from
-//!    M = 16 on): median and p99 from `Fleet::dispatch` to `Fleet::collect`;
-//! 3. whole experiments: agents' start-up, the runs' wall time against the in-process engine on
-//!    this one thread, and the end-to-end cost per decision (runs' wall time over decisions)
-//!    against the warm event round trip;
-//! 4. the wake-up strategies (spin and prewake settings) at M = 1, 4, 16;
-//! 5. the clock's lookahead under latency.
+//! 2. per decision at M = 1, 4, 16, 64, 128, 256 with the default options and one run at a time
+//!    (greedy-fee, 20x20 from M = 16 on): median and p99 from `Fleet::dispatch` to
+//!    `Fleet::collect`;
+//! 3. whole experiments of one run at a time: agents' start-up, the runs' wall time against the
+//!    in-process engine on this one thread, and the end-to-end cost per decision (runs' wall
+//!    time over decisions) against the warm event round trip;
+//! 4. runs in flight (issue 31): the targets' workloads (M = 1, 4, 16, 64, 256) as whole
+//!    experiments with one run at a time and with the default number in flight, against the
+//!    in-process engine on this thread;
+//! 5. the wake-up strategies (spin and prewake settings, in multiples of the wake-up cost this
+//!    machine measures) at M = 1, 4, 16, one run at a time;
+//! 6. the clock's lookahead under latency.
 //!
 //! `ARSON_BENCH_M=1,4` limits parts 2 and 3 to those M; `ARSON_BENCH_PART=lookahead` (or
-//! `strategies`, or `loan`: a loan filled in place against `send_copy`, or `flight`: the
-//! targets' workloads with one run at a time and with runs in flight) runs one part,
-//! `decisions` parts 1 to 3. The agent binary is `target/release/arson-agent` when it was
+//! `strategies`, or `loan`: a loan filled in place against `send_copy`, or `flight`: part 4)
+//! runs one part, `decisions` parts 1 to 3. The agent binary is `target/release/arson-agent` when it was
 //! built (`cargo build --release`), else this program serves as the agent itself.
 
 use std::process::{Command, ExitCode, Stdio};
@@ -207,7 +211,7 @@ fn ping_once(spin: bool, warm: bool) -> (f64, f64) {
 /// to end cost per decision against the warm event round trip.
 fn in_flight(agent: &AgentCommand, warm_us: f64) {
     println!(
-        "runs in flight: whole experiments (agents' start included), in-process on one thread \
+        "4. runs in flight: whole experiments (agents' start included), in-process on one thread \
          for reference:"
     );
     println!(
@@ -223,11 +227,12 @@ fn in_flight(agent: &AgentCommand, warm_us: f64) {
         "/inproc",
         "/warm rtt"
     );
-    let workloads: [(u32, &str, &str, i64); 4] = [
+    let workloads: [(u32, &str, &str, i64); 5] = [
         (1, "greedy", "10x10", 5000),
         (4, "greedy-fee", "10x10", 2000),
         (16, "greedy-fee", "20x20", 300),
         (64, "greedy-fee", "20x20", 40),
+        (256, "greedy-fee", "50x50", 20),
     ];
     for (m, policy, grid, runs) in workloads {
         let raw = RawConfig {
@@ -264,8 +269,9 @@ fn in_flight(agent: &AgentCommand, warm_us: f64) {
         }
     }
     println!(
-        "targets: ipc at most 5 x inproc at M = 1 and 4, 8 x at M = 16; with the default in \
-         flight, per decision at most 2 x the warm round trip ({:.1} us) at M = 4 and 16",
+        "targets: ipc at most 5 x inproc at M = 1 and 4, 8 x at M = 16, 3 x at M = 256; with \
+         the default in flight, per decision at most 2 x the warm round trip ({:.1} us) at M = 4 \
+         and 16; with one run at a time, M = 1 at most 10 us per decision",
         2.0 * warm_us
     );
 }
@@ -273,7 +279,7 @@ fn in_flight(agent: &AgentCommand, warm_us: f64) {
 /// The clock's lookahead under latency: the same runs one decision at a time and batched.
 fn lookahead(agent: &AgentCommand) {
     println!(
-        "lookahead, greedy-fee, 20x20, latency 10 s (wall time of the runs, agents started beforehand):"
+        "6. lookahead, greedy-fee, 20x20, latency 10 s (wall time of the runs, agents started beforehand):"
     );
     println!(
         "{:>4} {:>10} {:>14} {:>12} {:>10}",
@@ -355,7 +361,10 @@ fn main() -> ExitCode {
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
         .unwrap_or_else(|| vec![1, 4, 16, 64, 128, 256]);
-    println!("2.-3. default options; per decision from dispatch to collect; whole experiment:");
+    println!(
+        "2.-3. default options, one run at a time; per decision from dispatch to collect; whole \
+         experiment:"
+    );
     println!(
         "{:>4} {:>11} {:>6} {:>9} {:>10} {:>9} {:>9} {:>10} {:>10} {:>8} {:>10} {:>8}",
         "M",
@@ -405,6 +414,8 @@ fn main() -> ExitCode {
     if part == "decisions" {
         return ExitCode::SUCCESS;
     }
+    in_flight(&agent, warm_med);
+    println!();
     strategies(&agent, warm_med);
     println!();
     lookahead(&agent);
@@ -504,22 +515,43 @@ fn loan_against_copy() {
     }
 }
 
-/// Per-decision latency under each wake-up strategy.
+/// Per-decision latency under each wake-up strategy, the spins in multiples of this machine's
+/// measured wake-up cost W (the defaults: the orchestrator spins 2 W, agents too when each
+/// process has a core, else they sleep; nobody is woken ahead).
 fn strategies(agent: &AgentCommand, warm_med: f64) {
-    println!("4. wake-up strategies (workload of part 3; e2e = runs' wall time over decisions):");
+    let w_us = arson_orchestrator::engine::ipc::wake::wake_up_cost().as_secs_f64() * 1e6;
+    println!(
+        "5. wake-up strategies (workload of part 3; e2e = runs' wall time over decisions), \
+         W = {w_us:.1} us measured:"
+    );
     println!(
         "{:>4} {:>22} {:>9} {:>9} {:>10} {:>8}",
         "M", "strategy", "median us", "p99 us", "e2e us/dec", "e2e/warm"
     );
+    let w = |k: f64| (k * w_us).round() as u64;
     for m in [1u32, 4, 16] {
+        // One run at a time (`workload`), where every decision is a hand-over; with runs in
+        // flight one hand-over carries a batch and nobody is woken ahead (the `flight` part).
         let cfg = workload(m);
-        for (label, orch_us, agent_us, prewake_us) in [
+        let default = IpcOptions::new(agent.clone(), m);
+        let rows: [(&str, u64, u64, Option<u64>); 9] = [
             ("sleep (no spin)", 0, 0, None),
-            ("orch spin 50", 50, 0, None),
-            ("both spin 50", 50, 50, None),
-            ("orch 50 + prewake 200", 50, 0, Some(200)),
-            ("orch 0 + prewake 200", 0, 0, Some(200)),
-        ] {
+            ("orch spin 2W", w(2.0), 0, None),
+            ("both spin 1W", w(1.0), w(1.0), None),
+            ("both spin 2W", w(2.0), w(2.0), None),
+            ("both spin 4W", w(4.0), w(4.0), None),
+            ("orch 2W + prewake 8W", w(2.0), 0, Some(w(8.0))),
+            ("orch 0 + prewake 4W", 0, 0, Some(w(4.0))),
+            ("orch 0 + prewake 8W", 0, 0, Some(w(8.0))),
+            ("orch 0 + prewake 16W", 0, 0, Some(w(16.0))),
+        ];
+        println!(
+            "{m:>4} default: orch spin {} us, agent spin {} us, prewake {:?}",
+            default.orchestrator_spin.as_micros(),
+            default.agent_spin.as_micros(),
+            default.prewake.map(|p| p.as_micros())
+        );
+        for (label, orch_us, agent_us, prewake_us) in rows {
             let mut options = IpcOptions::new(agent.clone(), m);
             options.orchestrator_spin = Duration::from_micros(orch_us);
             options.agent_spin = Duration::from_micros(agent_us);

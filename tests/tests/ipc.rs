@@ -596,3 +596,36 @@ fn a_hard_open_file_limit_below_the_need_is_a_clear_error() {
 fn two_hundred_fifty_six_agent_processes_finish_a_50x50_greedy_fee_run() {
     compare("greedy-fee", 256, 3, 1, &["--grid", "50x50"]);
 }
+
+/// Waking the UAV likely to decide next ahead of its command (the `prewake` hint, off by default
+/// since issue 31 measured it slower on two cores) changes no result: M = 4 and 16, one run at a
+/// time and four in flight, the same runs as in-process.
+#[test]
+fn the_prewake_hint_changes_no_result() {
+    use arson_orchestrator::config::{RawConfig, validate};
+    use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
+    use arson_orchestrator::experiment::{NO_PROGRESS, run_inproc, run_ipc};
+    for (agents, in_flight) in [(4, 1), (16, 1), (4, 4)] {
+        let raw = RawConfig {
+            agents: Some(agents),
+            runs: Some(6),
+            seed: Some(11),
+            policy: Some("greedy-fee".into()),
+            in_flight: Some(in_flight),
+            ..RawConfig::default()
+        };
+        let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+        let agent = AgentCommand::resolve(Some(arson_tests::agent_bin()));
+        let mut options = IpcOptions::new(agent, cfg.agents);
+        options.prewake = Some(Duration::from_micros(200));
+        options.experiment = Some(unique_name("prewake"));
+        let (records, _, stopped) =
+            run_ipc(&cfg, &options, NO_PROGRESS).unwrap_or_else(|e| panic!("{e}"));
+        assert!(stopped.is_none(), "M={agents} K={in_flight}: {stopped:?}");
+        let inproc = run_inproc(&cfg).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            records, inproc,
+            "M={agents} K={in_flight}: ipc and inproc differ"
+        );
+    }
+}

@@ -155,5 +155,8 @@ pub(crate) fn workload(m: u32) -> RunConfig {
         grid: Some(grid.into()),
         ..RawConfig::default()
     };
-    validate(&raw).unwrap_or_else(|e| panic!("{e}"))
+    let mut cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
+    // [`run`] drives one run at a time: a fleet of one slot.
+    cfg.in_flight = 1;
+    cfg
 }

@@ -25,6 +25,7 @@ mod replies;
 mod run_slot;
 mod runs;
 mod slots;
+pub mod wake;
 
 use std::os::unix::process::ExitStatusExt as _;
 use std::path::PathBuf;
@@ -44,7 +45,7 @@ use arson_protocol::zenoh_link::{Endpoint, ZenohOrchestrator};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
 
 use link::Link;
-pub use options::{AgentCommand, IpcError, IpcOptions, Launch};
+pub use options::{AgentCommand, IpcError, IpcOptions, Launch, SPIN_PER_WAKE_UP, SPIN_RANGE_US};
 use phase::{Phase, WaitError};
 use process::AgentProcess;
 pub use slots::LOCK_DIR;

@@ -92,10 +92,11 @@ pub struct IpcOptions {
     pub timeout: Duration,
     /// How long the orchestrator polls for a reply before it sleeps on the event.
     pub orchestrator_spin: Duration,
-    /// How long an agent polls for its next command before it sleeps (0 unless M = 1).
+    /// How long an agent polls for its next command before it sleeps (0 unless each process
+    /// has a core of its own).
     pub agent_spin: Duration,
-    /// Whether the UAV likely to decide next is woken while the current decision runs (M > 1),
-    /// and how long it then polls for its command, yielding the processor.
+    /// Whether the UAV likely to decide next is woken while the current decision runs, and how
+    /// long it then polls for its command, yielding the processor (none by default).
     pub prewake: Option<Duration>,
     /// Folder for the agents' run journals, kept afterwards; without it a temporary folder is
     /// used and removed at the end.
@@ -111,38 +112,56 @@ pub struct IpcOptions {
 
 impl IpcOptions {
     /// Defaults for `agents` UAVs on this machine: [`IpcOptions::for_machine`] with the
-    /// processors this process may use.
+    /// processors this process may use and the wake-up cost measured here
+    /// ([`super::wake::wake_up_cost`], once per process).
     pub fn new(agent: AgentCommand, agents: u32) -> Self {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        Self::for_machine(agent, agents, cores)
+        Self::for_machine(agent, agents, cores, super::wake::wake_up_cost())
     }
 
-    /// Defaults for `agents` UAVs on `cores` processors: a 30 s timeout, and the wake-up
-    /// strategy chosen from the measured costs (`cargo bench -p arson-orchestrator --bench ipc`,
-    /// part 4; docs/PERFORMANCE.md), per role:
-    /// - a core for every process (`cores > agents`): the orchestrator and every agent poll 50 µs
-    ///   before they sleep, so no hand-over waits for a wake-up;
-    /// - otherwise the orchestrator sleeps while an agent decides (its core goes to the agents),
-    ///   agents sleep between their decisions, and the UAV likely to decide next is woken ahead
-    ///   and polls for up to 200 µs, yielding the processor, so it is awake when its command comes
-    ///   and gives way to the one that works. Idle agents use no processor time.
-    pub fn for_machine(agent: AgentCommand, agents: u32, cores: usize) -> Self {
-        let spin_everywhere = cores > agents as usize;
-        let spin = Duration::from_micros(if spin_everywhere { 50 } else { 0 });
+    /// Defaults for `agents` UAVs on `cores` processors where waking a process asleep on an
+    /// idle core takes `wake_up`: a 30 s timeout, and the wake-up strategy per role:
+    /// - the orchestrator, which every hand-over goes through, polls [`SPIN_PER_WAKE_UP`]
+    ///   wake-ups (within [`SPIN_RANGE_US`]) for a reply before it sleeps, so a reply that comes
+    ///   sooner costs it no wake-up and one that comes later pays at most the spin on top;
+    /// - with a core for every process (`cores > agents`) every agent polls as long for its next
+    ///   command; otherwise agents sleep between their commands (an idle agent uses no processor
+    ///   time, and a core shared by a polling agent is a core taken from the one that decides);
+    /// - nobody is woken ahead (`prewake`: none).
+    ///
+    /// Chosen by measurement on the project's machine (2-vCPU AMD EPYC, 2026-12-23;
+    /// `cargo bench -p arson-orchestrator --bench ipc`, part 5, and whole experiments; see
+    /// docs/PERFORMANCE.md): with fewer cores than processes, the orchestrator polling and
+    /// nobody woken ahead was the fastest at M = 4 and as fast as the best at M = 16 with one
+    /// run in flight, and within the noise of the rest with 32 in flight. The spins are
+    /// multiples of the wake-up cost, so that another machine scales them by its own.
+    pub fn for_machine(agent: AgentCommand, agents: u32, cores: usize, wake_up: Duration) -> Self {
+        let us = (wake_up.as_secs_f64() * 1e6 * f64::from(SPIN_PER_WAKE_UP)).round() as u64;
+        let spin = Duration::from_micros(us.clamp(SPIN_RANGE_US[0], SPIN_RANGE_US[1]));
+        let agent_spin = if cores > agents as usize {
+            spin
+        } else {
+            Duration::ZERO
+        };
         Self {
             agent,
             launch: Launch::Spawn,
             experiment: None,
             timeout: Duration::from_secs(30),
             orchestrator_spin: spin,
-            agent_spin: spin,
-            prewake: (!spin_everywhere).then_some(Duration::from_micros(200)),
+            agent_spin,
+            prewake: None,
             journal_dir: None,
             zenoh_listen: None,
             zenoh_secret: None,
         }
     }
 }
+
+/// How many wake-ups long a process polls before it sleeps.
+pub const SPIN_PER_WAKE_UP: u32 = 2;
+/// The least and most such a spin lasts, microseconds.
+pub const SPIN_RANGE_US: [u64; 2] = [10, 400];
 
 #[cfg(test)]
 mod tests {
@@ -174,25 +193,31 @@ mod tests {
     }
 
     #[test]
-    fn the_wake_up_strategy_follows_the_cores_and_m() {
+    fn the_wake_up_strategy_follows_the_cores_m_and_the_wake_up_cost() {
         let agent = || AgentCommand::resolve(None);
-        // One UAV on two cores: both poll.
-        let o = IpcOptions::for_machine(agent(), 1, 2);
+        let us = Duration::from_micros;
+        // One UAV on two cores: both poll, two wake-ups long; nobody is woken ahead.
+        let o = IpcOptions::for_machine(agent(), 1, 2, us(25));
         assert_eq!(
             (o.orchestrator_spin, o.agent_spin, o.prewake),
-            (Duration::from_micros(50), Duration::from_micros(50), None)
+            (us(50), us(50), None)
         );
-        // Four UAVs on two cores: nobody spins; the next one is woken ahead.
-        let o = IpcOptions::for_machine(agent(), 4, 2);
+        // Four UAVs on two cores: the orchestrator polls, the agents sleep.
+        let o = IpcOptions::for_machine(agent(), 4, 2, us(25));
         assert_eq!(
-            (o.orchestrator_spin, o.agent_spin),
-            (Duration::ZERO, Duration::ZERO)
+            (o.orchestrator_spin, o.agent_spin, o.prewake),
+            (us(50), Duration::ZERO, None)
         );
-        assert_eq!(o.prewake, Some(Duration::from_micros(200)));
         // Four UAVs on eight cores: a core each, all poll.
-        let o = IpcOptions::for_machine(agent(), 4, 8);
-        assert_eq!(o.agent_spin, Duration::from_micros(50));
-        assert_eq!(o.prewake, None);
+        let o = IpcOptions::for_machine(agent(), 4, 8, us(25));
+        assert_eq!((o.orchestrator_spin, o.agent_spin), (us(50), us(50)));
+        // A machine five times slower to wake spins five times longer, within the bounds.
+        let o = IpcOptions::for_machine(agent(), 1, 2, us(125));
+        assert_eq!((o.orchestrator_spin, o.agent_spin), (us(250), us(250)));
+        let o = IpcOptions::for_machine(agent(), 1, 2, Duration::from_millis(20));
+        assert_eq!(o.orchestrator_spin, us(SPIN_RANGE_US[1]));
+        let o = IpcOptions::for_machine(agent(), 4, 2, Duration::ZERO);
+        assert_eq!(o.orchestrator_spin, us(SPIN_RANGE_US[0]));
     }
 }
 
