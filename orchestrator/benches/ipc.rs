@@ -255,7 +255,10 @@ fn in_flight(agent: &AgentCommand, warm_us: f64) {
             );
         };
         row("inproc", inproc.wall.as_secs_f64());
-        for k in [1, default_cfg.in_flight] {
+        // The default is one run at a time where the peer queues' memory allows no more.
+        let mut ks = vec![1, default_cfg.in_flight];
+        ks.dedup();
+        for k in ks {
             let mut cfg = default_cfg.clone();
             cfg.in_flight = k;
             let options = IpcOptions::new(agent.clone(), m);

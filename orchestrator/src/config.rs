@@ -578,12 +578,15 @@ pub const DEFAULT_IN_FLIGHT_CAP: u32 = 32;
 
 /// The default of [`RunConfig::in_flight`]: every run up to [`DEFAULT_IN_FLIGHT_CAP`], within
 /// the depth of the peer queues (each agent's queue from each other holds the backlog of every
-/// run in flight: `peer_buffer` packets each, at most [`crate::ipc_limits::MAX_PEER_BUFFER`]),
-/// one with scheduled or random losses or restarts (so that by default a scheduled loss kills
-/// the UAV's process; with more in flight it drops the UAV's state of its run alone, the
-/// process kept for the others), and 1 in-process.
+/// run in flight: `peer_buffer` packets each, at most [`crate::ipc_limits::MAX_PEER_BUFFER`])
+/// and within the shared memory they reserve
+/// ([`crate::ipc_limits::DEFAULT_PEER_QUEUE_BYTES`]: it grows as M^2, so 256 UAVs on 50x50
+/// get one); one with scheduled or random losses or restarts (so that by default a scheduled
+/// loss kills the UAV's process; with more in flight it drops the UAV's state of its run alone,
+/// the process kept for the others), and 1 in-process.
 pub fn default_in_flight(
     transport: Transport,
+    agents: u32,
     runs: u64,
     peer_buffer: usize,
     faults: &FaultPlan,
@@ -592,8 +595,14 @@ pub fn default_in_flight(
         return 1;
     }
     let by_queue = (crate::ipc_limits::MAX_PEER_BUFFER / peer_buffer.max(1)).max(1) as u64;
+    let by_memory = crate::ipc_limits::in_flight_within(
+        agents,
+        peer_buffer,
+        crate::ipc_limits::DEFAULT_PEER_QUEUE_BYTES,
+    );
     runs.min(u64::from(DEFAULT_IN_FLIGHT_CAP))
         .min(by_queue)
+        .min(by_memory)
         .max(1) as u32
 }
 
@@ -1158,27 +1167,37 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     Ok(cfg)
 }
 
-/// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth; more than the runs
-/// is the runs. In-process it must be 1 (or unset).
+/// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth and the shared
+/// memory they reserve ([`crate::ipc_limits::MAX_PEER_QUEUE_BYTES`]); more than the runs is the
+/// runs. In-process it must be 1 (or unset).
 fn validate_in_flight(given: Option<i64>, cfg: &RunConfig) -> Result<u32, ConfigError> {
     let peer_buffer = cfg.peer_buffer();
     let Some(k) = given else {
         return Ok(default_in_flight(
             cfg.transport,
+            cfg.agents,
             cfg.runs,
             peer_buffer,
             &cfg.faults,
         ));
     };
     let by_queue = (crate::ipc_limits::MAX_PEER_BUFFER / peer_buffer.max(1)).max(1) as i64;
-    let most = i64::from(MAX_IN_FLIGHT).min(by_queue);
+    let max_bytes = crate::ipc_limits::MAX_PEER_QUEUE_BYTES;
+    let by_memory = crate::ipc_limits::in_flight_within(cfg.agents, peer_buffer, max_bytes)
+        .min(i64::MAX as u64) as i64;
+    let most = i64::from(MAX_IN_FLIGHT).min(by_queue).min(by_memory);
     if !(1..=most).contains(&k) {
         return Err(invalid(
             "in-flight",
             k,
             format!(
-                "1 to {most} runs (at most {MAX_IN_FLIGHT}, and {by_queue} for this grid, whose \
-                 peer queues hold {peer_buffer} packets of each run)"
+                "1 to {most} runs (at most {MAX_IN_FLIGHT}; {by_queue} for this grid, whose \
+                 peer queues hold {peer_buffer} packets of each run; {by_memory} for {} UAVs, \
+                 whose peer queues reserve {} MiB of shared memory a run, at most {} GiB in \
+                 all)",
+                cfg.agents,
+                crate::ipc_limits::peer_queue_bytes(cfg.agents, peer_buffer, 1) >> 20,
+                max_bytes >> 30
             ),
         ));
     }
@@ -1340,6 +1359,54 @@ mod tests {
             .unwrap_or_default();
         assert!(
             e.contains("in-flight") && e.contains(&format!("1 to {most}")),
+            "{e}"
+        );
+    }
+
+    /// Regression (issue 31): the default put 20 runs in flight for 256 UAVs on 50x50, whose
+    /// peer queues then reserved 37 GB of shared memory, and the kernel killed agents for want
+    /// of memory on a 24 GiB machine. The default now keeps the reservation within 2 GiB, and a
+    /// given number within 16 GiB.
+    #[test]
+    fn runs_in_flight_are_bounded_by_the_shared_memory_of_the_peer_queues() {
+        use crate::ipc_limits::{DEFAULT_PEER_QUEUE_BYTES, MAX_PEER_QUEUE_BYTES, peer_queue_bytes};
+        let of = |agents: i64, grid: &str, in_flight: Option<i64>| {
+            validate(&RawConfig {
+                agents: Some(agents),
+                grid: Some(grid.into()),
+                runs: Some(1000),
+                in_flight,
+                ..RawConfig::default()
+            })
+        };
+        let swarm = of(256, "50x50", None).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(swarm.in_flight, 1);
+        // A small swarm keeps the cap; the reservation of each default is within its budget.
+        for (agents, grid) in [(4, "10x10"), (16, "20x20"), (64, "20x20"), (128, "20x20")] {
+            let cfg = of(agents, grid, None).unwrap_or_else(|e| panic!("{e}"));
+            let bytes = peer_queue_bytes(cfg.agents, cfg.peer_buffer(), cfg.in_flight);
+            assert!(bytes <= DEFAULT_PEER_QUEUE_BYTES, "M={agents}: {bytes}");
+            let one_more = peer_queue_bytes(cfg.agents, cfg.peer_buffer(), cfg.in_flight + 1);
+            assert!(
+                cfg.in_flight == DEFAULT_IN_FLIGHT_CAP || one_more > DEFAULT_PEER_QUEUE_BYTES,
+                "M={agents}: {} in flight, room for more",
+                cfg.in_flight
+            );
+        }
+        assert_eq!(
+            of(16, "20x20", None).map(|c| c.in_flight).ok(),
+            Some(DEFAULT_IN_FLIGHT_CAP)
+        );
+        // Given: up to 16 GiB, then an error that names the limit.
+        let most = MAX_PEER_QUEUE_BYTES / peer_queue_bytes(256, swarm.peer_buffer(), 1);
+        let most = i64::try_from(most).unwrap_or(i64::MAX);
+        assert!(of(256, "50x50", Some(most)).is_ok());
+        let e = of(256, "50x50", Some(most + 1))
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains(&format!("1 to {most} runs")) && e.contains("shared memory"),
             "{e}"
         );
     }

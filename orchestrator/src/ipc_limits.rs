@@ -24,6 +24,29 @@ pub fn open_files_needed(agents: u32) -> u64 {
 /// Largest peer queue depth (see [`peer_buffer`]).
 pub const MAX_PEER_BUFFER: usize = 4096;
 
+/// Shared memory iceoryx2 reserves for the peer topic with `agents` UAVs, `in_flight` runs under
+/// way and peer queues of `peer_buffer` packets a run: each of the M publishers holds room for a
+/// full queue of every one of its M + 2 possible subscribers, and every queue holds
+/// `peer_buffer` packets of each run in flight. It is M^2 K: at M = 256 on 50x50 one run in
+/// flight reserves 1.9 GB (and 20 in flight filled 21 GB of it before the kernel killed agents
+/// for want of memory on a 24 GiB machine, 2026-12-23).
+pub fn peer_queue_bytes(agents: u32, peer_buffer: usize, in_flight: u32) -> u64 {
+    let packet = std::mem::size_of::<arson_protocol::agent_to_agent::PeerPacket>() as u64;
+    u64::from(agents) * (u64::from(agents) + 2) * peer_buffer as u64 * u64::from(in_flight) * packet
+}
+
+/// The most shared memory the default number of runs in flight reserves for the peer topic
+/// ([`peer_queue_bytes`]), so that the default fits a small machine: 2 GiB.
+pub const DEFAULT_PEER_QUEUE_BYTES: u64 = 2 << 30;
+
+/// The most it may reserve when `--in-flight` is given: 16 GiB.
+pub const MAX_PEER_QUEUE_BYTES: u64 = 16 << 30;
+
+/// Runs in flight whose peer queues reserve at most `budget` bytes (at least one).
+pub fn in_flight_within(agents: u32, peer_buffer: usize, budget: u64) -> u64 {
+    (budget / peer_queue_bytes(agents, peer_buffer, 1).max(1)).max(1)
+}
+
 /// The deepest backlog of peer packets one UAV can find between two of its decisions: another
 /// UAV decides at most once per shortest leg during one longest leg, plus ties and the start.
 /// `grid` is `[A, B]` in cells, lengths in metres; above [`MAX_PEER_BUFFER`] it is
