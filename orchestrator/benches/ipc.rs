@@ -297,6 +297,8 @@ fn lookahead(agent: &AgentCommand) {
                 grid: Some("20x20".into()),
                 latency_s: Some(10.0),
                 lockstep: Some(lockstep),
+                // `run` drives one run at a time: a fleet sized for it.
+                in_flight: Some(1),
                 ..RawConfig::default()
             };
             let cfg = validate(&raw).unwrap_or_else(|e| panic!("{e}"));
