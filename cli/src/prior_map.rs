@@ -23,7 +23,7 @@ pub struct PriorMapArgs {
     /// The search grid AxB, as arson run --grid.
     #[arg(long, value_name = "AxB")]
     pub grid: String,
-    /// Cell width d_cell, metres, as arson run --cell-m [default: 100].
+    /// Cell width d_cell, metres, as arson run --cell-m.
     #[arg(
         long,
         value_name = "M",
@@ -39,7 +39,7 @@ pub struct PriorMapArgs {
     #[arg(long, value_name = "LAT,LON")]
     pub origin: Option<String>,
     /// The zones' coordinates: wgs84 (longitude, latitude, GeoJSON's own) or metres (east,
-    /// north of the grid's south-west corner) [default: wgs84].
+    /// north of the grid's south-west corner).
     #[arg(long, value_name = "C", default_value = "wgs84")]
     pub coordinates: String,
     /// Write the map here instead of standard output.

@@ -995,3 +995,36 @@ fn every_run_flag_is_a_config_key_or_in_the_readmes_flag_only_list() {
         );
     }
 }
+
+/// Regression: `arson prior-map --help` said "[default: 100] [default: 100]" for `--cell-m` and
+/// twice "[default: wgs84]" for `--coordinates` (the text named the default that clap adds
+/// itself). No option of any command says its default twice.
+#[test]
+fn no_option_of_any_command_says_its_default_twice() {
+    let dir = std::env::temp_dir();
+    let help = stdout(&arson_in(&dir, &["--help"]));
+    let commands: Vec<String> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .filter(|c| c != "help")
+        .collect();
+    assert!(commands.len() > 5, "{help}");
+    for command in &commands {
+        let text = stdout(&arson_in(&dir, &[command, "--help"]));
+        // Over wrapped lines too: a default right after another one.
+        let flat = text.split_whitespace().collect::<Vec<_>>().join(" ");
+        for (at, _) in flat.match_indices("] [default:") {
+            let before = &flat[..at];
+            let open = before.rfind('[').unwrap_or(0);
+            let default = &before[open..];
+            assert!(
+                !default.starts_with("[default:") || default.contains(']'),
+                "arson {command} --help: {default}{}",
+                flat[at..].chars().take(30).collect::<String>()
+            );
+        }
+    }
+}
