@@ -590,6 +590,16 @@ fn a_hard_open_file_limit_below_the_need_is_a_clear_error() {
         "{stderr}"
     );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    // Regression (issue 32): the refusal left an empty journal folder behind.
+    let roots = [
+        Some(std::path::PathBuf::from("/dev/shm")),
+        std::env::var_os("XDG_RUNTIME_DIR").map(std::path::PathBuf::from),
+        Some(std::env::temp_dir()),
+    ];
+    for root in roots.into_iter().flatten() {
+        let folder = root.join("arson-journals").join(&name);
+        assert!(!folder.exists(), "{} left", folder.display());
+    }
 }
 
 #[test]

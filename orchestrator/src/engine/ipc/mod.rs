@@ -202,9 +202,23 @@ impl IpcFleet {
             Some(dir) => (dir.clone(), true),
             None => (default_journal_root().join(&name), false),
         };
+        // What needs no folder is checked before one is made.
+        arson_protocol::transport::raise_open_file_limit(crate::ipc_limits::open_files_needed(
+            cfg.agents,
+        ))?;
+        if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
+            return Err(IpcError::LaunchNeedsZenoh);
+        }
         if !keep_journals {
             let _ = std::fs::remove_dir_all(&journal_dir);
         }
+        // Removed again if the start fails before the fleet owns it (a given folder only if
+        // this made it and it is still empty).
+        let made = MadeFolder {
+            path: journal_dir.clone(),
+            whole: !keep_journals,
+            armed: !journal_dir.exists(),
+        };
         // Agents must be able to write there, or every one would fail at its first run.
         let probe = journal_dir.join(".arson-probe");
         std::fs::create_dir_all(&journal_dir)
@@ -214,18 +228,12 @@ impl IpcFleet {
                 path: journal_dir.clone(),
                 message: e.to_string(),
             })?;
-        arson_protocol::transport::raise_open_file_limit(crate::ipc_limits::open_files_needed(
-            cfg.agents,
-        ))?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
             in_flight: cfg.in_flight as usize,
         };
         let mut options = options;
-        if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
-            return Err(IpcError::LaunchNeedsZenoh);
-        }
         let ports = if cfg.transport == Transport::Zenoh {
             let at = match &options.zenoh_listen {
                 Some(listen) => Endpoint::parse(listen).ok_or_else(|| IpcError::Endpoint {
@@ -287,6 +295,8 @@ impl IpcFleet {
             options,
             _lock: lock,
         };
+        // The fleet owns the folder now: its shutdown removes it.
+        made.disarm();
         let started = Instant::now();
         for uav in 0..cfg.agents {
             fleet.spawn(uav)?;
@@ -865,6 +875,33 @@ fn default_journal_root() -> PathBuf {
         .find(|d| d.is_dir())
         .unwrap_or_else(std::env::temp_dir)
         .join("arson-journals")
+}
+
+/// A journal folder made by a start that may still fail: removed on drop unless disarmed.
+struct MadeFolder {
+    path: PathBuf,
+    /// The whole folder (the fleet's own) rather than only an empty one (a given one).
+    whole: bool,
+    armed: bool,
+}
+
+impl MadeFolder {
+    fn disarm(mut self) {
+        self.armed = false;
+    }
+}
+
+impl Drop for MadeFolder {
+    fn drop(&mut self) {
+        if !self.armed {
+            return;
+        }
+        let _ = if self.whole {
+            std::fs::remove_dir_all(&self.path)
+        } else {
+            std::fs::remove_dir(&self.path)
+        };
+    }
 }
 
 impl Drop for IpcFleet {
