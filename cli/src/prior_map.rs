@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use arson_field::area_file::Coordinates;
 use arson_field::prior_zones::{Grid, zones_prior};
+use arson_orchestrator::config::readable_number;
 use clap::Args;
 
 use crate::export::parse_origin;
@@ -70,13 +71,13 @@ pub fn prior_map_command(args: &PriorMapArgs) -> anyhow::Result<ExitCode> {
     if !(args.cell_m.is_finite() && args.cell_m > 0.0) {
         return Ok(refuse(&format!(
             "--cell-m {} is invalid: a positive length in metres",
-            args.cell_m
+            readable_number(args.cell_m.to_string())
         )));
     }
     if !(0.0..1.0).contains(&args.outside) {
         return Ok(refuse(&format!(
             "--outside {} is invalid: a probability, 0 <= p < 1",
-            args.outside
+            readable_number(args.outside.to_string())
         )));
     }
     let frame = match args.origin.as_deref().map(parse_origin).transpose() {

@@ -62,13 +62,15 @@ pub fn zones_prior(
     let mut zones: Vec<(MultiPolygon<f64>, f64)> = Vec::with_capacity(fc.features.len());
     for (k, f) in fc.features.iter().enumerate() {
         let bad = |what: String| ZonesError::Feature { feature: k, what };
-        let prior = f
-            .property("prior")
+        let given = f.property("prior");
+        let prior = given
             .and_then(serde_json::Value::as_f64)
             .ok_or_else(|| bad("no number property `prior`".into()))?;
         if !(0.0..1.0).contains(&prior) {
+            // The number in JSON's shortest form (`1e+308`, not 309 digits).
+            let shown = given.map(ToString::to_string).unwrap_or_default();
             return Err(bad(format!(
-                "prior {prior} is invalid: a probability, 0 <= p < 1"
+                "prior {shown} is invalid: a probability, 0 <= p < 1"
             )));
         }
         let value = f

@@ -491,7 +491,9 @@ fn invalid(
 }
 
 /// A number as the user would write it: `1e308`, not 309 digits (Rust prints an `f64` in full).
-fn readable_number(text: String) -> String {
+/// Any other text is kept as it is. Every message that shows a number the user gave goes
+/// through it.
+pub fn readable_number(text: String) -> String {
     match text.parse::<f64>() {
         Ok(v) if text.len() > 16 && v.is_finite() => format!("{v:e}"),
         _ => text,

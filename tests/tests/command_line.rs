@@ -1028,3 +1028,42 @@ fn no_option_of_any_command_says_its_default_twice() {
         }
     }
 }
+
+/// Regression (issue 32): `prior-map --outside 1e308`, and a zone whose prior is 1e308, were
+/// refused with the number in 309 digits. A refusal shows it in a short form (1e308, 1e+308).
+#[test]
+fn prior_map_refusals_show_huge_numbers_as_written() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let zone = |prior: &str| {
+        format!(
+            r#"{{"type":"FeatureCollection","features":[{{"type":"Feature","properties":{{"prior":{prior}}},"geometry":{{"type":"Polygon","coordinates":[[[0,0],[500,0],[500,500],[0,500],[0,0]]]}}}}]}}"#
+        )
+    };
+    let cases = [
+        ("0.5", "1e308", "--outside 1e308 is invalid"),
+        ("1e308", "0.1", "prior 1e+308 is invalid"),
+    ];
+    for (zone_prior, outside, says) in cases {
+        let zones = dir.path().join("zones.geojson");
+        std::fs::write(&zones, zone(zone_prior)).unwrap_or_else(|e| panic!("{e}"));
+        let zones = zones.display().to_string();
+        let out = arson_in(
+            dir.path(),
+            &[
+                "prior-map",
+                "--zones",
+                &zones,
+                "--grid",
+                "10x10",
+                "--coordinates",
+                "metres",
+                "--outside",
+                outside,
+            ],
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(says), "{stderr}");
+        assert!(!stderr.contains("0000000000"), "{stderr}");
+    }
+}
