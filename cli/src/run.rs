@@ -268,7 +268,14 @@ impl RunArgs {
 }
 
 pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions, ConfigError> {
-    let mut options = IpcOptions::new(AgentCommand::resolve(args.agent_bin.clone()), cfg.agents);
+    let agent = AgentCommand::resolve(args.agent_bin.clone());
+    // The wake-up cost is measured (nine pauses of 500 µs) only for an engine of processes;
+    // in-process the options go unused.
+    let mut options = if cfg.transport.is_multi_process() {
+        IpcOptions::new(agent, cfg.agents)
+    } else {
+        IpcOptions::for_machine(agent, cfg.agents, 1, std::time::Duration::ZERO)
+    };
     if let Some(name) = &args.ipc_name {
         if !arson_protocol::services::is_valid_experiment_name(name) {
             return Err(ConfigError::Invalid {

@@ -18,7 +18,8 @@ const PAUSE: Duration = Duration::from_micros(500);
 /// measurement then counts it at this bound.
 const WAKE_UP_BOUND: Duration = Duration::from_millis(20);
 
-/// What [`wake_up_cost`] gives when no thread can be started (this machine's median).
+/// What [`wake_up_cost`] gives when no thread can be started: the median measured on the
+/// 2-vCPU AMD EPYC machine, 2026-12-23.
 const FALLBACK: Duration = Duration::from_micros(27);
 
 /// The median wake-up cost of this machine, measured at the first call (about 5 ms) and kept
