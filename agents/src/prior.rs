@@ -17,7 +17,7 @@ pub enum PriorMapError {
         cells: usize,
     },
     /// A value that is not a probability below 1.
-    #[error("cell {cell}: prior {value} is invalid: a probability, 0 <= p < 1")]
+    #[error("cell {cell}: prior {value:?} is invalid: a probability, 0 <= p < 1")]
     Value {
         /// The linear index of the cell.
         cell: usize,

@@ -111,7 +111,7 @@ fn validate(args: &CoverageArgs) -> Result<Request, String> {
         match args.radius.or(default) {
             Some(r) if r.is_finite() && r > 0.0 => Ok(r),
             Some(r) => Err(format!(
-                "--radius {r} is invalid: a positive length in metres"
+                "--radius {r:?} is invalid: a positive length in metres"
             )),
             None => Err("--area needs --radius (the sensor radius r in metres)".into()),
         }
@@ -130,7 +130,9 @@ fn validate(args: &CoverageArgs) -> Result<Request, String> {
             let grid = HexGrid::for_area(lx, ly, r)
                 .filter(|g| g.points() <= MAX_POINTS)
                 .ok_or_else(|| {
-                    format!("--area {area:?} with --radius {r} needs more than {MAX_POINTS} points")
+                    format!(
+                        "--area {area:?} with --radius {r:?} needs more than {MAX_POINTS} points"
+                    )
                 })?;
             (grid, (lx, ly))
         }

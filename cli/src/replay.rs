@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use clap::Args;
 
 use arson_lab::replay::page::replay_page;
-use arson_lab::replay::read_run;
+use arson_lab::replay::{Parts, read_run_from};
 
 use crate::refuse::refuse;
 
@@ -50,18 +50,15 @@ pub(crate) fn replay_command(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             dir.display()
         )));
     }
-    let text = match read_trace(&args.trace) {
+    let trace = match open_trace(&args.trace) {
         Ok(t) => t,
         Err(refused) => return Ok(refused),
     };
-    let run = match args.run {
-        Some(r) => r,
-        None => first_run(&text).unwrap_or(0),
-    };
-    let traced = match read_run(&text, run) {
+    let traced = match read_run_from(trace, args.run, Parts::All) {
         Ok(t) => t,
         Err(e) => return Ok(refuse(&format!("trace {} {e}", args.trace.display()))),
     };
+    let run = traced.run;
     if traced.end.is_none() {
         eprintln!(
             "warning: trace {} stops before run {run} ends{}: the page shows it up to its last event",
@@ -95,16 +92,15 @@ pub(crate) fn replay_command(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The text of the trace at `path`, or its refusal (exit code 2, naming the file).
-pub(crate) fn read_trace(path: &std::path::Path) -> Result<String, ExitCode> {
-    arson_orchestrator::input::read_text(path, arson_orchestrator::input::MAX_TRACE_BYTES, "trace")
-        .map_err(|e| refuse(&format!("cannot read trace {}: {e}", path.display())))
-}
-
-/// The run of the trace's first start event.
-fn first_run(trace: &str) -> Option<u64> {
-    trace.lines().find_map(|l| {
-        let v: serde_json::Value = serde_json::from_str(l).ok()?;
-        (v["type"] == "start").then(|| v["run"].as_u64())?
-    })
+/// The trace at `path`, opened to be read line by line under its bound, or its refusal (exit
+/// code 2, naming the file).
+pub(crate) fn open_trace(
+    path: &std::path::Path,
+) -> Result<std::io::BufReader<arson_orchestrator::input::Bounded>, ExitCode> {
+    arson_orchestrator::input::open_bounded(
+        path,
+        arson_orchestrator::input::MAX_TRACE_BYTES,
+        "trace",
+    )
+    .map_err(|e| refuse(&format!("cannot read trace {}: {e}", path.display())))
 }

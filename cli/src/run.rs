@@ -540,27 +540,24 @@ pub(crate) fn run_command(args: &RunArgs, ui: &crate::ui::Ui) -> anyhow::Result<
                 git_commit: crate::build_info::COMMIT.to_string(),
                 git_dirty: crate::build_info::DIRTY,
             };
-            let mut write_error = serde_json::to_string(&build)
+            serde_json::to_string(&build)
                 .map_err(std::io::Error::other)
                 .and_then(|l| writeln!(w, "{l}"))
-                .err();
-            let mut sink = |event: arson_orchestrator::engine::TraceEvent| {
-                if write_error.is_none() {
-                    let line = serde_json::to_string(&event).map_err(std::io::Error::other);
-                    if let Err(e) = line.and_then(|l| writeln!(w, "{l}")) {
-                        write_error = Some(e);
-                    }
-                }
-            };
-            let r = arson_orchestrator::experiment::run_experiment_traced(
-                &cfg, &options, &on_run, &mut sink,
-            );
-            if let Some(e) = write_error {
-                return Err(e).with_context(|| format!("writing {}", path.display()));
-            }
-            w.flush()
                 .with_context(|| format!("writing {}", path.display()))?;
-            r
+            // Flushed at each run's end: a write that fails (a full disk) stops the experiment
+            // after the run under way, and the runs before it, whose traces are whole, are
+            // still printed (with `stopped`).
+            let mut sink = |event: arson_orchestrator::engine::TraceEvent| {
+                let end = matches!(event, arson_orchestrator::engine::TraceEvent::End { .. });
+                serde_json::to_string(&event)
+                    .map_err(std::io::Error::other)
+                    .and_then(|l| writeln!(w, "{l}"))
+                    .and_then(|()| if end { w.flush() } else { Ok(()) })
+                    .map_err(|e| format!("{}: {e}", path.display()))
+            };
+            arson_orchestrator::experiment::run_experiment_traced(
+                &cfg, &options, &on_run, &mut sink,
+            )
         }
     };
     bar.finish_and_clear();

@@ -308,11 +308,15 @@ pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
             args.out.display()
         )));
     };
-    let text = match crate::replay::read_trace(&args.trace) {
+    let trace = match crate::replay::open_trace(&args.trace) {
         Ok(t) => t,
         Err(refused) => return Ok(refused),
     };
-    let traced = match arson_lab::replay::read_run(&text, args.run) {
+    let traced = match arson_lab::replay::read_run_from(
+        trace,
+        Some(args.run),
+        arson_lab::replay::Parts::NoMessages,
+    ) {
         Ok(t) => t,
         Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
     };
@@ -329,10 +333,7 @@ pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
             }
         );
     }
-    let picture = match arson_lab::replay::picture::run_picture(&text, args.run) {
-        Ok(p) => p,
-        Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
-    };
+    let picture = arson_lab::replay::picture::run_picture(&traced);
     if extension == "svg" {
         arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
         let png = args.out.with_extension("png");

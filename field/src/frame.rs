@@ -23,13 +23,13 @@ pub struct Origin {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FrameError {
     /// Latitude outside -89..=89 degrees (the east-north frame degenerates at the poles).
-    #[error("latitude {0} is invalid: -89..=89 degrees")]
+    #[error("latitude {0:?} is invalid: -89..=89 degrees")]
     Latitude(f64),
     /// Longitude outside -180..=180 degrees.
-    #[error("longitude {0} is invalid: -180..=180 degrees")]
+    #[error("longitude {0:?} is invalid: -180..=180 degrees")]
     Longitude(f64),
     /// Altitude not finite.
-    #[error("altitude {0} is invalid: a finite number of metres")]
+    #[error("altitude {0:?} is invalid: a finite number of metres")]
     Altitude(f64),
 }
 

@@ -62,8 +62,9 @@ pub struct Item {
 /// Why files were not written.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    /// Creating or writing a file.
-    #[error("writing {path}: {source}")]
+    /// Creating or writing a file (the cause says why; it is not repeated here, so that a
+    /// chain of causes names it once).
+    #[error("writing {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -346,10 +347,18 @@ impl MissionPlan<'_> {
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let mut written = Vec::new();
+        // Each file is written under a temporary name beside it and renamed once whole: a
+        // failed write (a full disk) leaves no cut mission behind, only the files before it.
         let mut put = |name: String, text: String| -> Result<(), ExportError> {
-            let path = dir.join(name);
-            let mut f = std::fs::File::create(&path).map_err(io(&path))?;
-            f.write_all(text.as_bytes()).map_err(io(&path))?;
+            let path = dir.join(&name);
+            let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+            let whole = std::fs::File::create(&tmp)
+                .and_then(|mut f| f.write_all(text.as_bytes()))
+                .and_then(|()| std::fs::rename(&tmp, &path));
+            if let Err(e) = whole {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(io(&path)(e));
+            }
             written.push(path);
             Ok(())
         };

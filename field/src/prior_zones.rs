@@ -5,7 +5,7 @@
 //! cell `(1, 1)` has its south-west corner at the frame's origin, `x` east and `y` north, as
 //! `arson run`'s grid of `d_cell`-metre cells.
 
-use geo::{Contains, Coord, MultiPolygon, Point, Polygon};
+use geo::{Contains, Coord, MultiPolygon, Point, Polygon, Validation};
 use geojson::{GeoJson, GeometryValue};
 
 use crate::area_file::{Coordinates, to_local};
@@ -92,6 +92,20 @@ pub fn zones_prior(
                 )));
             }
         };
+        // As `arson coverage` checks an area: a ring that crosses itself (a bow tie) has no
+        // inside to speak of, and which cells it holds would be an accident of the algorithm.
+        let finite = shape
+            .0
+            .iter()
+            .flat_map(|p| std::iter::once(p.exterior()).chain(p.interiors()))
+            .flat_map(|ring| ring.coords())
+            .all(|c| c.x.is_finite() && c.y.is_finite());
+        if !finite {
+            return Err(bad("a coordinate is not a finite number".into()));
+        }
+        if let Err(e) = shape.check_validation() {
+            return Err(bad(format!("not a valid polygon: {e}")));
+        }
         let shape = match coordinates {
             Coordinates::LocalMetres => shape,
             Coordinates::Wgs84 => to_local(&shape, frame.ok_or(ZonesError::NoFrame)?),
@@ -148,6 +162,27 @@ mod tests {
         assert_eq!(
             zones_prior(zones, Coordinates::Wgs84, None, grid, 0.05),
             Err(ZonesError::NoFrame)
+        );
+    }
+
+    /// Issue 32: `prior-map --zones` took a self-intersecting zone (a bow tie) that `coverage`
+    /// refuses as an area.
+    #[test]
+    fn a_zone_that_crosses_itself_is_refused_naming_the_feature() {
+        let grid = Grid {
+            a: 4,
+            b: 2,
+            cell_m: 10.0,
+        };
+        let bow = r#"{"type": "FeatureCollection", "features": [
+            {"type": "Feature", "properties": {"prior": 0.2},
+             "geometry": {"type": "Polygon", "coordinates": [[[0,0],[1,0],[1,1],[0,1],[0,0]]]}},
+            {"type": "Feature", "properties": {"prior": 0.3},
+             "geometry": {"type": "Polygon", "coordinates": [[[0,0],[40,20],[40,0],[0,20],[0,0]]]}}]}"#;
+        let e = zones_prior(bow, Coordinates::LocalMetres, None, grid, 0.05);
+        assert!(
+            matches!(&e, Err(ZonesError::Feature { feature: 1, what }) if what.contains("not a valid polygon")),
+            "{e:?}"
         );
     }
 }

@@ -124,13 +124,15 @@ impl ExperimentResult {
 /// What [`run_ipc`] ran: the finished runs, the incidents, and why it stopped early if it did.
 pub type IpcRuns = (Vec<RunRecord>, Vec<RunIncident>, Option<Stopped>);
 
-/// Runs `run` for each run index on `fleet` in order, until one fails: that run and its error
-/// become [`Stopped`].
+/// Runs `run` for each run index on `fleet` in order, until one fails, or `side_failure` says
+/// why what is written beside the results failed during it: that run and the reason become
+/// [`Stopped`].
 fn runs_in_order(
     cfg: &RunConfig,
     fleet: &mut IpcFleet,
     on_run: OnRun<'_>,
     run: &mut dyn FnMut(&RunConfig, &mut IpcFleet, u64) -> Result<RunRecord, IpcError>,
+    side_failure: &dyn Fn() -> Option<String>,
 ) -> IpcRuns {
     let mut records = Vec::with_capacity(cfg.runs as usize);
     let mut incidents = Vec::new();
@@ -146,20 +148,27 @@ fn runs_in_order(
                     incident,
                 }),
         );
-        match outcome {
-            Ok(record) => {
-                records.push(record);
-                on_run();
-            }
-            Err(e) => {
-                stopped = Some(Stopped {
+        let stop = match outcome {
+            Ok(record) => match side_failure() {
+                None => {
+                    records.push(record);
+                    on_run();
+                    continue;
+                }
+                Some(reason) => Stopped {
                     run: index,
-                    interrupted: matches!(e, IpcError::Interrupted),
-                    reason: e.to_string(),
-                });
-                break;
-            }
-        }
+                    interrupted: false,
+                    reason,
+                },
+            },
+            Err(e) => Stopped {
+                run: index,
+                interrupted: matches!(e, IpcError::Interrupted),
+                reason: e.to_string(),
+            },
+        };
+        stopped = Some(stop);
+        break;
     }
     (records, incidents, stopped)
 }
@@ -241,6 +250,7 @@ pub fn run_ipc(
             &mut fleet,
             on_run,
             &mut |cfg, fleet, run| run_one(cfg, fleet, run),
+            &|| None,
         ));
     }
     let (outcomes, incidents) = run_in_flight(cfg, fleet, 0..cfg.runs, on_run);
@@ -267,29 +277,55 @@ pub fn run_ipc(
 }
 
 /// Runs the experiment one run after the other, handing every event to `trace` (for
-/// `arson run --trace`). The records are those of [`run_experiment`].
+/// `arson run --trace`). The records are those of [`run_experiment`]. When `trace` cannot take
+/// an event (it says why: a full disk), it is given no more, and the experiment stops after
+/// the run under way: the runs before it, whose traces are whole, are kept, and [`Stopped`]
+/// names that run and the reason.
 pub fn run_experiment_traced(
     cfg: &RunConfig,
     ipc_options: &IpcOptions,
     on_run: OnRun<'_>,
-    trace: &mut dyn FnMut(TraceEvent),
+    trace: &mut dyn FnMut(TraceEvent) -> Result<(), String>,
 ) -> Result<ExperimentResult, ExperimentError> {
     let count = StrangerCount::start(cfg);
+    let failure = std::cell::RefCell::new(None::<String>);
+    let mut sink = |event: TraceEvent| {
+        if failure.borrow().is_none()
+            && let Err(why) = trace(event)
+        {
+            *failure.borrow_mut() = Some(format!("the trace could not be written: {why}"));
+        }
+    };
+    let side_failure = || failure.borrow().clone();
     let (runs, incidents, stopped) = match cfg.transport {
         Transport::Inproc => {
             let mut fleet = InprocFleet::new(cfg);
             let mut runs = Vec::with_capacity(cfg.runs as usize);
+            let mut stopped = None;
             for run in 0..cfg.runs {
-                runs.push(run_one_traced(cfg, &mut fleet, run, Some(&mut *trace))?);
+                let record = run_one_traced(cfg, &mut fleet, run, Some(&mut sink))?;
+                if let Some(reason) = side_failure() {
+                    stopped = Some(Stopped {
+                        run,
+                        interrupted: false,
+                        reason,
+                    });
+                    break;
+                }
+                runs.push(record);
                 on_run();
             }
-            (runs, Vec::new(), None)
+            (runs, Vec::new(), stopped)
         }
         Transport::Ipc | Transport::Zenoh => {
             let mut fleet = IpcFleet::start(cfg, ipc_options.clone())?;
-            runs_in_order(cfg, &mut fleet, on_run, &mut |cfg, fleet, run| {
-                run_one_traced(cfg, fleet, run, Some(&mut *trace))
-            })
+            runs_in_order(
+                cfg,
+                &mut fleet,
+                on_run,
+                &mut |cfg, fleet, run| run_one_traced(cfg, fleet, run, Some(&mut sink)),
+                &side_failure,
+            )
         }
     };
     Ok(ExperimentResult::new(

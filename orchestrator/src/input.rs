@@ -8,7 +8,7 @@ use std::path::Path;
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 /// Largest sweep file, in bytes: 1 MiB.
 pub const MAX_SWEEP_BYTES: u64 = 1 << 20;
-/// Largest trace file (`plot-run`), in bytes: 1 GiB.
+/// Largest trace file (`plot-run`, `replay`), in bytes: 1 GiB.
 pub const MAX_TRACE_BYTES: u64 = 1 << 30;
 /// Largest area file (`arson coverage --area-file`), in bytes: 64 MiB.
 pub const MAX_AREA_BYTES: u64 = 64 << 20;
@@ -43,12 +43,15 @@ pub fn size_text(bytes: u64) -> String {
     format!("{bytes} bytes")
 }
 
-/// Reads the text of `path`, refusing it once it holds more than `limit` bytes (never reading
-/// more than `limit + 1`). `what` names the kind of file in the refusal.
-pub fn read_text(path: &Path, limit: u64, what: &'static str) -> Result<String, ReadError> {
+/// `path` opened, with its length if it is a regular file. A regular file says its length: one
+/// too long is refused unread, one short enough is read into a buffer of its size. A device or
+/// a pipe is read up to the bound.
+fn open_within(
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+) -> Result<(std::fs::File, Option<u64>), ReadError> {
     let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
-    // A regular file says its length: one too long is refused unread, one short enough is read
-    // into a buffer of its size. A device or a pipe is read up to the bound.
     let known = file
         .metadata()
         .ok()
@@ -57,6 +60,57 @@ pub fn read_text(path: &Path, limit: u64, what: &'static str) -> Result<String, 
     if known.is_some_and(|len| len > limit) {
         return Err(ReadError::TooLarge { what, limit });
     }
+    Ok((file, known))
+}
+
+/// A file read as a stream under its bound: reading past `limit` bytes fails with the text of
+/// [`ReadError::TooLarge`] (so a stream's memory is that of what its reader keeps, never the
+/// file's).
+#[derive(Debug)]
+pub struct Bounded {
+    inner: std::io::Take<std::fs::File>,
+    what: &'static str,
+    limit: u64,
+}
+
+impl std::io::Read for Bounded {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        if self.inner.limit() == 0 {
+            return Err(std::io::Error::other(
+                ReadError::TooLarge {
+                    what: self.what,
+                    limit: self.limit,
+                }
+                .to_string(),
+            ));
+        }
+        Ok(n)
+    }
+}
+
+/// Opens `path` to be read as a stream of at most `limit` bytes: a regular file that says it
+/// is longer is refused unopened, anything else fails once it gives more (see [`Bounded`]).
+pub fn open_bounded(
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+) -> Result<std::io::BufReader<Bounded>, ReadError> {
+    let (file, _) = open_within(path, limit, what)?;
+    Ok(std::io::BufReader::with_capacity(
+        1 << 16,
+        Bounded {
+            inner: file.take(limit.saturating_add(1)),
+            what,
+            limit,
+        },
+    ))
+}
+
+/// Reads the text of `path`, refusing it once it holds more than `limit` bytes (never reading
+/// more than `limit + 1`). `what` names the kind of file in the refusal.
+pub fn read_text(path: &Path, limit: u64, what: &'static str) -> Result<String, ReadError> {
+    let (file, known) = open_within(path, limit, what)?;
     let mut bytes = Vec::with_capacity(known.map_or(0, |len| len as usize + 1));
     file.take(limit.saturating_add(1))
         .read_to_end(&mut bytes)

@@ -24,7 +24,7 @@ use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
-pub const PROTOCOL_VERSION: u32 = 10;
+pub const PROTOCOL_VERSION: u32 = 11;
 
 /// Largest number of waypoints one announced plan may hold (bounds `--plan-len`).
 pub const MAX_PLAN_LEN: usize = 64;
@@ -50,9 +50,15 @@ pub struct Header {
     pub experiment_id: u64,
     /// Index of the run inside the experiment (0-based).
     pub run: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
-    /// Per-sender sequence number inside the run, starting at 0.
+    /// Which of the processes started for the sender's UAV sent a reply: 0 for the first, one
+    /// more for each start after it (`arson-agent --incarnation`). The orchestrator refuses a
+    /// reply of any other process than the one it started last, so a reply left unread by a
+    /// dead process, or replayed from it, is never taken for its successor's. Zero in peer
+    /// messages (a restarted UAV continues its numbering there), in commands, and from an
+    /// agent started by hand.
+    pub incarnation: u32,
+    /// Per-sender sequence number: of peer messages inside the run, starting at 0; of replies,
+    /// over the process's life.
     pub seq: u64,
 }
 
@@ -68,7 +74,7 @@ impl Header {
             sender,
             experiment_id,
             run,
-            reserved: 0,
+            incarnation: 0,
             seq,
         }
     }

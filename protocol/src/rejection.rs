@@ -19,7 +19,8 @@ pub enum Rejection {
     /// A sequence number already accepted from that sender.
     #[error("duplicated sequence number")]
     Duplicate,
-    /// A sequence number below one already accepted from that sender.
+    /// A sequence number below one already accepted from that sender, or (of a peer message)
+    /// past the next one; of a reply, one from an earlier process of that UAV.
     #[error("out-of-order sequence number")]
     OutOfOrder,
     /// A plan longer than [`crate::MAX_PLAN_LEN`].

@@ -74,7 +74,16 @@ impl Guard {
     /// succeed and returns its standard output as JSON; panics with its standard error, naming
     /// `what`, when it fails or does not end. Both pipes are read while it runs, so a large
     /// output cannot block it.
-    pub fn finished_json(mut self, bound: Duration, what: &str) -> serde_json::Value {
+    pub fn finished_json(self, bound: Duration, what: &str) -> serde_json::Value {
+        self.finished_json_and_log(bound, what).0
+    }
+
+    /// [`Guard::finished_json`], with the child's standard error.
+    pub fn finished_json_and_log(
+        mut self,
+        bound: Duration,
+        what: &str,
+    ) -> (serde_json::Value, String) {
         fn drain(
             pipe: Option<impl std::io::Read + Send + 'static>,
         ) -> std::thread::JoinHandle<String> {
@@ -100,7 +109,9 @@ impl Guard {
             status.is_some_and(|s| s.success()),
             "{what}: {status:?} (None: still running after {bound:?})\n{stderr}"
         );
-        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{what}: {e}: {stdout}"))
+        let json =
+            serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{what}: {e}: {stdout}"));
+        (json, stderr)
     }
 }
 

@@ -1067,3 +1067,85 @@ fn prior_map_refusals_show_huge_numbers_as_written() {
         assert!(!stderr.contains("0000000000"), "{stderr}");
     }
 }
+
+/// Issue 32: `prior-map --zones` took a zone that crosses itself (a bow tie), an area that
+/// `arson coverage` refuses; now it is refused too (exit 2), naming the feature and why.
+#[test]
+fn prior_map_refuses_a_zone_that_crosses_itself() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let zones = dir.path().join("bow.geojson");
+    std::fs::write(
+        &zones,
+        r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"prior":0.2},"geometry":{"type":"Polygon","coordinates":[[[0,0],[500,500],[500,0],[0,500],[0,0]]]}}]}"#,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let zones = zones.display().to_string();
+    let out = arson_in(
+        dir.path(),
+        &[
+            "prior-map",
+            "--zones",
+            &zones,
+            "--grid",
+            "10x10",
+            "--coordinates",
+            "metres",
+            "--outside",
+            "0.1",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("feature 0") && stderr.contains("not a valid polygon"),
+        "{stderr}"
+    );
+}
+
+/// Issue 32: a huge number given to a prior map file, an origin or the sensor radius came back
+/// in its 309 digits; each is now named as written.
+#[test]
+fn refusals_of_maps_origins_and_radii_show_huge_numbers_as_written() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let map = dir.path().join("huge.map");
+    std::fs::write(&map, "0.01,1e308\n0.01,0.01\n").unwrap_or_else(|e| panic!("{e}"));
+    let map = map.display().to_string();
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["run", "--grid", "2x2", "--prior-map", &map],
+            "\"1e308\" is invalid",
+        ),
+        (
+            &["coverage", "--area", "500x300", "--radius", "-1e308"],
+            "--radius -1e308 is invalid",
+        ),
+        (
+            &[
+                "coverage", "--area", "500x300", "--radius", "25", "--origin", "1e308,8",
+                "--export", "out",
+            ],
+            "latitude 1e308 is invalid",
+        ),
+        (
+            &[
+                "coverage",
+                "--area",
+                "500x300",
+                "--radius",
+                "25",
+                "--origin",
+                "47,-1e308",
+                "--export",
+                "out",
+            ],
+            "longitude -1e308 is invalid",
+        ),
+    ];
+    for (args, says) in cases {
+        let out = arson_in(dir.path(), args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!stderr.contains("0000000000"), "{args:?}: {stderr}");
+    }
+}

@@ -459,40 +459,65 @@ fn an_agent_killed_from_outside_with_runs_in_flight_is_lost_in_each_and_comes_ba
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
 
-#[test]
-fn hostile_messages_are_refused_counted_and_change_nothing() {
-    let args = [
-        "run",
-        "--agents",
-        "3",
-        "--grid",
-        "20x20",
-        "--policy",
-        "greedy-fee",
-        "--runs",
-        "300",
-        "--seed",
-        "9",
-        "--json",
-    ];
-    let mut reference: Vec<&str> = args.to_vec();
-    reference.extend(["--transport", "inproc"]);
-    let reference = arson_output(&reference);
+/// `runs` without their refusal counts.
+fn without_refusals(runs: &Value) -> Vec<Value> {
+    runs.as_array()
+        .unwrap_or_else(|| panic!("not a list of runs"))
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            if let Some(o) = r.as_object_mut() {
+                o.remove("rejected_messages");
+            }
+            r
+        })
+        .collect()
+}
+
+/// Refusals of `json`'s runs, summed per kind.
+fn refusals(json: &Value) -> std::collections::BTreeMap<String, u64> {
+    let mut total = std::collections::BTreeMap::new();
+    for r in json["runs"].as_array().unwrap_or_else(|| panic!("runs")) {
+        for (k, n) in r["rejected_messages"]
+            .as_object()
+            .unwrap_or_else(|| panic!("rejected_messages"))
+        {
+            *total.entry(k.clone()).or_insert(0) += n.as_u64().unwrap_or(0);
+        }
+    }
+    total
+}
+
+/// `arson run ARGS --json` under ipc (with `ipc_args` too) while `arson-rogue` attacks it for
+/// `rogue_ms` from the moment all `agents` processes exist; the runs, refusals aside, must be
+/// those of the in-process engine. Returns the ipc run's JSON, its log, and what the rogue sent.
+fn under_attack(
+    args: &[&str],
+    ipc_args: &[&str],
+    agents: usize,
+    rogue_ms: u64,
+) -> (Value, String, Value) {
+    let mut reference: Vec<&str> = vec!["run"];
+    reference.extend_from_slice(args);
+    reference.extend(["--json", "--transport", "inproc"]);
+    let reference = runs_of(&arson_output(&reference));
     let name = unique_name("rogue");
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let (out, out_path, log, log_path) = output_files(dir.path());
     let mut cmd = arson_command();
-    cmd.args(args)
-        .args(["--ipc-name", &name])
+    cmd.arg("run")
+        .args(args)
+        .args(["--json", "--ipc-name", &name])
+        .args(ipc_args)
         .stdout(out)
         .stderr(log);
     let orchestrator = Guard::spawn(cmd);
     let pid = orchestrator.pid();
     assert!(eventually(Duration::from_secs(20), || children_of(pid)
         .len()
-        == 3));
+        >= agents));
     let rogue = std::process::Command::new(arson_tests::rogue_bin())
-        .args([&name, "3000"])
+        .args([&name, &rogue_ms.to_string()])
         .output()
         .unwrap_or_else(|e| panic!("cannot start the rogue: {e}"));
     assert!(
@@ -505,6 +530,32 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
         sent["cell"].as_u64() > Some(0),
         "the rogue sent nothing: {sent}"
     );
+    let v = finish(orchestrator, &out_path, &log_path);
+    let log = std::fs::read_to_string(&log_path).unwrap_or_default();
+    // The results, refusals aside, are those of a run nobody interfered with.
+    assert!(
+        without_refusals(&v["runs"]) == without_refusals(&reference),
+        "the runs under attack differ from those of inproc: {log}"
+    );
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+    (v, log, sent)
+}
+
+#[test]
+fn hostile_messages_are_refused_counted_and_change_nothing() {
+    let args = [
+        "--agents",
+        "3",
+        "--grid",
+        "20x20",
+        "--policy",
+        "greedy-fee",
+        "--runs",
+        "300",
+        "--seed",
+        "9",
+    ];
+    let (v, _, sent) = under_attack(&args, &[], 3, 3000);
     // Issue 14: the command and control topics admit no other publisher, spurious wake-ups
     // happened, and every catch-up request of another version or run was answered with nothing.
     for kind in [
@@ -524,31 +575,7 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
     ] {
         assert!(sent.get(kind).is_none(), "{kind}: {sent}");
     }
-    let v = finish(orchestrator, &out_path, &log_path);
-    // The results, refusals aside, are those of a run nobody interfered with.
-    let strip = |runs: &Value| -> Vec<Value> {
-        runs.as_array()
-            .unwrap_or_else(|| panic!("runs"))
-            .iter()
-            .map(|r| {
-                let mut r = r.clone();
-                if let Some(o) = r.as_object_mut() {
-                    o.remove("rejected_messages");
-                }
-                r
-            })
-            .collect()
-    };
-    assert_eq!(strip(&v["runs"]), strip(&runs_of(&reference)));
-    let mut total = std::collections::BTreeMap::new();
-    for r in v["runs"].as_array().unwrap_or_else(|| panic!("runs")) {
-        for (k, n) in r["rejected_messages"]
-            .as_object()
-            .unwrap_or_else(|| panic!("rejected_messages"))
-        {
-            *total.entry(k.clone()).or_insert(0) += n.as_u64().unwrap_or(0);
-        }
-    }
+    let total = refusals(&v);
     for kind in [
         "version",
         "run_id",
@@ -560,7 +587,73 @@ fn hostile_messages_are_refused_counted_and_change_nothing() {
     ] {
         assert!(total[kind] > 0, "no {kind} refusal counted: {total:?}");
     }
-    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}
+
+/// Issue 32: with restarts, hostile messages stopped the experiment (4 of 4 tries of `--kill
+/// 1@2min --restart-after 1min` with the rogue): a replayed reply of the killed process was
+/// taken for its successor's answer ("UAV 1 broke the protocol: reply kind 3 while restarting"),
+/// or a replayed peer message reached a resuming agent before its catch-up, which then skipped
+/// the messages before it ("peer messages lost ... due=4 expected=5"). Under attack, each phase
+/// of a restart refuses what is not its own: a process that forgets a run and resumes it (runs in
+/// flight), a new process (one run at a time) that replays its journal, and one whose journal is
+/// corrupt and rebuilds the run from the other UAVs.
+#[test]
+fn hostile_messages_during_kills_and_restarts_change_nothing() {
+    let restarted = |v: &Value| -> usize {
+        v["runs"].as_array().map_or(0, |r| {
+            r.iter()
+                .map(|r| r["restarted"].as_array().map_or(0, Vec::len))
+                .sum()
+        })
+    };
+    let args = [
+        "--agents",
+        "4",
+        "--grid",
+        "20x20",
+        "--runs",
+        "300",
+        "--seed",
+        "9",
+        "--kill",
+        "1@2min",
+        "--restart-after",
+        "1min",
+    ];
+    let (v, _, _) = under_attack(&args, &[], 4, 8000);
+    assert!(restarted(&v) > 0, "nothing was restarted");
+    assert!(refusals(&v).values().sum::<u64>() > 0, "nothing refused");
+
+    let args = [
+        "--agents",
+        "4",
+        "--grid",
+        "12x12",
+        "--policy",
+        "greedy-fee",
+        "--runs",
+        "40",
+        "--seed",
+        "9",
+        "--kill",
+        "1@60s,2@100s",
+        "--restart-after",
+        "45s",
+        "--in-flight",
+        "1",
+    ];
+    let (v, _, _) = under_attack(&args, &[], 4, 8000);
+    assert!(restarted(&v) > 0, "nothing was restarted");
+
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let wrapper = corrupting_agent(dir.path(), "size / 2");
+    let wrapper = wrapper.to_str().unwrap_or_default();
+    let (v, log, _) = under_attack(&args, &["--agent-bin", wrapper], 4, 8000);
+    assert!(restarted(&v) > 0, "nothing was restarted");
+    assert!(
+        log.contains("rebuilding the run from what the other UAVs hold"),
+        "no run was rebuilt from the other UAVs: {log}"
+    );
 }
 
 #[test]

@@ -202,3 +202,55 @@ fn every_process_of_a_long_run_fits_in_bounded_memory() {
     );
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
+
+/// Issue 32: a live journal removed from outside (a tmp reaper, a clean-up of its folder)
+/// stopped the experiment at once, even with no kill ("journal DIR/uav-1.journal: No such file
+/// or directory"). Now each agent finds its journal gone within a few decisions and writes it
+/// again from a checkpoint; the experiment goes on, and the restarts after it replay the
+/// journals written again (none has to rebuild its run from the other UAVs).
+#[test]
+fn a_journal_folder_removed_during_a_run_is_written_again_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (inproc, _, _) = run(dir.path(), "inproc", &["--transport", "inproc"]);
+    let kept = dir.path().join("journals");
+    let name = unique_name("vanish");
+    let mut cmd = arson_tests::ipc::arson_command();
+    cmd.arg("run")
+        .args(LONG)
+        .args(["--transport", "ipc", "--ipc-name", &name, "--json"])
+        .args(["--journal-dir", kept.to_str().unwrap_or_default()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    let orchestrator = arson_tests::ipc::Guard::spawn(cmd);
+    let journals: Vec<_> = (0..4)
+        .map(|uav| journal::journal_path(&kept, uav))
+        .collect();
+    let written = |p: &Path| std::fs::metadata(p).is_ok_and(|m| m.len() > 0);
+    assert!(
+        arson_tests::ipc::eventually(std::time::Duration::from_secs(30), || journals
+            .iter()
+            .all(|p| written(p))),
+        "the journals never appeared"
+    );
+    std::fs::remove_dir_all(&kept).unwrap_or_else(|e| panic!("{e}"));
+    // Written again before the first loss (3 h of simulated time, some seconds here).
+    let (ipc, stderr) =
+        orchestrator.finished_json_and_log(std::time::Duration::from_secs(300), "vanish");
+    assert_eq!(ipc["runs"], inproc["runs"], "{stderr}");
+    assert!(
+        stderr.contains("written again from a checkpoint"),
+        "no agent found its journal gone: {stderr}"
+    );
+    assert!(
+        !stderr.contains("rebuilding the run from what the other UAVs hold"),
+        "a restart found no journal: {stderr}"
+    );
+    assert_eq!(
+        ipc["runs"][0]["restarted"].as_array().map(Vec::len),
+        Some(3)
+    );
+    for p in &journals {
+        assert!(written(p), "{} was not written again", p.display());
+    }
+    assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
+}

@@ -302,3 +302,76 @@ fn the_replay_page_draws_a_prior_map_in_a_real_browser() {
         "darkest blue pixels: {with_map} with the map, {without} without"
     );
 }
+
+/// Issue 32: a title (or a trace's file name, the default title) holding "<!--" and "<script"
+/// blanked the page: inside the script element that holds the run, that text makes the HTML
+/// parser skip the element's end, and the page's own script with it (nothing drawn, no error).
+/// Every hostile string below, as a title and as a file name, gives a page that draws, and
+/// shows the string as written.
+#[test]
+fn hostile_titles_and_file_names_never_blank_the_replay_page() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = traced_run(dir.path());
+    let hostile = [
+        "<!--<script>",
+        "<!-- <script> </script> -->",
+        "</script><script>document.body.textContent='owned'</script>",
+        "--><!--",
+        "<SCRIPT>",
+        "]]></title><h1>x</h1>",
+        "a & b \u{2028} \" ' `${x}`",
+    ];
+    for (k, text) in hostile.iter().enumerate() {
+        // As the title; and as the file name of the trace (no '/' in a name), its default title.
+        let named = dir.path().join(format!("{}.jsonl", text.replace('/', "|")));
+        std::fs::copy(&trace, &named).unwrap_or_else(|e| panic!("{}: {e}", named.display()));
+        for (how, from, title) in [("title", &trace, Some(*text)), ("file name", &named, None)] {
+            let page = dir.path().join(format!("hostile-{k}-{}.html", how.len()));
+            let mut args = vec![
+                "replay",
+                from.to_str().unwrap_or_default(),
+                "--run",
+                "1",
+                "--out",
+                page.to_str().unwrap_or_default(),
+            ];
+            // `--title=TEXT`: a title may begin with "--".
+            let title_arg = title.map(|t| format!("--title={t}"));
+            if let Some(t) = &title_arg {
+                args.push(t);
+            }
+            let out = arson_output(&args);
+            assert!(
+                out.status.success(),
+                "{how} {text:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let url = format!("file://{}", page.display());
+            let profile = dir
+                .path()
+                .join(format!("profile-hostile-{k}-{}", how.len()));
+            let out = browser::dom(&profile, &url);
+            let dom = String::from_utf8_lossy(&out.stdout);
+            let logged = browser::console_messages(&String::from_utf8_lossy(&out.stderr));
+            assert!(
+                dom.contains("data-ready=\"1\"") && !dom.contains("data-error"),
+                "{how} {text:?}: the page never got ready (logged {logged:?}): {dom}"
+            );
+            // Shown as written (the dump escapes a text node's &, < and >).
+            let shown = text
+                .replace('&', "&amp;")
+                .replace('<', "&lt;")
+                .replace('>', "&gt;");
+            if title.is_some() {
+                assert!(
+                    dom.contains(&format!("<h1 id=\"title\">{shown}</h1>")),
+                    "{how} {text:?}: the title is not shown as written: {dom}"
+                );
+            }
+            assert!(
+                logged.len() == 1 && logged[0].starts_with("arson-replay: ready in "),
+                "{how} {text:?}: the page logged {logged:?}"
+            );
+        }
+    }
+}

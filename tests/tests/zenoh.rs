@@ -477,3 +477,62 @@ fn strangers_without_the_secret_are_refused_counted_and_change_nothing() {
         0
     );
 }
+
+/// Issue 32: the hostile tests restarted no one. Over Zenoh, while agents are killed and
+/// started again (each restart a new session joining the experiment), a stranger keeps trying
+/// to join as the UAV that is killed and restarted (an agent of another experiment, its own
+/// secret) and sends plain text to the port, until the experiment ends. It is refused every
+/// time and counted, and the runs are those of inproc.
+#[test]
+fn a_stranger_during_kills_and_restarts_is_refused_and_changes_nothing() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let args = arson_tests::ipc::kills_and_restarts("greedy-fee");
+    let (inproc, _) = traced(&args, "inproc", "stranger-restarts", dir.path());
+    let at = Endpoint::free_loopback()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .0;
+    let name = arson_tests::ipc::unique_name("stranger-restarts");
+    let foreign = arson_tests::ipc::new_secret(&dir.path().join("foreign.key"));
+    let mut all = args.clone();
+    all.extend(["--transport", "zenoh", "--listen", &at, "--ipc-name", &name]);
+    let orch = orchestrator(&all);
+    let done = Arc::new(AtomicBool::new(false));
+    let tries = Arc::new(AtomicU32::new(0));
+    let stranger = {
+        let (done, tries, at, name) = (
+            Arc::clone(&done),
+            Arc::clone(&tries),
+            at.clone(),
+            name.clone(),
+        );
+        std::thread::spawn(move || {
+            // Bounded: the experiment ends within the orchestrator's own bound below.
+            while !done.load(Ordering::SeqCst) && tries.load(Ordering::SeqCst) < 200 {
+                send_plain_text_to(&at);
+                let mut impostor = hand_command(&at, &name, 1, &foreign);
+                impostor
+                    .args(["--connect-timeout-s", "1"])
+                    .stderr(Stdio::null());
+                let status = impostor.status().unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(status.code(), Some(1), "the impostor was let in");
+                tries.fetch_add(1, Ordering::SeqCst);
+            }
+        })
+    };
+    let zenoh = orch.finished_json(Duration::from_secs(180), "stranger-restarts");
+    done.store(true, Ordering::SeqCst);
+    stranger
+        .join()
+        .unwrap_or_else(|_| panic!("the stranger's thread failed"));
+    assert_eq!(zenoh["runs"], inproc["runs"], "the runs changed");
+    assert_eq!(zenoh["runs"][0]["restarted"][0]["uav"], 1);
+    let refused = zenoh["strangers"]["refused"].as_u64().unwrap_or(0);
+    assert!(
+        refused >= 1 && tries.load(Ordering::SeqCst) >= 1,
+        "{} after {} tries",
+        zenoh["strangers"],
+        tries.load(Ordering::SeqCst)
+    );
+}

@@ -296,7 +296,8 @@ impl Agent {
 
     /// Takes a message another UAV broadcast; the radio holds it until the channel delivers it.
     /// Refused (and counted by the caller) when it is not a well-formed message of this run from
-    /// another UAV, or repeats or reorders that UAV's sequence numbers.
+    /// another UAV, or is not the next of that UAV's sequence numbers (a repeat, an earlier
+    /// one, or one past a gap).
     pub fn deliver(&mut self, msg: PeerMessage) -> Result<Delivery, Rejection> {
         let h = *msg.header();
         if h.version != PROTOCOL_VERSION {
@@ -329,6 +330,15 @@ impl Agent {
                 return Err(Rejection::Cell);
             }
             _ => {}
+        }
+        // Each UAV numbers its messages of a run 0, 1, 2, ... (a restarted one goes on where the
+        // last decision it completed left off), and every receiver takes them in that order
+        // (a batch is sorted first), so a gap is never the sender's: it is a replayed later
+        // message reaching a receiver that missed the earlier ones (a process that started
+        // after they were sent, and catches up from the others). Taking it would make the
+        // catch-up skip them.
+        if h.seq != self.last_seq[sender].map_or(0, |last| last + 1) {
+            return Err(Rejection::OutOfOrder);
         }
         self.last_seq[sender] = Some(h.seq);
         self.held.push(msg);
@@ -498,13 +508,14 @@ impl Agent {
             fee.refresh(cell, &self.belief);
         }
         if outcome == UpdateOutcome::Confirmed {
+            // A confirmation goes to the orchestrator, not to the other UAVs: it takes no number
+            // of the peer sequence, whose numbers every receiver takes without a gap.
             let header = Header::new(
                 self.config.uav_id,
                 self.config.experiment_id,
                 self.run.unwrap_or(0),
                 self.seq,
             );
-            self.seq += 1;
             self.out.confirmations.push(Confirmation {
                 header,
                 t_s,
@@ -684,7 +695,7 @@ mod tests {
             [0, 0],
             "applied only at the next decision"
         );
-        let mut plan = Plan::empty(Header::new(2, 7, 0, 1));
+        let mut plan = Plan::empty(Header::new(2, 7, 0, 0));
         plan.len = 1;
         plan.cells[0] = 3;
         assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
@@ -697,11 +708,31 @@ mod tests {
         assert_eq!(next, Ok(0));
     }
 
+    /// Issue 32: a restarted agent's subscriber took a replayed copy of a peer's latest message
+    /// (it had missed the earlier ones while it was down), and its catch-up then asked for what
+    /// came after it: the messages in between were never heard ("peer messages lost").
+    #[test]
+    fn a_message_past_a_gap_is_refused_so_a_catch_up_skips_nothing() {
+        let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+        a.begin_run(&start(0));
+        let ev =
+            |seq| PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, seq), 0.0, 3, true));
+        assert_eq!(a.deliver(ev(2)), Err(Rejection::OutOfOrder));
+        assert_eq!(a.last_seq_from(1), None, "the catch-up asks from #0");
+        for seq in 0..3 {
+            assert_eq!(a.deliver(ev(seq)), Ok(Delivery::Accepted), "#{seq}");
+        }
+        assert_eq!(a.deliver(ev(2)), Err(Rejection::Duplicate));
+        assert_eq!(a.deliver(ev(1)), Err(Rejection::OutOfOrder));
+        assert_eq!(a.deliver(ev(4)), Err(Rejection::OutOfOrder));
+        assert_eq!(a.last_seq_from(1), Some(2));
+    }
+
     #[test]
     fn a_lost_uavs_plan_no_longer_counts_and_its_unacknowledged_messages_are_dropped() {
         let positive_at_3 =
             PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, 0), 0.0, 3, true));
-        let mut plan = Plan::empty(Header::new(2, 7, 0, 4));
+        let mut plan = Plan::empty(Header::new(2, 7, 0, 0));
         plan.len = 1;
         plan.cells[0] = 3;
         let next = |lost: bool| {
@@ -710,11 +741,11 @@ mod tests {
             assert_eq!(a.deliver(positive_at_3), Ok(Delivery::Accepted));
             assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
             if lost {
-                // UAV 2's last acknowledged message was seq 4: its plan counts no more, and
-                // what it sent from seq 5 on (a decision that never completed) is dropped.
-                a.peer_lost(2, 5);
+                // UAV 2's last acknowledged message was seq 0: its plan counts no more, and
+                // what it sent from seq 1 on (a decision that never completed) is dropped.
+                a.peer_lost(2, 1);
                 let late =
-                    PeerMessage::Evidence(Evidence::new(Header::new(2, 7, 0, 5), 1.0, 9, true));
+                    PeerMessage::Evidence(Evidence::new(Header::new(2, 7, 0, 1), 1.0, 9, true));
                 assert_eq!(a.deliver(late), Ok(Delivery::Ignored));
             }
             let next = a

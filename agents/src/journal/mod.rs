@@ -197,8 +197,11 @@ impl Journal {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         }
+        // Readable too: a compaction copies the earlier runs from the open file, which holds
+        // them even when its name was removed.
         let file = File::options()
             .create(true)
+            .read(true)
             .append(true)
             .open(path)
             .map_err(io_err(path))?;
@@ -216,6 +219,9 @@ impl Journal {
     /// `ftruncate`); the run start record is appended (written by the next flush).
     pub fn begin_run(&mut self, start: &RunStart) -> Result<(), JournalError> {
         self.pending.clear();
+        if self.vanished() {
+            self.write_again()?;
+        }
         if self.retention == Retention::LastRun {
             self.file.set_len(0).map_err(io_err(&self.path))?;
         }
@@ -231,23 +237,56 @@ impl Journal {
     /// with them).
     pub fn compact(&mut self, records: &[Record]) -> Result<(), JournalError> {
         let tmp = self.path.with_extension("journal.tmp");
-        let mut bytes = if self.run_offset > 0 {
-            let mut earlier = std::fs::read(&self.path).map_err(io_err(&self.path))?;
-            earlier.truncate(self.run_offset);
-            earlier
-        } else {
-            Vec::new()
-        };
+        let mut bytes = self.written(self.run_offset)?;
         for r in records {
             encode_frame(r, &mut self.scratch, &mut bytes)?;
         }
         self.replace_with(&tmp, &bytes)
     }
 
+    /// The first `len` bytes of the file, read through the open file (its name may be gone).
+    fn written(&self, len: usize) -> Result<Vec<u8>, JournalError> {
+        use std::os::unix::fs::FileExt as _;
+        let mut bytes = vec![0; len];
+        self.file
+            .read_exact_at(&mut bytes, 0)
+            .map_err(io_err(&self.path))?;
+        Ok(bytes)
+    }
+
+    /// Whether the journal's name no longer leads to the file this writes (an outside clean-up
+    /// removed it, or its folder): what is written from then on would be found by no restart.
+    /// One `stat` of the name and one of the file.
+    pub fn vanished(&self) -> bool {
+        use std::os::unix::fs::MetadataExt as _;
+        match (std::fs::metadata(&self.path), self.file.metadata()) {
+            (Ok(named), Ok(open)) => named.dev() != open.dev() || named.ino() != open.ino(),
+            (Err(_), _) => true,
+            (_, Err(_)) => false,
+        }
+    }
+
+    /// Writes the whole file again under its name (and its folder, if that went too), from
+    /// what the open file holds.
+    pub fn write_again(&mut self) -> Result<(), JournalError> {
+        let len = self.file.metadata().map_err(io_err(&self.path))?.len();
+        let bytes = self.written(usize::try_from(len).unwrap_or(usize::MAX))?;
+        let pending = std::mem::take(&mut self.pending);
+        let tmp = self.path.with_extension("journal.tmp");
+        self.replace_with(&tmp, &bytes)?;
+        self.pending = pending;
+        Ok(())
+    }
+
     fn replace_with(&mut self, tmp: &Path, bytes: &[u8]) -> Result<(), JournalError> {
+        // The folder too: an outside clean-up may have removed it with the journal.
+        if let Some(dir) = self.path.parent() {
+            std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        }
         std::fs::write(tmp, bytes).map_err(io_err(tmp))?;
         std::fs::rename(tmp, &self.path).map_err(io_err(&self.path))?;
         self.file = File::options()
+            .read(true)
             .append(true)
             .open(&self.path)
             .map_err(io_err(&self.path))?;

@@ -50,6 +50,10 @@ pub struct AgentArgs {
     /// Keep every run in the journal (else it holds the run under way only).
     #[arg(long)]
     pub journal_all_runs: bool,
+    /// Which start of this UAV's agent this process is (0 for the first; the orchestrator
+    /// counts them): every reply carries it, and the orchestrator refuses replies of any other.
+    #[arg(long, default_value_t = 0)]
+    pub incarnation: u32,
 }
 
 /// Why an agent process stopped with an error.

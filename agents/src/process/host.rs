@@ -22,6 +22,8 @@ use crate::journal::{Journal, JournaledMessage, Record};
 pub(super) struct Shared {
     /// Sequence number of the process's next reply (one sequence over all its runs).
     seq: Cell<u64>,
+    /// Which start of the UAV's agent this process is (`--incarnation`), in every reply.
+    pub(super) incarnation: u32,
     /// A reply was sent since the last wake-up of the orchestrator.
     pub(super) replied: Cell<bool>,
     /// The experiment id of the commands before the setup, for the headers of the replies to
@@ -55,6 +57,16 @@ pub(super) struct Host {
     pub(super) run_start: Option<Record>,
     /// The run's last checkpoint, without its store: the older one of the next compaction.
     pub(super) last_checkpoint: Option<Record>,
+}
+
+impl Shared {
+    /// What the hosts of a process started as `--incarnation incarnation` share.
+    pub(super) fn new(incarnation: u32) -> Self {
+        Self {
+            incarnation,
+            ..Self::default()
+        }
+    }
 }
 
 impl Host {
@@ -93,7 +105,10 @@ impl Host {
             });
         let seq = self.shared.seq.get();
         self.shared.seq.set(seq + 1);
-        Header::new(self.uav, experiment, self.run.unwrap_or(0), seq)
+        Header {
+            incarnation: self.shared.incarnation,
+            ..Header::new(self.uav, experiment, self.run.unwrap_or(0), seq)
+        }
     }
 
     /// Sends `r` to the orchestrator (woken once the batch of commands is answered).

@@ -55,7 +55,7 @@ pub(super) struct Process {
 
 impl Process {
     pub(super) fn new(args: &AgentArgs) -> Self {
-        let shared = Rc::new(Shared::default());
+        let shared = Rc::new(Shared::new(args.incarnation));
         Self {
             uav: args.uav_id,
             hosts: vec![Host::new(

@@ -12,6 +12,9 @@ use super::ProcessError;
 use super::host::Host;
 use crate::journal::{JournalError, JournaledMessage, Record};
 
+/// Every how many decisions an agent checks that its journal is still there.
+const VANISHED_CHECK_EVERY: u64 = 64;
+
 impl Host {
     /// Answers a catch-up request from what this agent holds, into `chunk` (an empty chunk in
     /// shared memory).
@@ -65,9 +68,10 @@ impl Host {
         }
     }
 
-    /// Every [`checkpoint_every`] decisions: the journal is compacted to the run start, the
-    /// last checkpoint (without its store) and a new one (the agent's state and its store), so
-    /// it stays bounded however long the run.
+    /// Every [`checkpoint_every`] decisions, and as soon as the journal is found removed from
+    /// outside: the journal is compacted to the run start, the last checkpoint (without its
+    /// store) and a new one (the agent's state and its store), so it stays bounded however long
+    /// the run, and a restart finds it.
     pub(super) fn checkpoint_if_due(&mut self) -> Result<(), ProcessError> {
         let (Some(agent), Some(journal), Some(run_start)) =
             (&self.agent, &mut self.journal, &self.run_start)
@@ -78,7 +82,21 @@ impl Host {
         let every = checkpoint_every(agent.config().agents);
         let done = matches!(self.last_checkpoint, Some(Record::Checkpoint { decisions, .. })
             if decisions == n);
-        if n == 0 || !n.is_multiple_of(every) || done {
+        // A journal removed from outside (a clean-up of its folder) is written again at once,
+        // from a checkpoint: looked for every few decisions, as it costs two `stat`s.
+        let vanished = n.is_multiple_of(VANISHED_CHECK_EVERY) && journal.vanished();
+        if vanished {
+            tracing::warn!(
+                uav = self.uav,
+                decisions = n,
+                "the journal was removed from outside: written again from a checkpoint"
+            );
+        }
+        if vanished && done {
+            journal.write_again()?;
+            return Ok(());
+        }
+        if n == 0 || done || !(vanished || n.is_multiple_of(every)) {
             return Ok(());
         }
         let state = agent

@@ -26,6 +26,9 @@ pub enum ReplayError {
         /// The runs the trace starts, in order.
         held: Vec<u64>,
     },
+    /// The trace could not be read (or holds more than its bound).
+    #[error("cannot be read: {0}")]
+    Read(String),
     /// The run's prior map has not one value per cell.
     #[error("run {run}: a prior map of {got} values for a grid of {cells} cells")]
     PriorMap {
@@ -131,7 +134,7 @@ pub struct TracedRun {
     pub restarted: Vec<(f64, u32)>,
     /// The end; none when the trace stops before it (interrupted or cut short).
     pub end: Option<TracedEnd>,
-    /// The trace's last line was cut in the middle (and ignored).
+    /// The trace's last line was cut in the middle (and ignored) before the run's end.
     pub cut_line: bool,
 }
 
@@ -156,30 +159,57 @@ impl TracedRun {
     }
 }
 
+/// What of a run [`read_run_from`] keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Parts {
+    /// Every event (the replay page plays them all).
+    All,
+    /// Everything but the messages (a static picture draws none): the memory of a run's
+    /// reading is then that of its decisions.
+    NoMessages,
+}
+
 /// Reads run `run` of the JSON-lines `trace`. A last line cut in the middle (a trace of an
 /// interrupted run) is ignored and noted in [`TracedRun::cut_line`]; any other line that is not an
 /// event is refused.
 pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
-    let lines: Vec<(usize, &str)> = trace
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .collect();
+    read_run_from(trace.as_bytes(), Some(run), Parts::All)
+}
+
+/// [`read_run`] from a stream, one line at a time (a trace is never held whole): run `run`, or
+/// the first one the trace starts; of it, `parts`.
+pub fn read_run_from(
+    mut trace: impl std::io::BufRead,
+    run: Option<u64>,
+    parts: Parts,
+) -> Result<TracedRun, ReplayError> {
+    let mut wanted = run;
+    let mut line = String::new();
+    let mut n = 0;
     let mut held = Vec::new();
     let mut out: Option<TracedRun> = None;
     let mut cut_line = false;
-    for (k, &(n, line)) in lines.iter().enumerate() {
-        let event: TraceEvent = match serde_json::from_str(line) {
+    loop {
+        line.clear();
+        let read = trace
+            .read_line(&mut line)
+            .map_err(|e| ReplayError::Read(e.to_string()))?;
+        if read == 0 {
+            break;
+        }
+        n += 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let event: TraceEvent = match serde_json::from_str(&line) {
             Ok(e) => e,
-            Err(_) if k + 1 == lines.len() && !trace.ends_with('\n') => {
+            // Only the last line can lack its end of line.
+            Err(_) if !line.ends_with('\n') => {
                 cut_line = true;
                 break;
             }
             Err(source) => {
-                return Err(ReplayError::NotAnEvent {
-                    line: n + 1,
-                    source,
-                });
+                return Err(ReplayError::NotAnEvent { line: n, source });
             }
         };
         match event {
@@ -194,6 +224,10 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 prior_map,
             } => {
                 held.push(r);
+                if wanted.is_none() {
+                    wanted = Some(r);
+                }
+                let run = wanted.unwrap_or(r);
                 let cells = grid[0] as usize * grid[1] as usize;
                 if r == run
                     && let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells)
@@ -233,7 +267,7 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 confirmed,
                 ..
             } => {
-                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
                     o.decisions.push(TracedDecision {
                         t_s,
                         uav,
@@ -256,7 +290,10 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 due_s,
                 dropped,
             } => {
-                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                if let Some(o) = out
+                    .as_mut()
+                    .filter(|_| Some(r) == wanted && parts == Parts::All)
+                {
                     let due = |i: usize| due_s.get(i).copied().or(sent_s).unwrap_or(t_s);
                     o.messages.push(TracedMessage {
                         t_s,
@@ -270,12 +307,12 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 }
             }
             TraceEvent::Lost { run: r, t_s, uav } => {
-                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
                     o.lost.push((t_s, uav));
                 }
             }
             TraceEvent::Restarted { run: r, t_s, uav } => {
-                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
                     o.restarted.push((t_s, uav));
                 }
             }
@@ -286,18 +323,23 @@ pub fn read_run(trace: &str, run: u64) -> Result<TracedRun, ReplayError> {
                 search_time_s,
                 errors,
             } => {
-                if let Some(o) = out.as_mut().filter(|_| r == run) {
+                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
                     o.end = Some(TracedEnd {
                         found,
                         censored,
                         search_time_s,
                         errors,
                     });
+                    // Nothing of a run comes after its end: the rest is not read.
+                    break;
                 }
             }
         }
     }
-    let mut out = out.ok_or(ReplayError::NoRun { run, held })?;
+    let mut out = out.ok_or(ReplayError::NoRun {
+        run: run.unwrap_or(0),
+        held,
+    })?;
     out.cut_line = cut_line;
     Ok(out)
 }
@@ -343,9 +385,15 @@ mod tests {
     fn a_missing_run_names_the_runs_held_and_a_cut_last_line_is_noted() {
         let e = read_run(TRACE, 7).err().map(|e| e.to_string());
         assert_eq!(e.as_deref(), Some("holds no run 7 (it holds runs 0 to 1)"));
-        let cut = &TRACE[..TRACE.len() - 20];
+        // Cut in the middle of run 0's end: the run is read up to it.
+        let end = TRACE.find(r#"{"type":"end""#).unwrap_or(0);
+        let cut = &TRACE[..end + 20];
         let r = read_run(cut, 0).unwrap_or_else(|e| panic!("{e}"));
-        assert!(r.cut_line);
+        assert!(r.cut_line && r.end.is_none());
+        assert_eq!(r.lost, vec![(6.0, 1)]);
+        // A cut after the run's end is not the run's: it is read no further.
+        let r = read_run(&TRACE[..TRACE.len() - 20], 0).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!r.cut_line && r.end.is_some());
         // A bad line elsewhere is refused with its number.
         let bad = TRACE.replacen(r#"{"type":"lost""#, r#"{"type":"lose""#, 1);
         let e = read_run(&bad, 0)

@@ -173,8 +173,12 @@ pub fn replay_page(run: &TracedRun, title: &str) -> String {
             "title" => page.push_str(&html_escape(title)),
             "style" => page.push_str(STYLE),
             "script" => page.push_str(SCRIPT),
-            // Inside <script type="application/json">: only "</" could end it early.
-            "data" => page.push_str(&json.replace("</", "<\\/")),
+            // Inside <script type="application/json">. Not only "</script" ends such an
+            // element early: "<!--" followed by "<script" makes the parser skip the next
+            // "</script>" too, and the page's own script is swallowed (a blank page, no error).
+            // JSON has "<" and ">" only inside strings, where "\u003c" and "\u003e" are the
+            // same characters to JSON.parse and none of them to the HTML parser.
+            "data" => page.push_str(&json_for_a_script_element(&json)),
             other => {
                 let _ = write!(page, "{{{{{other}}}}}");
             }
@@ -182,6 +186,12 @@ pub fn replay_page(run: &TracedRun, title: &str) -> String {
         page.push_str(rest);
     }
     page
+}
+
+/// `json` with every `<` and `>` written as a JSON escape: nothing in it can end, or change
+/// the parsing of, the script element it is embedded in.
+fn json_for_a_script_element(json: &str) -> String {
+    json.replace('<', "\\u003c").replace('>', "\\u003e")
 }
 
 fn html_escape(text: &str) -> String {

@@ -1,13 +1,14 @@
 //! One traced run rebuilt for its static picture: what `arson plot-run` draws.
 
-use super::{ReplayError, read_run};
+use super::TracedRun;
 use crate::figures::RunPicture;
 
-/// The picture of run `run` of a trace: every UAV's sampled cells, the final shared belief
-/// rebuilt from every sample of the run (exact under the perfect channel, where every UAV holds
-/// every sample), the fires and the confirmed cells.
-pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
-    let traced = read_run(trace, run)?;
+/// The picture of a traced run: every UAV's sampled cells, the final shared belief rebuilt from
+/// every sample of the run (exact under the perfect channel, where every UAV holds every
+/// sample), the fires and the confirmed cells. Its messages are not needed
+/// ([`super::Parts::NoMessages`]).
+pub fn run_picture(traced: &TracedRun) -> RunPicture {
+    let run = traced.run;
     let [a, b] = traced.grid;
     let cells = a as usize * b as usize;
     let mut counts = vec![[0u32; 2]; cells];
@@ -51,20 +52,21 @@ pub fn run_picture(trace: &str, run: u64) -> Result<RunPicture, ReplayError> {
         }
         None => "unfinished".to_string(),
     };
-    Ok(RunPicture {
+    RunPicture {
         title: format!("run {run} ({} UAVs): {outcome}", traced.agents),
         grid: traced.grid,
         prior: traced.model.prior,
         posterior,
         paths,
-        fires: traced.fires,
+        fires: traced.fires.clone(),
         confirmed,
-    })
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::replay::read_run;
 
     /// Regression (issue 19): a traced run with a prior map was drawn with every cell at the
     /// map's mean; each cell's posterior starts from its own prior.
@@ -78,7 +80,7 @@ mod tests {
             r#"{"type":"decision","run":0,"t_s":5.0,"uav":0,"cell":[2,1],"sample":true,"posterior":0.5,"next":[2,1],"confirmed":[],"belief_digest":1}"#,
             "\n",
         );
-        let pic = run_picture(trace, 0).unwrap_or_else(|e| panic!("{e}"));
+        let pic = run_picture(&read_run(trace, 0).unwrap_or_else(|e| panic!("{e}")));
         // Cell (2, 1): prior 0.1, one positive: 0.9 * 0.1 / (0.9 * 0.1 + 0.1 * 0.9) = 0.5.
         assert!(
             (pic.posterior[1] - 0.5).abs() < 1e-12,
@@ -88,10 +90,7 @@ mod tests {
         assert_eq!(pic.posterior[0], 0.0);
         let short = trace.replacen("[0.0,0.1]", "[0.1]", 1);
         assert_eq!(
-            run_picture(&short, 0)
-                .err()
-                .map(|e| e.to_string())
-                .as_deref(),
+            read_run(&short, 0).err().map(|e| e.to_string()).as_deref(),
             Some("run 0: a prior map of 1 values for a grid of 2 cells")
         );
     }

@@ -9,7 +9,8 @@
 //! - `plan_length`: a sniffed plan 65 waypoints long (and a sequence number never used);
 //! - `duplicate_seq`, `out_of_order_seq`: sniffed messages replayed verbatim (the receiver has
 //!   already taken them, so they repeat or go back in its sequence; a replay it takes before the
-//!   original is the original, so nothing changes either way).
+//!   original is the original, so nothing changes either way): the latest of each topic, and
+//!   one of the last 256 sniffed (every reply kind, those of dead processes too), in turn.
 //!
 //! It also tries to publish on every UAV's command and control topics (refused: they admit the
 //! orchestrator's publisher only), wakes every agent and the orchestrator through their events
@@ -21,7 +22,7 @@
 //!
 //! Usage: `arson-rogue EXPERIMENT DURATION_MS`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -34,6 +35,17 @@ use iceoryx2::prelude::*;
 
 /// A sequence number no real sender reaches in a test.
 const FRESH_SEQ: u64 = 1 << 60;
+
+/// How many sniffed messages of each topic are kept to be replayed later.
+const HISTORY: usize = 256;
+
+/// Keeps `item` among the last [`HISTORY`].
+fn remember<T>(history: &mut VecDeque<T>, item: T) {
+    if history.len() == HISTORY {
+        history.pop_front();
+    }
+    history.push_back(item);
+}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
@@ -171,15 +183,32 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
     let mut round = 0usize;
     let mut last_packet: Option<PeerPacket> = None;
     let mut last_reply: Option<Reply> = None;
+    let mut old_packets = VecDeque::new();
+    let mut old_replies = VecDeque::new();
     let start = Instant::now();
     while start.elapsed() < duration {
         while let Ok(Some(p)) = peer_sub.receive() {
             last_packet = Some(*p);
+            remember(&mut old_packets, *p);
         }
         while let Ok(Some(r)) = reply_sub.receive() {
             if r.kind == reply::DECISION {
                 last_reply = Some(*r);
             }
+            remember(&mut old_replies, *r);
+        }
+        // One older message of each topic, in turn: those a receiver has long taken, and those
+        // of processes that died since (replies nobody read, packets of a decision that never
+        // completed).
+        if let Some(p) = old_packets.get(round % HISTORY)
+            && peer_pub.send_copy(*p).is_ok()
+        {
+            bump(&mut sent, "replay_old");
+        }
+        if let Some(r) = old_replies.get(round % HISTORY)
+            && reply_pub.send_copy(*r).is_ok()
+        {
+            bump(&mut sent, "reply_replay_old");
         }
         if let Some(p) = last_packet {
             let mut variants: Vec<(&'static str, PeerPacket)> = Vec::new();

@@ -124,6 +124,9 @@ pub struct IpcFleet {
     wakes: Vec<u32>,
     /// Sequence number of the last reply accepted from each agent process.
     last_reply_seq: Vec<Option<u64>>,
+    /// Per UAV: how many agent processes were started for it (the last one's `--incarnation`
+    /// is one less). Hand-started agents are not counted: they cannot be told theirs.
+    started: Vec<u32>,
     /// Hangs and crashes since the last [`IpcFleet::take_incidents`].
     incidents: Vec<Incident>,
     /// Replies read but not yet taken.
@@ -279,6 +282,7 @@ impl IpcFleet {
             pending: vec![Vec::new(); m],
             wakes: Vec::new(),
             last_reply_seq: vec![None; m],
+            started: vec![0; m],
             incidents: Vec::new(),
             inbox: std::collections::VecDeque::new(),
             configured: vec![false; m],
@@ -477,6 +481,8 @@ impl IpcFleet {
                 .to_string(),
             "--journal-dir".to_string(),
             self.journal_dir.display().to_string(),
+            "--incarnation".to_string(),
+            self.started[uav as usize].to_string(),
         ]);
         if self.keep_journals {
             args.push("--journal-all-runs".to_string());
@@ -541,7 +547,19 @@ impl IpcFleet {
         }
         self.children[uav as usize] = Some(AgentProcess::Child(child));
         self.last_reply_seq[uav as usize] = None;
+        self.started[uav as usize] += 1;
         Ok(())
+    }
+
+    /// The `--incarnation` of UAV `uav`'s process, the only one whose replies are taken; `None`
+    /// for a hand-started agent (it was not told one: every agent started by hand says 0).
+    fn incarnation(&self, uav: u32) -> Option<u32> {
+        match self.options.launch {
+            Launch::Hand { .. } => None,
+            Launch::Spawn | Launch::Template(_) => {
+                Some(self.started.get(uav as usize)?.saturating_sub(1))
+            }
+        }
     }
 
     /// Ends agent `uav`'s process: SIGKILL to a child, `SHUTDOWN` to a hand-started one (the

@@ -24,6 +24,16 @@ impl IpcFleet {
             Err(Rejection::Version)
         } else if h.sender >= m {
             Err(Rejection::Uav)
+        } else if let Some(current) = self.incarnation(h.sender)
+            && h.incarnation != current
+        {
+            // An earlier process of that UAV (a reply it left unread, or a replay of one) comes
+            // before the current one in the UAV's order; a later one does not exist.
+            Err(if h.incarnation < current {
+                Rejection::OutOfOrder
+            } else {
+                Rejection::Uav
+            })
         } else if r.kind != reply::READY
             && (h.experiment_id != self.experiment_id
                 || (matches!(r.kind, reply::DECISION | reply::RESUMED)
