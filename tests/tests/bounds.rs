@@ -187,3 +187,111 @@ fn a_run_of_a_million_decisions_fits_in_bounded_memory() {
     a_long_run_fits_in_bounded_memory(&[]);
     a_long_run_fits_in_bounded_memory(&["--range-m", "500", "--latency-s", "12"]);
 }
+
+/// Issue 32: `plot-run` held the whole trace and a line per decision in its figure (a 196 MB
+/// trace of 10^6 events took 1.79 GB). It now reads the trace line by line, keeps no message,
+/// and draws a leg flown again once: an 18 MB trace (a 12-hour random walk of 4 UAVs, about
+/// 110 000 events) is drawn in 48 MiB of data, where the code before needed more than 96 MiB.
+#[test]
+fn a_long_trace_is_drawn_in_bounded_memory() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = dir.path().join("walk.jsonl");
+    let t = trace.to_str().unwrap_or_default();
+    let out = arson_tests::ipc::arson_output(&[
+        "run",
+        "--transport",
+        "inproc",
+        "--agents",
+        "4",
+        "--grid",
+        "10x10",
+        "--policy",
+        "random",
+        "--ptp",
+        "0.500001",
+        "--pfp",
+        "0.5",
+        "--max-time-h",
+        "12",
+        "--runs",
+        "1",
+        "--seed",
+        "5",
+        "--trace",
+        t,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::metadata(&trace).map_or(0, |m| m.len());
+    assert!(bytes > 10 << 20, "the trace is too short: {bytes} bytes");
+    let svg = dir.path().join("walk.svg");
+    let out = arson_with_data_limit(
+        &[
+            "plot-run",
+            t,
+            "--run",
+            "0",
+            "--out",
+            svg.to_str().unwrap_or_default(),
+        ],
+        48,
+    );
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(svg.with_extension("png").exists());
+}
+
+/// Issue 32: under a small `ulimit -v` an experiment of processes ended saying "UAV 1 broke
+/// the protocol: its process died while starting, 5 times" (an allocation failure, not a
+/// protocol fault), or that its shared memory "is damaged" (it could not be mapped). Each
+/// refusal now names how the agent ended and the limit.
+#[test]
+fn an_address_space_limit_too_small_for_the_agents_is_named() {
+    for (limit_mib, says) in [
+        (
+            110,
+            "agent could not be started: its process died while starting, 5 times",
+        ),
+        (64, "its services cannot be made"),
+    ] {
+        let name = arson_tests::ipc::unique_name("ulimit");
+        let out = arson_limited(
+            &[
+                "run",
+                "--agents",
+                "16",
+                "--grid",
+                "30x30",
+                "--runs",
+                "40",
+                "--ipc-name",
+                &name,
+            ],
+            limit_mib,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{limit_mib} MiB: {err}");
+        assert!(err.contains(says), "{limit_mib} MiB: {err}");
+        assert!(
+            err.contains(&format!(
+                "the address-space limit (ulimit -v) is {limit_mib} MiB"
+            )),
+            "{limit_mib} MiB: {err}"
+        );
+        assert!(
+            !err.contains("broke the protocol") && !err.contains("is damaged"),
+            "{limit_mib} MiB: {err}"
+        );
+        assert_eq!(
+            arson_tests::ipc::leftovers(&name),
+            Vec::<std::path::PathBuf>::new()
+        );
+    }
+}

@@ -134,18 +134,39 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
                 (x + nudge, y + nudge)
             })
             .collect();
-        // Older legs fainter: the last 30 legs at full strength, earlier ones fading to 0.2.
-        let legs = points.len().saturating_sub(1);
-        for (k, leg) in points.windows(2).enumerate() {
-            let age = legs - k;
-            let alpha = if age <= 30 {
-                1.0
+        // Older legs fainter: the last 30 legs at full strength, earlier ones fading to 0.2. A
+        // leg flown again is drawn once, as strong as its latest flight: the figure of a long
+        // run holds at most one line per pair of neighbouring cells, not one per decision (a
+        // run of a million decisions drew a 30 MB SVG that took 0.5 GB to render).
+        let legs = waypoints.len();
+        let mut drawn = std::collections::BTreeSet::new();
+        let mut latest: Vec<(usize, f64)> = Vec::new();
+        for k in (0..legs).rev() {
+            let ends = if k == 0 {
+                [[1, 1], waypoints[0]]
             } else {
-                (30.0 / age as f64).max(0.2)
+                [waypoints[k - 1], waypoints[k]]
             };
+            let key = if ends[0] <= ends[1] {
+                ends
+            } else {
+                [ends[1], ends[0]]
+            };
+            if drawn.insert(key) {
+                let age = legs - k;
+                let alpha = if age <= 30 {
+                    1.0
+                } else {
+                    (30.0 / age as f64).max(0.2)
+                };
+                latest.push((k, alpha));
+            }
+        }
+        // Oldest first, so that later legs are drawn over earlier ones.
+        for &(k, alpha) in latest.iter().rev() {
             chart
                 .draw_series(std::iter::once(PathElement::new(
-                    leg.to_vec(),
+                    vec![points[k], points[k + 1]],
                     colour.mix(alpha).stroke_width(2),
                 )))
                 .map_err(&e)?;

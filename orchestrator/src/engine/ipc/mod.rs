@@ -127,6 +127,8 @@ pub struct IpcFleet {
     /// Per UAV: how many agent processes were started for it (the last one's `--incarnation`
     /// is one less). Hand-started agents are not counted: they cannot be told theirs.
     started: Vec<u32>,
+    /// Per UAV: how its last agent process ended, as the error of one that cannot start says.
+    last_ended: Vec<Option<String>>,
     /// Hangs and crashes since the last [`IpcFleet::take_incidents`].
     incidents: Vec<Incident>,
     /// Replies read but not yet taken.
@@ -283,6 +285,7 @@ impl IpcFleet {
             wakes: Vec::new(),
             last_reply_seq: vec![None; m],
             started: vec![0; m],
+            last_ended: vec![None; m],
             incidents: Vec::new(),
             inbox: std::collections::VecDeque::new(),
             configured: vec![false; m],
@@ -377,14 +380,32 @@ impl IpcFleet {
                 "cannot create the experiment's services ({first}): removed all its shared \
                  memory, trying again"
             );
-            OrchestratorPorts::create(experiment, sizing).map_err(|e| IpcError::Damaged {
-                name: name.to_string(),
-                message: format!(
-                    "its shared memory is damaged and removing it did not help ({e}); look at \
-                     /dev/shm/{}* and {}",
-                    arson_protocol::services::file_prefix(name),
-                    experiment.root_dir().display()
-                ),
+            OrchestratorPorts::create(experiment, sizing).map_err(|e| {
+                let message = match options::address_space_limit() {
+                    // Under a small `ulimit -v` the segments cannot be mapped: nothing is
+                    // damaged (a wrong cause was named before), and what the failed attempt
+                    // made goes too (nothing of the name runs).
+                    Some(limit) => {
+                        experiment.wipe_all();
+                        format!(
+                            "its services cannot be made ({e}), even after removing all its \
+                             shared memory; the address-space limit (ulimit -v) is {}, likely \
+                             too small for the experiment's shared memory, which grows with the \
+                             agents and the runs in flight (--in-flight)",
+                            crate::input::size_text(limit)
+                        )
+                    }
+                    None => format!(
+                        "its shared memory is damaged and removing it did not help ({e}); look \
+                         at /dev/shm/{}* and {}",
+                        arson_protocol::services::file_prefix(name),
+                        experiment.root_dir().display()
+                    ),
+                };
+                IpcError::Damaged {
+                    name: name.to_string(),
+                    message,
+                }
             })
         })
     }
@@ -615,6 +636,7 @@ impl IpcFleet {
             };
             if let Some((status, by_itself)) = exited {
                 *slot = None;
+                self.last_ended[uav] = Some(status.clone());
                 match crash_signal(&status) {
                     Some(signal) => {
                         tracing::warn!(
@@ -708,9 +730,15 @@ impl IpcFleet {
                     tracing::warn!(uav, attempt, "agent died while starting: starting it again");
                 }
                 Err(WaitError::Died) => {
-                    return Err(IpcError::Protocol {
+                    let address_space = options::address_space_limit();
+                    return Err(IpcError::CannotStart {
                         uav,
-                        message: format!("its process died {during}, {ATTEMPTS} times"),
+                        attempts: ATTEMPTS,
+                        during: during.to_string(),
+                        last: self.last_ended[uav as usize]
+                            .clone()
+                            .unwrap_or_else(|| "no end seen".to_string()),
+                        address_space,
                     });
                 }
                 Err(WaitError::Failed(e)) => return Err(e),

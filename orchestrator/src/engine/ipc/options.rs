@@ -259,6 +259,25 @@ pub enum IpcError {
         /// The I/O error.
         message: String,
     },
+    /// An agent process died again and again before it was configured: the machine cannot run
+    /// it (memory, file descriptors), or it fails at once (its own error is on standard error).
+    #[error(
+        "UAV {uav}'s agent could not be started: its process died {during}, {attempts} times \
+         (the last: {last}; its own error, if it said one, is above){}",
+        address_space_text(*address_space)
+    )]
+    CannotStart {
+        /// The UAV.
+        uav: u32,
+        /// Starts tried.
+        attempts: u32,
+        /// What the fleet was doing.
+        during: String,
+        /// How the last process ended.
+        last: String,
+        /// The address-space limit (`ulimit -v`) in bytes, if there is one.
+        address_space: Option<u64>,
+    },
     /// An agent process ended by itself, with an error, after it was configured (a fault of the
     /// agent or the machine, not a lost UAV; its message is on standard error).
     #[error("{}; see their errors above", failed_text(failed))]
@@ -266,8 +285,9 @@ pub enum IpcError {
         /// Each failed UAV and how its process ended, in the order noticed (at least one).
         failed: Vec<(u32, String)>,
     },
-    /// The experiment's shared memory is damaged beyond repair (an automatic slot in this
-    /// state is skipped).
+    /// The experiment's shared memory is damaged beyond repair, or cannot be made at all (under
+    /// a small address-space limit, which the message names); an automatic slot in this state
+    /// is skipped.
     #[error("experiment {name}: {message}")]
     Damaged {
         /// The experiment name.
@@ -329,6 +349,26 @@ pub enum IpcError {
 }
 
 /// `the agent process of UAV 1 failed (exit status: 1)`, or of several UAVs, each named.
+/// This process's address-space limit (`ulimit -v`) in bytes, if it has one (its children
+/// inherit it).
+pub(super) fn address_space_limit() -> Option<u64> {
+    rustix::process::getrlimit(rustix::process::Resource::As).current
+}
+
+/// What a process's address-space limit means for an agent that cannot start: each maps the
+/// experiment's shared memory, so a small `ulimit -v` is the likeliest cause.
+fn address_space_text(limit: Option<u64>) -> String {
+    match limit {
+        Some(bytes) => format!(
+            "; the address-space limit (ulimit -v) is {}: each agent maps the experiment's \
+             shared memory, which grows with the agents and the runs in flight, so a larger \
+             limit or fewer runs in flight (--in-flight) may let it start",
+            crate::input::size_text(bytes)
+        ),
+        None => String::new(),
+    }
+}
+
 fn failed_text(failed: &[(u32, String)]) -> String {
     let each: Vec<String> = failed
         .iter()
