@@ -979,3 +979,35 @@ fn a_restart_whose_journal_is_corrupt_mid_file_rebuilds_from_the_other_uavs() {
     assert!(restarted > 0, "nothing was restarted");
     assert_eq!(leftovers(&name), Vec::<std::path::PathBuf>::new());
 }
+
+/// `scripts/soak.sh` (issue 32), shortened: 24 s of M = 4 with an agent killed every 2 s. Every
+/// check of the hour-long soak passes (the experiment ends only by its Ctrl-C, memory flat,
+/// nothing left).
+#[test]
+fn a_short_soak_passes_every_check() {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/soak.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .env("ARSON_BIN", arson_tests::arson_bin())
+        .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
+        .env("SOAK_SECONDS", "24")
+        .env("SOAK_AGENTS", "4")
+        .env("SOAK_KILL_EVERY_S", "2")
+        .env("SOAK_NAME", unique_name("soak"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let last = stdout.lines().last().unwrap_or_default();
+    assert!(last.ends_with("verdict=ok"), "{stdout}");
+    let kills: u64 = last
+        .split(", ")
+        .find_map(|kv| kv.strip_prefix("kills="))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(kills >= 5, "{stdout}");
+}
