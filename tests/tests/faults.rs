@@ -656,22 +656,33 @@ fn hostile_messages_during_kills_and_restarts_change_nothing() {
     );
 }
 
-#[test]
-fn a_short_chaos_run_ends_every_run_and_leaves_nothing() {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/chaos.sh");
+/// The standard output of `scripts/NAME` run on the binaries under test with `envs`; panics
+/// with both outputs when it fails.
+fn script_output(name: &str, envs: &[(&str, &str)]) -> String {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scripts")
+        .join(name);
     let out = std::process::Command::new("bash")
         .arg(&script)
         .env("ARSON_BIN", arson_tests::arson_bin())
         .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
-        .env("CHAOS_RUNS", "4")
-        .env("CHAOS_NAME", unique_name("chaos"))
+        .envs(envs.iter().copied())
         .output()
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn a_short_chaos_run_ends_every_run_and_leaves_nothing() {
+    let stdout = script_output(
+        "chaos.sh",
+        &[("CHAOS_RUNS", "4"), ("CHAOS_NAME", &unique_name("chaos"))],
     );
     let last = stdout.lines().last().unwrap_or_default();
     let fields: std::collections::BTreeMap<&str, u64> = last
@@ -985,22 +996,14 @@ fn a_restart_whose_journal_is_corrupt_mid_file_rebuilds_from_the_other_uavs() {
 /// nothing left).
 #[test]
 fn a_short_soak_passes_every_check() {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/soak.sh");
-    let out = std::process::Command::new("bash")
-        .arg(&script)
-        .env("ARSON_BIN", arson_tests::arson_bin())
-        .env("ARSON_AGENT_BIN", arson_tests::agent_bin())
-        .env("SOAK_SECONDS", "24")
-        .env("SOAK_AGENTS", "4")
-        .env("SOAK_KILL_EVERY_S", "2")
-        .env("SOAK_NAME", unique_name("soak"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let stdout = script_output(
+        "soak.sh",
+        &[
+            ("SOAK_SECONDS", "24"),
+            ("SOAK_AGENTS", "4"),
+            ("SOAK_KILL_EVERY_S", "2"),
+            ("SOAK_NAME", &unique_name("soak")),
+        ],
     );
     let last = stdout.lines().last().unwrap_or_default();
     assert!(last.ends_with("verdict=ok"), "{stdout}");
