@@ -9,8 +9,9 @@
 #   written (`stopped` says interrupted);
 # - memory flat: the resident memory (VmRSS) of the orchestrator and of every agent is sampled
 #   every 5 s; the median of the last fifth of the samples must stay within 20 % (plus 2 MB) of
-#   the median of the second fifth (the first fifth is the warm-up), for the orchestrator and
-#   for the largest agent of each sample;
+#   the median of the second fifth (the first fifth is the warm-up), for the largest agent of
+#   each sample, and for the orchestrator, which may grow by what it keeps of the finished runs
+#   for the results besides (at most 4 KB a run);
 # - nothing left: after the end, no file of the experiment in /dev/shm and no journal folder.
 #
 # Environment: SOAK_SECONDS (default 3600), SOAK_AGENTS (default 16), SOAK_KILL_EVERY_S (default
@@ -139,10 +140,15 @@ def drift(col):
 
 orch = drift("orchestrator_kb")
 agent = drift("agent_max_kb")
-for label, (early, late) in (("orchestrator", orch), ("agent", agent)):
+# The orchestrator keeps every finished run's record for the results (some hundred bytes a run
+# of 16 UAVs): its growth may be that, at most 4 KB a run, and no more.
+for label, (early, late), kept_kb in (
+    ("orchestrator", orch, 4 * len(runs)),
+    ("agent", agent, 0),
+):
     if early is None:
         why.append(f"too few memory samples for the {label}")
-    elif late > early * 1.2 + 2048:
+    elif late > early * 1.2 + 2048 + kept_kb:
         why.append(f"{label} memory grew: {early:.0f} KB -> {late:.0f} KB")
 if int(left) != 0:
     why.append(f"{left} files or folders of the experiment left")

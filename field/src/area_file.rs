@@ -109,6 +109,36 @@ pub fn read_polygons(
     if raw.is_empty() {
         return Err(AreaFileError::Empty);
     }
+    checked_polygons(&raw, coordinates)
+}
+
+/// The polygons of one GeoJSON geometry (a Polygon or a MultiPolygon), each ring and position
+/// checked as [`read_polygons`] checks them (polygons numbered from 0 within it); `None` for a
+/// geometry of another type. The geojson crate's own conversion panics on a position of one
+/// number (found by fuzzing the zones of `arson prior-map`).
+pub fn geometry_polygons(
+    value: &GeometryValue,
+    coordinates: Coordinates,
+) -> Option<Result<MultiPolygon<f64>, AreaFileError>> {
+    let rings = |p: &Vec<Vec<geojson::Position>>| -> Vec<Vec<Vec<f64>>> {
+        p.iter()
+            .map(|ring| ring.iter().map(|pos| pos.as_slice().to_vec()).collect())
+            .collect()
+    };
+    let raw: Vec<Vec<Vec<Vec<f64>>>> = match value {
+        GeometryValue::Polygon { coordinates } => vec![rings(coordinates)],
+        GeometryValue::MultiPolygon { coordinates } => coordinates.iter().map(rings).collect(),
+        _ => return None,
+    };
+    Some(checked_polygons(&raw, coordinates))
+}
+
+/// Polygons from their rings of positions as given, each ring at least 4 positions of two (or
+/// three) numbers within `coordinates`' range.
+fn checked_polygons(
+    raw: &[Vec<Vec<Vec<f64>>>],
+    coordinates: Coordinates,
+) -> Result<MultiPolygon<f64>, AreaFileError> {
     let mut polygons = Vec::with_capacity(raw.len());
     for (k, rings) in raw.iter().enumerate() {
         let mut lines = Vec::with_capacity(rings.len());

@@ -5,10 +5,10 @@
 //! cell `(1, 1)` has its south-west corner at the frame's origin, `x` east and `y` north, as
 //! `arson run`'s grid of `d_cell`-metre cells.
 
-use geo::{Contains, Coord, MultiPolygon, Point, Polygon, Validation};
-use geojson::{GeoJson, GeometryValue};
+use geo::{Contains, Coord, MultiPolygon, Point, Validation};
+use geojson::GeoJson;
 
-use crate::area_file::{Coordinates, to_local};
+use crate::area_file::{Coordinates, geometry_polygons, to_local};
 use crate::frame::LocalFrame;
 
 /// Why the zones were refused.
@@ -78,31 +78,18 @@ pub fn zones_prior(
             .as_ref()
             .map(|g| &g.value)
             .ok_or_else(|| bad("no geometry".into()))?;
-        let shape: MultiPolygon<f64> = match value {
-            GeometryValue::Polygon { .. } => MultiPolygon(vec![
-                Polygon::try_from(value).map_err(|e| bad(e.to_string()))?,
-            ]),
-            GeometryValue::MultiPolygon { .. } => {
-                MultiPolygon::try_from(value).map_err(|e| bad(e.to_string()))?
-            }
-            other => {
+        let shape: MultiPolygon<f64> = match geometry_polygons(value, coordinates) {
+            Some(Ok(shape)) => shape,
+            Some(Err(e)) => return Err(bad(e.to_string())),
+            None => {
                 return Err(bad(format!(
                     "a {}: a zone is a Polygon or MultiPolygon",
-                    other.type_name()
+                    value.type_name()
                 )));
             }
         };
         // As `arson coverage` checks an area: a ring that crosses itself (a bow tie) has no
         // inside to speak of, and which cells it holds would be an accident of the algorithm.
-        let finite = shape
-            .0
-            .iter()
-            .flat_map(|p| std::iter::once(p.exterior()).chain(p.interiors()))
-            .flat_map(|ring| ring.coords())
-            .all(|c| c.x.is_finite() && c.y.is_finite());
-        if !finite {
-            return Err(bad("a coordinate is not a finite number".into()));
-        }
         if let Err(e) = shape.check_validation() {
             return Err(bad(format!("not a valid polygon: {e}")));
         }

@@ -1031,6 +1031,28 @@ fn no_option_of_any_command_says_its_default_twice() {
 
 /// Regression (issue 32): `prior-map --outside 1e308`, and a zone whose prior is 1e308, were
 /// refused with the number in 309 digits. A refusal shows it in a short form (1e308, 1e+308).
+/// `arson prior-map` of the zones `zones` (written into `dir`) on a 10x10 grid in metres, with
+/// `--outside outside`.
+fn prior_map_of(dir: &Path, zones: &str, outside: &str) -> Output {
+    let path = dir.join("zones.geojson");
+    std::fs::write(&path, zones).unwrap_or_else(|e| panic!("{e}"));
+    let path = path.display().to_string();
+    arson_in(
+        dir,
+        &[
+            "prior-map",
+            "--zones",
+            &path,
+            "--grid",
+            "10x10",
+            "--coordinates",
+            "metres",
+            "--outside",
+            outside,
+        ],
+    )
+}
+
 #[test]
 fn prior_map_refusals_show_huge_numbers_as_written() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
@@ -1044,23 +1066,7 @@ fn prior_map_refusals_show_huge_numbers_as_written() {
         ("1e308", "0.1", "prior 1e+308 is invalid"),
     ];
     for (zone_prior, outside, says) in cases {
-        let zones = dir.path().join("zones.geojson");
-        std::fs::write(&zones, zone(zone_prior)).unwrap_or_else(|e| panic!("{e}"));
-        let zones = zones.display().to_string();
-        let out = arson_in(
-            dir.path(),
-            &[
-                "prior-map",
-                "--zones",
-                &zones,
-                "--grid",
-                "10x10",
-                "--coordinates",
-                "metres",
-                "--outside",
-                outside,
-            ],
-        );
+        let out = prior_map_of(dir.path(), &zone(zone_prior), outside);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{stderr}");
         assert!(stderr.contains(says), "{stderr}");
@@ -1069,37 +1075,33 @@ fn prior_map_refusals_show_huge_numbers_as_written() {
 }
 
 /// Issue 32: `prior-map --zones` took a zone that crosses itself (a bow tie), an area that
-/// `arson coverage` refuses; now it is refused too (exit 2), naming the feature and why.
+/// `arson coverage` refuses; and it panicked (exit 101, in the geojson crate's conversion) on a
+/// position of one number, which fuzzing found. Both are refused (exit 2), naming the feature
+/// and why.
 #[test]
-fn prior_map_refuses_a_zone_that_crosses_itself() {
+fn prior_map_refuses_a_zone_that_crosses_itself_or_has_a_position_of_one_number() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let zones = dir.path().join("bow.geojson");
-    std::fs::write(
-        &zones,
-        r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"prior":0.2},"geometry":{"type":"Polygon","coordinates":[[[0,0],[500,500],[500,0],[0,500],[0,0]]]}}]}"#,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let zones = zones.display().to_string();
-    let out = arson_in(
-        dir.path(),
-        &[
-            "prior-map",
-            "--zones",
-            &zones,
-            "--grid",
-            "10x10",
-            "--coordinates",
-            "metres",
-            "--outside",
-            "0.1",
-        ],
-    );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("feature 0") && stderr.contains("not a valid polygon"),
-        "{stderr}"
-    );
+    for (ring, says) in [
+        (
+            "[[0,0],[500,500],[500,0],[0,500],[0,0]]",
+            "not a valid polygon",
+        ),
+        (
+            "[[0,0],[500],[500,500],[0,0]]",
+            "position [500.0] is invalid: two numbers",
+        ),
+    ] {
+        let zones = format!(
+            r#"{{"type":"FeatureCollection","features":[{{"type":"Feature","properties":{{"prior":0.2}},"geometry":{{"type":"Polygon","coordinates":[{ring}]}}}}]}}"#
+        );
+        let out = prior_map_of(dir.path(), &zones, "0.1");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{ring}: {stderr}");
+        assert!(
+            stderr.contains("feature 0") && stderr.contains(says),
+            "{ring}: {stderr}"
+        );
+    }
 }
 
 /// Issue 32: a huge number given to a prior map file, an origin or the sensor radius came back
