@@ -1029,8 +1029,6 @@ fn no_option_of_any_command_says_its_default_twice() {
     }
 }
 
-/// Regression (issue 32): `prior-map --outside 1e308`, and a zone whose prior is 1e308, were
-/// refused with the number in 309 digits. A refusal shows it in a short form (1e308, 1e+308).
 /// `arson prior-map` of the zones `zones` (written into `dir`) on a 10x10 grid in metres, with
 /// `--outside outside`.
 fn prior_map_of(dir: &Path, zones: &str, outside: &str) -> Output {
@@ -1053,6 +1051,8 @@ fn prior_map_of(dir: &Path, zones: &str, outside: &str) -> Output {
     )
 }
 
+/// Regression (issue 32): `prior-map --outside 1e308`, and a zone whose prior is 1e308, were
+/// refused with the number in 309 digits. A refusal shows it in a short form (1e308, 1e+308).
 #[test]
 fn prior_map_refusals_show_huge_numbers_as_written() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
