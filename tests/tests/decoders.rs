@@ -10,7 +10,7 @@ use std::path::Path;
 use arson_tests::decoders::DECODERS;
 
 /// Mutations of each seed.
-const MUTANTS: usize = 400;
+const MUTANTS: usize = 1000;
 
 /// A small deterministic generator (xorshift64*): the same mutations every run.
 struct Mutator(u64);
