@@ -52,8 +52,11 @@ for t in "${targets[@]}"; do
     cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
     log=target/fuzz-corpus/$t.log
     echo "== $t: ${seconds} s"
+    # Parallel jobs only when asked: libFuzzer's -jobs writes each job's log into fuzz/.
+    parallel=()
+    if (( jobs > 1 )); then parallel=(-jobs="$jobs" -workers="$jobs"); fi
     if (cd fuzz && cargo +nightly fuzz run "$t" "../$corpus" -- \
-        -max_total_time="$seconds" -jobs="$jobs" -workers="$jobs" -rss_limit_mb=2048 \
+        -max_total_time="$seconds" "${parallel[@]}" -rss_limit_mb=2048 \
         -max_len=65536 -print_final_stats=1) >"$log" 2>&1; then
         runs=$(grep -ao 'stat::number_of_executed_units: *[0-9]*' "$log" | awk '{s += $2} END {print s + 0}')
         echo "   $runs inputs, no failure; corpus $(find "$corpus" -type f | wc -l) inputs"

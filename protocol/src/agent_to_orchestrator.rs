@@ -56,6 +56,8 @@ pub mod error {
     pub const RESUME_FAILED: u32 = 7;
     /// The control part a `SETUP`, `RUN_START` or `RESUME` names was not on the control topic.
     pub const NO_CONTROL: u32 = 8;
+    /// A run start told fires off the grid (the detail is the first such cell).
+    pub const BAD_RUN_START: u32 = 9;
 }
 
 /// Confirmations one [`Reply`] carries; more go in further replies.

@@ -48,14 +48,28 @@ pub fn wire(data: &[u8]) {
         return;
     };
     // A receiver configured and in a run, from the input's setup and run start (or, when the
-    // setup is refused, the default experiment's).
+    // setup is refused, the default experiment's). Only the orchestrator can publish a setup
+    // (its topic admits one publisher), and it checks that the model fits the machine before
+    // any agent starts: a setup asking for much work is not taken here, neither more than
+    // 65 536 cells (the agent allocates its belief for every cell: 16 GB at the bound of 2^31)
+    // nor more than 4 096 particle moves a decision (the planner's swarm does as many, each
+    // over the whole plan).
     let (setup, data) = take::<Setup>(data);
-    let config = AgentConfig::from_setup(&setup).unwrap_or_else(|_| {
-        let cfg = default_experiment();
-        cfg.agent_config(1, cfg.experiment_id())
-    });
+    let small = u64::from(setup.grid_a) * u64::from(setup.grid_b) <= 1 << 16
+        && u64::from(setup.pso_particles) * u64::from(setup.pso_iterations) <= 4096;
+    let config = AgentConfig::from_setup(&setup)
+        .ok()
+        .filter(|_| small)
+        .unwrap_or_else(|| {
+            let cfg = default_experiment();
+            cfg.agent_config(1, cfg.experiment_id())
+        });
     let mut agent = Agent::new(config);
     let (start, data) = take::<RunStart>(data);
+    // As the agent process does: a run start that tells fires off the grid is refused.
+    if agent.fire_off_the_grid(&start).is_some() {
+        return;
+    }
     agent.begin_run(&start);
     match selector % 6 {
         0 => {
@@ -81,6 +95,7 @@ pub fn wire(data: &[u8]) {
         4 => {
             let (command, rest) = take::<Command>(data);
             let (control, _) = take::<Control>(rest);
+            // Checked only (an agent is made from a setup above).
             let _ = AgentConfig::from_setup(&control.setup);
             let _ = control.prior.values().len();
             let _ = agent.decide_expecting(&command.observation, command.expected_messages);

@@ -375,3 +375,82 @@ fn hostile_titles_and_file_names_never_blank_the_replay_page() {
         }
     }
 }
+
+/// Issue 32, found by fuzzing: a trace whose decision names a cell off its grid (`[0, 1]`, a
+/// hand-edited or damaged trace) made `arson plot-run` panic (an index computed from the cell),
+/// and a UAV the run does not have, or a grid larger than a page can show, went through to the
+/// page. Each is refused (exit 2) naming the line and what is wrong, by `plot-run` and `replay`.
+#[test]
+fn a_trace_that_names_cells_or_uavs_its_run_does_not_have_is_refused() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let trace = traced_run(dir.path());
+    let text = std::fs::read_to_string(&trace).unwrap_or_else(|e| panic!("{e}"));
+    let first_decision = text
+        .lines()
+        .position(|l| l.contains("\"type\":\"decision\""))
+        .unwrap_or_else(|| panic!("the trace has a decision"))
+        + 1;
+    let spoilt = |from: &str, to: &str, at_decision: bool| {
+        let lines: Vec<String> = text
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                let hit = if at_decision {
+                    k + 1 == first_decision
+                } else {
+                    k == 1
+                };
+                if hit {
+                    l.replacen(from, to, 1)
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect();
+        lines.join("\n") + "\n"
+    };
+    let cases = [
+        (
+            spoilt("\"cell\":[", "\"cell\":[0,1],\"was\":[", true),
+            format!("line {first_decision}: cell [0, 1] outside the 12 x 12 grid"),
+        ),
+        (
+            spoilt("\"uav\":", "\"uav\":7,\"was\":", true),
+            format!("line {first_decision}: UAV 7 in a run of 3 UAVs"),
+        ),
+        (
+            spoilt("\"grid\":[12,12]", "\"grid\":[65536,65536]", false),
+            "line 2: grid 65536 x 65536: allowed at least 1 x 1 and at most".to_string(),
+        ),
+    ];
+    for (k, (bad, says)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("spoilt-{k}.jsonl"));
+        std::fs::write(&path, bad).unwrap_or_else(|e| panic!("{e}"));
+        let p = path.to_str().unwrap_or_default();
+        let svg = dir.path().join("r.svg");
+        let html = dir.path().join("r.html");
+        for args in [
+            vec![
+                "plot-run",
+                p,
+                "--run",
+                "0",
+                "--out",
+                svg.to_str().unwrap_or_default(),
+            ],
+            vec![
+                "replay",
+                p,
+                "--run",
+                "0",
+                "--out",
+                html.to_str().unwrap_or_default(),
+            ],
+        ] {
+            let out = arson_output(&args);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+            assert!(stderr.contains(says.as_str()), "{args:?}: {stderr}");
+        }
+    }
+}

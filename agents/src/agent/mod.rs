@@ -233,6 +233,13 @@ impl Agent {
         self.position
     }
 
+    /// The first fire of `start` off this agent's grid, if any: such a run start is refused
+    /// ([`Agent::begin_run`] must not be given it; the psychic policy steers to its fires).
+    pub fn fire_off_the_grid(&self, start: &RunStart) -> Option<u32> {
+        let cells = self.config.grid.cells() as u32;
+        start.fires().iter().copied().find(|&c| c >= cells)
+    }
+
     /// Starts a run: prior belief, no plans, policy streams reseeded, at the start cell `W(1,1)`.
     pub fn begin_run(&mut self, start: &RunStart) {
         self.belief.reset();

@@ -19,6 +19,13 @@ pub enum ReplayError {
         /// The run expected.
         run: u32,
     },
+    /// The journal's run start tells a fire off the agent's grid (a journal not of this
+    /// agent, or written by hand).
+    #[error("the journal's run start tells fire cell {cell}, off the grid")]
+    FireOffTheGrid {
+        /// The cell.
+        cell: u32,
+    },
     /// Fewer decisions are journaled than the orchestrator saw completed.
     #[error("the journal holds {found} decisions, the orchestrator saw {expected} complete")]
     MissingDecisions {
@@ -99,10 +106,16 @@ pub fn replay(
             let n = fires.len().min(MAX_FIRES);
             rs.n_fires = n as u32;
             rs.fires[..n].copy_from_slice(&fires[..n]);
+            if let Some(cell) = agent.fire_off_the_grid(&rs) {
+                return Err(ReplayError::FireOffTheGrid { cell });
+            }
             agent.begin_run(&rs);
             out.records.push(records[0].clone());
         }
         None if completed_decisions == 0 => {
+            if let Some(cell) = agent.fire_off_the_grid(start) {
+                return Err(ReplayError::FireOffTheGrid { cell });
+            }
             agent.begin_run(start);
             out.records.push(Record::run_start(start));
         }

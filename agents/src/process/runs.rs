@@ -328,6 +328,13 @@ impl Process {
         if !self.configured() || slot >= self.hosts.len() {
             return self.refuse(ports, error::OUT_OF_ORDER, u64::from(start.slot));
         }
+        if let Some(fire) = self.hosts[slot]
+            .agent
+            .as_ref()
+            .and_then(|a| a.fire_off_the_grid(start))
+        {
+            return self.refuse(ports, error::BAD_RUN_START, u64::from(fire));
+        }
         // What is queued goes to the runs it is of first: the others published the last
         // packets of the run this slot held before the orchestrator ended it, and those of the
         // new run (another agent may have taken its first decision before this one read its

@@ -29,6 +29,15 @@ pub enum ReplayError {
     /// The trace could not be read (or holds more than its bound).
     #[error("cannot be read: {0}")]
     Read(String),
+    /// An event of the run names a cell outside its grid or a UAV it does not have, or the
+    /// grid is larger than a picture can show.
+    #[error("line {line}: {what}")]
+    OutOfRun {
+        /// The line's number, from 1.
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
     /// The run's prior map has not one value per cell.
     #[error("run {run}: a prior map of {got} values for a grid of {cells} cells")]
     PriorMap {
@@ -169,6 +178,81 @@ pub enum Parts {
     NoMessages,
 }
 
+/// Most cells of a traced run's grid that its picture and page draw (a 4096 x 4096 grid): a
+/// trace that says more is refused before anything of that size is made.
+pub const MAX_TRACED_CELLS: usize = 1 << 24;
+
+/// Whether 1-based `cell` is on `grid`.
+fn inside(cell: [u32; 2], grid: [u32; 2]) -> bool {
+    (1..=grid[0]).contains(&cell[0]) && (1..=grid[1]).contains(&cell[1])
+}
+
+/// The run an event is of (none for the build line).
+fn event_run(event: &TraceEvent) -> Option<u64> {
+    match event {
+        TraceEvent::Build { .. } => None,
+        TraceEvent::Start { run, .. }
+        | TraceEvent::Decision { run, .. }
+        | TraceEvent::Message { run, .. }
+        | TraceEvent::Lost { run, .. }
+        | TraceEvent::Restarted { run, .. }
+        | TraceEvent::End { run, .. } => Some(*run),
+    }
+}
+
+/// An event of a run on `grid` with `agents` UAVs names only its cells and its UAVs (a trace
+/// written by hand or damaged may not: the picture indexes its cells by them).
+fn fits(event: &TraceEvent, grid: [u32; 2], agents: u32) -> Result<(), String> {
+    let cell = |c: [u32; 2], what: &str| {
+        if inside(c, grid) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} {c:?} outside the {} x {} grid",
+                grid[0], grid[1]
+            ))
+        }
+    };
+    let uav = |u: u32| {
+        if u < agents {
+            Ok(())
+        } else {
+            Err(format!("UAV {u} in a run of {agents} UAVs"))
+        }
+    };
+    match event {
+        TraceEvent::Decision {
+            uav: u,
+            cell: c,
+            next,
+            confirmed,
+            ..
+        } => {
+            uav(*u)?;
+            cell(*c, "cell")?;
+            cell(*next, "next cell")?;
+            confirmed
+                .iter()
+                .try_for_each(|c| cell(*c, "confirmed cell"))
+        }
+        TraceEvent::Message {
+            uav: u,
+            cell: c,
+            to,
+            dropped,
+            ..
+        } => {
+            uav(*u)?;
+            if let Some(c) = c {
+                cell(*c, "cell")?;
+            }
+            to.iter().chain(dropped).try_for_each(|u| uav(*u))
+        }
+        TraceEvent::Lost { uav: u, .. } | TraceEvent::Restarted { uav: u, .. } => uav(*u),
+        TraceEvent::Build { .. } | TraceEvent::Start { .. } | TraceEvent::End { .. } => Ok(()),
+    }
+}
+
 /// Reads run `run` of the JSON-lines `trace`. A last line cut in the middle (a trace of an
 /// interrupted run) is ignored and noted in [`TracedRun::cut_line`]; any other line that is not an
 /// event is refused.
@@ -212,6 +296,12 @@ pub fn read_run_from(
                 return Err(ReplayError::NotAnEvent { line: n, source });
             }
         };
+        if let Some(o) = &out
+            && event_run(&event) == wanted
+            && let Err(what) = fits(&event, o.grid, o.agents)
+        {
+            return Err(ReplayError::OutOfRun { line: n, what });
+        }
         match event {
             TraceEvent::Build { .. } => {}
             TraceEvent::Start {
@@ -229,6 +319,24 @@ pub fn read_run_from(
                 }
                 let run = wanted.unwrap_or(r);
                 let cells = grid[0] as usize * grid[1] as usize;
+                if r == run {
+                    let too_large = grid[0] == 0 || grid[1] == 0 || cells > MAX_TRACED_CELLS;
+                    let outside = fires.iter().find(|c| !inside(**c, grid));
+                    let what = if too_large {
+                        Some(format!(
+                            "grid {} x {}: allowed at least 1 x 1 and at most {MAX_TRACED_CELLS} \
+                             cells (more than a picture or a page can show)",
+                            grid[0], grid[1]
+                        ))
+                    } else {
+                        outside.map(|c| {
+                            format!("fire {c:?} outside the {} x {} grid", grid[0], grid[1])
+                        })
+                    };
+                    if let Some(what) = what {
+                        return Err(ReplayError::OutOfRun { line: n, what });
+                    }
+                }
                 if r == run
                     && let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells)
                 {
