@@ -24,14 +24,8 @@ cd "$(dirname "$0")/.."
 runs=${CHAOS_RUNS:-50}
 name=${CHAOS_NAME:-chaos$$}
 timeout_s=${CHAOS_TIMEOUT_S:-120}
-if [[ -z "${ARSON_BIN:-}" ]]; then
-    if [[ ! -x target/release/arson || ! -x target/release/arson-agent ]]; then
-        cargo build --release --quiet --bins
-    fi
-    ARSON_BIN=target/release/arson
-    ARSON_AGENT_BIN=${ARSON_AGENT_BIN:-target/release/arson-agent}
-fi
-export ARSON_AGENT_BIN
+source scripts/common.sh
+find_arson_and_agent
 
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

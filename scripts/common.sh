@@ -61,6 +61,20 @@ parse_options() {
     done
 }
 
+# find_arson_and_agent: for the scripts that start agent processes (chaos.sh, soak.sh): keeps
+# $ARSON_BIN and $ARSON_AGENT_BIN when ARSON_BIN is given, else sets both to the checkout's
+# release build (built if missing); exports ARSON_AGENT_BIN, which arson starts its agents from.
+find_arson_and_agent() {
+    if [[ -z "${ARSON_BIN:-}" ]]; then
+        if [[ ! -x $checkout/target/release/arson || ! -x $checkout/target/release/arson-agent ]]; then
+            (cd "$checkout" && cargo build --release --quiet --bins)
+        fi
+        ARSON_BIN=$checkout/target/release/arson
+        ARSON_AGENT_BIN=${ARSON_AGENT_BIN:-$checkout/target/release/arson-agent}
+    fi
+    export ARSON_AGENT_BIN
+}
+
 # find_arson: sets $arson to $ARSON_BIN, or to the checkout's release build, built first.
 find_arson() {
     if [[ -n ${ARSON_BIN:-} ]]; then

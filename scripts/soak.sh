@@ -30,14 +30,8 @@ seconds=${SOAK_SECONDS:-3600}
 agents=${SOAK_AGENTS:-16}
 every=${SOAK_KILL_EVERY_S:-5}
 name=${SOAK_NAME:-soak$$}
-if [[ -z "${ARSON_BIN:-}" ]]; then
-    if [[ ! -x target/release/arson || ! -x target/release/arson-agent ]]; then
-        cargo build --release --quiet --bins
-    fi
-    ARSON_BIN=target/release/arson
-    ARSON_AGENT_BIN=${ARSON_AGENT_BIN:-target/release/arson-agent}
-fi
-export ARSON_AGENT_BIN
+source scripts/common.sh
+find_arson_and_agent
 if [[ -n "${SOAK_OUT:-}" ]]; then
     out=$SOAK_OUT
     mkdir -p "$out"

@@ -72,25 +72,13 @@ pub fn read_polygons(
     let json: GeoJson = text
         .parse()
         .map_err(|e: geojson::Error| AreaFileError::Parse(e.to_string()))?;
-    let mut raw: Vec<Vec<Vec<Vec<f64>>>> = Vec::new();
+    let mut raw: Vec<RawPolygon> = Vec::new();
     let mut take = |value: &GeometryValue, what: String| -> Result<(), AreaFileError> {
-        let rings = |p: &Vec<Vec<geojson::Position>>| -> Vec<Vec<Vec<f64>>> {
-            p.iter()
-                .map(|ring| ring.iter().map(|pos| pos.as_slice().to_vec()).collect())
-                .collect()
-        };
-        match value {
-            GeometryValue::Polygon { coordinates } => raw.push(rings(coordinates)),
-            GeometryValue::MultiPolygon { coordinates } => {
-                raw.extend(coordinates.iter().map(rings))
-            }
-            other => {
-                return Err(AreaFileError::NotAnArea {
-                    what,
-                    kind: other.type_name(),
-                });
-            }
-        }
+        let polygons = raw_polygons(value).ok_or_else(|| AreaFileError::NotAnArea {
+            what,
+            kind: value.type_name(),
+        })?;
+        raw.extend(polygons);
         Ok(())
     };
     match &json {
@@ -120,23 +108,32 @@ pub fn geometry_polygons(
     value: &GeometryValue,
     coordinates: Coordinates,
 ) -> Option<Result<MultiPolygon<f64>, AreaFileError>> {
-    let rings = |p: &Vec<Vec<geojson::Position>>| -> Vec<Vec<Vec<f64>>> {
+    raw_polygons(value).map(|raw| checked_polygons(&raw, coordinates))
+}
+
+/// A polygon's rings of positions, each position as the numbers given.
+type RawPolygon = Vec<Vec<Vec<f64>>>;
+
+/// The polygons of a Polygon or MultiPolygon geometry, unchecked; `None` for another type.
+fn raw_polygons(value: &GeometryValue) -> Option<Vec<RawPolygon>> {
+    let rings = |p: &Vec<Vec<geojson::Position>>| -> RawPolygon {
         p.iter()
             .map(|ring| ring.iter().map(|pos| pos.as_slice().to_vec()).collect())
             .collect()
     };
-    let raw: Vec<Vec<Vec<Vec<f64>>>> = match value {
-        GeometryValue::Polygon { coordinates } => vec![rings(coordinates)],
-        GeometryValue::MultiPolygon { coordinates } => coordinates.iter().map(rings).collect(),
-        _ => return None,
-    };
-    Some(checked_polygons(&raw, coordinates))
+    match value {
+        GeometryValue::Polygon { coordinates } => Some(vec![rings(coordinates)]),
+        GeometryValue::MultiPolygon { coordinates } => {
+            Some(coordinates.iter().map(rings).collect())
+        }
+        _ => None,
+    }
 }
 
 /// Polygons from their rings of positions as given, each ring at least 4 positions of two (or
 /// three) numbers within `coordinates`' range.
 fn checked_polygons(
-    raw: &[Vec<Vec<Vec<f64>>>],
+    raw: &[RawPolygon],
     coordinates: Coordinates,
 ) -> Result<MultiPolygon<f64>, AreaFileError> {
     let mut polygons = Vec::with_capacity(raw.len());

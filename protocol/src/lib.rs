@@ -50,15 +50,15 @@ pub struct Header {
     pub experiment_id: u64,
     /// Index of the run inside the experiment (0-based).
     pub run: u32,
-    /// Which of the processes started for the sender's UAV sent a reply: 0 for the first, one
-    /// more for each start after it (`arson-agent --incarnation`). The orchestrator refuses a
-    /// reply of any other process than the one it started last, so a reply left unread by a
-    /// dead process, or replayed from it, is never taken for its successor's. Zero in peer
-    /// messages (a restarted UAV continues its numbering there), in commands, and from an
-    /// agent started by hand.
+    /// Which of the processes started for the sender's UAV sent a reply (or a catch-up
+    /// answer): 0 for the first, one more for each start after it (`arson-agent
+    /// --incarnation`). The orchestrator refuses a reply of any other process than the one it
+    /// started last, so a reply left unread by a dead process, or replayed from it, is never
+    /// taken for its successor's. Zero in peer messages (a restarted UAV continues its
+    /// numbering there), in commands, and from an agent started by hand.
     pub incarnation: u32,
-    /// Per-sender sequence number: of peer messages inside the run, starting at 0; of replies,
-    /// over the process's life.
+    /// Per-sender sequence number: of peer messages inside the run, starting at 0; of replies
+    /// and catch-up answers, one sequence over the process's life.
     pub seq: u64,
 }
 

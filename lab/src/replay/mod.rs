@@ -200,6 +200,25 @@ fn event_run(event: &TraceEvent) -> Option<u64> {
     }
 }
 
+/// A run's start: a grid a picture can show, its fires on it.
+fn start_fits(grid: [u32; 2], fires: &[[u32; 2]]) -> Result<(), String> {
+    let cells = grid[0] as usize * grid[1] as usize;
+    if grid[0] == 0 || grid[1] == 0 || cells > MAX_TRACED_CELLS {
+        return Err(format!(
+            "grid {} x {}: allowed at least 1 x 1 and at most {MAX_TRACED_CELLS} cells (more \
+             than a picture or a page can show)",
+            grid[0], grid[1]
+        ));
+    }
+    match fires.iter().find(|c| !inside(**c, grid)) {
+        Some(c) => Err(format!(
+            "fire {c:?} outside the {} x {} grid",
+            grid[0], grid[1]
+        )),
+        None => Ok(()),
+    }
+}
+
 /// An event of a run on `grid` with `agents` UAVs names only its cells and its UAVs (a trace
 /// written by hand or damaged may not: the picture indexes its cells by them).
 fn fits(event: &TraceEvent, grid: [u32; 2], agents: u32) -> Result<(), String> {
@@ -320,22 +339,8 @@ pub fn read_run_from(
                 let run = wanted.unwrap_or(r);
                 let cells = grid[0] as usize * grid[1] as usize;
                 if r == run {
-                    let too_large = grid[0] == 0 || grid[1] == 0 || cells > MAX_TRACED_CELLS;
-                    let outside = fires.iter().find(|c| !inside(**c, grid));
-                    let what = if too_large {
-                        Some(format!(
-                            "grid {} x {}: allowed at least 1 x 1 and at most {MAX_TRACED_CELLS} \
-                             cells (more than a picture or a page can show)",
-                            grid[0], grid[1]
-                        ))
-                    } else {
-                        outside.map(|c| {
-                            format!("fire {c:?} outside the {} x {} grid", grid[0], grid[1])
-                        })
-                    };
-                    if let Some(what) = what {
-                        return Err(ReplayError::OutOfRun { line: n, what });
-                    }
+                    start_fits(grid, &fires)
+                        .map_err(|what| ReplayError::OutOfRun { line: n, what })?;
                 }
                 if r == run
                     && let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells)

@@ -348,7 +348,6 @@ pub enum IpcError {
     Interrupted,
 }
 
-/// `the agent process of UAV 1 failed (exit status: 1)`, or of several UAVs, each named.
 /// This process's address-space limit (`ulimit -v`) in bytes, if it has one (its children
 /// inherit it).
 pub(super) fn address_space_limit() -> Option<u64> {
@@ -369,6 +368,7 @@ fn address_space_text(limit: Option<u64>) -> String {
     }
 }
 
+/// `the agent process of UAV 1 failed (exit status: 1)`, or of several UAVs, each named.
 fn failed_text(failed: &[(u32, String)]) -> String {
     let each: Vec<String> = failed
         .iter()
