@@ -13,7 +13,8 @@
 //! - [`duration`]: the duration syntax of every time option (`300`, `5min`, `1.5h`).
 //! - [`agent`]: the state machine that ties them together.
 //! - [`journal`]: the durable journal of its inputs, replayed by a restarted agent process.
-//! - [`process`]: the state machine as an OS process behind iceoryx2 ports (`arson-agent`).
+//! - `process` (feature `process`, on by default): the state machine as an OS process behind
+//!   a transport's link (`arson-agent`).
 
 pub mod agent;
 pub mod belief;
@@ -25,6 +26,7 @@ pub mod journal;
 pub mod journaled;
 pub mod policy;
 pub mod prior;
+#[cfg(feature = "process")]
 pub mod process;
 
 pub use agent::{Agent, ArrivalError, Outbox};
@@ -32,3 +34,8 @@ pub use belief::{Belief, SensorModel};
 pub use config::{AgentConfig, PsoParams, SetupError};
 pub use grid::Grid;
 pub use prior::{PriorMap, PriorMapError};
+
+/// Exit code of an agent that saw its orchestrator vanish (its parent died, or over Zenoh its
+/// session's token vanished: the orchestrator ended or the link to it was cut). Here, not in
+/// `process`, because the orchestrator reads it.
+pub const EXIT_ORCHESTRATOR_GONE: u8 = 3;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use arson_protocol::secret::{Secret, SecretError};
+use arson_transport::secret::{Secret, SecretError};
 
 use crate::refuse::refuse;
 

@@ -277,13 +277,13 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
         IpcOptions::for_machine(agent, cfg.agents, 1, std::time::Duration::ZERO)
     };
     if let Some(name) = &args.ipc_name {
-        if !arson_protocol::services::is_valid_experiment_name(name) {
+        if !arson_transport::services::is_valid_experiment_name(name) {
             return Err(ConfigError::Invalid {
                 key: "ipc-name",
                 value: format!("{name:?}"),
                 allowed: format!(
                     "1 to {} ASCII letters, digits, '-' or '_'",
-                    arson_protocol::services::MAX_EXPERIMENT_NAME_LEN
+                    arson_transport::services::MAX_EXPERIMENT_NAME_LEN
                 ),
             });
         }
@@ -297,11 +297,11 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
                 allowed: "only with --transport zenoh".into(),
             });
         }
-        if arson_protocol::zenoh_link::Endpoint::parse(listen).is_none() {
+        if arson_transport::zenoh_link::Endpoint::parse(listen).is_none() {
             return Err(ConfigError::Invalid {
                 key: "listen",
                 value: format!("{listen:?}"),
-                allowed: arson_protocol::zenoh_link::ENDPOINT_ALLOWED.into(),
+                allowed: arson_transport::zenoh_link::ENDPOINT_ALLOWED.into(),
             });
         }
         options.zenoh_listen = Some(listen.clone());
@@ -317,7 +317,7 @@ pub(crate) fn ipc_options(args: &RunArgs, cfg: &RunConfig) -> Result<IpcOptions,
             });
         }
         let secret =
-            arson_protocol::secret::Secret::read(path).map_err(|e| ConfigError::Invalid {
+            arson_transport::secret::Secret::read(path).map_err(|e| ConfigError::Invalid {
                 key: "key-file",
                 value: format!("{:?}", path.display().to_string()),
                 allowed: e.to_string(),
@@ -515,7 +515,7 @@ pub(crate) fn run_command(args: &RunArgs, ui: &crate::ui::Ui) -> anyhow::Result<
         );
     }
     if cfg.transport.is_multi_process() {
-        arson_protocol::transport::quiet_logs();
+        arson_transport::ipc::quiet_logs();
         if let Err(e) = ctrlc::set_handler(arson_orchestrator::engine::ipc::interrupt) {
             tracing::warn!("cannot install the Ctrl-C handler: {e}");
         }

@@ -67,7 +67,7 @@ impl Ui {
                     .with_ansi(std::io::stderr().is_terminal())
                     .with_filter(filter),
             )
-            .with(arson_protocol::zenoh_link::refusal_layer())
+            .with(arson_transport::zenoh_link::refusal_layer())
             .init();
     }
 

@@ -1,4 +1,4 @@
-//! The fuzz target of `arson_tests::decoders::trace` (what it feeds, and why, is said there).
+//! The fuzz target of `arson_decoders::trace` (what it feeds, and why, is said there).
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| arson_tests::decoders::trace(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| arson_decoders::trace(data));

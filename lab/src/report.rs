@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use arson_orchestrator::engine::ipc::IncidentKind;
+use arson_orchestrator::engine::incident::IncidentKind;
 use arson_orchestrator::experiment::ExperimentResult;
 
 /// Fewer runs than this and the summary says its interval means little (Student's t rests on
@@ -146,7 +146,7 @@ pub fn human_summary(result: &ExperimentResult) -> String {
 #[cfg(test)]
 mod tests {
     use arson_orchestrator::config::RunConfig;
-    use arson_orchestrator::engine::ipc::{Incident, IncidentKind};
+    use arson_orchestrator::engine::incident::{Incident, IncidentKind};
     use arson_orchestrator::experiment::{RunIncident, Stopped};
     use arson_orchestrator::scoring::summarize;
 

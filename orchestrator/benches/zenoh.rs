@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{IpcFleet, IpcOptions, Launch};
-use arson_protocol::secret::{Identity, Secret};
-use arson_protocol::zenoh_link::Endpoint;
+use arson_transport::secret::{Identity, Secret};
+use arson_transport::zenoh_link::Endpoint;
 use base64::Engine as _;
 use zenoh::Wait as _;
 use zenoh::qos::CongestionControl;

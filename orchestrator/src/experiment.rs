@@ -5,16 +5,26 @@
 //! depend on the thread count; the multi-process engine runs them one after the other on one
 //! fleet of agent processes. Both give identical `runs`.
 
-use arson_protocol::zenoh_link::{Refusals, refused_links};
+#[cfg(feature = "process")]
+use arson_transport::zenoh_link::{Refusals, refused_links};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::config::{RunConfig, Transport};
+use crate::config::RunConfig;
+#[cfg(feature = "process")]
+use crate::config::Transport;
+use crate::engine::incident::Incident;
 use crate::engine::inproc::{InprocError, InprocFleet};
+#[cfg(feature = "process")]
 use crate::engine::ipc::flight::run_in_flight;
-use crate::engine::ipc::{Incident, IpcError, IpcFleet, IpcOptions};
-use crate::engine::{TraceEvent, run_one, run_one_traced};
-use crate::scoring::{RunRecord, Summary, summarize};
+#[cfg(feature = "process")]
+use crate::engine::ipc::{IpcError, IpcFleet, IpcOptions};
+use crate::engine::run_one;
+#[cfg(feature = "process")]
+use crate::engine::{TraceEvent, run_one_traced};
+#[cfg(feature = "process")]
+use crate::scoring::summarize;
+use crate::scoring::{RunRecord, Summary};
 
 /// Everything an experiment produced.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -34,7 +44,7 @@ pub struct ExperimentResult {
     pub stopped: Option<Stopped>,
     /// Under `--transport zenoh`: the connections the orchestrator refused because they did
     /// not hold the experiment's secret (not in the JSON under other transports, or when the
-    /// process counts no refusals: see [`arson_protocol::zenoh_link::refusal_layer`]).
+    /// process counts no refusals: see [`arson_transport::zenoh_link::refusal_layer`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strangers: Option<Strangers>,
 }
@@ -48,9 +58,11 @@ pub struct Strangers {
     pub reasons: Vec<String>,
 }
 
+#[cfg(feature = "process")]
 /// Counts what the Zenoh listener refuses from its creation to [`StrangerCount::finish`].
 struct StrangerCount(Option<Refusals>);
 
+#[cfg(feature = "process")]
 impl StrangerCount {
     fn start(cfg: &RunConfig) -> Self {
         Self(if cfg.transport == Transport::Zenoh {
@@ -101,6 +113,7 @@ pub struct Stopped {
     pub reason: String,
 }
 
+#[cfg(feature = "process")]
 impl ExperimentResult {
     fn new(
         cfg: &RunConfig,
@@ -121,9 +134,11 @@ impl ExperimentResult {
     }
 }
 
+#[cfg(feature = "process")]
 /// What [`run_ipc`] ran: the finished runs, the incidents, and why it stopped early if it did.
 pub type IpcRuns = (Vec<RunRecord>, Vec<RunIncident>, Option<Stopped>);
 
+#[cfg(feature = "process")]
 /// Runs `run` for each run index on `fleet` in order, until one fails, or `side_failure` says
 /// why what is written beside the results failed during it: that run and the reason become
 /// [`Stopped`].
@@ -180,6 +195,7 @@ pub enum ExperimentError {
     #[error(transparent)]
     Inproc(#[from] InprocError),
     /// The multi-process engine failed.
+    #[cfg(feature = "process")]
     #[error(transparent)]
     Ipc(#[from] IpcError),
 }
@@ -191,6 +207,7 @@ pub type OnRun<'a> = &'a (dyn Fn() + Sync);
 /// An [`OnRun`] that does nothing.
 pub const NO_PROGRESS: OnRun<'static> = &|| {};
 
+#[cfg(feature = "process")]
 /// Runs the experiment on the engine `cfg.transport` names (`ipc` uses `ipc_options`), calling
 /// `on_run` as each run finishes.
 pub fn run_experiment(
@@ -235,6 +252,7 @@ pub fn run_inproc_reporting(
         .collect()
 }
 
+#[cfg(feature = "process")]
 /// Every run of `cfg` on one fleet of agent processes, in run order. An error once the fleet
 /// has started ends the runs there: the finished ones are kept, with the reason. `on_run` is
 /// called as each run finishes.
@@ -276,6 +294,7 @@ pub fn run_ipc(
     Ok((records, incidents, stopped))
 }
 
+#[cfg(feature = "process")]
 /// Runs the experiment one run after the other, handing every event to `trace` (for
 /// `arson run --trace`). The records are those of [`run_experiment`]. When `trace` cannot take
 /// an event (it says why: a full disk), it is given no more, and the experiment stops after

@@ -7,7 +7,8 @@
 //! - [`clock`]: exact travel times.
 //! - [`faults`]: which UAVs are lost when, and their restarts.
 //! - [`engine`]: the one event loop of a run, over any [`engine::Fleet`]; [`engine::inproc`] hosts
-//!   every agent in this process, [`engine::ipc`] each in its own `arson-agent` process.
+//!   every agent in this process; `engine::ipc` (feature `process`, on by default) each in its
+//!   own `arson-agent` process, over `arson-transport`.
 //! - [`ipc_limits`]: the multi-process engine's limits, read by the validation and the engine.
 //! - [`scoring`]: per-run records and experiment statistics.
 //! - [`experiment`]: Monte Carlo runs in parallel.

@@ -1,12 +1,11 @@
 //! Messages one agent publishes for the other agents.
 
 use bytemuck::{Pod, Zeroable};
-use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{Header, MAX_PLAN_LEN};
 
 /// One sample a UAV took: the evidence it shares.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Evidence {
     /// Message header (sender = the sampling UAV).
@@ -45,7 +44,7 @@ impl Evidence {
 }
 
 /// The waypoints a UAV still means to visit, the one it is flying to first.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Plan {
     /// Message header (sender = the planning UAV).
@@ -151,7 +150,7 @@ impl PeerMessage {
 
 /// What one decision of a UAV publishes on the peer topic: its sample (none at `t = 0`) and its
 /// plan, two messages with their own sequence numbers in one packet.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct PeerPacket {
     /// 1 when `evidence` is valid.
@@ -195,7 +194,7 @@ pub const CATCHUP_CHUNK: usize = 64;
 /// A restarted UAV asks one live UAV for the messages it missed: for every sender, the first
 /// sequence number it wants. The answer is one [`CatchupChunk`]; the requester asks again from
 /// where the chunk ended while [`CatchupChunk::more`] is set.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct CatchupRequest {
     /// Message header (sender = the restarted UAV).
@@ -215,7 +214,7 @@ impl CatchupRequest {
 }
 
 /// One message of a catch-up answer: `kind` says which part is valid.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct CatchupEntry {
     /// 1: `evidence`; 2: `plan`.
@@ -263,7 +262,7 @@ impl CatchupEntry {
 
 /// The answer to a [`CatchupRequest`]: up to [`CATCHUP_CHUNK`] messages in (sender, sequence
 /// number) order.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct CatchupChunk {
     /// Message header (sender = the answering UAV).

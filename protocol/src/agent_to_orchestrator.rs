@@ -1,14 +1,13 @@
 //! Messages an agent sends to the orchestrator.
 
 use bytemuck::{Pod, Zeroable};
-use iceoryx2::prelude::ZeroCopySend;
 
 use crate::Header;
 use crate::agent_to_agent::{PeerPacket, Plan};
 use crate::rejection::KINDS;
 
 /// The UAV's belief reached `p_sure` for `cell` at `t_s`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Confirmation {
     /// Message header (sender = the confirming UAV).
@@ -64,7 +63,7 @@ pub mod error {
 pub const MAX_CONFIRMATIONS_PER_REPLY: usize = 64;
 
 /// The one payload of the reply topic.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Reply {
     /// Message header (sender = the UAV).

@@ -7,21 +7,17 @@
 //! Besides the messages this crate holds the two pure functions that every side must agree on:
 //! [`keys`], the keyed derivation of every random stream from the run seed, and [`channel`], the
 //! function that decides whether and when a message reaches a receiver.
+//!
+//! It depends on no transport: `arson-transport` carries these types over iceoryx2 and Zenoh.
 
 pub mod agent_to_agent;
 pub mod agent_to_orchestrator;
 pub mod channel;
 pub mod keys;
-pub mod link;
 pub mod orchestrator_to_agent;
 pub mod rejection;
-pub mod secret;
-pub mod services;
-pub mod transport;
-pub mod zenoh_link;
 
 use bytemuck::{Pod, Zeroable};
-use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
 pub const PROTOCOL_VERSION: u32 = 11;
@@ -39,7 +35,7 @@ pub const MAX_AGENTS: usize = 1024;
 pub const AGENT_SET_WORDS: usize = MAX_AGENTS / 64;
 
 /// The header every message starts with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Pod, Zeroable)]
 #[repr(C)]
 pub struct Header {
     /// Must equal [`PROTOCOL_VERSION`].

@@ -1,7 +1,6 @@
 //! Messages from the orchestrator to one agent.
 
 use bytemuck::{Pod, Zeroable};
-use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{AGENT_SET_WORDS, Header, MAX_FIRES};
 
@@ -97,7 +96,7 @@ impl PolicyKind {
 }
 
 /// Everything an agent needs to know about the experiment, sent once before the first run.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Setup {
     /// Message header.
@@ -165,7 +164,7 @@ pub const PRIOR_CHUNK: usize = 512;
 /// One piece of a per-cell prior map: `values[..len]` are the priors of cells `offset ..
 /// offset + len` (linear index order). The pieces of a map come in order, before the `SETUP`
 /// that announces it.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct PriorChunk {
     /// The linear index of the first cell.
@@ -198,7 +197,7 @@ impl PriorChunk {
 }
 
 /// Starts run `header.run`: the agent resets its belief, its plans and its random streams.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct RunStart {
     /// Message header.
@@ -224,7 +223,7 @@ impl RunStart {
 
 /// The UAV has arrived at its waypoint `cell` at `t_s` and its sensor returned `sample` (or, at
 /// `t = 0`, takes its first decision without a sample).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Observation {
     /// Message header.
@@ -303,7 +302,7 @@ pub fn set_insert(set: &mut [u64; AGENT_SET_WORDS], uav: u32) {
 /// The payload of an agent's command topic: small, so that a `DECIDE` moves only what it
 /// carries; `kind` says which part is valid. The large parts of `SETUP`, `RUN_START` and `RESUME`
 /// travel as a [`Control`] on the UAV's control topic, published just before the command.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Command {
     /// Message header (sender = the orchestrator).
@@ -378,7 +377,7 @@ pub mod notice {
 /// A loss or a return of a UAV the orchestrator told the live UAVs during the run, at `t_s` of
 /// simulation time: with `RESUME`, so that a UAV whose journal is gone can place them among
 /// its own decisions when it rebuilds its run.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Notice {
     /// When, seconds.
@@ -402,7 +401,7 @@ impl Notice {
 
 /// What `SETUP`, `RUN_START`, `RESUME` and `PRIOR` carry, on the UAV's control topic. Its header is that of
 /// the command it belongs to, so the agent takes exactly the one its command names.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 #[repr(C)]
 pub struct Control {
     /// The header of the command this belongs to.

@@ -12,7 +12,7 @@ pub fn unique_name(tag: &str) -> String {
     static N: AtomicU32 = AtomicU32::new(0);
     let n = N.fetch_add(1, Ordering::SeqCst);
     let mut name = format!("t{}-{n}-{tag}", std::process::id());
-    name.truncate(arson_protocol::services::MAX_EXPERIMENT_NAME_LEN);
+    name.truncate(arson_transport::services::MAX_EXPERIMENT_NAME_LEN);
     name
 }
 
@@ -194,7 +194,7 @@ pub fn kill_9(pid: u32) {
 /// Files of experiment `name` left in shared memory or its iceoryx2 folder (iceoryx2's
 /// persistent management file aside).
 pub fn leftovers(name: &str) -> Vec<PathBuf> {
-    match arson_protocol::transport::Experiment::new(name) {
+    match arson_transport::ipc::Experiment::new(name) {
         Ok(exp) => exp.leftovers(),
         Err(_) => Vec::new(),
     }
@@ -207,7 +207,7 @@ pub fn management_file_left(name: &str) -> bool {
     std::fs::read_dir("/dev/shm").is_ok_and(|entries| {
         entries.flatten().any(|e| {
             let file = e.file_name().to_string_lossy().to_string();
-            arson_protocol::services::belongs_to(&file, name) && file.ends_with("global_mgmt")
+            arson_transport::services::belongs_to(&file, name) && file.ends_with("global_mgmt")
         })
     })
 }

@@ -3,8 +3,6 @@
 //! - [`architecture`]: the crates' dependencies and the files' import graph, read from the
 //!   sources.
 //! - [`browser`]: headless Chromium for the pages ARSOn writes.
-//! - [`decoders`]: every decoder of outside bytes fed an input, for the fuzz targets of `fuzz/`
-//!   and the corpus test.
 //! - [`exact`]: expected search times derived by hand (not by the engine) for the policies whose
 //!   paths are fixed in advance, against which the Monte Carlo means are checked.
 //! - [`arson_bin`], [`agent_bin`], [`rogue_bin`]: the binaries under test, built fresh from this
@@ -16,7 +14,6 @@
 
 pub mod architecture;
 pub mod browser;
-pub mod decoders;
 pub mod exact;
 pub mod ipc;
 pub mod maps;

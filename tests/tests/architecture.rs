@@ -1,7 +1,7 @@
 //! The layout's invariants (docs/ARCHITECTURE.md), read from the sources: the crates depend on
-//! each other in one direction only (protocol <- agents <- orchestrator <- lab <- cli, coverage
-//! alone, field on coverage), no files of a crate import each other in a circle, and the model
-//! does no I/O.
+//! each other in one direction only (protocol <- agents <- orchestrator <- lab <- cli, protocol
+//! <- transport, coverage alone, field on coverage), the crates that need no transport compile
+//! none, no files of a crate import each other in a circle, and the model does no I/O.
 
 use std::path::{Path, PathBuf};
 
@@ -15,15 +15,20 @@ fn workspace() -> PathBuf {
 }
 
 /// Each crate's folder, package name, and the ARSOn crates it may depend on.
-const LAYERS: [(&str, &str, &[&str]); 7] = [
+const LAYERS: [(&str, &str, &[&str]); 9] = [
     ("protocol", "arson-protocol", &[]),
+    ("transport", "arson-transport", &["arson-protocol"]),
     ("coverage", "arson-coverage", &[]),
     ("field", "arson-field", &["arson-coverage"]),
-    ("agents", "arson-agents", &["arson-protocol"]),
+    (
+        "agents",
+        "arson-agents",
+        &["arson-protocol", "arson-transport"],
+    ),
     (
         "orchestrator",
         "arson-orchestrator",
-        &["arson-agents", "arson-protocol"],
+        &["arson-agents", "arson-protocol", "arson-transport"],
     ),
     (
         "lab",
@@ -38,6 +43,19 @@ const LAYERS: [(&str, &str, &[&str]); 7] = [
     (
         "cli",
         "arson-cli",
+        &[
+            "arson-agents",
+            "arson-coverage",
+            "arson-field",
+            "arson-lab",
+            "arson-orchestrator",
+            "arson-protocol",
+            "arson-transport",
+        ],
+    ),
+    (
+        "decoders",
+        "arson-decoders",
         &[
             "arson-agents",
             "arson-coverage",
@@ -63,9 +81,73 @@ fn crates_depend_on_each_other_in_one_direction() {
     }
 }
 
+/// What `cargo tree --locked --offline --prefix none ARGS` prints (offline: the lock file's
+/// crates are on the machine once the workspace has been built).
+fn cargo_tree(args: &[&str]) -> String {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args(["tree", "--locked", "--offline", "--prefix", "none"])
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cargo tree: {e}"));
+    assert!(
+        out.status.success(),
+        "cargo tree {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The package names of a `cargo tree -f {p}` listing.
+fn package_names(tree: &str) -> Vec<&str> {
+    tree.lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect()
+}
+
+/// The crates that carry no message compile no transport library: the figures, the reports,
+/// the coverage planner, the field formats and the decoders the fuzz targets build (issue 32:
+/// the fuzz build compiled Zenoh and iceoryx2 for nothing; issue 33: lab compiled Zenoh).
+#[test]
+fn the_crates_without_a_transport_compile_neither_iceoryx2_nor_zenoh() {
+    for package in [
+        "arson-protocol",
+        "arson-coverage",
+        "arson-field",
+        "arson-lab",
+        "arson-decoders",
+    ] {
+        let tree = cargo_tree(&["-p", package, "-e", "normal", "-f", "{p}"]);
+        let names = package_names(&tree);
+        assert!(names.len() > 1, "cargo tree -p {package} listed nothing");
+        let transports: Vec<&&str> = names
+            .iter()
+            .filter(|n| ["iceoryx2", "zenoh", "arson-transport"].contains(n))
+            .collect();
+        assert!(
+            transports.is_empty(),
+            "{package} compiles {transports:?}; only the `process` features may bring a transport"
+        );
+    }
+    // The check reads what it should: the command line does compile both.
+    let tree = cargo_tree(&["-p", "arson-cli", "-e", "normal", "-f", "{p}"]);
+    for library in ["iceoryx2", "zenoh"] {
+        assert!(
+            package_names(&tree).contains(&library),
+            "arson-cli's tree has no {library}: is the check broken?"
+        );
+    }
+}
+
 #[test]
 fn no_files_of_a_crate_import_each_other_in_a_circle() {
-    let mut crates: Vec<&str> = LAYERS.iter().map(|(dir, _, _)| *dir).collect();
+    // arson-decoders is one file: no circle to look for.
+    let mut crates: Vec<&str> = LAYERS
+        .iter()
+        .map(|(dir, _, _)| *dir)
+        .filter(|dir| *dir != "decoders")
+        .collect();
     crates.push("tests");
     for dir in crates {
         let src = workspace().join(dir).join("src");
@@ -187,14 +269,14 @@ fn stated_sizes(text: &str) -> Vec<(String, usize)> {
     found
 }
 
-/// Issue 30: ARCHITECTURE and `transport.rs` gave `Command` as 112 bytes after it had grown to
+/// Issue 30: ARCHITECTURE and `transport.rs` (now `transport/src/ipc.rs`) gave `Command` as 112 bytes after it had grown to
 /// 120. Every size the docs or the protocol's comments give a wire type is its `size_of`.
 #[test]
 fn the_sizes_the_docs_give_the_wire_types_are_theirs() {
     let sizes = wire_sizes();
     let root = workspace();
     let mut files: Vec<PathBuf> = vec![root.join("README.md")];
-    for dir in ["docs", "protocol/src"] {
+    for dir in ["docs", "protocol/src", "transport/src"] {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .unwrap_or_else(|e| panic!("{dir}: {e}"))
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -249,26 +331,8 @@ fn stated_sizes_are_read_in_both_forms() {
 /// which are built for the host with features of their own) and its features, as `cargo tree`
 /// resolves them with the given kinds of dependency edges.
 fn features_with(edges: &str) -> std::collections::BTreeMap<String, String> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = std::process::Command::new(cargo)
-        .args([
-            "tree",
-            "--workspace",
-            "--locked",
-            "--offline",
-            "--prefix",
-            "none",
-        ])
-        .args(["-e", &format!("{edges},no-proc-macro"), "-f", "{p}|{f}"])
-        .current_dir(workspace())
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run cargo tree: {e}"));
-    assert!(
-        out.status.success(),
-        "cargo tree: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
+    let edges = format!("{edges},no-proc-macro");
+    cargo_tree(&["--workspace", "-e", &edges, "-f", "{p}|{f}"])
         .lines()
         .filter_map(|l| l.trim_end_matches(" (*)").split_once('|'))
         .map(|(p, f)| (p.trim().to_string(), f.trim().to_string()))

@@ -294,7 +294,7 @@ fn concurrent_experiments_are_isolated_and_give_their_lone_results() {
 }
 
 fn nodes_of(name: &str) -> usize {
-    let root = arson_protocol::transport::Experiment::new(name)
+    let root = arson_transport::ipc::Experiment::new(name)
         .map(|e| e.root_dir())
         .unwrap_or_default();
     std::fs::read_dir(root.join("nodes"))
@@ -411,7 +411,7 @@ fn damaged_shared_memory_of_a_killed_experiment_never_leaves_its_name_unusable()
     let (orchestrator, agents) = long_experiment(&name, 2);
     kill_all(orchestrator, &agents);
     // Every byte of every file of the experiment, the persistent counter included.
-    let prefix = arson_protocol::services::file_prefix(&name);
+    let prefix = arson_transport::services::file_prefix(&name);
     let mut files: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
         .map(|d| {
             d.flatten()

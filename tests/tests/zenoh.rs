@@ -10,8 +10,8 @@ use std::process::Stdio;
 use std::time::Duration;
 
 use arson_protocol::orchestrator_to_agent::PolicyKind;
-use arson_protocol::zenoh_link::Endpoint;
 use arson_tests::ipc::Guard;
+use arson_transport::zenoh_link::Endpoint;
 use serde_json::Value;
 
 /// `arson run ARGS --transport TRANSPORT` traced into `DIR/TAG-TRANSPORT.jsonl`.

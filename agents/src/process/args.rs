@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use arson_protocol::transport::TransportError;
+use arson_transport::ipc::TransportError;
 
 use crate::journal::JournalError;
 
@@ -77,7 +77,7 @@ pub enum ProcessError {
     )]
     NoSecret,
     /// `--connect` with an endpoint of the wrong form.
-    #[error("--connect {0:?}: allowed: {allowed}", allowed = arson_protocol::zenoh_link::ENDPOINT_ALLOWED)]
+    #[error("--connect {0:?}: allowed: {allowed}", allowed = arson_transport::zenoh_link::ENDPOINT_ALLOWED)]
     Endpoint(String),
     /// The orchestrator's session was not seen within `--connect-timeout-s`.
     #[error(
@@ -126,9 +126,7 @@ pub const MAX_PRIOR_CELLS: usize = 1 << 31;
 /// How often a waiting agent checks that its orchestrator is alive.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(200);
 
-/// Exit code of an agent that saw its orchestrator vanish (its parent died, or over Zenoh its
-/// session's token vanished: the orchestrator ended or the link to it was cut).
-pub const EXIT_ORCHESTRATOR_GONE: u8 = 3;
+pub use crate::EXIT_ORCHESTRATOR_GONE;
 
 #[cfg(test)]
 mod tests {

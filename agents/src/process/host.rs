@@ -8,9 +8,9 @@ use std::rc::Rc;
 use arson_protocol::Header;
 use arson_protocol::agent_to_agent::{PeerMessage, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{MAX_CONFIRMATIONS_PER_REPLY, Reply, error, reply};
-use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, RunStart, command};
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
+use arson_transport::link::AgentLink;
 
 use super::args::ProcessError;
 use crate::agent::{Agent, ArrivalError, Delivery};

@@ -19,11 +19,11 @@
 use std::time::{Duration, Instant};
 
 use arson_protocol::agent_to_orchestrator::reply;
-use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, command};
-use arson_protocol::secret::Secret;
-use arson_protocol::transport::{AgentPorts, Experiment, TransportError};
-use arson_protocol::zenoh_link::{Endpoint, ZenohAgent};
+use arson_transport::ipc::{AgentPorts, Experiment, TransportError};
+use arson_transport::link::AgentLink;
+use arson_transport::secret::Secret;
+use arson_transport::zenoh_link::{Endpoint, ZenohAgent};
 
 mod args;
 mod host;
@@ -53,7 +53,7 @@ fn orchestrator_alive(pid: u32) -> bool {
 /// Runs the agent process until shutdown, over Zenoh with `--connect`, else over iceoryx2.
 pub fn serve(args: &AgentArgs) -> Result<Exit, ProcessError> {
     if let Some(endpoint) = &args.connect {
-        if !arson_protocol::services::is_valid_experiment_name(&args.experiment) {
+        if !arson_transport::services::is_valid_experiment_name(&args.experiment) {
             return Err(TransportError::Name(args.experiment.clone()).into());
         }
         // Started by hand, it may come before the orchestrator listens: it tries again until
@@ -196,7 +196,7 @@ fn next_command(
 /// 3 when the orchestrator vanished, 2 on refused input: a missing or unusable secret or
 /// endpoint; 1 on other errors).
 pub fn main(args: &AgentArgs) -> std::process::ExitCode {
-    arson_protocol::transport::quiet_logs();
+    arson_transport::ipc::quiet_logs();
     match serve(args) {
         Ok(Exit::Shutdown) => std::process::ExitCode::SUCCESS,
         Ok(Exit::OrchestratorGone) => {

@@ -4,8 +4,8 @@
 use arson_protocol::AGENT_SET_WORDS;
 use arson_protocol::agent_to_agent::{CATCHUP_SENDERS, CatchupEntry, CatchupRequest, PeerMessage};
 use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
-use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{Command, MAX_NOTICES, Notice, RunStart, set_contains};
+use arson_transport::link::AgentLink;
 
 use super::host::Host;
 use super::store::without_store;

@@ -13,11 +13,11 @@ use std::rc::Rc;
 use arson_protocol::PROTOCOL_VERSION;
 use arson_protocol::agent_to_agent::{CatchupChunk, CatchupRequest, PeerMessage, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
-use arson_protocol::link::AgentLink;
 use arson_protocol::orchestrator_to_agent::{
     Command, MAX_IN_FLIGHT, PriorChunk, RunStart, Setup, command,
 };
 use arson_protocol::rejection::{KINDS, Rejection, RejectionCounts};
+use arson_transport::link::AgentLink;
 
 use super::args::{AgentArgs, MAX_HELD, MAX_PRIOR_CELLS, ProcessError};
 use super::host::{Host, Shared};

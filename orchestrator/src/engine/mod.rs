@@ -25,7 +25,9 @@
 //! again on the sample it was given when it died in the middle of a decision, or goes on along its
 //! route (a `RESUME` decision). The run ends censored when no UAV is left and none will come back.
 
+pub mod incident;
 pub mod inproc;
+#[cfg(feature = "process")]
 pub mod ipc;
 mod spread;
 mod trace;

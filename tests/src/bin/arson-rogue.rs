@@ -29,8 +29,8 @@ use std::time::{Duration, Instant};
 use arson_protocol::agent_to_agent::{CATCHUP_SENDERS, CatchupChunk, CatchupRequest, PeerPacket};
 use arson_protocol::agent_to_orchestrator::{Reply, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Control};
-use arson_protocol::services;
-use arson_protocol::transport::Experiment;
+use arson_transport::ipc::{Experiment, Shm};
+use arson_transport::services;
 use iceoryx2::prelude::*;
 
 /// A sequence number no real sender reaches in a test.
@@ -94,7 +94,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
         ServiceName::new(&services::peers(name)).map_err(|e| err("service name")(&e))?;
     let peers = node
         .service_builder(&peers_name)
-        .publish_subscribe::<PeerPacket>()
+        .publish_subscribe::<Shm<PeerPacket>>()
         .open()
         .map_err(|e| err("opening the peer topic")(&e))?;
     let peer_pub = peers
@@ -109,7 +109,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
         ServiceName::new(&services::reply(name)).map_err(|e| err("service name")(&e))?;
     let replies = node
         .service_builder(&reply_name)
-        .publish_subscribe::<Reply>()
+        .publish_subscribe::<Shm<Reply>>()
         .open()
         .map_err(|e| err("opening the reply topic")(&e))?;
     let reply_pub = replies
@@ -132,7 +132,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
             ServiceName::new(&services::command(name, uav)).map_err(|e| err("service name")(&e))?;
         let Ok(command) = node
             .service_builder(&command_name)
-            .publish_subscribe::<Command>()
+            .publish_subscribe::<Shm<Command>>()
             .open()
         else {
             break;
@@ -145,7 +145,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
             ServiceName::new(&services::control(name, uav)).map_err(|e| err("service name")(&e))?;
         let control = node
             .service_builder(&control_name)
-            .publish_subscribe::<Control>()
+            .publish_subscribe::<Shm<Control>>()
             .open()
             .map_err(|e| err("opening a control topic")(&e))?;
         match control.publisher_builder().create() {
@@ -164,7 +164,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
             ServiceName::new(&services::catchup(name, uav)).map_err(|e| err("service name")(&e))?;
         let client = node
             .service_builder(&catchup_name)
-            .request_response::<CatchupRequest, CatchupChunk>()
+            .request_response::<Shm<CatchupRequest>, Shm<CatchupChunk>>()
             .open()
             .map_err(|e| err("opening a catch-up service")(&e))?
             .client_builder()
@@ -188,25 +188,25 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
     let start = Instant::now();
     while start.elapsed() < duration {
         while let Ok(Some(p)) = peer_sub.receive() {
-            last_packet = Some(*p);
-            remember(&mut old_packets, *p);
+            last_packet = Some(p.0);
+            remember(&mut old_packets, p.0);
         }
         while let Ok(Some(r)) = reply_sub.receive() {
-            if r.kind == reply::DECISION {
-                last_reply = Some(*r);
+            if r.0.kind == reply::DECISION {
+                last_reply = Some(r.0);
             }
-            remember(&mut old_replies, *r);
+            remember(&mut old_replies, r.0);
         }
         // One older message of each topic, in turn: those a receiver has long taken, and those
         // of processes that died since (replies nobody read, packets of a decision that never
         // completed).
         if let Some(p) = old_packets.get(round % HISTORY)
-            && peer_pub.send_copy(*p).is_ok()
+            && peer_pub.send_copy(Shm(*p)).is_ok()
         {
             bump(&mut sent, "replay_old");
         }
         if let Some(r) = old_replies.get(round % HISTORY)
-            && reply_pub.send_copy(*r).is_ok()
+            && reply_pub.send_copy(Shm(*r)).is_ok()
         {
             bump(&mut sent, "reply_replay_old");
         }
@@ -240,7 +240,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
             variants.push(("plan_length", v));
             variants.push(("replay", p));
             for (kind, v) in variants {
-                if peer_pub.send_copy(v).is_ok() {
+                if peer_pub.send_copy(Shm(v)).is_ok() {
                     bump(&mut sent, kind);
                 }
             }
@@ -266,7 +266,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
             variants.push(("reply_plan_length", v));
             variants.push(("reply_replay", r));
             for (kind, v) in variants {
-                if reply_pub.send_copy(v).is_ok() {
+                if reply_pub.send_copy(Shm(v)).is_ok() {
                     bump(&mut sent, kind);
                 }
             }
@@ -294,7 +294,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
                 ("catchup_version", bad_version),
                 ("catchup_run_id", bad_run),
             ] {
-                let Ok(pending) = client.send_copy(request) else {
+                let Ok(pending) = client.send_copy(Shm(request)) else {
                     continue;
                 };
                 bump(&mut sent, kind);
@@ -302,7 +302,7 @@ fn run(name: &str, duration: Duration) -> Result<Sent, String> {
                 let asked = Instant::now();
                 while asked.elapsed() < Duration::from_millis(50) {
                     match pending.receive() {
-                        Ok(Some(chunk)) if chunk.len == 0 => {
+                        Ok(Some(chunk)) if chunk.0.len == 0 => {
                             bump(&mut sent, "catchup_refused");
                             break;
                         }

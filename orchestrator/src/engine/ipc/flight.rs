@@ -19,9 +19,9 @@ use std::time::{Duration, Instant};
 
 use arson_agents::Outbox;
 use arson_protocol::agent_to_agent::PeerMessage;
-use arson_protocol::link::OrchestratorLink;
 use arson_protocol::orchestrator_to_agent::{Observation, RunStart};
 use arson_protocol::rejection::KINDS;
+use arson_transport::link::OrchestratorLink;
 
 use super::{INTERRUPTED, Incident, IpcError, IpcFleet, Phase};
 use crate::config::RunConfig;

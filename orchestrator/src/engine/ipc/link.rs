@@ -1,15 +1,15 @@
 //! Which transport carries a fleet's messages: iceoryx2 on one host, or Zenoh (issue 16) to
 //! agents that may live on other hosts. The fleet talks to either through
-//! [`arson_protocol::link::OrchestratorLink`].
+//! [`arson_transport::link::OrchestratorLink`].
 
 use std::time::Duration;
 
 use arson_protocol::Header;
 use arson_protocol::agent_to_orchestrator::Reply;
-use arson_protocol::link::{OrchestratorLink, TransportError};
 use arson_protocol::orchestrator_to_agent::{Command, Control};
-use arson_protocol::transport::OrchestratorPorts;
-use arson_protocol::zenoh_link::ZenohOrchestrator;
+use arson_transport::ipc::OrchestratorPorts;
+use arson_transport::link::{OrchestratorLink, TransportError};
+use arson_transport::zenoh_link::ZenohOrchestrator;
 
 /// The orchestrator's end of a fleet's transport.
 #[derive(Debug)]
@@ -45,7 +45,7 @@ impl Link {
         let Link::Zenoh(z) = self else {
             return true;
         };
-        let deadline = std::time::Instant::now() + 2 * arson_protocol::zenoh_link::LEASE;
+        let deadline = std::time::Instant::now() + 2 * arson_transport::zenoh_link::LEASE;
         while z.is_alive(uav) {
             if std::time::Instant::now() >= deadline {
                 return false;

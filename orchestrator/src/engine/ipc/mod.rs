@@ -36,13 +36,13 @@ use std::time::{Duration, Instant};
 
 use arson_agents::prior::PriorMap;
 use arson_protocol::agent_to_orchestrator::{Reply, reply};
-use arson_protocol::link::OrchestratorLink;
 use arson_protocol::orchestrator_to_agent::{Command, Control, PriorChunk, Setup, command};
 use arson_protocol::rejection::{KINDS, RejectionCounts};
-use arson_protocol::secret::Secret;
-use arson_protocol::transport::{Experiment, OrchestratorPorts, Sizing};
-use arson_protocol::zenoh_link::{Endpoint, ZenohOrchestrator};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
+use arson_transport::ipc::{Experiment, OrchestratorPorts, Sizing};
+use arson_transport::link::OrchestratorLink;
+use arson_transport::secret::Secret;
+use arson_transport::zenoh_link::{Endpoint, ZenohOrchestrator};
 
 use link::Link;
 pub use options::{AgentCommand, IpcError, IpcOptions, Launch, SPIN_PER_WAKE_UP, SPIN_RANGE_US};
@@ -55,6 +55,7 @@ use run_slot::RunSlot;
 
 use crate::config::{RunConfig, Transport};
 
+pub use crate::engine::incident::{Incident, IncidentKind};
 pub use crate::ipc_limits::{MAX_IPC_AGENTS, MAX_PEER_BUFFER, SLOTS};
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -67,28 +68,6 @@ pub fn interrupt() {
 
 /// How often, at least, the agents' processes are checked between decisions.
 const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
-
-/// What happened to an agent process that is not a fault the user scheduled or caused from
-/// outside with a kill: it hung, or it crashed.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
-pub struct Incident {
-    /// The UAV.
-    pub uav: u32,
-    /// Hung or crashed.
-    pub kind: IncidentKind,
-    /// In words: how long it was waited for, or the signal.
-    pub detail: String,
-}
-
-/// The kind of an [`Incident`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum IncidentKind {
-    /// It did not answer within `--ipc-timeout-s` and was killed (then lost like any UAV).
-    Hung,
-    /// It died of SIGSEGV, SIGBUS or SIGABRT (then lost like any UAV).
-    Crashed,
-}
 
 /// The crash signal an exit status names, if it names one (`SIGSEGV`, `SIGBUS`, `SIGABRT`).
 fn crash_signal(status: &str) -> Option<&'static str> {
@@ -208,7 +187,7 @@ impl IpcFleet {
             None => (default_journal_root().join(&name), false),
         };
         // What needs no folder is checked before one is made.
-        arson_protocol::transport::raise_open_file_limit(crate::ipc_limits::open_files_needed(
+        arson_transport::ipc::raise_open_file_limit(crate::ipc_limits::open_files_needed(
             cfg.agents,
         ))?;
         if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
@@ -243,7 +222,7 @@ impl IpcFleet {
             let at = match &options.zenoh_listen {
                 Some(listen) => Endpoint::parse(listen).ok_or_else(|| IpcError::Endpoint {
                     endpoint: listen.clone(),
-                    allowed: arson_protocol::zenoh_link::ENDPOINT_ALLOWED,
+                    allowed: arson_transport::zenoh_link::ENDPOINT_ALLOWED,
                 })?,
                 None => Endpoint::free_loopback()?,
             };
@@ -251,7 +230,7 @@ impl IpcFleet {
                 (Some(secret), _) => secret.clone(),
                 (None, Launch::Hand { .. }) => return Err(IpcError::HandNeedsSecret),
                 (None, _) => {
-                    Secret::generate().map_err(arson_protocol::link::TransportError::from)?
+                    Secret::generate().map_err(arson_transport::link::TransportError::from)?
                 }
             };
             let link = ZenohOrchestrator::listen(&name, cfg.agents, &at, &secret)?;
@@ -398,7 +377,7 @@ impl IpcFleet {
                     None => format!(
                         "its shared memory is damaged and removing it did not help ({e}); look \
                          at /dev/shm/{}* and {}",
-                        arson_protocol::services::file_prefix(name),
+                        arson_transport::services::file_prefix(name),
                         experiment.root_dir().display()
                     ),
                 };
@@ -615,7 +594,7 @@ impl IpcFleet {
                     // first).
                     Ok(Some(status))
                         if status.code()
-                            == Some(i32::from(arson_agents::process::EXIT_ORCHESTRATOR_GONE)) =>
+                            == Some(i32::from(arson_agents::EXIT_ORCHESTRATOR_GONE)) =>
                     {
                         Some((
                             format!("{status}: it lost its link to the orchestrator"),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use arson_protocol::transport::TransportError;
+use arson_transport::ipc::TransportError;
 
 use crate::ipc_limits::SLOTS;
 
@@ -107,7 +107,7 @@ pub struct IpcOptions {
     /// Zenoh only: the experiment's secret (its TLS authority). Without it the fleet makes a
     /// new one and hands it to the agents it starts (on their standard input); agents started
     /// by hand need it given here and to each of them as a key file.
-    pub zenoh_secret: Option<arson_protocol::secret::Secret>,
+    pub zenoh_secret: Option<arson_transport::secret::Secret>,
 }
 
 impl IpcOptions {

@@ -1,7 +1,7 @@
 //! What the multi-process engine was doing when a wait ended without a reply, and why.
 
 use arson_protocol::agent_to_orchestrator::{Reply, reply};
-use arson_protocol::transport::TransportError;
+use arson_transport::ipc::TransportError;
 
 use super::options::IpcError;
 

@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 use arson_protocol::MAX_PLAN_LEN;
 use arson_protocol::PROTOCOL_VERSION;
 use arson_protocol::agent_to_orchestrator::{Reply, reply};
-use arson_protocol::link::OrchestratorLink;
 use arson_protocol::rejection::Rejection;
+use arson_transport::link::OrchestratorLink;
 
 use super::phase::{Phase, WaitError, expect_kind};
 use super::{INTERRUPTED, IpcError, IpcFleet};

@@ -9,9 +9,9 @@ use std::time::Instant;
 use arson_agents::Outbox;
 use arson_protocol::agent_to_agent::PeerMessage;
 use arson_protocol::agent_to_orchestrator::{Confirmation, Reply, error, reply};
-use arson_protocol::link::OrchestratorLink;
 use arson_protocol::orchestrator_to_agent::{Command, Observation, RunStart, command};
 use arson_protocol::rejection::KINDS;
+use arson_transport::link::OrchestratorLink;
 
 use super::launch_is_spawn;
 use super::phase::{Phase, WaitError, expect_kind};

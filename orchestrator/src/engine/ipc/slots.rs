@@ -3,7 +3,7 @@
 use std::fs::File;
 use std::path::PathBuf;
 
-use arson_protocol::transport::Experiment;
+use arson_transport::ipc::Experiment;
 
 use super::options::IpcError;
 

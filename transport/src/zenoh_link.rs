@@ -40,13 +40,13 @@ use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
 use zenoh::sample::{Sample, SampleKind};
 
-use crate::Header;
-use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
-use crate::agent_to_orchestrator::Reply;
 use crate::link::{AgentLink, OrchestratorLink, TransportError};
-use crate::orchestrator_to_agent::{Command, Control};
 use crate::secret::{Identity, Secret};
 use crate::services;
+use arson_protocol::Header;
+use arson_protocol::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
+use arson_protocol::agent_to_orchestrator::Reply;
+use arson_protocol::orchestrator_to_agent::{Command, Control};
 
 /// Zenoh's session lease: a session that sent nothing for this long (four keep-alives a lease)
 /// has vanished, its liveliness tokens with it. A link cut, a host down or, over QUIC (UDP), a
@@ -58,9 +58,9 @@ pub const MAX_QUEUED: usize = 1 << 16;
 
 /// The first byte of a message on a UAV's command key.
 mod tag {
-    /// A [`crate::orchestrator_to_agent::Command`].
+    /// A [`arson_protocol::orchestrator_to_agent::Command`].
     pub(super) const COMMAND: u8 = 1;
-    /// A [`crate::orchestrator_to_agent::Control`].
+    /// A [`arson_protocol::orchestrator_to_agent::Control`].
     pub(super) const CONTROL: u8 = 2;
     /// A wake-up without a command.
     pub(super) const WAKE: u8 = 3;
@@ -826,7 +826,7 @@ impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for RefusalCounter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::orchestrator_to_agent::command;
+    use arson_protocol::orchestrator_to_agent::command;
 
     /// A real Zenoh round trip on loopback: the orchestrator listens, two agents connect; a
     /// control part arrives before its command, replies and peer packets reach the other side,
@@ -848,9 +848,11 @@ mod tests {
             orch.wait(Duration::from_millis(20))
                 .unwrap_or_else(|e| panic!("{e}"));
         }
-        let header = Header::new(crate::ORCHESTRATOR_ID, 9, 0, 5);
-        orch.send_control(1, header, |c| c.alive = [7; crate::AGENT_SET_WORDS])
-            .unwrap_or_else(|e| panic!("{e}"));
+        let header = Header::new(arson_protocol::ORCHESTRATOR_ID, 9, 0, 5);
+        orch.send_control(1, header, |c| {
+            c.alive = [7; arson_protocol::AGENT_SET_WORDS]
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
         let cmd = Command::new(header, command::RESUME);
         orch.send(1, &cmd).unwrap_or_else(|e| panic!("{e}"));
         let got = loop {
@@ -866,13 +868,13 @@ mod tests {
         let alive = a1
             .take_control(&header, |c| c.alive)
             .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(alive, Some([7; crate::AGENT_SET_WORDS]));
+        assert_eq!(alive, Some([7; arson_protocol::AGENT_SET_WORDS]));
         assert_eq!(a0.try_command().unwrap_or_else(|e| panic!("{e}")), None);
 
         // A reply reaches the orchestrator, a peer packet every agent (its sender too).
         let reply = Reply::new(
             Header::new(1, 9, 0, 3),
-            crate::agent_to_orchestrator::reply::READY,
+            arson_protocol::agent_to_orchestrator::reply::READY,
         );
         a1.send_reply(&reply).unwrap_or_else(|e| panic!("{e}"));
         let got = until(
@@ -881,7 +883,7 @@ mod tests {
         );
         // Byte for byte (its posterior is NaN, which equals nothing).
         assert_eq!(bytemuck::bytes_of(&got), bytemuck::bytes_of(&reply));
-        let plan = crate::agent_to_agent::Plan::empty(Header::new(0, 9, 0, 4));
+        let plan = arson_protocol::agent_to_agent::Plan::empty(Header::new(0, 9, 0, 4));
         let packet = PeerPacket::new(None, plan);
         a0.publish(&packet).unwrap_or_else(|e| panic!("{e}"));
         for a in [&a0, &a1] {

@@ -1,4 +1,4 @@
-//! Every decoder of outside bytes (`arson_tests::decoders`, the functions the cargo-fuzz targets
+//! Every decoder of outside bytes (`arson_decoders`, the functions the cargo-fuzz targets
 //! of `fuzz/` call) fed the seed corpus of `fuzz/corpus/` and a fixed number of mutations of each
 //! seed (bits flipped, bytes cut, copied and inserted, from a fixed seed): a bounded fuzzing run
 //! inside the suite, on the stable toolchain and without sanitizers. `scripts/fuzz.sh` runs the
@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use arson_tests::decoders::DECODERS;
+use arson_decoders::DECODERS;
 
 /// Mutations of each seed.
 const MUTANTS: usize = 1000;

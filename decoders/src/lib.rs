@@ -1,7 +1,11 @@
 //! One function per decoder of outside bytes, each feeding its input through what the receiver
 //! does with it, as a hostile or damaged input would reach it: what the cargo-fuzz targets of
-//! `fuzz/` call (`scripts/fuzz.sh`, for hours), and what `tests/decoders.rs` calls with the seed
-//! corpus and its mutations (in the suite, for seconds). None may panic; a refusal is fine.
+//! `fuzz/` call (`scripts/fuzz.sh`, for hours; for seconds in CI), and what `tests/corpus.rs` calls
+//! with the seed corpus and its mutations (in the suite). None may panic; a refusal is fine.
+//!
+//! A crate of its own so that the fuzz build compiles only what decodes: ARSOn's crates without
+//! the agent process and the multi-process engine (their `process` features), so without
+//! iceoryx2 and Zenoh.
 
 use arson_agents::agent::Agent;
 use arson_agents::config::AgentConfig;

@@ -1,15 +1,15 @@
 //! The transport seam (issue 16): what an agent process and the orchestrator need from whatever
 //! carries their messages, so that the agent's command loop and the fleet do not name a
-//! transport library. [`crate::transport`] implements it over iceoryx2 on one host; every
+//! transport library. [`crate::ipc`] implements it over iceoryx2 on one host; every
 //! message is one of this crate's fixed-layout types, validated on receipt by its user.
 
 use std::time::Duration;
 
-use crate::Header;
-use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
-use crate::agent_to_orchestrator::Reply;
-use crate::orchestrator_to_agent::{Command, Control};
 use crate::services;
+use arson_protocol::Header;
+use arson_protocol::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
+use arson_protocol::agent_to_orchestrator::Reply;
+use arson_protocol::orchestrator_to_agent::{Command, Control};
 
 /// An agent's end: its commands and their control parts, its replies, the peer topic, and the
 /// catch-up service (as server for its own messages, as client of the other agents').

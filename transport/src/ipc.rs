@@ -26,10 +26,10 @@ use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-use crate::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
-use crate::agent_to_orchestrator::Reply;
-use crate::orchestrator_to_agent::{Command, Control};
 use crate::services;
+use arson_protocol::agent_to_agent::{CatchupChunk, CatchupRequest, PeerPacket};
+use arson_protocol::agent_to_orchestrator::Reply;
+use arson_protocol::orchestrator_to_agent::{Command, Control};
 
 /// Raises this process's soft limit of open files to at least `needed` (inherited by the agent
 /// processes it starts), up to the hard limit; an error names both limits when the hard limit is
@@ -66,17 +66,57 @@ pub fn quiet_logs() {
 }
 
 type Ipc = ipc::Service;
+type CommandPublisher = Publisher<Ipc, Shm<Command>, ()>;
 type PeerService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PeerPacket, ()>;
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, Shm<PeerPacket>, ()>;
 type CatchupService = iceoryx2::service::port_factory::request_response::PortFactory<
     Ipc,
-    CatchupRequest,
+    Shm<CatchupRequest>,
     (),
-    CatchupChunk,
+    Shm<CatchupChunk>,
     (),
 >;
 
 pub use crate::link::TransportError;
+
+/// A wire type as an iceoryx2 payload. The wire types are plain `#[repr(C)]` data of
+/// `arson-protocol`, which knows no transport; this wrapper (of the same layout) is what
+/// iceoryx2 places in shared memory. Its service type names are those of the wire types, so a
+/// service made by one ARSOn process is opened by another of the same protocol version. Public
+/// for the tests' hostile publisher, which must speak the same services.
+#[derive(Debug, Clone, Copy)]
+#[repr(transparent)]
+pub struct Shm<T>(pub T);
+
+/// Declares each wire type sendable through shared memory.
+macro_rules! zero_copy_send {
+    ($($wire:ty),* $(,)?) => {$(
+        // Checked: a `bytemuck::Pod` type holds no pointer, reference or handle, only bytes,
+        // so it means the same in every process that maps it.
+        const _: fn() = || {
+            fn plain_data<T: bytemuck::Pod>() {}
+            plain_data::<$wire>();
+        };
+        // SAFETY: `$wire` is plain data (checked above) with a fixed `#[repr(C)]` layout, and
+        // `Shm` is `#[repr(transparent)]` over it; the name is the wire type's, the same in
+        // every ARSOn build of this protocol version.
+        #[allow(unsafe_code)]
+        unsafe impl ZeroCopySend for Shm<$wire> {
+            unsafe fn type_name() -> &'static str {
+                core::any::type_name::<$wire>()
+            }
+        }
+    )*};
+}
+
+zero_copy_send!(
+    Command,
+    Control,
+    Reply,
+    PeerPacket,
+    CatchupRequest,
+    CatchupChunk
+);
 
 fn iox<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
     let what = what.into();
@@ -384,9 +424,9 @@ fn orchestrator_to_agent_topic<T: std::fmt::Debug + ZeroCopySend>(
 /// The orchestrator's ports.
 #[derive(Debug)]
 pub struct OrchestratorPorts {
-    commands: Vec<(Publisher<Ipc, Command, ()>, Notifier<Ipc>)>,
-    controls: Vec<Publisher<Ipc, Control, ()>>,
-    reply: Subscriber<Ipc, Reply, ()>,
+    commands: Vec<(CommandPublisher, Notifier<Ipc>)>,
+    controls: Vec<Publisher<Ipc, Shm<Control>, ()>>,
+    reply: Subscriber<Ipc, Shm<Reply>, ()>,
     reply_listener: Listener<Ipc>,
     _peers: PeerService,
     _catchups: Vec<CatchupService>,
@@ -406,7 +446,7 @@ impl OrchestratorPorts {
         for uav in 0..m as u32 {
             // At most one SETUP, and per run in flight one RUN_START or RESUME, wait at once (a
             // run start is read before the agent's first decision of the run); 4 leaves room.
-            let topic = orchestrator_to_agent_topic::<Control>(
+            let topic = orchestrator_to_agent_topic::<Shm<Control>>(
                 &node,
                 &services::control(&exp.name, uav),
                 4 + k,
@@ -420,7 +460,7 @@ impl OrchestratorPorts {
             let name = service_name(&services::command(&exp.name, uav))?;
             // A batch holds, per run in flight, a run start or a decision and the losses and
             // returns before it.
-            let topic = orchestrator_to_agent_topic::<Command>(
+            let topic = orchestrator_to_agent_topic::<Shm<Command>>(
                 &node,
                 &services::command(&exp.name, uav),
                 8 * k,
@@ -446,7 +486,7 @@ impl OrchestratorPorts {
             let name = service_name(&services::catchup(&exp.name, uav))?;
             catchups.push(
                 node.service_builder(&name)
-                    .request_response::<CatchupRequest, CatchupChunk>()
+                    .request_response::<Shm<CatchupRequest>, Shm<CatchupChunk>>()
                     .max_servers(2)
                     .max_clients(m + 2)
                     .max_nodes(nodes)
@@ -459,7 +499,7 @@ impl OrchestratorPorts {
         let name = service_name(&services::reply(&exp.name))?;
         let reply_topic = node
             .service_builder(&name)
-            .publish_subscribe::<Reply>()
+            .publish_subscribe::<Shm<Reply>>()
             .max_publishers(m + 2)
             .max_subscribers(2)
             .max_nodes(nodes)
@@ -486,7 +526,7 @@ impl OrchestratorPorts {
         let name = service_name(&services::peers(&exp.name))?;
         let peers_topic = node
             .service_builder(&name)
-            .publish_subscribe::<PeerPacket>()
+            .publish_subscribe::<Shm<PeerPacket>>()
             .max_publishers(m + 2)
             .max_subscribers(m + 2)
             .max_nodes(nodes)
@@ -509,14 +549,14 @@ impl OrchestratorPorts {
 /// One agent's ports.
 #[derive(Debug)]
 pub struct AgentPorts {
-    command: Subscriber<Ipc, Command, ()>,
-    control: Subscriber<Ipc, Control, ()>,
+    command: Subscriber<Ipc, Shm<Command>, ()>,
+    control: Subscriber<Ipc, Shm<Control>, ()>,
     command_listener: Listener<Ipc>,
-    reply: Publisher<Ipc, Reply, ()>,
+    reply: Publisher<Ipc, Shm<Reply>, ()>,
     reply_notifier: Notifier<Ipc>,
-    peers_out: Publisher<Ipc, PeerPacket, ()>,
-    peers_in: Subscriber<Ipc, PeerPacket, ()>,
-    catchup_server: Server<Ipc, CatchupRequest, (), CatchupChunk, ()>,
+    peers_out: Publisher<Ipc, Shm<PeerPacket>, ()>,
+    peers_in: Subscriber<Ipc, Shm<PeerPacket>, ()>,
+    catchup_server: Server<Ipc, Shm<CatchupRequest>, (), Shm<CatchupChunk>, ()>,
     experiment: String,
     node: Node<Ipc>,
 }
@@ -528,7 +568,7 @@ impl AgentPorts {
         let name = service_name(&services::command(&exp.name, uav))?;
         let topic = node
             .service_builder(&name)
-            .publish_subscribe::<Command>()
+            .publish_subscribe::<Shm<Command>>()
             .open()
             .map_err(iox(format!("opening service {name}")))?;
         let event = node
@@ -547,7 +587,7 @@ impl AgentPorts {
         let name = service_name(&services::control(&exp.name, uav))?;
         let control = node
             .service_builder(&name)
-            .publish_subscribe::<Control>()
+            .publish_subscribe::<Shm<Control>>()
             .open()
             .map_err(iox(format!("opening service {name}")))?
             .subscriber_builder()
@@ -556,7 +596,7 @@ impl AgentPorts {
         let name = service_name(&services::reply(&exp.name))?;
         let topic = node
             .service_builder(&name)
-            .publish_subscribe::<Reply>()
+            .publish_subscribe::<Shm<Reply>>()
             .open()
             .map_err(iox("opening the reply service"))?;
         let event = node
@@ -575,7 +615,7 @@ impl AgentPorts {
         let name = service_name(&services::peers(&exp.name))?;
         let topic = node
             .service_builder(&name)
-            .publish_subscribe::<PeerPacket>()
+            .publish_subscribe::<Shm<PeerPacket>>()
             .open()
             .map_err(iox("opening the peer service"))?;
         let peers_out = topic
@@ -589,7 +629,7 @@ impl AgentPorts {
         let name = service_name(&services::catchup(&exp.name, uav))?;
         let catchup_server = node
             .service_builder(&name)
-            .request_response::<CatchupRequest, CatchupChunk>()
+            .request_response::<Shm<CatchupRequest>, Shm<CatchupChunk>>()
             .open()
             .map_err(iox(format!("opening service {name}")))?
             .server_builder()
@@ -616,7 +656,7 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
     fn send_control(
         &self,
         uav: u32,
-        header: crate::Header,
+        header: arson_protocol::Header,
         fill: impl FnOnce(&mut Control),
     ) -> Result<(), TransportError> {
         let publisher = self
@@ -629,8 +669,8 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
         let sample = publisher
             .loan_uninit()
             .map_err(iox("loaning a control sample"))?;
-        let mut sample = sample.write_payload(Control::new(header));
-        fill(sample.payload_mut());
+        let mut sample = sample.write_payload(Shm(Control::new(header)));
+        fill(&mut sample.payload_mut().0);
         sample.send().map_err(iox("sending a control sample"))?;
         Ok(())
     }
@@ -647,7 +687,7 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
                 })?;
         for cmd in cmds {
             publisher
-                .send_copy(*cmd)
+                .send_copy(Shm(*cmd))
                 .map_err(iox("sending a command"))?;
         }
         notifier.notify().map_err(iox("waking an agent"))?;
@@ -669,7 +709,7 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
             .reply
             .receive()
             .map_err(iox("receiving a reply"))?
-            .map(|s| *s))
+            .map(|s| s.0))
     }
 
     /// Sleeps until an agent signals a reply or `timeout` passes.
@@ -700,8 +740,8 @@ impl crate::link::AgentLink for AgentPorts {
                 .loan_uninit()
                 .map_err(|e| format!("{e:?}"))
                 .and_then(|chunk| {
-                    let mut chunk = chunk.write_payload(CatchupChunk::new(Default::default()));
-                    answer(&request, chunk.payload_mut());
+                    let mut chunk = chunk.write_payload(Shm(CatchupChunk::new(Default::default())));
+                    answer(&request.0, &mut chunk.payload_mut().0);
                     chunk.send().map_err(|e| format!("{e:?}"))
                 });
             // A requester that died meanwhile is no reason to stop: it will be asked again.
@@ -726,7 +766,7 @@ impl crate::link::AgentLink for AgentPorts {
         let client = self
             .node
             .service_builder(&name)
-            .request_response::<CatchupRequest, CatchupChunk>()
+            .request_response::<Shm<CatchupRequest>, Shm<CatchupChunk>>()
             .open()
             .map_err(iox(format!("opening service {name}")))?
             .client_builder()
@@ -743,7 +783,7 @@ impl crate::link::AgentLink for AgentPorts {
             .create()
             .map_err(iox("catch-up waker"))?;
         let pending = client
-            .send_copy(*request)
+            .send_copy(Shm(*request))
             .map_err(iox("sending a catch-up request"))?;
         waker.notify().map_err(iox("waking a peer"))?;
         let start = std::time::Instant::now();
@@ -753,7 +793,7 @@ impl crate::link::AgentLink for AgentPorts {
                 .receive()
                 .map_err(iox("receiving a catch-up answer"))?
             {
-                return Ok(read(&r));
+                return Ok(read(&r.0));
             }
             if start.elapsed() >= timeout {
                 return Err(TransportError::Iceoryx {
@@ -772,7 +812,7 @@ impl crate::link::AgentLink for AgentPorts {
             .command
             .receive()
             .map_err(iox("receiving a command"))?
-            .map(|s| *s))
+            .map(|s| s.0))
     }
 
     /// The control part of the command with header `header` (published before it), read in
@@ -780,7 +820,7 @@ impl crate::link::AgentLink for AgentPorts {
     /// not there.
     fn take_control<R>(
         &self,
-        header: &crate::Header,
+        header: &arson_protocol::Header,
         read: impl FnOnce(&Control) -> R,
     ) -> Result<Option<R>, TransportError> {
         while let Some(sample) = self
@@ -788,8 +828,8 @@ impl crate::link::AgentLink for AgentPorts {
             .receive()
             .map_err(iox("receiving a control sample"))?
         {
-            if sample.header == *header {
-                return Ok(Some(read(&sample)));
+            if sample.0.header == *header {
+                return Ok(Some(read(&sample.0)));
             }
         }
         Ok(None)
@@ -808,7 +848,7 @@ impl crate::link::AgentLink for AgentPorts {
     /// Sends a reply to the orchestrator (without waking it).
     fn send_reply(&self, reply: &Reply) -> Result<(), TransportError> {
         self.reply
-            .send_copy(*reply)
+            .send_copy(Shm(*reply))
             .map_err(iox("sending a reply"))?;
         Ok(())
     }
@@ -824,7 +864,7 @@ impl crate::link::AgentLink for AgentPorts {
     /// Publishes a packet to the other agents (wakes nobody).
     fn publish(&self, packet: &PeerPacket) -> Result<(), TransportError> {
         self.peers_out
-            .send_copy(*packet)
+            .send_copy(Shm(*packet))
             .map_err(iox("publishing a peer packet"))?;
         Ok(())
     }
@@ -835,7 +875,7 @@ impl crate::link::AgentLink for AgentPorts {
             .peers_in
             .receive()
             .map_err(iox("receiving a peer packet"))?
-            .map(|s| *s))
+            .map(|s| s.0))
     }
 }
 
