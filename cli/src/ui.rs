@@ -22,14 +22,16 @@ pub struct Ui {
 }
 
 /// arson's own crates: the targets `-v` and `-vv` open up.
-const OWN_CRATES: [&str; 7] = [
+const OWN_CRATES: [&str; 9] = [
     "arson",
     "arson_cli",
     "arson_orchestrator",
     "arson_agents",
     "arson_lab",
     "arson_coverage",
+    "arson_field",
     "arson_protocol",
+    "arson_transport",
 ];
 
 /// Third-party targets kept quieter than `warn`: usvg and tiny-skia warn of fonts while drawing
@@ -108,7 +110,9 @@ mod tests {
         }
         .log_filter();
         assert!(
-            vv.starts_with("warn,") && vv.contains("arson_protocol=debug"),
+            vv.starts_with("warn,")
+                && vv.contains("arson_protocol=debug")
+                && vv.contains("arson_transport=debug"),
             "{vv}"
         );
         assert!(!vv.contains("iceoryx2") && !vv.contains("zenoh="), "{vv}");

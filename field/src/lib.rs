@@ -7,7 +7,8 @@
 //!   and as GeoJSON and KML for the whole plan.
 //! - [`prior_zones`]: a per-cell prior map for the search from zones drawn on a map.
 //!
-//! The planning itself is [`arson_coverage::area`]'s; this crate converts and writes.
+//! The planning itself is `arson-coverage`'s (`arson_coverage::area`, called by the command
+//! line with the areas read here); this crate converts and writes.
 
 pub mod area_file;
 pub mod frame;

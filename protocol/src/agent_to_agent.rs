@@ -129,23 +129,6 @@ impl PeerMessage {
             PeerMessage::Plan(p) => p.from_cell,
         }
     }
-
-    /// Sets when the message leaves its sender's queue.
-    pub fn set_released_t_s(&mut self, t_s: f64) {
-        match self {
-            PeerMessage::Evidence(e) => e.released_t_s = t_s,
-            PeerMessage::Plan(p) => p.released_t_s = t_s,
-        }
-    }
-
-    /// Orders messages as they were sent: by send time, then sender (events at one time are
-    /// processed in UAV id order), then the sender's sequence number.
-    pub fn send_order(a: &PeerMessage, b: &PeerMessage) -> std::cmp::Ordering {
-        a.t_s()
-            .total_cmp(&b.t_s())
-            .then(a.header().sender.cmp(&b.header().sender))
-            .then(a.header().seq.cmp(&b.header().seq))
-    }
 }
 
 /// What one decision of a UAV publishes on the peer topic: its sample (none at `t = 0`) and its

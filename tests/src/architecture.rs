@@ -48,7 +48,17 @@ fn module_of(src: &Path, file: &Path) -> ModulePath {
     parts
 }
 
+/// The `.rs` files of a library's modules under `dir` (`src/bin/*` are separate crates).
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    rust_files_under(dir, out, true);
+}
+
+/// Every `.rs` file under `dir`, binaries included.
+fn every_rust_file(dir: &Path, out: &mut Vec<PathBuf>) {
+    rust_files_under(dir, out, false);
+}
+
+fn rust_files_under(dir: &Path, out: &mut Vec<PathBuf>, skip_bin: bool) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
@@ -56,14 +66,24 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     entries.sort();
     for path in entries {
         if path.is_dir() {
-            // `src/bin/*` are separate crates (binaries), not modules of the library.
-            if path.file_name().is_some_and(|n| n != "bin") {
-                rust_files(&path, out);
+            if !(skip_bin && path.file_name().is_some_and(|n| n == "bin")) {
+                rust_files_under(&path, out, skip_bin);
             }
         } else if path.extension().is_some_and(|e| e == "rs") {
             out.push(path);
         }
     }
+}
+
+/// The code of a file without its comments (unit tests kept).
+fn code_of_all(text: &str) -> String {
+    text.lines()
+        .map(|l| match l.find("//") {
+            Some(i) => &l[..i],
+            None => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// The code of a file without its comments and its unit test module.
@@ -72,13 +92,7 @@ fn code_of(text: &str) -> String {
         Some(i) => &text[..i],
         None => text,
     };
-    text.lines()
-        .map(|l| match l.find("//") {
-            Some(i) => &l[..i],
-            None => l,
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
+    code_of_all(text)
 }
 
 fn is_ident(c: char) -> bool {
@@ -210,6 +224,50 @@ pub const IO_WORDS: [&str; 8] = [
     "eprint!",
 ];
 
+/// The dependencies of the manifest at `manifest` (normal, dev and build, by the name the code
+/// uses: `-` as `_`, a `package =` rename by its key) that no Rust file of its package names as
+/// a path (`name::`) or in a `use`: declared and unused. Comments do not count.
+pub fn unused_dependencies(manifest: &Path) -> Result<Vec<String>, String> {
+    let text = std::fs::read_to_string(manifest)
+        .map_err(|e| format!("reading {}: {e}", manifest.display()))?;
+    let value: toml::Table = text
+        .parse()
+        .map_err(|e| format!("parsing {}: {e}", manifest.display()))?;
+    let mut declared: Vec<String> = ["dependencies", "dev-dependencies", "build-dependencies"]
+        .iter()
+        .filter_map(|t| value.get(*t).and_then(toml::Value::as_table))
+        .flat_map(|t| t.keys().map(|k| k.replace('-', "_")))
+        .collect();
+    declared.sort();
+    declared.dedup();
+    let dir = manifest.parent().unwrap_or(Path::new("."));
+    let mut files = Vec::new();
+    for sub in ["src", "tests", "benches", "examples"] {
+        every_rust_file(&dir.join(sub), &mut files);
+    }
+    let code: String = files
+        .iter()
+        .filter_map(|f| std::fs::read_to_string(f).ok())
+        .map(|t| code_of_all(&t))
+        .collect::<Vec<_>>()
+        .join("\n");
+    Ok(declared
+        .into_iter()
+        .filter(|d| !names_crate(&code, d))
+        .collect())
+}
+
+/// Whether `code` names the crate `name` as the head of a path (`name::...`, not `x::name::`
+/// or `my_name::`) or in a `use name;`.
+fn names_crate(code: &str, name: &str) -> bool {
+    code.match_indices(name).any(|(at, _)| {
+        let before = code[..at].chars().next_back();
+        let rest = &code[at + name.len()..];
+        !before.is_some_and(|c| is_ident(c) || c == ':')
+            && (rest.starts_with("::") || (rest.starts_with(';') && code[..at].ends_with("use ")))
+    })
+}
+
 /// Whether `code` holds `word` as a word of its own (not inside a longer name).
 fn holds_word(code: &str, word: &str) -> bool {
     code.match_indices(word).any(|(at, _)| {
@@ -321,6 +379,25 @@ mod tests {
             std::fs::write(p, text).unwrap_or_else(|e| panic!("{e}"));
         }
         dir
+    }
+
+    #[test]
+    fn a_dependency_named_only_in_a_comment_or_nowhere_is_unused() {
+        let dir = tree(&[
+            (
+                "Cargo.toml",
+                "[package]\nname = \"x\"\n[dependencies]\nused-one = \"1\"\nin-a-use = \"1\"\n\
+                 commented = \"1\"\nnowhere = \"1\"\n[dev-dependencies]\nin-a-bin = \"1\"\n",
+            ),
+            (
+                "src/lib.rs",
+                "use in_a_use;\nfn f() { used_one::g(); } // commented::h()\n",
+            ),
+            ("src/bin/b.rs", "fn main() { in_a_bin::run(); }\n"),
+        ]);
+        let unused =
+            unused_dependencies(&dir.path().join("Cargo.toml")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(unused, ["commented", "nowhere"]);
     }
 
     fn names(c: &[Vec<ModulePath>]) -> Vec<Vec<String>> {

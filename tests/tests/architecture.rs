@@ -1,11 +1,13 @@
 //! The layout's invariants (docs/ARCHITECTURE.md), read from the sources: the crates depend on
 //! each other in one direction only (protocol <- agents <- orchestrator <- lab <- cli, protocol
-//! <- transport, coverage alone, field on coverage), the crates that need no transport compile
+//! <- transport, coverage and field alone), the crates that need no transport compile
 //! none, no files of a crate import each other in a circle, and the model does no I/O.
 
 use std::path::{Path, PathBuf};
 
-use arson_tests::architecture::{arson_dependencies, circles, import_graph, io_modules};
+use arson_tests::architecture::{
+    arson_dependencies, circles, import_graph, io_modules, unused_dependencies,
+};
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -19,7 +21,7 @@ const LAYERS: [(&str, &str, &[&str]); 9] = [
     ("protocol", "arson-protocol", &[]),
     ("transport", "arson-transport", &["arson-protocol"]),
     ("coverage", "arson-coverage", &[]),
-    ("field", "arson-field", &["arson-coverage"]),
+    ("field", "arson-field", &[]),
     (
         "agents",
         "arson-agents",
@@ -138,6 +140,33 @@ fn the_crates_without_a_transport_compile_neither_iceoryx2_nor_zenoh() {
             "arson-cli's tree has no {library}: is the check broken?"
         );
     }
+}
+
+/// Dependencies kept although no code names them, each for its reason.
+const KEPT_UNUSED: [(&str, &str); 1] = [(
+    "regex_syntax",
+    "one feature set with and without dev-dependencies (the workspace manifest says why)",
+)];
+
+/// Issue 33: `arson-agents` declared iceoryx2 and no file of it used it. Every dependency a
+/// manifest declares is named by its code.
+#[test]
+fn every_declared_dependency_is_used() {
+    let mut dirs: Vec<&str> = LAYERS.iter().map(|(dir, _, _)| *dir).collect();
+    dirs.push("tests");
+    let mut unused = Vec::new();
+    for dir in dirs {
+        let manifest = workspace().join(dir).join("Cargo.toml");
+        for dep in unused_dependencies(&manifest).unwrap_or_else(|e| panic!("{e}")) {
+            if !KEPT_UNUSED.iter().any(|(kept, _)| *kept == dep) {
+                unused.push(format!("{dir}: {dep}"));
+            }
+        }
+    }
+    assert!(
+        unused.is_empty(),
+        "declared but named by no code (remove, or keep in KEPT_UNUSED with the reason): {unused:?}"
+    );
 }
 
 #[test]

@@ -425,14 +425,6 @@ pub fn write_merged(out: &Path, all: &BTreeMap<usize, JobResult>) -> Result<(), 
     write_tables(out, all)
 }
 
-/// Joins the job files of shard folders into `out` and writes its tables ([`gather`], then
-/// [`write_merged`]).
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
-    let all = gather(inputs)?;
-    write_merged(out, &all)?;
-    Ok(all)
-}
-
 #[cfg(test)]
 mod tests {
     /// Regression: serde_json's default float parser read about one f64 in eight back an ulp

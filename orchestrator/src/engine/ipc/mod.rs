@@ -396,19 +396,6 @@ impl IpcFleet {
         }
     }
 
-    /// The experiment's name.
-    pub fn experiment_name(&self) -> &str {
-        self.experiment.name()
-    }
-
-    /// Process ids of the live agents, by UAV id (0 for a dead one).
-    pub fn agent_pids(&self) -> Vec<u32> {
-        self.children
-            .iter()
-            .map(|c| c.as_ref().map_or(0, AgentProcess::id))
-            .collect()
-    }
-
     fn ports(&self) -> Result<&Link, IpcError> {
         self.ports.as_ref().ok_or(IpcError::Interrupted)
     }
