@@ -251,7 +251,9 @@ fn a_long_trace_is_drawn_in_bounded_memory() {
 /// Issue 32: under a small `ulimit -v` an experiment of processes ended saying "UAV 1 broke
 /// the protocol: its process died while starting, 5 times" (an allocation failure, not a
 /// protocol fault), or that its shared memory "is damaged" (it could not be mapped). Each
-/// refusal now names how the agent ended and the limit.
+/// refusal now names how the agent ended and the limit, and the agents' own last words
+/// ("memory allocation of 41 bytes failed") reach the terminal as whole lines that name their
+/// agent.
 #[test]
 fn an_address_space_limit_too_small_for_the_agents_is_named() {
     for (limit_mib, says) in [
@@ -289,6 +291,21 @@ fn an_address_space_limit_too_small_for_the_agents_is_named() {
             !err.contains("broke the protocol") && !err.contains("is damaged"),
             "{limit_mib} MiB: {err}"
         );
+        // The agents' last words come through whole lines, each naming its agent (they were
+        // written to the terminal directly, and two agents failing together interleaved).
+        for line in err.lines().filter(|l| l.contains("memory allocation of")) {
+            let words: Vec<&str> = line.split_whitespace().collect();
+            assert!(
+                matches!(
+                    words.as_slice(),
+                    ["arson-agent", uav, "memory", "allocation", "of", bytes, "bytes", "failed"]
+                        if uav.trim_end_matches(':').parse::<u32>().is_ok()
+                            && uav.ends_with(':')
+                            && bytes.parse::<u64>().is_ok()
+                ),
+                "{limit_mib} MiB: a line not whole or not named: {line:?}"
+            );
+        }
         assert_eq!(
             arson_tests::ipc::leftovers(&name),
             Vec::<std::path::PathBuf>::new()

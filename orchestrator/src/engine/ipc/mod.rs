@@ -25,6 +25,7 @@ mod replies;
 mod run_slot;
 mod runs;
 mod slots;
+mod stderr;
 pub mod wake;
 
 use std::os::unix::process::ExitStatusExt as _;
@@ -514,7 +515,7 @@ impl IpcFleet {
                 Stdio::null()
             })
             .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
+            .stderr(stderr::for_agent(uav))
             // Their own process group: a Ctrl-C reaches the orchestrator only, which then
             // shuts the agents down in order (and a kill reaches all a template started).
             .process_group(0)
