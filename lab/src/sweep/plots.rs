@@ -291,6 +291,104 @@ fn title_of(sweep: &str, what: &str) -> String {
     }
 }
 
+/// How the line figures are split into panels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FacetBy {
+    /// One panel.
+    None,
+    /// A panel per policy.
+    Policy,
+    /// A panel per value of this axis.
+    Axis(usize),
+}
+
+/// The sweep's axes, and the x axis and facet of its line figures as `opts` asks or by default.
+struct Layout<'a> {
+    sweep: String,
+    axes: Vec<String>,
+    /// The x axis: as asked, else the last whose values are all numbers; none when no axis
+    /// has numbers only (boxplots only).
+    x_axis: Option<usize>,
+    facet: FacetBy,
+    jobs: &'a BTreeMap<usize, JobResult>,
+}
+
+impl<'a> Layout<'a> {
+    fn new(jobs: &'a BTreeMap<usize, JobResult>, opts: &PlotOptions) -> Result<Self, PlotError> {
+        let first = jobs.values().next().ok_or(PlotError::NoJobs)?;
+        let axes: Vec<String> = first.axes.iter().map(|(k, _)| k.clone()).collect();
+        let axis_index = |option: &'static str, name: &str| {
+            axes.iter()
+                .position(|a| a == name)
+                .ok_or_else(|| PlotError::NoAxis {
+                    option,
+                    axis: name.to_string(),
+                    allowed: if axes.is_empty() {
+                        "none".into()
+                    } else {
+                        axes.join(", ")
+                    },
+                })
+        };
+        let x_axis = match &opts.x {
+            Some(name) => {
+                let i = axis_index("x", name)?;
+                if let Some(j) = jobs.values().find(|j| numeric(&j.axes[i].1).is_none()) {
+                    return Err(PlotError::NotNumeric {
+                        axis: name.clone(),
+                        value: j.axes[i].1.clone(),
+                    });
+                }
+                Some(i)
+            }
+            None => (0..axes.len())
+                .rev()
+                .find(|&i| jobs.values().all(|j| numeric(&j.axes[i].1).is_some())),
+        };
+        // The facet: as asked (an axis, policy or none), else the first other axis.
+        let facet = match opts.facet.as_deref() {
+            Some("none") => FacetBy::None,
+            Some("policy") => FacetBy::Policy,
+            Some(name) => {
+                let i = axis_index("facet", name)?;
+                if Some(i) == x_axis {
+                    return Err(PlotError::FacetIsX(name.to_string()));
+                }
+                FacetBy::Axis(i)
+            }
+            None => (0..axes.len())
+                .find(|&i| Some(i) != x_axis)
+                .map_or(FacetBy::None, FacetBy::Axis),
+        };
+        Ok(Layout {
+            sweep: first.sweep.clone(),
+            axes,
+            x_axis,
+            facet,
+            jobs,
+        })
+    }
+
+    /// The panel of job `j` in the line figures.
+    fn facet_of(&self, j: &JobResult) -> String {
+        match self.facet {
+            FacetBy::None => String::new(),
+            FacetBy::Policy => j.policy.clone(),
+            FacetBy::Axis(i) => format!("{} = {}", axis_short(&j.axes[i].0), j.axes[i].1),
+        }
+    }
+
+    /// The axes a line stands for within its panel: neither x nor the facet.
+    fn others_of(&self, j: &JobResult, x_axis: usize) -> Vec<String> {
+        j.axes
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| i != x_axis && self.facet != FacetBy::Axis(i))
+            .map(|(_, (k, v))| format!("{} = {v}", axis_short(k)))
+            .collect()
+    }
+}
+
 /// Writes the figures of the sweep whose jobs are `jobs` into `out/figures/`, with `references`
 /// (search times in seconds) on the mean search time figure. Returns the files written and why
 /// any figure was not drawn.
@@ -300,15 +398,101 @@ pub fn write_figures(
     references: &[Line],
     opts: &PlotOptions,
 ) -> Result<Figures, PlotError> {
-    let first = jobs.values().next().ok_or(PlotError::NoJobs)?;
-    let sweep = first.sweep.clone();
-    let axes: Vec<String> = first.axes.iter().map(|(k, _)| k.clone()).collect();
+    let layout = Layout::new(jobs, opts)?;
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| FigureError {
         path: dir.display().to_string(),
         message: e.to_string(),
     })?;
     let mut figures = Figures::default();
+    write_boxplots(&dir, &layout, opts, &mut figures)?;
+    let Some(x_axis) = layout.x_axis else {
+        let axes = &layout.axes;
+        figures.notes.push(if axes.is_empty() {
+            "no line figures: the sweep has no axis to draw them against (boxplots only)".into()
+        } else {
+            format!(
+                "no line figures: no axis has numbers only ({}); boxplots only",
+                axes.join(", ")
+            )
+        });
+        return Ok(figures);
+    };
+    let messages = jobs
+        .values()
+        .any(|j| j.runs.iter().any(|r| r.messages.sent > 0));
+    let metrics: Vec<Metric> = if opts.metrics.is_empty() {
+        Metric::ALL.to_vec()
+    } else {
+        opts.metrics.clone()
+    };
+    // The line figures draw means: their unit comes from the means' intervals, not from the
+    // longest single run the boxplots show (one run of 3 h should not put 10 min means in h).
+    let unit = opts.unit.unwrap_or_else(|| {
+        let max_s = jobs
+            .values()
+            .map(|j| {
+                let s = &j.summary;
+                s.ci95_mean_s.map_or(s.mean_search_time_s, |[_, hi]| hi)
+            })
+            .fold(0.0, f64::max);
+        TimeUnit::for_max_s(max_s)
+    });
+    for metric in metrics {
+        if metric.needs_messages() && !messages {
+            // Asked for, it is said; by default these figures are only made when they apply.
+            if !opts.metrics.is_empty() {
+                figures.notes.push(format!(
+                    "{}: not drawn, the UAVs sent no messages (one UAV each, or a channel that \
+                     delivers nothing)",
+                    metric.stem()
+                ));
+            }
+            continue;
+        }
+        let mut facets = metric_facets(&layout, x_axis, metric, unit);
+        let x_key = &layout.axes[x_axis];
+        let wants_baselines = match opts.baselines {
+            BaselineLines::Never => false,
+            BaselineLines::Always => true,
+            BaselineLines::Auto => matches!(x_key.as_str(), "agents" | "uavs"),
+        };
+        if metric == Metric::SearchTime && wants_baselines {
+            add_baselines(&layout, x_axis, unit, &mut facets, &mut figures);
+        }
+        for f in &mut facets {
+            for l in &mut f.lines {
+                l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            if metric == Metric::SearchTime {
+                f.lines.extend(references.iter().map(|r| in_unit(r, unit)));
+            }
+        }
+        let what = format!("{} against {}", metric.headline(), axis_name(x_key));
+        let figure = LineFigure {
+            title: opts
+                .title
+                .clone()
+                .unwrap_or_else(|| title_of(&layout.sweep, &what)),
+            x_desc: axis_name(x_key),
+            y_desc: metric.describe(unit),
+            log_x: opts.log_x,
+            log_y: opts.log_y,
+            facets,
+        };
+        write_line_figure(&dir, metric, &figure, &layout.axes, opts, &mut figures)?;
+    }
+    Ok(figures)
+}
+
+/// The boxplots: a panel per cell, in job order; rows by the first axis when there are two.
+fn write_boxplots(
+    dir: &Path,
+    layout: &Layout<'_>,
+    opts: &PlotOptions,
+    figures: &mut Figures,
+) -> Result<(), PlotError> {
+    let (jobs, axes) = (layout.jobs, &layout.axes);
     let unit = opts.unit.unwrap_or_else(|| {
         let max_s = jobs
             .values()
@@ -316,58 +500,6 @@ pub fn write_figures(
             .fold(0.0, f64::max);
         TimeUnit::for_max_s(max_s)
     });
-    let axis_index = |option: &'static str, name: &str| {
-        axes.iter()
-            .position(|a| a == name)
-            .ok_or_else(|| PlotError::NoAxis {
-                option,
-                axis: name.to_string(),
-                allowed: if axes.is_empty() {
-                    "none".into()
-                } else {
-                    axes.join(", ")
-                },
-            })
-    };
-    // The x axis: as asked, else the last whose values are all numbers.
-    let x_axis = match &opts.x {
-        Some(name) => {
-            let i = axis_index("x", name)?;
-            if let Some(j) = jobs.values().find(|j| numeric(&j.axes[i].1).is_none()) {
-                return Err(PlotError::NotNumeric {
-                    axis: name.clone(),
-                    value: j.axes[i].1.clone(),
-                });
-            }
-            Some(i)
-        }
-        None => (0..axes.len())
-            .rev()
-            .find(|&i| jobs.values().all(|j| numeric(&j.axes[i].1).is_some())),
-    };
-    // The facet: as asked (an axis, policy or none), else the first other axis.
-    #[derive(Clone, Copy, PartialEq)]
-    enum FacetBy {
-        None,
-        Policy,
-        Axis(usize),
-    }
-    let facet = match opts.facet.as_deref() {
-        Some("none") => FacetBy::None,
-        Some("policy") => FacetBy::Policy,
-        Some(name) => {
-            let i = axis_index("facet", name)?;
-            if Some(i) == x_axis {
-                return Err(PlotError::FacetIsX(name.to_string()));
-            }
-            FacetBy::Axis(i)
-        }
-        None => (0..axes.len())
-            .find(|&i| Some(i) != x_axis)
-            .map_or(FacetBy::None, FacetBy::Axis),
-    };
-
-    // Boxplots: a panel per cell, in job order; rows by the first axis when there are two.
     let mut cells: BTreeMap<usize, Vec<&JobResult>> = BTreeMap::new();
     for j in jobs.values() {
         cells.entry(j.cell).or_default().push(j);
@@ -412,7 +544,7 @@ pub fn write_figures(
     let title = opts
         .title
         .clone()
-        .unwrap_or_else(|| title_of(&sweep, &format!("search time of each policy{over}")));
+        .unwrap_or_else(|| title_of(&layout.sweep, &format!("search time of each policy{over}")));
     let path = dir.join("boxplots.svg");
     if opts.log_y && !log_possible(&panels) {
         figures.remarks.push(
@@ -430,178 +562,119 @@ pub fn write_figures(
         opts.log_y,
     )?;
     figures.written.extend(export(&path, &opts.formats)?);
+    Ok(())
+}
 
-    let Some(x_axis) = x_axis else {
-        figures.notes.push(if axes.is_empty() {
-            "no line figures: the sweep has no axis to draw them against (boxplots only)".into()
-        } else {
-            format!(
-                "no line figures: no axis has numbers only ({}); boxplots only",
-                axes.join(", ")
-            )
-        });
-        return Ok(figures);
-    };
-    let messages = jobs
-        .values()
-        .any(|j| j.runs.iter().any(|r| r.messages.sent > 0));
-    let metrics: Vec<Metric> = if opts.metrics.is_empty() {
-        Metric::ALL.to_vec()
-    } else {
-        opts.metrics.clone()
-    };
-    let x_key = &axes[x_axis];
-    // The line figures draw means: their unit comes from the means' intervals, not from the
-    // longest single run the boxplots show (one run of 3 h should not put 10 min means in h).
-    let unit = opts.unit.unwrap_or_else(|| {
-        let max_s = jobs
-            .values()
-            .map(|j| {
-                let s = &j.summary;
-                s.ci95_mean_s.map_or(s.mean_search_time_s, |[_, hi]| hi)
-            })
-            .fold(0.0, f64::max);
-        TimeUnit::for_max_s(max_s)
-    });
-    for metric in metrics {
-        if metric.needs_messages() && !messages {
-            // Asked for, it is said; by default these figures are only made when they apply.
-            if !opts.metrics.is_empty() {
-                figures.notes.push(format!(
-                    "{}: not drawn, the UAVs sent no messages (one UAV each, or a channel that \
-                     delivers nothing)",
-                    metric.stem()
-                ));
-            }
-            continue;
+/// The jobs as panels of lines of `metric` against the x axis: a point per job, its mean with
+/// the 95 % interval.
+fn metric_facets(layout: &Layout<'_>, x_axis: usize, metric: Metric, unit: TimeUnit) -> Vec<Facet> {
+    let mut facets: Vec<Facet> = Vec::new();
+    for j in layout.jobs.values() {
+        let mut label: Vec<String> = Vec::new();
+        if layout.facet != FacetBy::Policy {
+            label.push(j.policy.clone());
         }
-        // Group the jobs into facets, then lines, then points.
-        let facet_of = |j: &JobResult| match facet {
-            FacetBy::None => String::new(),
-            FacetBy::Policy => j.policy.clone(),
-            FacetBy::Axis(i) => format!("{} = {}", axis_short(&j.axes[i].0), j.axes[i].1),
-        };
-        // The axes a line stands for within its panel: neither x nor the facet.
-        let others_of = |j: &JobResult| -> Vec<String> {
-            j.axes
-                .iter()
-                .enumerate()
-                .filter(|&(i, _)| i != x_axis && facet != FacetBy::Axis(i))
-                .map(|(_, (k, v))| format!("{} = {v}", axis_short(k)))
-                .collect()
-        };
-        let mut facets: Vec<Facet> = Vec::new();
-        for j in jobs.values() {
-            let mut label: Vec<String> = Vec::new();
-            if facet != FacetBy::Policy {
-                label.push(j.policy.clone());
-            }
-            label.extend(others_of(j));
-            let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
-            let values: Vec<f64> = j.runs.iter().map(|r| metric.of_run(r, unit)).collect();
-            let (m, lo, hi) = mean_with_ci(&values);
-            add_point(
-                &mut facets,
-                facet_of(j),
-                label.join(", "),
-                (x, m, lo, hi),
-                false,
-            );
-        }
-        let wants_baselines = match opts.baselines {
-            BaselineLines::Never => false,
-            BaselineLines::Always => true,
-            BaselineLines::Auto => matches!(x_key.as_str(), "agents" | "uavs"),
-        };
-        if metric == Metric::SearchTime && wants_baselines {
-            // Psychic is left out when the sweep runs it: its own line is the same runs.
-            let has_psychic = jobs.values().any(|j| j.policy == "psychic");
-            let mut seen_cells = Vec::new();
-            for j in jobs.values() {
-                let Some(b) = &j.baselines else { continue };
-                if seen_cells.contains(&j.cell) {
-                    continue;
-                }
-                seen_cells.push(j.cell);
-                let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
-                let lines = [
-                    ("psychic (told the fires)", b.psychic_mean_s, !has_psychic),
-                    ("lower bound (any policy on the evidence)", b.bound_s, true),
-                ];
-                for (what, value_s, drawn) in lines {
-                    if !drawn {
-                        continue;
-                    }
-                    let label = std::iter::once(what.to_string())
-                        .chain(others_of(j))
-                        .collect::<Vec<_>>()
-                        .join(", ");
-                    let m = value_s / unit.seconds();
-                    add_point(&mut facets, facet_of(j), label, (x, m, m, m), true);
-                }
-            }
-            if seen_cells.is_empty() {
-                figures.remarks.push(
-                    "mean: no baselines in the job files (a sweep with `baselines = false`, or \
-                     one run before they existed)"
-                        .into(),
-                );
-            }
-        }
-        for f in &mut facets {
-            for l in &mut f.lines {
-                l.points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            }
-            if metric == Metric::SearchTime {
-                f.lines.extend(references.iter().map(|r| {
-                    Line {
-                        points: r
-                            .points
-                            .iter()
-                            .map(|p| {
-                                let s = unit.seconds();
-                                (p.0, p.1 / s, p.2 / s, p.3 / s)
-                            })
-                            .collect(),
-                        ..r.clone()
-                    }
-                }));
-            }
-        }
-        let what = format!("{} against {}", metric.headline(), axis_name(x_key));
-        let figure = LineFigure {
-            title: opts
-                .title
-                .clone()
-                .unwrap_or_else(|| title_of(&sweep, &what)),
-            x_desc: axis_name(x_key),
-            y_desc: metric.describe(unit),
-            log_x: opts.log_x,
-            log_y: opts.log_y,
-            facets,
-        };
-        if figure.most_lines() > COLOURS {
-            figures.notes.push(format!(
-                "{}: not drawn, {} lines in one panel and {COLOURS} colours to tell them apart; \
-                 choose a facet with --facet (policy or one of {})",
-                metric.stem(),
-                figure.most_lines(),
-                axes.join(", ")
-            ));
-            continue;
-        }
-        if figure.log_y && !figure.log_y_possible() {
-            figures.remarks.push(format!(
-                "{}: drawn on a linear y axis, not the log axis asked for: a value or the lower \
-                 end of its interval is 0 or below",
-                metric.stem()
-            ));
-        }
-        let path = dir.join(format!("{}.svg", metric.stem()));
-        line_figure(&path, &figure)?;
-        figures.written.extend(export(&path, &opts.formats)?);
+        label.extend(layout.others_of(j, x_axis));
+        let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
+        let values: Vec<f64> = j.runs.iter().map(|r| metric.of_run(r, unit)).collect();
+        let (m, lo, hi) = mean_with_ci(&values);
+        add_point(
+            &mut facets,
+            layout.facet_of(j),
+            label.join(", "),
+            (x, m, lo, hi),
+            false,
+        );
     }
-    Ok(figures)
+    facets
+}
+
+/// The psychic and lower-bound lines of the jobs' baselines, one point per cell (psychic left
+/// out when the sweep runs it: its own line is the same runs).
+fn add_baselines(
+    layout: &Layout<'_>,
+    x_axis: usize,
+    unit: TimeUnit,
+    facets: &mut Vec<Facet>,
+    figures: &mut Figures,
+) {
+    let has_psychic = layout.jobs.values().any(|j| j.policy == "psychic");
+    let mut seen_cells = Vec::new();
+    for j in layout.jobs.values() {
+        let Some(b) = &j.baselines else { continue };
+        if seen_cells.contains(&j.cell) {
+            continue;
+        }
+        seen_cells.push(j.cell);
+        let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
+        let lines = [
+            ("psychic (told the fires)", b.psychic_mean_s, !has_psychic),
+            ("lower bound (any policy on the evidence)", b.bound_s, true),
+        ];
+        for (what, value_s, drawn) in lines {
+            if !drawn {
+                continue;
+            }
+            let label = std::iter::once(what.to_string())
+                .chain(layout.others_of(j, x_axis))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let m = value_s / unit.seconds();
+            add_point(facets, layout.facet_of(j), label, (x, m, m, m), true);
+        }
+    }
+    if seen_cells.is_empty() {
+        figures.remarks.push(
+            "mean: no baselines in the job files (a sweep with `baselines = false`, or one run \
+             before they existed)"
+                .into(),
+        );
+    }
+}
+
+/// A reference line (search times in seconds) in `unit`.
+fn in_unit(reference: &Line, unit: TimeUnit) -> Line {
+    let s = unit.seconds();
+    Line {
+        points: reference
+            .points
+            .iter()
+            .map(|p| (p.0, p.1 / s, p.2 / s, p.3 / s))
+            .collect(),
+        ..reference.clone()
+    }
+}
+
+/// Draws one line figure, unless it has more lines in a panel than colours (then says why).
+fn write_line_figure(
+    dir: &Path,
+    metric: Metric,
+    figure: &LineFigure,
+    axes: &[String],
+    opts: &PlotOptions,
+    figures: &mut Figures,
+) -> Result<(), PlotError> {
+    if figure.most_lines() > COLOURS {
+        figures.notes.push(format!(
+            "{}: not drawn, {} lines in one panel and {COLOURS} colours to tell them apart; \
+             choose a facet with --facet (policy or one of {})",
+            metric.stem(),
+            figure.most_lines(),
+            axes.join(", ")
+        ));
+        return Ok(());
+    }
+    if figure.log_y && !figure.log_y_possible() {
+        figures.remarks.push(format!(
+            "{}: drawn on a linear y axis, not the log axis asked for: a value or the lower end \
+             of its interval is 0 or below",
+            metric.stem()
+        ));
+    }
+    let path = dir.join(format!("{}.svg", metric.stem()));
+    line_figure(&path, figure)?;
+    figures.written.extend(export(&path, &opts.formats)?);
+    Ok(())
 }
 
 #[cfg(test)]
