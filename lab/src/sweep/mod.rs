@@ -233,188 +233,43 @@ impl Sweep {
         Self::parse_with(path, text, transport, &Overrides::default())
     }
 
-    /// Validates the text of a sweep file with the command line's `overrides`.
+    /// Validates the text of a sweep file with the command line's `overrides`: the file read,
+    /// its `[base]` with the overrides, its axes, the count of jobs (bounded before any is
+    /// built), then every job validated as `arson run` would.
     pub fn parse_with(
         path: &Path,
         text: &str,
         transport: Option<Transport>,
         overrides: &Overrides,
     ) -> Result<Sweep, SweepError> {
-        let p = || path.to_path_buf();
         let file: SweepFile = toml::from_str(text).map_err(|e| SweepError::Parse {
-            path: p(),
+            path: path.to_path_buf(),
             message: arson_orchestrator::config::describe_toml_error(text, &e),
         })?;
-        let key_err = |what: String, message: String| SweepError::Key {
-            path: p(),
-            what,
-            message,
-        };
-
-        let mut base = file.base.unwrap_or_default();
         let folder = path.parent().unwrap_or(Path::new(""));
-        for (key, value) in base.iter_mut() {
-            *value = from_folder(key, value, folder);
-        }
-        let unknown = |(what, message)| key_err(what, message);
-        // The keys first, so that one a sweep does not take is named with those it does.
-        for assignment in &overrides.set {
-            let key = assignment.split_once('=').map_or("", |(k, _)| k.trim());
-            if ["policy", "runs", "seed"].contains(&key) {
-                return Err(key_err(
-                    format!("--set {key}"),
-                    "give --runs N or --seed S; the policies are the file's `policies`".into(),
-                ));
-            }
-            if !key.is_empty() {
-                known_key(key, || format!("--set {key}")).map_err(unknown)?;
-            }
-        }
-        let set = arson_orchestrator::config::assignments(&overrides.set)
-            .map_err(|e| key_err("--set".into(), e.to_string()))?;
-        let axis_keys: Vec<&String> = file.axes.iter().flat_map(|a| a.keys()).collect();
-        for (key, value) in set {
-            if axis_keys.contains(&&key) {
-                return Err(key_err(
-                    format!("--set {key}"),
-                    format!("`{key}` is an axis of the sweep; edit its list in the file"),
-                ));
-            }
-            base.insert(key, value);
-        }
-        for reserved in ["policy", "runs", "seed"] {
-            if base.contains_key(reserved) {
-                return Err(key_err(
-                    format!("[base] key `{reserved}`"),
-                    format!(
-                        "set `{}` at the top level of the sweep file",
-                        if reserved == "policy" {
-                            "policies"
-                        } else {
-                            reserved
-                        }
-                    ),
-                ));
-            }
-        }
-        for key in base.keys() {
-            known_key(key, || format!("[base] key `{key}`")).map_err(unknown)?;
-        }
-        raw_from(base.clone()).map_err(|m| key_err("[base]".into(), m))?;
-
-        let mut axes = Vec::new();
-        for (key, value) in file.axes.unwrap_or_default() {
-            let Value::Array(values) = value else {
-                return Err(key_err(
-                    format!("axis `{key}`"),
-                    "an axis is a list of values, e.g. [0.9, 0.75]".into(),
-                ));
-            };
-            if values.is_empty() {
-                return Err(key_err(
-                    format!("axis `{key}`"),
-                    "an axis needs at least one value".into(),
-                ));
-            }
-            if values.len() > MAX_AXIS_VALUES {
-                return Err(key_err(
-                    format!("axis `{key}`"),
-                    format!(
-                        "it lists {} values; an axis may list at most {MAX_AXIS_VALUES}",
-                        values.len()
-                    ),
-                ));
-            }
-            if ["policy", "runs", "seed"].contains(&key.as_str()) {
-                return Err(key_err(
-                    format!("axis `{key}`"),
-                    "policies, runs and seed are set at the top level".into(),
-                ));
-            }
-            known_key(&key, || format!("axis `{key}`")).map_err(unknown)?;
-            for v in &values {
-                let mut t = Table::new();
-                t.insert(key.clone(), v.clone());
-                raw_from(t).map_err(|m| key_err(format!("axis `{key}` value {v}"), m))?;
-            }
-            axes.push(Axis { key, values });
-        }
-
+        let axis_keys: Vec<String> = file.axes.iter().flat_map(|a| a.keys().cloned()).collect();
+        let base = base_table(path, file.base, folder, overrides, &axis_keys)?;
+        let axes = read_axes(path, file.axes.unwrap_or_default())?;
         let policies = file.policies.unwrap_or_else(|| vec!["greedy".to_string()]);
         if policies.is_empty() {
             return Err(key_err(
-                "`policies`".into(),
+                path,
+                "`policies`",
                 "name at least one policy".into(),
             ));
         }
-        let runs = overrides.runs.or(file.runs).unwrap_or(100);
-        let seed = overrides.seed.or(file.seed).unwrap_or(0);
-
-        let jobs_wanted = axes
-            .iter()
-            .try_fold(policies.len(), |n, a| n.checked_mul(a.values.len()))
-            .filter(|&n| n <= MAX_SWEEP_JOBS);
-        let Some(jobs_wanted) = jobs_wanted else {
-            let mut sizes: Vec<String> = axes
-                .iter()
-                .map(|a| format!("{} ({})", a.key, a.values.len()))
-                .collect();
-            sizes.push(format!("policies ({})", policies.len()));
-            return Err(key_err(
-                "the product of the axes".into(),
-                format!(
-                    "{} make more than {MAX_SWEEP_JOBS} jobs, the most a sweep may have: \
-                     split it into several sweep files",
-                    sizes.join(" x ")
-                ),
-            ));
+        let jobs_wanted = count_jobs(path, &axes, policies.len())?;
+        let plan = JobPlan {
+            path,
+            folder,
+            base: &base,
+            axes: &axes,
+            policies: &policies,
+            runs: overrides.runs.or(file.runs).unwrap_or(100),
+            seed: overrides.seed.or(file.seed).unwrap_or(0),
+            transport,
         };
-        let cells = jobs_wanted / policies.len();
-        let mut jobs = Vec::with_capacity(jobs_wanted);
-        for cell in 0..cells {
-            // Mixed radix, first axis slowest.
-            let mut rest = cell;
-            let mut axis_values = vec![Value::Boolean(false); axes.len()];
-            for (i, axis) in axes.iter().enumerate().rev() {
-                axis_values[i] = axis.values[rest % axis.values.len()].clone();
-                rest /= axis.values.len();
-            }
-            for policy in &policies {
-                let mut table = base.clone();
-                for (axis, v) in axes.iter().zip(&axis_values) {
-                    table.insert(axis.key.clone(), from_folder(&axis.key, v, folder));
-                }
-                table.insert("policy".into(), Value::String(policy.clone()));
-                let describe = || {
-                    let mut parts: Vec<String> = axes
-                        .iter()
-                        .zip(&axis_values)
-                        .map(|(a, v)| format!("{} = {v}", a.key))
-                        .collect();
-                    parts.push(format!("policy = {policy:?}"));
-                    parts.join(", ")
-                };
-                let mut raw = raw_from(table).map_err(|m| key_err("a cell".into(), m))?;
-                raw.runs = Some(runs);
-                raw.seed = Some(seed);
-                if let Some(t) = transport {
-                    raw.transport = Some(t.name().to_string());
-                } else if raw.transport.is_none() {
-                    raw.transport = Some("inproc".into());
-                }
-                let config = validate(&raw).map_err(|source| SweepError::Cell {
-                    path: p(),
-                    cell: describe(),
-                    source,
-                })?;
-                jobs.push(Job {
-                    id: jobs.len(),
-                    cell,
-                    axis_values: axis_values.clone(),
-                    config,
-                });
-            }
-        }
+        let jobs = plan.jobs(jobs_wanted)?;
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
@@ -436,6 +291,218 @@ impl Sweep {
     /// The jobs of shard `index` of `count` (job ids congruent to `index` modulo `count`).
     pub fn shard(&self, index: usize, count: usize) -> impl Iterator<Item = &Job> {
         self.jobs.iter().filter(move |j| j.id % count == index)
+    }
+}
+
+/// A refusal of the sweep file at `path`, naming `what` is wrong.
+fn key_err(path: &Path, what: impl Into<String>, message: String) -> SweepError {
+    SweepError::Key {
+        path: path.to_path_buf(),
+        what: what.into(),
+        message,
+    }
+}
+
+/// The `[base]` table with its paths taken from the file's folder and the command line's
+/// `--set` over it, each key checked (`policy`, `runs`, `seed` and the axes are not base keys).
+fn base_table(
+    path: &Path,
+    base: Option<Table>,
+    folder: &Path,
+    overrides: &Overrides,
+    axis_keys: &[String],
+) -> Result<Table, SweepError> {
+    let mut base = base.unwrap_or_default();
+    for (key, value) in base.iter_mut() {
+        *value = from_folder(key, value, folder);
+    }
+    let unknown = |(what, message)| key_err(path, what, message);
+    // The keys first, so that one a sweep does not take is named with those it does.
+    for assignment in &overrides.set {
+        let key = assignment.split_once('=').map_or("", |(k, _)| k.trim());
+        if ["policy", "runs", "seed"].contains(&key) {
+            return Err(key_err(
+                path,
+                format!("--set {key}"),
+                "give --runs N or --seed S; the policies are the file's `policies`".into(),
+            ));
+        }
+        if !key.is_empty() {
+            known_key(key, || format!("--set {key}")).map_err(unknown)?;
+        }
+    }
+    let set = arson_orchestrator::config::assignments(&overrides.set)
+        .map_err(|e| key_err(path, "--set", e.to_string()))?;
+    for (key, value) in set {
+        if axis_keys.contains(&key) {
+            return Err(key_err(
+                path,
+                format!("--set {key}"),
+                format!("`{key}` is an axis of the sweep; edit its list in the file"),
+            ));
+        }
+        base.insert(key, value);
+    }
+    for reserved in ["policy", "runs", "seed"] {
+        if base.contains_key(reserved) {
+            let instead = if reserved == "policy" {
+                "policies"
+            } else {
+                reserved
+            };
+            return Err(key_err(
+                path,
+                format!("[base] key `{reserved}`"),
+                format!("set `{instead}` at the top level of the sweep file"),
+            ));
+        }
+    }
+    for key in base.keys() {
+        known_key(key, || format!("[base] key `{key}`")).map_err(unknown)?;
+    }
+    raw_from(base.clone()).map_err(|m| key_err(path, "[base]", m))?;
+    Ok(base)
+}
+
+/// The axes of the file, each a non-empty list of at most [`MAX_AXIS_VALUES`] values of a key
+/// `arson run` takes, each value checked alone.
+fn read_axes(path: &Path, table: Table) -> Result<Vec<Axis>, SweepError> {
+    let mut axes = Vec::new();
+    for (key, value) in table {
+        let what = || format!("axis `{key}`");
+        let Value::Array(values) = value else {
+            return Err(key_err(
+                path,
+                what(),
+                "an axis is a list of values, e.g. [0.9, 0.75]".into(),
+            ));
+        };
+        if values.is_empty() {
+            return Err(key_err(
+                path,
+                what(),
+                "an axis needs at least one value".into(),
+            ));
+        }
+        if values.len() > MAX_AXIS_VALUES {
+            return Err(key_err(
+                path,
+                what(),
+                format!(
+                    "it lists {} values; an axis may list at most {MAX_AXIS_VALUES}",
+                    values.len()
+                ),
+            ));
+        }
+        if ["policy", "runs", "seed"].contains(&key.as_str()) {
+            return Err(key_err(
+                path,
+                what(),
+                "policies, runs and seed are set at the top level".into(),
+            ));
+        }
+        known_key(&key, what).map_err(|(what, message)| key_err(path, what, message))?;
+        for v in &values {
+            let mut t = Table::new();
+            t.insert(key.clone(), v.clone());
+            raw_from(t).map_err(|m| key_err(path, format!("axis `{key}` value {v}"), m))?;
+        }
+        axes.push(Axis { key, values });
+    }
+    Ok(axes)
+}
+
+/// The number of jobs (cells times policies), counted with checked products and refused above
+/// [`MAX_SWEEP_JOBS`] naming every axis and its length, before any job is built.
+fn count_jobs(path: &Path, axes: &[Axis], policies: usize) -> Result<usize, SweepError> {
+    axes.iter()
+        .try_fold(policies, |n, a| n.checked_mul(a.values.len()))
+        .filter(|&n| n <= MAX_SWEEP_JOBS)
+        .ok_or_else(|| {
+            let mut sizes: Vec<String> = axes
+                .iter()
+                .map(|a| format!("{} ({})", a.key, a.values.len()))
+                .collect();
+            sizes.push(format!("policies ({policies})"));
+            key_err(
+                path,
+                "the product of the axes",
+                format!(
+                    "{} make more than {MAX_SWEEP_JOBS} jobs, the most a sweep may have: split \
+                     it into several sweep files",
+                    sizes.join(" x ")
+                ),
+            )
+        })
+}
+
+/// What every job of a sweep is made from.
+struct JobPlan<'a> {
+    path: &'a Path,
+    folder: &'a Path,
+    base: &'a Table,
+    axes: &'a [Axis],
+    policies: &'a [String],
+    runs: i64,
+    seed: u64,
+    transport: Option<Transport>,
+}
+
+impl JobPlan<'_> {
+    /// Every job, cell after cell (mixed radix over the axes, first axis slowest), each cell's
+    /// policies in the file's order, each validated as `arson run` would.
+    fn jobs(&self, wanted: usize) -> Result<Vec<Job>, SweepError> {
+        let cells = wanted / self.policies.len();
+        let mut jobs = Vec::with_capacity(wanted);
+        for cell in 0..cells {
+            let mut rest = cell;
+            let mut axis_values = vec![Value::Boolean(false); self.axes.len()];
+            for (i, axis) in self.axes.iter().enumerate().rev() {
+                axis_values[i] = axis.values[rest % axis.values.len()].clone();
+                rest /= axis.values.len();
+            }
+            for policy in self.policies {
+                let config = self.config(&axis_values, policy)?;
+                jobs.push(Job {
+                    id: jobs.len(),
+                    cell,
+                    axis_values: axis_values.clone(),
+                    config,
+                });
+            }
+        }
+        Ok(jobs)
+    }
+
+    /// The validated configuration of one cell's policy.
+    fn config(&self, axis_values: &[Value], policy: &str) -> Result<RunConfig, SweepError> {
+        let mut table = self.base.clone();
+        for (axis, v) in self.axes.iter().zip(axis_values) {
+            table.insert(axis.key.clone(), from_folder(&axis.key, v, self.folder));
+        }
+        table.insert("policy".into(), Value::String(policy.to_string()));
+        let mut raw = raw_from(table).map_err(|m| key_err(self.path, "a cell", m))?;
+        raw.runs = Some(self.runs);
+        raw.seed = Some(self.seed);
+        if let Some(t) = self.transport {
+            raw.transport = Some(t.name().to_string());
+        } else if raw.transport.is_none() {
+            raw.transport = Some("inproc".into());
+        }
+        validate(&raw).map_err(|source| {
+            let mut parts: Vec<String> = self
+                .axes
+                .iter()
+                .zip(axis_values)
+                .map(|(a, v)| format!("{} = {v}", a.key))
+                .collect();
+            parts.push(format!("policy = {policy:?}"));
+            SweepError::Cell {
+                path: self.path.to_path_buf(),
+                cell: parts.join(", "),
+                source,
+            }
+        })
     }
 }
 
