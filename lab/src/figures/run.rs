@@ -68,7 +68,27 @@ pub fn belief_colour(p: f64, prior: f64) -> RGBColor {
     }
 }
 
-/// Draws a traced run to `path`.
+/// The chart of the grid: cell k (1-based) centred on k.
+type GridChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// What drawing on the SVG backend fails with.
+type DrawError = DrawingAreaErrorKind<std::io::Error>;
+
+/// The side panel of the picture.
+type SidePanel<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+/// Colour of a fire found (a true confirmation).
+const FOUND: RGBColor = RGBColor(26, 150, 65);
+
+/// Colour of a false confirmation.
+const FALSE_CONFIRMATION: RGBColor = RGBColor(197, 27, 125);
+
+/// Draws a traced run to `path`: the belief map, the paths, the marks, then the side panel's
+/// colour bar and legend.
 pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
     let e = draw_err(path);
     let [a, b] = pic.grid;
@@ -83,9 +103,20 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
         .margin(10)
         .x_label_area_size(34)
         .y_label_area_size(40)
-        // Cell k (1-based) is centred on k.
         .build_cartesian_2d(0.5f64..f64::from(a) + 0.5, 0.5f64..f64::from(b) + 0.5)
         .map_err(&e)?;
+    draw_belief(&mut chart, pic).map_err(&e)?;
+    draw_paths(&mut chart, pic).map_err(&e)?;
+    let mark = (cell_px / 4).max(3);
+    draw_marks(&mut chart, pic, mark).map_err(&e)?;
+    draw_colour_bar(&panel, pic.prior).map_err(&e)?;
+    draw_legend(&panel, pic.paths.len()).map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// The axes and the final belief, a cell a rectangle.
+fn draw_belief(chart: &mut GridChart<'_, '_>, pic: &RunPicture) -> Result<(), DrawError> {
+    let [a, b] = pic.grid;
     let ticks = |n: u32| n.min(10) as usize;
     chart
         .configure_mesh()
@@ -97,31 +128,37 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
         .x_desc("a (cell column)")
         .y_desc("b (cell row)")
         .label_style(("sans-serif", 12))
-        .draw()
-        .map_err(&e)?;
-    chart
-        .draw_series(
-            (0..b)
-                .flat_map(|by| (0..a).map(move |ax| (ax, by)))
-                .map(|(ax, by)| {
-                    let p = pic
-                        .posterior
-                        .get((by * a + ax) as usize)
-                        .copied()
-                        .unwrap_or(pic.prior);
-                    let (x, y) = (f64::from(ax) + 0.5, f64::from(by) + 0.5);
-                    Rectangle::new(
-                        [(x, y), (x + 1.0, y + 1.0)],
-                        belief_colour(p, pic.prior).filled(),
-                    )
-                }),
-        )
-        .map_err(&e)?;
-    let centre = |c: [u32; 2]| (f64::from(c[0]), f64::from(c[1]));
+        .draw()?;
+    chart.draw_series(
+        (0..b)
+            .flat_map(|by| (0..a).map(move |ax| (ax, by)))
+            .map(|(ax, by)| {
+                let p = pic
+                    .posterior
+                    .get((by * a + ax) as usize)
+                    .copied()
+                    .unwrap_or(pic.prior);
+                let (x, y) = (f64::from(ax) + 0.5, f64::from(by) + 0.5);
+                Rectangle::new(
+                    [(x, y), (x + 1.0, y + 1.0)],
+                    belief_colour(p, pic.prior).filled(),
+                )
+            }),
+    )?;
+    Ok(())
+}
+
+/// The centre of a 1-based cell on the chart.
+fn centre(c: [u32; 2]) -> (f64, f64) {
+    (f64::from(c[0]), f64::from(c[1]))
+}
+
+/// Each UAV's path from the start, a colour each, nudged a little so overlapping paths stay
+/// visible, older legs fainter.
+fn draw_paths(chart: &mut GridChart<'_, '_>, pic: &RunPicture) -> Result<(), DrawError> {
     let m = pic.paths.len().max(1) as f64;
     for (uav, waypoints) in pic.paths.iter().enumerate() {
         let colour = PALETTE[uav % COLOURS];
-        // Nudge each UAV's path a little so overlapping paths stay visible.
         let nudge = if m > 1.0 {
             (uav as f64 / (m - 1.0) - 0.5) * 0.3
         } else {
@@ -134,45 +171,52 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
                 (x + nudge, y + nudge)
             })
             .collect();
-        // Older legs fainter: the last 30 legs at full strength, earlier ones fading to 0.2. A
-        // leg flown again is drawn once, as strong as its latest flight: the figure of a long
-        // run holds at most one line per pair of neighbouring cells, not one per decision (a
-        // run of a million decisions drew a 30 MB SVG that took 0.5 GB to render).
-        let legs = waypoints.len();
-        let mut drawn = std::collections::BTreeSet::new();
-        let mut latest: Vec<(usize, f64)> = Vec::new();
-        for k in (0..legs).rev() {
-            let ends = if k == 0 {
-                [[1, 1], waypoints[0]]
-            } else {
-                [waypoints[k - 1], waypoints[k]]
-            };
-            let key = if ends[0] <= ends[1] {
-                ends
-            } else {
-                [ends[1], ends[0]]
-            };
-            if drawn.insert(key) {
-                let age = legs - k;
-                let alpha = if age <= 30 {
-                    1.0
-                } else {
-                    (30.0 / age as f64).max(0.2)
-                };
-                latest.push((k, alpha));
-            }
-        }
         // Oldest first, so that later legs are drawn over earlier ones.
-        for &(k, alpha) in latest.iter().rev() {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![points[k], points[k + 1]],
-                    colour.mix(alpha).stroke_width(2),
-                )))
-                .map_err(&e)?;
+        for &(k, alpha) in legs_to_draw(waypoints).iter().rev() {
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![points[k], points[k + 1]],
+                colour.mix(alpha).stroke_width(2),
+            )))?;
         }
     }
-    let mark = (cell_px / 4).max(3);
+    Ok(())
+}
+
+/// The legs of a path to draw, newest first, each with its strength: the last 30 legs at full
+/// strength, earlier ones fading to 0.2. A leg flown again is drawn once, as strong as its
+/// latest flight: the figure of a long run holds at most one line per pair of neighbouring
+/// cells, not one per decision (a run of a million decisions drew a 30 MB SVG that took 0.5 GB
+/// to render). Leg `k` ends at waypoint `k` (leg 0 starts at the start cell).
+fn legs_to_draw(waypoints: &[[u32; 2]]) -> Vec<(usize, f64)> {
+    let legs = waypoints.len();
+    let mut drawn = std::collections::BTreeSet::new();
+    let mut latest: Vec<(usize, f64)> = Vec::new();
+    for k in (0..legs).rev() {
+        let ends = if k == 0 {
+            [[1, 1], waypoints[0]]
+        } else {
+            [waypoints[k - 1], waypoints[k]]
+        };
+        let key = if ends[0] <= ends[1] {
+            ends
+        } else {
+            [ends[1], ends[0]]
+        };
+        if drawn.insert(key) {
+            let age = legs - k;
+            let alpha = if age <= 30 {
+                1.0
+            } else {
+                (30.0 / age as f64).max(0.2)
+            };
+            latest.push((k, alpha));
+        }
+    }
+    latest
+}
+
+/// The start, the fires, the fires found and the false confirmations.
+fn draw_marks(chart: &mut GridChart<'_, '_>, pic: &RunPicture, mark: u32) -> Result<(), DrawError> {
     // The start marks the centre of its cell, unless a fire or a confirmation marks that centre
     // too: then it moves to the cell's corner, smaller, so neither hides the other.
     let crowded = pic.fires.contains(&[1, 1]) || pic.confirmed.contains(&[1, 1]);
@@ -182,153 +226,117 @@ pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
     } else {
         (centre([1, 1]), mark as i32 + 3)
     };
-    chart
-        .draw_series(std::iter::once(TriangleMarker::new(
-            start,
-            start_size,
-            BLACK.filled(),
-        )))
-        .map_err(&e)?;
-    chart
-        .draw_series(pic.fires.iter().map(|&c| {
-            let (x, y) = centre(c);
-            Rectangle::new(
-                [(x - 0.44, y - 0.44), (x + 0.44, y + 0.44)],
-                BLACK.stroke_width(3),
-            )
-        }))
-        .map_err(&e)?;
-    let found = RGBColor(26, 150, 65);
-    let false_colour = RGBColor(197, 27, 125);
-    chart
-        .draw_series(
-            pic.confirmed
-                .iter()
-                .filter(|c| pic.fires.contains(c))
-                .map(|&c| Circle::new(centre(c), mark, found.filled())),
+    chart.draw_series(std::iter::once(TriangleMarker::new(
+        start,
+        start_size,
+        BLACK.filled(),
+    )))?;
+    chart.draw_series(pic.fires.iter().map(|&c| {
+        let (x, y) = centre(c);
+        Rectangle::new(
+            [(x - 0.44, y - 0.44), (x + 0.44, y + 0.44)],
+            BLACK.stroke_width(3),
         )
-        .map_err(&e)?;
-    chart
-        .draw_series(
-            pic.confirmed
-                .iter()
-                .filter(|c| !pic.fires.contains(c))
-                .map(|&c| Cross::new(centre(c), mark, false_colour.stroke_width(3))),
-        )
-        .map_err(&e)?;
+    }))?;
+    chart.draw_series(
+        pic.confirmed
+            .iter()
+            .filter(|c| pic.fires.contains(c))
+            .map(|&c| Circle::new(centre(c), mark, FOUND.filled())),
+    )?;
+    chart.draw_series(
+        pic.confirmed
+            .iter()
+            .filter(|c| !pic.fires.contains(c))
+            .map(|&c| Cross::new(centre(c), mark, FALSE_CONFIRMATION.stroke_width(3))),
+    )?;
+    Ok(())
+}
 
-    // The side panel: the colour bar, then the legend.
+/// The side panel's colour bar of the final belief, on a log scale, with the prior marked.
+fn draw_colour_bar(panel: &SidePanel<'_>, prior: f64) -> Result<(), DrawError> {
     let font = ("sans-serif", 13).into_font().color(&BLACK);
     let small = ("sans-serif", 11).into_font().color(&BLACK);
-    panel
-        .draw(&Text::new(
-            "final belief (log scale)",
-            (10, 20),
-            font.clone(),
-        ))
-        .map_err(&e)?;
+    panel.draw(&Text::new("final belief (log scale)", (10, 20), font))?;
     let (x0, x1, y0, bar_h) = (12i32, 212i32, 40i32, 16i32);
-    let lp = pic.prior.log10();
+    let lp = prior.log10();
     let lo = lp - DECADES_BELOW;
     let at = |l: f64| x0 + ((l - lo) / -lo * f64::from(x1 - x0)).round() as i32;
     for x in x0..x1 {
         let l = lo + f64::from(x - x0) / f64::from(x1 - x0) * -lo;
-        panel
-            .draw(&Rectangle::new(
-                [(x, y0), (x + 1, y0 + bar_h)],
-                belief_colour(10f64.powf(l), pic.prior).filled(),
-            ))
-            .map_err(&e)?;
+        panel.draw(&Rectangle::new(
+            [(x, y0), (x + 1, y0 + bar_h)],
+            belief_colour(10f64.powf(l), prior).filled(),
+        ))?;
     }
-    panel
-        .draw(&Rectangle::new(
-            [(x0, y0), (x1, y0 + bar_h)],
-            BLACK.mix(0.5).stroke_width(1),
-        ))
-        .map_err(&e)?;
+    panel.draw(&Rectangle::new(
+        [(x0, y0), (x1, y0 + bar_h)],
+        BLACK.mix(0.5).stroke_width(1),
+    ))?;
     for d in (lo.ceil() as i32)..=0 {
         let x = at(f64::from(d));
         if (x - at(lp)).abs() < 14 {
             continue;
         }
-        panel
-            .draw(&PathElement::new(
-                vec![(x, y0 + bar_h), (x, y0 + bar_h + 4)],
-                BLACK,
-            ))
-            .map_err(&e)?;
+        panel.draw(&PathElement::new(
+            vec![(x, y0 + bar_h), (x, y0 + bar_h + 4)],
+            BLACK,
+        ))?;
         let label = if d == 0 {
             "1".to_string()
         } else {
             format!("1e{d}")
         };
-        panel
-            .draw(&Text::new(label, (x - 10, y0 + bar_h + 6), small.clone()))
-            .map_err(&e)?;
+        panel.draw(&Text::new(label, (x - 10, y0 + bar_h + 6), small.clone()))?;
     }
     let xp = at(lp);
-    panel
-        .draw(&PathElement::new(
-            vec![(xp, y0 - 4), (xp, y0 + bar_h + 4)],
-            BLACK.stroke_width(2),
-        ))
-        .map_err(&e)?;
-    panel
-        .draw(&Text::new(
-            format!("prior {}", super::axis::tick(pic.prior)),
-            (xp - 30, y0 + bar_h + 20),
-            small.clone(),
-        ))
-        .map_err(&e)?;
+    panel.draw(&PathElement::new(
+        vec![(xp, y0 - 4), (xp, y0 + bar_h + 4)],
+        BLACK.stroke_width(2),
+    ))?;
+    panel.draw(&Text::new(
+        format!("prior {}", super::axis::tick(prior)),
+        (xp - 30, y0 + bar_h + 20),
+        small,
+    ))?;
+    Ok(())
+}
+
+/// The side panel's legend: the marks, then a line per UAV (the first 12).
+fn draw_legend(panel: &SidePanel<'_>, uavs: usize) -> Result<(), DrawError> {
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let small = ("sans-serif", 11).into_font().color(&BLACK);
+    let row =
+        |y: i32, label: &str| panel.draw(&Text::new(label.to_string(), (40, y - 7), font.clone()));
     let mut y = 120;
-    let row = |panel: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
-               y: i32,
-               label: &str|
-     -> Result<(), FigureError> {
-        panel
-            .draw(&Text::new(label.to_string(), (40, y - 7), font.clone()))
-            .map_err(draw_err(path))
-    };
-    panel
-        .draw(&Rectangle::new(
-            [(14, y - 7), (28, y + 7)],
-            BLACK.stroke_width(3),
-        ))
-        .map_err(&e)?;
-    row(&panel, y, "fire")?;
+    panel.draw(&Rectangle::new(
+        [(14, y - 7), (28, y + 7)],
+        BLACK.stroke_width(3),
+    ))?;
+    row(y, "fire")?;
     y += 24;
-    panel
-        .draw(&Circle::new((21, y), 6, found.filled()))
-        .map_err(&e)?;
-    row(&panel, y, "fire found (confirmed)")?;
+    panel.draw(&Circle::new((21, y), 6, FOUND.filled()))?;
+    row(y, "fire found (confirmed)")?;
     y += 24;
-    panel
-        .draw(&Cross::new((21, y), 6, false_colour.stroke_width(3)))
-        .map_err(&e)?;
-    row(&panel, y, "false confirmation")?;
+    panel.draw(&Cross::new((21, y), 6, FALSE_CONFIRMATION.stroke_width(3)))?;
+    row(y, "false confirmation")?;
     y += 24;
-    panel
-        .draw(&TriangleMarker::new((21, y), 7, BLACK.filled()))
-        .map_err(&e)?;
-    row(&panel, y, "start (cell 1, 1)")?;
+    panel.draw(&TriangleMarker::new((21, y), 7, BLACK.filled()))?;
+    row(y, "start (cell 1, 1)")?;
     y += 24;
-    let shown = pic.paths.len().min(12);
+    let shown = uavs.min(12);
     for uav in 0..shown {
         let c = PALETTE[uav % COLOURS];
-        panel
-            .draw(&PathElement::new(vec![(10, y), (32, y)], c.stroke_width(2)))
-            .map_err(&e)?;
-        row(&panel, y, &format!("UAV {uav}"))?;
+        panel.draw(&PathElement::new(vec![(10, y), (32, y)], c.stroke_width(2)))?;
+        row(y, &format!("UAV {uav}"))?;
         y += 20;
     }
-    if pic.paths.len() > shown {
-        row(&panel, y, &format!("... {} UAVs in all", pic.paths.len()))?;
+    if uavs > shown {
+        row(y, &format!("... {uavs} UAVs in all"))?;
         y += 20;
     }
-    panel
-        .draw(&Text::new("older legs fainter", (10, y + 4), small.clone()))
-        .map_err(&e)?;
-    root.present().map_err(&e)
+    panel.draw(&Text::new("older legs fainter", (10, y + 4), small))?;
+    Ok(())
 }
 
 /// The number of the cell centred at `x`, else nothing.
