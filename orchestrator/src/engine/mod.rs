@@ -905,13 +905,18 @@ pub fn run_one_traced<F: Fleet>(
     }
 }
 
+/// Where a run's trace events go: nowhere, or to the caller's function.
+type Trace<'t> = Option<&'t mut dyn FnMut(TraceEvent)>;
+
 /// The event loop of run number `run` of `cfg` on `fleet`, handing every event to `trace`: it
-/// waits where the fleet's answers are not there yet (see [`Fleet`]).
+/// waits where the fleet's answers are not there yet (see [`Fleet`]). All UAVs decide at
+/// `t = 0` in id order, then each arrival in time order (a batch of those that cannot influence
+/// each other at once), until every fire is confirmed or the time runs out.
 pub async fn drive_run<F: Fleet>(
     cfg: &RunConfig,
     fleet: &mut F,
     run: u64,
-    mut trace: Option<&mut dyn FnMut(TraceEvent)>,
+    mut trace: Trace<'_>,
 ) -> Result<RunRecord, F::Error> {
     let mut r = Run::new(cfg, run);
     if trace.is_some() {
@@ -922,61 +927,8 @@ pub async fn drive_run<F: Fleet>(
     // Without restarts nobody asks for an old message: the mark is at infinity from the start.
     r.update_keep_from(fleet);
     if let Some(t) = trace.as_deref_mut() {
-        t(TraceEvent::Start {
-            run,
-            seed: r.run_seed,
-            fires: r
-                .world
-                .fires()
-                .iter()
-                .map(|&c| r.grid.one_based(c))
-                .collect(),
-            grid: [r.grid.a, r.grid.b],
-            agents: cfg.agents,
-            sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
-            prior_map: cfg.prior_map.as_ref().map(|m| m.map.values().to_vec()),
-        });
+        t(start_event(cfg, &r));
     }
-    let emit = |r: &mut Run<'_>,
-                lost_before: usize,
-                restarted_before: usize,
-                decided: Option<(usize, f64, u32)>,
-                trace: &mut Option<&mut dyn FnMut(TraceEvent)>| {
-        let Some(t) = trace.as_deref_mut() else {
-            return;
-        };
-        for l in &r.lost[lost_before..] {
-            t(TraceEvent::Lost {
-                run,
-                t_s: l.t_s,
-                uav: l.uav,
-            });
-        }
-        for l in &r.restarted[restarted_before..] {
-            t(TraceEvent::Restarted {
-                run,
-                t_s: l.t_s,
-                uav: l.uav,
-            });
-        }
-        if let Some((uav, t_s, code)) = decided {
-            t(TraceEvent::decision(
-                r.run,
-                &r.grid,
-                uav,
-                r.flights[uav].position,
-                t_s,
-                code,
-                &r.out,
-            ));
-        }
-        // What the decision shared, after it.
-        if let Some(log) = r.traced_messages.as_mut() {
-            for event in log.drain(..) {
-                t(event);
-            }
-        }
-    };
     for uav in 0..r.flights.len() {
         let (l0, r0) = (r.lost.len(), r.restarted.len());
         r.apply_faults(fleet, 0.0)?;
@@ -995,71 +947,20 @@ pub async fn drive_run<F: Fleet>(
         // Losses first: a scheduled one at t comes before any event at t.
         let next_t_s = r.next_event().map_or(f64::INFINITY, |(_, t)| t);
         r.apply_faults(fleet, next_t_s.min(max_time_s))?;
-        let Some((uav, t_s)) = r.next_event() else {
+        let Some((uav, t_s)) = r.next_event().filter(|&(_, t_s)| t_s <= max_time_s) else {
             emit(&mut r, l0, r0, None, &mut trace);
             censored = true;
             break;
         };
-        if t_s > max_time_s {
-            emit(&mut r, l0, r0, None, &mut trace);
-            censored = true;
-            break;
-        }
         r.now_t_s = t_s;
-        let decided = match r.flights[uav].status {
+        match r.flights[uav].status {
             Status::Down { sample_code, .. } => {
                 r.resume(fleet, uav, t_s, sample_code).await?;
-                Some(sample_code)
+                let decided = r.is_flying(uav).then_some((uav, t_s, sample_code));
+                emit(&mut r, l0, r0, decided, &mut trace);
             }
-            Status::Flying => {
-                // This arrival and the next ones that cannot influence it or each other, all
-                // dispatched before any is taken (one at a time without lookahead).
-                let batch = r.batch(uav, t_s);
-                let mut sent = Vec::with_capacity(batch.len());
-                for &(u, t) in &batch {
-                    let cell = r.flights[u].target;
-                    let code = if r.sensor.sample(&r.world, cell) {
-                        sample::POSITIVE
-                    } else {
-                        sample::NEGATIVE
-                    };
-                    let outcome = r.dispatch(fleet, u, t, cell, code)?;
-                    sent.push((u, t, cell, code, outcome));
-                }
-                if let Some(next) = r.next_after(&batch) {
-                    fleet.prepare(next as u32)?;
-                }
-                for (k, (u, t, cell, code, outcome)) in sent.into_iter().enumerate() {
-                    if r.score.all_found() {
-                        // The search ended at an earlier arrival of the batch: this one never
-                        // happened. Its decision is taken (and dropped) to keep the fleet in step.
-                        r.unsampled += 1;
-                        if outcome == Outcome::Done {
-                            fleet.collect(u as u32, &mut r.out).await?;
-                        }
-                        continue;
-                    }
-                    let (l0, r0) = if k == 0 {
-                        (l0, r0)
-                    } else {
-                        (r.lost.len(), r.restarted.len())
-                    };
-                    r.now_t_s = t;
-                    let f = &mut r.flights[u];
-                    f.position = cell;
-                    f.in_flight = false;
-                    r.look(u as u32, cell, t);
-                    r.finish(fleet, u, t, code, outcome).await?;
-                    let decided = r.is_flying(u).then_some((u, t, code));
-                    emit(&mut r, l0, r0, decided, &mut trace);
-                }
-                continue;
-            }
-        };
-        let decided = decided
-            .filter(|_| r.is_flying(uav))
-            .map(|code| (uav, t_s, code));
-        emit(&mut r, l0, r0, decided, &mut trace);
+            Status::Flying => arrivals(&mut r, fleet, uav, t_s, (l0, r0), &mut trace).await?,
+        }
     }
     // Regression (CI of stop 22): an agent found dead while the run's last decisions were
     // taken was dropped from the run's losses, although its crash was reported for that run.
@@ -1078,6 +979,125 @@ pub async fn drive_run<F: Fleet>(
         });
     }
     Ok(record)
+}
+
+/// The trace's first event of a run: its seed, fires, grid, fleet, sensor and prior map.
+fn start_event(cfg: &RunConfig, r: &Run<'_>) -> TraceEvent {
+    TraceEvent::Start {
+        run: u64::from(r.run),
+        seed: r.run_seed,
+        fires: r
+            .world
+            .fires()
+            .iter()
+            .map(|&c| r.grid.one_based(c))
+            .collect(),
+        grid: [r.grid.a, r.grid.b],
+        agents: cfg.agents,
+        sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
+        prior_map: cfg.prior_map.as_ref().map(|m| m.map.values().to_vec()),
+    }
+}
+
+/// Hands `trace` what happened since the run held `lost_before` losses and `restarted_before`
+/// returns: those losses and returns, the decision `decided` (UAV, time, sample) if one was
+/// taken, then what it shared.
+fn emit(
+    r: &mut Run<'_>,
+    lost_before: usize,
+    restarted_before: usize,
+    decided: Option<(usize, f64, u32)>,
+    trace: &mut Trace<'_>,
+) {
+    let Some(t) = trace.as_deref_mut() else {
+        return;
+    };
+    // Runs are at most `config::MAX_RUNS`, so the header's u32 is the run's index.
+    let run = u64::from(r.run);
+    for l in &r.lost[lost_before..] {
+        t(TraceEvent::Lost {
+            run,
+            t_s: l.t_s,
+            uav: l.uav,
+        });
+    }
+    for l in &r.restarted[restarted_before..] {
+        t(TraceEvent::Restarted {
+            run,
+            t_s: l.t_s,
+            uav: l.uav,
+        });
+    }
+    if let Some((uav, t_s, code)) = decided {
+        t(TraceEvent::decision(
+            r.run,
+            &r.grid,
+            uav,
+            r.flights[uav].position,
+            t_s,
+            code,
+            &r.out,
+        ));
+    }
+    // What the decision shared, after it.
+    if let Some(log) = r.traced_messages.as_mut() {
+        for event in log.drain(..) {
+            t(event);
+        }
+    }
+}
+
+/// UAV `uav`'s arrival at `t_s` and the next ones that cannot influence it or each other: each
+/// sampled and dispatched before any decision is taken (one at a time without lookahead), then
+/// each taken in order. `before` is what the run held before this step (see [`emit`]).
+async fn arrivals<F: Fleet>(
+    r: &mut Run<'_>,
+    fleet: &mut F,
+    uav: usize,
+    t_s: f64,
+    before: (usize, usize),
+    trace: &mut Trace<'_>,
+) -> Result<(), F::Error> {
+    let batch = r.batch(uav, t_s);
+    let mut sent = Vec::with_capacity(batch.len());
+    for &(u, t) in &batch {
+        let cell = r.flights[u].target;
+        let code = if r.sensor.sample(&r.world, cell) {
+            sample::POSITIVE
+        } else {
+            sample::NEGATIVE
+        };
+        let outcome = r.dispatch(fleet, u, t, cell, code)?;
+        sent.push((u, t, cell, code, outcome));
+    }
+    if let Some(next) = r.next_after(&batch) {
+        fleet.prepare(next as u32)?;
+    }
+    for (k, (u, t, cell, code, outcome)) in sent.into_iter().enumerate() {
+        if r.score.all_found() {
+            // The search ended at an earlier arrival of the batch: this one never happened.
+            // Its decision is taken (and dropped) to keep the fleet in step.
+            r.unsampled += 1;
+            if outcome == Outcome::Done {
+                fleet.collect(u as u32, &mut r.out).await?;
+            }
+            continue;
+        }
+        let (l0, r0) = if k == 0 {
+            before
+        } else {
+            (r.lost.len(), r.restarted.len())
+        };
+        r.now_t_s = t;
+        let f = &mut r.flights[u];
+        f.position = cell;
+        f.in_flight = false;
+        r.look(u as u32, cell, t);
+        r.finish(fleet, u, t, code, outcome).await?;
+        let decided = r.is_flying(u).then_some((u, t, code));
+        emit(r, l0, r0, decided, trace);
+    }
+    Ok(())
 }
 
 #[cfg(test)]
