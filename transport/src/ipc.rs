@@ -720,6 +720,11 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
             Err(e) => Err(iox("waiting for a reply")(e)),
         }
     }
+
+    /// Every service is in this host's shared memory.
+    fn in_shared_memory(&self) -> bool {
+        true
+    }
 }
 
 impl crate::link::AgentLink for AgentPorts {

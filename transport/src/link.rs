@@ -89,6 +89,30 @@ pub trait OrchestratorLink {
 
     /// Sleeps until an agent signals a reply or `timeout` passes.
     fn wait(&self, timeout: Duration) -> Result<(), TransportError>;
+
+    /// Whether agent `uav`'s session is known gone (its process ended or its link was cut),
+    /// learnt from the transport itself. By default never: where every agent is a child of
+    /// the orchestrator (iceoryx2 on one host), its exit status tells instead.
+    fn vanished(&self, _uav: u32) -> bool {
+        false
+    }
+
+    /// Waits, within the transport's own bound, until agent `uav`'s last session is seen gone,
+    /// before the agent is started again (a restarted agent must not share its keys with a
+    /// session that lingers, nor be taken for lost when that session's token vanishes).
+    /// Whether it is gone. By default at once: a dead child holds no session.
+    fn await_gone(&self, _uav: u32) -> bool {
+        true
+    }
+
+    /// Forgets what was seen of agent `uav`'s session, before it is started again.
+    fn forget(&self, _uav: u32) {}
+
+    /// Whether the transport lives in this host's shared memory, so that what a dead agent
+    /// left there is the orchestrator's to remove. By default not.
+    fn in_shared_memory(&self) -> bool {
+        false
+    }
 }
 
 /// A failure of the transport.

@@ -473,6 +473,28 @@ impl OrchestratorLink for ZenohOrchestrator {
         self.signal.wait(timeout);
         Ok(())
     }
+
+    /// Its liveliness token vanished ([`ZenohOrchestrator::has_vanished`]).
+    fn vanished(&self, uav: u32) -> bool {
+        self.has_vanished(uav)
+    }
+
+    /// A killed process sends nothing over UDP: its session and tokens linger until Zenoh's
+    /// lease runs out. Waits at most twice [`LEASE`].
+    fn await_gone(&self, uav: u32) -> bool {
+        let deadline = std::time::Instant::now() + 2 * LEASE;
+        while self.is_alive(uav) {
+            if std::time::Instant::now() >= deadline {
+                return false;
+            }
+            self.signal.wait(Duration::from_millis(20));
+        }
+        true
+    }
+
+    fn forget(&self, uav: u32) {
+        ZenohOrchestrator::forget(self, uav);
+    }
 }
 
 /// An agent's end over Zenoh.

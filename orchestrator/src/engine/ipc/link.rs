@@ -1,6 +1,7 @@
 //! Which transport carries a fleet's messages: iceoryx2 on one host, or Zenoh (issue 16) to
 //! agents that may live on other hosts. The fleet talks to either through
-//! [`arson_transport::link::OrchestratorLink`].
+//! [`arson_transport::link::OrchestratorLink`], liveness and clean-up included: this enum only
+//! forwards each call to the transport it holds.
 
 use std::time::Duration;
 
@@ -18,49 +19,6 @@ pub(super) enum Link {
     Shm(Box<OrchestratorPorts>),
     /// Zenoh: agents connect to the orchestrator's endpoint, from this host or another.
     Zenoh(ZenohOrchestrator),
-}
-
-impl Link {
-    /// Whether the link lives in this host's shared memory (whose leftovers the fleet removes).
-    pub(super) fn is_shm(&self) -> bool {
-        matches!(self, Link::Shm(_))
-    }
-
-    /// Whether agent `uav`'s session is known gone (Zenoh's liveliness: its process ended or
-    /// its link was cut); never under iceoryx2, where a child's exit status tells.
-    pub(super) fn vanished(&self, uav: u32) -> bool {
-        match self {
-            Link::Shm(_) => false,
-            Link::Zenoh(z) => z.has_vanished(uav),
-        }
-    }
-}
-
-impl Link {
-    /// Waits, at most twice Zenoh's lease, until agent `uav`'s last session is seen gone (a
-    /// killed process sends nothing over UDP: its session and tokens linger until the lease
-    /// runs out, and a restarted agent must not share its keys with them, nor be taken for lost
-    /// when the old token vanishes). Whether it is gone; at once under iceoryx2.
-    pub(super) fn await_gone(&self, uav: u32) -> bool {
-        let Link::Zenoh(z) = self else {
-            return true;
-        };
-        let deadline = std::time::Instant::now() + 2 * arson_transport::zenoh_link::LEASE;
-        while z.is_alive(uav) {
-            if std::time::Instant::now() >= deadline {
-                return false;
-            }
-            let _ = z.wait(std::time::Duration::from_millis(20));
-        }
-        true
-    }
-
-    /// Forgets what was seen of agent `uav`'s session, before it is started again.
-    pub(super) fn forget(&self, uav: u32) {
-        if let Link::Zenoh(z) = self {
-            z.forget(uav);
-        }
-    }
 }
 
 impl OrchestratorLink for Link {
@@ -101,6 +59,34 @@ impl OrchestratorLink for Link {
         match self {
             Link::Shm(p) => p.wait(timeout),
             Link::Zenoh(z) => z.wait(timeout),
+        }
+    }
+
+    fn vanished(&self, uav: u32) -> bool {
+        match self {
+            Link::Shm(p) => p.vanished(uav),
+            Link::Zenoh(z) => z.vanished(uav),
+        }
+    }
+
+    fn await_gone(&self, uav: u32) -> bool {
+        match self {
+            Link::Shm(p) => p.await_gone(uav),
+            Link::Zenoh(z) => OrchestratorLink::await_gone(z, uav),
+        }
+    }
+
+    fn forget(&self, uav: u32) {
+        match self {
+            Link::Shm(p) => p.forget(uav),
+            Link::Zenoh(z) => OrchestratorLink::forget(z, uav),
+        }
+    }
+
+    fn in_shared_memory(&self) -> bool {
+        match self {
+            Link::Shm(p) => p.in_shared_memory(),
+            Link::Zenoh(z) => z.in_shared_memory(),
         }
     }
 }

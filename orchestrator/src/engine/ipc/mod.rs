@@ -392,7 +392,11 @@ impl IpcFleet {
 
     /// Removes what dead agents left in shared memory (nothing to do over Zenoh).
     fn clean(&self, what: &str, wipe: bool) {
-        if self.ports.as_ref().is_none_or(Link::is_shm) {
+        if self
+            .ports
+            .as_ref()
+            .is_none_or(OrchestratorLink::in_shared_memory)
+        {
             clean(&self.experiment, what, wipe);
         }
     }
