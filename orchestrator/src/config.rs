@@ -966,18 +966,111 @@ fn validate_maps(
 }
 
 /// Validates raw options into a configuration, or names the first parameter that is wrong.
-/// A prior map or a fire map is read from its file here.
+/// A prior map or a fire map is read from its file here. The steps, in the order their
+/// refusals come: the fleet and policy, the grid, the flight, the sensor, the fires and prior,
+/// the planner, the experiment, the engine, faults and channel, then what depends on all of
+/// them (the engine's peer queues, the runs in flight).
 pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let agents = count("agents", raw.agents, 1, MAX_AGENTS as u64)? as u32;
-    let policy_name = raw.policy.as_deref().unwrap_or("greedy");
-    let policy = PolicyKind::from_name(policy_name).ok_or_else(|| {
+    let policy = validate_policy(raw)?;
+    let grid = validate_grid(raw, agents)?;
+    let speed_mps = positive("speed", raw.speed, 22.0)?;
+    let circle_m = positive("circle-m", raw.circle_m, 100.0)?;
+    let (p_tp, p_fp) = validate_sensor(raw)?;
+    let cells = u64::from(grid.a) * u64::from(grid.b);
+    if u64::from(agents) > cells {
+        return Err(invalid(
+            "agents",
+            agents,
+            format!(
+                "at most one UAV per cell: the grid {}x{} has {cells} cells",
+                grid.a, grid.b
+            ),
+        ));
+    }
+    let Prior {
+        fires,
+        prior,
+        prior_map,
+        fire_map,
+        p_sure,
+    } = validate_prior(raw, &grid)?;
+    let planner = validate_planner(raw)?;
+    let runs = count("runs", raw.runs, 100, MAX_RUNS)?;
+    let seed = raw.seed.unwrap_or(0);
+    let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
+    let transport = validate_transport(raw, agents)?;
+    if policy == PolicyKind::Coverage && agents > grid.a {
+        return Err(invalid(
+            "agents",
+            agents,
+            format!(
+                "at most A = {} for coverage, which gives each UAV a strip of columns",
+                grid.a
+            ),
+        ));
+    }
+    let faults = validate_faults(raw, agents)?;
+    let channel = validate_channel(raw)?;
+    let mut cfg = RunConfig {
+        faults,
+        channel,
+        lockstep: raw.lockstep.unwrap_or(false),
+        in_flight: 1,
+        agents,
+        policy,
+        grid_a: grid.a,
+        grid_b: grid.b,
+        cell_m: grid.cell_m,
+        speed_mps,
+        circle_m,
+        p_tp,
+        p_fp,
+        prior,
+        prior_map,
+        fire_map,
+        p_sure,
+        fires,
+        plan_len: planner.plan_len,
+        replan_every: planner.replan_every,
+        pso_particles: planner.pso_particles,
+        pso_iterations: planner.pso_iterations,
+        pso_w: planner.pso_w,
+        pso_c1: planner.pso_c1,
+        pso_c2: planner.pso_c2,
+        runs,
+        seed,
+        max_time_h,
+        transport,
+    };
+    if transport.is_multi_process() && cfg.peer_buffer() > crate::ipc_limits::MAX_PEER_BUFFER {
+        return Err(invalid(
+            "circle-m",
+            circle_m,
+            "with --transport ipc, a loiter circle and cell not so small against the area that one UAV \
+             could decide over 4096 times during another's longest flight (use inproc)",
+        ));
+    }
+    cfg.in_flight = validate_in_flight(raw.in_flight, &cfg)?;
+    Ok(cfg)
+}
+
+/// `policy`: a name of [`PolicyKind::ALL`] (default greedy).
+fn validate_policy(raw: &RawConfig) -> Result<PolicyKind, ConfigError> {
+    let name = raw.policy.as_deref().unwrap_or("greedy");
+    PolicyKind::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
         invalid(
             "policy",
-            format!("{policy_name:?}"),
+            format!("{name:?}"),
             format!("one of {}", names.join(", ")),
         )
-    })?;
+    })
+}
+
+/// `grid` (at most 2^31 cells, and a model of `agents` UAVs that fits the memory budget) and
+/// `cell-m` (the area's diagonal finite).
+fn validate_grid(raw: &RawConfig, agents: u32) -> Result<Grid, ConfigError> {
     let (grid_a, grid_b) = parse_grid(raw.grid.as_deref().unwrap_or("10x10"))?;
     let cells = u64::from(grid_a) * u64::from(grid_b);
     if cells > 1 << 31 {
@@ -1010,8 +1103,15 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             "small enough that the area's diagonal is finite",
         ));
     }
-    let speed_mps = positive("speed", raw.speed, 22.0)?;
-    let circle_m = positive("circle-m", raw.circle_m, 100.0)?;
+    Ok(Grid {
+        a: grid_a,
+        b: grid_b,
+        cell_m,
+    })
+}
+
+/// `ptp` and `pfp`, probabilities with P_TP above P_FP (an informative sensor).
+fn validate_sensor(raw: &RawConfig) -> Result<(f64, f64), ConfigError> {
     let p_tp = probability("ptp", raw.ptp, 0.9)?;
     let p_fp = probability("pfp", raw.pfp, 0.05)?;
     if p_tp <= p_fp {
@@ -1021,13 +1121,23 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             format!("above pfp = {p_fp} (a sensor must be informative)"),
         ));
     }
-    if u64::from(agents) > cells {
-        return Err(invalid(
-            "agents",
-            agents,
-            format!("at most one UAV per cell: the grid {grid_a}x{grid_b} has {cells} cells"),
-        ));
-    }
+    Ok((p_tp, p_fp))
+}
+
+/// The fires and what is believed of them before the search.
+struct Prior {
+    fires: u32,
+    prior: f64,
+    prior_map: Option<MapFile>,
+    fire_map: Option<MapFile>,
+    p_sure: f64,
+}
+
+/// `fires`, the maps, `prior` (the prior map's mean, else given, else fires / (A B)) and
+/// `p-sure` (above every cell's prior, below 1).
+fn validate_prior(raw: &RawConfig, grid: &Grid) -> Result<Prior, ConfigError> {
+    let (grid_a, grid_b) = (grid.a, grid.b);
+    let cells = u64::from(grid_a) * u64::from(grid_b);
     let fires = count("fires", raw.fires, 1, cells.min(MAX_FIRES as u64))? as u32;
     // The default prior, fires / (A B), is below 1 only with fewer fires than cells: without
     // --prior, that is what the user set wrong (the grid for one cell, else the fires).
@@ -1050,12 +1160,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             )
         });
     }
-    let grid = Grid {
-        a: grid_a,
-        b: grid_b,
-        cell_m,
-    };
-    let (prior_map, fire_map) = validate_maps(raw, &grid, fires)?;
+    let (prior_map, fire_map) = validate_maps(raw, grid, fires)?;
     let prior = match &prior_map {
         Some(m) => m.map.mean(),
         None => raw.prior.unwrap_or(f64::from(fires) / cells as f64),
@@ -1078,6 +1183,28 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             },
         ));
     }
+    Ok(Prior {
+        fires,
+        prior,
+        prior_map,
+        fire_map,
+        p_sure,
+    })
+}
+
+/// The planned policies' options.
+struct Planner {
+    plan_len: u32,
+    replan_every: u32,
+    pso_particles: u32,
+    pso_iterations: u32,
+    pso_w: f64,
+    pso_c1: f64,
+    pso_c2: f64,
+}
+
+/// `plan-len`, `replan-every` (at most the plan's length) and the PSO's options.
+fn validate_planner(raw: &RawConfig) -> Result<Planner, ConfigError> {
     let plan_len = count("plan-len", raw.plan_len, 5, MAX_PLAN_LEN as u64)? as u32;
     let replan_every = count(
         "replan-every",
@@ -1085,14 +1212,20 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         u64::from(plan_len),
         u64::from(plan_len),
     )? as u32;
-    let pso_particles = count("pso-particles", raw.pso_particles, 30, 100_000)? as u32;
-    let pso_iterations = count("pso-iterations", raw.pso_iterations, 50, 100_000)? as u32;
-    let pso_w = coefficient("pso-w", raw.pso_w, 0.72)?;
-    let pso_c1 = coefficient("pso-c1", raw.pso_c1, 1.49)?;
-    let pso_c2 = coefficient("pso-c2", raw.pso_c2, 1.49)?;
-    let runs = count("runs", raw.runs, 100, MAX_RUNS)?;
-    let seed = raw.seed.unwrap_or(0);
-    let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
+    Ok(Planner {
+        plan_len,
+        replan_every,
+        pso_particles: count("pso-particles", raw.pso_particles, 30, 100_000)? as u32,
+        pso_iterations: count("pso-iterations", raw.pso_iterations, 50, 100_000)? as u32,
+        pso_w: coefficient("pso-w", raw.pso_w, 0.72)?,
+        pso_c1: coefficient("pso-c1", raw.pso_c1, 1.49)?,
+        pso_c2: coefficient("pso-c2", raw.pso_c2, 1.49)?,
+    })
+}
+
+/// `transport` (default ipc), and at most [`crate::ipc_limits::MAX_IPC_AGENTS`] UAVs with one
+/// process each.
+fn validate_transport(raw: &RawConfig, agents: u32) -> Result<Transport, ConfigError> {
     let transport = match raw.transport.as_deref().unwrap_or("ipc") {
         "inproc" => Transport::Inproc,
         "ipc" => Transport::Ipc,
@@ -1116,57 +1249,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             ),
         ));
     }
-    if policy == PolicyKind::Coverage && agents > grid_a {
-        return Err(invalid(
-            "agents",
-            agents,
-            format!("at most A = {grid_a} for coverage, which gives each UAV a strip of columns"),
-        ));
-    }
-    let faults = validate_faults(raw, agents)?;
-    let channel = validate_channel(raw)?;
-    let cfg = RunConfig {
-        faults,
-        channel,
-        lockstep: raw.lockstep.unwrap_or(false),
-        in_flight: 1,
-        agents,
-        policy,
-        grid_a,
-        grid_b,
-        cell_m,
-        speed_mps,
-        circle_m,
-        p_tp,
-        p_fp,
-        prior,
-        prior_map,
-        fire_map,
-        p_sure,
-        fires,
-        plan_len,
-        replan_every,
-        pso_particles,
-        pso_iterations,
-        pso_w,
-        pso_c1,
-        pso_c2,
-        runs,
-        seed,
-        max_time_h,
-        transport,
-    };
-    if transport.is_multi_process() && cfg.peer_buffer() > crate::ipc_limits::MAX_PEER_BUFFER {
-        return Err(invalid(
-            "circle-m",
-            circle_m,
-            "with --transport ipc, a loiter circle and cell not so small against the area that one UAV \
-             could decide over 4096 times during another's longest flight (use inproc)",
-        ));
-    }
-    let mut cfg = cfg;
-    cfg.in_flight = validate_in_flight(raw.in_flight, &cfg)?;
-    Ok(cfg)
+    Ok(transport)
 }
 
 /// `in-flight`: 1 to [`MAX_IN_FLIGHT`] runs, within the peer queues' depth and the shared

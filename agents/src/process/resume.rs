@@ -14,8 +14,25 @@ use crate::agent::Agent;
 use crate::config::AgentConfig;
 use crate::journal::{self, Record, slot_journal_path};
 
+/// What a `RESUME` asks for: the run to take up, who is alive, the losses and returns so far,
+/// and how many decisions the orchestrator saw completed.
+#[derive(Clone, Copy)]
+struct ResumeRequest<'a> {
+    config: &'a AgentConfig,
+    start: &'a RunStart,
+    alive: &'a [u64; AGENT_SET_WORDS],
+    notices: Option<&'a [Notice]>,
+    completed_decisions: u64,
+}
+
+/// Why a restart could not take up its run: the agent refuses the `RESUME` with this error code
+/// and detail (the reasons are logged where they are found).
+struct Refusal(u32, u64);
+
 impl Host {
-    /// Takes up a run after a restart: replay, then catch up from the live UAVs.
+    /// Takes up a run after a restart: the journal replayed (or the run rebuilt from the live
+    /// UAVs), the notices and who is alive applied, the store of what others may ask for made
+    /// again, the journal rewritten, then the catch-up from the live UAVs.
     pub(super) fn resume(
         &mut self,
         ports: &impl AgentLink,
@@ -28,8 +45,7 @@ impl Host {
             return self.refuse(ports, error::OUT_OF_ORDER, 0);
         };
         let config = agent.config().clone();
-        let dir = dir.clone();
-        let path = slot_journal_path(&dir, self.uav, self.slot);
+        let path = slot_journal_path(dir, self.uav, self.slot);
         let read = journal::read(&path)?;
         let (run_at, run_records) = read.restorable(config.experiment_id, start.header.run);
         if read.skipped_bytes > 0 {
@@ -41,86 +57,20 @@ impl Host {
                 path.display()
             );
         }
-        let replayed = match journal::replay::replay(
-            config.clone(),
+        let taken_up = ResumeRequest {
+            config: &config,
             start,
-            &run_records,
-            cmd.completed_decisions,
-        ) {
+            alive,
+            notices,
+            completed_decisions: cmd.completed_decisions,
+        };
+        let replayed = match self.replay_or_rebuild(ports, &taken_up, &path, &run_records) {
             Ok(r) => r,
-            Err(e) => {
-                let checkpoint = run_records
-                    .iter()
-                    .rfind(|r| matches!(r, Record::Checkpoint { .. }));
-                // The journal is corrupt or gone: the other UAVs hold everything this one
-                // published and heard (under the perfect channel), so the run is taken again
-                // from that.
-                if !run_records.is_empty() {
-                    tracing::warn!(
-                        uav = self.uav,
-                        "journal {} cannot be replayed ({e}): rebuilding the run from what \
-                             the other UAVs hold",
-                        path.display()
-                    );
-                } else {
-                    // Restarted on another host (or with another --journal-dir).
-                    tracing::info!(
-                        uav = self.uav,
-                        "journal {} holds nothing of this run (a restart on another host?): \
-                             rebuilding the run from what the other UAVs hold",
-                        path.display()
-                    );
-                }
-                match self.rebuild_from_peers(
-                    ports,
-                    &config,
-                    start,
-                    alive,
-                    notices,
-                    cmd.completed_decisions,
-                    checkpoint,
-                ) {
-                    Ok(r) => r,
-                    Err(why) => {
-                        tracing::error!(
-                            uav = self.uav,
-                            "cannot resume: the journal cannot be replayed ({e}) and the run \
-                             cannot be rebuilt from the other UAVs ({why})"
-                        );
-                        return self.refuse(ports, error::RESUME_FAILED, 0);
-                    }
-                }
-            }
+            Err(Refusal(code, detail)) => return self.refuse(ports, code, detail),
         };
         let mut agent = replayed.agent;
         let mut records = replayed.records;
-        // Notices sent while this process was down: who is lost now, and who is alive.
-        for notice in std::mem::take(&mut self.notices) {
-            match notice {
-                Record::PeerLost {
-                    uav,
-                    first_invalid_seq,
-                } => agent.peer_lost(uav, first_invalid_seq),
-                Record::PeerBack { uav } => agent.peer_back(uav),
-                _ => continue,
-            }
-            records.push(notice);
-        }
-        for peer in 0..config.agents {
-            if peer == self.uav {
-                continue;
-            }
-            if set_contains(alive, peer) {
-                agent.peer_back(peer);
-                records.push(Record::PeerBack { uav: peer });
-            } else if !agent.is_lost(peer) {
-                agent.peer_lost(peer, u64::MAX);
-                records.push(Record::PeerLost {
-                    uav: peer,
-                    first_invalid_seq: u64::MAX,
-                });
-            }
-        }
+        self.apply_liveness(&mut agent, &mut records, &config, alive);
         self.store = vec![Vec::new(); config.agents as usize];
         let held = replayed.kept.iter().chain(&replayed.published);
         for msg in held.chain(&replayed.received) {
@@ -166,6 +116,93 @@ impl Host {
         let mut r = Reply::new(self.header(), reply::RESUMED);
         r.detail = caught_up.min(u64::from(u32::MAX)) as u32;
         self.send(ports, &r)
+    }
+
+    /// The run replayed from the journal's `run_records` (of the journal at `path`), or, when
+    /// they cannot be replayed (corrupt, or none: a restart on another host), rebuilt from what
+    /// the other UAVs hold (under the perfect channel, everything this one published and heard).
+    fn replay_or_rebuild(
+        &mut self,
+        ports: &impl AgentLink,
+        request: &ResumeRequest<'_>,
+        path: &std::path::Path,
+        run_records: &[Record],
+    ) -> Result<journal::replay::Replayed, Refusal> {
+        let replay = journal::replay::replay(
+            request.config.clone(),
+            request.start,
+            run_records,
+            request.completed_decisions,
+        );
+        let e = match replay {
+            Ok(r) => return Ok(r),
+            Err(e) => e,
+        };
+        let checkpoint = run_records
+            .iter()
+            .rfind(|r| matches!(r, Record::Checkpoint { .. }));
+        if !run_records.is_empty() {
+            tracing::warn!(
+                uav = self.uav,
+                "journal {} cannot be replayed ({e}): rebuilding the run from what the other \
+                 UAVs hold",
+                path.display()
+            );
+        } else {
+            tracing::info!(
+                uav = self.uav,
+                "journal {} holds nothing of this run (a restart on another host?): rebuilding \
+                 the run from what the other UAVs hold",
+                path.display()
+            );
+        }
+        self.rebuild_from_peers(ports, request, checkpoint)
+            .map_err(|why| {
+                tracing::error!(
+                    uav = self.uav,
+                    "cannot resume: the journal cannot be replayed ({e}) and the run cannot be \
+                 rebuilt from the other UAVs ({why})"
+                );
+                Refusal(error::RESUME_FAILED, 0)
+            })
+    }
+
+    /// Applies to the taken-up `agent` (and its `records`) the notices sent while this process
+    /// was down, then who is alive now: every other UAV in `alive` is back, every other one
+    /// lost (from its first message on, if it was not already).
+    fn apply_liveness(
+        &mut self,
+        agent: &mut Agent,
+        records: &mut Vec<Record>,
+        config: &AgentConfig,
+        alive: &[u64; AGENT_SET_WORDS],
+    ) {
+        for notice in std::mem::take(&mut self.notices) {
+            match notice {
+                Record::PeerLost {
+                    uav,
+                    first_invalid_seq,
+                } => agent.peer_lost(uav, first_invalid_seq),
+                Record::PeerBack { uav } => agent.peer_back(uav),
+                _ => continue,
+            }
+            records.push(notice);
+        }
+        for peer in 0..config.agents {
+            if peer == self.uav {
+                continue;
+            }
+            if set_contains(alive, peer) {
+                agent.peer_back(peer);
+                records.push(Record::PeerBack { uav: peer });
+            } else if !agent.is_lost(peer) {
+                agent.peer_lost(peer, u64::MAX);
+                records.push(Record::PeerLost {
+                    uav: peer,
+                    first_invalid_seq: u64::MAX,
+                });
+            }
+        }
     }
 
     /// Asks every live UAV (request-response) for what it published after its last message this
@@ -271,17 +308,19 @@ impl Host {
     /// publish again must be what the others heard from it, else the rebuild is refused (a
     /// limited channel may have kept some of it from every live UAV; the others keep messages
     /// only back to the checkpoints the orchestrator's mark allows).
-    #[allow(clippy::too_many_arguments)]
     fn rebuild_from_peers(
         &mut self,
         ports: &impl AgentLink,
-        config: &AgentConfig,
-        start: &RunStart,
-        alive: &[u64; AGENT_SET_WORDS],
-        notices: Option<&[Notice]>,
-        completed_decisions: u64,
+        request: &ResumeRequest<'_>,
         checkpoint: Option<&Record>,
     ) -> Result<journal::replay::Replayed, String> {
+        let ResumeRequest {
+            config,
+            start,
+            alive,
+            notices,
+            completed_decisions,
+        } = *request;
         let notices = notices.ok_or_else(|| {
             format!(
                 "the run had more than {MAX_NOTICES} losses and returns, more than RESUME carries"
