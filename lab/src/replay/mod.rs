@@ -315,63 +315,88 @@ pub fn read_run_from(
                 return Err(ReplayError::NotAnEvent { line: n, source });
             }
         };
+        let of_run = event_run(&event);
         if let Some(o) = &out
-            && event_run(&event) == wanted
+            && of_run == wanted
             && let Err(what) = fits(&event, o.grid, o.agents)
         {
             return Err(ReplayError::OutOfRun { line: n, what });
         }
-        match event {
-            TraceEvent::Build { .. } => {}
-            TraceEvent::Start {
-                run: r,
-                seed,
-                fires,
-                grid,
-                agents,
-                sensor,
-                prior_map,
-            } => {
-                held.push(r);
-                if wanted.is_none() {
-                    wanted = Some(r);
-                }
-                let run = wanted.unwrap_or(r);
-                let cells = grid[0] as usize * grid[1] as usize;
-                if r == run {
-                    start_fits(grid, &fires)
-                        .map_err(|what| ReplayError::OutOfRun { line: n, what })?;
-                }
-                if r == run
-                    && let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells)
-                {
-                    return Err(ReplayError::PriorMap { run, got, cells });
-                }
-                if r == run {
-                    out = Some(TracedRun {
-                        run,
-                        seed,
-                        grid,
-                        agents,
-                        model: arson_agents::SensorModel {
-                            p_tp: sensor[0],
-                            p_fp: sensor[1],
-                            prior: sensor[2],
-                            p_sure: sensor[3],
-                        },
-                        prior_map,
-                        fires,
-                        decisions: Vec::new(),
-                        messages: Vec::new(),
-                        lost: Vec::new(),
-                        restarted: Vec::new(),
-                        end: None,
-                        cut_line: false,
-                    });
-                }
+        if let TraceEvent::Start { run: r, .. } = event {
+            held.push(r);
+            let run = *wanted.get_or_insert(r);
+            if r == run {
+                out = Some(TracedRun::started(n, event)?);
             }
+        } else if let Some(o) = out
+            .as_mut()
+            .filter(|_| of_run.is_some() && of_run == wanted)
+            && o.take(event, parts)
+        {
+            // Nothing of a run comes after its end: the rest is not read.
+            break;
+        }
+    }
+    let mut out = out.ok_or(ReplayError::NoRun {
+        run: run.unwrap_or(0),
+        held,
+    })?;
+    out.cut_line = cut_line;
+    Ok(out)
+}
+
+impl TracedRun {
+    /// The run that the trace's `Start` event at line `line` begins, its grid, fires and prior
+    /// map checked.
+    fn started(line: usize, start: TraceEvent) -> Result<Self, ReplayError> {
+        let TraceEvent::Start {
+            run,
+            seed,
+            fires,
+            grid,
+            agents,
+            sensor,
+            prior_map,
+        } = start
+        else {
+            return Err(ReplayError::OutOfRun {
+                line,
+                what: "not a run's start".into(),
+            });
+        };
+        start_fits(grid, &fires).map_err(|what| ReplayError::OutOfRun { line, what })?;
+        let cells = grid[0] as usize * grid[1] as usize;
+        if let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells) {
+            return Err(ReplayError::PriorMap { run, got, cells });
+        }
+        Ok(TracedRun {
+            run,
+            seed,
+            grid,
+            agents,
+            model: arson_agents::SensorModel {
+                p_tp: sensor[0],
+                p_fp: sensor[1],
+                prior: sensor[2],
+                p_sure: sensor[3],
+            },
+            prior_map,
+            fires,
+            decisions: Vec::new(),
+            messages: Vec::new(),
+            lost: Vec::new(),
+            restarted: Vec::new(),
+            end: None,
+            cut_line: false,
+        })
+    }
+
+    /// Takes one event of this run (its messages only when `parts` asks for them); whether it
+    /// was the run's end.
+    fn take(&mut self, event: TraceEvent, parts: Parts) -> bool {
+        match event {
+            TraceEvent::Build { .. } | TraceEvent::Start { .. } => {}
             TraceEvent::Decision {
-                run: r,
                 t_s,
                 uav,
                 cell,
@@ -379,20 +404,15 @@ pub fn read_run_from(
                 next,
                 confirmed,
                 ..
-            } => {
-                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
-                    o.decisions.push(TracedDecision {
-                        t_s,
-                        uav,
-                        cell,
-                        sample,
-                        next,
-                        confirmed,
-                    });
-                }
-            }
+            } => self.decisions.push(TracedDecision {
+                t_s,
+                uav,
+                cell,
+                sample,
+                next,
+                confirmed,
+            }),
             TraceEvent::Message {
-                run: r,
                 t_s,
                 uav,
                 kind,
@@ -402,13 +422,11 @@ pub fn read_run_from(
                 to,
                 due_s,
                 dropped,
+                ..
             } => {
-                if let Some(o) = out
-                    .as_mut()
-                    .filter(|_| Some(r) == wanted && parts == Parts::All)
-                {
+                if parts == Parts::All {
                     let due = |i: usize| due_s.get(i).copied().or(sent_s).unwrap_or(t_s);
-                    o.messages.push(TracedMessage {
+                    self.messages.push(TracedMessage {
                         t_s,
                         uav,
                         kind,
@@ -419,42 +437,26 @@ pub fn read_run_from(
                     });
                 }
             }
-            TraceEvent::Lost { run: r, t_s, uav } => {
-                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
-                    o.lost.push((t_s, uav));
-                }
-            }
-            TraceEvent::Restarted { run: r, t_s, uav } => {
-                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
-                    o.restarted.push((t_s, uav));
-                }
-            }
+            TraceEvent::Lost { t_s, uav, .. } => self.lost.push((t_s, uav)),
+            TraceEvent::Restarted { t_s, uav, .. } => self.restarted.push((t_s, uav)),
             TraceEvent::End {
-                run: r,
                 found,
                 censored,
                 search_time_s,
                 errors,
+                ..
             } => {
-                if let Some(o) = out.as_mut().filter(|_| Some(r) == wanted) {
-                    o.end = Some(TracedEnd {
-                        found,
-                        censored,
-                        search_time_s,
-                        errors,
-                    });
-                    // Nothing of a run comes after its end: the rest is not read.
-                    break;
-                }
+                self.end = Some(TracedEnd {
+                    found,
+                    censored,
+                    search_time_s,
+                    errors,
+                });
+                return true;
             }
         }
+        false
     }
-    let mut out = out.ok_or(ReplayError::NoRun {
-        run: run.unwrap_or(0),
-        held,
-    })?;
-    out.cut_line = cut_line;
-    Ok(out)
 }
 
 #[cfg(test)]
