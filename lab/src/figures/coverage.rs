@@ -68,24 +68,64 @@ pub fn coverage_picture(
 ) -> Result<(), FigureError> {
     let e = err(path);
     let r = cert.radius_m;
-    let s3 = 3f64.sqrt();
-    let [a, b] = cert.grid;
-    let points: Vec<(f64, f64)> = if cert.points <= MAX_DOTS {
-        (0..b)
-            .flat_map(|j| {
-                (0..a).map(move |i| {
-                    let shift = if j % 2 == 0 { 0.5 } else { 0.0 };
-                    (
-                        s3 * r * (f64::from(i) + shift),
-                        r * (1.5 * f64::from(j) + 0.5),
-                    )
-                })
-            })
-            .collect()
-    } else {
-        Vec::new()
+    let points = lattice_points(cert);
+    let Some((x_lo, x_hi, y_lo, y_hi)) = extent(cert, &points) else {
+        return Err(e("the plan has no waypoints to draw".into()));
     };
-    // The extent of everything drawn, with a radius of room (footprints fit inside).
+    let scale = (760.0 / (x_hi - x_lo)).min(560.0 / (y_hi - y_lo));
+    let (first, second) = titles(cert);
+    let (root, map_area, legend_area) = map_frame(
+        path,
+        (x_lo, x_hi, y_lo, y_hi),
+        (760.0, 560.0),
+        (&first, &second),
+        230,
+    )?;
+    let mut chart = ChartBuilder::on(&map_area)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABEL_H)
+        .y_label_area_size(MAP_Y_LABEL_W)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+        .map_err(|x| e(x.to_string()))?;
+    let discs = cert.points <= MAX_DISCS;
+    let disc_px = discs.then(|| (r * scale).round() as i32);
+    draw_plan(&mut chart, cert, &points, disc_px).map_err(|x| e(x.to_string()))?;
+    draw_plan_legend(&legend_area, cert, !points.is_empty(), discs)
+        .map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Colour of a sensor footprint.
+const FOOTPRINT: RGBColor = RGBColor(120, 120, 120);
+
+/// The observation points of the plan's hexagonal lattice, when there are few enough to draw
+/// ([`MAX_DOTS`]); else none.
+fn lattice_points(cert: &arson_coverage::Certificate) -> Vec<(f64, f64)> {
+    if cert.points > MAX_DOTS {
+        return Vec::new();
+    }
+    let (r, s3) = (cert.radius_m, 3f64.sqrt());
+    let [a, b] = cert.grid;
+    (0..b)
+        .flat_map(|j| {
+            (0..a).map(move |i| {
+                let shift = if j % 2 == 0 { 0.5 } else { 0.0 };
+                (
+                    s3 * r * (f64::from(i) + shift),
+                    r * (1.5 * f64::from(j) + 0.5),
+                )
+            })
+        })
+        .collect()
+}
+
+/// The extent of everything drawn, with a radius of room (footprints fit inside); none when
+/// there is nothing to draw.
+fn extent(
+    cert: &arson_coverage::Certificate,
+    points: &[(f64, f64)],
+) -> Option<(f64, f64, f64, f64)> {
+    let r = cert.radius_m;
     let all = cert
         .paths
         .iter()
@@ -101,26 +141,22 @@ pub fn coverage_picture(
         ),
         |(a, b, c, d), (x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
     );
-    if !x_lo.is_finite() {
-        return Err(e("the plan has no waypoints to draw".into()));
-    }
-    let (x_lo, x_hi, y_lo, y_hi) = (x_lo - r, x_hi + r, y_lo - r, y_hi + r);
-    let scale = (760.0 / (x_hi - x_lo)).min(560.0 / (y_hi - y_lo));
-    let (first, second) = titles(cert);
-    let (root, map_area, legend_area) = map_frame(
-        path,
-        (x_lo, x_hi, y_lo, y_hi),
-        (760.0, 560.0),
-        (&first, &second),
-        230,
-    )?;
-    let margin = MAP_MARGIN;
-    let mut chart = ChartBuilder::on(&map_area)
-        .margin(MAP_MARGIN)
-        .x_label_area_size(MAP_X_LABEL_H)
-        .y_label_area_size(MAP_Y_LABEL_W)
-        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
-        .map_err(|x| e(x.to_string()))?;
+    x_lo.is_finite()
+        .then_some((x_lo - r, x_hi + r, y_lo - r, y_hi + r))
+}
+
+/// The axes, the footprints (`disc_px` pixels across, when drawn), the points, every UAV's
+/// path and the depot.
+fn draw_plan(
+    chart: &mut ChartContext<
+        '_,
+        SVGBackend<'_>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    cert: &arson_coverage::Certificate,
+    points: &[(f64, f64)],
+    disc_px: Option<i32>,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     chart
         .configure_mesh()
         .disable_mesh()
@@ -130,48 +166,47 @@ pub fn coverage_picture(
         .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 12))
         .axis_desc_style(("sans-serif", 13))
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
-    let discs = cert.points <= MAX_DISCS;
-    let disc_px = (r * scale).round() as i32;
-    if discs {
-        chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|&p| Circle::new(p, disc_px, RGBColor(120, 120, 120).mix(0.5))),
-            )
-            .map_err(|x| e(x.to_string()))?;
-    }
-    chart
-        .draw_series(
+        .draw()?;
+    if let Some(px) = disc_px {
+        chart.draw_series(
             points
                 .iter()
-                .map(|&p| Circle::new(p, 2, BLACK.mix(0.45).filled())),
-        )
-        .map_err(|x| e(x.to_string()))?;
+                .map(|&p| Circle::new(p, px, FOOTPRINT.mix(0.5))),
+        )?;
+    }
+    chart.draw_series(
+        points
+            .iter()
+            .map(|&p| Circle::new(p, 2, BLACK.mix(0.45).filled())),
+    )?;
     for (u, p) in cert.paths.iter().enumerate() {
         let colour = PALETTE[u % COLOURS];
-        chart
-            .draw_series(LineSeries::new(
-                p.iter().map(|q| (q[0], q[1])),
-                colour.stroke_width(2),
-            ))
-            .map_err(|x| e(x.to_string()))?;
+        chart.draw_series(LineSeries::new(
+            p.iter().map(|q| (q[0], q[1])),
+            colour.stroke_width(2),
+        ))?;
     }
     if let Some(depot) = cert.paths.first().and_then(|p| p.first()) {
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (depot[0], depot[1]),
-                6,
-                BLACK.filled(),
-            )))
-            .map_err(|x| e(x.to_string()))?;
+        chart.draw_series(std::iter::once(Circle::new(
+            (depot[0], depot[1]),
+            6,
+            BLACK.filled(),
+        )))?;
     }
+    Ok(())
+}
 
-    // The legend: each UAV with its path's legs, then the marks.
+/// The legend: each UAV with its path's legs, then the marks (the points and footprints when
+/// drawn).
+fn draw_plan_legend(
+    legend_area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    cert: &arson_coverage::Certificate,
+    points: bool,
+    discs: bool,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     let font = ("sans-serif", 13).into_font().color(&BLACK);
-    let mut y = margin as i32 + 14;
+    let (s3, r) = (3f64.sqrt(), cert.radius_m);
+    let mut y = MAP_MARGIN as i32 + 14;
     let row = |y: &mut i32| {
         let at = *y;
         *y += 22;
@@ -180,12 +215,10 @@ pub fn coverage_picture(
     for (u, p) in cert.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
         let at = row(&mut y);
         let colour = PALETTE[u % COLOURS];
-        legend_area
-            .draw(&PathElement::new(
-                vec![(10, at), (36, at)],
-                colour.stroke_width(2),
-            ))
-            .map_err(|x| e(x.to_string()))?;
+        legend_area.draw(&PathElement::new(
+            vec![(10, at), (36, at)],
+            colour.stroke_width(2),
+        ))?;
         let legs = p.len().saturating_sub(1);
         let length_m = legs as f64 * s3 * r;
         let length = if length_m >= 10_000.0 {
@@ -193,59 +226,43 @@ pub fn coverage_picture(
         } else {
             format!("{length_m:.0} m")
         };
-        legend_area
-            .draw(&Text::new(
-                format!("UAV {}: {legs} legs, {length}", u + 1),
-                (44, at - 7),
-                font.clone(),
-            ))
-            .map_err(|x| e(x.to_string()))?;
+        legend_area.draw(&Text::new(
+            format!("UAV {}: {legs} legs, {length}", u + 1),
+            (44, at - 7),
+            font.clone(),
+        ))?;
     }
     if cert.paths.len() > MAX_LEGEND_UAVS {
         let at = row(&mut y);
-        legend_area
-            .draw(&Text::new(
-                format!("and {} more UAVs", cert.paths.len() - MAX_LEGEND_UAVS),
-                (44, at - 7),
-                font.clone(),
-            ))
-            .map_err(|x| e(x.to_string()))?;
+        legend_area.draw(&Text::new(
+            format!("and {} more UAVs", cert.paths.len() - MAX_LEGEND_UAVS),
+            (44, at - 7),
+            font.clone(),
+        ))?;
     }
     y += 8;
     let at = row(&mut y);
-    legend_area
-        .draw(&Circle::new((23, at), 6, BLACK.filled()))
-        .map_err(|x| e(x.to_string()))?;
-    legend_area
-        .draw(&Text::new(
-            "depot (start and end)",
-            (44, at - 7),
-            font.clone(),
-        ))
-        .map_err(|x| e(x.to_string()))?;
-    if !points.is_empty() {
+    legend_area.draw(&Circle::new((23, at), 6, BLACK.filled()))?;
+    legend_area.draw(&Text::new(
+        "depot (start and end)",
+        (44, at - 7),
+        font.clone(),
+    ))?;
+    if points {
         let at = row(&mut y);
-        legend_area
-            .draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))
-            .map_err(|x| e(x.to_string()))?;
-        legend_area
-            .draw(&Text::new("observation point", (44, at - 7), font.clone()))
-            .map_err(|x| e(x.to_string()))?;
+        legend_area.draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))?;
+        legend_area.draw(&Text::new("observation point", (44, at - 7), font.clone()))?;
     }
     if discs {
         let at = row(&mut y) + 4;
-        legend_area
-            .draw(&Circle::new((23, at), 9, RGBColor(120, 120, 120).mix(0.5)))
-            .map_err(|x| e(x.to_string()))?;
-        legend_area
-            .draw(&Text::new(
-                "sensor footprint (radius r)",
-                (44, at - 7),
-                font.clone(),
-            ))
-            .map_err(|x| e(x.to_string()))?;
+        legend_area.draw(&Circle::new((23, at), 9, FOOTPRINT.mix(0.5)))?;
+        legend_area.draw(&Text::new(
+            "sensor footprint (radius r)",
+            (44, at - 7),
+            font.clone(),
+        ))?;
     }
-    root.present().map_err(|x| e(x.to_string()))
+    Ok(())
 }
 
 #[cfg(test)]
