@@ -47,6 +47,36 @@ fn length_text(path: &[[f64; 2]]) -> String {
 /// Draws `pic` to an SVG file at `path`.
 pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureError> {
     let e = draw_err(path);
+    let Some((x_lo, x_hi, y_lo, y_hi)) = area_extent(pic) else {
+        return Err(err(path)("the plan has no extent to draw".into()));
+    };
+    let (root, map_area, legend_area) = map_frame(
+        path,
+        (x_lo, x_hi, y_lo, y_hi),
+        (760.0, 600.0),
+        (pic.title, pic.subtitle),
+        250,
+    )?;
+    let mut chart = ChartBuilder::on(&map_area)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABEL_H)
+        .y_label_area_size(MAP_Y_LABEL_W)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+        .map_err(&e)?;
+    draw_area_plan(&mut chart, pic).map_err(&e)?;
+    draw_area_legend(&legend_area, pic).map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// Colour of the area to search.
+const LAND: RGBColor = RGBColor(214, 234, 200);
+
+/// Colour of a no-fly zone.
+const WATER: RGBColor = RGBColor(170, 205, 240);
+
+/// The extent of the outlines, paths and points, padded by 3 % of the larger side; none when
+/// they span nothing.
+fn area_extent(pic: &AreaPicture<'_>) -> Option<(f64, f64, f64, f64)> {
     let all = pic
         .outlines
         .iter()
@@ -63,24 +93,22 @@ pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureErro
         |(a, b, c, d), p| (a.min(p[0]), b.max(p[0]), c.min(p[1]), d.max(p[1])),
     );
     if !x_lo.is_finite() || x_hi <= x_lo || y_hi <= y_lo {
-        return Err(err(path)("the plan has no extent to draw".into()));
+        return None;
     }
     let pad = 0.03 * (x_hi - x_lo).max(y_hi - y_lo);
-    let (x_lo, x_hi, y_lo, y_hi) = (x_lo - pad, x_hi + pad, y_lo - pad, y_hi + pad);
-    let (root, map_area, legend_area) = map_frame(
-        path,
-        (x_lo, x_hi, y_lo, y_hi),
-        (760.0, 600.0),
-        (pic.title, pic.subtitle),
-        250,
-    )?;
-    let margin = MAP_MARGIN;
-    let mut chart = ChartBuilder::on(&map_area)
-        .margin(MAP_MARGIN)
-        .x_label_area_size(MAP_X_LABEL_H)
-        .y_label_area_size(MAP_Y_LABEL_W)
-        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
-        .map_err(&e)?;
+    Some((x_lo - pad, x_hi + pad, y_lo - pad, y_hi + pad))
+}
+
+/// The axes, the area and its holes with their outlines, the points, every UAV's path and the
+/// depot.
+fn draw_area_plan(
+    chart: &mut ChartContext<
+        '_,
+        SVGBackend<'_>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    pic: &AreaPicture<'_>,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     chart
         .configure_mesh()
         .disable_mesh()
@@ -90,58 +118,51 @@ pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureErro
         .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 12))
         .axis_desc_style(("sans-serif", 13))
-        .draw()
-        .map_err(&e)?;
-    let land = RGBColor(214, 234, 200);
-    let water = RGBColor(170, 205, 240);
+        .draw()?;
     let ring = |r: &Vec<[f64; 2]>| r.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
-    chart
-        .draw_series(
-            pic.outlines
-                .iter()
-                .map(|r| Polygon::new(ring(r), land.filled())),
-        )
-        .map_err(&e)?;
-    chart
-        .draw_series(
-            pic.holes
-                .iter()
-                .map(|r| Polygon::new(ring(r), water.filled())),
-        )
-        .map_err(&e)?;
+    chart.draw_series(
+        pic.outlines
+            .iter()
+            .map(|r| Polygon::new(ring(r), LAND.filled())),
+    )?;
+    chart.draw_series(
+        pic.holes
+            .iter()
+            .map(|r| Polygon::new(ring(r), WATER.filled())),
+    )?;
     for r in pic.outlines.iter().chain(pic.holes) {
         let mut closed = ring(r);
         closed.extend(closed.first().copied());
-        chart
-            .draw_series(std::iter::once(PathElement::new(closed, BLACK.mix(0.6))))
-            .map_err(&e)?;
+        chart.draw_series(std::iter::once(PathElement::new(closed, BLACK.mix(0.6))))?;
     }
-    chart
-        .draw_series(
-            pic.points
-                .iter()
-                .map(|p| Circle::new((p[0], p[1]), 2, BLACK.mix(0.45).filled())),
-        )
-        .map_err(&e)?;
+    chart.draw_series(
+        pic.points
+            .iter()
+            .map(|p| Circle::new((p[0], p[1]), 2, BLACK.mix(0.45).filled())),
+    )?;
     for (u, p) in pic.paths.iter().enumerate() {
-        chart
-            .draw_series(LineSeries::new(
-                p.iter().map(|q| (q[0], q[1])),
-                PALETTE[u % COLOURS].stroke_width(2),
-            ))
-            .map_err(&e)?;
+        chart.draw_series(LineSeries::new(
+            p.iter().map(|q| (q[0], q[1])),
+            PALETTE[u % COLOURS].stroke_width(2),
+        ))?;
     }
     if let Some(depot) = pic.paths.first().and_then(|p| p.first()) {
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (depot[0], depot[1]),
-                6,
-                BLACK.filled(),
-            )))
-            .map_err(&e)?;
+        chart.draw_series(std::iter::once(Circle::new(
+            (depot[0], depot[1]),
+            6,
+            BLACK.filled(),
+        )))?;
     }
+    Ok(())
+}
+
+/// The legend: each UAV with its path's length, then the marks and the two fills.
+fn draw_area_legend(
+    legend_area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    pic: &AreaPicture<'_>,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     let font = ("sans-serif", 13).into_font().color(&BLACK);
-    let mut y = margin as i32 + 14;
+    let mut y = MAP_MARGIN as i32 + 14;
     let mut row = || {
         let at = y;
         y += 22;
@@ -149,60 +170,42 @@ pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureErro
     };
     for (u, p) in pic.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
         let at = row();
-        legend_area
-            .draw(&PathElement::new(
-                vec![(10, at), (36, at)],
-                PALETTE[u % COLOURS].stroke_width(2),
-            ))
-            .map_err(&e)?;
-        legend_area
-            .draw(&Text::new(
-                format!("UAV {}: {}", u + 1, length_text(p)),
-                (44, at - 7),
-                font.clone(),
-            ))
-            .map_err(&e)?;
+        legend_area.draw(&PathElement::new(
+            vec![(10, at), (36, at)],
+            PALETTE[u % COLOURS].stroke_width(2),
+        ))?;
+        legend_area.draw(&Text::new(
+            format!("UAV {}: {}", u + 1, length_text(p)),
+            (44, at - 7),
+            font.clone(),
+        ))?;
     }
     if pic.paths.len() > MAX_LEGEND_UAVS {
         let at = row();
-        legend_area
-            .draw(&Text::new(
-                format!("and {} more UAVs", pic.paths.len() - MAX_LEGEND_UAVS),
-                (44, at - 7),
-                font.clone(),
-            ))
-            .map_err(&e)?;
+        legend_area.draw(&Text::new(
+            format!("and {} more UAVs", pic.paths.len() - MAX_LEGEND_UAVS),
+            (44, at - 7),
+            font.clone(),
+        ))?;
     }
     row();
     let at = row();
-    legend_area
-        .draw(&Circle::new((23, at), 6, BLACK.filled()))
-        .map_err(&e)?;
-    legend_area
-        .draw(&Text::new(
-            "depot (start and end)",
-            (44, at - 7),
-            font.clone(),
-        ))
-        .map_err(&e)?;
+    legend_area.draw(&Circle::new((23, at), 6, BLACK.filled()))?;
+    legend_area.draw(&Text::new(
+        "depot (start and end)",
+        (44, at - 7),
+        font.clone(),
+    ))?;
     let at = row();
-    legend_area
-        .draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))
-        .map_err(&e)?;
-    legend_area
-        .draw(&Text::new("observation point", (44, at - 7), font.clone()))
-        .map_err(&e)?;
-    for (label, colour) in [("area to search", land), ("no-fly zone (hole)", water)] {
+    legend_area.draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))?;
+    legend_area.draw(&Text::new("observation point", (44, at - 7), font.clone()))?;
+    for (label, colour) in [("area to search", LAND), ("no-fly zone (hole)", WATER)] {
         let at = row();
-        legend_area
-            .draw(&Rectangle::new(
-                [(12, at - 7), (34, at + 7)],
-                colour.filled(),
-            ))
-            .map_err(&e)?;
-        legend_area
-            .draw(&Text::new(label, (44, at - 7), font.clone()))
-            .map_err(&e)?;
+        legend_area.draw(&Rectangle::new(
+            [(12, at - 7), (34, at + 7)],
+            colour.filled(),
+        ))?;
+        legend_area.draw(&Text::new(label, (44, at - 7), font.clone()))?;
     }
-    root.present().map_err(&e)
+    Ok(())
 }
