@@ -8,8 +8,8 @@ use plotters::prelude::*;
 
 use super::axis::tick;
 use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, PALETTE, draw_err, err,
-    map_frame,
+    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, MapChart, PALETTE, draw_err,
+    draw_paths_and_depot, err, map_frame,
 };
 
 /// Most UAVs named one by one in the legend.
@@ -102,11 +102,7 @@ fn area_extent(pic: &AreaPicture<'_>) -> Option<(f64, f64, f64, f64)> {
 /// The axes, the area and its holes with their outlines, the points, every UAV's path and the
 /// depot.
 fn draw_area_plan(
-    chart: &mut ChartContext<
-        '_,
-        SVGBackend<'_>,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut MapChart<'_, '_>,
     pic: &AreaPicture<'_>,
 ) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     chart
@@ -140,20 +136,7 @@ fn draw_area_plan(
             .iter()
             .map(|p| Circle::new((p[0], p[1]), 2, BLACK.mix(0.45).filled())),
     )?;
-    for (u, p) in pic.paths.iter().enumerate() {
-        chart.draw_series(LineSeries::new(
-            p.iter().map(|q| (q[0], q[1])),
-            PALETTE[u % COLOURS].stroke_width(2),
-        ))?;
-    }
-    if let Some(depot) = pic.paths.first().and_then(|p| p.first()) {
-        chart.draw_series(std::iter::once(Circle::new(
-            (depot[0], depot[1]),
-            6,
-            BLACK.filled(),
-        )))?;
-    }
-    Ok(())
+    draw_paths_and_depot(chart, pic.paths)
 }
 
 /// The legend: each UAV with its path's length, then the marks and the two fills.

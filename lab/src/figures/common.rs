@@ -289,6 +289,35 @@ pub(crate) fn map_frame<'a>(
     Ok((root, map, legend))
 }
 
+/// The chart of a map figure: x and y in metres.
+pub(crate) type MapChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Every UAV's path on a map figure, a colour each, and the depot (the first path's start) as
+/// a black dot.
+pub(crate) fn draw_paths_and_depot(
+    chart: &mut MapChart<'_, '_>,
+    paths: &[Vec<[f64; 2]>],
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    for (u, p) in paths.iter().enumerate() {
+        chart.draw_series(LineSeries::new(
+            p.iter().map(|q| (q[0], q[1])),
+            PALETTE[u % COLOURS].stroke_width(2),
+        ))?;
+    }
+    if let Some(depot) = paths.first().and_then(|p| p.first()) {
+        chart.draw_series(std::iter::once(Circle::new(
+            (depot[0], depot[1]),
+            6,
+            BLACK.filled(),
+        )))?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

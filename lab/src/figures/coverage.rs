@@ -7,7 +7,8 @@ use plotters::prelude::*;
 
 use super::axis::tick;
 use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, PALETTE, err, map_frame,
+    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, MapChart, PALETTE,
+    draw_paths_and_depot, err, map_frame,
 };
 
 /// Most observation points drawn as dots (beyond, the paths alone).
@@ -148,11 +149,7 @@ fn extent(
 /// The axes, the footprints (`disc_px` pixels across, when drawn), the points, every UAV's
 /// path and the depot.
 fn draw_plan(
-    chart: &mut ChartContext<
-        '_,
-        SVGBackend<'_>,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut MapChart<'_, '_>,
     cert: &arson_coverage::Certificate,
     points: &[(f64, f64)],
     disc_px: Option<i32>,
@@ -179,21 +176,7 @@ fn draw_plan(
             .iter()
             .map(|&p| Circle::new(p, 2, BLACK.mix(0.45).filled())),
     )?;
-    for (u, p) in cert.paths.iter().enumerate() {
-        let colour = PALETTE[u % COLOURS];
-        chart.draw_series(LineSeries::new(
-            p.iter().map(|q| (q[0], q[1])),
-            colour.stroke_width(2),
-        ))?;
-    }
-    if let Some(depot) = cert.paths.first().and_then(|p| p.first()) {
-        chart.draw_series(std::iter::once(Circle::new(
-            (depot[0], depot[1]),
-            6,
-            BLACK.filled(),
-        )))?;
-    }
-    Ok(())
+    draw_paths_and_depot(chart, &cert.paths)
 }
 
 /// The legend: each UAV with its path's legs, then the marks (the points and footprints when
