@@ -106,40 +106,7 @@ pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Res
             None
         };
         bar.set_message(job.id.to_string());
-        let runs = match job.config.transport {
-            Transport::Inproc => {
-                run_inproc_reporting(&job.config, &on_run).context("in-process engine")?
-            }
-            Transport::Ipc | Transport::Zenoh => {
-                let options = IpcOptions::new(
-                    AgentCommand::resolve(args.agent_bin.clone()),
-                    job.config.agents,
-                );
-                let (runs, incidents, stopped) = run_ipc(&job.config, &options, &on_run)
-                    .with_context(|| format!("job {}", job.id))?;
-                for i in &incidents {
-                    tracing::warn!(
-                        job = job.id,
-                        run = i.run,
-                        uav = i.incident.uav,
-                        "agent {:?}: {}",
-                        i.incident.kind,
-                        i.incident.detail
-                    );
-                }
-                if let Some(stop) = stopped {
-                    bar.finish_and_clear();
-                    anyhow::bail!(
-                        "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
-                         `--resume` completes the sweep)",
-                        job.id,
-                        stop.run,
-                        stop.reason
-                    );
-                }
-                runs
-            }
-        };
+        let runs = run_job(job, args, &on_run, &bar)?;
         write_job(out, &JobResult::new(&sweep, job, runs, baselines))
             .context("writing a job file")?;
         tracing::debug!(job = job.id, "job done");
@@ -180,6 +147,51 @@ pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Res
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The runs of one job on the engine its configuration names (its agents from `--agent-bin`
+/// under ipc); an experiment of processes that stops early ends the sweep, the jobs finished
+/// before it kept.
+fn run_job(
+    job: &arson_lab::sweep::Job,
+    args: &SweepArgs,
+    on_run: &(dyn Fn() + Sync),
+    bar: &indicatif::ProgressBar,
+) -> anyhow::Result<Vec<arson_orchestrator::scoring::RunRecord>> {
+    Ok(match job.config.transport {
+        Transport::Inproc => {
+            run_inproc_reporting(&job.config, on_run).context("in-process engine")?
+        }
+        Transport::Ipc | Transport::Zenoh => {
+            let options = IpcOptions::new(
+                AgentCommand::resolve(args.agent_bin.clone()),
+                job.config.agents,
+            );
+            let (runs, incidents, stopped) = run_ipc(&job.config, &options, on_run)
+                .with_context(|| format!("job {}", job.id))?;
+            for i in &incidents {
+                tracing::warn!(
+                    job = job.id,
+                    run = i.run,
+                    uav = i.incident.uav,
+                    "agent {:?}: {}",
+                    i.incident.kind,
+                    i.incident.detail
+                );
+            }
+            if let Some(stop) = stopped {
+                bar.finish_and_clear();
+                anyhow::bail!(
+                    "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
+                     `--resume` completes the sweep)",
+                    job.id,
+                    stop.run,
+                    stop.reason
+                );
+            }
+            runs
+        }
+    })
 }
 
 /// Runs `arson merge`.
