@@ -25,16 +25,16 @@ pub(super) fn for_agent(uav: u32) -> Stdio {
     let forwarding = std::thread::Builder::new()
         .name(format!("uav-{uav}-stderr"))
         .stack_size(STACK_BYTES)
-        .spawn(move || forward(uav, reader));
+        .spawn(move || forward(uav, reader, &std::io::stderr()));
     match forwarding {
         Ok(_) => Stdio::from(writer),
         Err(_) => Stdio::inherit(),
     }
 }
 
-/// Passes on every line of `reader` until every writer of the pipe has closed it (the agent,
-/// and what its launch template started, ended).
-fn forward(uav: u32, reader: PipeReader) {
+/// Passes on every line of `reader` to `out`, each in one write, until every writer of the
+/// pipe has closed it (the agent, and what its launch template started, ended).
+fn forward(uav: u32, reader: PipeReader, out: &impl Lines) {
     let mut reader = BufReader::new(reader);
     let mut line = Vec::new();
     loop {
@@ -45,11 +45,22 @@ fn forward(uav: u32, reader: PipeReader) {
         {
             Ok(0) | Err(_) => return,
             Ok(_) => {
-                let whole = with_name(uav, &line);
                 // One write of the whole line; a closed standard error loses only the line.
-                let _ = std::io::stderr().lock().write_all(&whole);
+                let _ = out.write_line(&with_name(uav, &line));
             }
         }
+    }
+}
+
+/// Where whole lines go: this process's standard error, locked for each line.
+trait Lines {
+    /// Writes `line` at once.
+    fn write_line(&self, line: &[u8]) -> std::io::Result<()>;
+}
+
+impl Lines for std::io::Stderr {
+    fn write_line(&self, line: &[u8]) -> std::io::Result<()> {
+        self.lock().write_all(line)
     }
 }
 
@@ -83,16 +94,46 @@ mod tests {
         );
     }
 
+    /// The lines written, each write one entry.
+    #[derive(Default)]
+    struct Written(std::sync::Mutex<Vec<Vec<u8>>>);
+
+    impl Lines for Written {
+        fn write_line(&self, line: &[u8]) -> std::io::Result<()> {
+            self.0
+                .lock()
+                .unwrap_or_else(|e| panic!("{e}"))
+                .push(line.to_vec());
+            Ok(())
+        }
+    }
+
     #[test]
-    fn every_line_of_the_pipe_is_passed_on_until_it_closes() {
+    fn every_line_of_the_pipe_is_passed_on_whole_until_it_closes() {
         let (reader, mut writer) = std::io::pipe().unwrap_or_else(|e| panic!("{e}"));
-        let thread = std::thread::spawn(move || forward(1, reader));
-        writer
-            .write_all(b"one\ntwo without end")
-            .unwrap_or_else(|e| panic!("{e}"));
+        let written = std::sync::Arc::new(Written::default());
+        let out = std::sync::Arc::clone(&written);
+        let thread = std::thread::spawn(move || forward(1, reader, &*out));
+        // Written in pieces, as the runtime writes its last words.
+        for piece in [
+            &b"memory allocation of "[..],
+            b"41",
+            b" bytes failed\n",
+            b"last",
+        ] {
+            writer.write_all(piece).unwrap_or_else(|e| panic!("{e}"));
+        }
         drop(writer);
         thread
             .join()
             .unwrap_or_else(|_| panic!("the forwarder panicked"));
+        let lines = written.0.lock().unwrap_or_else(|e| panic!("{e}")).clone();
+        assert_eq!(
+            lines,
+            [
+                b"arson-agent 1: memory allocation of 41 bytes failed\n".to_vec(),
+                b"arson-agent 1: last\n".to_vec(),
+            ]
+        );
     }
 }
