@@ -41,6 +41,9 @@ cleanup() {
 }
 trap cleanup EXIT
 prefix="atk$$"
+# Every experiment of an attack ends within this many seconds, or the attack fails (timeout
+# exits 124).
+bound=600
 failed=0
 
 pass() { echo "PASS $1: $2"; }
@@ -76,8 +79,8 @@ agents_left() {
 
 kill_storm() {
     local name=${prefix}ks out=$work/ks.json ref=$work/ks-ref.json
-    "$arson" run --transport inproc --agents 4 --runs 300 --seed 9 --json >"$ref"
-    "$arson" run --agents 4 --runs 300 --seed 9 --restart-after 1min --ipc-name "$name" \
+    timeout "$bound" "$arson" run --transport inproc --agents 4 --runs 300 --seed 9 --json >"$ref"
+    timeout "$bound" "$arson" run --agents 4 --runs 300 --seed 9 --restart-after 1min --ipc-name "$name" \
         --agent-bin "$agent" --json >"$out" 2>"$work/ks.err" &
     local run=$! kills=0
     pids+=("$run")
@@ -104,7 +107,7 @@ kill_storm() {
 
 stopped() {
     local name=${prefix}st out=$work/st.json
-    "$arson" run --agents 4 --runs 40 --seed 3 --ipc-name "$name" --agent-bin "$agent" \
+    timeout "$bound" "$arson" run --agents 4 --runs 40 --seed 3 --ipc-name "$name" --agent-bin "$agent" \
         --ipc-timeout-s 2 --json >"$out" 2>"$work/st.err" &
     local run=$! victim=""
     pids+=("$run")
@@ -128,10 +131,10 @@ stopped() {
 concurrent() {
     local i runs=()
     for i in $(seq 20); do
-        "$arson" run --transport inproc --agents 2 --runs 20 --seed "$i" --json >"$work/c$i-ref.json"
+        timeout "$bound" "$arson" run --transport inproc --agents 2 --runs 20 --seed "$i" --json >"$work/c$i-ref.json"
     done
     for i in $(seq 20); do
-        "$arson" run --agents 2 --runs 20 --seed "$i" --ipc-name "${prefix}c$i" \
+        timeout "$bound" "$arson" run --agents 2 --runs 20 --seed "$i" --ipc-name "${prefix}c$i" \
             --agent-bin "$agent" --json >"$work/c$i.json" 2>"$work/c$i.err" &
         runs+=($!)
         pids+=($!)
@@ -151,13 +154,13 @@ concurrent() {
 
 flood() {
     local out=$work/fl.json ref=$work/fl-ref.json port=$(( 20000 + RANDOM % 20000 ))
-    "$arson" run --transport inproc --agents 4 --runs 200 --seed 4 --json >"$ref"
+    timeout "$bound" "$arson" run --transport inproc --agents 4 --runs 200 --seed 4 --json >"$ref"
     local quiet_start=$SECONDS
-    "$arson" run --transport zenoh --agents 4 --runs 200 --seed 4 --agent-bin "$agent" \
+    timeout "$bound" "$arson" run --transport zenoh --agents 4 --runs 200 --seed 4 --agent-bin "$agent" \
         --json >/dev/null 2>&1
     local quiet=$((SECONDS - quiet_start))
     local start=$SECONDS
-    "$arson" run --transport zenoh --listen "quic/127.0.0.1:$port" --agents 4 --runs 200 \
+    timeout "$bound" "$arson" run --transport zenoh --listen "quic/127.0.0.1:$port" --agents 4 --runs 200 \
         --seed 4 --agent-bin "$agent" --json >"$out" 2>"$work/fl.err" &
     local run=$!
     pids+=("$run")
@@ -199,11 +202,11 @@ journal_full() {
         return
     fi
     local ref=$work/jf-ref.json
-    "$arson" run --transport inproc --agents 4 --runs 100 --seed 6 --max-time-h 3 --json >"$ref"
+    timeout "$bound" "$arson" run --transport inproc --agents 4 --runs 100 --seed 6 --max-time-h 3 --json >"$ref"
     local status=0
     timeout 300 unshare -m bash -c "
         mkdir -p '$work/jf' && mount -t tmpfs -o size=256k tmpfs '$work/jf' &&
-        '$arson' run --agents 4 --runs 100 --seed 6 --max-time-h 3 --ipc-name '${prefix}jf' \
+        timeout $bound '$arson' run --agents 4 --runs 100 --seed 6 --max-time-h 3 --ipc-name '${prefix}jf' \
             --agent-bin '$agent' --journal-dir '$work/jf' --json >'$work/jf.json' 2>'$work/jf.err'
     " || status=$?
     if (( status == 124 )); then
@@ -224,7 +227,7 @@ sigterm() {
     local sig code=130 name
     for sig in TERM INT; do
         name=${prefix}s$sig
-        "$arson" run --agents 4 --runs 100000 --seed 2 --ipc-name "$name" --agent-bin "$agent" \
+        timeout "$bound" "$arson" run --agents 4 --runs 100000 --seed 2 --ipc-name "$name" --agent-bin "$agent" \
             --json >"$work/s$sig.json" 2>"$work/s$sig.err" &
         local run=$!
         pids+=("$run")
