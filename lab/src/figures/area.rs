@@ -7,9 +7,10 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::axis::tick;
+use super::common::map_chart;
 use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, MapChart, PALETTE, draw_err,
-    draw_paths_and_depot, err, map_frame,
+    COLOURS, FigureError, MAP_MARGIN, MapChart, PALETTE, draw_err, draw_paths_and_depot, err,
+    map_frame,
 };
 
 /// Most UAVs named one by one in the legend.
@@ -57,12 +58,7 @@ pub fn area_picture(path: &Path, pic: &AreaPicture<'_>) -> Result<(), FigureErro
         (pic.title, pic.subtitle),
         250,
     )?;
-    let mut chart = ChartBuilder::on(&map_area)
-        .margin(MAP_MARGIN)
-        .x_label_area_size(MAP_X_LABEL_H)
-        .y_label_area_size(MAP_Y_LABEL_W)
-        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
-        .map_err(&e)?;
+    let mut chart = map_chart(&map_area, (x_lo, x_hi, y_lo, y_hi)).map_err(&e)?;
     draw_area_plan(&mut chart, pic).map_err(&e)?;
     draw_area_legend(&legend_area, pic).map_err(&e)?;
     root.present().map_err(&e)

@@ -296,6 +296,19 @@ pub(crate) type MapChart<'a, 'b> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// The chart of a map figure over `extent` (x and y from, to), with the map's margins and
+/// label room.
+pub(crate) fn map_chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    (x_lo, x_hi, y_lo, y_hi): (f64, f64, f64, f64),
+) -> Result<MapChart<'a, 'b>, DrawingAreaErrorKind<std::io::Error>> {
+    ChartBuilder::on(area)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABEL_H)
+        .y_label_area_size(MAP_Y_LABEL_W)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+}
+
 /// Every UAV's path on a map figure, a colour each, and the depot (the first path's start) as
 /// a black dot.
 pub(crate) fn draw_paths_and_depot(

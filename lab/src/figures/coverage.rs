@@ -6,9 +6,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::axis::tick;
+use super::common::map_chart;
 use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MAP_X_LABEL_H, MAP_Y_LABEL_W, MapChart, PALETTE,
-    draw_paths_and_depot, err, map_frame,
+    COLOURS, FigureError, MAP_MARGIN, MapChart, PALETTE, draw_paths_and_depot, err, map_frame,
 };
 
 /// Most observation points drawn as dots (beyond, the paths alone).
@@ -82,12 +82,7 @@ pub fn coverage_picture(
         (&first, &second),
         230,
     )?;
-    let mut chart = ChartBuilder::on(&map_area)
-        .margin(MAP_MARGIN)
-        .x_label_area_size(MAP_X_LABEL_H)
-        .y_label_area_size(MAP_Y_LABEL_W)
-        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
-        .map_err(|x| e(x.to_string()))?;
+    let mut chart = map_chart(&map_area, (x_lo, x_hi, y_lo, y_hi)).map_err(|x| e(x.to_string()))?;
     let discs = cert.points <= MAX_DISCS;
     let disc_px = discs.then(|| (r * scale).round() as i32);
     draw_plan(&mut chart, cert, &points, disc_px).map_err(|x| e(x.to_string()))?;
