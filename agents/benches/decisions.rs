@@ -8,10 +8,10 @@ use arson_agents::belief::{Belief, SensorModel};
 use arson_agents::config::PsoParams;
 use arson_agents::fee::FutureEvidence;
 use arson_agents::grid::{Grid, OffsetTable};
-use arson_agents::policy::DecisionContext;
 use arson_agents::policy::greedy::Greedy;
 use arson_agents::policy::odds_time::{OddsTime, Regions};
 use arson_agents::policy::planned::Planned;
+use arson_agents::policy::{DecisionContext, RunInfo, SearchPolicy};
 use divan::{Bencher, black_box};
 use rand::{Rng, SeedableRng};
 
@@ -170,6 +170,6 @@ fn planned_fee_decision(bencher: Bencher, side: u32) {
         arrived: true,
     };
     let mut planned = Planned::new(0, true, 5, 5, PsoParams::default());
-    planned.start_run(3);
+    planned.start_run(&RunInfo::seeded(3));
     bencher.bench_local(|| planned.optimise(black_box(&ctx)));
 }

@@ -2,13 +2,14 @@
 //! [`Setup`] message, which is checked again here because the wire may carry anything.
 
 use arson_protocol::channel::ChannelParams;
-use arson_protocol::orchestrator_to_agent::{PolicyKind, Setup};
+use arson_protocol::orchestrator_to_agent::{PolicyName, Setup};
 use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
 
 use std::sync::Arc;
 
 use crate::belief::SensorModel;
 use crate::grid::Grid;
+use crate::policy::{Policy, PolicyLimit, registry};
 use crate::prior::{PriorMap, PriorMapError};
 
 /// Parameters of the particle swarm.
@@ -52,7 +53,7 @@ pub struct AgentConfig {
     /// Sensor and belief thresholds.
     pub model: SensorModel,
     /// The policy.
-    pub policy: PolicyKind,
+    pub policy: Policy,
     /// Waypoints per plan `L`, `1..=MAX_PLAN_LEN` (planned policies).
     pub plan_len: u32,
     /// Waypoints flown before replanning, `1..=plan_len`.
@@ -77,9 +78,23 @@ pub enum SetupError {
         /// The version received.
         got: u32,
     },
-    /// The policy code names no policy.
-    #[error("unknown policy code {0}")]
-    UnknownPolicy(u32),
+    /// The policy's name is not one this agent's registry holds (the agent was built without
+    /// it: an agent of a program that registers more policies runs them).
+    #[error("this agent has no policy {name:?} (it has {known})")]
+    UnknownPolicy {
+        /// The name received, as printable text.
+        name: String,
+        /// The names it has, comma-separated.
+        known: String,
+    },
+    /// The policy does not allow this experiment.
+    #[error("policy {policy}: {limit}")]
+    PolicyLimit {
+        /// The policy.
+        policy: &'static str,
+        /// Its limit, broken.
+        limit: PolicyLimit,
+    },
     /// The per-cell prior map is not valid for this setup.
     #[error("prior map: {0}")]
     PriorMap(#[from] PriorMapError),
@@ -111,6 +126,15 @@ fn invalid(name: &'static str, value: impl ToString, allowed: &'static str) -> S
     }
 }
 
+/// The registered policy the wire names.
+fn policy_of(name: &PolicyName) -> Result<Policy, SetupError> {
+    let unknown = || SetupError::UnknownPolicy {
+        name: name.lossy(),
+        known: registry::names(),
+    };
+    registry::find(name.as_str().ok_or_else(unknown)?).ok_or_else(unknown)
+}
+
 impl AgentConfig {
     /// Validates a setup message.
     pub fn from_setup(s: &Setup) -> Result<Self, SetupError> {
@@ -119,7 +143,7 @@ impl AgentConfig {
                 got: s.header.version,
             });
         }
-        let policy = PolicyKind::from_u32(s.policy).ok_or(SetupError::UnknownPolicy(s.policy))?;
+        let policy = policy_of(&s.policy)?;
         if s.agents == 0 || s.agents as usize > MAX_AGENTS {
             return Err(invalid("agents", s.agents, "1..=1024"));
         }
@@ -159,13 +183,6 @@ impl AgentConfig {
         if s.replan_every == 0 || s.replan_every > s.plan_len {
             return Err(invalid("replan_every", s.replan_every, "1..=plan_len"));
         }
-        if policy == PolicyKind::Coverage && s.agents > s.grid_a {
-            return Err(invalid(
-                "agents",
-                s.agents,
-                "at most A for coverage (one strip per UAV)",
-            ));
-        }
         if s.pso_particles == 0 || s.pso_iterations == 0 {
             return Err(invalid(
                 "pso",
@@ -202,15 +219,22 @@ impl AgentConfig {
         if s.queue_len == 0 {
             return Err(invalid("queue_len", s.queue_len, ">= 1"));
         }
+        let grid = Grid {
+            a: s.grid_a,
+            b: s.grid_b,
+            cell_m: s.cell_m,
+        };
+        policy
+            .check(s.agents, &grid)
+            .map_err(|limit| SetupError::PolicyLimit {
+                policy: policy.name(),
+                limit,
+            })?;
         Ok(Self {
             experiment_id: s.header.experiment_id,
             uav_id: s.uav_id,
             agents: s.agents,
-            grid: Grid {
-                a: s.grid_a,
-                b: s.grid_b,
-                cell_m: s.cell_m,
-            },
+            grid,
             model: SensorModel {
                 p_tp: s.p_tp,
                 p_fp: s.p_fp,
@@ -274,12 +298,14 @@ impl AgentConfig {
             p_fp: self.model.p_fp,
             prior: self.model.prior,
             p_sure: self.model.p_sure,
-            policy: self.policy as u32,
+            // A registered name always fits (the registry refuses any other).
+            policy: PolicyName::new(self.policy.name()).unwrap_or(PolicyName::NONE),
             plan_len: self.plan_len,
             replan_every: self.replan_every,
             pso_particles: self.pso.particles,
             pso_iterations: self.pso.iterations,
             queue_len: self.channel.queue_len,
+            reserved: 0,
             pso_w: self.pso.w,
             pso_c1: self.pso.c1,
             pso_c2: self.pso.c2,

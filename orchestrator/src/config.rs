@@ -8,8 +8,9 @@ use arson_agents::SensorModel;
 use arson_agents::config::AgentConfig;
 use arson_agents::config::PsoParams;
 use arson_agents::grid::Grid;
+use arson_agents::policy::{Policy, registry};
 use arson_agents::prior::PriorMap;
-use arson_protocol::orchestrator_to_agent::{MAX_IN_FLIGHT, PolicyKind};
+use arson_protocol::orchestrator_to_agent::MAX_IN_FLIGHT;
 use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
 use serde::{Deserialize, Serialize};
 
@@ -509,7 +510,7 @@ pub struct RunConfig {
     /// Number of UAVs `M`. Default 1.
     pub agents: u32,
     /// The policy of every UAV. Default `greedy`.
-    pub policy: PolicyKind,
+    pub policy: Policy,
     /// Cells along x `A`. Default 10.
     pub grid_a: u32,
     /// Cells along y `B`. Default 10.
@@ -1000,16 +1001,13 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let seed = raw.seed.unwrap_or(0);
     let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
     let transport = validate_transport(raw, agents)?;
-    if policy == PolicyKind::Coverage && agents > grid.a {
-        return Err(invalid(
-            "agents",
-            agents,
-            format!(
-                "at most A = {} for coverage, which gives each UAV a strip of columns",
-                grid.a
-            ),
-        ));
-    }
+    policy
+        .check(agents, &grid)
+        .map_err(|limit| ConfigError::Invalid {
+            key: limit.option,
+            value: limit.value,
+            allowed: limit.allowed,
+        })?;
     let faults = validate_faults(raw, agents)?;
     let channel = validate_channel(raw)?;
     let mut cfg = RunConfig {
@@ -1055,15 +1053,14 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     Ok(cfg)
 }
 
-/// `policy`: a name of [`PolicyKind::ALL`] (default greedy).
-fn validate_policy(raw: &RawConfig) -> Result<PolicyKind, ConfigError> {
+/// `policy`: a name of the policy registry (default greedy).
+fn validate_policy(raw: &RawConfig) -> Result<Policy, ConfigError> {
     let name = raw.policy.as_deref().unwrap_or("greedy");
-    PolicyKind::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
+    registry::find(name).ok_or_else(|| {
         invalid(
             "policy",
             format!("{name:?}"),
-            format!("one of {}", names.join(", ")),
+            format!("one of {}", registry::names()),
         )
     })
 }

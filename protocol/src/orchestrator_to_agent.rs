@@ -4,94 +4,73 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::{AGENT_SET_WORDS, Header, MAX_FIRES};
 
-/// The search policy of a UAV (thesis section 4-3).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
-#[repr(u32)]
-pub enum PolicyKind {
-    /// Knows the fires: flies to the nearest unfound one and loiters there (4-3-1).
-    Psychic = 0,
-    /// Random walk: N, S, E or W uniformly, a move off the grid is a loiter (4-3-2).
-    Random = 1,
-    /// Ping-pong boustrophedon over the UAV's strip of columns (4-3-3).
-    Coverage = 2,
-    /// One-step greedy on distance and posterior (4-3-4).
-    Greedy = 3,
-    /// Greedy with future evidence estimation from the other UAVs' plans (4-3-6).
-    GreedyFee = 4,
-    /// PSO over `L` waypoints with fitness (4-20) (4-3-5).
-    Planned = 5,
-    /// Planned with future evidence estimation (4-3-6).
-    PlannedFee = 6,
-    /// The unconfirmed cell of highest log-odds per log of the time to sample it (issue 15).
-    OddsTime = 7,
-    /// [`PolicyKind::OddsTime`] over the cells no other UAV has announced as its next target.
-    OddsTimeClaim = 8,
-    /// Greedy over the UAV's own run of an equal split of the cells (issue 15: the "fair split"
-    /// theoretical individual, every UAV from the common start).
-    GreedySplit = 9,
-    /// [`PolicyKind::OddsTime`] over the UAV's own run of an equal split of the cells.
-    OddsTimeSplit = 10,
-    /// [`PolicyKind::OddsTimeClaim`] over the UAV's own share of the posterior mass, split
-    /// again at every decision.
-    OddsTimeMass = 11,
-    /// [`PolicyKind::OddsTimeClaim`] scoring pairs of next samples: it flies to the first cell
-    /// of the pair of highest odds per time and announces both, which the others leave to it.
-    OddsTimePair = 12,
+/// Longest policy name, in bytes, that a [`Setup`] carries ([`PolicyName`]).
+pub const MAX_POLICY_NAME: usize = 32;
+
+/// The name of a UAV's search policy on the wire: UTF-8, at most [`MAX_POLICY_NAME`] bytes,
+/// padded with zero bytes. Which names exist is not the wire's business: the agent looks the
+/// name up in its policy registry and refuses a setup whose policy it lacks, by name.
+#[derive(Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+#[repr(C)]
+pub struct PolicyName {
+    bytes: [u8; MAX_POLICY_NAME],
 }
 
-impl PolicyKind {
-    /// Every policy, in the order of their discriminants.
-    pub const ALL: [PolicyKind; 13] = [
-        PolicyKind::Psychic,
-        PolicyKind::Random,
-        PolicyKind::Coverage,
-        PolicyKind::Greedy,
-        PolicyKind::GreedyFee,
-        PolicyKind::Planned,
-        PolicyKind::PlannedFee,
-        PolicyKind::OddsTime,
-        PolicyKind::OddsTimeClaim,
-        PolicyKind::GreedySplit,
-        PolicyKind::OddsTimeSplit,
-        PolicyKind::OddsTimeMass,
-        PolicyKind::OddsTimePair,
-    ];
+/// Why a string cannot be a [`PolicyName`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PolicyNameError {
+    /// Empty, longer than [`MAX_POLICY_NAME`] bytes, or holding a byte outside `a-z`, `0-9`
+    /// and `-`.
+    #[error(
+        "policy name {0:?} is not 1 to {MAX_POLICY_NAME} characters of lower-case letters, digits and '-'"
+    )]
+    Invalid(String),
+}
 
-    /// The name used on the command line and in every output.
-    pub fn name(self) -> &'static str {
-        match self {
-            PolicyKind::Psychic => "psychic",
-            PolicyKind::Random => "random",
-            PolicyKind::Coverage => "coverage",
-            PolicyKind::Greedy => "greedy",
-            PolicyKind::GreedyFee => "greedy-fee",
-            PolicyKind::Planned => "planned",
-            PolicyKind::PlannedFee => "planned-fee",
-            PolicyKind::OddsTime => "odds-time",
-            PolicyKind::OddsTimeClaim => "odds-time-claim",
-            PolicyKind::GreedySplit => "greedy-split",
-            PolicyKind::OddsTimeSplit => "odds-time-split",
-            PolicyKind::OddsTimeMass => "odds-time-mass",
-            PolicyKind::OddsTimePair => "odds-time-pair",
+impl PolicyName {
+    /// No name: every agent refuses it.
+    pub const NONE: PolicyName = PolicyName {
+        bytes: [0; MAX_POLICY_NAME],
+    };
+
+    /// The wire form of `name`: 1 to [`MAX_POLICY_NAME`] bytes of `a-z`, `0-9` and `-`.
+    pub fn new(name: &str) -> Result<Self, PolicyNameError> {
+        let fits = !name.is_empty()
+            && name.len() <= MAX_POLICY_NAME
+            && name
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
+        if !fits {
+            return Err(PolicyNameError::Invalid(name.to_string()));
         }
+        let mut bytes = [0; MAX_POLICY_NAME];
+        bytes[..name.len()].copy_from_slice(name.as_bytes());
+        Ok(Self { bytes })
     }
 
-    /// Parses a name as printed by [`PolicyKind::name`].
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == name)
+    /// The name, or `None` when the bytes received are not one [`PolicyName::new`] makes.
+    pub fn as_str(&self) -> Option<&str> {
+        let len = self
+            .bytes
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(MAX_POLICY_NAME);
+        let name = std::str::from_utf8(&self.bytes[..len]).ok()?;
+        let padded = self.bytes[len..].iter().all(|&b| b == 0);
+        (padded && PolicyName::new(name).is_ok()).then_some(name)
     }
 
-    /// Decodes a wire discriminant.
-    pub fn from_u32(code: u32) -> Option<Self> {
-        Self::ALL.into_iter().find(|p| *p as u32 == code)
+    /// The name as received, lossily printable (for an error about a name that is not one).
+    pub fn lossy(&self) -> String {
+        String::from_utf8_lossy(&self.bytes)
+            .trim_end_matches('\0')
+            .to_string()
     }
+}
 
-    /// Whether the policy uses future evidence estimation from announced plans.
-    pub fn uses_fee(self) -> bool {
-        matches!(self, PolicyKind::GreedyFee | PolicyKind::PlannedFee)
+impl std::fmt::Debug for PolicyName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PolicyName({:?})", self.lossy())
     }
 }
 
@@ -119,8 +98,8 @@ pub struct Setup {
     pub prior: f64,
     /// Posterior at which a cell is confirmed.
     pub p_sure: f64,
-    /// The policy, a [`PolicyKind`] discriminant.
-    pub policy: u32,
+    /// The policy's name, which the agent's registry must hold.
+    pub policy: PolicyName,
     /// Waypoints per plan `L` (planned policies).
     pub plan_len: u32,
     /// Waypoints flown before replanning, `1..=plan_len`.
@@ -131,6 +110,8 @@ pub struct Setup {
     pub pso_iterations: u32,
     /// Channel: messages that can wait in a sender's queue under a bandwidth limit.
     pub queue_len: u32,
+    /// Zero: keeps the message free of padding bytes.
+    pub reserved: u32,
     /// PSO inertia weight `w`.
     pub pso_w: f64,
     /// PSO cognitive coefficient `c1`.
@@ -469,12 +450,13 @@ impl Setup {
             p_fp: 0.0,
             prior: 0.0,
             p_sure: 0.0,
-            policy: 0,
+            policy: PolicyName::NONE,
             plan_len: 0,
             replan_every: 0,
             pso_particles: 0,
             pso_iterations: 0,
             queue_len: 0,
+            reserved: 0,
             pso_w: 0.0,
             pso_c1: 0.0,
             pso_c2: 0.0,
@@ -486,5 +468,46 @@ impl Setup {
             prior_cells: 0,
             in_flight: 0,
         }
+    }
+}
+
+#[cfg(test)]
+mod policy_name_tests {
+    use super::*;
+
+    #[test]
+    fn a_name_round_trips_and_a_bad_one_is_refused() {
+        let name = PolicyName::new("odds-time-pair").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(name.as_str(), Some("odds-time-pair"));
+        let longest = "a".repeat(MAX_POLICY_NAME);
+        assert_eq!(
+            PolicyName::new(&longest)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .as_str(),
+            Some(&*longest)
+        );
+        for bad in [
+            "",
+            "Greedy",
+            "greedy fee",
+            "é",
+            &"a".repeat(MAX_POLICY_NAME + 1),
+        ] {
+            assert!(PolicyName::new(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn wire_bytes_that_no_name_makes_are_not_a_name() {
+        assert_eq!(PolicyName::NONE.as_str(), None);
+        let mut bytes: [u8; MAX_POLICY_NAME] =
+            bytemuck::cast(PolicyName::new("greedy").unwrap_or_else(|e| panic!("{e}")));
+        bytes[10] = b'x'; // a byte after the padding began
+        let gapped: PolicyName = bytemuck::cast(bytes);
+        assert_eq!(gapped.as_str(), None);
+        bytes[10] = 0;
+        bytes[0] = b'G';
+        assert_eq!(bytemuck::cast::<_, PolicyName>(bytes).as_str(), None);
+        assert_eq!(bytemuck::cast::<_, PolicyName>(bytes).lossy(), "Greedy");
     }
 }

@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
+use arson_agents::policy::registry;
 use arson_orchestrator::config::{RawConfig, RunConfig, validate};
 use arson_orchestrator::experiment::run_inproc;
-use arson_protocol::orchestrator_to_agent::PolicyKind;
 use arson_tests::exact::{assert_mean_near, coverage_mean_map_s, psychic_mean_map_s, setting_of};
 use arson_tests::maps::{Dry, in_lake, lake_values, write_map};
 
@@ -85,8 +85,8 @@ fn psychic_and_coverage_means_match_exact_expectations_under_a_map() {
 fn no_policy_flies_to_a_cell_of_prior_zero() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let (east, west) = maps(dir.path());
-    for policy in PolicyKind::ALL {
-        let planned = matches!(policy, PolicyKind::Planned | PolicyKind::PlannedFee);
+    for policy in registry::policies() {
+        let planned = matches!(policy.name(), "planned" | "planned-fee");
         let args = [
             "--policy",
             policy.name(),

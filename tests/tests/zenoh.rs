@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use arson_protocol::orchestrator_to_agent::PolicyKind;
+use arson_agents::policy::registry;
 use arson_tests::ipc::Guard;
 use arson_transport::zenoh_link::Endpoint;
 use serde_json::Value;
@@ -41,9 +41,9 @@ fn same(args: &[&str], tag: &str, dir: &Path) -> Value {
 #[test]
 fn zenoh_equals_inproc_for_every_policy_at_m_1_and_8() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    for policy in PolicyKind::ALL {
+    for policy in registry::policies() {
         for agents in ["1", "8"] {
-            let planned = matches!(policy, PolicyKind::Planned | PolicyKind::PlannedFee);
+            let planned = matches!(policy.name(), "planned" | "planned-fee");
             let mut args = vec!["--policy", policy.name(), "--agents", agents, "--seed", "3"];
             args.extend(["--runs", if planned { "1" } else { "2" }]);
             if planned {

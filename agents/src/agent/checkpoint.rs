@@ -13,7 +13,6 @@ use crate::belief::Belief;
 use crate::config::AgentConfig;
 use crate::fee::FutureEvidence;
 use crate::journaled::JournaledMessage;
-use crate::policy::Policy;
 use crate::policy::odds_time::CLAIM_DEPTH;
 
 /// Why checkpoint bytes could not be made into an agent.
@@ -34,7 +33,9 @@ struct State {
     experiment_id: u64,
     belief: Belief,
     fee: Option<FutureEvidence>,
-    policy: Policy,
+    /// The policy's name and its own state ([`crate::policy::DynPolicy::save`]).
+    policy: String,
+    policy_state: Vec<u8>,
     run: Option<u32>,
     started: bool,
     position: u32,
@@ -59,7 +60,11 @@ impl Agent {
             experiment_id: self.config.experiment_id,
             belief: self.belief.clone(),
             fee: self.fee.clone(),
-            policy: self.policy.clone(),
+            policy: self.config.policy.name().to_string(),
+            policy_state: self
+                .policy
+                .save()
+                .map_err(|e| RestoreError::Decode(e.to_string()))?,
             run: self.run,
             started: self.started,
             position: self.position,
@@ -93,7 +98,7 @@ impl Agent {
         {
             return Err(RestoreError::Other("another number of UAVs"));
         }
-        if s.fee.is_some() != config.policy.uses_fee() {
+        if s.policy != config.policy.name() || s.fee.is_some() != config.policy.uses_fee() {
             return Err(RestoreError::Other("another policy"));
         }
         let run = s.run.ok_or(RestoreError::Other("no run under way"))?;
@@ -102,7 +107,10 @@ impl Agent {
         agent.belief = s.belief;
         agent.belief.attach_prior_map(map);
         agent.fee = s.fee;
-        agent.policy = s.policy;
+        agent
+            .policy
+            .load(&s.policy_state)
+            .map_err(|e| RestoreError::Decode(format!("the {} policy: {e}", s.policy)))?;
         agent.run = s.run;
         agent.started = s.started;
         agent.position = s.position;
@@ -131,8 +139,14 @@ impl Agent {
 
 #[cfg(test)]
 mod tests {
+    use crate::policy::{Policy, registry};
     use arson_protocol::channel::ChannelParams;
-    use arson_protocol::orchestrator_to_agent::{Observation, PolicyKind, RunStart, sample};
+    use arson_protocol::orchestrator_to_agent::{Observation, RunStart, sample};
+
+    fn named_policy(name: &str) -> Policy {
+        registry::find(name).unwrap_or_else(|| panic!("no policy {name}"))
+    }
+
     use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
 
     use super::*;
@@ -140,7 +154,7 @@ mod tests {
     use crate::config::PsoParams;
     use crate::grid::Grid;
 
-    fn config(policy: PolicyKind, uav_id: u32, channel: ChannelParams) -> AgentConfig {
+    fn config(policy: Policy, uav_id: u32, channel: ChannelParams) -> AgentConfig {
         AgentConfig {
             experiment_id: 7,
             uav_id,
@@ -175,7 +189,7 @@ mod tests {
     /// replaced by the restore of its checkpoint before round `split`. Returns every outbox as
     /// `(uav, next cell, digest, plan cells)`.
     fn drive(
-        policy: PolicyKind,
+        policy: Policy,
         channel: ChannelParams,
         split: Option<usize>,
     ) -> Vec<(u32, u32, u64, Vec<u32>)> {
@@ -253,7 +267,7 @@ mod tests {
             bandwidth_per_s: 1.5,
             queue_len: 2,
         };
-        for policy in PolicyKind::ALL {
+        for policy in crate::policy::registry::policies() {
             for channel in [ChannelParams::PERFECT, limited] {
                 let whole = drive(policy, channel, None);
                 for split in [1, 17, 40] {
@@ -269,7 +283,11 @@ mod tests {
 
     #[test]
     fn a_checkpoint_of_another_agent_or_garbage_is_refused() {
-        let mut a = Agent::new(config(PolicyKind::GreedyFee, 1, ChannelParams::PERFECT));
+        let mut a = Agent::new(config(
+            named_policy("greedy-fee"),
+            1,
+            ChannelParams::PERFECT,
+        ));
         let before_run = a.checkpoint().unwrap_or_else(|e| panic!("encodes: {e:?}"));
         let c = a.config().clone();
         assert!(matches!(
@@ -291,7 +309,7 @@ mod tests {
         };
         assert!(Agent::restore(other_uav, &bytes).is_err());
         let other_policy = AgentConfig {
-            policy: PolicyKind::Greedy,
+            policy: named_policy("greedy"),
             ..c.clone()
         };
         assert!(Agent::restore(other_policy, &bytes).is_err());

@@ -32,7 +32,7 @@ use crate::config::AgentConfig;
 use crate::fee::FutureEvidence;
 use crate::grid::OffsetTable;
 use crate::policy::odds_time::CLAIM_DEPTH;
-use crate::policy::{DecisionContext, Policy};
+use crate::policy::{DecisionContext, DynPolicy, RunInfo};
 
 pub mod checkpoint;
 mod radio;
@@ -134,7 +134,7 @@ pub struct Agent {
     offsets: OffsetTable,
     belief: Belief,
     fee: Option<FutureEvidence>,
-    policy: Policy,
+    policy: Box<dyn DynPolicy>,
     run: Option<u32>,
     started: bool,
     position: u32,
@@ -184,7 +184,7 @@ impl Agent {
         let header = Header::new(config.uav_id, config.experiment_id, 0, 0);
         Self {
             offsets: OffsetTable::new(&config.grid),
-            policy: Policy::new(&config),
+            policy: config.policy.make(&config),
             config,
             belief,
             fee,
@@ -246,7 +246,10 @@ impl Agent {
         if let Some(fee) = &mut self.fee {
             fee.reset(&self.belief);
         }
-        self.policy.start_run(start.run_seed, start.fires());
+        self.policy.start_run(&RunInfo {
+            run_seed: start.run_seed,
+            fires: start.fires(),
+        });
         self.run = Some(start.header.run);
         self.started = false;
         self.position = 0;
@@ -475,6 +478,9 @@ impl Agent {
                 arrived,
             };
             self.policy.decide(&ctx, &mut self.route);
+            if self.route.is_empty() {
+                self.route.push_back(self.position);
+            }
         }
         self.out.belief_digest = self.digest;
         // Only a finite radio range asks where this UAV was (see `cell_at`): without one the
@@ -536,15 +542,20 @@ impl Agent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::{Policy, registry};
     use arson_protocol::MAX_FIRES;
     use arson_protocol::channel::ChannelParams;
-    use arson_protocol::orchestrator_to_agent::{PolicyKind, Setup};
+    use arson_protocol::orchestrator_to_agent::{PolicyName, Setup};
+
+    fn named_policy(name: &str) -> Policy {
+        registry::find(name).unwrap_or_else(|| panic!("no policy {name}"))
+    }
 
     use crate::belief::SensorModel;
     use crate::config::PsoParams;
     use crate::grid::Grid;
 
-    fn config(policy: PolicyKind, agents: u32) -> AgentConfig {
+    fn config(policy: Policy, agents: u32) -> AgentConfig {
         AgentConfig {
             experiment_id: 7,
             uav_id: 0,
@@ -595,11 +606,18 @@ mod tests {
 
     #[test]
     fn setup_round_trips_and_bad_setups_are_refused() {
-        let c = config(PolicyKind::GreedyFee, 3);
+        let c = config(named_policy("greedy-fee"), 3);
         let s = c.to_setup(arson_protocol::ORCHESTRATOR_ID);
         assert_eq!(AgentConfig::from_setup(&s), Ok(c));
         let bad = [
-            Setup { policy: 99, ..s },
+            Setup {
+                policy: PolicyName::new("smart").unwrap_or_else(|e| panic!("{e}")),
+                ..s
+            },
+            Setup {
+                policy: PolicyName::NONE,
+                ..s
+            },
             Setup { uav_id: 3, ..s },
             Setup { p_tp: 0.01, ..s },
             Setup { prior: 0.0, ..s },
@@ -628,7 +646,7 @@ mod tests {
 
     #[test]
     fn decisions_follow_the_protocol() {
-        let mut a = Agent::new(config(PolicyKind::Greedy, 2));
+        let mut a = Agent::new(config(named_policy("greedy"), 2));
         assert_eq!(
             a.decide(&obs(0, 0.0, 0, sample::NONE)).err(),
             Some(ArrivalError::NotRunning)
@@ -670,7 +688,7 @@ mod tests {
 
     #[test]
     fn delivered_messages_are_checked_and_applied_at_the_next_decision() {
-        let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+        let mut a = Agent::new(config(named_policy("greedy-fee"), 3));
         a.begin_run(&start(0));
         let ev = |sender, run, cell| {
             PeerMessage::Evidence(Evidence::new(
@@ -720,7 +738,7 @@ mod tests {
     /// came after it: the messages in between were never heard ("peer messages lost").
     #[test]
     fn a_message_past_a_gap_is_refused_so_a_catch_up_skips_nothing() {
-        let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+        let mut a = Agent::new(config(named_policy("greedy-fee"), 3));
         a.begin_run(&start(0));
         let ev =
             |seq| PeerMessage::Evidence(Evidence::new(Header::new(1, 7, 0, seq), 0.0, 3, true));
@@ -743,7 +761,7 @@ mod tests {
         plan.len = 1;
         plan.cells[0] = 3;
         let next = |lost: bool| {
-            let mut a = Agent::new(config(PolicyKind::GreedyFee, 3));
+            let mut a = Agent::new(config(named_policy("greedy-fee"), 3));
             a.begin_run(&start(0));
             assert_eq!(a.deliver(positive_at_3), Ok(Delivery::Accepted));
             assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
@@ -767,7 +785,7 @@ mod tests {
 
     #[test]
     fn the_radio_drops_what_is_out_of_range_and_holds_the_rest_until_it_is_due() {
-        let mut c = config(PolicyKind::Greedy, 3);
+        let mut c = config(named_policy("greedy"), 3);
         c.channel = ChannelParams {
             range_m: 250.0,
             latency_s: 10.0,
@@ -835,7 +853,7 @@ mod tests {
         // A transport keeps each sender's order (iceoryx2 is FIFO per publisher) but may interleave
         // senders in any way.
         for order in [[0, 1, 2, 3, 4], [3, 4, 0, 1, 2], [3, 0, 4, 1, 2]] {
-            let mut a = Agent::new(config(PolicyKind::Greedy, 3));
+            let mut a = Agent::new(config(named_policy("greedy"), 3));
             a.begin_run(&start(0));
             for i in order {
                 a.deliver(sent[i]).unwrap_or_else(|e| panic!("{e}"));
@@ -856,7 +874,7 @@ mod tests {
         let uav = |id| {
             let mut a = Agent::new(AgentConfig {
                 uav_id: id,
-                ..config(PolicyKind::OddsTimePair, 2)
+                ..config(named_policy("odds-time-pair"), 2)
             });
             a.begin_run(&start(0));
             a
@@ -888,7 +906,7 @@ mod tests {
 
     #[test]
     fn planned_announces_its_remaining_route_and_replans_every_n() {
-        let mut a = Agent::new(config(PolicyKind::Planned, 1));
+        let mut a = Agent::new(config(named_policy("planned"), 1));
         a.begin_run(&start(0));
         let plan0: Vec<u32> = a
             .decide(&obs(0, 0.0, 0, sample::NONE))

@@ -508,9 +508,15 @@ mod tests {
     use crate::config::AgentConfig;
     use crate::config::PsoParams;
     use crate::grid::Grid;
+    use crate::policy::{Policy, registry};
     use arson_protocol::agent_to_agent::Evidence;
+    use arson_protocol::orchestrator_to_agent::sample;
     use arson_protocol::orchestrator_to_agent::{Notice, notice};
-    use arson_protocol::orchestrator_to_agent::{PolicyKind, sample};
+
+    fn named_policy(name: &str) -> Policy {
+        registry::find(name).unwrap_or_else(|| panic!("no policy {name}"))
+    }
+
     use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
 
     fn config(uav_id: u32) -> AgentConfig {
@@ -529,7 +535,7 @@ mod tests {
                 prior: 0.05,
                 p_sure: 0.95,
             },
-            policy: PolicyKind::Planned,
+            policy: named_policy("planned"),
             plan_len: 4,
             replan_every: 2,
             pso: PsoParams {

@@ -9,6 +9,8 @@
 
 use std::collections::VecDeque;
 
+use super::context::DecisionContext;
+use super::spec::{PolicyLimit, PolicySpec, RunInfo, SearchPolicy};
 use crate::grid::Grid;
 use crate::prior::PriorMap;
 
@@ -45,6 +47,36 @@ pub fn ping_pong(k: u64, n: u64) -> u64 {
     if r < n { r } else { period - r }
 }
 
+/// `coverage`.
+pub static COVERAGE: PolicySpec = PolicySpec::new(
+    "coverage",
+    "ping-pong boustrophedon over the UAV's strip of columns (4-3-3)",
+    |config| {
+        Box::new(Coverage::new(
+            &config.grid,
+            config.uav_id,
+            config.agents,
+            config.prior_map.as_deref(),
+        ))
+    },
+)
+.with_check(one_strip_per_uav);
+
+/// Coverage gives each UAV a strip of whole columns: at most A UAVs.
+fn one_strip_per_uav(agents: u32, grid: &Grid) -> Result<(), PolicyLimit> {
+    if agents <= grid.a {
+        return Ok(());
+    }
+    Err(PolicyLimit {
+        option: "agents",
+        value: agents.to_string(),
+        allowed: format!(
+            "at most A = {} for coverage, which gives each UAV a strip of columns",
+            grid.a
+        ),
+    })
+}
+
 /// The coverage policy.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Coverage {
@@ -62,11 +94,8 @@ impl Coverage {
         Self { order, step: 0 }
     }
 
-    pub(crate) fn start_run(&mut self) {
-        self.step = 0;
-    }
-
-    pub(crate) fn decide(&mut self, route: &mut VecDeque<u32>) {
+    /// The next waypoint of the strip (none when the strip has no open cell).
+    pub fn advance(&mut self, route: &mut VecDeque<u32>) {
         route.clear();
         if let Some(&cell) = self
             .order
@@ -75,6 +104,16 @@ impl Coverage {
             route.push_back(cell);
         }
         self.step += 1;
+    }
+}
+
+impl SearchPolicy for Coverage {
+    fn start_run(&mut self, _run: &RunInfo<'_>) {
+        self.step = 0;
+    }
+
+    fn decide(&mut self, _ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+        self.advance(route);
     }
 }
 
@@ -125,7 +164,7 @@ mod tests {
         let mut route = VecDeque::new();
         let mut seen = Vec::new();
         for _ in 0..16 {
-            c.decide(&mut route);
+            c.advance(&mut route);
             seen.push(route[0]);
         }
         assert_eq!(seen, [0, 1, 2, 3, 7, 6, 5, 4, 5, 6, 7, 3, 2, 1, 0, 1]);

@@ -5,9 +5,34 @@
 //! carry a negative weight, so one pass over the weight array, multiplied row by row with a
 //! precomputed table of distance factors, finds the maximum.
 
+use std::collections::VecDeque;
+
 use super::context::DecisionContext;
 use super::regions;
+use super::spec::{PolicySpec, SearchPolicy};
 use crate::belief::CONFIRMED_WEIGHT;
+
+/// `greedy`.
+pub static GREEDY: PolicySpec = PolicySpec::new(
+    "greedy",
+    "one-step greedy on distance and posterior (4-3-4)",
+    |_| Box::new(Greedy::new(false, None)),
+);
+
+/// `greedy-fee`.
+pub static GREEDY_FEE: PolicySpec = PolicySpec::new(
+    "greedy-fee",
+    "greedy with future evidence estimation from the other UAVs' plans (4-3-6)",
+    |_| Box::new(Greedy::new(true, None)),
+)
+.with_fee();
+
+/// `greedy-split`.
+pub static GREEDY_SPLIT: PolicySpec = PolicySpec::new(
+    "greedy-split",
+    "greedy over the UAV's own run of an equal split of the cells (the fair-split individual)",
+    |config| Box::new(Greedy::new(false, Some((config.uav_id, config.agents)))),
+);
 
 /// The greedy policy.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -53,6 +78,12 @@ impl Greedy {
             }
         }
         argmax_weighted(ctx, weights).unwrap_or(ctx.position)
+    }
+}
+
+impl SearchPolicy for Greedy {
+    fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+        route.push_back(self.choose(ctx));
     }
 }
 

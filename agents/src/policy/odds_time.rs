@@ -20,6 +20,8 @@ use crate::belief::CONFIRMED_WEIGHT;
 
 use super::context::DecisionContext;
 use super::regions;
+use super::spec::{DynPolicy, PolicySpec, SearchPolicy};
+use crate::config::AgentConfig;
 
 /// How many waypoints of another UAV's plan count as its claims: the pair of odds-time-pair.
 pub const CLAIM_DEPTH: usize = 2;
@@ -34,6 +36,46 @@ pub enum Regions {
     /// Its run of the split of the unconfirmed cells in snake order into M equal shares of
     /// posterior mass, made again at every decision (`odds-time-mass`).
     Mass,
+}
+
+/// `odds-time`.
+pub static ODDS_TIME: PolicySpec = PolicySpec::new(
+    "odds-time",
+    "the unconfirmed cell of highest log-odds per log of the time to sample it",
+    |config| boxed(config, false, Regions::All),
+);
+
+/// `odds-time-claim`.
+pub static ODDS_TIME_CLAIM: PolicySpec = PolicySpec::new(
+    "odds-time-claim",
+    "odds-time over the cells no other UAV has announced as its next target",
+    |config| boxed(config, true, Regions::All),
+);
+
+/// `odds-time-split`.
+pub static ODDS_TIME_SPLIT: PolicySpec = PolicySpec::new(
+    "odds-time-split",
+    "odds-time over the UAV's own run of an equal split of the cells",
+    |config| boxed(config, false, Regions::Split),
+);
+
+/// `odds-time-mass`.
+pub static ODDS_TIME_MASS: PolicySpec = PolicySpec::new(
+    "odds-time-mass",
+    "odds-time-claim over the UAV's own share of the posterior mass, split again at every decision",
+    |config| boxed(config, true, Regions::Mass),
+);
+
+/// `odds-time-pair`.
+pub static ODDS_TIME_PAIR: PolicySpec = PolicySpec::new(
+    "odds-time-pair",
+    "odds-time-claim scoring pairs of next samples; it announces both cells of its pair",
+    |config| Box::new(OddsTime::pair(config.uav_id, config.agents)),
+);
+
+/// The odds-time policy of `config`'s UAV.
+fn boxed(config: &AgentConfig, claim: bool, regions: Regions) -> Box<dyn DynPolicy> {
+    Box::new(OddsTime::new(claim, regions, config.uav_id, config.agents))
 }
 
 /// The odds-time policy.
@@ -74,16 +116,20 @@ impl OddsTime {
             ..Self::new(true, Regions::All, uav_id, agents)
         }
     }
+}
 
+impl SearchPolicy for OddsTime {
     /// Decides: `route` becomes the next waypoint, then for odds-time-pair the second cell of
     /// its pair (announced with the plan; the policy decides again at the first).
-    pub fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+    fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
         let (next, then) = self.choose_pair(ctx);
         route.clear();
         route.push_back(next);
         route.extend(then);
     }
+}
 
+impl OddsTime {
     /// The next waypoint; the current cell (a loiter) when every cell is confirmed.
     pub fn choose(&mut self, ctx: &DecisionContext<'_>) -> u32 {
         self.choose_pair(ctx).0

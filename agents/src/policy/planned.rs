@@ -20,9 +20,26 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::context::DecisionContext;
+use super::spec::{PolicySpec, RunInfo, SearchPolicy};
+use crate::config::AgentConfig;
 use crate::config::PsoParams;
 
 const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
+
+/// `planned`.
+pub static PLANNED: PolicySpec = PolicySpec::new(
+    "planned",
+    "PSO over L waypoints with fitness (4-20) (4-3-5)",
+    |config| Box::new(Planned::for_config(config, false)),
+);
+
+/// `planned-fee`.
+pub static PLANNED_FEE: PolicySpec = PolicySpec::new(
+    "planned-fee",
+    "planned with future evidence estimation from the other UAVs' plans (4-3-6)",
+    |config| Box::new(Planned::for_config(config, true)),
+)
+.with_fee();
 
 /// The planned policy: flies `replan_every` waypoints of each plan, then plans again.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -69,14 +86,27 @@ impl Planned {
         }
     }
 
+    /// The planner of `config`'s UAV with its plan length, replanning and swarm.
+    fn for_config(config: &AgentConfig, fee: bool) -> Self {
+        Self::new(
+            config.uav_id,
+            fee,
+            config.plan_len,
+            config.replan_every,
+            config.pso,
+        )
+    }
+}
+
+impl SearchPolicy for Planned {
     /// Reseeds the swarm's stream for a run.
-    pub fn start_run(&mut self, run_seed: u64) {
+    fn start_run(&mut self, run: &RunInfo<'_>) {
         self.rng =
-            ChaCha8Rng::seed_from_u64(agent_stream_seed(run_seed, self.uav_id, Purpose::Pso));
+            ChaCha8Rng::seed_from_u64(agent_stream_seed(run.run_seed, self.uav_id, Purpose::Pso));
         self.reached_since_plan = 0;
     }
 
-    pub(crate) fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+    fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
         if ctx.arrived {
             self.reached_since_plan += 1;
         }
@@ -88,7 +118,9 @@ impl Planned {
         route.extend(plan);
         self.reached_since_plan = 0;
     }
+}
 
+impl Planned {
     /// Runs the swarm from the UAV's position and returns the best plan found.
     pub fn optimise(&mut self, ctx: &DecisionContext<'_>) -> Vec<u32> {
         let dims = 2 * self.plan_len;
@@ -411,13 +443,13 @@ mod tests {
             arrived: false,
         };
         let mut p = Planned::new(0, false, 3, 3, PsoParams::default());
-        p.start_run(11);
+        p.start_run(&RunInfo::seeded(11));
         let plan = p.optimise(&ctx);
         assert_eq!(plan.len(), 3);
         assert!(plan.iter().all(|&c| c < 100));
         assert!(plan.contains(&g.index(1, 1)), "{plan:?}");
         // Same seed, same plan.
-        p.start_run(11);
+        p.start_run(&RunInfo::seeded(11));
         assert_eq!(p.optimise(&ctx), plan);
     }
 }

@@ -4,6 +4,15 @@
 use std::collections::VecDeque;
 
 use super::context::DecisionContext;
+use super::spec::{PolicySpec, RunInfo, SearchPolicy};
+
+/// `psychic`.
+pub static PSYCHIC: PolicySpec = PolicySpec::new(
+    "psychic",
+    "knows the fires: flies to the nearest unfound one and loiters there (4-3-1)",
+    |_| Box::new(Psychic::default()),
+)
+.with_fires();
 
 /// The psychic policy: the fire cells are its oracle.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
@@ -12,13 +21,20 @@ pub struct Psychic {
     fires: Vec<u32>,
 }
 
-impl Psychic {
-    pub(crate) fn start_run(&mut self, fires: &[u32]) {
+impl SearchPolicy for Psychic {
+    fn start_run(&mut self, run: &RunInfo<'_>) {
         self.fires.clear();
-        self.fires.extend_from_slice(fires);
+        self.fires.extend_from_slice(run.fires);
         self.fires.sort_unstable();
     }
 
+    fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+        route.clear();
+        route.push_back(self.target(ctx).unwrap_or(ctx.position));
+    }
+}
+
+impl Psychic {
     /// The nearest fire this UAV has not confirmed (ties: lowest index), or `None`.
     pub fn target(&self, ctx: &DecisionContext<'_>) -> Option<u32> {
         let mut best: Option<(f64, u32)> = None;
@@ -33,10 +49,5 @@ impl Psychic {
             }
         }
         best.map(|(_, c)| c)
-    }
-
-    pub(crate) fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
-        route.clear();
-        route.push_back(self.target(ctx).unwrap_or(ctx.position));
     }
 }

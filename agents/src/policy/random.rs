@@ -10,6 +10,14 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::context::DecisionContext;
+use super::spec::{PolicySpec, RunInfo, SearchPolicy};
+
+/// `random`.
+pub static RANDOM: PolicySpec = PolicySpec::new(
+    "random",
+    "random walk: N, S, E or W uniformly, a move off the grid is a loiter (4-3-2)",
+    |config| Box::new(RandomWalk::new(config.uav_id)),
+);
 
 /// The four steps, in the thesis's order (4-16): N, S, E, W.
 pub const STEPS: [(i32, i32); 4] = [(0, 1), (0, -1), (1, 0), (-1, 0)];
@@ -28,13 +36,15 @@ impl RandomWalk {
             rng: ChaCha8Rng::seed_from_u64(0),
         }
     }
+}
 
-    pub(crate) fn start_run(&mut self, run_seed: u64) {
-        let seed = agent_stream_seed(run_seed, self.uav_id, Purpose::RandomPolicy);
+impl SearchPolicy for RandomWalk {
+    fn start_run(&mut self, run: &RunInfo<'_>) {
+        let seed = agent_stream_seed(run.run_seed, self.uav_id, Purpose::RandomPolicy);
         self.rng = ChaCha8Rng::seed_from_u64(seed);
     }
 
-    pub(crate) fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
+    fn decide(&mut self, ctx: &DecisionContext<'_>, route: &mut VecDeque<u32>) {
         let (dx, dy) = STEPS[self.rng.random_range(0..STEPS.len())];
         route.clear();
         let mut next = ctx.grid.step(ctx.position, dx, dy);
@@ -69,7 +79,7 @@ mod tests {
             12,
         );
         let mut walk = RandomWalk::new(2);
-        walk.start_run(99);
+        walk.start_run(&RunInfo::seeded(99));
         let mut route = VecDeque::new();
         let mut at_corner = [0u32; 12];
         let mut at_interior = [0u32; 12];
@@ -134,7 +144,7 @@ mod tests {
         };
         let walk_of = |uav: u32, seed: u64| {
             let mut w = RandomWalk::new(uav);
-            w.start_run(seed);
+            w.start_run(&RunInfo::seeded(seed));
             let mut route = VecDeque::new();
             (0..32)
                 .map(|_| {
@@ -186,7 +196,7 @@ mod tests {
             arrived: true,
         };
         let mut walk = RandomWalk::new(0);
-        walk.start_run(3);
+        walk.start_run(&RunInfo::seeded(3));
         let mut route = VecDeque::new();
         let mut seen = [0u32; 15];
         for _ in 0..4000 {

@@ -10,10 +10,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use arson_agents::policy::{Policy, psychic};
 use arson_orchestrator::config::{RunConfig, Transport};
 use arson_orchestrator::experiment::run_inproc;
 use arson_orchestrator::scoring::summarize;
-use arson_protocol::orchestrator_to_agent::PolicyKind;
 
 /// The baselines of one cell, seconds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,7 +41,7 @@ pub enum BaselineError {
 /// The baselines of the cell whose configuration is `cfg` (its policy and engine are ignored).
 pub fn baselines(cfg: &RunConfig) -> Result<Baselines, BaselineError> {
     let mut psychic = cfg.clone();
-    psychic.policy = PolicyKind::Psychic;
+    psychic.policy = Policy::of(&psychic::PSYCHIC);
     psychic.transport = Transport::Inproc;
     let runs = run_inproc(&psychic).map_err(|e| BaselineError::Psychic(e.to_string()))?;
     let summary = summarize(&runs);

@@ -40,7 +40,7 @@ use arson_agents::{Grid, Outbox};
 use arson_protocol::agent_to_agent::{DROPPED_AT_SENDER, PeerMessage};
 use arson_protocol::channel::{ChannelParams, Transmission, delivery_time};
 use arson_protocol::orchestrator_to_agent::{
-    Notice, Observation, PolicyKind, RunStart, checkpoint_every, notice, sample, set_insert,
+    Notice, Observation, RunStart, checkpoint_every, notice, sample, set_insert,
 };
 use arson_protocol::rejection::KINDS;
 use arson_protocol::{AGENT_SET_WORDS, Header, MAX_FIRES, ORCHESTRATOR_ID};
@@ -383,8 +383,8 @@ impl<'c> Run<'c> {
             slot: 0,
             fires: [0; MAX_FIRES],
         };
-        // Only the psychic is told where the fires are.
-        if self.cfg.policy == PolicyKind::Psychic {
+        // Only a policy that declares it (the psychic oracle) is told where the fires are.
+        if self.cfg.policy.needs_fires() {
             let fires = self.world.fires();
             start.n_fires = fires.len() as u32;
             start.fires[..fires.len()].copy_from_slice(fires);
