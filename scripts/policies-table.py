@@ -1,13 +1,17 @@
 #!/usr/bin/env python3
 """The table of docs/POLICIES.md: every fast policy at three sensor settings and M = 1, 2, 4, 10.
 
-The region policies (greedy-split, odds-time-split, odds-time-mass) are run at M > 1 only.
+The policies are those the program registers (`arson policies --json`), in its order: every one
+but the oracle (told the fires: it is the bound's reference, not a search) and the costly ones.
+A policy that is another one when alone (the region policies: greedy-split is greedy with one
+UAV) is run at M > 1 only.
 
 Each cell: the mean search time (4000 runs, seed 0, 10x10, in-process), its ratio to the lower
 bound (`arson bound`, same seeds), the paired change against greedy (M = 1) or greedy-fee
 (M > 1) with its 95% CI (`arson compare`), and the error ratio. planned and planned-fee are left
-out of the main table (a PSO plan per decision makes 4000 runs at M = 10 take hours); `--planned
-RUNS` gives their rows over fewer runs (their bound and reference on the same RUNS seeds).
+out of the main table (the costly policies: a PSO plan per decision makes 4000 runs at M = 10
+take hours); `--planned RUNS` gives their rows over fewer runs (their bound and reference on the
+same RUNS seeds).
 
 Usage: scripts/policies-table.py [--planned RUNS] [ARSON] (default target/release/arson).
 """
@@ -22,10 +26,6 @@ if ARGS[:1] == ["--planned"]:
 ARSON = ARGS[0] if ARGS else "target/release/arson"
 SENSORS = [(0.9, 0.05), (0.75, 0.10), (0.5, 0.15)]
 AGENTS = [1, 2, 4, 10]
-POLICIES = ["random", "coverage", "greedy", "greedy-fee", "odds-time", "odds-time-claim",
-            "greedy-split", "odds-time-split", "odds-time-mass", "odds-time-pair"]
-# With one UAV these are greedy, odds-time and odds-time-claim: not run again.
-SPLIT = {"greedy-split", "odds-time-split", "odds-time-mass"}
 RUNS = "4000"
 
 
@@ -35,9 +35,13 @@ def arson(*args):
 
 
 def main():
-    policies, runs = POLICIES, RUNS
+    registered = [p for p in arson("policies", "--json")["policies"] if not p["needs_fires"]]
+    # With one UAV these are another policy of the table: not run again.
+    alone = {p["name"] for p in registered if p["alone_as"]}
+    policies = [p["name"] for p in registered if not p["costly"]]
+    runs = RUNS
     if PLANNED_RUNS is not None:
-        policies, runs = ["planned", "planned-fee"], PLANNED_RUNS
+        policies, runs = [p["name"] for p in registered if p["costly"]], PLANNED_RUNS
     print("| sensor | M | policy | mean s | / bound | paired change (95% CI) | error ratio |")
     print("|---|---|---|---|---|---|---|")
     for ptp, pfp in SENSORS:
@@ -47,7 +51,7 @@ def main():
             bound = arson("bound", *base)["bound_s"]
             ref = "greedy" if m == 1 else "greedy-fee"
             for policy in policies:
-                if policy in SPLIT and m == 1:
+                if policy in alone and m == 1:
                     continue
                 if policy == ref:
                     run = arson("run", "--policy", policy, *base)["summary"]

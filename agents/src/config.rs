@@ -9,35 +9,9 @@ use std::sync::Arc;
 
 use crate::belief::SensorModel;
 use crate::grid::Grid;
-use crate::policy::{Policy, PolicyLimit, registry};
+pub use crate::policy::PsoParams;
+use crate::policy::{Policy, PolicyLimit, PolicyParams, registry};
 use crate::prior::{PriorMap, PriorMapError};
-
-/// Parameters of the particle swarm.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PsoParams {
-    /// Particles in the swarm. Default 30.
-    pub particles: u32,
-    /// Iterations. Default 50.
-    pub iterations: u32,
-    /// Inertia weight `w`. Default 0.72.
-    pub w: f64,
-    /// Cognitive coefficient `c1`. Default 1.49.
-    pub c1: f64,
-    /// Social coefficient `c2`. Default 1.49.
-    pub c2: f64,
-}
-
-impl Default for PsoParams {
-    fn default() -> Self {
-        Self {
-            particles: 30,
-            iterations: 50,
-            w: 0.72,
-            c1: 1.49,
-            c2: 1.49,
-        }
-    }
-}
 
 /// The validated experiment parameters one agent runs with.
 #[derive(Debug, Clone, PartialEq)]
@@ -276,6 +250,19 @@ impl AgentConfig {
         }
         self.prior_map = Some(Arc::new(map));
         Ok(self)
+    }
+
+    /// What this UAV's policy is made from.
+    pub fn policy_params(&self) -> PolicyParams<'_> {
+        PolicyParams {
+            uav_id: self.uav_id,
+            agents: self.agents,
+            grid: &self.grid,
+            prior_map: self.prior_map.as_deref(),
+            plan_len: self.plan_len,
+            replan_every: self.replan_every,
+            pso: self.pso,
+        }
     }
 
     /// Cells of the per-cell prior the setup announces (0: none).

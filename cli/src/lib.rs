@@ -19,6 +19,7 @@ pub mod coverage_area;
 pub mod export;
 pub mod keygen;
 pub mod plot;
+pub mod policies;
 pub mod prior_map;
 pub mod refuse;
 pub mod replay;
@@ -29,7 +30,8 @@ pub mod ui;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use arson_agents::policy::{PolicySpec, registry};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// ARSOn: multi-UAV search with stochastic sensors.
 #[derive(Debug, Parser)]
@@ -79,6 +81,8 @@ pub enum Command {
     /// Make a per-cell prior for run --prior-map from zones drawn on a map (GeoJSON polygons
     /// with a prior property), written as the map file run reads.
     PriorMap(prior_map::PriorMapArgs),
+    /// List the search policies this program runs: name, summary, what each needs.
+    Policies(policies::PoliciesArgs),
     /// Make a new experiment secret (a TLS authority for one experiment over Zenoh): the file
     /// that `arson run --key-file` and hand-started agents' `--key-file` are given.
     Keygen(keygen::KeygenArgs),
@@ -91,6 +95,33 @@ pub enum Command {
     /// Serve as one agent process (what `arson-agent` does); started by `arson run`.
     #[command(hide = true, args_override_self = true)]
     Agent(arson_agents::process::AgentArgs),
+}
+
+/// An `arson` program with ARSOn's policies and `policies` besides: installs them in the policy
+/// registry, parses the command line (named after the running program), sets up the log and
+/// runs it; errors are printed, and the exit code is 2 for refused input. `arson` is
+/// `main_with(&[])`. The agent program it starts is `NAME-agent` beside it (see
+/// `arson_orchestrator::engine::ipc::AgentCommand`), which must register the same policies
+/// ([`arson_agents::process::entry::main_with`]).
+pub fn main_with(policies: &[&'static PolicySpec]) -> ExitCode {
+    if let Err(e) = registry::install(policies) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let program = arson_agents::process::entry::program_name("arson");
+    let matches = Cli::command().bin_name(program).get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    cli.ui.init_logging();
+    match run_cli(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 /// Runs a parsed command line.
@@ -111,6 +142,7 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         },
         Command::CoverageFigures(args) => coverage::coverage_figures_command(&args, &ui),
         Command::PriorMap(args) => prior_map::prior_map_command(&args),
+        Command::Policies(args) => policies::policies_command(&args),
         Command::Keygen(args) => keygen::keygen_command(&args),
         Command::Completions(args) => shell::completions_command(&args),
         Command::Man(args) => shell::man_command(&args),

@@ -44,10 +44,13 @@ pub struct RunArgs {
         allow_negative_numbers = true
     )]
     pub agents: Option<i64>,
-    /// Policy: psychic, random, coverage, greedy, greedy-fee, planned, planned-fee, odds-time,
-    /// odds-time-claim, greedy-split, odds-time-split, odds-time-mass, odds-time-pair
-    /// [default: greedy].
-    #[arg(long, value_name = "NAME")]
+    #[arg(
+        long,
+        value_name = "NAME",
+        help = crate::policies::policy_help(),
+        long_help = crate::policies::policy_long_help()
+    )]
+    /// The policy's name (the help lists the registered ones).
     pub policy: Option<String>,
     /// Grid of A x B cells [default: 10x10].
     #[arg(long, value_name = "AxB", allow_hyphen_values = true)]

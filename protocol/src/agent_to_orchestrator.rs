@@ -57,6 +57,9 @@ pub mod error {
     pub const NO_CONTROL: u32 = 8;
     /// A run start told fires off the grid (the detail is the first such cell).
     pub const BAD_RUN_START: u32 = 9;
+    /// The setup named a policy the agent's registry lacks (the agent program was built
+    /// without it).
+    pub const UNKNOWN_POLICY: u32 = 10;
 }
 
 /// Confirmations one [`Reply`] carries; more go in further replies.

@@ -14,6 +14,7 @@
 
 pub mod architecture;
 pub mod browser;
+pub mod equality;
 pub mod exact;
 pub mod ipc;
 pub mod maps;

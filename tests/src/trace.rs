@@ -25,24 +25,5 @@ pub fn events(path: &std::path::Path) -> Vec<Value> {
 /// `arson run ARGS --transport TRANSPORT --json --trace TRACE` (a fresh experiment name for a
 /// multi-process engine, checked to leave nothing in shared memory): its JSON and its events.
 pub fn traced(args: &[&str], transport: &str, trace: &std::path::Path) -> (Value, Vec<Value>) {
-    let name = crate::ipc::unique_name(transport);
-    let mut all = vec!["run"];
-    all.extend_from_slice(args);
-    let t = trace.to_str().unwrap_or_default();
-    all.extend(["--transport", transport, "--json", "--trace", t]);
-    if transport != "inproc" {
-        all.extend(["--ipc-name", &name]);
-    }
-    let out = crate::ipc::arson_output(&all);
-    assert!(
-        out.status.success(),
-        "{args:?} {transport}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(
-        crate::ipc::leftovers(&name),
-        Vec::<std::path::PathBuf>::new()
-    );
-    let json: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
-    (json, events(trace))
+    crate::equality::Programs::checkout().run(args, transport, Some(trace))
 }

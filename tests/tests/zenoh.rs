@@ -1,5 +1,5 @@
 //! The multi-process engine over Zenoh (issue 16) with real `arson-agent` processes on loopback:
-//! the same runs and traces as the in-process engine, for every policy at M = 1 and 8, under
+//! the same runs and traces as the in-process engine (every policy: `tests/policies.rs`), under
 //! the channel options and through scheduled kills and restarts.
 //!
 //! Every test uses its own experiment name and its own port (the orchestrator picks a free
@@ -9,7 +9,6 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use arson_agents::policy::registry;
 use arson_tests::ipc::Guard;
 use arson_transport::zenoh_link::Endpoint;
 use serde_json::Value;
@@ -33,26 +32,9 @@ fn same(args: &[&str], tag: &str, dir: &Path) -> Value {
     zenoh
 }
 
-/// Every policy over Zenoh at M = 1 (no peers) and M = 8 (every packet to seven others). M = 4
-/// is left to `tests/ipc.rs` (every policy at M = 1, 2, 4, 8, 16 through the same fleet and
-/// agent code): over Zenoh it takes the very paths M = 8 takes, so it was a third of this test's
-/// time for no path of its own (issue 30). The channel, kill and restart tests below run at
-/// M = 4.
-#[test]
-fn zenoh_equals_inproc_for_every_policy_at_m_1_and_8() {
-    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    for policy in registry::policies() {
-        for agents in ["1", "8"] {
-            let planned = matches!(policy.name(), "planned" | "planned-fee");
-            let mut args = vec!["--policy", policy.name(), "--agents", agents, "--seed", "3"];
-            args.extend(["--runs", if planned { "1" } else { "2" }]);
-            if planned {
-                args.extend(["--pso-iterations", "10"]);
-            }
-            same(&args, &format!("{}-{agents}", policy.name()), dir.path());
-        }
-    }
-}
+// Every registered policy over Zenoh at M = 1 and 8 against inproc, runs and traces:
+// `tests/policies.rs`, made from the registry. The channel, kill and restart tests below run at
+// M = 4.
 
 #[test]
 fn zenoh_equals_inproc_under_the_channel_options() {

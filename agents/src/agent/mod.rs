@@ -184,7 +184,7 @@ impl Agent {
         let header = Header::new(config.uav_id, config.experiment_id, 0, 0);
         Self {
             offsets: OffsetTable::new(&config.grid),
-            policy: config.policy.make(&config),
+            policy: config.policy.make(&config.policy_params()),
             config,
             belief,
             fee,

@@ -51,12 +51,12 @@ pub fn ping_pong(k: u64, n: u64) -> u64 {
 pub static COVERAGE: PolicySpec = PolicySpec::new(
     "coverage",
     "ping-pong boustrophedon over the UAV's strip of columns (4-3-3)",
-    |config| {
+    |params| {
         Box::new(Coverage::new(
-            &config.grid,
-            config.uav_id,
-            config.agents,
-            config.prior_map.as_deref(),
+            params.grid,
+            params.uav_id,
+            params.agents,
+            params.prior_map,
         ))
     },
 )

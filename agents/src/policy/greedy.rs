@@ -31,8 +31,9 @@ pub static GREEDY_FEE: PolicySpec = PolicySpec::new(
 pub static GREEDY_SPLIT: PolicySpec = PolicySpec::new(
     "greedy-split",
     "greedy over the UAV's own run of an equal split of the cells (the fair-split individual)",
-    |config| Box::new(Greedy::new(false, Some((config.uav_id, config.agents)))),
-);
+    |params| Box::new(Greedy::new(false, Some((params.uav_id, params.agents)))),
+)
+.alone_as("greedy");
 
 /// The greedy policy.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -14,6 +14,7 @@ mod context;
 pub mod coverage;
 pub mod greedy;
 pub mod odds_time;
+mod params;
 pub mod planned;
 pub mod psychic;
 pub mod random;
@@ -22,4 +23,5 @@ pub mod registry;
 mod spec;
 
 pub use context::DecisionContext;
+pub use params::{PolicyParams, PsoParams};
 pub use spec::{DynPolicy, Policy, PolicyLimit, PolicySpec, RunInfo, SearchPolicy};

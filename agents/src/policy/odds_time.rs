@@ -19,9 +19,9 @@ use std::collections::VecDeque;
 use crate::belief::CONFIRMED_WEIGHT;
 
 use super::context::DecisionContext;
+use super::params::PolicyParams;
 use super::regions;
 use super::spec::{DynPolicy, PolicySpec, SearchPolicy};
-use crate::config::AgentConfig;
 
 /// How many waypoints of another UAV's plan count as its claims: the pair of odds-time-pair.
 pub const CLAIM_DEPTH: usize = 2;
@@ -42,40 +42,42 @@ pub enum Regions {
 pub static ODDS_TIME: PolicySpec = PolicySpec::new(
     "odds-time",
     "the unconfirmed cell of highest log-odds per log of the time to sample it",
-    |config| boxed(config, false, Regions::All),
+    |params| boxed(params, false, Regions::All),
 );
 
 /// `odds-time-claim`.
 pub static ODDS_TIME_CLAIM: PolicySpec = PolicySpec::new(
     "odds-time-claim",
     "odds-time over the cells no other UAV has announced as its next target",
-    |config| boxed(config, true, Regions::All),
+    |params| boxed(params, true, Regions::All),
 );
 
 /// `odds-time-split`.
 pub static ODDS_TIME_SPLIT: PolicySpec = PolicySpec::new(
     "odds-time-split",
     "odds-time over the UAV's own run of an equal split of the cells",
-    |config| boxed(config, false, Regions::Split),
-);
+    |params| boxed(params, false, Regions::Split),
+)
+.alone_as("odds-time");
 
 /// `odds-time-mass`.
 pub static ODDS_TIME_MASS: PolicySpec = PolicySpec::new(
     "odds-time-mass",
     "odds-time-claim over the UAV's own share of the posterior mass, split again at every decision",
-    |config| boxed(config, true, Regions::Mass),
-);
+    |params| boxed(params, true, Regions::Mass),
+)
+.alone_as("odds-time-claim");
 
 /// `odds-time-pair`.
 pub static ODDS_TIME_PAIR: PolicySpec = PolicySpec::new(
     "odds-time-pair",
     "odds-time-claim scoring pairs of next samples; it announces both cells of its pair",
-    |config| Box::new(OddsTime::pair(config.uav_id, config.agents)),
+    |params| Box::new(OddsTime::pair(params.uav_id, params.agents)),
 );
 
-/// The odds-time policy of `config`'s UAV.
-fn boxed(config: &AgentConfig, claim: bool, regions: Regions) -> Box<dyn DynPolicy> {
-    Box::new(OddsTime::new(claim, regions, config.uav_id, config.agents))
+/// The odds-time policy of `params`'s UAV.
+fn boxed(params: &PolicyParams<'_>, claim: bool, regions: Regions) -> Box<dyn DynPolicy> {
+    Box::new(OddsTime::new(claim, regions, params.uav_id, params.agents))
 }
 
 /// The odds-time policy.

@@ -20,9 +20,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::context::DecisionContext;
+use super::params::{PolicyParams, PsoParams};
 use super::spec::{PolicySpec, RunInfo, SearchPolicy};
-use crate::config::AgentConfig;
-use crate::config::PsoParams;
 
 const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
 
@@ -30,16 +29,18 @@ const TWO_POW_MINUS_32: f64 = 1.0 / 4_294_967_296.0;
 pub static PLANNED: PolicySpec = PolicySpec::new(
     "planned",
     "PSO over L waypoints with fitness (4-20) (4-3-5)",
-    |config| Box::new(Planned::for_config(config, false)),
-);
+    |params| Box::new(Planned::for_params(params, false)),
+)
+.costly();
 
 /// `planned-fee`.
 pub static PLANNED_FEE: PolicySpec = PolicySpec::new(
     "planned-fee",
     "planned with future evidence estimation from the other UAVs' plans (4-3-6)",
-    |config| Box::new(Planned::for_config(config, true)),
+    |params| Box::new(Planned::for_params(params, true)),
 )
-.with_fee();
+.with_fee()
+.costly();
 
 /// The planned policy: flies `replan_every` waypoints of each plan, then plans again.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -86,14 +87,14 @@ impl Planned {
         }
     }
 
-    /// The planner of `config`'s UAV with its plan length, replanning and swarm.
-    fn for_config(config: &AgentConfig, fee: bool) -> Self {
+    /// The planner of `params`'s UAV with its plan length, replanning and swarm.
+    fn for_params(params: &PolicyParams<'_>, fee: bool) -> Self {
         Self::new(
-            config.uav_id,
+            params.uav_id,
             fee,
-            config.plan_len,
-            config.replan_every,
-            config.pso,
+            params.plan_len,
+            params.replan_every,
+            params.pso,
         )
     }
 }

@@ -16,7 +16,7 @@ use super::spec::{PolicySpec, RunInfo, SearchPolicy};
 pub static RANDOM: PolicySpec = PolicySpec::new(
     "random",
     "random walk: N, S, E or W uniformly, a move off the grid is a loiter (4-3-2)",
-    |config| Box::new(RandomWalk::new(config.uav_id)),
+    |params| Box::new(RandomWalk::new(params.uav_id)),
 );
 
 /// The four steps, in the thesis's order (4-16): N, S, E, W.

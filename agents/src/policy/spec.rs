@@ -9,7 +9,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::context::DecisionContext;
-use crate::config::AgentConfig;
+use super::params::PolicyParams;
 use crate::grid::Grid;
 
 /// What a policy is told when a run starts.
@@ -128,11 +128,17 @@ pub struct PolicySpec {
     /// Whether it is told the run's fire cells ([`RunInfo::fires`]): the psychic oracle, a
     /// lower bound, not a search.
     pub needs_fires: bool,
+    /// The policy that this one is, run for run, when there is one UAV (`greedy-split` is
+    /// `greedy` alone): tables leave it out at M = 1, and a test holds it to that.
+    pub alone_as: Option<&'static str>,
+    /// Whether a decision costs far more than a scan of the grid (a PSO plan): long tables run
+    /// it over fewer runs, and the equality tests over fewer runs and iterations.
+    pub costly: bool,
     /// What it asks of the experiment beyond the model's own limits (`Ok` by default): checked
     /// with the rest of the configuration before anything runs, and by every agent at setup.
     pub check: fn(agents: u32, grid: &Grid) -> Result<(), PolicyLimit>,
-    /// The policy of UAV `config.uav_id`, before its first run.
-    pub make: fn(config: &AgentConfig) -> Box<dyn DynPolicy>,
+    /// The policy of UAV `params.uav_id`, before its first run.
+    pub make: fn(params: &PolicyParams<'_>) -> Box<dyn DynPolicy>,
 }
 
 fn any_experiment(_agents: u32, _grid: &Grid) -> Result<(), PolicyLimit> {
@@ -144,13 +150,15 @@ impl PolicySpec {
     pub const fn new(
         name: &'static str,
         summary: &'static str,
-        make: fn(config: &AgentConfig) -> Box<dyn DynPolicy>,
+        make: fn(params: &PolicyParams<'_>) -> Box<dyn DynPolicy>,
     ) -> Self {
         Self {
             name,
             summary,
             uses_fee: false,
             needs_fires: false,
+            alone_as: None,
+            costly: false,
             check: any_experiment,
             make,
         }
@@ -165,6 +173,18 @@ impl PolicySpec {
     /// The policy is told the fires ([`PolicySpec::needs_fires`]).
     pub const fn with_fires(mut self) -> Self {
         self.needs_fires = true;
+        self
+    }
+
+    /// With one UAV the policy is `policy`, run for run ([`PolicySpec::alone_as`]).
+    pub const fn alone_as(mut self, policy: &'static str) -> Self {
+        self.alone_as = Some(policy);
+        self
+    }
+
+    /// The policy's decisions are costly ([`PolicySpec::costly`]).
+    pub const fn costly(mut self) -> Self {
+        self.costly = true;
         self
     }
 
@@ -184,6 +204,8 @@ impl fmt::Debug for PolicySpec {
             .field("name", &self.name)
             .field("uses_fee", &self.uses_fee)
             .field("needs_fires", &self.needs_fires)
+            .field("alone_as", &self.alone_as)
+            .field("costly", &self.costly)
             .finish_non_exhaustive()
     }
 }
@@ -225,8 +247,8 @@ impl Policy {
     }
 
     /// [`PolicySpec::make`].
-    pub fn make(self, config: &AgentConfig) -> Box<dyn DynPolicy> {
-        (self.0.make)(config)
+    pub fn make(self, params: &PolicyParams<'_>) -> Box<dyn DynPolicy> {
+        (self.0.make)(params)
     }
 }
 

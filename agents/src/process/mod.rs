@@ -26,6 +26,7 @@ use arson_transport::secret::Secret;
 use arson_transport::zenoh_link::{Endpoint, ZenohAgent};
 
 mod args;
+pub mod entry;
 mod host;
 mod resume;
 mod runs;

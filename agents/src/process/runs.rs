@@ -318,7 +318,11 @@ impl Process {
             }
             Err(e) => {
                 tracing::error!(uav = self.uav, "setup refused: {e}");
-                self.refuse(ports, error::BAD_SETUP, 0)
+                let code = match e {
+                    SetupError::UnknownPolicy { .. } => error::UNKNOWN_POLICY,
+                    _ => error::BAD_SETUP,
+                };
+                self.refuse(ports, code, 0)
             }
         }
     }

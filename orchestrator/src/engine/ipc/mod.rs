@@ -36,7 +36,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use arson_agents::prior::PriorMap;
-use arson_protocol::agent_to_orchestrator::{Reply, reply};
+use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Control, PriorChunk, Setup, command};
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
@@ -684,11 +684,30 @@ impl IpcFleet {
             let setup = self.setups[uav as usize];
             self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
         }
-        self.await_all(reply::SETUP_OK, &Phase::Configuring)?;
+        self.await_all(reply::SETUP_OK, &Phase::Configuring)
+            .map_err(|e| self.name_missing_policy(e))?;
         for (uav, c) in self.configured.iter_mut().enumerate() {
             *c = self.children[uav].is_some();
         }
         Ok(())
+    }
+
+    /// An agent's refusal of its setup for want of the policy, as [`IpcError::LacksPolicy`].
+    fn name_missing_policy(&self, e: WaitError) -> WaitError {
+        match e {
+            WaitError::Failed(IpcError::Refused {
+                uav,
+                code: error::UNKNOWN_POLICY,
+                ..
+            }) => WaitError::Failed(IpcError::LacksPolicy {
+                uav,
+                policy: self
+                    .setups
+                    .get(uav as usize)
+                    .map_or_else(String::new, |s| s.policy.lossy()),
+            }),
+            other => other,
+        }
     }
 
     /// [`IpcFleet::respawn`], tried again when the new process dies too (at most 5 times).
@@ -771,7 +790,8 @@ impl IpcFleet {
         }
         let setup = self.setups[uav as usize];
         self.send_with_control(uav, command::SETUP, |c| c.setup = setup)?;
-        self.await_one(slot, uav, reply::SETUP_OK, during)?;
+        self.await_one(slot, uav, reply::SETUP_OK, during)
+            .map_err(|e| self.name_missing_policy(e))?;
         self.configured[uav as usize] = true;
         // The other runs in flight it is lost in: the new process hears nothing of them until
         // each takes it up again (`RESUME`) or ends.

@@ -17,8 +17,10 @@ pub struct AgentCommand {
 }
 
 impl AgentCommand {
-    /// `--agent-bin` if given, else `$ARSON_AGENT_BIN`, else `arson-agent` beside this
-    /// executable, else this executable's hidden `agent` subcommand (the same agent code).
+    /// `--agent-bin` if given, else `$ARSON_AGENT_BIN`, else `NAME-agent` beside this
+    /// executable `NAME` (`arson-agent` beside `arson`, `arson-example-agent` beside
+    /// `arson-example`), else this executable's hidden `agent` subcommand (the same agent code
+    /// and policies).
     pub fn resolve(flag: Option<PathBuf>) -> Self {
         let explicit = flag.or_else(|| std::env::var_os("ARSON_AGENT_BIN").map(PathBuf::from));
         if let Some(program) = explicit {
@@ -28,7 +30,10 @@ impl AgentCommand {
             };
         }
         let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("arson"));
-        let beside = exe.with_file_name(format!("arson-agent{}", std::env::consts::EXE_SUFFIX));
+        let stem = exe
+            .file_stem()
+            .map_or_else(|| "arson".into(), |s| s.to_string_lossy().into_owned());
+        let beside = exe.with_file_name(format!("{stem}-agent{}", std::env::consts::EXE_SUFFIX));
         if beside.is_file() {
             return Self {
                 program: beside,
@@ -314,6 +319,18 @@ pub enum IpcError {
         code: u32,
         /// Detail.
         detail: u32,
+    },
+    /// An agent program lacks the experiment's policy.
+    #[error(
+        "UAV {uav}'s agent program has no policy {policy:?}: give --agent-bin (or \
+         $ARSON_AGENT_BIN) an agent program built with it, such as the one beside the program \
+         that registers it"
+    )]
+    LacksPolicy {
+        /// The UAV.
+        uav: u32,
+        /// The policy's name.
+        policy: String,
     },
     /// An agent answered out of protocol.
     #[error("UAV {uav} broke the protocol: {message}")]

@@ -1,0 +1,56 @@
+//! The body of an agent program: `arson-agent`'s `main`, and the `main` of an agent program of a
+//! crate that registers policies of its own ([`main_with`]).
+
+use std::io::IsTerminal as _;
+use std::process::ExitCode;
+
+use clap::{CommandFactory, FromArgMatches, Parser};
+
+use super::AgentArgs;
+use crate::policy::{PolicySpec, registry};
+
+/// One ARSOn UAV: owns its belief and policy, talks to the orchestrator over iceoryx2 or Zenoh.
+/// Started by `arson run`, or by hand for `--transport zenoh --agent-launch hand`.
+#[derive(Debug, Parser)]
+#[command(name = "arson-agent", version, about, args_override_self = true)]
+struct AgentCli {
+    #[command(flatten)]
+    args: AgentArgs,
+}
+
+/// An agent program with ARSOn's policies and `policies` besides: installs them in the
+/// registry, sets up the log, parses the command line and serves (see [`super::main`] for the
+/// exit codes). `arson-agent` is `main_with(&[])`; an agent program that runs more policies
+/// must be given the same ones as the `arson` program that starts it.
+pub fn main_with(policies: &[&'static PolicySpec]) -> ExitCode {
+    let program = program_name("arson-agent");
+    if let Err(e) = registry::install(policies) {
+        eprintln!("{program}: error: {e}");
+        return ExitCode::from(2);
+    }
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new(
+                    "warn,zenoh=error,zenoh_transport=error,zenoh_link_tcp=error",
+                )
+            }),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .init();
+    let matches = AgentCli::command().bin_name(program).get_matches();
+    match AgentCli::from_arg_matches(&matches) {
+        Ok(cli) => super::main(&cli.args),
+        Err(e) => e.exit(),
+    }
+}
+
+/// The running program's file name without its extension, or `default`.
+pub fn program_name(default: &str) -> String {
+    std::env::args_os()
+        .next()
+        .map(std::path::PathBuf::from)
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| default.to_string())
+}
