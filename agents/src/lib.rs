@@ -1,6 +1,7 @@
 //! The UAV of ARSOn: one agent state machine that owns a belief grid and a search policy.
 //!
-//! Everything here is pure: no I/O, no wall clock, no global state. The agent is fed messages
+//! Everything here is pure: no I/O, no wall clock, and no global state but the policy registry
+//! (set once before anything runs, read-only after: [`policy::registry`]). The agent is fed messages
 //! (from [`arson_protocol`]) and answers with messages, so the in-process engine and the
 //! multi-process engine drive the very same code.
 //!
@@ -8,7 +9,8 @@
 //! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (SPEC section 4).
 //! - [`prior`]: a per-cell prior map, and the nearest cell above 0 of every cell.
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
-//! - [`policy`]: psychic, random, coverage, greedy, planned (SPEC section 5).
+//! - [`policy`]: the policy seam ([`policy::SearchPolicy`], [`policy::PolicySpec`]), the
+//!   registry, and every policy: psychic, random, coverage, greedy, planned, odds-time.
 //! - [`config`]: the validated parameters of one agent, made from the `Setup` message.
 //! - [`duration`]: the duration syntax of every time option (`300`, `5min`, `1.5h`).
 //! - [`agent`]: the state machine that ties them together.
