@@ -30,7 +30,7 @@ pub struct CompareArgs {
 /// The configuration of `args` with `policy`, or the refusal.
 fn config_with(args: &CompareArgs, policy: &str) -> Result<RunConfig, ExitCode> {
     let mut run = args.run.clone();
-    run.policy = Some(policy.to_string());
+    run.options.policy = Some(policy.to_string());
     config_of(&run)
 }
 
@@ -61,7 +61,7 @@ fn experiment(
 
 /// Runs `arson compare`.
 pub(crate) fn compare_command(args: &CompareArgs, ui: &Ui) -> anyhow::Result<ExitCode> {
-    if args.run.policy.is_some() {
+    if args.run.options.policy.is_some() {
         return Ok(refuse(
             &"arson compare takes its two policies as arguments (arson compare POLICY_A POLICY_B ...), not --policy",
         ));

@@ -1,7 +1,6 @@
-//! `arson policies`, and the `--policy` help: both read the policy registry, so a program that
-//! registers more policies lists them too.
+//! `arson policies`: the policy registry, so a program that registers more policies lists them
+//! too (as the `--policy` help does, `arson_orchestrator::config::policy_help`).
 
-use std::fmt::Write as _;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
@@ -48,44 +47,7 @@ pub fn policies_command(args: &PoliciesArgs) -> anyhow::Result<ExitCode> {
             .context("encoding the policies as JSON")?;
         println!("{out}");
     } else {
-        print!("{}", policy_long_help());
+        print!("{}", arson_orchestrator::config::policy_long_help());
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `--policy`'s short help: the names.
-pub fn policy_help() -> String {
-    format!(
-        "Policy: {} [default: greedy] (`arson policies` says what each does)",
-        registry::names()
-    )
-}
-
-/// `--policy`'s long help and `arson policies`: one line per policy, with what it needs.
-pub fn policy_long_help() -> String {
-    let width = registry::policies()
-        .map(|p| p.name().len())
-        .max()
-        .unwrap_or(0);
-    let mut out = String::from("The search policy of every UAV [default: greedy]:\n");
-    for policy in registry::policies() {
-        let spec = policy.spec();
-        let mut notes = Vec::new();
-        if spec.needs_fires {
-            notes.push("told the fires".to_string());
-        }
-        if spec.uses_fee {
-            notes.push("future evidence estimation".to_string());
-        }
-        if let Some(alone) = spec.alone_as {
-            notes.push(format!("{alone} when alone"));
-        }
-        let notes = if notes.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", notes.join("; "))
-        };
-        let _ = writeln!(out, "  {:width$}  {}{notes}", spec.name, spec.summary);
-    }
-    out
 }

@@ -391,7 +391,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub runs: Option<i64>,
     /// The seed instead of the file's `seed`, 0 to 2^64 - 1.
-    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = crate::run::parse_seed)]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = arson_orchestrator::config::parse_seed)]
     pub seed: Option<u64>,
     /// Set an `arson run` option of every job over the file's `[base]`, e.g. --set grid=10x10
     /// (repeatable; not an axis of the sweep).

@@ -161,7 +161,17 @@ pub fn config(data: &[u8]) {
     };
     if let Ok(raw) = toml::from_str::<RawConfig>(text) {
         let _ = validate(&raw);
-        let _ = validate(&RawConfig::default().overlaid_with(&raw));
+        // Laid over the defaults, a config is itself: the overlay loses and changes nothing.
+        let over = match RawConfig::default().overlaid_with(&raw) {
+            Ok(over) => over,
+            Err(e) => panic!("overlaying {raw:?}: {e}"),
+        };
+        assert_eq!(
+            toml::to_string(&over).ok(),
+            toml::to_string(&raw).ok(),
+            "the overlay changed {raw:?}"
+        );
+        let _ = validate(&over);
     }
 }
 

@@ -3,72 +3,14 @@
 //! without a test written by hand, and a crate that registers its own policies runs the same
 //! checks against its own programs.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 use arson_agents::grid::Grid;
 use arson_agents::policy::Policy;
-use serde_json::Value;
 
-/// The programs under test: an `arson` and the agent program it starts.
-#[derive(Debug, Clone)]
-pub struct Programs {
-    /// The orchestrator command line (`arson`, `arson-example`).
-    pub arson: PathBuf,
-    /// Its agent program (`arson-agent`, `arson-example-agent`).
-    pub agent: PathBuf,
-}
+use crate::trace::events;
 
-impl Programs {
-    /// This checkout's `arson` and `arson-agent` (see [`crate::arson_bin`]).
-    pub fn checkout() -> Self {
-        Self {
-            arson: crate::arson_bin(),
-            agent: crate::agent_bin(),
-        }
-    }
-
-    /// `arson` with `ARSON_AGENT_BIN` set to the agent program.
-    pub fn command(&self) -> Command {
-        let mut cmd = Command::new(&self.arson);
-        cmd.env("ARSON_AGENT_BIN", &self.agent);
-        cmd
-    }
-
-    /// `arson run ARGS --transport TRANSPORT --json` (a fresh experiment name for a
-    /// multi-process engine, checked to leave nothing in shared memory), with a trace at
-    /// `trace` when given: the JSON and the trace's events.
-    pub fn run(&self, args: &[&str], transport: &str, trace: Option<&Path>) -> (Value, Vec<Value>) {
-        let name = crate::ipc::unique_name(transport);
-        let mut cmd = self.command();
-        cmd.arg("run")
-            .args(args)
-            .args(["--transport", transport, "--json"]);
-        if let Some(trace) = trace {
-            cmd.arg("--trace").arg(trace);
-        }
-        if transport != "inproc" {
-            cmd.args(["--ipc-name", &name]);
-        }
-        let out = cmd
-            .output()
-            .unwrap_or_else(|e| panic!("cannot start {}: {e}", self.arson.display()));
-        assert!(
-            out.status.success(),
-            "{args:?} over {transport}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        assert_eq!(
-            crate::ipc::leftovers(&name),
-            Vec::<PathBuf>::new(),
-            "{args:?} over {transport}: left in shared memory"
-        );
-        let json: Value = serde_json::from_slice(&out.stdout)
-            .unwrap_or_else(|e| panic!("{args:?} over {transport}: not JSON: {e}"));
-        let events = trace.map(crate::trace::events).unwrap_or_default();
-        (json, events)
-    }
-}
+pub use crate::programs::Programs;
 
 /// The run options that keep a policy's equality test short: a costly one gets fewer runs and a
 /// shorter swarm search (the paths it takes are the same).
@@ -104,8 +46,8 @@ pub fn ipc_equals_inproc(programs: &Programs, policy: Policy) {
         let mut args = short(policy, 6);
         args.extend(["--agents", &m, "--seed", "11"].map(String::from));
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        let (ipc, _) = programs.run(&args, "ipc", None);
-        let (inproc, _) = programs.run(&args, "inproc", None);
+        let ipc = programs.run(&args, "ipc", None);
+        let inproc = programs.run(&args, "inproc", None);
         let expected = if policy.spec().costly { 1 } else { 6 };
         assert_eq!(ipc["runs"].as_array().map(Vec::len), Some(expected));
         assert_eq!(
@@ -125,16 +67,11 @@ pub fn zenoh_equals_inproc(programs: &Programs, policy: Policy, dir: &Path) {
         args.extend(["--agents", &m, "--seed", "3"].map(String::from));
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let tag = format!("{policy}-{agents}");
-        let (zenoh, zenoh_events) = programs.run(
-            &args,
-            "zenoh",
-            Some(&dir.join(format!("{tag}-zenoh.jsonl"))),
-        );
-        let (inproc, inproc_events) = programs.run(
-            &args,
-            "inproc",
-            Some(&dir.join(format!("{tag}-inproc.jsonl"))),
-        );
+        let [zenoh_trace, inproc_trace] =
+            ["zenoh", "inproc"].map(|t| dir.join(format!("{tag}-{t}.jsonl")));
+        let zenoh = programs.run(&args, "zenoh", Some(&zenoh_trace));
+        let inproc = programs.run(&args, "inproc", Some(&inproc_trace));
+        let (zenoh_events, inproc_events) = (events(&zenoh_trace), events(&inproc_trace));
         assert!(!inproc_events.is_empty(), "{tag}: no trace");
         assert_eq!(zenoh["runs"], inproc["runs"], "{tag}: runs differ");
         assert_eq!(zenoh_events, inproc_events, "{tag}: traces differ");
@@ -148,12 +85,12 @@ pub fn alone_equals_its_twin(programs: &Programs, policy: Policy) {
         return;
     };
     let common = ["--agents", "1", "--runs", "20", "--seed", "5"];
-    let (mine, _) = programs.run(
+    let mine = programs.run(
         &[&["--policy", policy.name()], &common[..]].concat(),
         "inproc",
         None,
     );
-    let (theirs, _) = programs.run(&[&["--policy", twin], &common[..]].concat(), "inproc", None);
+    let theirs = programs.run(&[&["--policy", twin], &common[..]].concat(), "inproc", None);
     assert_eq!(mine["runs"], theirs["runs"], "{policy} alone is not {twin}");
 }
 

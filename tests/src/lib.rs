@@ -19,6 +19,7 @@ pub mod exact;
 pub mod ipc;
 pub mod maps;
 pub mod netns;
+pub mod programs;
 pub mod python;
 pub mod trace;
 

@@ -25,5 +25,6 @@ pub fn events(path: &std::path::Path) -> Vec<Value> {
 /// `arson run ARGS --transport TRANSPORT --json --trace TRACE` (a fresh experiment name for a
 /// multi-process engine, checked to leave nothing in shared memory): its JSON and its events.
 pub fn traced(args: &[&str], transport: &str, trace: &std::path::Path) -> (Value, Vec<Value>) {
-    crate::equality::Programs::checkout().run(args, transport, Some(trace))
+    let json = crate::programs::Programs::checkout().run(args, transport, Some(trace));
+    (json, events(trace))
 }

@@ -962,7 +962,8 @@ fn every_run_flag_is_a_config_key_or_in_the_readmes_flag_only_list() {
         .step_by(2)
         .filter_map(|w| w.strip_prefix("--"))
         .collect();
-    let keys = arson_orchestrator::config::RawConfig::KEYS;
+    let keys = arson_orchestrator::config::RawConfig::keys();
+    let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
     // About the invocation, not the run: where options come from and how results are printed.
     let invocation = [
         "config",

@@ -33,17 +33,28 @@ fn nearest_likely_over_zenoh_gives_the_runs_and_trace_of_inproc() {
 
 #[test]
 fn the_help_and_the_policy_list_name_it_beside_the_builtins() {
-    let help = Command::new(&programs().arson)
-        .args(["run", "--help"])
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"));
-    let help = String::from_utf8_lossy(&help.stdout);
-    let line = help
+    let output = |args: &[&str]| {
+        let out = Command::new(&programs().arson)
+            .args(args)
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let help = output(&["run", "--help"]);
+    let policy = help
+        .lines()
+        .find(|l| l.trim_start().starts_with("--policy"))
+        .unwrap_or_else(|| panic!("no --policy in:\n{help}"));
+    assert!(
+        policy.contains("odds-time-pair, nearest-likely"),
+        "{policy}"
+    );
+    let table = output(&["policies"]);
+    let line = table
         .lines()
         .find(|l| l.trim_start().starts_with("nearest-likely"))
-        .unwrap_or_else(|| panic!("no nearest-likely line in:\n{help}"));
+        .unwrap_or_else(|| panic!("no nearest-likely line in:\n{table}"));
     assert!(line.contains(NEAREST_LIKELY.summary), "{line}");
-    assert!(help.contains("odds-time-pair"), "{help}");
     let list = Command::new(&programs().arson)
         .args(["policies", "--json"])
         .output()
@@ -60,7 +71,7 @@ fn the_help_and_the_policy_list_name_it_beside_the_builtins() {
 
 #[test]
 fn it_searches_the_whole_grid_and_finds_the_fires() {
-    let (json, _) = programs().run(
+    let json = programs().run(
         &[
             "--policy",
             "nearest-likely",

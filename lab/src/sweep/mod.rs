@@ -165,15 +165,15 @@ fn fingerprint(text: &str) -> u64 {
 
 /// The keys a sweep may set in `[base]`, `[axes]` or `--set`: those of `arson run` but the
 /// three the file sets at its top level.
-fn sweep_keys() -> impl Iterator<Item = &'static str> {
-    RawConfig::KEYS
+fn sweep_keys() -> impl Iterator<Item = String> {
+    RawConfig::keys()
         .into_iter()
-        .filter(|k| !["policy", "runs", "seed"].contains(k))
+        .filter(|k| !["policy", "runs", "seed"].contains(&k.as_str()))
 }
 
 /// Refuses a key no `arson run` option has, listing the keys a sweep takes.
 fn known_key(key: &str, what: impl FnOnce() -> String) -> Result<(), (String, String)> {
-    if RawConfig::KEYS.contains(&key) {
+    if RawConfig::keys().iter().any(|k| k == key) {
         return Ok(());
     }
     Err((

@@ -1,7 +1,6 @@
 //! The configuration of an experiment: raw options (flags and TOML file) and their validation
 //! into a [`RunConfig`] before any work starts.
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use arson_agents::SensorModel;
@@ -16,8 +15,20 @@ use serde::{Deserialize, Serialize};
 
 use arson_protocol::channel::ChannelParams;
 
+#[cfg(feature = "process")]
+pub mod engine_options;
+mod error;
+mod options;
+
+use error::invalid;
+pub use error::{ConfigError, readable_number};
+pub use options::{
+    RawConfig, TimeValue, assignments, describe_toml_error, duration_in_unit, parse_seed,
+    policy_help, policy_long_help, seconds,
+};
+
 use crate::clock::Kinematics;
-use crate::faults::{FaultPlan, parse_duration_s, parse_kills};
+use crate::faults::{FaultPlan, parse_kills};
 use crate::prior_map::MapFile;
 use crate::world::World;
 
@@ -55,92 +66,6 @@ impl Transport {
     }
 }
 
-/// Options as given, before validation: every field optional, from flags or a TOML file.
-///
-/// TOML keys are the flag names without the leading dashes (`cell-m = 100.0`).
-/// The same names are used in the `config` object of every JSON output (`arson run --json`,
-/// manifests): a validated [`RunConfig`] serializes as the `RawConfig` that gives it
-/// ([`RunConfig::to_raw`]), and `arson run --print-config` prints that as TOML.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct RawConfig {
-    /// `--agents` (see [`RunConfig`] for units and default).
-    pub agents: Option<i64>,
-    /// `--policy` (see [`RunConfig`] for units and default).
-    pub policy: Option<String>,
-    /// `--grid` (see [`RunConfig`] for units and default).
-    pub grid: Option<String>,
-    /// `--cell-m` (see [`RunConfig`] for units and default).
-    pub cell_m: Option<f64>,
-    /// `--speed` (see [`RunConfig`] for units and default).
-    pub speed: Option<f64>,
-    /// `--circle-m` (see [`RunConfig`] for units and default).
-    pub circle_m: Option<f64>,
-    /// `--ptp` (see [`RunConfig`] for units and default).
-    pub ptp: Option<f64>,
-    /// `--pfp` (see [`RunConfig`] for units and default).
-    pub pfp: Option<f64>,
-    /// `--prior` (see [`RunConfig`] for units and default).
-    pub prior: Option<f64>,
-    /// `--prior-map` (see [`RunConfig::prior_map`]): a file's path.
-    pub prior_map: Option<String>,
-    /// `--fire-map` (see [`RunConfig::fire_map`]): a file's path.
-    pub fire_map: Option<String>,
-    /// `--p-sure` (see [`RunConfig`] for units and default).
-    pub p_sure: Option<f64>,
-    /// `--fires` (see [`RunConfig`] for units and default).
-    pub fires: Option<i64>,
-    /// `--plan-len` (see [`RunConfig`] for units and default).
-    pub plan_len: Option<i64>,
-    /// `--replan-every` (see [`RunConfig`] for units and default).
-    pub replan_every: Option<i64>,
-    /// `--pso-particles` (see [`RunConfig`] for units and default).
-    pub pso_particles: Option<i64>,
-    /// `--pso-iterations` (see [`RunConfig`] for units and default).
-    pub pso_iterations: Option<i64>,
-    /// `--pso-w` (see [`RunConfig`] for units and default).
-    pub pso_w: Option<f64>,
-    /// `--pso-c1` (see [`RunConfig`] for units and default).
-    pub pso_c1: Option<f64>,
-    /// `--pso-c2` (see [`RunConfig`] for units and default).
-    pub pso_c2: Option<f64>,
-    /// `--runs` (see [`RunConfig`] for units and default).
-    pub runs: Option<i64>,
-    /// `--seed` (see [`RunConfig`] for units and default): a TOML integer, or a text for seeds
-    /// above 2^63 - 1 (TOML's integers are signed 64-bit).
-    #[serde(default, deserialize_with = "de_seed", serialize_with = "ser_seed")]
-    pub seed: Option<u64>,
-    /// `--max-time-h` (see [`RunConfig`] for units and default): hours, or a duration text
-    /// (`"90min"`, see [`duration_in_unit`]).
-    #[serde(default, deserialize_with = "de_hours")]
-    pub max_time_h: Option<f64>,
-    /// `--transport` (see [`RunConfig`] for units and default).
-    pub transport: Option<String>,
-    /// `--kill` (see [`FaultPlan`]).
-    pub kill: Option<String>,
-    /// `--kill-random` (see [`FaultPlan`]).
-    pub kill_random: Option<i64>,
-    /// `--kill-window` (see [`FaultPlan`]).
-    pub kill_window: Option<TimeValue>,
-    /// `--restart-after` (see [`FaultPlan`]).
-    pub restart_after: Option<TimeValue>,
-    /// `--drop` (see [`Channel`]).
-    pub drop: Option<f64>,
-    /// `--range-m` (see [`Channel`]).
-    pub range_m: Option<f64>,
-    /// `--latency-s` (see [`Channel`]): seconds, or a duration text (`"2min"`).
-    #[serde(default, deserialize_with = "de_seconds")]
-    pub latency_s: Option<f64>,
-    /// `--bandwidth` (see [`Channel`]).
-    pub bandwidth: Option<f64>,
-    /// `--bandwidth-queue` (see [`Channel`]).
-    pub bandwidth_queue: Option<i64>,
-    /// `--lockstep` (see [`RunConfig::lockstep`]).
-    pub lockstep: Option<bool>,
-    /// `--in-flight` (see [`RunConfig::in_flight`]).
-    pub in_flight: Option<i64>,
-}
-
 /// The radio link between UAVs (SPEC section 7), as configured.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Channel {
@@ -173,331 +98,6 @@ impl Channel {
     /// Whether every message reaches every UAV at once (the thesis's channel).
     pub fn is_perfect(&self) -> bool {
         self.params().is_perfect()
-    }
-}
-
-/// The value of a time option in its own unit (`unit_s` seconds each: 3600 for an option named
-/// `-h`, 1 for `-s`). One syntax for every time option: a bare number is in the unit the
-/// option's name says (`--max-time-h 2` is 2 h), a number with a unit is converted (`300s`,
-/// `5min`, `1.5h`). Negative bare numbers pass through, for validation to refuse by name.
-pub fn duration_in_unit(text: &str, unit_s: f64) -> Result<f64, String> {
-    let t = text.trim();
-    if let Ok(v) = t.parse::<f64>() {
-        return Ok(v);
-    }
-    parse_duration_s(t).map(|s| s / unit_s).map_err(|_| {
-        format!(
-            "{text:?} is not a duration: a number in the option's unit, or one with a unit: \
-             300s, 5min, 1.5h"
-        )
-    })
-}
-
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum NumberOrText {
-    Number(f64),
-    Text(String),
-}
-
-fn de_duration<'de, D: serde::Deserializer<'de>>(
-    d: D,
-    unit_s: f64,
-) -> Result<Option<f64>, D::Error> {
-    match Option::<NumberOrText>::deserialize(d)? {
-        None => Ok(None),
-        Some(NumberOrText::Number(v)) => Ok(Some(v)),
-        Some(NumberOrText::Text(t)) => duration_in_unit(&t, unit_s)
-            .map(Some)
-            .map_err(serde::de::Error::custom),
-    }
-}
-
-fn de_hours<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
-    de_duration(d, 3600.0)
-}
-
-fn de_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
-    de_duration(d, 1.0)
-}
-
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum IntegerOrText {
-    Integer(u64),
-    Text(String),
-}
-
-fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
-    match Option::<IntegerOrText>::deserialize(d)? {
-        None => Ok(None),
-        Some(IntegerOrText::Integer(v)) => Ok(Some(v)),
-        Some(IntegerOrText::Text(t)) => t.trim().parse().map(Some).map_err(|_| {
-            serde::de::Error::custom(format!(
-                "{t:?} is not a seed: a whole number from 0 to {}",
-                u64::MAX
-            ))
-        }),
-    }
-}
-
-fn ser_seed<S: serde::Serializer>(seed: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
-    match seed {
-        None => s.serialize_none(),
-        Some(v) if i64::try_from(*v).is_ok() => s.serialize_some(v),
-        Some(v) => s.serialize_some(&v.to_string()),
-    }
-}
-
-/// A time option as given: seconds, or a text with a unit (`"5min"`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum TimeValue {
-    /// Seconds.
-    Seconds(f64),
-    /// A duration text, see [`crate::faults::parse_duration_s`].
-    Text(String),
-}
-
-impl TimeValue {
-    fn seconds(&self, key: &'static str) -> Result<f64, ConfigError> {
-        match self {
-            TimeValue::Seconds(v) if v.is_finite() && *v >= 0.0 => Ok(*v),
-            TimeValue::Seconds(v) => Err(invalid(
-                key,
-                v,
-                "a duration >= 0, e.g. 300, 300s, 5min, 1.5h",
-            )),
-            TimeValue::Text(t) => {
-                parse_duration_s(t).map_err(|e| invalid(key, format!("{t:?}"), e.to_string()))
-            }
-        }
-    }
-}
-
-macro_rules! overlay {
-    ($base:ident, $top:ident, $($field:ident),*) => {
-        $( if $top.$field.is_some() { $base.$field = $top.$field.clone(); } )*
-    };
-}
-
-impl RawConfig {
-    /// Every key of a config file (and of `--set`), in the order of the fields.
-    pub const KEYS: [&'static str; 35] = [
-        "agents",
-        "policy",
-        "grid",
-        "cell-m",
-        "speed",
-        "circle-m",
-        "ptp",
-        "pfp",
-        "prior",
-        "prior-map",
-        "fire-map",
-        "p-sure",
-        "fires",
-        "plan-len",
-        "replan-every",
-        "pso-particles",
-        "pso-iterations",
-        "pso-w",
-        "pso-c1",
-        "pso-c2",
-        "runs",
-        "seed",
-        "max-time-h",
-        "transport",
-        "kill",
-        "kill-random",
-        "kill-window",
-        "restart-after",
-        "drop",
-        "range-m",
-        "latency-s",
-        "bandwidth",
-        "bandwidth-queue",
-        "lockstep",
-        "in-flight",
-    ];
-
-    /// `self` with every option that `top` sets replaced by `top`'s value.
-    pub fn overlaid_with(mut self, top: &RawConfig) -> RawConfig {
-        overlay!(
-            self,
-            top,
-            agents,
-            policy,
-            grid,
-            cell_m,
-            speed,
-            circle_m,
-            ptp,
-            pfp,
-            prior,
-            prior_map,
-            fire_map,
-            p_sure,
-            fires,
-            plan_len,
-            replan_every,
-            pso_particles,
-            pso_iterations,
-            pso_w,
-            pso_c1,
-            pso_c2,
-            runs,
-            seed,
-            max_time_h,
-            transport,
-            kill,
-            kill_random,
-            kill_window,
-            restart_after,
-            drop,
-            range_m,
-            latency_s,
-            bandwidth,
-            bandwidth_queue,
-            lockstep,
-            in_flight
-        );
-        self
-    }
-
-    /// Reads a TOML file of options.
-    pub fn from_file(path: &Path) -> Result<RawConfig, ConfigError> {
-        let text = crate::input::read_text(path, crate::input::MAX_CONFIG_BYTES, "config file")
-            .map_err(|e| ConfigError::Read {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        toml::from_str(&text).map_err(|e| ConfigError::Parse {
-            path: path.to_path_buf(),
-            message: describe_toml_error(&text, &e),
-        })
-    }
-}
-
-/// `KEY=VALUE` assignments (`--set`) as a TOML table: KEY is any config-file key, VALUE is read
-/// as a TOML value (`0.75`, `true`, `"20x20"`) or else taken as text (`20x20`, `greedy`).
-pub fn assignments(list: &[String]) -> Result<toml::Table, ConfigError> {
-    let mut table = toml::Table::new();
-    for assignment in list {
-        let refuse = |message: &str| ConfigError::Set {
-            assignment: assignment.clone(),
-            message: message.to_string(),
-        };
-        let Some((key, value)) = assignment.split_once('=') else {
-            return Err(refuse(
-                "write KEY=VALUE, e.g. --set ptp=0.75 or --set grid=20x20",
-            ));
-        };
-        let (key, value) = (key.trim(), value.trim());
-        if key.is_empty() || value.is_empty() {
-            return Err(refuse(
-                "write KEY=VALUE, e.g. --set ptp=0.75 or --set grid=20x20",
-            ));
-        }
-        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(value.to_string()));
-        // Each key alone, so that a wrong one is named with what it should be.
-        let mut one = toml::Table::new();
-        one.insert(key.to_string(), parsed.clone());
-        RawConfig::deserialize(toml::Value::Table(one)).map_err(|e| refuse(e.message()))?;
-        table.insert(key.to_string(), parsed);
-    }
-    Ok(table)
-}
-
-impl RawConfig {
-    /// The configuration `--set KEY=VALUE ...` gives ([`assignments`]).
-    pub fn from_assignments(list: &[String]) -> Result<RawConfig, ConfigError> {
-        let table = assignments(list)?;
-        RawConfig::deserialize(toml::Value::Table(table)).map_err(|e| ConfigError::Set {
-            assignment: list.join(" "),
-            message: e.message().to_string(),
-        })
-    }
-}
-
-/// The TOML parser's message, with the line and the key it is about.
-pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
-    let Some(span) = e.span() else {
-        return e.message().to_string();
-    };
-    let start = span.start.min(text.len());
-    let line_no = text[..start].matches('\n').count() + 1;
-    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
-    let line = text[line_start..].lines().next().unwrap_or("");
-    match line.split_once('=') {
-        Some((key, _)) if !key.trim().is_empty() && !key.contains('[') => {
-            format!("line {line_no}, key `{}`: {}", key.trim(), e.message())
-        }
-        _ => format!("line {line_no}: {}", e.message()),
-    }
-}
-
-/// A configuration that was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ConfigError {
-    /// A parameter has a value outside what is allowed.
-    #[error("invalid {key} = {value}: {allowed}")]
-    Invalid {
-        /// The parameter's name, as on the command line.
-        key: &'static str,
-        /// The value given.
-        value: String,
-        /// What is allowed.
-        allowed: String,
-    },
-    /// The configuration file could not be read.
-    #[error("cannot read config file {}: {message}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        message: String,
-    },
-    /// The configuration file is not valid TOML or has an unknown key or a wrongly typed value.
-    #[error("config file {}: {message}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong, from the TOML parser.
-        message: String,
-    },
-    /// A `--set KEY=VALUE` names no key, or gives it a value of the wrong type.
-    #[error("invalid --set {assignment}: {message}")]
-    Set {
-        /// The assignment as given.
-        assignment: String,
-        /// What is wrong.
-        message: String,
-    },
-}
-
-fn invalid(
-    key: &'static str,
-    value: impl std::fmt::Display,
-    allowed: impl Into<String>,
-) -> ConfigError {
-    ConfigError::Invalid {
-        key,
-        value: readable_number(value.to_string()),
-        allowed: allowed.into(),
-    }
-}
-
-/// A number as the user would write it: `1e308`, not 309 digits (Rust prints an `f64` in full).
-/// Any other text is kept as it is. Every message that shows a number the user gave goes
-/// through it.
-pub fn readable_number(text: String) -> String {
-    match text.parse::<f64>() {
-        Ok(v) if text.len() > 16 && v.is_finite() => format!("{v:e}"),
-        _ => text,
     }
 }
 
@@ -1522,7 +1122,7 @@ mod tests {
         let mut fields: Vec<&str> = v
             .as_object()
             .map_or(vec![], |o| o.keys().map(String::as_str).collect());
-        let mut keys = RawConfig::KEYS.to_vec();
+        let mut keys = RawConfig::keys();
         fields.sort_unstable();
         keys.sort_unstable();
         assert_eq!(fields, keys);
@@ -1786,7 +1386,7 @@ mod tests {
             ptp: Some(0.5),
             ..raw()
         };
-        let merged = file.overlaid_with(&flags);
+        let merged = file.overlaid_with(&flags).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((merged.ptp, merged.runs), (Some(0.5), Some(7)));
     }
 
