@@ -7,6 +7,7 @@ use arson_protocol::{Header, MAX_FIRES, ORCHESTRATOR_ID};
 use super::Record;
 use crate::agent::{Agent, ArrivalError, Delivery};
 use crate::config::AgentConfig;
+use crate::journaled::JournaledMessage;
 
 /// Why a journal could not be replayed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -74,6 +75,78 @@ pub struct Replayed {
     pub last_decision_t_s: f64,
 }
 
+/// Starts the replay's run: from the journal's run start, which must be of `start`'s run (its
+/// fires as the journal has them), or from `start` when the journal is empty and no decision
+/// completed.
+fn begin(
+    agent: &mut Agent,
+    out: &mut Replayed,
+    start: &RunStart,
+    first: Option<&Record>,
+    completed_decisions: u64,
+) -> Result<(), ReplayError> {
+    let (experiment_id, run) = (start.header.experiment_id, start.header.run);
+    let rs = match first {
+        Some(
+            record @ Record::RunStart {
+                experiment_id: e,
+                run: r,
+                run_seed,
+                fires,
+            },
+        ) if *e == experiment_id && *r == run && *run_seed == start.run_seed => {
+            let mut rs = *start;
+            let n = fires.len().min(MAX_FIRES);
+            rs.n_fires = n as u32;
+            rs.fires[..n].copy_from_slice(&fires[..n]);
+            out.records.push(record.clone());
+            rs
+        }
+        None if completed_decisions == 0 => {
+            out.records.push(Record::run_start(start));
+            *start
+        }
+        _ => return Err(ReplayError::OtherRun { experiment_id, run }),
+    };
+    if let Some(cell) = agent.fire_off_the_grid(&rs) {
+        return Err(ReplayError::FireOffTheGrid { cell });
+    }
+    agent.begin_run(&rs);
+    Ok(())
+}
+
+impl Replayed {
+    /// The state after the checkpoint `record` of `at` decisions: what was published and
+    /// received before it is in it, its store is what the UAV kept, and of the records only the
+    /// run start, the checkpoint before this one and this one stay true.
+    fn take_checkpoint(
+        &mut self,
+        record: &Record,
+        at: u64,
+        t_s: f64,
+        store: &[JournaledMessage],
+        experiment_id: u64,
+        run: u32,
+    ) {
+        self.last_decision_t_s = t_s;
+        self.published.clear();
+        self.received.clear();
+        self.kept = store
+            .iter()
+            .map(|m| m.message(experiment_id, run))
+            .collect();
+        self.checkpoint_decisions = at;
+        let previous = self
+            .records
+            .iter()
+            .rposition(|r| matches!(r, Record::Checkpoint { .. }))
+            .map(|i| self.records[i].clone());
+        self.records.truncate(1);
+        self.records.extend(previous);
+        self.records.push(record.clone());
+    }
+}
+
 /// Replays `records` on a fresh agent of `config` for run `start`: every delivery and notice, and
 /// the first `completed_decisions` decisions (a journaled decision beyond those never completed:
 /// its inputs stay, the decision itself is taken again).
@@ -95,32 +168,13 @@ pub fn replay(
         checkpoint_decisions: 0,
         last_decision_t_s: 0.0,
     };
-    match records.first() {
-        Some(Record::RunStart {
-            experiment_id: e,
-            run: r,
-            run_seed,
-            fires,
-        }) if *e == experiment_id && *r == run && *run_seed == start.run_seed => {
-            let mut rs = *start;
-            let n = fires.len().min(MAX_FIRES);
-            rs.n_fires = n as u32;
-            rs.fires[..n].copy_from_slice(&fires[..n]);
-            if let Some(cell) = agent.fire_off_the_grid(&rs) {
-                return Err(ReplayError::FireOffTheGrid { cell });
-            }
-            agent.begin_run(&rs);
-            out.records.push(records[0].clone());
-        }
-        None if completed_decisions == 0 => {
-            if let Some(cell) = agent.fire_off_the_grid(start) {
-                return Err(ReplayError::FireOffTheGrid { cell });
-            }
-            agent.begin_run(start);
-            out.records.push(Record::run_start(start));
-        }
-        _ => return Err(other_run),
-    }
+    begin(
+        &mut agent,
+        &mut out,
+        start,
+        records.first(),
+        completed_decisions,
+    )?;
     let mut decisions = 0u64;
     // Past a decision that did not complete: what it published is dropped (taken again, it
     // publishes the same).
@@ -159,35 +213,22 @@ pub fn replay(
                 state,
                 store,
             } => {
-                let why = |why: String| ReplayError::Checkpoint {
-                    decisions: *at,
-                    why,
-                };
                 if *at > completed_decisions {
-                    return Err(why(format!(
-                        "the orchestrator saw only {completed_decisions} decisions complete"
-                    )));
+                    return Err(ReplayError::Checkpoint {
+                        decisions: *at,
+                        why: format!(
+                            "the orchestrator saw only {completed_decisions} decisions complete"
+                        ),
+                    });
                 }
-                agent = Agent::restore(config.clone(), state).map_err(|e| why(e.to_string()))?;
+                agent =
+                    Agent::restore(config.clone(), state).map_err(|e| ReplayError::Checkpoint {
+                        decisions: *at,
+                        why: e.to_string(),
+                    })?;
                 decisions = *at;
-                out.last_decision_t_s = *t_s;
                 incomplete = false;
-                out.published.clear();
-                out.received.clear();
-                out.kept = store
-                    .iter()
-                    .map(|m| m.message(experiment_id, run))
-                    .collect();
-                out.checkpoint_decisions = *at;
-                // What stays true: the run start, the checkpoint before this one, and this one.
-                let previous = out
-                    .records
-                    .iter()
-                    .rposition(|r| matches!(r, Record::Checkpoint { .. }))
-                    .map(|i| out.records[i].clone());
-                out.records.truncate(1);
-                out.records.extend(previous);
-                out.records.push(r.clone());
+                out.take_checkpoint(r, *at, *t_s, store, experiment_id, run);
             }
             Record::Decide {
                 seq,

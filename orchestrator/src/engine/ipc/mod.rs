@@ -40,10 +40,8 @@ use arson_protocol::agent_to_orchestrator::{Reply, error, reply};
 use arson_protocol::orchestrator_to_agent::{Command, Control, PriorChunk, Setup, command};
 use arson_protocol::rejection::{KINDS, RejectionCounts};
 use arson_protocol::{Header, ORCHESTRATOR_ID};
-use arson_transport::ipc::{Experiment, OrchestratorPorts, Sizing};
+use arson_transport::ipc::{Experiment, Sizing};
 use arson_transport::link::OrchestratorLink;
-use arson_transport::secret::Secret;
-use arson_transport::zenoh_link::{Endpoint, ZenohOrchestrator};
 
 use link::Link;
 pub use options::{AgentCommand, IpcError, IpcOptions, Launch, SPIN_PER_WAKE_UP, SPIN_RANGE_US};
@@ -54,7 +52,7 @@ use slots::{NameLock, clean, lock_name};
 
 use run_slot::RunSlot;
 
-use crate::config::{RunConfig, Transport};
+use crate::config::RunConfig;
 
 pub use crate::engine::incident::{Incident, IncidentKind};
 pub use crate::ipc_limits::{MAX_IPC_AGENTS, MAX_PEER_BUFFER, SLOTS};
@@ -165,84 +163,20 @@ impl IpcFleet {
         lock: NameLock,
     ) -> Result<Self, IpcError> {
         let experiment = Experiment::new(&name)?;
-        // Agents of an orchestrator that was killed live on for up to their liveness period.
-        let deadline = Instant::now() + Duration::from_secs(3);
-        loop {
-            match experiment.alive_nodes() {
-                Ok(0) => break,
-                Ok(_) if Instant::now() > deadline => return Err(IpcError::NameInUse(name)),
-                Ok(_) => {}
-                // Node files that cannot be read: damaged. Whoever used them is gone once the
-                // longest an orphaned agent lives has passed (the name is ours).
-                Err(e) if Instant::now() > deadline => {
-                    tracing::warn!(experiment = %name, "cannot list the nodes ({e}): removing them");
-                    break;
-                }
-                Err(_) => {}
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        await_name_free(&experiment, &name)?;
         clean(&experiment, "a dead earlier run left", true);
-        let (journal_dir, keep_journals) = match &options.journal_dir {
-            Some(dir) => (dir.clone(), true),
-            None => (default_journal_root().join(&name), false),
-        };
         // What needs no folder is checked before one is made.
         arson_transport::ipc::raise_open_file_limit(crate::ipc_limits::open_files_needed(
             cfg.agents,
         ))?;
-        if options.launch != Launch::Spawn && cfg.transport != Transport::Zenoh {
-            return Err(IpcError::LaunchNeedsZenoh);
-        }
-        if !keep_journals {
-            let _ = std::fs::remove_dir_all(&journal_dir);
-        }
-        // Removed again if the start fails before the fleet owns it (a given folder only if
-        // this made it and it is still empty).
-        let made = MadeFolder {
-            path: journal_dir.clone(),
-            whole: !keep_journals,
-            armed: !journal_dir.exists(),
-        };
-        // Agents must be able to write there, or every one would fail at its first run.
-        let probe = journal_dir.join(".arson-probe");
-        std::fs::create_dir_all(&journal_dir)
-            .and_then(|()| std::fs::write(&probe, b""))
-            .and_then(|()| std::fs::remove_file(&probe))
-            .map_err(|e| IpcError::Journal {
-                path: journal_dir.clone(),
-                message: e.to_string(),
-            })?;
+        let (journal_dir, keep_journals, made) = journal_folder(&options, &name)?;
         let sizing = Sizing {
             agents: cfg.agents as usize,
             peer_buffer: cfg.peer_buffer(),
             in_flight: cfg.in_flight as usize,
         };
         let mut options = options;
-        let ports = if cfg.transport == Transport::Zenoh {
-            let at = match &options.zenoh_listen {
-                Some(listen) => Endpoint::parse(listen).ok_or_else(|| IpcError::Endpoint {
-                    endpoint: listen.clone(),
-                    allowed: arson_transport::zenoh_link::ENDPOINT_ALLOWED,
-                })?,
-                None => Endpoint::free_loopback()?,
-            };
-            let secret = match (&options.zenoh_secret, &options.launch) {
-                (Some(secret), _) => secret.clone(),
-                (None, Launch::Hand { .. }) => return Err(IpcError::HandNeedsSecret),
-                (None, _) => {
-                    Secret::generate().map_err(arson_transport::link::TransportError::from)?
-                }
-            };
-            let link = ZenohOrchestrator::listen(&name, cfg.agents, &at, &secret)?;
-            options.zenoh_secret = Some(secret);
-            // The agents are told to connect where it listens.
-            options.zenoh_listen = Some(at.0);
-            Link::Zenoh(link)
-        } else {
-            options.zenoh_listen = None;
-            Link::Shm(Box::new(Self::create_ports(&experiment, sizing, &name)?))
-        };
+        let ports = Link::open(cfg.transport, &mut options, &experiment, sizing, &name)?;
         let m = cfg.agents as usize;
         let in_flight = cfg.in_flight;
         let experiment_id = cfg.experiment_id();
@@ -284,31 +218,7 @@ impl IpcFleet {
         };
         // The fleet owns the folder now: its shutdown removes it.
         made.disarm();
-        let started = Instant::now();
-        for uav in 0..cfg.agents {
-            fleet.spawn(uav)?;
-        }
-        tracing::debug!(
-            agents = cfg.agents,
-            spawn_s = started.elapsed().as_secs_f64(),
-            "agent processes spawned"
-        );
-        match fleet.configure_all() {
-            Ok(()) => {}
-            Err(WaitError::Died) => {
-                // Killed while starting: start them again one by one.
-                tracing::warn!("an agent died while starting: starting the agents one by one");
-                for slot in &mut fleet.children {
-                    if let Some(mut child) = slot.take() {
-                        child.kill_and_reap();
-                    }
-                }
-                for uav in 0..cfg.agents {
-                    fleet.respawn_retrying(0, uav, &Phase::Starting)?;
-                }
-            }
-            Err(WaitError::Failed(e)) => return Err(e),
-        }
+        fleet.start_agents()?;
         fleet.slots.iter_mut().for_each(|s| s.noticed.clear());
         tracing::info!(experiment = %name, agents = cfg.agents, "agent processes ready");
         Ok(fleet)
@@ -340,54 +250,6 @@ impl IpcFleet {
             detail: format!("no answer within {timeout:?} {during}; killed"),
         });
         self.clean("a hung agent left", false);
-    }
-
-    /// The experiment's iceoryx2 services, made again from scratch when what a dead run left
-    /// is damaged.
-    fn create_ports(
-        experiment: &Experiment,
-        sizing: Sizing,
-        name: &str,
-    ) -> Result<OrchestratorPorts, IpcError> {
-        OrchestratorPorts::create(experiment, sizing).or_else(|first| {
-            // What a dead run left may be damaged beyond iceoryx2's own cleanup (random bytes
-            // in its segments, a broken node-id counter): the name is ours and none of its
-            // processes runs, so all of it goes, and the services are made again.
-            let removed = experiment.wipe_all();
-            tracing::warn!(
-                experiment = %name,
-                removed,
-                "cannot create the experiment's services ({first}): removed all its shared \
-                 memory, trying again"
-            );
-            OrchestratorPorts::create(experiment, sizing).map_err(|e| {
-                let message = match options::address_space_limit() {
-                    // Under a small `ulimit -v` the segments cannot be mapped: nothing is
-                    // damaged (a wrong cause was named before), and what the failed attempt
-                    // made goes too (nothing of the name runs).
-                    Some(limit) => {
-                        experiment.wipe_all();
-                        format!(
-                            "its services cannot be made ({e}), even after removing all its \
-                             shared memory; the address-space limit (ulimit -v) is {}, likely \
-                             too small for the experiment's shared memory, which grows with the \
-                             agents and the runs in flight (--in-flight)",
-                            crate::input::size_text(limit)
-                        )
-                    }
-                    None => format!(
-                        "its shared memory is damaged and removing it did not help ({e}); look \
-                         at /dev/shm/{}* and {}",
-                        arson_transport::services::file_prefix(name),
-                        experiment.root_dir().display()
-                    ),
-                };
-                IpcError::Damaged {
-                    name: name.to_string(),
-                    message,
-                }
-            })
-        })
     }
 
     /// Removes what dead agents left in shared memory (nothing to do over Zenoh).
@@ -437,7 +299,93 @@ fn lose_everywhere(slots: &mut [RunSlot], uav: u32) {
     }
 }
 
+/// Waits (at most 3 s) until no process of an earlier orchestrator's experiment of this name
+/// is alive: agents of one that was killed live on for up to their liveness period.
+fn await_name_free(experiment: &Experiment, name: &str) -> Result<(), IpcError> {
+    let deadline = Instant::now() + Duration::from_secs(3);
+    loop {
+        match experiment.alive_nodes() {
+            Ok(0) => return Ok(()),
+            Ok(_) if Instant::now() > deadline => {
+                return Err(IpcError::NameInUse(name.to_string()));
+            }
+            Ok(_) => {}
+            // Node files that cannot be read: damaged. Whoever used them is gone once the
+            // longest an orphaned agent lives has passed (the name is ours).
+            Err(e) if Instant::now() > deadline => {
+                tracing::warn!(experiment = %name, "cannot list the nodes ({e}): removing them");
+                return Ok(());
+            }
+            Err(_) => {}
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The agents' journal folder (`--journal-dir`, kept, or a temporary one of the experiment's
+/// name, removed at the end), made and checked writable; with the guard that removes it
+/// again if the start fails before the fleet owns it.
+fn journal_folder(
+    options: &IpcOptions,
+    name: &str,
+) -> Result<(PathBuf, bool, MadeFolder), IpcError> {
+    let (journal_dir, keep_journals) = match &options.journal_dir {
+        Some(dir) => (dir.clone(), true),
+        None => (default_journal_root().join(name), false),
+    };
+    if !keep_journals {
+        let _ = std::fs::remove_dir_all(&journal_dir);
+    }
+    // A given folder is removed only if this made it and it is still empty.
+    let made = MadeFolder {
+        path: journal_dir.clone(),
+        whole: !keep_journals,
+        armed: !journal_dir.exists(),
+    };
+    // Agents must be able to write there, or every one would fail at its first run.
+    let probe = journal_dir.join(".arson-probe");
+    std::fs::create_dir_all(&journal_dir)
+        .and_then(|()| std::fs::write(&probe, b""))
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| IpcError::Journal {
+            path: journal_dir.clone(),
+            message: e.to_string(),
+        })?;
+    Ok((journal_dir, keep_journals, made))
+}
+
 impl IpcFleet {
+    /// Starts every agent and configures it; when one dies while starting, starts them again
+    /// one by one.
+    fn start_agents(&mut self) -> Result<(), IpcError> {
+        let agents = self.children.len() as u32;
+        let started = Instant::now();
+        for uav in 0..agents {
+            self.spawn(uav)?;
+        }
+        tracing::debug!(
+            agents,
+            spawn_s = started.elapsed().as_secs_f64(),
+            "agent processes spawned"
+        );
+        match self.configure_all() {
+            Ok(()) => Ok(()),
+            Err(WaitError::Died) => {
+                tracing::warn!("an agent died while starting: starting the agents one by one");
+                for slot in &mut self.children {
+                    if let Some(mut child) = slot.take() {
+                        child.kill_and_reap();
+                    }
+                }
+                for uav in 0..agents {
+                    self.respawn_retrying(0, uav, &Phase::Starting)?;
+                }
+                Ok(())
+            }
+            Err(WaitError::Failed(e)) => Err(e),
+        }
+    }
+
     /// The arguments agent `uav` is started with (`{args}` of a launch template).
     fn agent_args(&self, uav: u32) -> Vec<String> {
         let mut args = vec![
@@ -454,13 +402,8 @@ impl IpcFleet {
                 std::process::id().to_string(),
             ]);
         }
-        if let Some(at) = &self.options.zenoh_listen {
-            args.extend(["--connect".to_string(), at.clone()]);
-            if !matches!(self.options.launch, Launch::Hand { .. }) {
-                // The secret comes on its standard input, never in its arguments (which every
-                // user of the host may read).
-                args.extend(["--key-file".to_string(), "-".to_string()]);
-            }
+        if let Some(link) = &self.ports {
+            args.extend(link.agent_args(&self.options));
         }
         args.extend([
             "--spin-us".to_string(),
@@ -508,10 +451,9 @@ impl IpcFleet {
             }
         };
         let secret = self
-            .options
-            .zenoh_secret
+            .ports
             .as_ref()
-            .filter(|_| self.options.zenoh_listen.is_some());
+            .and_then(|link| link.secret_for_agents(&self.options));
         let mut child = command
             .stdin(if secret.is_some() {
                 Stdio::piped()
