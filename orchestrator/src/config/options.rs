@@ -14,8 +14,8 @@ use crate::faults::parse_duration_s;
 ///
 /// TOML keys are the flag names without the leading dashes (`cell-m = 100.0`).
 /// The same names are used in the `config` object of every JSON output (`arson run --json`,
-/// manifests): a validated [`RunConfig`] serializes as the `RawConfig` that gives it
-/// ([`RunConfig::to_raw`]), and `arson run --print-config` prints that as TOML.
+/// manifests): a validated [`RunConfig`](super::RunConfig) serializes as the `RawConfig` that gives it
+/// ([`RunConfig::to_raw`](super::RunConfig::to_raw)), and `arson run --print-config` prints that as TOML.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawConfig {
