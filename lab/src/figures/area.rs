@@ -9,12 +9,8 @@ use plotters::prelude::*;
 use super::axis::tick;
 use super::common::map_chart;
 use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MapChart, PALETTE, draw_err, draw_paths_and_depot, err,
-    map_frame,
+    FigureError, MapChart, draw_err, draw_paths_and_depot, draw_uav_legend, err, map_frame,
 };
-
-/// Most UAVs named one by one in the legend.
-const MAX_LEGEND_UAVS: usize = 12;
 
 /// What an area picture shows, metres east and north of the plan's frame.
 #[derive(Debug, Clone, Copy)]
@@ -141,40 +137,17 @@ fn draw_area_legend(
     pic: &AreaPicture<'_>,
 ) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     let font = ("sans-serif", 13).into_font().color(&BLACK);
-    let mut y = MAP_MARGIN as i32 + 14;
+    let mut y = draw_uav_legend(
+        legend_area,
+        pic.paths.len(),
+        |u| format!("UAV {}: {}", u + 1, length_text(&pic.paths[u])),
+        22,
+    )?;
     let mut row = || {
         let at = y;
         y += 22;
         at
     };
-    for (u, p) in pic.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
-        let at = row();
-        legend_area.draw(&PathElement::new(
-            vec![(10, at), (36, at)],
-            PALETTE[u % COLOURS].stroke_width(2),
-        ))?;
-        legend_area.draw(&Text::new(
-            format!("UAV {}: {}", u + 1, length_text(p)),
-            (44, at - 7),
-            font.clone(),
-        ))?;
-    }
-    if pic.paths.len() > MAX_LEGEND_UAVS {
-        let at = row();
-        legend_area.draw(&Text::new(
-            format!("and {} more UAVs", pic.paths.len() - MAX_LEGEND_UAVS),
-            (44, at - 7),
-            font.clone(),
-        ))?;
-    }
-    row();
-    let at = row();
-    legend_area.draw(&Circle::new((23, at), 6, BLACK.filled()))?;
-    legend_area.draw(&Text::new(
-        "depot (start and end)",
-        (44, at - 7),
-        font.clone(),
-    ))?;
     let at = row();
     legend_area.draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))?;
     legend_area.draw(&Text::new("observation point", (44, at - 7), font.clone()))?;

@@ -331,6 +331,42 @@ pub(crate) fn draw_paths_and_depot(
     Ok(())
 }
 
+/// Most UAVs a map's legend names one by one.
+pub(crate) const MAX_LEGEND_UAVS: usize = 12;
+
+/// The legend of a map of UAV paths: one row per UAV, its colour and `label(u)` (the first
+/// [`MAX_LEGEND_UAVS`], then how many more), then after `gap` pixels the depot. Returns the
+/// y of the next row, 22 pixels on.
+pub(crate) fn draw_uav_legend(
+    legend_area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    uavs: usize,
+    label: impl Fn(usize) -> String,
+    gap: i32,
+) -> Result<i32, DrawingAreaErrorKind<std::io::Error>> {
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let mut y = MAP_MARGIN as i32 + 14;
+    for u in 0..uavs.min(MAX_LEGEND_UAVS) {
+        legend_area.draw(&PathElement::new(
+            vec![(10, y), (36, y)],
+            PALETTE[u % COLOURS].stroke_width(2),
+        ))?;
+        legend_area.draw(&Text::new(label(u), (44, y - 7), font.clone()))?;
+        y += 22;
+    }
+    if uavs > MAX_LEGEND_UAVS {
+        legend_area.draw(&Text::new(
+            format!("and {} more UAVs", uavs - MAX_LEGEND_UAVS),
+            (44, y - 7),
+            font.clone(),
+        ))?;
+        y += 22;
+    }
+    y += gap;
+    legend_area.draw(&Circle::new((23, y), 6, BLACK.filled()))?;
+    legend_area.draw(&Text::new("depot (start and end)", (44, y - 7), font))?;
+    Ok(y + 22)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,16 +7,12 @@ use plotters::prelude::*;
 
 use super::axis::tick;
 use super::common::map_chart;
-use super::common::{
-    COLOURS, FigureError, MAP_MARGIN, MapChart, PALETTE, draw_paths_and_depot, err, map_frame,
-};
+use super::common::{FigureError, MapChart, draw_paths_and_depot, draw_uav_legend, err, map_frame};
 
 /// Most observation points drawn as dots (beyond, the paths alone).
 const MAX_DOTS: u64 = 20_000;
 /// Most observation points whose footprint (a disc of radius r) is drawn.
 const MAX_DISCS: u64 = 200;
-/// Most UAVs named one by one in the legend.
-const MAX_LEGEND_UAVS: usize = 12;
 
 /// How a method reads in a title.
 fn method_title(method: &str) -> String {
@@ -184,48 +180,22 @@ fn draw_plan_legend(
 ) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     let font = ("sans-serif", 13).into_font().color(&BLACK);
     let (s3, r) = (3f64.sqrt(), cert.radius_m);
-    let mut y = MAP_MARGIN as i32 + 14;
-    let row = |y: &mut i32| {
-        let at = *y;
-        *y += 22;
-        at
-    };
-    for (u, p) in cert.paths.iter().enumerate().take(MAX_LEGEND_UAVS) {
-        let at = row(&mut y);
-        let colour = PALETTE[u % COLOURS];
-        legend_area.draw(&PathElement::new(
-            vec![(10, at), (36, at)],
-            colour.stroke_width(2),
-        ))?;
-        let legs = p.len().saturating_sub(1);
+    let label = |u: usize| {
+        let legs = cert.paths[u].len().saturating_sub(1);
         let length_m = legs as f64 * s3 * r;
         let length = if length_m >= 10_000.0 {
             format!("{:.1} km", length_m / 1000.0)
         } else {
             format!("{length_m:.0} m")
         };
-        legend_area.draw(&Text::new(
-            format!("UAV {}: {legs} legs, {length}", u + 1),
-            (44, at - 7),
-            font.clone(),
-        ))?;
-    }
-    if cert.paths.len() > MAX_LEGEND_UAVS {
-        let at = row(&mut y);
-        legend_area.draw(&Text::new(
-            format!("and {} more UAVs", cert.paths.len() - MAX_LEGEND_UAVS),
-            (44, at - 7),
-            font.clone(),
-        ))?;
-    }
-    y += 8;
-    let at = row(&mut y);
-    legend_area.draw(&Circle::new((23, at), 6, BLACK.filled()))?;
-    legend_area.draw(&Text::new(
-        "depot (start and end)",
-        (44, at - 7),
-        font.clone(),
-    ))?;
+        format!("UAV {}: {legs} legs, {length}", u + 1)
+    };
+    let mut y = draw_uav_legend(legend_area, cert.paths.len(), label, 8)?;
+    let row = |y: &mut i32| {
+        let at = *y;
+        *y += 22;
+        at
+    };
     if points {
         let at = row(&mut y);
         legend_area.draw(&Circle::new((23, at), 2, BLACK.mix(0.45).filled()))?;
