@@ -47,7 +47,39 @@ pub fn policies_command(args: &PoliciesArgs) -> anyhow::Result<ExitCode> {
             .context("encoding the policies as JSON")?;
         println!("{out}");
     } else {
-        print!("{}", arson_orchestrator::config::policy_long_help());
+        print!("{}", policy_table());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The table of `arson policies`: one line per registered policy, with what it needs.
+fn policy_table() -> String {
+    let width = registry::policies()
+        .map(|p| p.name().len())
+        .max()
+        .unwrap_or(0);
+    let mut out = String::from("The search policy of every UAV [default: greedy]:\n");
+    for policy in registry::policies() {
+        let spec = policy.spec();
+        let mut notes = Vec::new();
+        if spec.needs_fires {
+            notes.push("told the fires".to_string());
+        }
+        if spec.uses_fee {
+            notes.push("future evidence estimation".to_string());
+        }
+        if let Some(alone) = spec.alone_as {
+            notes.push(format!("{alone} when alone"));
+        }
+        let notes = if notes.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", notes.join("; "))
+        };
+        out.push_str(&format!(
+            "  {:width$}  {}{notes}\n",
+            spec.name, spec.summary
+        ));
+    }
+    out
 }

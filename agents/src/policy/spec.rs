@@ -19,7 +19,7 @@ pub struct RunInfo<'a> {
     /// its UAV and a purpose of its own, see `arson_protocol::keys`), so that runs are
     /// reproducible one by one.
     pub run_seed: u64,
-    /// The fire cells of the run, ascending by nothing in particular: only for a policy whose
+    /// The fire cells of the run, in the order the world drew them: only for a policy whose
     /// [`PolicySpec::needs_fires`] is set (the psychic oracle); empty for every other.
     pub fires: &'a [u32],
 }

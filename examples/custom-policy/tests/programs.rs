@@ -136,7 +136,14 @@ fn outside_examples_only_docs_name_the_policy() {
         .args(["grep", "-l", "nearest-likely", "--", ".", ":!examples"])
         .output()
         .unwrap_or_else(|e| panic!("git grep: {e}"));
+    // Found in the docs (POLICIES.md walks through it), so an empty answer would be git failing.
+    assert!(
+        out.status.success(),
+        "git grep: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let files = String::from_utf8_lossy(&out.stdout);
+    assert!(files.lines().any(|f| f == "docs/POLICIES.md"), "{files}");
     let outside: Vec<&str> = files
         .lines()
         .filter(|f| !(f.ends_with(".md") || f.starts_with("docs/")))

@@ -24,7 +24,7 @@ use error::invalid;
 pub use error::{ConfigError, readable_number};
 pub use options::{
     RawConfig, TimeValue, assignments, describe_toml_error, duration_in_unit, parse_seed,
-    policy_help, policy_long_help, seconds,
+    policy_help, seconds,
 };
 
 use crate::clock::Kinematics;

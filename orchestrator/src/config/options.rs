@@ -169,38 +169,6 @@ pub fn policy_help() -> String {
     )
 }
 
-/// `arson policies`: one line per registered policy, with what it needs.
-pub fn policy_long_help() -> String {
-    let width = registry::policies()
-        .map(|p| p.name().len())
-        .max()
-        .unwrap_or(0);
-    let mut out = String::from("The search policy of every UAV [default: greedy]:\n");
-    for policy in registry::policies() {
-        let spec = policy.spec();
-        let mut notes = Vec::new();
-        if spec.needs_fires {
-            notes.push("told the fires".to_string());
-        }
-        if spec.uses_fee {
-            notes.push("future evidence estimation".to_string());
-        }
-        if let Some(alone) = spec.alone_as {
-            notes.push(format!("{alone} when alone"));
-        }
-        let notes = if notes.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", notes.join("; "))
-        };
-        out.push_str(&format!(
-            "  {:width$}  {}{notes}\n",
-            spec.name, spec.summary
-        ));
-    }
-    out
-}
-
 /// A time option named in hours (`--max-time-h`): hours, or a duration with a unit.
 fn hours(text: &str) -> Result<f64, String> {
     duration_in_unit(text, 3600.0)
