@@ -14,76 +14,7 @@ use std::sync::Arc;
 
 use crate::prior::PriorMap;
 
-/// The sensor and the belief thresholds.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SensorModel {
-    /// True-positive rate `P_TP`, in `(P_FP, 1]`.
-    pub p_tp: f64,
-    /// False-positive rate `P_FP`, in `[0, P_TP)`.
-    pub p_fp: f64,
-    /// Prior fire probability of every cell, in `(0, 1)` (with a [`PriorMap`], the map's mean;
-    /// the belief then starts each cell at its own prior).
-    pub prior: f64,
-    /// Posterior at which a cell is confirmed, in `(prior, 1)`.
-    pub p_sure: f64,
-}
-
-impl SensorModel {
-    fn logit(p: f64) -> f64 {
-        (p / (1.0 - p)).ln()
-    }
-
-    /// The log-likelihood ratio of a positive sample, `ln(P_TP / P_FP)` (infinite for `P_FP = 0`).
-    pub fn llr_positive(&self) -> f64 {
-        (self.p_tp / self.p_fp).ln()
-    }
-
-    /// The log-likelihood ratio of a negative sample, `ln((1 - P_TP) / (1 - P_FP))`.
-    pub fn llr_negative(&self) -> f64 {
-        ((1.0 - self.p_tp) / (1.0 - self.p_fp)).ln()
-    }
-
-    /// The posterior of a cell after `n_pos` positive and `n_neg` negative samples.
-    ///
-    /// With `P_FP = 0` one positive gives 1; with `P_TP = 1` one negative gives 0 (a sensor that
-    /// is both cannot produce both, so the positive is taken first).
-    pub fn posterior(&self, n_pos: u32, n_neg: u32) -> f64 {
-        self.posterior_from(self.prior, n_pos, n_neg)
-    }
-
-    /// The posterior of a cell of prior `prior` after `n_pos` positive and `n_neg` negative
-    /// samples ([`SensorModel::posterior`] of that prior; 0 for a prior of 0, whatever the
-    /// samples).
-    pub fn posterior_from(&self, prior: f64, n_pos: u32, n_neg: u32) -> f64 {
-        if prior <= 0.0 {
-            return 0.0;
-        }
-        if self.p_fp == 0.0 && n_pos > 0 {
-            return 1.0;
-        }
-        if self.p_tp == 1.0 && n_neg > 0 {
-            return 0.0;
-        }
-        let mut logit = Self::logit(prior);
-        if n_pos > 0 {
-            logit += f64::from(n_pos) * self.llr_positive();
-        }
-        if n_neg > 0 {
-            logit += f64::from(n_neg) * self.llr_negative();
-        }
-        sigmoid(logit)
-    }
-}
-
-/// `1 / (1 + e^-x)`, accurate for large negative `x`.
-pub fn sigmoid(x: f64) -> f64 {
-    if x >= 0.0 {
-        1.0 / (1.0 + (-x).exp())
-    } else {
-        let e = x.exp();
-        e / (1.0 + e)
-    }
-}
+pub use arson_protocol::params::{SensorModel, sigmoid};
 
 /// Weight of a confirmed cell in the greedy weight array: below every posterior.
 pub const CONFIRMED_WEIGHT: f64 = -1.0;

@@ -3,13 +3,14 @@
 
 use arson_protocol::channel::ChannelParams;
 use arson_protocol::orchestrator_to_agent::{PolicyName, Setup};
-use arson_protocol::{Header, MAX_AGENTS, MAX_PLAN_LEN, PROTOCOL_VERSION};
+use arson_protocol::params::ParamError;
+use arson_protocol::{Header, MAX_AGENTS, PROTOCOL_VERSION};
 
 use std::sync::Arc;
 
 use crate::belief::SensorModel;
 use crate::grid::Grid;
-pub use crate::policy::PsoParams;
+pub use crate::policy::{PlannerParams, PsoParams};
 use crate::policy::{Policy, PolicyLimit, PolicyParams, registry};
 use crate::prior::{PriorMap, PriorMapError};
 
@@ -28,12 +29,8 @@ pub struct AgentConfig {
     pub model: SensorModel,
     /// The policy.
     pub policy: Policy,
-    /// Waypoints per plan `L`, `1..=MAX_PLAN_LEN` (planned policies).
-    pub plan_len: u32,
-    /// Waypoints flown before replanning, `1..=plan_len`.
-    pub replan_every: u32,
-    /// PSO parameters (planned policies).
-    pub pso: PsoParams,
+    /// The plan's length, replanning and the particle swarm (planned policies).
+    pub planner: PlannerParams,
     /// The radio link between UAVs.
     pub channel: ChannelParams,
     /// Loiter circle length `d_circle`, metres.
@@ -80,6 +77,10 @@ pub enum SetupError {
         /// The confirmation threshold.
         p_sure: f64,
     },
+    /// A parameter of a group (sensor, planner, channel) is outside what it allows: the
+    /// group's own check, the one the orchestrator's validation calls.
+    #[error("setup parameter {0}")]
+    Param(#[from] ParamError),
     /// A parameter is outside its allowed range.
     #[error("setup parameter {name} = {value} is invalid: {allowed}")]
     Invalid {
@@ -132,67 +133,14 @@ impl AgentConfig {
             ));
         }
         if !(s.cell_m.is_finite() && s.cell_m > 0.0) {
-            return Err(invalid("cell_m", s.cell_m, "a positive finite length"));
+            return Err(invalid("cell-m", s.cell_m, "a positive finite length"));
         }
         if !(s.circle_m.is_finite() && s.circle_m > 0.0) {
-            return Err(invalid("circle_m", s.circle_m, "a positive finite length"));
+            return Err(invalid("circle-m", s.circle_m, "a positive finite length"));
         }
-        let unit = |p: f64| (0.0..=1.0).contains(&p);
-        if !unit(s.p_tp) || !unit(s.p_fp) || s.p_tp <= s.p_fp {
-            return Err(invalid(
-                "p_tp/p_fp",
-                format!("{}/{}", s.p_tp, s.p_fp),
-                "0 <= p_fp < p_tp <= 1",
-            ));
-        }
-        if !(s.prior > 0.0 && s.prior < 1.0) {
-            return Err(invalid("prior", s.prior, "strictly between 0 and 1"));
-        }
-        if !(s.p_sure > s.prior && s.p_sure < 1.0) {
-            return Err(invalid("p_sure", s.p_sure, "above the prior and below 1"));
-        }
-        if s.plan_len == 0 || s.plan_len as usize > MAX_PLAN_LEN {
-            return Err(invalid("plan_len", s.plan_len, "1..=64"));
-        }
-        if s.replan_every == 0 || s.replan_every > s.plan_len {
-            return Err(invalid("replan_every", s.replan_every, "1..=plan_len"));
-        }
-        if s.pso_particles == 0 || s.pso_iterations == 0 {
-            return Err(invalid(
-                "pso",
-                format!("{}x{}", s.pso_particles, s.pso_iterations),
-                "positive",
-            ));
-        }
-        if ![s.pso_w, s.pso_c1, s.pso_c2]
-            .iter()
-            .all(|v| v.is_finite() && *v >= 0.0)
-        {
-            return Err(invalid(
-                "pso coefficients",
-                format!("{} {} {}", s.pso_w, s.pso_c1, s.pso_c2),
-                "finite, >= 0",
-            ));
-        }
-        if !unit(s.drop_p) {
-            return Err(invalid("drop_p", s.drop_p, "a probability in [0, 1]"));
-        }
-        if s.range_m.is_nan() || s.range_m < 0.0 {
-            return Err(invalid("range_m", s.range_m, ">= 0 metres, or infinite"));
-        }
-        if !(s.latency_s.is_finite() && s.latency_s >= 0.0) {
-            return Err(invalid("latency_s", s.latency_s, "finite, >= 0 seconds"));
-        }
-        if s.bandwidth_per_s.is_nan() || s.bandwidth_per_s <= 0.0 {
-            return Err(invalid(
-                "bandwidth_per_s",
-                s.bandwidth_per_s,
-                "> 0 messages per second, or infinite",
-            ));
-        }
-        if s.queue_len == 0 {
-            return Err(invalid("queue_len", s.queue_len, ">= 1"));
-        }
+        s.sensor.check()?;
+        s.planner.check()?;
+        s.channel.check()?;
         let grid = Grid {
             a: s.grid_a,
             b: s.grid_b,
@@ -209,30 +157,11 @@ impl AgentConfig {
             uav_id: s.uav_id,
             agents: s.agents,
             grid,
-            model: SensorModel {
-                p_tp: s.p_tp,
-                p_fp: s.p_fp,
-                prior: s.prior,
-                p_sure: s.p_sure,
-            },
+            model: s.sensor,
             policy,
             circle_m: s.circle_m,
-            plan_len: s.plan_len,
-            replan_every: s.replan_every,
-            pso: PsoParams {
-                particles: s.pso_particles,
-                iterations: s.pso_iterations,
-                w: s.pso_w,
-                c1: s.pso_c1,
-                c2: s.pso_c2,
-            },
-            channel: ChannelParams {
-                drop_p: s.drop_p,
-                range_m: s.range_m,
-                latency_s: s.latency_s,
-                bandwidth_per_s: s.bandwidth_per_s,
-                queue_len: s.queue_len,
-            },
+            planner: s.planner,
+            channel: s.channel,
             prior_map: None,
         })
     }
@@ -259,9 +188,7 @@ impl AgentConfig {
             agents: self.agents,
             grid: &self.grid,
             prior_map: self.prior_map.as_deref(),
-            plan_len: self.plan_len,
-            replan_every: self.replan_every,
-            pso: self.pso,
+            planner: self.planner,
         }
     }
 
@@ -281,25 +208,11 @@ impl AgentConfig {
             grid_a: self.grid.a,
             grid_b: self.grid.b,
             cell_m: self.grid.cell_m,
-            p_tp: self.model.p_tp,
-            p_fp: self.model.p_fp,
-            prior: self.model.prior,
-            p_sure: self.model.p_sure,
+            sensor: self.model,
             // A registered name always fits (the registry refuses any other).
             policy: PolicyName::new(self.policy.name()).unwrap_or(PolicyName::NONE),
-            plan_len: self.plan_len,
-            replan_every: self.replan_every,
-            pso_particles: self.pso.particles,
-            pso_iterations: self.pso.iterations,
-            queue_len: self.channel.queue_len,
-            reserved: 0,
-            pso_w: self.pso.w,
-            pso_c1: self.pso.c1,
-            pso_c2: self.pso.c2,
-            drop_p: self.channel.drop_p,
-            range_m: self.channel.range_m,
-            latency_s: self.channel.latency_s,
-            bandwidth_per_s: self.channel.bandwidth_per_s,
+            planner: self.planner,
+            channel: self.channel,
             circle_m: self.circle_m,
             prior_cells: self.prior_cells(),
             in_flight: 1,

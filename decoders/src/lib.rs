@@ -60,7 +60,7 @@ pub fn wire(data: &[u8]) {
     // over the whole plan).
     let (setup, data) = take::<Setup>(data);
     let small = u64::from(setup.grid_a) * u64::from(setup.grid_b) <= 1 << 16
-        && u64::from(setup.pso_particles) * u64::from(setup.pso_iterations) <= 4096;
+        && u64::from(setup.planner.pso.particles) * u64::from(setup.planner.pso.iterations) <= 4096;
     let config = AgentConfig::from_setup(&setup)
         .ok()
         .filter(|_| small)

@@ -13,8 +13,8 @@ pub const FEW_RUNS: u64 = 10;
 /// The prior as the summary says it: one number, or the map files and the map's mean.
 fn prior_text(c: &arson_orchestrator::config::RunConfig) -> String {
     let mut text = match &c.prior_map {
-        Some(m) => format!("prior map {} (mean {:.3e})", m.path, c.prior),
-        None => format!("prior {}", c.prior),
+        Some(m) => format!("prior map {} (mean {:.3e})", m.path, c.sensor.prior),
+        None => format!("prior {}", c.sensor.prior),
     };
     if let Some(f) = &c.fire_map {
         text.push_str(&format!(", fires drawn from {}", f.path));
@@ -35,10 +35,10 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         c.grid_a,
         c.grid_b,
         c.cell_m,
-        c.p_tp,
-        c.p_fp,
+        c.sensor.p_tp,
+        c.sensor.p_fp,
         prior_text(c),
-        c.p_sure,
+        c.sensor.p_sure,
         c.fires,
         c.seed,
         c.transport.name(),

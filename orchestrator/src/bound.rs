@@ -72,8 +72,8 @@ pub fn max_posterior_run(cfg: &RunConfig, run: u64) -> SamplerRun {
     let run_seed = arson_protocol::keys::run_seed(cfg.seed, run);
     let cells = cfg.cells();
     let world = cfg.draw_world(run_seed);
-    let mut sensor = Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, cells);
-    let mut belief = Belief::with_prior_map(cfg.sensor_model(), cells, cfg.shared_prior_map());
+    let mut sensor = Sensor::new(run_seed, cfg.sensor.p_tp, cfg.sensor.p_fp, cells);
+    let mut belief = Belief::with_prior_map(cfg.sensor, cells, cfg.shared_prior_map());
     let cap = (cfg.max_time_s() * f64::from(cfg.agents) / sample_cost_s(cfg)).floor() as u64;
     let mut found = 0;
     let mut samples = 0;

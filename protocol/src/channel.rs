@@ -10,10 +10,18 @@
 
 use std::collections::VecDeque;
 
-use crate::keys::{Purpose, derive, unit_f64};
+use bytemuck::{Pod, Zeroable};
 
-/// Limits of the radio link between UAVs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+use crate::keys::{Purpose, derive, unit_f64};
+use crate::params::{ParamError, probability, whole};
+
+/// Most messages a sender's queue holds ([`ChannelParams::queue_len`]).
+pub const MAX_QUEUE_LEN: u32 = 1_000_000;
+
+/// Limits of the radio link between UAVs (`--drop`, `--range-m`, `--latency-s`, `--bandwidth`,
+/// `--bandwidth-queue`).
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+#[repr(C)]
 pub struct ChannelParams {
     /// Probability that a message is lost on its way to one receiver, in `[0, 1]`. Default 0.
     pub drop_p: f64,
@@ -27,8 +35,11 @@ pub struct ChannelParams {
     /// (`f64::INFINITY`). What is over the budget waits in the sender's [`SendQueue`].
     pub bandwidth_per_s: f64,
     /// Messages that can wait in a sender's queue, `>= 1`; the one that finds it full is dropped
-    /// at the sender. Default 64. (Only used with a finite bandwidth.)
+    /// at the sender, at most [`MAX_QUEUE_LEN`]. Default 64. (Only used with a finite
+    /// bandwidth.)
     pub queue_len: u32,
+    /// Zero: keeps the group free of padding bytes.
+    pub reserved: u32,
 }
 
 impl ChannelParams {
@@ -39,7 +50,42 @@ impl ChannelParams {
         latency_s: 0.0,
         bandwidth_per_s: f64::INFINITY,
         queue_len: 64,
+        reserved: 0,
     };
+
+    /// A drop probability in `[0, 1]`, a range `>= 0` (infinite: unlimited), a latency finite
+    /// and `>= 0`, a bandwidth `> 0` (infinite: unlimited) and a queue of 1 to
+    /// [`MAX_QUEUE_LEN`] messages.
+    pub fn check(&self) -> Result<(), ParamError> {
+        let refuse = |option, value: f64, allowed: &str| ParamError {
+            option,
+            value: value.to_string(),
+            allowed: allowed.to_string(),
+        };
+        probability("drop", self.drop_p)?;
+        if self.range_m.is_nan() || self.range_m < 0.0 {
+            return Err(refuse(
+                "range-m",
+                self.range_m,
+                "a distance >= 0 in metres (unset: unlimited)",
+            ));
+        }
+        if !(self.latency_s.is_finite() && self.latency_s >= 0.0) {
+            return Err(refuse(
+                "latency-s",
+                self.latency_s,
+                "a finite duration >= 0",
+            ));
+        }
+        if self.bandwidth_per_s.is_nan() || self.bandwidth_per_s <= 0.0 {
+            return Err(refuse(
+                "bandwidth",
+                self.bandwidth_per_s,
+                "a positive number of messages per second (unset: unlimited)",
+            ));
+        }
+        whole("bandwidth-queue", self.queue_len, MAX_QUEUE_LEN)
+    }
 
     /// Whether this is the perfect channel.
     #[inline]

@@ -15,12 +15,13 @@ pub mod agent_to_orchestrator;
 pub mod channel;
 pub mod keys;
 pub mod orchestrator_to_agent;
+pub mod params;
 pub mod rejection;
 
 use bytemuck::{Pod, Zeroable};
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
-pub const PROTOCOL_VERSION: u32 = 12;
+pub const PROTOCOL_VERSION: u32 = 13;
 
 /// Largest number of waypoints one announced plan may hold (bounds `--plan-len`).
 pub const MAX_PLAN_LEN: usize = 64;

@@ -2,6 +2,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
+use crate::channel::ChannelParams;
+use crate::params::{PlannerParams, SensorModel};
 use crate::{AGENT_SET_WORDS, Header, MAX_FIRES};
 
 /// Longest policy name, in bytes, that a [`Setup`] carries ([`PolicyName`]).
@@ -90,42 +92,14 @@ pub struct Setup {
     pub grid_b: u32,
     /// Cell width `d_cell`, metres.
     pub cell_m: f64,
-    /// Sensor true-positive rate `P_TP`.
-    pub p_tp: f64,
-    /// Sensor false-positive rate `P_FP`.
-    pub p_fp: f64,
-    /// Prior fire probability of every cell `P(H|E_0)`.
-    pub prior: f64,
-    /// Posterior at which a cell is confirmed.
-    pub p_sure: f64,
+    /// The sensor and the belief thresholds (with a per-cell prior, `prior` is its mean).
+    pub sensor: SensorModel,
     /// The policy's name, which the agent's registry must hold.
     pub policy: PolicyName,
-    /// Waypoints per plan `L` (planned policies).
-    pub plan_len: u32,
-    /// Waypoints flown before replanning, `1..=plan_len`.
-    pub replan_every: u32,
-    /// PSO particles.
-    pub pso_particles: u32,
-    /// PSO iterations.
-    pub pso_iterations: u32,
-    /// Channel: messages that can wait in a sender's queue under a bandwidth limit.
-    pub queue_len: u32,
-    /// Zero: keeps the message free of padding bytes.
-    pub reserved: u32,
-    /// PSO inertia weight `w`.
-    pub pso_w: f64,
-    /// PSO cognitive coefficient `c1`.
-    pub pso_c1: f64,
-    /// PSO social coefficient `c2`.
-    pub pso_c2: f64,
-    /// Channel: probability that a message is lost on its way to one receiver.
-    pub drop_p: f64,
-    /// Channel: radio range, metres (`f64::INFINITY`: unlimited).
-    pub range_m: f64,
-    /// Channel: delivery delay, seconds.
-    pub latency_s: f64,
-    /// Channel: messages per UAV per second (`f64::INFINITY`: unlimited).
-    pub bandwidth_per_s: f64,
+    /// The plan's length, replanning and the particle swarm (planned policies).
+    pub planner: PlannerParams,
+    /// The radio link between UAVs.
+    pub channel: ChannelParams,
     /// Loiter circle length `d_circle`, metres (the odds-time policies' cost of a loiter).
     pub circle_m: f64,
     /// Cells of the per-cell prior map sent before this setup in `PRIOR` commands (`A B`), or 0:
@@ -439,35 +413,7 @@ impl Control {
 impl Setup {
     /// A setup with every field zero (not valid until filled in).
     pub fn zeroed() -> Self {
-        Self {
-            header: Header::default(),
-            uav_id: 0,
-            agents: 0,
-            grid_a: 0,
-            grid_b: 0,
-            cell_m: 0.0,
-            p_tp: 0.0,
-            p_fp: 0.0,
-            prior: 0.0,
-            p_sure: 0.0,
-            policy: PolicyName::NONE,
-            plan_len: 0,
-            replan_every: 0,
-            pso_particles: 0,
-            pso_iterations: 0,
-            queue_len: 0,
-            reserved: 0,
-            pso_w: 0.0,
-            pso_c1: 0.0,
-            pso_c2: 0.0,
-            drop_p: 0.0,
-            range_m: 0.0,
-            latency_s: 0.0,
-            bandwidth_per_s: 0.0,
-            circle_m: 0.0,
-            prior_cells: 0,
-            in_flight: 0,
-        }
+        Zeroable::zeroed()
     }
 }
 

@@ -131,10 +131,10 @@ pub fn setting_of(c: &arson_orchestrator::config::RunConfig) -> Setting {
         cell_m: c.cell_m,
         speed: c.speed_mps,
         circle_m: c.circle_m,
-        p_tp: c.p_tp,
-        p_fp: c.p_fp,
-        prior: c.prior,
-        p_sure: c.p_sure,
+        p_tp: c.sensor.p_tp,
+        p_fp: c.sensor.p_fp,
+        prior: c.sensor.prior,
+        p_sure: c.sensor.p_sure,
         agents: c.agents,
     }
 }
@@ -157,8 +157,8 @@ pub fn assert_mean_near(c: &arson_orchestrator::config::RunConfig, exact_s: f64)
         c.agents,
         c.grid_a,
         c.grid_b,
-        c.p_tp,
-        c.p_fp
+        c.sensor.p_tp,
+        c.sensor.p_fp
     );
     assert!(
         z.abs() < 4.0,

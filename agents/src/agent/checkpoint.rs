@@ -151,7 +151,7 @@ mod tests {
 
     use super::*;
     use crate::belief::SensorModel;
-    use crate::config::PsoParams;
+    use crate::config::{PlannerParams, PsoParams};
     use crate::grid::Grid;
 
     fn config(policy: Policy, uav_id: u32, channel: ChannelParams) -> AgentConfig {
@@ -171,12 +171,14 @@ mod tests {
                 p_sure: 0.95,
             },
             policy,
-            plan_len: 4,
-            replan_every: 2,
-            pso: PsoParams {
-                particles: 6,
-                iterations: 4,
-                ..PsoParams::default()
+            planner: PlannerParams {
+                plan_len: 4,
+                replan_every: 2,
+                pso: PsoParams {
+                    particles: 6,
+                    iterations: 4,
+                    ..PsoParams::default()
+                },
             },
             channel,
             prior_map: None,
@@ -266,6 +268,7 @@ mod tests {
             latency_s: 2.5,
             bandwidth_per_s: 1.5,
             queue_len: 2,
+            reserved: 0,
         };
         for policy in crate::policy::registry::policies() {
             for channel in [ChannelParams::PERFECT, limited] {

@@ -552,7 +552,7 @@ mod tests {
     }
 
     use crate::belief::SensorModel;
-    use crate::config::PsoParams;
+    use crate::config::{PlannerParams, PsoParams};
     use crate::grid::Grid;
 
     fn config(policy: Policy, agents: u32) -> AgentConfig {
@@ -572,12 +572,14 @@ mod tests {
                 p_sure: 0.95,
             },
             policy,
-            plan_len: 4,
-            replan_every: 2,
-            pso: PsoParams {
-                particles: 10,
-                iterations: 10,
-                ..PsoParams::default()
+            planner: PlannerParams {
+                plan_len: 4,
+                replan_every: 2,
+                pso: PsoParams {
+                    particles: 10,
+                    iterations: 10,
+                    ..PsoParams::default()
+                },
             },
             channel: ChannelParams::PERFECT,
             prior_map: None,
@@ -619,15 +621,46 @@ mod tests {
                 ..s
             },
             Setup { uav_id: 3, ..s },
-            Setup { p_tp: 0.01, ..s },
-            Setup { prior: 0.0, ..s },
             Setup {
-                p_sure: f64::NAN,
+                sensor: SensorModel {
+                    p_tp: 0.01,
+                    ..s.sensor
+                },
                 ..s
             },
-            Setup { plan_len: 65, ..s },
             Setup {
-                replan_every: 5,
+                sensor: SensorModel {
+                    prior: 0.0,
+                    ..s.sensor
+                },
+                ..s
+            },
+            Setup {
+                sensor: SensorModel {
+                    p_sure: f64::NAN,
+                    ..s.sensor
+                },
+                ..s
+            },
+            Setup {
+                planner: PlannerParams {
+                    plan_len: 65,
+                    ..s.planner
+                },
+                ..s
+            },
+            Setup {
+                planner: PlannerParams {
+                    replan_every: 5,
+                    ..s.planner
+                },
+                ..s
+            },
+            Setup {
+                channel: ChannelParams {
+                    queue_len: 0,
+                    ..s.channel
+                },
                 ..s
             },
             Setup { grid_a: 0, ..s },

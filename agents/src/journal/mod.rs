@@ -506,7 +506,7 @@ mod tests {
     use crate::agent::{Agent, Delivery};
     use crate::belief::SensorModel;
     use crate::config::AgentConfig;
-    use crate::config::PsoParams;
+    use crate::config::{PlannerParams, PsoParams};
     use crate::grid::Grid;
     use crate::policy::{Policy, registry};
     use arson_protocol::agent_to_agent::Evidence;
@@ -536,12 +536,14 @@ mod tests {
                 p_sure: 0.95,
             },
             policy: named_policy("planned"),
-            plan_len: 4,
-            replan_every: 2,
-            pso: PsoParams {
-                particles: 8,
-                iterations: 8,
-                ..PsoParams::default()
+            planner: PlannerParams {
+                plan_len: 4,
+                replan_every: 2,
+                pso: PsoParams {
+                    particles: 8,
+                    iterations: 8,
+                    ..PsoParams::default()
+                },
             },
             channel: arson_protocol::channel::ChannelParams::PERFECT,
             prior_map: None,

@@ -23,5 +23,5 @@ pub mod registry;
 mod spec;
 
 pub use context::DecisionContext;
-pub use params::{PolicyParams, PsoParams};
+pub use params::{PlannerParams, PolicyParams, PsoParams};
 pub use spec::{DynPolicy, Policy, PolicyLimit, PolicySpec, RunInfo, SearchPolicy};

@@ -92,9 +92,9 @@ impl Planned {
         Self::new(
             params.uav_id,
             fee,
-            params.plan_len,
-            params.replan_every,
-            params.pso,
+            params.planner.plan_len,
+            params.planner.replan_every,
+            params.planner.pso,
         )
     }
 }

@@ -586,7 +586,12 @@ mod tests {
         assert_eq!(j.axis_values, vec![Value::Float(0.9), Value::Float(0.05)]);
         assert_eq!(j.config.policy.name(), "coverage");
         assert_eq!(
-            (j.config.p_tp, j.config.p_fp, j.config.runs, j.config.seed),
+            (
+                j.config.sensor.p_tp,
+                j.config.sensor.p_fp,
+                j.config.runs,
+                j.config.seed
+            ),
             (0.9, 0.05, 3, 9)
         );
         assert_eq!(j.config.grid_a, 6);

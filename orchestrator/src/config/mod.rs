@@ -5,23 +5,25 @@ use std::sync::Arc;
 
 use arson_agents::SensorModel;
 use arson_agents::config::AgentConfig;
-use arson_agents::config::PsoParams;
 use arson_agents::grid::Grid;
 use arson_agents::policy::{Policy, registry};
 use arson_agents::prior::PriorMap;
 use arson_protocol::orchestrator_to_agent::MAX_IN_FLIGHT;
-use arson_protocol::{MAX_AGENTS, MAX_FIRES, MAX_PLAN_LEN};
+use arson_protocol::{MAX_AGENTS, MAX_FIRES};
 use serde::{Deserialize, Serialize};
 
-use arson_protocol::channel::ChannelParams;
+pub use arson_protocol::channel::ChannelParams;
+pub use arson_protocol::params::PlannerParams;
 
 #[cfg(feature = "process")]
 pub mod engine_options;
 mod error;
+mod groups;
 mod options;
 
 use error::invalid;
 pub use error::{ConfigError, readable_number};
+use groups::{Group, validated};
 pub use options::{
     RawConfig, TimeValue, assignments, describe_toml_error, duration_in_unit, parse_seed,
     policy_help, seconds,
@@ -66,41 +68,6 @@ impl Transport {
     }
 }
 
-/// The radio link between UAVs (SPEC section 7), as configured.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Channel {
-    /// Probability that a message is lost on its way to one receiver. Default 0.
-    pub drop_p: f64,
-    /// Radio range: delivered only when sender and receiver are closer than this at send time,
-    /// metres (0: nothing is delivered). Default unlimited (`None`).
-    pub range_m: Option<f64>,
-    /// Delay from sending to delivery, seconds of simulation time. Default 0.
-    pub latency_s: f64,
-    /// Messages one UAV can send per second of simulation time; what is over the budget waits in
-    /// the sender's queue, oldest first. Default unlimited (`None`).
-    pub bandwidth_per_s: Option<f64>,
-    /// Messages that can wait in a sender's queue; one more is dropped there. Default 64.
-    pub queue_len: u32,
-}
-
-impl Channel {
-    /// The channel function's parameters.
-    pub fn params(&self) -> ChannelParams {
-        ChannelParams {
-            drop_p: self.drop_p,
-            range_m: self.range_m.unwrap_or(f64::INFINITY),
-            latency_s: self.latency_s,
-            bandwidth_per_s: self.bandwidth_per_s.unwrap_or(f64::INFINITY),
-            queue_len: self.queue_len,
-        }
-    }
-
-    /// Whether every message reaches every UAV at once (the thesis's channel).
-    pub fn is_perfect(&self) -> bool {
-        self.params().is_perfect()
-    }
-}
-
 /// A validated experiment: every parameter resolved, units in the names.
 ///
 /// Serializes as [`RunConfig::to_raw`]: the option names of the command line and config files.
@@ -121,13 +88,10 @@ pub struct RunConfig {
     pub speed_mps: f64,
     /// Loiter circle length `d_circle`, metres. Default 100.
     pub circle_m: f64,
-    /// True-positive rate `P_TP`. Default 0.9.
-    pub p_tp: f64,
-    /// False-positive rate `P_FP`. Default 0.05.
-    pub p_fp: f64,
-    /// Prior fire probability of a cell. Default `fires / (A B)`; with a prior map, the map's
-    /// mean.
-    pub prior: f64,
+    /// The sensor (`P_TP` default 0.9, `P_FP` 0.05) and the belief thresholds: the prior fire
+    /// probability of a cell (default `fires / (A B)`; with a prior map, the map's mean) and
+    /// the posterior that confirms a cell (default 0.95).
+    pub sensor: SensorModel,
     /// Per-cell prior (`--prior-map FILE`: `B` lines of `A` probabilities, the first line the
     /// northern row, see [`crate::prior_map`]): every UAV starts each cell at its own prior, a
     /// cell of 0 is never flown to, and the fires are drawn from it unless `fire_map` is set.
@@ -136,24 +100,11 @@ pub struct RunConfig {
     /// The map the fires are drawn from (`--fire-map FILE`, same format: each cell's weight),
     /// to study a prior that is wrong. Default the prior map, else uniform.
     pub fire_map: Option<MapFile>,
-    /// Posterior that confirms a cell. Default 0.95.
-    pub p_sure: f64,
     /// Fires per run. Default 1.
     pub fires: u32,
-    /// Waypoints per plan `L`. Default 5.
-    pub plan_len: u32,
-    /// Waypoints flown before replanning. Default `plan_len`.
-    pub replan_every: u32,
-    /// PSO particles. Default 30.
-    pub pso_particles: u32,
-    /// PSO iterations. Default 50.
-    pub pso_iterations: u32,
-    /// PSO inertia `w`. Default 0.72.
-    pub pso_w: f64,
-    /// PSO `c1`. Default 1.49.
-    pub pso_c1: f64,
-    /// PSO `c2`. Default 1.49.
-    pub pso_c2: f64,
+    /// The planned policies' plan length (default 5), replanning (default the plan's length)
+    /// and particle swarm (30 particles, 50 iterations, `w` 0.72, `c1` and `c2` 1.49).
+    pub planner: PlannerParams,
     /// Monte Carlo runs. Default 100.
     pub runs: u64,
     /// Experiment seed; run `i` is seeded with `keys::run_seed(seed, i)`. Default 0.
@@ -164,8 +115,9 @@ pub struct RunConfig {
     pub transport: Transport,
     /// Scheduled and random losses of UAVs, and restarts. Default none.
     pub faults: FaultPlan,
-    /// The radio link between UAVs. Default perfect.
-    pub channel: Channel,
+    /// The radio link between UAVs (SPEC section 7). Default perfect: no loss, unlimited range
+    /// and bandwidth, no latency, a queue of 64.
+    pub channel: ChannelParams,
     /// Take the UAVs' decisions one at a time even when the latency would let several run at
     /// once (see [`RunConfig::lookahead_s`]); the results are the same. Default false.
     pub lockstep: bool,
@@ -226,27 +178,16 @@ impl RunConfig {
             .iter()
             .map(|k| format!("{}@{}s", k.uav, k.t_s))
             .collect();
-        RawConfig {
+        let mut raw = RawConfig {
             agents: Some(i64::from(self.agents)),
             policy: Some(self.policy.name().to_string()),
             grid: Some(format!("{}x{}", self.grid_a, self.grid_b)),
             cell_m: Some(self.cell_m),
             speed: Some(self.speed_mps),
             circle_m: Some(self.circle_m),
-            ptp: Some(self.p_tp),
-            pfp: Some(self.p_fp),
-            prior: self.prior_map.is_none().then_some(self.prior),
             prior_map: self.prior_map.as_ref().map(|m| m.path.clone()),
             fire_map: self.fire_map.as_ref().map(|m| m.path.clone()),
-            p_sure: Some(self.p_sure),
             fires: Some(i64::from(self.fires)),
-            plan_len: Some(i64::from(self.plan_len)),
-            replan_every: Some(i64::from(self.replan_every)),
-            pso_particles: Some(i64::from(self.pso_particles)),
-            pso_iterations: Some(i64::from(self.pso_iterations)),
-            pso_w: Some(self.pso_w),
-            pso_c1: Some(self.pso_c1),
-            pso_c2: Some(self.pso_c2),
             runs: i64::try_from(self.runs).ok(),
             seed: Some(self.seed),
             max_time_h: Some(self.max_time_h),
@@ -255,14 +196,17 @@ impl RunConfig {
             kill_random: Some(i64::from(self.faults.kill_random)),
             kill_window: Some(TimeValue::Seconds(self.faults.kill_window_s)),
             restart_after: self.faults.restart_after_s.map(TimeValue::Seconds),
-            drop: Some(self.channel.drop_p),
-            range_m: self.channel.range_m,
-            latency_s: Some(self.channel.latency_s),
-            bandwidth: self.channel.bandwidth_per_s,
-            bandwidth_queue: Some(i64::from(self.channel.queue_len)),
             lockstep: Some(self.lockstep),
             in_flight: Some(i64::from(self.in_flight)),
+            ..RawConfig::default()
+        };
+        self.sensor.write(&mut raw);
+        self.planner.write(&mut raw);
+        self.channel.write(&mut raw);
+        if self.prior_map.is_some() {
+            raw.prior = None;
         }
+        raw
     }
 
     /// The configuration as a TOML file that `--config` reads back to this very configuration
@@ -318,30 +262,12 @@ impl RunConfig {
             uav_id,
             agents: self.agents,
             grid: self.grid(),
-            model: self.sensor_model(),
+            model: self.sensor,
             policy: self.policy,
             circle_m: self.circle_m,
-            plan_len: self.plan_len,
-            replan_every: self.replan_every,
-            pso: PsoParams {
-                particles: self.pso_particles,
-                iterations: self.pso_iterations,
-                w: self.pso_w,
-                c1: self.pso_c1,
-                c2: self.pso_c2,
-            },
-            channel: self.channel.params(),
+            planner: self.planner,
+            channel: self.channel,
             prior_map: self.shared_prior_map(),
-        }
-    }
-
-    /// The sensor and the belief thresholds (with a prior map, `prior` is its mean).
-    pub fn sensor_model(&self) -> SensorModel {
-        SensorModel {
-            p_tp: self.p_tp,
-            p_fp: self.p_fp,
-            prior: self.prior,
-            p_sure: self.p_sure,
         }
     }
 
@@ -413,22 +339,6 @@ fn positive(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, Conf
     Ok(v)
 }
 
-fn probability(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, ConfigError> {
-    let v = v.unwrap_or(default);
-    if !(0.0..=1.0).contains(&v) {
-        return Err(invalid(key, v, "a probability in [0, 1]"));
-    }
-    Ok(v)
-}
-
-fn coefficient(key: &'static str, v: Option<f64>, default: f64) -> Result<f64, ConfigError> {
-    let v = v.unwrap_or(default);
-    if !(v.is_finite() && v >= 0.0) {
-        return Err(invalid(key, v, "a finite number >= 0"));
-    }
-    Ok(v)
-}
-
 /// Bytes of model state an experiment holds at once: every worker thread's fleet.
 pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
     // Per agent and cell: counts 8, posterior 8, weight 8, confirmed 1, offset tables 16, FEE 12.
@@ -446,28 +356,6 @@ pub fn estimated_model_bytes(cells: u64, agents: u64, threads: u64) -> u64 {
         .saturating_mul(agents)
         .saturating_add(cells.saturating_mul(WORLD_BYTES_PER_CELL))
         .saturating_mul(threads)
-}
-
-fn validate_channel(raw: &RawConfig) -> Result<Channel, ConfigError> {
-    let drop_p = probability("drop", raw.drop, 0.0)?;
-    let range_m = match raw.range_m {
-        None => None,
-        Some(r) if r.is_finite() && r >= 0.0 => Some(r),
-        Some(r) => return Err(invalid("range-m", r, "a distance >= 0 in metres")),
-    };
-    let latency_s = coefficient("latency-s", raw.latency_s, 0.0)?;
-    let bandwidth_per_s = match raw.bandwidth {
-        None => None,
-        Some(b) => Some(positive("bandwidth", Some(b), 1.0)?),
-    };
-    let queue_len = count("bandwidth-queue", raw.bandwidth_queue, 64, 1_000_000)? as u32;
-    Ok(Channel {
-        drop_p,
-        range_m,
-        latency_s,
-        bandwidth_per_s,
-        queue_len,
-    })
 }
 
 fn validate_faults(raw: &RawConfig, agents: u32) -> Result<FaultPlan, ConfigError> {
@@ -577,7 +465,6 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     let grid = validate_grid(raw, agents)?;
     let speed_mps = positive("speed", raw.speed, 22.0)?;
     let circle_m = positive("circle-m", raw.circle_m, 100.0)?;
-    let (p_tp, p_fp) = validate_sensor(raw)?;
     let cells = u64::from(grid.a) * u64::from(grid.b);
     if u64::from(agents) > cells {
         return Err(invalid(
@@ -591,12 +478,11 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
     }
     let Prior {
         fires,
-        prior,
+        sensor,
         prior_map,
         fire_map,
-        p_sure,
     } = validate_prior(raw, &grid)?;
-    let planner = validate_planner(raw)?;
+    let planner = validated::<PlannerParams>(raw)?;
     let runs = count("runs", raw.runs, 100, MAX_RUNS)?;
     let seed = raw.seed.unwrap_or(0);
     let max_time_h = positive("max-time-h", raw.max_time_h, 100.0)?;
@@ -609,7 +495,7 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
             allowed: limit.allowed,
         })?;
     let faults = validate_faults(raw, agents)?;
-    let channel = validate_channel(raw)?;
+    let channel = validated::<ChannelParams>(raw)?;
     let mut cfg = RunConfig {
         faults,
         channel,
@@ -622,20 +508,11 @@ pub fn validate(raw: &RawConfig) -> Result<RunConfig, ConfigError> {
         cell_m: grid.cell_m,
         speed_mps,
         circle_m,
-        p_tp,
-        p_fp,
-        prior,
+        sensor,
         prior_map,
         fire_map,
-        p_sure,
         fires,
-        plan_len: planner.plan_len,
-        replan_every: planner.replan_every,
-        pso_particles: planner.pso_particles,
-        pso_iterations: planner.pso_iterations,
-        pso_w: planner.pso_w,
-        pso_c1: planner.pso_c1,
-        pso_c2: planner.pso_c2,
+        planner,
         runs,
         seed,
         max_time_h,
@@ -707,31 +584,16 @@ fn validate_grid(raw: &RawConfig, agents: u32) -> Result<Grid, ConfigError> {
     })
 }
 
-/// `ptp` and `pfp`, probabilities with P_TP above P_FP (an informative sensor).
-fn validate_sensor(raw: &RawConfig) -> Result<(f64, f64), ConfigError> {
-    let p_tp = probability("ptp", raw.ptp, 0.9)?;
-    let p_fp = probability("pfp", raw.pfp, 0.05)?;
-    if p_tp <= p_fp {
-        return Err(invalid(
-            "ptp",
-            p_tp,
-            format!("above pfp = {p_fp} (a sensor must be informative)"),
-        ));
-    }
-    Ok((p_tp, p_fp))
-}
-
 /// The fires and what is believed of them before the search.
 struct Prior {
     fires: u32,
-    prior: f64,
+    sensor: SensorModel,
     prior_map: Option<MapFile>,
     fire_map: Option<MapFile>,
-    p_sure: f64,
 }
 
-/// `fires`, the maps, `prior` (the prior map's mean, else given, else fires / (A B)) and
-/// `p-sure` (above every cell's prior, below 1).
+/// `fires`, the maps, and the sensor with `prior` (the prior map's mean, else given, else
+/// fires / (A B)) and `p-sure` (above every cell's prior, below 1).
 fn validate_prior(raw: &RawConfig, grid: &Grid) -> Result<Prior, ConfigError> {
     let (grid_a, grid_b) = (grid.a, grid.b);
     let cells = u64::from(grid_a) * u64::from(grid_b);
@@ -758,65 +620,29 @@ fn validate_prior(raw: &RawConfig, grid: &Grid) -> Result<Prior, ConfigError> {
         });
     }
     let (prior_map, fire_map) = validate_maps(raw, grid, fires)?;
-    let prior = match &prior_map {
+    let mut sensor = SensorModel::read(raw);
+    sensor.prior = match &prior_map {
         Some(m) => m.map.mean(),
         None => raw.prior.unwrap_or(f64::from(fires) / cells as f64),
     };
-    if !(prior > 0.0 && prior < 1.0) {
-        return Err(invalid("prior", prior, "strictly between 0 and 1"));
-    }
-    let p_sure = raw.p_sure.unwrap_or(0.95);
-    let highest = prior_map.as_ref().map_or(prior, |m| m.map.max());
-    if !(p_sure > highest && p_sure < 1.0) {
+    if let Some(m) = &prior_map
+        && !(sensor.p_sure > m.map.max() && sensor.p_sure < 1.0)
+    {
         return Err(invalid(
             "p-sure",
-            p_sure,
-            if prior_map.is_some() {
-                format!(
-                    "above every cell's prior (the prior map's largest is {highest}) and below 1"
-                )
-            } else {
-                format!("above the prior ({prior}) and below 1")
-            },
+            sensor.p_sure,
+            format!(
+                "above every cell's prior (the prior map's largest is {}) and below 1",
+                m.map.max()
+            ),
         ));
     }
+    Group::check(&sensor).map_err(|e| groups::refused(raw, e))?;
     Ok(Prior {
         fires,
-        prior,
+        sensor,
         prior_map,
         fire_map,
-        p_sure,
-    })
-}
-
-/// The planned policies' options.
-struct Planner {
-    plan_len: u32,
-    replan_every: u32,
-    pso_particles: u32,
-    pso_iterations: u32,
-    pso_w: f64,
-    pso_c1: f64,
-    pso_c2: f64,
-}
-
-/// `plan-len`, `replan-every` (at most the plan's length) and the PSO's options.
-fn validate_planner(raw: &RawConfig) -> Result<Planner, ConfigError> {
-    let plan_len = count("plan-len", raw.plan_len, 5, MAX_PLAN_LEN as u64)? as u32;
-    let replan_every = count(
-        "replan-every",
-        raw.replan_every,
-        u64::from(plan_len),
-        u64::from(plan_len),
-    )? as u32;
-    Ok(Planner {
-        plan_len,
-        replan_every,
-        pso_particles: count("pso-particles", raw.pso_particles, 30, 100_000)? as u32,
-        pso_iterations: count("pso-iterations", raw.pso_iterations, 50, 100_000)? as u32,
-        pso_w: coefficient("pso-w", raw.pso_w, 0.72)?,
-        pso_c1: coefficient("pso-c1", raw.pso_c1, 1.49)?,
-        pso_c2: coefficient("pso-c2", raw.pso_c2, 1.49)?,
     })
 }
 
@@ -920,7 +746,11 @@ mod tests {
             ..raw()
         };
         let c = validate(&with(Some(&prior), Some(&fire))).unwrap_or_else(|e| panic!("{e}"));
-        assert!((c.prior - 1.0 / 6.0).abs() < 1e-15, "the mean: {}", c.prior);
+        assert!(
+            (c.sensor.prior - 1.0 / 6.0).abs() < 1e-15,
+            "the mean: {}",
+            c.sensor.prior
+        );
         let map = c.prior_map.as_ref().map(|m| m.map.values().to_vec());
         assert_eq!(map, Some(vec![0.0, 0.2, 0.2, 0.1, 0.2, 0.3]));
         assert_eq!(validate(&c.to_raw()), Ok(c.clone()));
@@ -938,7 +768,10 @@ mod tests {
         );
         // A fire map alone: the belief stays uniform at fires / (A B).
         let c = validate(&with(None, Some(&bad_fire))).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!((c.prior, c.draw_world(7).fires()), (1.0 / 6.0, &[0][..]));
+        assert_eq!(
+            (c.sensor.prior, c.draw_world(7).fires()),
+            (1.0 / 6.0, &[0][..])
+        );
         let e = validate(&RawConfig {
             p_sure: Some(0.25),
             ..with(Some(&prior), None)
@@ -1105,7 +938,7 @@ mod tests {
         let cfg = validate(&unusual()).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(cfg.seed, u64::MAX);
         assert_eq!(
-            cfg.prior,
+            cfg.sensor.prior,
             2.0 / 35.0,
             "the derived prior is printed resolved"
         );
@@ -1126,6 +959,46 @@ mod tests {
         fields.sort_unstable();
         keys.sort_unstable();
         assert_eq!(fields, keys);
+    }
+
+    /// The default an option's help states is the one validation gives: an option's default
+    /// is written where its group reads it, and the help that shows it cannot drift from it.
+    #[test]
+    fn every_default_the_help_states_is_the_default_given() {
+        use clap::Args as _;
+        let given =
+            toml::Table::try_from(RunConfig::defaults().to_raw()).unwrap_or_else(|e| panic!("{e}"));
+        let command = RawConfig::augment_args(clap::Command::new("defaults"));
+        let mut checked = 0;
+        for arg in command.get_arguments() {
+            let (Some(key), Some(help)) = (arg.get_long(), arg.get_help()) else {
+                continue;
+            };
+            let help = help.to_string().replace('\n', " ");
+            let Some((_, rest)) = help.split_once("[default: ") else {
+                continue;
+            };
+            let stated = rest.split(']').next().unwrap_or_default().trim();
+            let Ok(number) = stated.parse::<f64>() else {
+                if stated.contains('x') {
+                    assert_eq!(
+                        given.get(key).and_then(|v| v.as_str()),
+                        Some(stated),
+                        "{key}"
+                    );
+                    checked += 1;
+                }
+                continue;
+            };
+            let value = match given.get(key) {
+                Some(toml::Value::Integer(i)) => *i as f64,
+                Some(toml::Value::Float(f)) => *f,
+                other => panic!("{key}: the help says {stated}, the default is {other:?}"),
+            };
+            assert_eq!(value, number, "{key}: the help says {stated}");
+            checked += 1;
+        }
+        assert!(checked >= 20, "only {checked} defaults checked");
     }
 
     #[test]
@@ -1176,9 +1049,22 @@ mod tests {
         let c = RunConfig::defaults();
         assert_eq!((c.grid_a, c.grid_b, c.agents, c.fires), (10, 10, 1, 1));
         assert_eq!((c.cell_m, c.speed_mps, c.circle_m), (100.0, 22.0, 100.0));
-        assert_eq!((c.p_tp, c.p_fp, c.prior, c.p_sure), (0.9, 0.05, 0.01, 0.95));
         assert_eq!(
-            (c.runs, c.plan_len, c.replan_every, c.max_time_h),
+            (
+                c.sensor.p_tp,
+                c.sensor.p_fp,
+                c.sensor.prior,
+                c.sensor.p_sure
+            ),
+            (0.9, 0.05, 0.01, 0.95)
+        );
+        assert_eq!(
+            (
+                c.runs,
+                c.planner.plan_len,
+                c.planner.replan_every,
+                c.max_time_h
+            ),
             (100, 5, 5, 100.0)
         );
     }
@@ -1376,7 +1262,7 @@ mod tests {
             fires: Some(4),
             ..raw()
         });
-        assert_eq!(c.map(|c| c.prior).ok(), Some(0.04));
+        assert_eq!(c.map(|c| c.sensor.prior).ok(), Some(0.04));
         let file = RawConfig {
             ptp: Some(0.75),
             runs: Some(7),

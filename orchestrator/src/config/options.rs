@@ -458,6 +458,9 @@ mod tests {
         let keys = RawConfig::keys();
         assert_eq!(keys.first().map(String::as_str), Some("agents"));
         assert_eq!(keys.last().map(String::as_str), Some("in-flight"));
-        assert_eq!(keys.len(), 35);
+        let mut unique = keys.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), keys.len(), "a key twice in {keys:?}");
     }
 }

@@ -314,11 +314,11 @@ impl<'c> Run<'c> {
             cfg,
             grid,
             kin: cfg.kinematics(),
-            channel: cfg.channel.params(),
+            channel: cfg.channel,
             run: run as u32,
             run_seed,
             experiment_id: cfg.experiment_id(),
-            sensor: Sensor::new(run_seed, cfg.p_tp, cfg.p_fp, grid.cells()),
+            sensor: Sensor::new(run_seed, cfg.sensor.p_tp, cfg.sensor.p_fp, grid.cells()),
             score: Score::new(&world),
             world,
             flights: vec![Flight::default(); m],
@@ -836,7 +836,7 @@ impl<'c> Run<'c> {
             }
         }
         let belief_spread = self.knowledge.spread(
-            &self.cfg.sensor_model(),
+            &self.cfg.sensor,
             self.cfg.prior_map.as_ref().map(|m| m.map.values()),
             &flying,
         );
@@ -994,7 +994,12 @@ fn start_event(cfg: &RunConfig, r: &Run<'_>) -> TraceEvent {
             .collect(),
         grid: [r.grid.a, r.grid.b],
         agents: cfg.agents,
-        sensor: [cfg.p_tp, cfg.p_fp, cfg.prior, cfg.p_sure],
+        sensor: [
+            cfg.sensor.p_tp,
+            cfg.sensor.p_fp,
+            cfg.sensor.prior,
+            cfg.sensor.p_sure,
+        ],
         prior_map: cfg.prior_map.as_ref().map(|m| m.map.values().to_vec()),
     }
 }
