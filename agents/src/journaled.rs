@@ -13,6 +13,8 @@ pub enum JournaledMessage {
         sender: u32,
         /// Its sequence number.
         seq: u64,
+        /// The incarnation of the process that sent it.
+        incarnation: u32,
         /// Send time, seconds.
         t_s: f64,
         /// Sampled cell.
@@ -28,6 +30,8 @@ pub enum JournaledMessage {
         sender: u32,
         /// Its sequence number.
         seq: u64,
+        /// The incarnation of the process that sent it.
+        incarnation: u32,
         /// Send time, seconds.
         t_s: f64,
         /// The planned cells.
@@ -46,6 +50,7 @@ impl JournaledMessage {
             PeerMessage::Evidence(e) => JournaledMessage::Evidence {
                 sender: e.header.sender,
                 seq: e.header.seq,
+                incarnation: e.header.incarnation,
                 t_s: e.t_s,
                 cell: e.cell,
                 positive: e.positive != 0,
@@ -54,6 +59,7 @@ impl JournaledMessage {
             PeerMessage::Plan(p) => JournaledMessage::Plan {
                 sender: p.header.sender,
                 seq: p.header.seq,
+                incarnation: p.header.incarnation,
                 t_s: p.t_s,
                 cells: p.cells().to_vec(),
                 from_cell: p.from_cell,
@@ -68,12 +74,13 @@ impl JournaledMessage {
             JournaledMessage::Evidence {
                 sender,
                 seq,
+                incarnation,
                 t_s,
                 cell,
                 positive,
                 released_t_s,
             } => {
-                let header = Header::new(*sender, experiment_id, run, *seq);
+                let header = sent_by(*sender, experiment_id, run, *seq, *incarnation);
                 let mut e = Evidence::new(header, *t_s, *cell, *positive);
                 e.released_t_s = *released_t_s;
                 PeerMessage::Evidence(e)
@@ -81,12 +88,13 @@ impl JournaledMessage {
             JournaledMessage::Plan {
                 sender,
                 seq,
+                incarnation,
                 t_s,
                 cells,
                 from_cell,
                 released_t_s,
             } => {
-                let mut p = Plan::empty(Header::new(*sender, experiment_id, run, *seq));
+                let mut p = Plan::empty(sent_by(*sender, experiment_id, run, *seq, *incarnation));
                 p.t_s = *t_s;
                 p.from_cell = *from_cell;
                 p.released_t_s = *released_t_s;
@@ -96,5 +104,13 @@ impl JournaledMessage {
                 PeerMessage::Plan(p)
             }
         }
+    }
+}
+
+/// The header of a message `sender`'s process of `incarnation` sent.
+fn sent_by(sender: u32, experiment_id: u64, run: u32, seq: u64, incarnation: u32) -> Header {
+    Header {
+        incarnation,
+        ..Header::new(sender, experiment_id, run, seq)
     }
 }

@@ -103,6 +103,15 @@ impl PeerMessage {
         }
     }
 
+    /// The message as sent by the process of `incarnation` (see [`PeerPacket::sent_by`]).
+    pub fn sent_by(mut self, incarnation: u32) -> Self {
+        match &mut self {
+            PeerMessage::Evidence(e) => e.header.incarnation = incarnation,
+            PeerMessage::Plan(p) => p.header.incarnation = incarnation,
+        }
+        self
+    }
+
     /// Send time of the message, seconds.
     #[inline]
     pub fn t_s(&self) -> f64 {
@@ -156,6 +165,15 @@ impl PeerPacket {
             evidence: evidence.unwrap_or(empty),
             plan,
         }
+    }
+
+    /// This packet as sent by the process of `incarnation` ([`Header::incarnation`] of both
+    /// messages): a receiver told that the sender's run was taken up by a later process
+    /// ignores the messages of a decision its earlier process never completed.
+    pub fn sent_by(mut self, incarnation: u32) -> Self {
+        self.evidence.header.incarnation = incarnation;
+        self.plan.header.incarnation = incarnation;
+        self
     }
 
     /// The messages of the packet, evidence first.

@@ -21,7 +21,7 @@ pub mod rejection;
 use bytemuck::{Pod, Zeroable};
 
 /// Version of the wire contract; every [`Header`] carries it and receivers refuse any other.
-pub const PROTOCOL_VERSION: u32 = 13;
+pub const PROTOCOL_VERSION: u32 = 14;
 
 /// Largest number of waypoints one announced plan may hold (bounds `--plan-len`).
 pub const MAX_PLAN_LEN: usize = 64;

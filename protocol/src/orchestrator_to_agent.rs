@@ -266,6 +266,13 @@ pub struct Command {
     pub kind: u32,
     /// With `PEER_LOST` and `PEER_BACK`: the UAV concerned.
     pub peer: u32,
+    /// With `PEER_BACK`: the incarnation of the process that takes the UAV's run up again (its
+    /// headers' [`Header::incarnation`]). Messages of the UAV numbered from its loss's
+    /// `first_invalid_seq` on that an earlier process sent, sent in a decision that never
+    /// completed and brought back by a replay, are ignored.
+    pub peer_incarnation: u32,
+    /// Zero: keeps the message free of padding bytes.
+    pub reserved: u32,
     /// With `PEER_LOST`: the first sequence number of the lost UAV that the orchestrator did not
     /// see acknowledged (its messages from there on no longer count; `u64::MAX`: all count).
     pub first_invalid_seq: u64,
@@ -304,6 +311,8 @@ impl Command {
             header,
             kind,
             peer: 0,
+            peer_incarnation: 0,
+            reserved: 0,
             first_invalid_seq: u64::MAX,
             completed_decisions: 0,
             expected_messages: 0,
@@ -343,6 +352,11 @@ pub struct Notice {
     pub uav: u32,
     /// [`notice::LOST`] or [`notice::BACK`].
     pub kind: u32,
+    /// With [`notice::BACK`]: the incarnation of the process that took the run up (see
+    /// [`Command::peer_incarnation`]).
+    pub incarnation: u32,
+    /// Zero: keeps the message free of padding bytes.
+    pub reserved: u32,
 }
 
 impl Notice {
@@ -351,6 +365,8 @@ impl Notice {
         first_invalid_seq: 0,
         uav: 0,
         kind: 0,
+        incarnation: 0,
+        reserved: 0,
     };
 }
 

@@ -675,7 +675,7 @@ impl crate::link::OrchestratorLink for OrchestratorPorts {
         Ok(())
     }
 
-    /// Sends `cmds` to agent `uav`, then wakes it once. A `Command` (120 bytes) is copied into
+    /// Sends `cmds` to agent `uav`, then wakes it once. A `Command` (128 bytes) is copied into
     /// shared memory (`send_copy`): a loan would write the same bytes.
     fn send_all(&self, uav: u32, cmds: &[Command]) -> Result<(), TransportError> {
         let (publisher, notifier) =

@@ -46,6 +46,8 @@ struct State {
     send_queue: SendQueue,
     last_seq: Vec<Option<u64>>,
     lost: Vec<Option<u64>>,
+    back: Vec<Option<(u64, u32)>>,
+    aside: Vec<JournaledMessage>,
     claims: Vec<Option<u32>>,
     digest: u64,
     seq: u64,
@@ -75,6 +77,8 @@ impl Agent {
             send_queue: self.send_queue.clone(),
             last_seq: self.last_seq.clone(),
             lost: self.lost.clone(),
+            back: self.back.clone(),
+            aside: self.aside.iter().map(JournaledMessage::new).collect(),
             claims: self.claims.clone(),
             digest: self.digest,
             seq: self.seq,
@@ -93,7 +97,12 @@ impl Agent {
         if s.belief.cells() != config.grid.cells() {
             return Err(RestoreError::Other("another grid"));
         }
-        if [s.last_seq.len(), s.lost.len(), s.claims.len() / CLAIM_DEPTH] != [agents; 3]
+        if [
+            s.last_seq.len(),
+            s.lost.len(),
+            s.back.len(),
+            s.claims.len() / CLAIM_DEPTH,
+        ] != [agents; 4]
             || !s.claims.len().is_multiple_of(CLAIM_DEPTH)
         {
             return Err(RestoreError::Other("another number of UAVs"));
@@ -125,6 +134,12 @@ impl Agent {
         agent.send_queue = s.send_queue;
         agent.last_seq = s.last_seq;
         agent.lost = s.lost;
+        agent.back = s.back;
+        agent.aside = s
+            .aside
+            .iter()
+            .map(|m| m.message(agent.config.experiment_id, run))
+            .collect();
         agent.claims = s.claims;
         agent.digest = s.digest;
         agent.seq = s.seq;

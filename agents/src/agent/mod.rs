@@ -92,7 +92,15 @@ pub enum Delivery {
     /// Dropped without harm: sent by a lost UAV in a decision the orchestrator never saw
     /// complete (see [`Agent::peer_lost`]).
     Ignored,
+    /// Numbered from a lost UAV's first invalid number on: kept aside until its return is
+    /// told, which says whether it is the restarted process's (taken then, see
+    /// [`Agent::peer_back`]) or the dead one's (dropped).
+    Aside,
 }
+
+/// Most messages of lost UAVs kept aside at once ([`Delivery::Aside`]); past it, the oldest
+/// goes (a dead process sent at most one packet that counts for nothing; the rest are copies).
+pub const MAX_ASIDE: usize = 64;
 
 /// What a decision produced.
 #[derive(Debug, Clone)]
@@ -157,6 +165,14 @@ pub struct Agent {
     last_seq: Vec<Option<u64>>,
     /// Per sender: lost, with the first of its sequence numbers that no longer counts.
     lost: Vec<Option<u64>>,
+    /// Per sender that was lost and is back: the first of its sequence numbers that no longer
+    /// counted, and the incarnation of the process that took its run up. A message numbered
+    /// from there on from an earlier process is one of a decision that never completed,
+    /// brought back by a replay: ignored.
+    back: Vec<Option<(u64, u32)>>,
+    /// Messages of lost UAVs numbered from their first invalid number on, received before
+    /// their return was told (oldest first, at most [`MAX_ASIDE`]).
+    aside: VecDeque<PeerMessage>,
     /// Per UAV, [`CLAIM_DEPTH`] slots: the first waypoints of the last plan applied from it
     /// (`None` before any, past its length, and once it is lost): the claims of the odds-time
     /// policies.
@@ -200,6 +216,8 @@ impl Agent {
             settled: Vec::new(),
             last_seq: vec![None; agents],
             lost: vec![None; agents],
+            back: vec![None; agents],
+            aside: VecDeque::new(),
             claims: vec![None; CLAIM_DEPTH * agents],
             digest: 0,
             seq: 0,
@@ -260,6 +278,8 @@ impl Agent {
         self.send_queue.clear();
         self.last_seq.fill(None);
         self.lost.fill(None);
+        self.back.fill(None);
+        self.aside.clear();
         self.claims.fill(None);
         self.digest = 0;
         self.seq = 0;
@@ -273,7 +293,9 @@ impl Agent {
 
     /// UAV `uav` is lost: its plan no longer counts in the future evidence estimate, and its
     /// messages numbered `first_invalid_seq` or above (sent in a decision that never completed)
-    /// are dropped, queued or still to come. What it sent before stays.
+    /// are dropped, queued or still to come; the next one taken from it is numbered
+    /// `first_invalid_seq` again (the one its restarted process sends). What it sent before
+    /// stays.
     pub fn peer_lost(&mut self, uav: u32, first_invalid_seq: u64) {
         let Some(slot) = self.lost.get_mut(uav as usize) else {
             return;
@@ -282,6 +304,14 @@ impl Agent {
             return;
         }
         *slot = Some(first_invalid_seq);
+        // Regression (issue 33's flake of `hostile_messages_during_kills_and_restarts_change_
+        // nothing`, "peer messages lost due=4 expected=5"): a message of the decision that
+        // never completed, taken before the loss was told, left its number as the last one
+        // taken, and the restarted process's message of that number was refused as a repeat.
+        let last = &mut self.last_seq[uav as usize];
+        if last.is_some_and(|seq| seq >= first_invalid_seq) {
+            *last = first_invalid_seq.checked_sub(1);
+        }
         self.held
             .retain(|m| m.header().sender != uav || m.header().seq < first_invalid_seq);
         if let Some(claims) = self.claims_of(uav) {
@@ -297,11 +327,30 @@ impl Agent {
         self.lost.get(uav as usize).is_some_and(Option::is_some)
     }
 
-    /// UAV `uav` is back: its plans count again.
-    pub fn peer_back(&mut self, uav: u32) {
-        if let Some(slot) = self.lost.get_mut(uav as usize) {
-            *slot = None;
+    /// UAV `uav` is back, its run taken up by the process of `incarnation` (0 in-process): its
+    /// plans count again, and its messages from the loss's first invalid number on count only
+    /// from that process or a later one. Returns its messages kept aside while it was lost
+    /// (the restarted process may publish before a receiver reads its return), in the order
+    /// they came: the caller delivers them again ([`Agent::deliver`]), which takes those of
+    /// that process and ignores the dead one's.
+    pub fn peer_back(&mut self, uav: u32, incarnation: u32) -> Vec<PeerMessage> {
+        let Some(slot) = self.lost.get_mut(uav as usize) else {
+            return Vec::new();
+        };
+        if let Some(first_invalid_seq) = slot.take()
+            && let Some(back) = self.back.get_mut(uav as usize)
+        {
+            *back = Some((first_invalid_seq, incarnation));
         }
+        let mut mine = Vec::new();
+        self.aside.retain(|m| {
+            let of_uav = m.header().sender == uav;
+            if of_uav {
+                mine.push(*m);
+            }
+            !of_uav
+        });
+        mine
     }
 
     /// Takes a message another UAV broadcast; the radio holds it until the channel delivers it.
@@ -321,6 +370,24 @@ impl Agent {
         }
         let sender = h.sender as usize;
         if self.lost[sender].is_some_and(|first_invalid| h.seq >= first_invalid) {
+            // Regression (the flake's third way, found after the first two were fixed): the
+            // restarted process's first message reached a receiver, woken by a spurious
+            // wake-up, before the return it had been sent; taken for the dead process's, it
+            // was dropped.
+            if !self.aside.contains(&msg) {
+                if self.aside.len() == MAX_ASIDE {
+                    self.aside.pop_front();
+                }
+                self.aside.push_back(msg);
+            }
+            return Ok(Delivery::Aside);
+        }
+        // Regression (the same flake, the other way): a replay of a message of the decision
+        // that never completed, reaching a receiver after the return was told and before the
+        // restarted process's message of that number, was taken in its place.
+        if self.back[sender].is_some_and(|(first_invalid, incarnation)| {
+            h.seq >= first_invalid && h.incarnation < incarnation
+        }) {
             return Ok(Delivery::Ignored);
         }
         match self.last_seq[sender] {
@@ -800,11 +867,12 @@ mod tests {
             assert_eq!(a.deliver(PeerMessage::Plan(plan)), Ok(Delivery::Accepted));
             if lost {
                 // UAV 2's last acknowledged message was seq 0: its plan counts no more, and
-                // what it sent from seq 1 on (a decision that never completed) is dropped.
+                // what it sent from seq 1 on (a decision that never completed) is not applied:
+                // kept aside until a return says whose it is.
                 a.peer_lost(2, 1);
                 let late =
                     PeerMessage::Evidence(Evidence::new(Header::new(2, 7, 0, 1), 1.0, 9, true));
-                assert_eq!(a.deliver(late), Ok(Delivery::Ignored));
+                assert_eq!(a.deliver(late), Ok(Delivery::Aside));
             }
             let next = a
                 .decide(&obs(0, 1.0, 0, sample::NONE))
@@ -814,6 +882,68 @@ mod tests {
         // UAV 2 plans to sample cell 3, so FEE looks elsewhere; lost, it will not: go there.
         assert_eq!(next(false), (Ok(0), [0, 0]));
         assert_eq!(next(true), (Ok(3), [0, 0]));
+    }
+
+    /// Regression of the flake of `hostile_messages_during_kills_and_restarts_change_nothing`
+    /// ("peer messages lost due=4 expected=5"): the message of a decision that never completed
+    /// shut out the restarted process's message of the same number, whether it came before the
+    /// loss was told or was replayed after the return; and the restarted process's message
+    /// was dropped when it came before its return was told.
+    #[test]
+    fn a_restarted_peers_messages_are_taken_and_its_dead_processs_are_not() {
+        let evidence = |seq, incarnation, cell| {
+            let header = Header {
+                incarnation,
+                ..Header::new(1, 7, 0, seq)
+            };
+            PeerMessage::Evidence(Evidence::new(header, 0.5, cell, true))
+        };
+        // The orphan (#1 of the first process) is taken before the loss is told.
+        let mut a = Agent::new(config(named_policy("greedy"), 3));
+        a.begin_run(&start(0));
+        assert_eq!(a.deliver(evidence(0, 0, 1)), Ok(Delivery::Accepted));
+        assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Accepted));
+        a.peer_lost(1, 1);
+        assert_eq!(a.last_seq_from(1), Some(0), "#1 no longer counts");
+        a.peer_back(1, 1);
+        assert_eq!(a.deliver(evidence(1, 1, 3)), Ok(Delivery::Accepted));
+        // The orphan is replayed after the return, before the restarted process's #1.
+        let mut a = Agent::new(config(named_policy("greedy"), 3));
+        a.begin_run(&start(0));
+        assert_eq!(a.deliver(evidence(0, 0, 1)), Ok(Delivery::Accepted));
+        a.peer_lost(1, 1);
+        assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Aside));
+        assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Aside));
+        let aside = a.peer_back(1, 1);
+        assert_eq!(aside, vec![evidence(1, 0, 2)], "kept aside once");
+        for m in aside {
+            assert_eq!(a.deliver(m), Ok(Delivery::Ignored), "the dead process's");
+        }
+        assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Ignored));
+        assert_eq!(a.deliver(evidence(1, 1, 3)), Ok(Delivery::Accepted));
+        assert_eq!(a.deliver(evidence(2, 1, 4)), Ok(Delivery::Accepted));
+        // The restarted process's #1 comes before its return is told (a receiver woken early
+        // reads it first): kept aside, and taken once the return is told.
+        let mut a = Agent::new(config(named_policy("greedy"), 3));
+        a.begin_run(&start(0));
+        assert_eq!(a.deliver(evidence(0, 0, 1)), Ok(Delivery::Accepted));
+        a.peer_lost(1, 1);
+        assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Aside));
+        assert_eq!(a.deliver(evidence(1, 1, 3)), Ok(Delivery::Aside));
+        let taken: Vec<_> = a
+            .peer_back(1, 1)
+            .into_iter()
+            .map(|m| a.deliver(m))
+            .collect();
+        assert_eq!(taken, [Ok(Delivery::Ignored), Ok(Delivery::Accepted)]);
+        assert_eq!(a.last_seq_from(1), Some(1));
+        // What the first process sent before its loss still counts when it comes late (a
+        // receiver that missed it): only numbers from the loss on are its orphans.
+        let mut a = Agent::new(config(named_policy("greedy"), 3));
+        a.begin_run(&start(0));
+        a.peer_lost(1, 1);
+        a.peer_back(1, 1);
+        assert_eq!(a.deliver(evidence(0, 0, 1)), Ok(Delivery::Accepted));
     }
 
     #[test]

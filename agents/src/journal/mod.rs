@@ -59,6 +59,8 @@ pub enum Record {
     PeerBack {
         /// The UAV.
         uav: u32,
+        /// The incarnation of the process that took its run up.
+        incarnation: u32,
     },
     /// The agent published a message (written before it is published, after its decision's
     /// record). Not an input: replay skips it; a restarted peer reads a lost UAV's messages here.
@@ -688,18 +690,24 @@ mod tests {
                 first_invalid_seq: 2,
                 uav: 1,
                 kind: notice::LOST,
+                incarnation: 0,
+                reserved: 0,
             },
             Notice {
                 t_s: 10.0,
                 first_invalid_seq: 0,
                 uav: 0,
                 kind: notice::LOST,
+                incarnation: 0,
+                reserved: 0,
             },
             Notice {
                 t_s: 15.0,
                 first_invalid_seq: 0,
                 uav: 1,
                 kind: notice::BACK,
+                incarnation: 0,
+                reserved: 0,
             },
         ];
         let rebuilt =
@@ -709,7 +717,7 @@ mod tests {
             .filter_map(|r| match r {
                 Record::Decide { t_s, .. } => Some(format!("decide {t_s}")),
                 Record::PeerLost { uav, .. } => Some(format!("lost {uav}")),
-                Record::PeerBack { uav } => Some(format!("back {uav}")),
+                Record::PeerBack { uav, .. } => Some(format!("back {uav}")),
                 Record::Delivered(_) => Some("heard".into()),
                 _ => None,
             })

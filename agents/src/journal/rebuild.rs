@@ -89,7 +89,13 @@ pub fn records_from_messages(
                 },
             )
         } else {
-            ((n.t_s, 1, n.uav, 0), Record::PeerBack { uav: n.uav })
+            (
+                (n.t_s, 1, n.uav, 0),
+                Record::PeerBack {
+                    uav: n.uav,
+                    incarnation: n.incarnation,
+                },
+            )
         };
         inputs.push((place, record));
     }

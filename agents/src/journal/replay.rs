@@ -198,12 +198,27 @@ pub fn replay(
                 agent.peer_lost(*uav, *first_invalid_seq);
                 out.records.push(r.clone());
             }
-            Record::PeerBack { uav } => {
-                agent.peer_back(*uav);
+            Record::PeerBack { uav, incarnation } => {
+                // Nothing is aside in a replayed agent: what the live one took was journaled.
+                agent.peer_back(*uav, *incarnation);
                 out.records.push(r.clone());
             }
-            Record::Published(_) => {
+            Record::Published(m) => {
                 if !incomplete {
+                    // The state machine stamps no incarnation: what the decision published
+                    // is kept as its process sent it, so that what others are given of it
+                    // again is what they were given then.
+                    let sent = m.message(experiment_id, run);
+                    let h = *sent.header();
+                    if let Some(p) = out
+                        .published
+                        .iter_mut()
+                        .rev()
+                        .take(2)
+                        .find(|p| p.header().sender == h.sender && p.header().seq == h.seq)
+                    {
+                        *p = p.sent_by(h.incarnation);
+                    }
                     out.records.push(r.clone());
                 }
             }

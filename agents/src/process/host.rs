@@ -168,7 +168,7 @@ impl Host {
                     list.push(msg);
                 }
             }
-            Ok(Delivery::Ignored) => {}
+            Ok(Delivery::Ignored | Delivery::Aside) => {}
             Err(kind) => self.count_rejection(kind, msg.header().sender),
         }
         Ok(())
@@ -199,6 +199,7 @@ impl Host {
         let Some(agent) = &mut self.agent else {
             return Ok(());
         };
+        let mut aside = Vec::new();
         let record = if cmd.kind == command::PEER_LOST {
             agent.peer_lost(cmd.peer, cmd.first_invalid_seq);
             if let Some(list) = self.store.get_mut(cmd.peer as usize) {
@@ -209,10 +210,18 @@ impl Host {
                 first_invalid_seq: cmd.first_invalid_seq,
             }
         } else {
-            agent.peer_back(cmd.peer);
-            Record::PeerBack { uav: cmd.peer }
+            aside = agent.peer_back(cmd.peer, cmd.peer_incarnation);
+            Record::PeerBack {
+                uav: cmd.peer,
+                incarnation: cmd.peer_incarnation,
+            }
         };
         self.journal(&record)?;
+        // What the returning UAV's process published before this was read, taken now (and
+        // journaled after the return, as a replay takes it).
+        for msg in aside {
+            self.take(msg)?;
+        }
         self.flush_journal()
     }
 
@@ -287,7 +296,7 @@ impl Host {
                 return self.refuse(ports, error::BAD_OBSERVATION, 0);
             }
         };
-        let packet = PeerPacket::new(outbox.evidence, outbox.plan);
+        let packet = PeerPacket::new(outbox.evidence, outbox.plan).sent_by(self.shared.incarnation);
         let next_cell = outbox.next_cell();
         let posterior = outbox.posterior.unwrap_or(f64::NAN);
         let digest = outbox.belief_digest;

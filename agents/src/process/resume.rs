@@ -183,7 +183,10 @@ impl Host {
                     uav,
                     first_invalid_seq,
                 } => agent.peer_lost(uav, first_invalid_seq),
-                Record::PeerBack { uav } => agent.peer_back(uav),
+                Record::PeerBack { uav, incarnation } => {
+                    // Nothing is aside in a replayed agent: what it took was journaled.
+                    agent.peer_back(uav, incarnation);
+                }
                 _ => continue,
             }
             records.push(notice);
@@ -193,8 +196,13 @@ impl Host {
                 continue;
             }
             if set_contains(alive, peer) {
-                agent.peer_back(peer);
-                records.push(Record::PeerBack { uav: peer });
+                // Its incarnation is not known here (a notice of its return names it): none
+                // of its messages is ignored for coming from an earlier process.
+                agent.peer_back(peer, 0);
+                records.push(Record::PeerBack {
+                    uav: peer,
+                    incarnation: 0,
+                });
             } else if !agent.is_lost(peer) {
                 agent.peer_lost(peer, u64::MAX);
                 records.push(Record::PeerLost {

@@ -224,7 +224,10 @@ impl Process {
                                     first_invalid_seq: cmd.first_invalid_seq,
                                 }
                             } else {
-                                Record::PeerBack { uav: cmd.peer }
+                                Record::PeerBack {
+                                    uav: cmd.peer,
+                                    incarnation: cmd.peer_incarnation,
+                                }
                             },
                         ));
                         Ok(())

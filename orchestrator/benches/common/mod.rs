@@ -55,8 +55,11 @@ impl<F: Fleet> Fleet for Timed<F> {
     async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, F::Error> {
         self.inner.restart(uav, resume).await
     }
-    fn peer_back(&mut self, uav: u32) -> Result<(), F::Error> {
-        self.inner.peer_back(uav)
+    fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), F::Error> {
+        self.inner.peer_back(uav, incarnation)
+    }
+    fn incarnation(&self, uav: u32) -> u32 {
+        self.inner.incarnation(uav)
     }
     fn take_lost(&mut self) -> Vec<u32> {
         self.inner.take_lost()

@@ -151,13 +151,21 @@ impl Fleet for InprocFleet {
         Ok(Outcome::Done)
     }
 
-    fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
+    fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), InprocError> {
         for (i, a) in self.agents.iter_mut().enumerate() {
             if i as u32 != uav {
-                a.peer_back(uav);
+                // In-process nothing comes before its return is told: nothing is aside.
+                for msg in a.peer_back(uav, incarnation) {
+                    let _ = a.deliver(msg);
+                }
             }
         }
         Ok(())
+    }
+
+    /// One process, never restarted: 0.
+    fn incarnation(&self, _uav: u32) -> u32 {
+        0
     }
 
     fn take_lost(&mut self) -> Vec<u32> {

@@ -168,8 +168,13 @@ pub trait Fleet {
     /// Starts `uav` again after a loss.
     async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, Self::Error>;
 
-    /// Tells the live UAVs that `uav` is back.
-    fn peer_back(&mut self, uav: u32) -> Result<(), Self::Error>;
+    /// Tells the live UAVs that `uav` is back, its run taken up by its process of
+    /// `incarnation` ([`Fleet::incarnation`]).
+    fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), Self::Error>;
+
+    /// The incarnation of `uav`'s process, which its messages' headers carry (0 in-process,
+    /// and for an agent started by hand, which is told none).
+    fn incarnation(&self, uav: u32) -> u32;
 
     /// UAVs whose agents the fleet found dead by itself since the last call (killed from
     /// outside), in id order.
@@ -513,6 +518,8 @@ impl<'c> Run<'c> {
             first_invalid_seq,
             uav: uav as u32,
             kind: notice::LOST,
+            incarnation: 0,
+            reserved: 0,
         });
         fleet.peer_lost(uav as u32, first_invalid_seq)
     }
@@ -585,13 +592,16 @@ impl<'c> Run<'c> {
             uav: uav as u32,
             t_s,
         });
+        let incarnation = fleet.incarnation(uav as u32);
         self.notices.push(Notice {
             t_s,
             first_invalid_seq: 0,
             uav: uav as u32,
             kind: notice::BACK,
+            incarnation,
+            reserved: 0,
         });
-        fleet.peer_back(uav as u32)?;
+        fleet.peer_back(uav as u32, incarnation)?;
         self.turn(fleet, uav, t_s, sample_code).await
     }
 
@@ -1148,8 +1158,11 @@ mod tests {
         async fn restart(&mut self, uav: u32, resume: &Resume) -> Result<Outcome, InprocError> {
             self.inner.restart(uav, resume).await
         }
-        fn peer_back(&mut self, uav: u32) -> Result<(), InprocError> {
-            self.inner.peer_back(uav)
+        fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), InprocError> {
+            self.inner.peer_back(uav, incarnation)
+        }
+        fn incarnation(&self, uav: u32) -> u32 {
+            self.inner.incarnation(uav)
         }
         fn take_lost(&mut self) -> Vec<u32> {
             let mut lost = self.inner.take_lost();

@@ -92,8 +92,14 @@ impl Fleet for SlotFleet<'_> {
         self.fleet.borrow_mut().restart_in(self.slot, uav, resume)
     }
 
-    fn peer_back(&mut self, uav: u32) -> Result<(), IpcError> {
-        self.fleet.borrow_mut().peer_back_in(self.slot, uav)
+    fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), IpcError> {
+        self.fleet
+            .borrow_mut()
+            .peer_back_in(self.slot, uav, incarnation)
+    }
+
+    fn incarnation(&self, uav: u32) -> u32 {
+        self.fleet.borrow().told_incarnation(uav).unwrap_or(0)
     }
 
     fn take_lost(&mut self) -> Vec<u32> {

@@ -487,7 +487,7 @@ impl IpcFleet {
 
     /// The `--incarnation` of UAV `uav`'s process, the only one whose replies are taken; `None`
     /// for a hand-started agent (it was not told one: every agent started by hand says 0).
-    fn incarnation(&self, uav: u32) -> Option<u32> {
+    pub(super) fn told_incarnation(&self, uav: u32) -> Option<u32> {
         match self.options.launch {
             Launch::Hand { .. } => None,
             Launch::Spawn | Launch::Template(_) => {

@@ -24,7 +24,7 @@ impl IpcFleet {
             Err(Rejection::Version)
         } else if h.sender >= m {
             Err(Rejection::Uav)
-        } else if let Some(current) = self.incarnation(h.sender)
+        } else if let Some(current) = self.told_incarnation(h.sender)
             && h.incarnation != current
         {
             // An earlier process of that UAV (a reply it left unread, or a replay of one) comes

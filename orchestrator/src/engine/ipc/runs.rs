@@ -401,9 +401,15 @@ impl IpcFleet {
         }
     }
 
-    pub(super) fn peer_back_in(&mut self, slot: usize, uav: u32) -> Result<(), IpcError> {
+    pub(super) fn peer_back_in(
+        &mut self,
+        slot: usize,
+        uav: u32,
+        incarnation: u32,
+    ) -> Result<(), IpcError> {
         let mut cmd = Command::new(self.header_in(slot), command::PEER_BACK);
         cmd.peer = uav;
+        cmd.peer_incarnation = incarnation;
         self.broadcast(cmd, uav);
         Ok(())
     }
@@ -473,8 +479,12 @@ impl Fleet for IpcFleet {
         self.restart_in(0, uav, resume)
     }
 
-    fn peer_back(&mut self, uav: u32) -> Result<(), IpcError> {
-        self.peer_back_in(0, uav)
+    fn peer_back(&mut self, uav: u32, incarnation: u32) -> Result<(), IpcError> {
+        self.peer_back_in(0, uav, incarnation)
+    }
+
+    fn incarnation(&self, uav: u32) -> u32 {
+        self.told_incarnation(uav).unwrap_or(0)
     }
 
     fn take_lost(&mut self) -> Vec<u32> {
