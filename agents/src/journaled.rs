@@ -80,10 +80,10 @@ impl JournaledMessage {
                 positive,
                 released_t_s,
             } => {
-                let header = sent_by(*sender, experiment_id, run, *seq, *incarnation);
+                let header = Header::new(*sender, experiment_id, run, *seq);
                 let mut e = Evidence::new(header, *t_s, *cell, *positive);
                 e.released_t_s = *released_t_s;
-                PeerMessage::Evidence(e)
+                PeerMessage::Evidence(e).sent_by(*incarnation)
             }
             JournaledMessage::Plan {
                 sender,
@@ -94,23 +94,15 @@ impl JournaledMessage {
                 from_cell,
                 released_t_s,
             } => {
-                let mut p = Plan::empty(sent_by(*sender, experiment_id, run, *seq, *incarnation));
+                let mut p = Plan::empty(Header::new(*sender, experiment_id, run, *seq));
                 p.t_s = *t_s;
                 p.from_cell = *from_cell;
                 p.released_t_s = *released_t_s;
                 let n = cells.len().min(MAX_PLAN_LEN);
                 p.len = n as u32;
                 p.cells[..n].copy_from_slice(&cells[..n]);
-                PeerMessage::Plan(p)
+                PeerMessage::Plan(p).sent_by(*incarnation)
             }
         }
-    }
-}
-
-/// The header of a message `sender`'s process of `incarnation` sent.
-fn sent_by(sender: u32, experiment_id: u64, run: u32, seq: u64, incarnation: u32) -> Header {
-    Header {
-        incarnation,
-        ..Header::new(sender, experiment_id, run, seq)
     }
 }

@@ -330,8 +330,8 @@ impl Agent {
     /// UAV `uav` is back, its run taken up by the process of `incarnation` (0 in-process): its
     /// plans count again, and its messages from the loss's first invalid number on count only
     /// from that process or a later one. Returns its messages kept aside while it was lost
-    /// (the restarted process may publish before a receiver reads its return), in the order
-    /// they came: the caller delivers them again ([`Agent::deliver`]), which takes those of
+    /// (the restarted process may publish before a receiver reads its return), by number:
+    /// the caller delivers them again ([`Agent::deliver`]), which takes those of
     /// that process and ignores the dead one's.
     pub fn peer_back(&mut self, uav: u32, incarnation: u32) -> Vec<PeerMessage> {
         let Some(slot) = self.lost.get_mut(uav as usize) else {
@@ -350,6 +350,8 @@ impl Agent {
             }
             !of_uav
         });
+        // In its numbers' order (stable: copies of one number stay in the order they came).
+        mine.sort_by_key(|m| m.header().seq);
         mine
     }
 
@@ -369,27 +371,6 @@ impl Agent {
             return Err(Rejection::Uav);
         }
         let sender = h.sender as usize;
-        if self.lost[sender].is_some_and(|first_invalid| h.seq >= first_invalid) {
-            // Regression (the flake's third way, found after the first two were fixed): the
-            // restarted process's first message reached a receiver, woken by a spurious
-            // wake-up, before the return it had been sent; taken for the dead process's, it
-            // was dropped.
-            if !self.aside.contains(&msg) {
-                if self.aside.len() == MAX_ASIDE {
-                    self.aside.pop_front();
-                }
-                self.aside.push_back(msg);
-            }
-            return Ok(Delivery::Aside);
-        }
-        // Regression (the same flake, the other way): a replay of a message of the decision
-        // that never completed, reaching a receiver after the return was told and before the
-        // restarted process's message of that number, was taken in its place.
-        if self.back[sender].is_some_and(|(first_invalid, incarnation)| {
-            h.seq >= first_invalid && h.incarnation < incarnation
-        }) {
-            return Ok(Delivery::Ignored);
-        }
         match self.last_seq[sender] {
             Some(last) if h.seq == last => return Err(Rejection::Duplicate),
             Some(last) if h.seq < last => return Err(Rejection::OutOfOrder),
@@ -407,6 +388,28 @@ impl Agent {
                 return Err(Rejection::Cell);
             }
             _ => {}
+        }
+        if self.lost[sender].is_some_and(|first_invalid| h.seq >= first_invalid) {
+            // Regression (the flake's third way, found after the first two were fixed): the
+            // restarted process's first message reached a receiver, woken by a spurious
+            // wake-up, before the return it had been sent; taken for the dead process's, it
+            // was dropped. Only well-formed messages come this far, so a flood of malformed
+            // ones cannot push it out.
+            if !self.aside.contains(&msg) {
+                if self.aside.len() == MAX_ASIDE {
+                    self.aside.pop_front();
+                }
+                self.aside.push_back(msg);
+            }
+            return Ok(Delivery::Aside);
+        }
+        // Regression (the same flake, the other way): a replay of a message of the decision
+        // that never completed, reaching a receiver after the return was told and before the
+        // restarted process's message of that number, was taken in its place.
+        if self.back[sender].is_some_and(|(first_invalid, incarnation)| {
+            h.seq >= first_invalid && h.incarnation < incarnation
+        }) {
+            return Ok(Delivery::Ignored);
         }
         // Each UAV numbers its messages of a run 0, 1, 2, ... (a restarted one goes on where the
         // last decision it completed left off), and every receiver takes them in that order
@@ -929,6 +932,9 @@ mod tests {
         assert_eq!(a.deliver(evidence(0, 0, 1)), Ok(Delivery::Accepted));
         a.peer_lost(1, 1);
         assert_eq!(a.deliver(evidence(1, 0, 2)), Ok(Delivery::Aside));
+        // A malformed one is refused, not kept aside, so no flood of them pushes the real
+        // one out.
+        assert_eq!(a.deliver(evidence(1, 1, 1 << 30)), Err(Rejection::Cell));
         assert_eq!(a.deliver(evidence(1, 1, 3)), Ok(Delivery::Aside));
         let taken: Vec<_> = a
             .peer_back(1, 1)
