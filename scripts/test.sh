@@ -10,7 +10,9 @@
 #   Debian's chromium        tests/replay.rs opens the replay page in a real headless browser
 #   Debian's iproute2        tests/netns.rs makes hosts in network namespaces (`ip netns`, root)
 #   Debian's python3-venv    the virtual environment below
-#   PyPI into target/py      tests/field.rs checks missions with pymavlink, shapely and geojson
+#   PyPI into target/py      tests/field.rs checks missions with pymavlink, shapely and geojson;
+#                            python/tests needs pytest, numpy, pandas, Gymnasium, PettingZoo
+#                            and maturin (ARSOn's own package is built into it: pip install ./python)
 #   cargo-nextest (crates.io) the test runner
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -154,6 +156,25 @@ cargo nextest run --workspace --locked --no-fail-fast "${nextest_args[@]}" || st
 if [ ${#nextest_args[@]} -eq 0 ]; then
     step "cargo test --doc --workspace"
     cargo test --doc --workspace --locked --quiet || status=$?
+fi
+
+# The Python package: built from this checkout into the test Python as a user installs it
+# (pip install ./python, maturin from the requirements instead of a download), in the dev
+# profile, so that it shares the build above; then its tests, with Gymnasium's and
+# PettingZoo's own checkers. Skipped when nextest was given arguments.
+if [ ${#nextest_args[@]} -eq 0 ]; then
+    python="${ARSON_TEST_PYTHON:-$PWD/target/py/bin/python3}"
+    step "pip install ./python (the arson package, into $python)"
+    # maturin's build hook runs the maturin beside that Python.
+    if PATH="$(dirname "$python"):$PATH" MATURIN_PEP517_ARGS="--profile dev --locked" \
+        "$python" -m pip install -q \
+        --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python; then
+        step "pytest python/tests"
+        ARSON_BIN="$PWD/target/debug/arson" "$python" -m pytest -q -p no:cacheprovider \
+            --junitxml=target/python-junit.xml python/tests || status=$?
+    else
+        status=1
+    fi
 fi
 step ""
 

@@ -7,6 +7,8 @@
 
 #[cfg(feature = "process")]
 use arson_transport::zenoh_link::{Refusals, refused_links};
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -217,7 +219,10 @@ pub fn run_experiment(
 ) -> Result<ExperimentResult, ExperimentError> {
     let count = StrangerCount::start(cfg);
     let (runs, incidents, stopped) = match cfg.transport {
-        Transport::Inproc => (run_inproc_reporting(cfg, on_run)?, Vec::new(), None),
+        Transport::Inproc => {
+            let (runs, stopped) = run_inproc_interruptible(cfg, on_run)?;
+            (runs, Vec::new(), stopped)
+        }
         Transport::Ipc | Transport::Zenoh => run_ipc(cfg, ipc_options, on_run)?,
     };
     Ok(ExperimentResult::new(
@@ -227,6 +232,55 @@ pub fn run_experiment(
         stopped,
         count.finish(),
     ))
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Stops the experiment under way in this process (Ctrl-C in a program that goes on after
+/// it, ARSOn's Python package): the in-process engine starts no more runs, the multi-process
+/// engine stops as on Ctrl-C; the result keeps the runs finished before the first one that
+/// did not, and says it was interrupted. Until [`clear_interrupt`], every experiment stops
+/// at once.
+pub fn interrupt() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+    #[cfg(feature = "process")]
+    crate::engine::ipc::interrupt();
+}
+
+/// Lets experiments run again after [`interrupt`].
+pub fn clear_interrupt() {
+    INTERRUPTED.store(false, Ordering::SeqCst);
+    #[cfg(feature = "process")]
+    crate::engine::ipc::clear_interrupt();
+}
+
+/// [`run_inproc_reporting`], starting no more runs once [`interrupt`] is called: the runs
+/// before the first one not finished, and the stop.
+fn run_inproc_interruptible(
+    cfg: &RunConfig,
+    on_run: OnRun<'_>,
+) -> Result<(Vec<RunRecord>, Option<Stopped>), InprocError> {
+    let outcomes = (0..cfg.runs)
+        .into_par_iter()
+        .map_init(
+            || InprocFleet::new(cfg),
+            |fleet, run| {
+                if INTERRUPTED.load(Ordering::Relaxed) {
+                    return Ok(None);
+                }
+                let record = run_one(cfg, fleet, run)?;
+                on_run();
+                Ok(Some(record))
+            },
+        )
+        .collect::<Result<Vec<Option<RunRecord>>, InprocError>>()?;
+    let finished = outcomes.iter().take_while(|o| o.is_some()).count();
+    let stopped = (finished < outcomes.len()).then(|| Stopped {
+        run: finished as u64,
+        interrupted: true,
+        reason: "interrupted".to_string(),
+    });
+    Ok((outcomes.into_iter().map_while(|o| o).collect(), stopped))
 }
 
 /// Every run of `cfg` on the in-process engine, in parallel.

@@ -79,6 +79,45 @@ pub enum ArrivalError {
         /// Messages the orchestrator counted.
         expected: u64,
     },
+    /// [`Agent::arrive`] was called again before [`Agent::complete`] ended the decision it
+    /// began.
+    #[error("a decision is under way: it must be completed before the next arrival")]
+    Undecided,
+    /// [`Agent::complete`] was called without a decision begun by [`Agent::arrive`].
+    #[error("no decision is under way")]
+    NotArrived,
+    /// [`Agent::choose`] was called when no policy is asked (no decision under way, or a
+    /// resumed UAV going on along its route).
+    #[error("no route is to be chosen now")]
+    NotAsked,
+    /// [`Agent::choose`] was given a cell that is not one of the grid's.
+    #[error("cell {0} is not on the grid")]
+    OffTheGrid(u32),
+}
+
+/// Whether a decision [`Agent::arrive`] began asks for a route.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turn {
+    /// The policy (or whoever decides for the UAV) chooses the route.
+    Asks,
+    /// A resumed UAV goes on along the route it had: nobody is asked.
+    Goes,
+}
+
+/// What holds an agent's policy's place while the policy decides: nothing.
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+struct Idle;
+
+impl crate::policy::SearchPolicy for Idle {
+    fn decide(&mut self, _ctx: &DecisionContext<'_>, _route: &mut VecDeque<u32>) {}
+}
+
+/// A decision between [`Agent::arrive`] and [`Agent::complete`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    t_s: f64,
+    arrived: bool,
+    turn: Turn,
 }
 
 pub use arson_protocol::rejection::Rejection;
@@ -180,6 +219,9 @@ pub struct Agent {
     digest: u64,
     seq: u64,
     out: Outbox,
+    /// A decision begun and not completed (never in a checkpoint: one is taken between
+    /// decisions).
+    pending: Option<Pending>,
 }
 
 /// The digest term of one sample: the digest is the wrapping sum of these over every sample the
@@ -222,7 +264,22 @@ impl Agent {
             digest: 0,
             seq: 0,
             out: Outbox::empty(header),
+            pending: None,
         }
+    }
+
+    /// [`Agent::new`], keeping future evidence estimates of the other UAVs' plans whatever its
+    /// own policy: for a program that asks other policies than the UAV's own (some of which
+    /// read them) what they would choose. Decides as [`Agent::new`]'s agent does.
+    pub fn keeping_fee(config: AgentConfig) -> Self {
+        let mut agent = Self::new(config);
+        if agent.fee.is_none() {
+            agent.fee = Some(FutureEvidence::new(
+                agent.config.agents as usize,
+                &agent.belief,
+            ));
+        }
+        agent
     }
 
     /// A digest of the belief: equal for two UAVs exactly when (up to a 2^-64 chance) they hold
@@ -283,6 +340,7 @@ impl Agent {
         self.claims.fill(None);
         self.digest = 0;
         self.seq = 0;
+        self.pending = None;
     }
 
     /// The claim slots of `uav`, if it is one of the experiment's.
@@ -451,6 +509,33 @@ impl Agent {
         obs: &Observation,
         expected: Option<u64>,
     ) -> Result<&Outbox, ArrivalError> {
+        if self.arrive(obs, expected)? == Turn::Asks {
+            // The policy and the route out for the call, so that the context can borrow the
+            // rest (a box of `Idle` takes no allocation).
+            let mut policy = std::mem::replace(&mut self.policy, Box::new(Idle));
+            let mut route = std::mem::take(&mut self.route);
+            policy.decide(&self.context(), &mut route);
+            self.route = route;
+            self.policy = policy;
+        }
+        self.complete()
+    }
+
+    /// The first half of a decision taken by someone else than the UAV's policy (a program
+    /// stepping the world, see `arson_orchestrator::engine::stepped`): everything a decision
+    /// does before the policy is asked (the checks of [`Agent::decide_expecting`], the radio,
+    /// the sample). Then, if it returns [`Turn::Asks`], [`Agent::context`] is what a policy
+    /// would be shown and [`Agent::choose`] sets the route; [`Agent::complete`] ends the
+    /// decision as [`Agent::decide`] does. [`Agent::decide`] is these three steps with the
+    /// policy choosing.
+    pub fn arrive(
+        &mut self,
+        obs: &Observation,
+        expected: Option<u64>,
+    ) -> Result<Turn, ArrivalError> {
+        if self.pending.is_some() {
+            return Err(ArrivalError::Undecided);
+        }
         let run = self.run.ok_or(ArrivalError::NotRunning)?;
         if obs.header.run != run {
             return Err(ArrivalError::WrongRun {
@@ -536,36 +621,84 @@ impl Agent {
 
         // A resumed UAV goes on along its route from its last waypoint; the policy is asked
         // only if nothing is left of it.
-        if !resume || self.route.is_empty() {
-            let ctx = DecisionContext {
-                grid: &self.config.grid,
-                offsets: &self.offsets,
-                belief: &self.belief,
-                fee: self.fee.as_ref(),
-                claims: &self.claims,
-                circle_m: self.config.circle_m,
-                position: self.position,
-                arrived,
-            };
-            self.policy.decide(&ctx, &mut self.route);
-            if self.route.is_empty() {
-                self.route.push_back(self.position);
-            }
+        let turn = if !resume || self.route.is_empty() {
+            Turn::Asks
+        } else {
+            Turn::Goes
+        };
+        self.pending = Some(Pending {
+            t_s: obs.t_s,
+            arrived,
+            turn,
+        });
+        Ok(turn)
+    }
+
+    /// What a policy deciding now would be shown: between [`Agent::arrive`] and
+    /// [`Agent::complete`] (at other times, what it would be shown were it asked now).
+    pub fn context(&self) -> DecisionContext<'_> {
+        DecisionContext {
+            grid: &self.config.grid,
+            offsets: &self.offsets,
+            belief: &self.belief,
+            fee: self.fee.as_ref(),
+            claims: &self.claims,
+            circle_m: self.config.circle_m,
+            position: self.position,
+            arrived: self.pending.is_some_and(|p| p.arrived),
+        }
+    }
+
+    /// The route flown after this one's waypoint, as a policy finds it on entry (what is left
+    /// of the last plan).
+    pub fn route(&self) -> &VecDeque<u32> {
+        &self.route
+    }
+
+    /// Between [`Agent::arrive`] (that returned [`Turn::Asks`]) and [`Agent::complete`]: the
+    /// route to fly from here, the next waypoint first, as a policy would leave it (empty:
+    /// loiter here). Cells off the grid are refused, the route unchanged.
+    pub fn choose(&mut self, route: &[u32]) -> Result<(), ArrivalError> {
+        match self.pending {
+            Some(Pending {
+                turn: Turn::Asks, ..
+            }) => {}
+            _ => return Err(ArrivalError::NotAsked),
+        }
+        let cells = self.config.grid.cells() as u32;
+        if let Some(&cell) = route.iter().find(|&&c| c >= cells) {
+            return Err(ArrivalError::OffTheGrid(cell));
+        }
+        self.route.clear();
+        self.route.extend(route.iter().copied());
+        Ok(())
+    }
+
+    /// Ends the decision [`Agent::arrive`] began: the plan announced and the outbox made, as
+    /// [`Agent::decide`] ends.
+    pub fn complete(&mut self) -> Result<&Outbox, ArrivalError> {
+        let Some(pending) = self.pending.take() else {
+            return Err(ArrivalError::NotArrived);
+        };
+        let run = self.run.ok_or(ArrivalError::NotRunning)?;
+        let t_s = pending.t_s;
+        if pending.turn == Turn::Asks && self.route.is_empty() {
+            self.route.push_back(self.position);
         }
         self.out.belief_digest = self.digest;
         // Only a finite radio range asks where this UAV was (see `cell_at`): without one the
         // track is not kept, so a run's memory does not grow with its length; with one, only
         // the part a message can still be judged against.
         if self.config.channel.range_m.is_finite() {
-            self.track.push((obs.t_s, self.position));
-            self.prune_track(obs.t_s);
+            self.track.push((t_s, self.position));
+            self.prune_track(t_s);
         }
 
         let header = self.next_header(run);
-        let released_t_s = self.release(obs.t_s);
+        let released_t_s = self.release(t_s);
         let plan = &mut self.out.plan;
         plan.header = header;
-        plan.t_s = obs.t_s;
+        plan.t_s = t_s;
         plan.from_cell = self.position;
         plan.released_t_s = released_t_s;
         plan.len = self.route.len().min(MAX_PLAN_LEN) as u32;

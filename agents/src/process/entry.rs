@@ -23,12 +23,24 @@ struct AgentCli {
 /// exit codes). `arson-agent` is `main_with(&[])`; an agent program that runs more policies
 /// must be given the same ones as the `arson` program that starts it.
 pub fn main_with(policies: &[&'static PolicySpec]) -> ExitCode {
-    let program = program_name("arson-agent");
+    ExitCode::from(main_from(policies, std::env::args_os().collect()))
+}
+
+/// [`main_with`] for an agent hosted by another runtime (ARSOn's Python package: `python -m
+/// arson.agent`): `argv` is the command line (the program's name first), the exit code is
+/// returned as a number for the host to exit with.
+pub fn main_from(policies: &[&'static PolicySpec], argv: Vec<std::ffi::OsString>) -> u8 {
+    let program = argv
+        .first()
+        .map(std::path::PathBuf::from)
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "arson-agent".to_string());
     if let Err(e) = registry::install(policies) {
         eprintln!("{program}: error: {e}");
-        return ExitCode::from(2);
+        return 2;
     }
-    tracing_subscriber::fmt()
+    // A host that serves more than once keeps the first logger.
+    let _ = tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
                 tracing_subscriber::EnvFilter::new(
@@ -38,11 +50,23 @@ pub fn main_with(policies: &[&'static PolicySpec]) -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
-        .init();
-    let matches = AgentCli::command().bin_name(program).get_matches();
+        .try_init();
+    let matches = match AgentCli::command()
+        .bin_name(&program)
+        .try_get_matches_from(argv)
+    {
+        Ok(m) => m,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
     match AgentCli::from_arg_matches(&matches) {
-        Ok(cli) => super::main(&cli.args),
-        Err(e) => e.exit(),
+        Ok(cli) => super::exit_code(&cli.args),
+        Err(e) => {
+            let _ = e.print();
+            2
+        }
     }
 }
 

@@ -197,12 +197,18 @@ fn next_command(
 /// 3 when the orchestrator vanished, 2 on refused input: a missing or unusable secret or
 /// endpoint; 1 on other errors).
 pub fn main(args: &AgentArgs) -> std::process::ExitCode {
+    std::process::ExitCode::from(exit_code(args))
+}
+
+/// [`main`]'s exit code as a number (for an agent hosted by another runtime, ARSOn's Python
+/// package, which exits with it).
+pub fn exit_code(args: &AgentArgs) -> u8 {
     arson_transport::ipc::quiet_logs();
     match serve(args) {
-        Ok(Exit::Shutdown) => std::process::ExitCode::SUCCESS,
+        Ok(Exit::Shutdown) => 0,
         Ok(Exit::OrchestratorGone) => {
             tracing::warn!(uav = args.uav_id, "orchestrator gone: exiting");
-            std::process::ExitCode::from(EXIT_ORCHESTRATOR_GONE)
+            EXIT_ORCHESTRATOR_GONE
         }
         Err(e) => {
             eprintln!("arson-agent {}: error: {e}", args.uav_id);
@@ -213,7 +219,7 @@ pub fn main(args: &AgentArgs) -> std::process::ExitCode {
                     | ProcessError::NoOrchestrator
                     | ProcessError::Transport(TransportError::Secret(_) | TransportError::Name(_))
             );
-            std::process::ExitCode::from(if refused { 2 } else { 1 })
+            if refused { 2 } else { 1 }
         }
     }
 }

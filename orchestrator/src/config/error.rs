@@ -38,6 +38,16 @@ pub enum ConfigError {
         /// What failed.
         message: String,
     },
+    /// An option given by a program (ARSOn's Python package) has a value of the wrong type.
+    #[error("invalid {key} = {value}: {message}")]
+    Typed {
+        /// The option, as the program names it.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A `--set KEY=VALUE` names no key, or gives it a value of the wrong type.
     #[error("invalid --set {assignment}: {message}")]
     Set {

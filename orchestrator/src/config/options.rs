@@ -377,6 +377,29 @@ impl RawConfig {
     }
 }
 
+impl RawConfig {
+    /// The options of `table`, keyed by config-file names (a program's way of giving them:
+    /// ARSOn's Python package). A value of the wrong type is refused with its key, named as
+    /// `name_of` names it.
+    pub fn from_table(
+        table: toml::Table,
+        name_of: impl Fn(&str) -> String,
+    ) -> Result<RawConfig, ConfigError> {
+        for (key, value) in &table {
+            let mut one = toml::Table::new();
+            one.insert(key.clone(), value.clone());
+            RawConfig::deserialize(toml::Value::Table(one)).map_err(|e| ConfigError::Typed {
+                key: name_of(key),
+                value: value.to_string(),
+                message: e.message().to_string(),
+            })?;
+        }
+        RawConfig::deserialize(toml::Value::Table(table)).map_err(|e| ConfigError::Overlay {
+            message: e.message().to_string(),
+        })
+    }
+}
+
 /// The TOML parser's message, with the line and the key it is about.
 pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     let Some(span) = e.span() else {

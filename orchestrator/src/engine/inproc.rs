@@ -76,9 +76,32 @@ impl InprocFleet {
         }
     }
 
+    /// The fleet of these agents (one per UAV, in id order).
+    pub(crate) fn of_agents(agents: Vec<Agent>) -> Self {
+        Self {
+            dispatched: vec![None; agents.len()],
+            agents,
+        }
+    }
+
     /// The agents.
     pub fn agents(&self) -> &[Agent] {
         &self.agents
+    }
+
+    /// UAV `uav`'s agent, to change.
+    pub(crate) fn agent_mut(&mut self, uav: u32) -> Option<&mut Agent> {
+        self.agents.get_mut(uav as usize)
+    }
+
+    /// The observation `uav` was dispatched for and the messages it is to take, taken.
+    pub(crate) fn take_dispatched(&mut self, uav: u32) -> Option<(Observation, u64)> {
+        self.dispatched.get_mut(uav as usize).and_then(Option::take)
+    }
+
+    /// Forgets every decision dispatched and not collected.
+    pub(crate) fn forget_dispatched(&mut self) {
+        self.dispatched.fill(None);
     }
 }
 

@@ -30,6 +30,7 @@ pub mod inproc;
 #[cfg(feature = "process")]
 pub mod ipc;
 mod spread;
+pub mod stepped;
 mod trace;
 
 pub use trace::{MessageKind, TraceEvent};
@@ -182,6 +183,15 @@ pub trait Fleet {
 
     /// Messages the fleet's receivers refused since the last call, per kind.
     fn take_rejected(&mut self) -> [u64; KINDS];
+
+    /// Whether the loop may dispatch the arrivals its clock's lookahead finds independent
+    /// together, collecting them after (true by default). A fleet whose decisions are taken
+    /// from outside, one turn at a time (`engine::stepped`), says no: a batch may hold an
+    /// arrival that never happens (the search ended at an earlier one of it), and nobody
+    /// outside is to be asked for it. The results are the same either way.
+    fn batches(&self) -> bool {
+        true
+    }
 }
 
 /// Whether a UAV flies.
@@ -929,6 +939,9 @@ pub async fn drive_run<F: Fleet>(
     mut trace: Trace<'_>,
 ) -> Result<RunRecord, F::Error> {
     let mut r = Run::new(cfg, run);
+    if !fleet.batches() {
+        r.window_s = 0.0;
+    }
     if trace.is_some() {
         r.traced_messages = Some(Vec::new());
     }

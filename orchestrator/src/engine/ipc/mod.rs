@@ -65,6 +65,12 @@ pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }
 
+/// Lets experiments run again after [`interrupt`] (a program that goes on after an
+/// interrupted experiment: ARSOn's Python package).
+pub fn clear_interrupt() {
+    INTERRUPTED.store(false, Ordering::SeqCst);
+}
+
 /// How often, at least, the agents' processes are checked between decisions.
 const CHILD_CHECK_PERIOD: Duration = Duration::from_millis(10);
 

@@ -1,0 +1,84 @@
+"""ARSOn from Python: multi-UAV search with stochastic sensors.
+
+Experiments run on ARSOn's own engines (the in-process one, or one process per UAV over
+iceoryx2 or Zenoh), with the options of ``arson run`` in snake case::
+
+    import arson
+    result = arson.run(policy="greedy-fee", agents=4, ptp=0.75, pfp=0.1, runs=1000)
+    result.summary["mean_search_time_s"]
+    result.runs["search_time_s"]          # a numpy array, run by run
+    result.to_pandas()                    # with pandas installed
+
+``arson.env`` holds the Gymnasium and PettingZoo environments. Bad input raises
+:class:`ConfigError` (a ``ValueError``) with the command line's words.
+"""
+
+from arson import _arson
+from arson._arson import ConfigError
+from arson._progress import reporter as _reporter
+from arson._result import Result
+
+__all__ = [
+    "ConfigError",
+    "Result",
+    "bound",
+    "check",
+    "compare",
+    "option_names",
+    "policies",
+    "run",
+    "version",
+]
+
+#: The version of ARSOn this package was built from, with its commit.
+version = _arson.version()
+
+
+def policies():
+    """The registered policies as ``{name: summary}``, in the order ``arson policies`` lists
+    them."""
+    return dict(_arson.policies())
+
+
+def option_names():
+    """Every option's name, as the functions here take them."""
+    return list(_arson.option_names())
+
+
+def check(**options):
+    """Validates ``options`` without running anything; returns the configuration as the TOML
+    ``arson run --print-config`` prints (every option set)."""
+    return _arson.check(**options)
+
+
+def run(*, progress=False, **options):
+    """Runs one experiment: ``options`` are those of ``arson run`` in snake case
+    (``policy="greedy-fee", agents=4, ptp=0.75, runs=1000, seed=0, transport="ipc"``,
+    ``prior_map="map.csv"``, faults, channel). The runs are those ``arson run --json`` gives
+    for the same options, run for run.
+
+    ``progress``: ``True`` for a progress bar (tqdm's, in Jupyter too, when installed), or a
+    function called with ``(done, total)``. Ctrl-C interrupts the experiment
+    (``KeyboardInterrupt``); the agent processes of ``transport="ipc"`` are shut down."""
+    update, close = _reporter(progress, options.get("policy") or "greedy")
+    try:
+        return Result(_arson.run(progress=update, **options))
+    finally:
+        close()
+
+
+def bound(**options):
+    """The lower bound on the mean search time of any policy that acts on the evidence, for
+    the options (``arson bound --json``), as a dict (``bound_s``, ``se_s``, ...)."""
+    return _arson.bound(**options)
+
+
+def compare(a, b, *, progress=False, **options):
+    """Policies ``a`` and ``b`` over the same runs, paired run by run (``arson compare A B
+    --json``), as a dict: the mean difference with its standard error and 95% interval, the
+    share of runs A wins, the bound and the psychic time beside them."""
+    update, close = _reporter(progress, f"{a} vs {b}")
+    try:
+        return _arson.compare(a, b, progress=update, **options)
+    finally:
+        close()

@@ -1,0 +1,254 @@
+"""ARSOn's search as environments: Gymnasium (one UAV) and PettingZoo (M UAVs, AEC and
+Parallel), stepping ARSOn's own engine: the same sensor, belief, travel, loiter,
+confirmation, channel and prior maps as ``arson run``, and the same runs.
+
+- ``SearchEnv(**options)``: Gymnasium, one UAV; registered as ``arson/Search-v0``.
+- ``aec_env(agents=M, **options)``: PettingZoo AEC; ``agent_selection`` is the UAV whose
+  decision is due next in simulated time (ties by UAV index).
+- ``parallel_env(agents=M, **options)``: PettingZoo Parallel; each step applies the actions
+  of the UAVs whose decisions are due at the current time (``info["due"]``), the others'
+  are not used.
+
+``options`` are those of ``arson run`` in snake case (``grid="20x20"``, ``ptp=0.75``,
+``prior_map="map.csv"``, ``latency_s=2``...). The action is the next cell to fly to,
+``b * A + a`` (``Discrete(A * B)``); the observation is a dict:
+
+- ``belief``: the UAV's own posterior per cell, ``float32`` of shape ``(B, A)``;
+- ``position``: the cell it is at;
+- ``t_s``: the simulated time, seconds;
+- ``plans``: per UAV, the first waypoints of the last plan it heard from it (-1: none);
+- ``action_mask``: 1 for cells worth flying to (not confirmed, prior above 0), ``int8``.
+
+The reward is minus the simulated seconds that pass until the next decision, so that a return
+is minus the search time. An episode terminates when every fire is confirmed and is truncated
+at the censoring time (or when no UAV is left). ``info`` carries the decision's
+confirmations and the false confirmations so far; at the end, every agent's ``info`` holds the
+run's ``search_time_s``. ``reset(seed=S)`` starts run 0 of the experiment seeded ``S`` (the
+run ``arson run --seed S`` starts with); each later ``reset()`` the next run;
+``options={"run": k}`` run ``k``.
+"""
+
+import numpy as np
+
+from arson import _arson
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as e:  # pragma: no cover - the message is the point
+    raise ImportError(
+        "arson.env needs gymnasium (and pettingzoo for the multi-UAV environments): "
+        "pip install 'arson[env]'"
+    ) from e
+
+__all__ = ["SearchEnv", "aec_env", "parallel_env", "SearchWorld"]
+
+
+class SearchWorld:
+    """One world stepped turn by turn, shared by the environments: the engine's state and the
+    observations made from it."""
+
+    def __init__(self, **options):
+        self._stepper = _arson.Stepper(**options)
+        self.grid = self._stepper.grid
+        self.agents = self._stepper.agents
+        a, b = self.grid
+        self.cells = a * b
+        self.depth = self._stepper.claim_depth
+        self.max_time_s = self._stepper.max_time_s
+        self.base_seed = self._stepper.seed
+        self.seed = self.base_seed
+        self.run = -1
+        self.t_s = 0.0
+        self.record = None
+        self.false_confirmations = set()
+        self._fires = set()
+
+    def observation_space(self):
+        a, b = self.grid
+        return spaces.Dict(
+            {
+                "belief": spaces.Box(0.0, 1.0, shape=(b, a), dtype=np.float32),
+                "position": spaces.Discrete(self.cells),
+                "t_s": spaces.Box(0.0, self.max_time_s, shape=(1,), dtype=np.float64),
+                "plans": spaces.Box(
+                    -1, self.cells - 1, shape=(self.agents, self.depth), dtype=np.int64
+                ),
+                "action_mask": spaces.Box(0, 1, shape=(self.cells,), dtype=np.int8),
+            }
+        )
+
+    def action_space(self):
+        return spaces.Discrete(self.cells)
+
+    def start(self, seed=None, options=None):
+        """Starts a run (see the module's documentation for which)."""
+        if seed is not None:
+            self.seed = int(seed)
+            self.run = 0
+        else:
+            self.run += 1
+        if options and "run" in options:
+            self.run = int(options["run"])
+        self._stepper.start(self.run, self.seed)
+        self.record = None
+        self.t_s = 0.0
+        self.false_confirmations = set()
+        self._fires = set(self._stepper.fires())
+        due = self._stepper.due()
+        if due is not None:
+            self.t_s = due[1]
+
+    def due(self):
+        """The UAV whose turn it is, or ``None`` once the run is over."""
+        due = self._stepper.due()
+        return None if due is None else due[0]
+
+    def observe(self, uav):
+        a, b = self.grid
+        belief, position, plans, mask = self._stepper.observe(uav)
+        return {
+            "belief": np.frombuffer(belief, dtype="<f4").reshape(b, a).copy(),
+            "position": position,
+            "t_s": np.array([self.t_s], dtype=np.float64),
+            "plans": np.array(plans, dtype=np.int64).reshape(self.agents, self.depth),
+            "action_mask": np.frombuffer(mask, dtype=np.int8).copy(),
+        }
+
+    def act(self, uav, action):
+        """Gives the UAV whose turn it is (``uav``) its next cell; returns the simulated
+        seconds until the next decision (or the end) and the cells the decision confirmed."""
+        t0 = self.t_s
+        self._stepper.choose(int(action))
+        confirmed = self._stepper.confirmed(uav)
+        self.false_confirmations.update(c for c in confirmed if c not in self._fires)
+        due = self._stepper.due()
+        if due is None:
+            self.record = self._stepper.record()
+            self.t_s = self.record["search_time_s"]
+        else:
+            self.t_s = due[1]
+        return self.t_s - t0, confirmed
+
+    def suggest(self, policy):
+        """The next cell the policy ``policy`` would choose for the UAV whose turn it is."""
+        return self._stepper.suggest(policy)[0]
+
+    def info(self, confirmed=()):
+        info = {
+            "t_s": self.t_s,
+            "confirmed": list(confirmed),
+            "errors": len(self.false_confirmations),
+            "run": self.run,
+            "seed": self.seed,
+        }
+        if self.record is not None:
+            for key in ("search_time_s", "found", "fires_found", "censored", "errors"):
+                info[key] = self.record[key]
+        return info
+
+    @property
+    def over(self):
+        return self.record is not None
+
+    @property
+    def terminated(self):
+        return self.record is not None and not self.record["censored"]
+
+    @property
+    def truncated(self):
+        return self.record is not None and self.record["censored"]
+
+    def render(self):
+        """The belief of the UAV whose turn it is (or UAV 0) as an RGB image, each cell 8
+        pixels: white for 0, red for 1; UAVs' cells blue, fires confirmed green."""
+        a, b = self.grid
+        uav = self.due() or 0
+        obs = self.observe(uav)
+        p = obs["belief"]
+        img = np.empty((b, a, 3), dtype=np.uint8)
+        img[..., 0] = 255
+        img[..., 1] = (255 * (1 - p)).astype(np.uint8)
+        img[..., 2] = (255 * (1 - p)).astype(np.uint8)
+        for u in range(self.agents):
+            cell = self._stepper.observe(u)[1]
+            img[cell // a, cell % a] = (40, 80, 220)
+        return np.kron(img, np.ones((8, 8, 1), dtype=np.uint8))
+
+
+class SearchEnv(gymnasium.Env):
+    """One UAV searching (Gymnasium). ``options``: those of ``arson run`` in snake case, with
+    ``agents`` 1."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, render_mode=None, **options):
+        if int(options.get("agents", 1)) != 1:
+            raise _arson.ConfigError(
+                f"agents = {options['agents']}: SearchEnv flies one UAV; use "
+                "arson.env.aec_env or parallel_env for more"
+            )
+        if render_mode not in (None, "rgb_array"):
+            raise _arson.ConfigError(
+                f"render_mode = {render_mode!r}: None or 'rgb_array' is allowed"
+            )
+        self.render_mode = render_mode
+        self.world = SearchWorld(**options)
+        self.observation_space = self.world.observation_space()
+        self.action_space = self.world.action_space()
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.world.start(seed, options)
+        return self.world.observe(0), self.world.info()
+
+    def step(self, action):
+        if self.world.over:
+            raise RuntimeError("the episode is over: call reset()")
+        elapsed, confirmed = self.world.act(0, action)
+        return (
+            self.world.observe(0),
+            -elapsed,
+            self.world.terminated,
+            self.world.truncated,
+            self.world.info(confirmed),
+        )
+
+    def suggest(self, policy="greedy"):
+        """The action the built-in policy ``policy`` would take now (asked at every step, it
+        flies as it does in ``arson run``)."""
+        return self.world.suggest(policy)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.world.render()
+        return None
+
+
+def _register():
+    """Registers ``arson/Search-v0`` with Gymnasium (done when this module is imported)."""
+    if "arson/Search-v0" not in gymnasium.registry:
+        gymnasium.register(id="arson/Search-v0", entry_point="arson.env:SearchEnv")
+
+
+_register()
+
+
+def _agent_names(m):
+    return [f"uav_{i}" for i in range(m)]
+
+
+def aec_env(agents=1, render_mode=None, **options):
+    """M UAVs searching, one decision at a time in simulated time (PettingZoo AEC)."""
+    from arson._pettingzoo import SearchAEC
+
+    return SearchAEC(SearchWorld(agents=agents, **options), render_mode)
+
+
+def parallel_env(agents=1, render_mode=None, **options):
+    """M UAVs searching; each step applies the actions of the UAVs due at the current time
+    (PettingZoo Parallel)."""
+    from arson._pettingzoo import SearchParallel
+
+    return SearchParallel(SearchWorld(agents=agents, **options), render_mode)
+

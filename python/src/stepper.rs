@@ -1,0 +1,208 @@
+//! The world the Python environments step (`arson.env`): one run of the in-process engine at a
+//! time, its turns taken from Python ([`arson_orchestrator::engine::stepped`]).
+
+use arson_agents::policy::odds_time::CLAIM_DEPTH;
+use arson_agents::policy::{Policy, registry};
+use arson_orchestrator::config::{RunConfig, Transport};
+use arson_orchestrator::engine::stepped::{StepError, Stepped};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use crate::options::{configured, refused};
+
+fn step_error(e: StepError) -> PyErr {
+    match e {
+        StepError::Engine(e) => PyRuntimeError::new_err(e.to_string()),
+        e => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// What a UAV sees (see [`Stepper::observe`]): belief, position, plans heard, action mask.
+type View<'py> = (Bound<'py, PyBytes>, u32, Vec<i64>, Bound<'py, PyBytes>);
+
+/// One world of an experiment's configuration, stepped turn by turn: `start(run)` draws run
+/// `run`'s world (the one `arson run` draws for it), `due()` says whose turn it is, `choose`
+/// gives that UAV its next cell.
+#[pyclass(unsendable, module = "arson._arson")]
+pub(crate) struct Stepper {
+    base: RunConfig,
+    world: Stepped,
+    /// The route the last suggestion of this turn gave, and its policy.
+    suggested: Option<Vec<u32>>,
+}
+
+fn policy_named(name: &str) -> PyResult<Policy> {
+    registry::find(name).ok_or_else(|| {
+        refused(format!(
+            "unknown policy {name:?}: one of {}",
+            registry::names()
+        ))
+    })
+}
+
+#[pymethods]
+impl Stepper {
+    /// The world of `arson run`'s options (in snake case); the in-process engine only.
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        // In-process unless told otherwise (and then refused below).
+        let with = PyDict::new(py);
+        with.set_item("transport", "inproc")?;
+        if let Some(k) = kwargs {
+            with.update(k.as_mapping())?;
+        }
+        let (cfg, _) = configured(py, Some(&with))?;
+        if cfg.transport != Transport::Inproc {
+            return Err(refused(format!(
+                "transport = {}: an environment steps the in-process engine (inproc); run agent \
+                 processes with arson.run",
+                cfg.transport.name()
+            )));
+        }
+        Ok(Self {
+            world: Stepped::new(cfg.clone()),
+            base: cfg,
+            suggested: None,
+        })
+    }
+
+    /// `(A, B)`: cells along x and along y.
+    #[getter]
+    fn grid(&self) -> (u32, u32) {
+        (self.base.grid_a, self.base.grid_b)
+    }
+
+    /// Number of UAVs.
+    #[getter]
+    fn agents(&self) -> u32 {
+        self.base.agents
+    }
+
+    /// The censoring time, seconds.
+    #[getter]
+    fn max_time_s(&self) -> f64 {
+        self.base.max_time_s()
+    }
+
+    /// The experiment's seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.world.config().seed
+    }
+
+    /// The run under way.
+    #[getter]
+    fn run(&self) -> u64 {
+        self.world.run()
+    }
+
+    /// Waypoints of each UAV's plan heard by the others (the rows of `plans`).
+    #[getter]
+    fn claim_depth(&self) -> usize {
+        CLAIM_DEPTH
+    }
+
+    /// The configuration, as the TOML `arson run --print-config` prints.
+    fn config_toml(&self) -> String {
+        self.world.config().to_toml()
+    }
+
+    /// Starts run `run` of the experiment seeded `seed` (`None`: the seed it has).
+    #[pyo3(signature = (run, seed=None))]
+    fn start(&mut self, run: u64, seed: Option<u64>) -> PyResult<()> {
+        if let Some(seed) = seed.filter(|&s| s != self.world.config().seed) {
+            let mut cfg = self.base.clone();
+            cfg.seed = seed;
+            self.world = Stepped::new(cfg);
+        }
+        self.suggested = None;
+        self.world.start(run).map_err(step_error)
+    }
+
+    /// `(uav, t_s)` of the turn waiting for its cell, or `None` once the run is over.
+    fn due(&self) -> Option<(u32, f64)> {
+        self.world.due().map(|d| (d.uav, d.t_s))
+    }
+
+    /// UAV `uav`'s view: `(belief, position, plans, mask)`. `belief`: its posterior per cell as
+    /// little-endian `f32` bytes, row by row (cell `b A + a`); `position`: its cell; `plans`:
+    /// per UAV, the first `claim_depth` cells of its last plan heard (-1: none, and its own
+    /// row); `mask`: one byte per cell, 1 for a cell worth flying to (not confirmed, prior
+    /// above 0).
+    fn observe<'py>(&self, py: Python<'py>, uav: u32) -> PyResult<View<'py>> {
+        let agent = self
+            .world
+            .agent(uav)
+            .ok_or_else(|| PyValueError::new_err(format!("no UAV {uav}")))?;
+        let belief = agent.belief();
+        let mut bytes = Vec::with_capacity(belief.cells() * 4);
+        for &p in belief.posteriors() {
+            bytes.extend_from_slice(&(p as f32).to_le_bytes());
+        }
+        let mask: Vec<u8> = (0..belief.cells() as u32)
+            .map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0))
+            .collect();
+        let plans = agent
+            .context()
+            .claims
+            .iter()
+            .map(|c| c.map_or(-1, i64::from))
+            .collect();
+        Ok((
+            PyBytes::new(py, &bytes),
+            agent.position(),
+            plans,
+            PyBytes::new(py, &mask),
+        ))
+    }
+
+    /// The route `policy` would fly from here for the UAV whose turn it is (see
+    /// `Stepped::suggest`). Choosing its first cell next flies the whole route, as the policy
+    /// would.
+    fn suggest(&mut self, policy: &str) -> PyResult<Vec<u32>> {
+        let policy = policy_named(policy)?;
+        let route = self.world.suggest(policy).map_err(step_error)?;
+        self.suggested = Some(route.clone());
+        Ok(route)
+    }
+
+    /// Gives the UAV whose turn it is its next cell, and goes on to the next turn. When the
+    /// last suggestion of this turn starts with `cell`, its whole route is flown.
+    fn choose(&mut self, cell: i64) -> PyResult<()> {
+        let cells = self.base.cells() as i64;
+        if !(0..cells).contains(&cell) {
+            return Err(PyValueError::new_err(format!(
+                "action {cell}: a cell from 0 to {} is allowed",
+                cells - 1
+            )));
+        }
+        let cell = cell as u32;
+        let route = match self.suggested.take() {
+            Some(route) if route.first() == Some(&cell) => route,
+            _ => vec![cell],
+        };
+        self.world.choose(&route).map_err(step_error)
+    }
+
+    /// The cells UAV `uav`'s last decision confirmed.
+    fn confirmed(&self, uav: u32) -> Vec<u32> {
+        self.world.confirmed(uav)
+    }
+
+    /// The fire cells of the run.
+    fn fires(&self) -> Vec<u32> {
+        self.world.fires().to_vec()
+    }
+
+    /// The run's record once it is over (as a run of `arson run --json`), else `None`.
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let Some(record) = self.world.record() else {
+            return Ok(None);
+        };
+        let text =
+            serde_json::to_string(record).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
+    }
+}

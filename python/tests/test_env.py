@@ -1,0 +1,89 @@
+"""arson.env: Gymnasium's and PettingZoo's own checkers, and the engine's runs reproduced by
+stepping the environments."""
+
+import json
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+pettingzoo = pytest.importorskip("pettingzoo")
+
+import arson.env  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test  # noqa: E402
+
+
+def test_gymnasiums_env_checker_passes():
+    check_env(arson.env.SearchEnv(grid="6x5"), skip_render_check=False)
+    check_env(arson.env.SearchEnv(grid="6x5", render_mode="rgb_array"), skip_render_check=False)
+
+
+def test_the_env_is_registered_with_gymnasium():
+    env = gymnasium.make("arson/Search-v0", grid="5x4")
+    obs, info = env.reset(seed=3)
+    assert obs["belief"].shape == (4, 5)
+    assert info["run"] == 0 and info["seed"] == 3
+
+
+def test_pettingzoos_api_tests_pass():
+    api_test(arson.env.aec_env(agents=3, grid="6x5"), num_cycles=1000)
+    parallel_api_test(arson.env.parallel_env(agents=3, grid="6x5"), num_cycles=1000)
+
+
+def test_pettingzoos_seed_tests_pass():
+    seed_test(lambda: arson.env.aec_env(agents=3, grid="6x5"), num_cycles=200)
+    parallel_seed_test(lambda: arson.env.parallel_env(agents=3, grid="6x5"), num_cycles=200)
+
+
+@pytest.mark.parametrize("policy", ["greedy", "greedy-fee", "odds-time-claim", "planned"])
+@pytest.mark.parametrize("agents", [1, 3])
+def test_stepping_with_suggestions_reproduces_the_command_line(cli, policy, agents):
+    runs, seed = 15, 11
+    want = json.loads(
+        cli("run", "--json", f"--policy={policy}", f"--agents={agents}", f"--runs={runs}",
+            f"--seed={seed}", "--grid=8x7", "--ptp=0.8", "--pfp=0.1")
+    )["runs"]
+    env = arson.env.aec_env(agents=agents, grid="8x7", ptp=0.8, pfp=0.1)
+    for run in range(runs):
+        env.reset(seed=seed) if run == 0 else env.reset()
+        returns = {a: 0.0 for a in env.possible_agents}
+        info = None
+        for agent in env.agent_iter():
+            obs, reward, terminated, truncated, info = env.last()
+            returns[agent] += reward
+            if terminated or truncated:
+                env.step(None)
+                continue
+            env.step(env.suggest(agent, policy))
+        assert info["search_time_s"] == want[run]["search_time_s"], (policy, agents, run)
+        assert info["found"] == want[run]["found"]
+        assert info["errors"] == want[run]["errors"]
+        for a in env.possible_agents:
+            assert returns[a] == pytest.approx(-want[run]["search_time_s"], abs=1e-6)
+
+
+def test_single_uav_return_is_minus_the_search_time_and_the_mask_hides_confirmed_cells():
+    env = arson.env.SearchEnv(grid="6x6", ptp=0.9, pfp=0.05)
+    obs, info = env.reset(seed=5)
+    total, done = 0.0, False
+    while not done:
+        mask = obs["action_mask"]
+        belief = obs["belief"].reshape(-1)
+        # A cell confirmed (posterior at the confirmation threshold) is masked.
+        assert all(mask[c] == 0 for c in np.flatnonzero(belief >= 0.95))
+        obs, reward, terminated, truncated, info = env.step(env.suggest("greedy"))
+        total += reward
+        done = terminated or truncated
+    assert total == pytest.approx(-info["search_time_s"], abs=1e-6)
+
+
+def test_bad_options_and_actions_are_refused_with_their_words():
+    with pytest.raises(arson.ConfigError, match="agents = 2"):
+        arson.env.SearchEnv(agents=2)
+    with pytest.raises(arson.ConfigError, match="transport = ipc"):
+        arson.env.SearchEnv(transport="ipc")
+    env = arson.env.SearchEnv(grid="4x4")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="a cell from 0 to 15"):
+        env.step(16)
