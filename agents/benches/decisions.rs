@@ -100,6 +100,7 @@ fn greedy_decision(bencher: Bencher, side: u32) {
         circle_m: 100.0,
         position: grid.index(side / 3, side / 2),
         arrived: true,
+        t_s: 0.0,
     };
     let mut greedy = Greedy::new(false, None);
     bencher.bench_local(|| greedy.choose(black_box(&ctx)));
@@ -117,6 +118,7 @@ fn greedy_fee_decision(bencher: Bencher, side: u32) {
         circle_m: 100.0,
         position: grid.index(side / 3, side / 2),
         arrived: true,
+        t_s: 0.0,
     };
     let mut greedy = Greedy::new(true, None);
     bencher.bench_local(|| greedy.choose(black_box(&ctx)));
@@ -146,6 +148,7 @@ fn odds_time_decision<const PAIR: bool>(bencher: Bencher, side: u32) {
         circle_m: 100.0,
         position: grid.index(side / 3, side / 2),
         arrived: true,
+        t_s: 0.0,
     };
     let mut policy = if PAIR {
         OddsTime::pair(0, 8)
@@ -168,6 +171,7 @@ fn planned_fee_decision(bencher: Bencher, side: u32) {
         circle_m: 100.0,
         position: 0,
         arrived: true,
+        t_s: 0.0,
     };
     let mut planned = Planned::new(0, true, 5, 5, PsoParams::default());
     planned.start_run(&RunInfo::seeded(3));

@@ -51,6 +51,60 @@ def check(**options):
     return _arson.check(**options)
 
 
+class _PythonPolicy:
+    """Sets a policy object as the ``python`` policy for one call (and for the agent processes
+    it starts: pickled into their environment, with this interpreter's import path)."""
+
+    def __init__(self, options):
+        self.options = options
+        self.policy = options.get("policy")
+        self.saved = None
+
+    def __enter__(self):
+        import os
+        import sys
+
+        policy = self.policy
+        if policy is None or isinstance(policy, str):
+            return self.options
+        if not callable(getattr(policy, "decide", None)):
+            raise ConfigError(
+                f"policy = {policy!r}: a policy name (arson.policies()) or an object with a "
+                "decide(observation) -> cell method is allowed"
+            )
+        options = dict(self.options, policy="python")
+        _arson.set_policy(policy)
+        if str(options.get("transport", "ipc")) != "inproc":
+            import base64
+            import pickle
+
+            try:
+                pickled = pickle.dumps(policy)
+            except Exception as e:
+                _arson.set_policy(None)
+                raise ConfigError(
+                    f"policy = {policy!r}: with agent processes (transport "
+                    f"{options.get('transport', 'ipc')}) the policy object must pickle, its "
+                    f"class importable from a module ({e}); or run with transport='inproc'"
+                ) from e
+            self.saved = {k: os.environ.get(k) for k in (_arson.PROTOTYPE_VAR, "PYTHONPATH")}
+            os.environ[_arson.PROTOTYPE_VAR] = base64.b64encode(pickled).decode("ascii")
+            os.environ["PYTHONPATH"] = os.pathsep.join(p or os.getcwd() for p in sys.path)
+        return options
+
+    def __exit__(self, *exc):
+        import os
+
+        if self.policy is not None and not isinstance(self.policy, str):
+            _arson.set_policy(None)
+        for key, value in (self.saved or {}).items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+        return False
+
+
 def run(*, progress=False, **options):
     """Runs one experiment: ``options`` are those of ``arson run`` in snake case
     (``policy="greedy-fee", agents=4, ptp=0.75, runs=1000, seed=0, transport="ipc"``,
@@ -59,12 +113,21 @@ def run(*, progress=False, **options):
 
     ``progress``: ``True`` for a progress bar (tqdm's, in Jupyter too, when installed), or a
     function called with ``(done, total)``. Ctrl-C interrupts the experiment
-    (``KeyboardInterrupt``); the agent processes of ``transport="ipc"`` are shut down."""
-    update, close = _reporter(progress, options.get("policy") or "greedy")
-    try:
-        return Result(_arson.run(progress=update, **options))
-    finally:
-        close()
+    (``KeyboardInterrupt``); the agent processes of ``transport="ipc"`` are shut down.
+
+    ``policy`` may be an object of your own instead of a name: its ``decide(observation)``
+    returns the next cell (the observation of :mod:`arson.env`), ``start_run(uav=, agents=,
+    run_seed=)`` is called at each run's start if it has one, and ``state()``/``restore(s)``
+    (if it has them) make and take back its checkpoints. Each UAV gets its own deep copy.
+    In-process it runs on this interpreter; with agent processes (``transport="ipc"``) each
+    UAV's process hosts it (its class must be importable from a module), with the same runs."""
+    with _PythonPolicy(options) as options:
+        name = options.get("policy") or "greedy"
+        update, close = _reporter(progress, name)
+        try:
+            return Result(_arson.run(progress=update, **options))
+        finally:
+            close()
 
 
 def bound(**options):

@@ -5,13 +5,20 @@ with the arguments of ``arson-agent``; it serves until the experiment ends and e
 ``arson-agent``'s exit code.
 """
 
+import base64
+import os
+import pickle
 import sys
 
-from arson._arson import agent_main
+from arson._arson import PROTOTYPE_VAR, agent_main, set_policy
 
 
 def main() -> None:
-    """Serves as ``arson-agent`` with this process's arguments, then exits."""
+    """Serves as ``arson-agent`` with this process's arguments, then exits. A policy written in
+    Python comes pickled in the environment (see ``arson.run``)."""
+    pickled = os.environ.get(PROTOTYPE_VAR)
+    if pickled:
+        set_policy(pickle.loads(base64.b64decode(pickled)))
     sys.exit(agent_main(["arson-agent", *sys.argv[1:]]))
 
 

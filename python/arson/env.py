@@ -105,15 +105,7 @@ class SearchWorld:
         return None if due is None else due[0]
 
     def observe(self, uav):
-        a, b = self.grid
-        belief, position, plans, mask = self._stepper.observe(uav)
-        return {
-            "belief": np.frombuffer(belief, dtype="<f4").reshape(b, a).copy(),
-            "position": position,
-            "t_s": np.array([self.t_s], dtype=np.float64),
-            "plans": np.array(plans, dtype=np.int64).reshape(self.agents, self.depth),
-            "action_mask": np.frombuffer(mask, dtype=np.int8).copy(),
-        }
+        return self._stepper.observe(uav, self.t_s)
 
     def act(self, uav, action):
         """Gives the UAV whose turn it is (``uav``) its next cell; returns the simulated
@@ -171,7 +163,7 @@ class SearchWorld:
         img[..., 1] = (255 * (1 - p)).astype(np.uint8)
         img[..., 2] = (255 * (1 - p)).astype(np.uint8)
         for u in range(self.agents):
-            cell = self._stepper.observe(u)[1]
+            cell = self.observe(u)["position"]
             img[cell // a, cell % a] = (40, 80, 220)
         return np.kron(img, np.ones((8, 8, 1), dtype=np.uint8))
 

@@ -85,9 +85,25 @@ fn experiment(
     if cfg.transport.is_multi_process() {
         arson_transport::ipc::quiet_logs();
     }
+    let _ = crate::policy::take_failure();
+    let python_policy = cfg.policy.spec().name == crate::policy::PYTHON.name;
     let result = blocking(py, cfg.runs, progress, |on_run| {
-        run_experiment(cfg, options, on_run)
-    })?;
+        if python_policy && cfg.transport == arson_orchestrator::config::Transport::Inproc {
+            // Every decision takes the interpreter: one thread, not several waiting for it
+            // (the runs are the same on any number of threads).
+            match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                Ok(pool) => pool.install(|| run_experiment(cfg, options, on_run)),
+                Err(_) => run_experiment(cfg, options, on_run),
+            }
+        } else {
+            run_experiment(cfg, options, on_run)
+        }
+    });
+    if let Some(e) = crate::policy::take_failure() {
+        clear_interrupt();
+        return Err(e);
+    }
+    let result = result?;
     match result {
         Ok(r) => {
             if r.stopped.as_ref().is_some_and(|s| s.interrupted) {

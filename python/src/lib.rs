@@ -8,7 +8,9 @@
 //! words; long calls release the interpreter and answer Ctrl-C.
 
 mod experiment;
+mod observation;
 mod options;
+mod policy;
 mod stepper;
 
 use pyo3::create_exception;
@@ -42,11 +44,17 @@ fn policies() -> Vec<(&'static str, &'static str)> {
 #[pyfunction]
 fn agent_main(py: Python<'_>, argv: Vec<String>) -> u8 {
     let argv = argv.into_iter().map(Into::into).collect();
-    py.detach(|| arson_agents::process::entry::main_from(&[], argv))
+    policy::in_agent_process();
+    py.detach(|| arson_agents::process::entry::main_from(&[&policy::PYTHON], argv))
 }
 
 #[pymodule]
 fn _arson(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // ARSOn's policies and the one written in Python, before anything reads the registry.
+    arson_agents::policy::registry::install(&[&policy::PYTHON])
+        .map_err(|e| pyo3::exceptions::PyImportError::new_err(e.to_string()))?;
+    m.add("PROTOTYPE_VAR", policy::PROTOTYPE_VAR)?;
+    m.add_function(wrap_pyfunction!(policy::set_policy, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(policies, m)?)?;

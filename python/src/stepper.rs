@@ -7,8 +7,9 @@ use arson_orchestrator::config::{RunConfig, Transport};
 use arson_orchestrator::engine::stepped::{StepError, Stepped};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
+use pyo3::types::PyDict;
 
+use crate::observation::observation;
 use crate::options::{configured, refused};
 
 fn step_error(e: StepError) -> PyErr {
@@ -17,9 +18,6 @@ fn step_error(e: StepError) -> PyErr {
         e => PyValueError::new_err(e.to_string()),
     }
 }
-
-/// What a UAV sees (see [`Stepper::observe`]): belief, position, plans heard, action mask.
-type View<'py> = (Bound<'py, PyBytes>, u32, Vec<i64>, Bound<'py, PyBytes>);
 
 /// One world of an experiment's configuration, stepped turn by turn: `start(run)` draws run
 /// `run`'s world (the one `arson run` draws for it), `due()` says whose turn it is, `choose`
@@ -126,36 +124,14 @@ impl Stepper {
         self.world.due().map(|d| (d.uav, d.t_s))
     }
 
-    /// UAV `uav`'s view: `(belief, position, plans, mask)`. `belief`: its posterior per cell as
-    /// little-endian `f32` bytes, row by row (cell `b A + a`); `position`: its cell; `plans`:
-    /// per UAV, the first `claim_depth` cells of its last plan heard (-1: none, and its own
-    /// row); `mask`: one byte per cell, 1 for a cell worth flying to (not confirmed, prior
-    /// above 0).
-    fn observe<'py>(&self, py: Python<'py>, uav: u32) -> PyResult<View<'py>> {
+    /// UAV `uav`'s observation at `t_s` (a dict, see `observation`): during its turn, what its
+    /// policy would be shown.
+    fn observe<'py>(&self, py: Python<'py>, uav: u32, t_s: f64) -> PyResult<Bound<'py, PyDict>> {
         let agent = self
             .world
             .agent(uav)
             .ok_or_else(|| PyValueError::new_err(format!("no UAV {uav}")))?;
-        let belief = agent.belief();
-        let mut bytes = Vec::with_capacity(belief.cells() * 4);
-        for &p in belief.posteriors() {
-            bytes.extend_from_slice(&(p as f32).to_le_bytes());
-        }
-        let mask: Vec<u8> = (0..belief.cells() as u32)
-            .map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0))
-            .collect();
-        let plans = agent
-            .context()
-            .claims
-            .iter()
-            .map(|c| c.map_or(-1, i64::from))
-            .collect();
-        Ok((
-            PyBytes::new(py, &bytes),
-            agent.position(),
-            plans,
-            PyBytes::new(py, &mask),
-        ))
+        observation(py, &agent.context(), self.base.agents, t_s)
     }
 
     /// The route `policy` would fly from here for the UAV whose turn it is (see

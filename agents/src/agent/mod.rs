@@ -646,6 +646,7 @@ impl Agent {
             circle_m: self.config.circle_m,
             position: self.position,
             arrived: self.pending.is_some_and(|p| p.arrived),
+            t_s: self.pending.map_or(0.0, |p| p.t_s),
         }
     }
 

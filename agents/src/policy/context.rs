@@ -26,4 +26,7 @@ pub struct DecisionContext<'a> {
     pub position: u32,
     /// Whether the UAV has just arrived at a waypoint (false for the decision at `t = 0`).
     pub arrived: bool,
+    /// Simulation time of the decision, seconds. ARSOn's own policies do not read it (they
+    /// choose from the belief alone); a policy written in Python is shown it.
+    pub t_s: f64,
 }

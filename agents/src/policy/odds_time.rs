@@ -315,6 +315,7 @@ mod tests {
             circle_m: 100.0,
             position,
             arrived: true,
+            t_s: 0.0,
         };
         policy.choose(&ctx)
     }

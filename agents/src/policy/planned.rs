@@ -331,6 +331,7 @@ mod tests {
             circle_m: 100.0,
             position: 0,
             arrived: true,
+            t_s: 0.0,
         };
         let cells = [1, 22, 22];
         let l_max = g.l_max_m();
@@ -377,6 +378,7 @@ mod tests {
                 circle_m: 100.0,
                 position: 17,
                 arrived: true,
+                t_s: 0.0,
             };
             let mut scratch = Vec::new();
             let mut cells = Vec::new();
@@ -414,6 +416,7 @@ mod tests {
             circle_m: 100.0,
             position: 0,
             arrived: true,
+            t_s: 0.0,
         };
         let x = DVector::from_vec(vec![-0.5, -0.2, 3.49, 2.5, 1.51, 0.49, 9.0, -9.0]);
         let mut cells = Vec::new();
@@ -442,6 +445,7 @@ mod tests {
             circle_m: 100.0,
             position: 0,
             arrived: false,
+            t_s: 0.0,
         };
         let mut p = Planned::new(0, false, 3, 3, PsoParams::default());
         p.start_run(&RunInfo::seeded(11));

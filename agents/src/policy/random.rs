@@ -94,6 +94,7 @@ mod tests {
                 circle_m: 100.0,
                 position,
                 arrived: true,
+                t_s: 0.0,
             };
             for _ in 0..n {
                 walk.decide(&ctx, &mut route);
@@ -141,6 +142,7 @@ mod tests {
             circle_m: 100.0,
             position: 40,
             arrived: true,
+            t_s: 0.0,
         };
         let walk_of = |uav: u32, seed: u64| {
             let mut w = RandomWalk::new(uav);
@@ -194,6 +196,7 @@ mod tests {
             circle_m: 100.0,
             position: 0,
             arrived: true,
+            t_s: 0.0,
         };
         let mut walk = RandomWalk::new(0);
         walk.start_run(&RunInfo::seeded(3));

@@ -1,0 +1,66 @@
+//! What a UAV is shown in Python, by the environments and by a policy written in Python: one
+//! dict of numpy arrays, made in one place.
+//!
+//! - `belief`: its posterior per cell, `float32` of shape `(B, A)` (cell `b A + a`);
+//! - `position`: the cell it is at;
+//! - `t_s`: the simulated time, seconds (`float64`, shape `(1,)`);
+//! - `plans`: per UAV, the first waypoints of the last plan it heard from it, `int64` of shape
+//!   `(M, CLAIM_DEPTH)`, -1 where there is none (and its own row);
+//! - `action_mask`: `int8` per cell, 1 for a cell worth flying to (not confirmed, prior above 0).
+
+use arson_agents::policy::DecisionContext;
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyByteArray, PyDict};
+
+static FROMBUFFER: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+
+/// A writable numpy array of `dtype` over a copy of `bytes`, of `shape`.
+fn array<'py>(
+    py: Python<'py>,
+    bytes: &[u8],
+    dtype: &str,
+    shape: Option<(usize, usize)>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let frombuffer = FROMBUFFER.import(py, "numpy", "frombuffer")?;
+    let a = frombuffer.call1((PyByteArray::new(py, bytes), dtype))?;
+    match shape {
+        Some(shape) => a.call_method1("reshape", (shape,)),
+        None => Ok(a),
+    }
+}
+
+/// The observation of a UAV that sees `ctx` at `t_s`, among `agents` UAVs.
+pub(crate) fn observation<'py>(
+    py: Python<'py>,
+    ctx: &DecisionContext<'_>,
+    agents: u32,
+    t_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let belief = ctx.belief;
+    let cells = belief.cells();
+    let mut scratch = Vec::with_capacity(cells * 4);
+    for &p in belief.posteriors() {
+        scratch.extend_from_slice(&(p as f32).to_le_bytes());
+    }
+    let dict = PyDict::new(py);
+    let (a, b) = (ctx.grid.a as usize, ctx.grid.b as usize);
+    dict.set_item("belief", array(py, &scratch, "<f4", Some((b, a)))?)?;
+    dict.set_item("position", ctx.position)?;
+    dict.set_item("t_s", array(py, &t_s.to_le_bytes(), "<f8", None)?)?;
+    scratch.clear();
+    for claim in ctx.claims {
+        scratch.extend_from_slice(&claim.map_or(-1, i64::from).to_le_bytes());
+    }
+    let depth = ctx.claims.len() / agents.max(1) as usize;
+    dict.set_item(
+        "plans",
+        array(py, &scratch, "<i8", Some((agents as usize, depth)))?,
+    )?;
+    scratch.clear();
+    scratch.extend(
+        (0..cells as u32).map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0)),
+    );
+    dict.set_item("action_mask", array(py, &scratch, "i1", None)?)?;
+    Ok(dict)
+}
