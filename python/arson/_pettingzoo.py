@@ -86,9 +86,12 @@ class SearchAEC(_Spaces, AECEnv):
             return
         self._cumulative_rewards[agent] = 0.0
         elapsed, confirmed = self.world.act(self._index[agent], action)
+        # One info for every UAV: the step's (its "confirmed" are the acting UAV's, "uav").
+        info = self.world.info(confirmed)
+        info["uav"] = agent
         for a in self.agents:
             self.rewards[a] = -elapsed
-            self.infos[a] = self.world.info(confirmed if a == agent else ())
+            self.infos[a] = info
         if self.world.over:
             for a in self.agents:
                 self.terminations[a] = self.world.terminated

@@ -41,7 +41,7 @@ except ImportError as e:  # pragma: no cover - the message is the point
         "pip install 'arson[env]'"
     ) from e
 
-__all__ = ["SearchEnv", "aec_env", "parallel_env", "SearchWorld"]
+__all__ = ["SearchEnv", "VectorSearchEnv", "aec_env", "parallel_env", "SearchWorld"]
 
 
 class SearchWorld:
@@ -95,6 +95,7 @@ class SearchWorld:
         self.t_s = 0.0
         self.false_confirmations = set()
         self._fires = set(self._stepper.fires())
+        self.paths = [[0] for _ in range(self.agents)]
         due = self._stepper.due()
         if due is not None:
             self.t_s = due[1]
@@ -112,6 +113,7 @@ class SearchWorld:
         seconds until the next decision (or the end) and the cells the decision confirmed."""
         t0 = self.t_s
         self._stepper.choose(int(action))
+        self.paths[uav].append(int(action))
         confirmed = self._stepper.confirmed(uav)
         self.false_confirmations.update(c for c in confirmed if c not in self._fires)
         due = self._stepper.due()
@@ -152,20 +154,12 @@ class SearchWorld:
         return self.record is not None and self.record["censored"]
 
     def render(self):
-        """The belief of the UAV whose turn it is (or UAV 0) as an RGB image, each cell 8
-        pixels: white for 0, red for 1; UAVs' cells blue, fires confirmed green."""
-        a, b = self.grid
+        """The project's picture of the run so far (``arson plot-run``'s): the belief of the
+        UAV whose turn it is (or UAV 0), every UAV's waypoints, the fires and the cells that
+        UAV confirmed; an RGB array of shape ``(height, width, 3)``."""
         uav = self.due() or 0
-        obs = self.observe(uav)
-        p = obs["belief"]
-        img = np.empty((b, a, 3), dtype=np.uint8)
-        img[..., 0] = 255
-        img[..., 1] = (255 * (1 - p)).astype(np.uint8)
-        img[..., 2] = (255 * (1 - p)).astype(np.uint8)
-        for u in range(self.agents):
-            cell = self.observe(u)["position"]
-            img[cell // a, cell % a] = (40, 80, 220)
-        return np.kron(img, np.ones((8, 8, 1), dtype=np.uint8))
+        w, h, rgb = self._stepper.render(uav, self.paths, self.t_s)
+        return np.frombuffer(rgb, dtype=np.uint8).reshape(h, w, 3)
 
 
 class SearchEnv(gymnasium.Env):
@@ -226,10 +220,6 @@ def _register():
 _register()
 
 
-def _agent_names(m):
-    return [f"uav_{i}" for i in range(m)]
-
-
 def aec_env(agents=1, render_mode=None, **options):
     """M UAVs searching, one decision at a time in simulated time (PettingZoo AEC)."""
     from arson._pettingzoo import SearchAEC
@@ -244,3 +234,55 @@ def parallel_env(agents=1, render_mode=None, **options):
 
     return SearchParallel(SearchWorld(agents=agents, **options), render_mode)
 
+
+
+class VectorSearchEnv(gymnasium.vector.VectorEnv):
+    """``num_envs`` one-UAV searches stepped together in Rust (a Gymnasium ``VectorEnv``):
+    each step takes one cell per env and gives every observation field stacked over the envs.
+    Env ``i``'s episode ``k`` is run ``k * num_envs + i`` of the experiment, so the envs go
+    through ``arson run``'s runs in order. An env whose episode ended is reset by the next
+    step (Gymnasium's next-step autoreset: that step's action for it is not used, its reward
+    is 0). ``infos["search_time_s"]`` holds an ended episode's search time (NaN otherwise),
+    ``infos["run"]`` each env's run."""
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs=1, **options):
+        self._worlds = _arson.VectorStepper(num_envs, **options)
+        probe = SearchWorld(**options)
+        self.num_envs = num_envs
+        self.single_observation_space = probe.observation_space()
+        self.single_action_space = probe.action_space()
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, num_envs
+        )
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+        self.render_mode = None
+
+    def _infos(self, search_time_s, run):
+        ended = ~np.isnan(search_time_s)
+        return {
+            "search_time_s": search_time_s,
+            "_search_time_s": ended,
+            "run": run,
+            "_run": np.ones(self.num_envs, dtype=bool),
+        }
+
+    def reset(self, *, seed=None, options=None):
+        if options:
+            raise _arson.ConfigError(
+                f"options = {options!r}: VectorSearchEnv.reset takes only a seed"
+            )
+        if isinstance(seed, (list, tuple)):
+            raise _arson.ConfigError(
+                "seed: one seed for the whole vector (env i runs the experiment's runs i, "
+                "i + num_envs, ...)"
+            )
+        super().reset(seed=seed)
+        obs, _, _, _, times, run = self._worlds.reset(seed)
+        return obs, self._infos(times, run)
+
+    def step(self, actions):
+        actions = np.ascontiguousarray(actions, dtype="<i8").reshape(self.num_envs)
+        obs, rewards, terminated, truncated, times, run = self._worlds.step(actions.tobytes())
+        return obs, rewards, terminated, truncated, self._infos(times, run)

@@ -12,6 +12,7 @@ mod observation;
 mod options;
 mod policy;
 mod stepper;
+mod vector;
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -66,5 +67,6 @@ fn _arson(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::compare, m)?)?;
     m.add_class::<experiment::Experiment>()?;
     m.add_class::<stepper::Stepper>()?;
+    m.add_class::<vector::VectorStepper>()?;
     Ok(())
 }

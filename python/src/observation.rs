@@ -30,6 +30,53 @@ fn array<'py>(
     }
 }
 
+/// Observations as bytes, UAV after UAV: the arrays of [`observation`] (or of many, stacked).
+#[derive(Debug, Default)]
+pub(crate) struct Buffers {
+    /// `float32` posteriors.
+    pub(crate) belief: Vec<u8>,
+    /// `int64` plans heard.
+    pub(crate) plans: Vec<u8>,
+    /// `int8` action mask.
+    pub(crate) mask: Vec<u8>,
+}
+
+impl Buffers {
+    /// Empties them, keeping their memory.
+    pub(crate) fn clear(&mut self) {
+        self.belief.clear();
+        self.plans.clear();
+        self.mask.clear();
+    }
+
+    /// Appends what a UAV that sees `ctx` is shown.
+    pub(crate) fn push(&mut self, ctx: &DecisionContext<'_>) {
+        let belief = ctx.belief;
+        for &p in belief.posteriors() {
+            self.belief.extend_from_slice(&(p as f32).to_le_bytes());
+        }
+        for claim in ctx.claims {
+            self.plans
+                .extend_from_slice(&claim.map_or(-1, i64::from).to_le_bytes());
+        }
+        self.mask.extend(
+            (0..belief.cells() as u32)
+                .map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0)),
+        );
+    }
+}
+
+/// A numpy array of `dtype` over a copy of `bytes`, of `shape`.
+pub(crate) fn numpy<'py>(
+    py: Python<'py>,
+    bytes: &[u8],
+    dtype: &str,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = array(py, bytes, dtype, None)?;
+    a.call_method1("reshape", (pyo3::types::PyTuple::new(py, shape)?,))
+}
+
 /// The observation of a UAV that sees `ctx` at `t_s`, among `agents` UAVs.
 pub(crate) fn observation<'py>(
     py: Python<'py>,
@@ -37,30 +84,18 @@ pub(crate) fn observation<'py>(
     agents: u32,
     t_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let belief = ctx.belief;
-    let cells = belief.cells();
-    let mut scratch = Vec::with_capacity(cells * 4);
-    for &p in belief.posteriors() {
-        scratch.extend_from_slice(&(p as f32).to_le_bytes());
-    }
+    let mut buffers = Buffers::default();
+    buffers.push(ctx);
     let dict = PyDict::new(py);
     let (a, b) = (ctx.grid.a as usize, ctx.grid.b as usize);
-    dict.set_item("belief", array(py, &scratch, "<f4", Some((b, a)))?)?;
+    let depth = ctx.claims.len() / agents.max(1) as usize;
+    dict.set_item("belief", array(py, &buffers.belief, "<f4", Some((b, a)))?)?;
     dict.set_item("position", ctx.position)?;
     dict.set_item("t_s", array(py, &t_s.to_le_bytes(), "<f8", None)?)?;
-    scratch.clear();
-    for claim in ctx.claims {
-        scratch.extend_from_slice(&claim.map_or(-1, i64::from).to_le_bytes());
-    }
-    let depth = ctx.claims.len() / agents.max(1) as usize;
     dict.set_item(
         "plans",
-        array(py, &scratch, "<i8", Some((agents as usize, depth)))?,
+        array(py, &buffers.plans, "<i8", Some((agents as usize, depth)))?,
     )?;
-    scratch.clear();
-    scratch.extend(
-        (0..cells as u32).map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0)),
-    );
-    dict.set_item("action_mask", array(py, &scratch, "i1", None)?)?;
+    dict.set_item("action_mask", array(py, &buffers.mask, "i1", None)?)?;
     Ok(dict)
 }

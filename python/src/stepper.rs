@@ -3,20 +3,44 @@
 
 use arson_agents::policy::odds_time::CLAIM_DEPTH;
 use arson_agents::policy::{Policy, registry};
+use arson_lab::figures::common::svg_to_rgb;
+use arson_lab::figures::run::{RunPicture, run_picture_svg};
 use arson_orchestrator::config::{RunConfig, Transport};
 use arson_orchestrator::engine::stepped::{StepError, Stepped};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use crate::observation::observation;
 use crate::options::{configured, refused};
 
-fn step_error(e: StepError) -> PyErr {
+pub(crate) fn step_error(e: StepError) -> PyErr {
     match e {
         StepError::Engine(e) => PyRuntimeError::new_err(e.to_string()),
         e => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// The validated configuration of an environment's options: in-process unless told otherwise,
+/// and then refused.
+pub(crate) fn in_process(
+    py: Python<'_>,
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> PyResult<RunConfig> {
+    let with = PyDict::new(py);
+    with.set_item("transport", "inproc")?;
+    if let Some(k) = kwargs {
+        with.update(k.as_mapping())?;
+    }
+    let (cfg, _) = configured(py, Some(&with))?;
+    if cfg.transport != Transport::Inproc {
+        return Err(refused(format!(
+            "transport = {}: an environment steps the in-process engine (inproc); run agent \
+             processes with arson.run",
+            cfg.transport.name()
+        )));
+    }
+    Ok(cfg)
 }
 
 /// One world of an experiment's configuration, stepped turn by turn: `start(run)` draws run
@@ -45,20 +69,7 @@ impl Stepper {
     #[new]
     #[pyo3(signature = (**kwargs))]
     fn new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        // In-process unless told otherwise (and then refused below).
-        let with = PyDict::new(py);
-        with.set_item("transport", "inproc")?;
-        if let Some(k) = kwargs {
-            with.update(k.as_mapping())?;
-        }
-        let (cfg, _) = configured(py, Some(&with))?;
-        if cfg.transport != Transport::Inproc {
-            return Err(refused(format!(
-                "transport = {}: an environment steps the in-process engine (inproc); run agent \
-                 processes with arson.run",
-                cfg.transport.name()
-            )));
-        }
+        let cfg = in_process(py, kwargs)?;
         Ok(Self {
             world: Stepped::new(cfg.clone()),
             base: cfg,
@@ -160,6 +171,44 @@ impl Stepper {
             _ => vec![cell],
         };
         self.world.choose(&route).map_err(step_error)
+    }
+
+    /// The project's picture of the run so far (`arson plot-run`'s) as `(width, height, RGB
+    /// bytes)`: UAV `uav`'s belief, every UAV's waypoints in `paths` (cells, in order), the
+    /// fires and the cells that UAV has confirmed.
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        uav: u32,
+        paths: Vec<Vec<u32>>,
+        t_s: f64,
+    ) -> PyResult<(u32, u32, Bound<'py, PyBytes>)> {
+        let agent = self
+            .world
+            .agent(uav)
+            .ok_or_else(|| PyValueError::new_err(format!("no UAV {uav}")))?;
+        let grid = agent.config().grid;
+        let belief = agent.belief();
+        let one_based = |cells: &[u32]| cells.iter().map(|&c| grid.one_based(c)).collect();
+        let confirmed: Vec<u32> = (0..belief.cells() as u32)
+            .filter(|&c| belief.is_confirmed(c))
+            .collect();
+        let pic = RunPicture {
+            title: format!(
+                "run {}, t = {t_s:.0} s: UAV {uav}'s belief",
+                self.world.run()
+            ),
+            grid: [grid.a, grid.b],
+            prior: self.base.sensor.prior,
+            posterior: belief.posteriors().to_vec(),
+            paths: paths.iter().map(|p| one_based(p)).collect(),
+            fires: one_based(self.world.fires()),
+            confirmed: one_based(&confirmed),
+        };
+        drop(agent);
+        let svg = run_picture_svg(&pic).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let (w, h, rgb) = svg_to_rgb(&svg).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((w, h, PyBytes::new(py, &rgb)))
     }
 
     /// The cells UAV `uav`'s last decision confirmed.

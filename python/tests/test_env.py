@@ -2,12 +2,16 @@
 stepping the environments."""
 
 import json
+import os
+import sys
 
 import numpy as np
 import pytest
 
 gymnasium = pytest.importorskip("gymnasium")
 pettingzoo = pytest.importorskip("pettingzoo")
+
+sys.path.insert(0, os.path.dirname(__file__))
 
 import arson.env  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
@@ -87,3 +91,45 @@ def test_bad_options_and_actions_are_refused_with_their_words():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="a cell from 0 to 15"):
         env.step(16)
+
+
+def test_the_vector_env_steps_the_engines_runs_in_order(cli):
+    n, seed = 4, 2
+    want = json.loads(cli("run", "--json", "--policy=greedy", "--runs=12", f"--seed={seed}",
+                          "--grid=6x5", "--agents=1"))["runs"]
+    venv = arson.env.VectorSearchEnv(num_envs=n, grid="6x5")
+    assert venv.observation_space["belief"].shape == (n, 5, 6)
+    obs, infos = venv.reset(seed=seed)
+    assert obs in venv.observation_space
+    # The vector's env i, stepped with the engine's own greedy (a Python greedy: SPEC's), ends
+    # its episodes with the search times of runs i, i + n, ...
+    import pypolicies
+
+    policy = pypolicies.Greedy()
+    ended = {}
+    returns = np.zeros(n)
+    while not all(run in ended for run in range(12)):
+        actions = np.array([policy.decide({k: v[i] for k, v in obs.items()}) for i in range(n)])
+        obs, rewards, terminated, truncated, infos = venv.step(actions)
+        returns += rewards
+        for i in np.flatnonzero(terminated | truncated):
+            ended[int(infos["run"][i])] = (infos["search_time_s"][i], returns[i])
+            returns[i] = 0.0
+    for run in range(12):
+        assert ended[run][0] == want[run]["search_time_s"], run
+        assert ended[run][1] == pytest.approx(-want[run]["search_time_s"], abs=1e-6)
+
+
+def test_render_draws_the_projects_picture_of_the_run():
+    env = arson.env.SearchEnv(grid="8x6", render_mode="rgb_array")
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(env.suggest("greedy"))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.shape[0] > 100 and frame.shape[1] > 100
+    # Not a blank page: the belief map and the path are drawn.
+    assert (frame < 250).any(axis=2).mean() > 0.05
+    aec = arson.env.aec_env(agents=2, grid="5x5", render_mode="rgb_array")
+    aec.reset(seed=0)
+    assert aec.render().shape[2] == 3

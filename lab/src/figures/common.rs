@@ -130,21 +130,45 @@ fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
 pub fn svg_to_png(svg: &Path, png: &Path) -> Result<(), FigureError> {
     let e = err(png);
     let tree = svg_tree(svg, png)?;
+    let pixmap = rasterize(&tree, 2.0).map_err(&e)?;
+    pixmap.save_png(png).map_err(|x| e(x.to_string()))
+}
+
+/// `tree` drawn on white at `scale` times its size.
+fn rasterize(tree: &resvg::usvg::Tree, scale: f32) -> Result<resvg::tiny_skia::Pixmap, String> {
     let size = tree.size().to_int_size();
-    let scale = 2.0;
     let (w, h) = (
         (size.width() as f32 * scale) as u32,
         (size.height() as f32 * scale) as u32,
     );
     let mut pixmap =
-        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| e(format!("cannot allocate {w}x{h}")))?;
+        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("cannot allocate {w}x{h}"))?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
     resvg::render(
-        &tree,
+        tree,
         resvg::tiny_skia::Transform::from_scale(scale, scale),
         &mut pixmap.as_mut(),
     );
-    pixmap.save_png(png).map_err(|x| e(x.to_string()))
+    Ok(pixmap)
+}
+
+/// The SVG figure `text` as pixels at its own size: `(width, height, RGB bytes row by row)`
+/// (what an environment's `render()` returns).
+pub fn svg_to_rgb(text: &str) -> Result<(u32, u32, Vec<u8>), FigureError> {
+    let e = err(Path::new("the rendered picture"));
+    let options = resvg::usvg::Options {
+        fontdb: font_db(),
+        ..resvg::usvg::Options::default()
+    };
+    let tree = resvg::usvg::Tree::from_str(text, &options).map_err(|x| e(x.to_string()))?;
+    let pixmap = rasterize(&tree, 1.0).map_err(&e)?;
+    // Drawn on white: every pixel is opaque, so the premultiplied colour is the colour.
+    let rgb = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    Ok((pixmap.width(), pixmap.height(), rgb))
 }
 
 /// A file format for figures.

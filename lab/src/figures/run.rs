@@ -90,28 +90,43 @@ const FALSE_CONFIRMATION: RGBColor = RGBColor(197, 27, 125);
 /// Draws a traced run to `path`: the belief map, the paths, the marks, then the side panel's
 /// colour bar and legend.
 pub fn run_picture(path: &Path, pic: &RunPicture) -> Result<(), FigureError> {
+    let svg = draw_run(pic, path)?;
+    std::fs::write(path, svg).map_err(|x| super::common::err(path)(x.to_string()))
+}
+
+/// [`run_picture`] as SVG text (an environment's `render()` rasterises it).
+pub fn run_picture_svg(pic: &RunPicture) -> Result<String, FigureError> {
+    draw_run(pic, Path::new("the run picture"))
+}
+
+/// The SVG text of `pic`; errors name `path`.
+fn draw_run(pic: &RunPicture, path: &Path) -> Result<String, FigureError> {
     let e = draw_err(path);
     let [a, b] = pic.grid;
     let cell_px = (640 / a.max(b)).clamp(4, 80);
     let side = 230;
     let (w, h) = (a * cell_px + 70, b * cell_px + 80);
-    let root = SVGBackend::new(path, (w + side, h.max(420))).into_drawing_area();
-    root.fill(&WHITE).map_err(&e)?;
-    let root = root.titled(&pic.title, ("sans-serif", 18)).map_err(&e)?;
-    let (map, panel) = root.split_horizontally(w);
-    let mut chart = ChartBuilder::on(&map)
-        .margin(10)
-        .x_label_area_size(34)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.5f64..f64::from(a) + 0.5, 0.5f64..f64::from(b) + 0.5)
-        .map_err(&e)?;
-    draw_belief(&mut chart, pic).map_err(&e)?;
-    draw_paths(&mut chart, pic).map_err(&e)?;
-    let mark = (cell_px / 4).max(3);
-    draw_marks(&mut chart, pic, mark).map_err(&e)?;
-    draw_colour_bar(&panel, pic.prior).map_err(&e)?;
-    draw_legend(&panel, pic.paths.len()).map_err(&e)?;
-    root.present().map_err(&e)
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w + side, h.max(420))).into_drawing_area();
+        root.fill(&WHITE).map_err(&e)?;
+        let root = root.titled(&pic.title, ("sans-serif", 18)).map_err(&e)?;
+        let (map, panel) = root.split_horizontally(w);
+        let mut chart = ChartBuilder::on(&map)
+            .margin(10)
+            .x_label_area_size(34)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.5f64..f64::from(a) + 0.5, 0.5f64..f64::from(b) + 0.5)
+            .map_err(&e)?;
+        draw_belief(&mut chart, pic).map_err(&e)?;
+        draw_paths(&mut chart, pic).map_err(&e)?;
+        let mark = (cell_px / 4).max(3);
+        draw_marks(&mut chart, pic, mark).map_err(&e)?;
+        draw_colour_bar(&panel, pic.prior).map_err(&e)?;
+        draw_legend(&panel, pic.paths.len()).map_err(&e)?;
+        root.present().map_err(&e)?;
+    }
+    Ok(svg)
 }
 
 /// The axes and the final belief, a cell a rectangle.
