@@ -1,6 +1,6 @@
 //! `arson coverage`: plans deterministic coverage (thesis chapter 3) and prints its certificate.
 
-use std::io::Write as _;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,7 +10,7 @@ use clap::Args;
 use arson_coverage::hex::HexGrid;
 use arson_coverage::{Method, plan};
 
-use crate::refuse::refuse;
+use crate::refuse::{Stop, exit_of, refuse};
 
 /// Options of `arson coverage`.
 #[derive(Debug, Args)]
@@ -197,12 +197,18 @@ pub const MAX_UAVS: u32 = 100_000;
 
 /// Runs `arson coverage`.
 pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> {
+    exit_of(coverage_to(args, &mut std::io::stdout().lock()))
+}
+
+/// `arson coverage` (not `--area-file`) with its report written to `out` (for a program
+/// embedding ARSOn, the Python package): the exit code, or why it did not run.
+pub fn coverage_to(args: &CoverageArgs, out: &mut dyn Write) -> Result<ExitCode, Stop> {
     if args.coordinates != "wgs84" {
-        return Ok(refuse(&"--coordinates is for --area-file"));
+        return Err(Stop::refused("--coordinates is for --area-file"));
     }
     let export_opts = match crate::export::export_options(args.altitude_m, args.speed) {
         Ok(e) => e,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let frame = match args
         .origin
@@ -211,20 +217,20 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
         .transpose()
     {
         Ok(f) => f,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     if args.export.is_some() && frame.is_none() {
-        return Ok(refuse(
-            &"--export of a rectangle needs --origin LAT,LON[,ALT]: where its corner 0,0 is",
+        return Err(Stop::refused(
+            "--export of a rectangle needs --origin LAT,LON[,ALT]: where its corner 0,0 is",
         ));
     }
     let req = match validate(args) {
         Ok(r) => r,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let built = match plan(req.grid, req.uavs, req.method) {
         Ok(p) => p,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let cert = built.certificate();
     let g = req.grid;
@@ -265,7 +271,6 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
     }
     let makespan_m = cert.makespan_edges as f64 * g.dx_m();
     let makespan_s = export_opts.speed_mps.map(|v| makespan_m / v);
-    let mut out = std::io::stdout().lock();
     if args.json {
         let mut v = serde_json::to_value(&cert)?;
         v["makespan_m"] = makespan_m.into();
@@ -279,7 +284,7 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
         v["overlap_ratio"] = g.overlap_ratio().into();
         v["area_m"] = serde_json::json!([req.area_m.0, req.area_m.1]);
         v["arson"] = crate::build_info::provenance();
-        serde_json::to_writer(&mut out, &v)?;
+        serde_json::to_writer(&mut *out, &v)?;
         writeln!(out)?;
     } else {
         let (lx, ly) = g.covered_m();
@@ -326,7 +331,7 @@ pub(crate) fn coverage_command(args: &CoverageArgs) -> anyhow::Result<ExitCode> 
             check.farthest_m / g.r_m
         )?;
         crate::export::print_verdict(
-            &mut out,
+            out,
             cert.valid,
             "valid: every path closed at the depot, every step one edge, every point visited",
             &cert.violations,

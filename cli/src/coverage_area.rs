@@ -16,7 +16,7 @@ use arson_field::mission::MissionPlan;
 
 use crate::coverage::CoverageArgs;
 use crate::export::{Export, export, export_options, numbers, parse_origin};
-use crate::refuse::refuse;
+use crate::refuse::{Stop, exit_of};
 
 /// Widest area the local frame is used for, metres (the plane's distortion grows with the cube
 /// of the distance from the origin: docs/FIELD.md).
@@ -160,23 +160,33 @@ fn depot_m(
 /// Runs `arson coverage --area-file`: the options and the area checked, the plan made and
 /// certified, then its outputs (`--csv`, `--svg`, `--export`) and its report.
 pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<ExitCode> {
+    exit_of(area_to(args, file, &mut std::io::stdout().lock()))
+}
+
+/// `arson coverage --area-file FILE` with its report written to `out` (for a program
+/// embedding ARSOn, the Python package): the exit code, or why it did not run.
+pub fn area_to(
+    args: &CoverageArgs,
+    file: &Path,
+    out: &mut dyn std::io::Write,
+) -> Result<ExitCode, Stop> {
     let opts = match AreaOptions::parse(args) {
         Ok(o) => o,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let (area, frame) = match read_area(file, &opts) {
         Ok(a) => a,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let planned = depot_m(args, &opts, frame.as_ref()).and_then(|depot| {
         plan_area(&area, opts.r_m, depot, opts.uavs, opts.method).map_err(|e| e.to_string())
     });
     let plan = match planned {
         Ok(p) => p,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     if plan.points.len() < opts.uavs as usize {
-        return Ok(refuse(&format!(
+        return Err(Stop::refused(format!(
             "--uavs {} is invalid: more UAVs than the area's {} observation points (at most {})",
             opts.uavs,
             plan.points.len(),
@@ -184,8 +194,8 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         )));
     }
     if args.export.is_some() && frame.is_none() {
-        return Ok(refuse(
-            &"--export of an area in metres needs --origin LAT,LON[,ALT] (where its 0,0 is)",
+        return Err(Stop::refused(
+            "--export of an area in metres needs --origin LAT,LON[,ALT] (where its 0,0 is)",
         ));
     }
     let cert = plan.certificate(&area);
@@ -222,11 +232,10 @@ pub(crate) fn area_command(args: &CoverageArgs, file: &Path) -> anyhow::Result<E
         makespan_s,
         exported: &exported,
     };
-    let mut out = std::io::stdout().lock();
     if args.json {
-        report.json(&mut out)?;
+        report.json(out)?;
     } else {
-        report.text(&mut out)?;
+        report.text(out)?;
     }
     Ok(if cert.verdict.valid {
         ExitCode::SUCCESS
@@ -250,7 +259,7 @@ struct Report<'a> {
 
 impl Report<'_> {
     /// The certificate as one JSON object (`--json`).
-    fn json(&self, out: &mut impl std::io::Write) -> anyhow::Result<()> {
+    fn json(&self, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
         let mut v = serde_json::to_value(self.cert)?;
         v["area_file"] = self.file.display().to_string().into();
         v["coordinates"] = self.args.coordinates.clone().into();
@@ -268,7 +277,7 @@ impl Report<'_> {
     }
 
     /// The certificate in words.
-    fn text(&self, out: &mut impl std::io::Write) -> anyhow::Result<()> {
+    fn text(&self, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
         let (cert, r_m) = (self.cert, self.opts.r_m);
         let origin = self.frame.map_or("no geographic origin".to_string(), |f| {
             let o = f.origin();

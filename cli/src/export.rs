@@ -94,7 +94,7 @@ pub(crate) fn rectangle(lx_m: f64, ly_m: f64) -> MultiPolygon<f64> {
 
 /// Prints the validator's verdict (`valid_line`, or each violation) and where the missions went.
 pub(crate) fn print_verdict(
-    out: &mut impl std::io::Write,
+    out: &mut dyn std::io::Write,
     valid: bool,
     valid_line: &str,
     violations: &[String],

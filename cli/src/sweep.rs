@@ -24,19 +24,25 @@ use arson_lab::sweep::store::{
 use arson_lab::sweep::{Overrides, Sweep, parse_shard};
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
-use arson_orchestrator::experiment::{run_inproc_reporting, run_ipc};
+use arson_orchestrator::experiment::{run_inproc_interruptible, run_ipc};
 
-use crate::refuse::refuse;
+use crate::refuse::{Stop, exit_of, refuse};
 
 /// Runs `arson sweep`.
 pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Result<ExitCode> {
+    exit_of(run_sweep(args, ui).map(|()| ExitCode::SUCCESS))
+}
+
+/// `arson sweep` (for a program embedding ARSOn, the Python package): runs the sweep of
+/// `args` into its output folder, or says why not.
+pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
     let transport = match args.transport.as_deref() {
         None => None,
         Some("inproc") => Some(Transport::Inproc),
         Some("ipc") => Some(Transport::Ipc),
         Some("zenoh") => Some(Transport::Zenoh),
         Some(other) => {
-            return Ok(refuse(&format!(
+            return Err(Stop::refused(format!(
                 "invalid transport = {other:?}: ipc, zenoh or inproc"
             )));
         }
@@ -48,30 +54,30 @@ pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Res
     };
     let sweep = match Sweep::from_file(&args.file, transport, &overrides) {
         Ok(s) => s,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let (shard, shards) = match args.shard.as_deref().map(parse_shard).transpose() {
         Ok(s) => s.unwrap_or((0, 1)),
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     let references = match read_references(&args.reference) {
         Ok(r) => r,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     if args.dry_run {
         print_jobs(&sweep, shard, shards);
-        return Ok(ExitCode::SUCCESS);
+        return Ok(());
     }
     let Some(out) = &args.out else {
-        return Ok(refuse(&"--out DIR is required to run a sweep"));
+        return Err(Stop::refused("--out DIR is required to run a sweep"));
     };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let done = match completed(out, &sweep) {
         Ok(d) => d,
-        Err(e) => return Ok(refuse(&e)),
+        Err(e) => return Err(Stop::refused(e)),
     };
     if !done.is_empty() && !args.resume {
-        return Ok(refuse(&format!(
+        return Err(Stop::refused(format!(
             "{} already holds {} finished job(s) of this sweep: add --resume to complete it, or use another --out",
             out.display(),
             done.len()
@@ -136,7 +142,7 @@ pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Res
         "wall_s": clock.elapsed().as_secs_f64(),
         "machine": machine(),
     });
-    write_manifest(out, &manifest)?;
+    write_manifest(out, &manifest).context("writing the manifest")?;
     eprintln!(
         "sweep: ran {} job(s), {} runs in {:.2} s; {} of {} jobs complete in {}",
         todo.len(),
@@ -146,7 +152,7 @@ pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Res
         sweep.jobs.len(),
         out.display()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 /// The runs of one job on the engine its configuration names (its agents from `--agent-bin`
@@ -158,15 +164,16 @@ fn run_job(
     on_run: &(dyn Fn() + Sync),
     bar: &indicatif::ProgressBar,
 ) -> anyhow::Result<Vec<arson_orchestrator::scoring::RunRecord>> {
-    Ok(match job.config.transport {
+    let (runs, stopped) = match job.config.transport {
         Transport::Inproc => {
-            run_inproc_reporting(&job.config, on_run).context("in-process engine")?
+            run_inproc_interruptible(&job.config, on_run).context("in-process engine")?
         }
         Transport::Ipc | Transport::Zenoh => {
-            let options = IpcOptions::new(
-                AgentCommand::resolve(args.agent_bin.clone()),
-                job.config.agents,
-            );
+            let agent = args
+                .agent_command
+                .clone()
+                .unwrap_or_else(|| AgentCommand::resolve(args.agent_bin.clone()));
+            let options = IpcOptions::new(agent, job.config.agents);
             let (runs, incidents, stopped) = run_ipc(&job.config, &options, on_run)
                 .with_context(|| format!("job {}", job.id))?;
             for i in &incidents {
@@ -179,19 +186,20 @@ fn run_job(
                     i.incident.detail
                 );
             }
-            if let Some(stop) = stopped {
-                bar.finish_and_clear();
-                anyhow::bail!(
-                    "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
-                     `--resume` completes the sweep)",
-                    job.id,
-                    stop.run,
-                    stop.reason
-                );
-            }
-            runs
+            (runs, stopped)
         }
-    })
+    };
+    if let Some(stop) = stopped {
+        bar.finish_and_clear();
+        anyhow::bail!(
+            "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
+             `--resume` completes the sweep)",
+            job.id,
+            stop.run,
+            stop.reason
+        );
+    }
+    Ok(runs)
 }
 
 /// Runs `arson merge`.
@@ -406,6 +414,10 @@ pub struct SweepArgs {
     /// Agent program for ipc jobs (as for `arson run`).
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
+    /// The agent program with its leading arguments, over --agent-bin (a program embedding
+    /// ARSOn whose agents are itself, the Python package's `python -m arson.agent`).
+    #[arg(skip)]
+    pub agent_command: Option<AgentCommand>,
     /// An extra line for the mean plot: LABEL=FILE.csv, x in the first column and the mean search
     /// time in seconds in a column `mean_s` (repeatable).
     #[arg(long, value_name = "LABEL=FILE.csv")]

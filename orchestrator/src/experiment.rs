@@ -256,7 +256,7 @@ pub fn clear_interrupt() {
 
 /// [`run_inproc_reporting`], starting no more runs once [`interrupt`] is called: the runs
 /// before the first one not finished, and the stop.
-fn run_inproc_interruptible(
+pub fn run_inproc_interruptible(
     cfg: &RunConfig,
     on_run: OnRun<'_>,
 ) -> Result<(Vec<RunRecord>, Option<Stopped>), InprocError> {

@@ -13,6 +13,8 @@ iceoryx2 or Zenoh), with the options of ``arson run`` in snake case::
 :class:`ConfigError` (a ``ValueError``) with the command line's words.
 """
 
+import json
+
 from arson import _arson
 from arson._arson import ConfigError
 from arson._progress import reporter as _reporter
@@ -24,9 +26,12 @@ __all__ = [
     "bound",
     "check",
     "compare",
+    "coverage",
     "option_names",
     "policies",
     "run",
+    "sweep",
+    "SweepResult",
     "version",
 ]
 
@@ -130,6 +135,14 @@ def run(*, progress=False, **options):
             close()
 
 
+def coverage(**options):
+    """Plans deterministic coverage (thesis chapter 3, ``arson coverage --json``): options
+    in snake case, ``hex="12x9"`` or ``area="2000x1500", radius=60`` or ``area_file=...``,
+    ``uavs=3``, ``method=...``, ``svg=...``, ``csv=...``, ``export=..., origin=...``. Returns
+    the JSON report as a dict: the certificate (``valid``, ``paths``, ...) and its checks."""
+    return _arson.coverage(**options)
+
+
 def bound(**options):
     """The lower bound on the mean search time of any policy that acts on the evidence, for
     the options (``arson bound --json``), as a dict (``bound_s``, ``se_s``, ...)."""
@@ -145,3 +158,58 @@ def compare(a, b, *, progress=False, **options):
         return _arson.compare(a, b, progress=update, **options)
     finally:
         close()
+
+
+class SweepResult:
+    """What :func:`sweep` wrote: the folder ``out`` (what ``arson sweep --out`` writes) with
+    its ``manifest`` (a dict), its tables as ``pandas`` DataFrames (:meth:`summary`,
+    :meth:`runs`, :meth:`baselines`) and its ``figures`` (paths)."""
+
+    def __init__(self, out):
+        import pathlib
+
+        self.out = pathlib.Path(out)
+        with open(self.out / "manifest.json", encoding="utf-8") as f:
+            self.manifest = json.load(f)
+        self.figures = [self.out / p for p in self.manifest.get("figures", [])]
+
+    def _table(self, name):
+        try:
+            import pandas as pd
+        except ImportError as e:
+            raise ImportError(f"the sweep's {name}.csv as a DataFrame needs pandas") from e
+        return pd.read_csv(self.out / f"{name}.csv")
+
+    def summary(self):
+        """One row per job: the policy, the axes' values, the mean search time and its
+        interval, ..."""
+        return self._table("summary")
+
+    def runs(self):
+        """One row per run of every job."""
+        return self._table("runs")
+
+    def baselines(self):
+        """Per cell of the axes: the psychic time and the lower bound."""
+        return self._table("baselines")
+
+    def __repr__(self):
+        return f"SweepResult({str(self.out)!r}, {self.manifest.get('jobs_in_folder')} jobs)"
+
+
+def sweep(sweep, out, *, runs=None, seed=None, transport=None, resume=False, shard=None,
+          set=None):
+    """Runs a sweep (``arson sweep``) into the folder ``out``: ``sweep`` is a sweep file's
+    path, or the same as a dict (``{"runs": 100, "policies": [...], "base": {...},
+    "axes": {...}}``, written to ``out/sweep.toml``). ``runs``, ``seed``, ``transport``,
+    ``resume``, ``shard`` (``"0/4"``) and ``set`` (``["grid=10x10"]``) are ``arson sweep``'s
+    options. Returns a :class:`SweepResult`."""
+    import os
+
+    if isinstance(sweep, dict):
+        _arson.sweep(os.fspath(out), spec=sweep, runs=runs, seed=seed, transport=transport,
+                     resume=resume, shard=shard, set=list(set or []))
+    else:
+        _arson.sweep(os.fspath(out), file=os.fspath(sweep), runs=runs, seed=seed,
+                     transport=transport, resume=resume, shard=shard, set=list(set or []))
+    return SweepResult(out)

@@ -25,7 +25,7 @@ const POLL: Duration = Duration::from_millis(50);
 /// `progress(done, total)` (when given) and looks for Ctrl-C every [`POLL`]. On Ctrl-C (or an
 /// exception of `progress`) the experiment is interrupted, waited for and the exception
 /// raised.
-fn blocking<T: Send>(
+pub(crate) fn blocking<T: Send>(
     py: Python<'_>,
     total: u64,
     progress: Option<&Bound<'_, PyAny>>,

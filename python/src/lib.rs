@@ -7,11 +7,13 @@
 //! Every error of bad input is `arson.ConfigError` (a `ValueError`) with the command line's
 //! words; long calls release the interpreter and answer Ctrl-C.
 
+mod coverage;
 mod experiment;
 mod observation;
 mod options;
 mod policy;
 mod stepper;
+mod sweep;
 mod vector;
 
 use pyo3::create_exception;
@@ -65,6 +67,8 @@ fn _arson(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::run, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::bound, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::compare, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(coverage::coverage, m)?)?;
     m.add_class::<experiment::Experiment>()?;
     m.add_class::<stepper::Stepper>()?;
     m.add_class::<vector::VectorStepper>()?;

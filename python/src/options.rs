@@ -44,7 +44,7 @@ pub(crate) fn refused(message: impl std::fmt::Display) -> PyErr {
 }
 
 /// A Python value as the TOML value a config file would hold.
-fn toml_value(name: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+pub(crate) fn toml_value(name: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if value.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(value.extract()?));
     }
