@@ -70,14 +70,15 @@ class SearchAEC(_Spaces, AECEnv):
         self._select()
 
     def _select(self):
-        due = self.world.due()
+        due = self.world.due_uav
         if due is not None:
             self.agent_selection = self.possible_agents[due]
         elif self.agents:
             self.agent_selection = self.agents[0]
 
     def observe(self, agent):
-        return self.world.observe(self._index[agent])
+        world = self.world
+        return world._stepper.observe(self._index[agent], world.t_s)
 
     def step(self, action):
         agent = self.agent_selection
@@ -89,9 +90,8 @@ class SearchAEC(_Spaces, AECEnv):
         # One info for every UAV: the step's (its "confirmed" are the acting UAV's, "uav").
         info = self.world.info(confirmed)
         info["uav"] = agent
-        for a in self.agents:
-            self.rewards[a] = -elapsed
-            self.infos[a] = info
+        self.rewards = dict.fromkeys(self.agents, -elapsed)
+        self.infos = dict.fromkeys(self.agents, info)
         if self.world.over:
             for a in self.agents:
                 self.terminations[a] = self.world.terminated

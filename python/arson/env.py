@@ -60,6 +60,7 @@ class SearchWorld:
         self.seed = self.base_seed
         self.run = -1
         self.t_s = 0.0
+        self.due_uav = None
         self.record = None
         self.false_confirmations = set()
         self._fires = set()
@@ -97,13 +98,13 @@ class SearchWorld:
         self._fires = set(self._stepper.fires())
         self.paths = [[0] for _ in range(self.agents)]
         due = self._stepper.due()
+        self.due_uav = None
         if due is not None:
-            self.t_s = due[1]
+            self.due_uav, self.t_s = due
 
     def due(self):
         """The UAV whose turn it is, or ``None`` once the run is over."""
-        due = self._stepper.due()
-        return None if due is None else due[0]
+        return self.due_uav
 
     def observe(self, uav):
         return self._stepper.observe(uav, self.t_s)
@@ -112,16 +113,17 @@ class SearchWorld:
         """Gives the UAV whose turn it is (``uav``) its next cell; returns the simulated
         seconds until the next decision (or the end) and the cells the decision confirmed."""
         t0 = self.t_s
-        self._stepper.choose(int(action))
-        self.paths[uav].append(int(action))
-        confirmed = self._stepper.confirmed(uav)
-        self.false_confirmations.update(c for c in confirmed if c not in self._fires)
-        due = self._stepper.due()
+        action = int(action)
+        due, confirmed = self._stepper.step(uav, action)
+        self.paths[uav].append(action)
+        if confirmed:
+            self.false_confirmations.update(c for c in confirmed if c not in self._fires)
         if due is None:
+            self.due_uav = None
             self.record = self._stepper.record()
             self.t_s = self.record["search_time_s"]
         else:
-            self.t_s = due[1]
+            self.due_uav, self.t_s = due
         return self.t_s - t0, confirmed
 
     def suggest(self, policy):
@@ -243,14 +245,18 @@ class VectorSearchEnv(gymnasium.vector.VectorEnv):
     through ``arson run``'s runs in order. An env whose episode ended is reset by the next
     step (Gymnasium's next-step autoreset: that step's action for it is not used, its reward
     is 0). ``infos["search_time_s"]`` holds an ended episode's search time (NaN otherwise),
-    ``infos["run"]`` each env's run."""
+    ``infos["run"]`` each env's run.
+
+    The observations are fresh arrays at each step; with ``copy=False`` they are the env's
+    own arrays, changed in place by the next step (faster: no copy of every belief)."""
 
     metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs=1, **options):
+    def __init__(self, num_envs=1, copy=True, **options):
         self._worlds = _arson.VectorStepper(num_envs, **options)
         probe = SearchWorld(**options)
         self.num_envs = num_envs
+        self.copy = copy
         self.single_observation_space = probe.observation_space()
         self.single_action_space = probe.action_space()
         self.observation_space = gymnasium.vector.utils.batch_space(
@@ -258,6 +264,28 @@ class VectorSearchEnv(gymnasium.vector.VectorEnv):
         )
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
         self.render_mode = None
+        a, b = probe.grid
+        self._shape = (num_envs, b, a)
+        self._belief = np.zeros((num_envs, a * b), dtype=np.float32)
+        self._mask = np.zeros((num_envs, a * b), dtype=np.int8)
+        self._plans = np.full((num_envs, 1, probe.depth), -1, dtype=np.int64)
+
+    def _observe(self, position, t_s, changes, starts):
+        env, cell, belief, mask = changes
+        self._belief[env, cell] = belief
+        self._mask[env, cell] = mask
+        started, rows, mask_rows = starts
+        if len(started):
+            self._belief[started] = rows
+            self._mask[started] = mask_rows
+        copy = np.copy if self.copy else (lambda x: x)
+        return {
+            "belief": copy(self._belief).reshape(self._shape),
+            "position": position,
+            "t_s": t_s,
+            "plans": copy(self._plans),
+            "action_mask": copy(self._mask),
+        }
 
     def _infos(self, search_time_s, run):
         ended = ~np.isnan(search_time_s)
@@ -279,10 +307,19 @@ class VectorSearchEnv(gymnasium.vector.VectorEnv):
                 "i + num_envs, ...)"
             )
         super().reset(seed=seed)
-        obs, _, _, _, times, run = self._worlds.reset(seed)
-        return obs, self._infos(times, run)
+        position, t_s, _, _, _, times, run, changes, starts = self._worlds.reset(seed)
+        return self._observe(position, t_s, changes, starts), self._infos(times, run)
 
     def step(self, actions):
         actions = np.ascontiguousarray(actions, dtype="<i8").reshape(self.num_envs)
-        obs, rewards, terminated, truncated, times, run = self._worlds.step(actions.tobytes())
+        position, t_s, rewards, terminated, truncated, times, run, changes, starts = (
+            self._worlds.step(actions.tobytes())
+        )
+        obs = self._observe(position, t_s, changes, starts)
         return obs, rewards, terminated, truncated, self._infos(times, run)
+
+    def full_observation(self):
+        """Every env's whole belief and mask from the engine (what the steps' changes add up
+        to; for checks)."""
+        belief, mask = self._worlds.full()
+        return belief.reshape(self._shape), mask

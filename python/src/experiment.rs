@@ -14,7 +14,6 @@ use arson_orchestrator::experiment::{
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
-use serde_json::Value;
 
 use crate::options::{configured, refused};
 
@@ -91,9 +90,13 @@ fn experiment(
         if python_policy && cfg.transport == arson_orchestrator::config::Transport::Inproc {
             // Every decision takes the interpreter: one thread, not several waiting for it
             // (the runs are the same on any number of threads).
+            // On that thread the interpreter's thread state is made once and kept (attached,
+            // then detached for the run): each decision then takes the interpreter back
+            // cheaply, instead of making and dropping a thread state every time.
+            let run = || run_experiment(cfg, options, on_run);
             match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-                Ok(pool) => pool.install(|| run_experiment(cfg, options, on_run)),
-                Err(_) => run_experiment(cfg, options, on_run),
+                Ok(pool) => pool.install(|| Python::attach(|py| py.detach(run))),
+                Err(_) => run(),
             }
         } else {
             run_experiment(cfg, options, on_run)
@@ -177,156 +180,136 @@ impl Experiment {
     }
 
     /// The runs as columns, one per field of a run's record (nested fields joined with `_`:
-    /// `messages_delivered`): `(name, dtype, shape, data)` with `data` the little-endian
-    /// bytes of a numpy array of that dtype and shape, or, for a field of varying length
-    /// (`lost`), a list of its values run by run. A number JSON writes as `null` (an
-    /// infinite time) is NaN.
+    /// `messages_delivered`), in the record's order: `(name, dtype, shape, data)` with `data`
+    /// the little-endian bytes of a numpy array of that dtype and shape, or, for a field of
+    /// varying length (`lost`, `restarted`), a list of its values run by run.
+    /// (`python/tests/test_run.py` holds the names to the JSON record's fields.)
     fn columns<'py>(&self, py: Python<'py>) -> PyResult<Vec<Column>> {
-        let rows: Vec<Value> = self
-            .result
-            .runs
-            .iter()
-            .map(serde_json::to_value)
-            .collect::<Result<_, _>>()
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let mut out = Vec::new();
-        let Some(first) = rows.first() else {
-            return Ok(out);
+        let runs = &self.result.runs;
+        let n = runs.len();
+        let mut out = Columns {
+            py,
+            n,
+            out: Vec::new(),
         };
-        let mut paths = Vec::new();
-        leaf_paths(first, &mut Vec::new(), &mut paths);
-        for path in paths {
-            let values: Vec<&Value> = rows
+        out.uint("run", runs.iter().map(|r| r.run));
+        out.uint("seed", runs.iter().map(|r| r.seed));
+        let fires = runs.first().map_or(0, |r| r.fires.len());
+        if runs.iter().all(|r| r.fires.len() == fires) {
+            let cells = runs
                 .iter()
-                .map(|r| path.iter().fold(r, |v, k| &v[k.as_str()]))
-                .collect();
-            let name = path.join("_");
-            out.push(column(py, name, &values)?);
+                .flat_map(|r| r.fires.iter().flatten().map(|&c| u64::from(c)));
+            out.array(
+                "fires",
+                "<u8",
+                vec![n, fires, 2],
+                cells.flat_map(u64::to_le_bytes),
+            );
+        } else {
+            out.objects("fires", runs.iter().map(|r| &r.fires))?;
         }
-        Ok(out)
-    }
-}
-
-/// The paths of `v`'s fields that are not objects (objects are walked into).
-fn leaf_paths(v: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
-    match v {
-        Value::Object(map) => {
-            for (k, child) in map {
-                prefix.push(k.clone());
-                leaf_paths(child, prefix, out);
-                prefix.pop();
-            }
+        out.flag("found", runs.iter().map(|r| r.found));
+        out.uint("fires_found", runs.iter().map(|r| u64::from(r.fires_found)));
+        out.flag("censored", runs.iter().map(|r| r.censored));
+        out.float("search_time_s", runs.iter().map(|r| r.search_time_s));
+        out.uint("errors", runs.iter().map(|r| u64::from(r.errors)));
+        out.uint("samples", runs.iter().map(|r| r.samples));
+        let m = self.result.config.agents as usize;
+        let distances = runs
+            .iter()
+            .flat_map(|r| (0..m).map(move |u| r.distance_m.get(u).copied().unwrap_or(f64::NAN)));
+        out.array(
+            "distance_m",
+            "<f8",
+            vec![n, m],
+            distances.flat_map(f64::to_le_bytes),
+        );
+        out.objects("lost", runs.iter().map(|r| &r.lost))?;
+        out.objects("restarted", runs.iter().map(|r| &r.restarted))?;
+        for kind in arson_protocol::rejection::Rejection::ALL {
+            out.uint(
+                &format!("rejected_messages_{}", kind.key()),
+                runs.iter().map(|r| r.rejected_messages.0[kind.index()]),
+            );
         }
-        _ => out.push(prefix.clone()),
+        let messages = |f: fn(&arson_orchestrator::scoring::MessageCounts) -> u64| {
+            runs.iter().map(move |r| f(&r.messages))
+        };
+        out.uint("messages_sent", messages(|m| m.sent));
+        out.uint("messages_delivered", messages(|m| m.delivered));
+        out.uint("messages_dropped", messages(|m| m.dropped));
+        out.uint("messages_delayed", messages(|m| m.delayed));
+        out.uint("messages_queued", messages(|m| m.queued));
+        out.uint("messages_queue_dropped", messages(|m| m.queue_dropped));
+        out.uint("duplicate_looks", runs.iter().map(|r| r.duplicate_looks));
+        out.float(
+            "belief_spread_max_log_odds_gap",
+            runs.iter().map(|r| r.belief_spread.max_log_odds_gap),
+        );
+        out.uint(
+            "belief_spread_confirmation_disagreements",
+            runs.iter()
+                .map(|r| r.belief_spread.confirmation_disagreements),
+        );
+        Ok(out.out)
     }
 }
 
-/// What numpy type holds every value of a column, if one does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Bool,
-    UInt,
-    Float,
+/// The columns being made.
+struct Columns<'py> {
+    py: Python<'py>,
+    n: usize,
+    out: Vec<Column>,
 }
 
-fn kind_of(v: &Value) -> Option<Kind> {
-    match v {
-        Value::Bool(_) => Some(Kind::Bool),
-        Value::Number(n) if n.is_u64() => Some(Kind::UInt),
-        Value::Number(_) | Value::Null => Some(Kind::Float),
-        _ => None,
+impl Columns<'_> {
+    fn array(
+        &mut self,
+        name: &str,
+        dtype: &str,
+        shape: Vec<usize>,
+        bytes: impl Iterator<Item = u8>,
+    ) {
+        let bytes: Vec<u8> = bytes.collect();
+        let data = PyBytes::new(self.py, &bytes).into_any().unbind();
+        self.out
+            .push((name.to_string(), dtype.to_string(), shape, data));
     }
-}
 
-fn widen(a: Kind, b: Kind) -> Option<Kind> {
-    match (a, b) {
-        (x, y) if x == y => Some(x),
-        (Kind::UInt, Kind::Float) | (Kind::Float, Kind::UInt) => Some(Kind::Float),
-        _ => None,
+    fn uint(&mut self, name: &str, values: impl Iterator<Item = u64>) {
+        let n = self.n;
+        self.array(name, "<u8", vec![n], values.flat_map(u64::to_le_bytes));
     }
-}
 
-/// The common kind of `values` (flattened one level when each is an array of one length).
-fn common_kind<'a>(values: impl Iterator<Item = &'a Value>) -> Option<Kind> {
-    let mut kind: Option<Kind> = None;
-    for v in values {
-        let k = kind_of(v)?;
-        kind = Some(match kind {
-            None => k,
-            Some(prev) => widen(prev, k)?,
-        });
+    fn float(&mut self, name: &str, values: impl Iterator<Item = f64>) {
+        let n = self.n;
+        self.array(name, "<f8", vec![n], values.flat_map(f64::to_le_bytes));
     }
-    kind
-}
 
-fn push(bytes: &mut Vec<u8>, kind: Kind, v: &Value) {
-    match kind {
-        Kind::Bool => bytes.push(u8::from(v.as_bool().unwrap_or(false))),
-        Kind::UInt => bytes.extend_from_slice(&v.as_u64().unwrap_or(0).to_le_bytes()),
-        Kind::Float => bytes.extend_from_slice(&v.as_f64().unwrap_or(f64::NAN).to_le_bytes()),
+    fn flag(&mut self, name: &str, values: impl Iterator<Item = bool>) {
+        let n = self.n;
+        self.array(name, "|b1", vec![n], values.map(u8::from));
     }
-}
 
-fn dtype(kind: Kind) -> &'static str {
-    match kind {
-        Kind::Bool => "|b1",
-        Kind::UInt => "<u8",
-        Kind::Float => "<f8",
+    /// A field of varying length: its values as Python objects (through their JSON).
+    fn objects<'a, T: serde::Serialize + 'a>(
+        &mut self,
+        name: &str,
+        values: impl Iterator<Item = &'a T>,
+    ) -> PyResult<()> {
+        let values: Vec<&T> = values.collect();
+        let text =
+            serde_json::to_string(&values).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let list = loads(self.py, &text)?.cast_into::<PyList>()?;
+        let n = self.n;
+        self.out.push((
+            name.to_string(),
+            "O".into(),
+            vec![n],
+            list.into_any().unbind(),
+        ));
+        Ok(())
     }
-}
-
-fn column(py: Python<'_>, name: String, values: &[&Value]) -> PyResult<Column> {
-    let n = values.len();
-    // Scalars.
-    if let Some(kind) = common_kind(values.iter().copied()) {
-        let mut bytes = Vec::with_capacity(n * 8);
-        values.iter().for_each(|v| push(&mut bytes, kind, v));
-        let data = PyBytes::new(py, &bytes).into_any().unbind();
-        return Ok((name, dtype(kind).into(), vec![n], data));
-    }
-    // Arrays of one shape (a number per UAV, a pair per fire).
-    let shape_of = |v: &Value| -> Option<Vec<usize>> {
-        let a = v.as_array()?;
-        match a.first() {
-            Some(Value::Array(inner)) => {
-                let w = inner.len();
-                a.iter()
-                    .all(|x| x.as_array().is_some_and(|i| i.len() == w))
-                    .then(|| vec![a.len(), w])
-            }
-            _ => Some(vec![a.len()]),
-        }
-    };
-    let shape = values.first().and_then(|v| shape_of(v));
-    let leaves = |v: &'_ Value| -> Vec<Value> {
-        let mut flat = Vec::new();
-        for x in v.as_array().into_iter().flatten() {
-            match x {
-                Value::Array(inner) => flat.extend(inner.iter().cloned()),
-                other => flat.push(other.clone()),
-            }
-        }
-        flat
-    };
-    if let Some(shape) = shape.filter(|s| s.iter().product::<usize>() > 0)
-        && values.iter().all(|v| shape_of(v).as_ref() == Some(&shape))
-    {
-        let flat: Vec<Vec<Value>> = values.iter().map(|v| leaves(v)).collect();
-        if let Some(kind) = common_kind(flat.iter().flatten()) {
-            let mut bytes = Vec::with_capacity(n * shape.iter().product::<usize>() * 8);
-            flat.iter()
-                .flatten()
-                .for_each(|v| push(&mut bytes, kind, v));
-            let mut full = vec![n];
-            full.extend(shape);
-            let data = PyBytes::new(py, &bytes).into_any().unbind();
-            return Ok((name, dtype(kind).into(), full, data));
-        }
-    }
-    // Anything else: the values as Python objects, run by run.
-    let text = serde_json::to_string(values).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    let list = loads(py, &text)?.cast_into::<PyList>()?;
-    Ok((name, "O".into(), vec![n], list.into_any().unbind()))
 }
 
 /// Runs one experiment (`arson run`): `options` are `arson run`'s, in snake case.

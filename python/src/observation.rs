@@ -14,16 +14,33 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyByteArray, PyDict};
 
 static FROMBUFFER: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+/// numpy's dtypes of the observation, by their names, made once (a name is parsed at each
+/// use otherwise).
+static DTYPES: PyOnceLock<Vec<(&'static str, Py<PyAny>)>> = PyOnceLock::new();
+
+fn dtype<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let dtypes = DTYPES.get_or_try_init(py, || -> PyResult<_> {
+        let np = py.import("numpy")?;
+        ["<f4", "<f8", "<i8", "i1", "|b1"]
+            .into_iter()
+            .map(|n| Ok((n, np.call_method1("dtype", (n,))?.unbind())))
+            .collect()
+    })?;
+    match dtypes.iter().find(|(n, _)| *n == name) {
+        Some((_, d)) => Ok(d.bind(py).clone()),
+        None => Ok(pyo3::types::PyString::new(py, name).into_any()),
+    }
+}
 
 /// A writable numpy array of `dtype` over a copy of `bytes`, of `shape`.
 fn array<'py>(
     py: Python<'py>,
     bytes: &[u8],
-    dtype: &str,
+    dtype_name: &str,
     shape: Option<(usize, usize)>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let frombuffer = FROMBUFFER.import(py, "numpy", "frombuffer")?;
-    let a = frombuffer.call1((PyByteArray::new(py, bytes), dtype))?;
+    let a = frombuffer.call1((PyByteArray::new(py, bytes), dtype(py, dtype_name)?))?;
     match shape {
         Some(shape) => a.call_method1("reshape", (shape,)),
         None => Ok(a),
@@ -42,27 +59,27 @@ pub(crate) struct Buffers {
 }
 
 impl Buffers {
-    /// Empties them, keeping their memory.
-    pub(crate) fn clear(&mut self) {
-        self.belief.clear();
-        self.plans.clear();
-        self.mask.clear();
-    }
-
     /// Appends what a UAV that sees `ctx` is shown.
     pub(crate) fn push(&mut self, ctx: &DecisionContext<'_>) {
         let belief = ctx.belief;
-        for &p in belief.posteriors() {
-            self.belief.extend_from_slice(&(p as f32).to_le_bytes());
+        let cells = belief.cells();
+        let start = self.belief.len();
+        self.belief.resize(start + cells * 4, 0);
+        for (out, &p) in self.belief[start..]
+            .chunks_exact_mut(4)
+            .zip(belief.posteriors())
+        {
+            out.copy_from_slice(&(p as f32).to_le_bytes());
         }
-        for claim in ctx.claims {
-            self.plans
-                .extend_from_slice(&claim.map_or(-1, i64::from).to_le_bytes());
+        let start = self.plans.len();
+        self.plans.resize(start + ctx.claims.len() * 8, 0);
+        for (out, claim) in self.plans[start..].chunks_exact_mut(8).zip(ctx.claims) {
+            out.copy_from_slice(&claim.map_or(-1, i64::from).to_le_bytes());
         }
-        self.mask.extend(
-            (0..belief.cells() as u32)
-                .map(|c| u8::from(!belief.is_confirmed(c) && belief.prior(c) > 0.0)),
-        );
+        // Greedy's weights are negative exactly for the cells not worth flying to (confirmed,
+        // or of prior 0).
+        self.mask
+            .extend(belief.target_weights().iter().map(|&w| u8::from(w >= 0.0)));
     }
 }
 

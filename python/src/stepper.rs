@@ -43,6 +43,9 @@ pub(crate) fn in_process(
     Ok(cfg)
 }
 
+/// A turn: its UAV and its time, seconds.
+type NextTurn = (u32, f64);
+
 /// One world of an experiment's configuration, stepped turn by turn: `start(run)` draws run
 /// `run`'s world (the one `arson run` draws for it), `due()` says whose turn it is, `choose`
 /// gives that UAV its next cell.
@@ -209,6 +212,14 @@ impl Stepper {
         let svg = run_picture_svg(&pic).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         let (w, h, rgb) = svg_to_rgb(&svg).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok((w, h, PyBytes::new(py, &rgb)))
+    }
+
+    /// [`Stepper::choose`] for UAV `uav` (the one whose turn it is), then what the
+    /// environments ask after it, in one call: `(due, confirmed)`, the next turn (`(uav,
+    /// t_s)`, `None` once the run is over) and the cells the decision confirmed.
+    fn step(&mut self, uav: u32, cell: i64) -> PyResult<(Option<NextTurn>, Vec<u32>)> {
+        self.choose(cell)?;
+        Ok((self.due(), self.world.confirmed(uav)))
     }
 
     /// The cells UAV `uav`'s last decision confirmed.

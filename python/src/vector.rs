@@ -29,7 +29,6 @@ struct Slot {
 pub(crate) struct VectorStepper {
     cfg: RunConfig,
     slots: Vec<Slot>,
-    buffers: Buffers,
 }
 
 /// What a step gives per env, before it is made into arrays.
@@ -42,10 +41,18 @@ struct Outcomes {
     truncated: Vec<u8>,
     search_time_s: Vec<u8>,
     run: Vec<u8>,
+    /// Per changed cell: its env, the cell, its posterior and its mask byte.
+    changed_env: Vec<u8>,
+    changed_cell: Vec<u8>,
+    changed_belief: Vec<u8>,
+    changed_mask: Vec<u8>,
+    /// The envs that started an episode, and their whole observations.
+    started: Vec<u8>,
+    started_obs: Buffers,
 }
 
 impl VectorStepper {
-    fn start(&mut self, i: usize) -> PyResult<()> {
+    fn start(&mut self, i: usize, out: &mut Outcomes) -> PyResult<()> {
         let n = self.slots.len() as u64;
         let slot = &mut self.slots[i];
         slot.world
@@ -53,46 +60,67 @@ impl VectorStepper {
             .map_err(step_error)?;
         slot.ended = false;
         slot.t_s = slot.world.due().map_or(0.0, |d| d.t_s);
+        let agent = slot
+            .world
+            .agent(0)
+            .ok_or_else(|| PyValueError::new_err("an env without its UAV"))?;
+        out.started_obs.push(&agent.context());
+        out.started.extend_from_slice(&(i as i64).to_le_bytes());
         Ok(())
     }
 
-    /// The arrays of the step (or reset) just taken.
-    fn arrays<'py>(&mut self, py: Python<'py>, out: &Outcomes) -> PyResult<Bound<'py, PyTuple>> {
+    /// Notes the change of env `i`'s observation at `cell` (the cell its UAV flew to).
+    fn changed(&self, out: &mut Outcomes, i: usize, cell: u32) {
+        let Some(agent) = self.slots[i].world.agent(0) else {
+            return;
+        };
+        let belief = agent.belief();
+        out.changed_env.extend_from_slice(&(i as i64).to_le_bytes());
+        out.changed_cell
+            .extend_from_slice(&i64::from(cell).to_le_bytes());
+        out.changed_belief
+            .extend_from_slice(&(belief.posterior(cell) as f32).to_le_bytes());
+        let weight = belief.target_weights()[cell as usize];
+        out.changed_mask.push(u8::from(weight >= 0.0));
+    }
+
+    /// The arrays of the step (or reset) just taken: `(position, t_s, reward, terminated,
+    /// truncated, search_time_s, run, changes, starts)`, `changes` as `(env, cell, belief,
+    /// mask)` and `starts` as `(env, belief rows, mask rows)`.
+    fn arrays<'py>(&self, py: Python<'py>, out: &Outcomes) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.slots.len();
-        let (a, b) = (self.cfg.grid_a as usize, self.cfg.grid_b as usize);
-        self.buffers.clear();
-        for slot in &self.slots {
-            let agent = slot
-                .world
-                .agent(0)
-                .ok_or_else(|| PyValueError::new_err("an env without its UAV"))?;
-            self.buffers.push(&agent.context());
-        }
-        let depth = self.buffers.plans.len() / 8 / n.max(1);
-        let obs = PyDict::new(py);
-        obs.set_item(
-            "belief",
-            numpy(py, &self.buffers.belief, "<f4", &[n, b, a])?,
+        let cells = self.cfg.cells();
+        let k = out.changed_env.len() / 8;
+        let started = out.started.len() / 8;
+        let changes = PyTuple::new(
+            py,
+            [
+                numpy(py, &out.changed_env, "<i8", &[k])?,
+                numpy(py, &out.changed_cell, "<i8", &[k])?,
+                numpy(py, &out.changed_belief, "<f4", &[k])?,
+                numpy(py, &out.changed_mask, "i1", &[k])?,
+            ],
         )?;
-        obs.set_item("position", numpy(py, &out.position, "<i8", &[n])?)?;
-        obs.set_item("t_s", numpy(py, &out.t_s, "<f8", &[n, 1])?)?;
-        obs.set_item(
-            "plans",
-            numpy(py, &self.buffers.plans, "<i8", &[n, 1, depth])?,
-        )?;
-        obs.set_item(
-            "action_mask",
-            numpy(py, &self.buffers.mask, "i1", &[n, a * b])?,
+        let starts = PyTuple::new(
+            py,
+            [
+                numpy(py, &out.started, "<i8", &[started])?,
+                numpy(py, &out.started_obs.belief, "<f4", &[started, cells])?,
+                numpy(py, &out.started_obs.mask, "i1", &[started, cells])?,
+            ],
         )?;
         PyTuple::new(
             py,
             [
-                obs.into_any(),
+                numpy(py, &out.position, "<i8", &[n])?,
+                numpy(py, &out.t_s, "<f8", &[n, 1])?,
                 numpy(py, &out.reward, "<f8", &[n])?,
                 numpy(py, &out.terminated, "|b1", &[n])?,
                 numpy(py, &out.truncated, "|b1", &[n])?,
                 numpy(py, &out.search_time_s, "<f8", &[n])?,
                 numpy(py, &out.run, "<i8", &[n])?,
+                changes.into_any(),
+                starts.into_any(),
             ],
         )
     }
@@ -142,11 +170,7 @@ impl VectorStepper {
                 t_s: 0.0,
             })
             .collect();
-        Ok(Self {
-            cfg,
-            slots,
-            buffers: Buffers::default(),
-        })
+        Ok(Self { cfg, slots })
     }
 
     /// Starts every env on its first episode of the experiment seeded `seed` (`None`: the
@@ -163,10 +187,31 @@ impl VectorStepper {
         let mut out = Outcomes::default();
         for i in 0..self.slots.len() {
             self.slots[i].episode = 0;
-            self.start(i)?;
+            self.start(i, &mut out)?;
             self.note(&mut out, i, 0.0, None);
         }
         self.arrays(py, &out)
+    }
+
+    /// Every env's whole belief and mask now, `(belief rows, mask rows)`: what the changes
+    /// reported so far add up to.
+    fn full<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let mut buffers = Buffers::default();
+        for slot in &self.slots {
+            let agent = slot
+                .world
+                .agent(0)
+                .ok_or_else(|| PyValueError::new_err("an env without its UAV"))?;
+            buffers.push(&agent.context());
+        }
+        let (n, cells) = (self.slots.len(), self.cfg.cells());
+        PyTuple::new(
+            py,
+            [
+                numpy(py, &buffers.belief, "<f4", &[n, cells])?,
+                numpy(py, &buffers.mask, "i1", &[n, cells])?,
+            ],
+        )
     }
 
     /// One step of every env: `actions` holds one `int64` cell per env (little-endian bytes).
@@ -183,7 +228,7 @@ impl VectorStepper {
         for i in 0..n {
             if self.slots[i].ended {
                 self.slots[i].episode += 1;
-                self.start(i)?;
+                self.start(i, &mut out)?;
                 self.note(&mut out, i, 0.0, None);
                 continue;
             }
@@ -215,6 +260,7 @@ impl VectorStepper {
                 }
             };
             let reward = -(slot.t_s - t0);
+            self.changed(&mut out, i, cell as u32);
             self.note(&mut out, i, reward, ended);
         }
         self.arrays(py, &out)

@@ -111,6 +111,9 @@ def test_the_vector_env_steps_the_engines_runs_in_order(cli):
     while not all(run in ended for run in range(12)):
         actions = np.array([policy.decide({k: v[i] for k, v in obs.items()}) for i in range(n)])
         obs, rewards, terminated, truncated, infos = venv.step(actions)
+        # The observations the steps' changes make are the engine's whole ones.
+        belief, mask = venv.full_observation()
+        assert np.array_equal(obs["belief"], belief) and np.array_equal(obs["action_mask"], mask)
         returns += rewards
         for i in np.flatnonzero(terminated | truncated):
             ended[int(infos["run"][i])] = (infos["search_time_s"][i], returns[i])
@@ -133,3 +136,16 @@ def test_render_draws_the_projects_picture_of_the_run():
     aec = arson.env.aec_env(agents=2, grid="5x5", render_mode="rgb_array")
     aec.reset(seed=0)
     assert aec.render().shape[2] == 3
+
+
+def test_the_vector_envs_observations_stay_the_engines_under_random_actions():
+    venv = arson.env.VectorSearchEnv(num_envs=8, grid="4x4", max_time_h=0.05)
+    obs, _ = venv.reset(seed=5)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(300):
+        obs, _, terminated, truncated, _ = venv.step(rng.integers(16, size=8))
+        ended += int((terminated | truncated).sum())
+        belief, mask = venv.full_observation()
+        assert np.array_equal(obs["belief"], belief) and np.array_equal(obs["action_mask"], mask)
+    assert ended > 8  # autoresets happened

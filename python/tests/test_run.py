@@ -99,3 +99,27 @@ def test_a_progress_function_that_raises_stops_the_experiment():
         arson.run(runs=200000, grid="30x30", progress=boom)
     # The engine runs again afterwards.
     assert len(arson.run(runs=3)) == 3
+
+
+def _flat(record, prefix=""):
+    out = {}
+    for key, value in record.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}_"))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def test_the_columns_are_every_field_of_the_json_runs_with_their_values():
+    # Faults, so that lost and restarted are not empty; two fires, so fires is (runs, 2, 2).
+    result = arson.run(agents=3, runs=10, seed=2, grid="6x6", fires=2, kill="1@100",
+                       restart_after="50", drop=0.2, transport="inproc")
+    records = [_flat(r) for r in result.records()]
+    assert sorted(result.runs) == sorted(records[0])
+    for name, column in result.runs.items():
+        for i, record in enumerate(records):
+            got = column[i].tolist() if hasattr(column[i], "tolist") else column[i]
+            assert got == record[name], (name, i)
+    assert result.runs["fires"].shape == (10, 2, 2)
+    assert any(result.runs["lost"])

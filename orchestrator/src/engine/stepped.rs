@@ -226,13 +226,22 @@ impl std::fmt::Debug for Stepped {
 }
 
 impl Stepped {
-    /// The experiment `cfg`, no run started. Its agents keep future evidence estimates, so
-    /// that every policy can be asked ([`Stepped::suggest`]).
+    /// The experiment `cfg`, no run started. With more than one UAV its agents keep future
+    /// evidence estimates, so that every policy can be asked ([`Stepped::suggest`]); alone, a
+    /// UAV hears no plans and its policies read the belief (as in `arson run`, where one UAV's
+    /// future evidence estimate is its belief).
     pub fn new(cfg: RunConfig) -> Self {
         let id = cfg.experiment_id();
         let m = cfg.agents as usize;
         let agents = (0..cfg.agents)
-            .map(|u| Agent::keeping_fee(cfg.agent_config(u, id)))
+            .map(|u| {
+                let config = cfg.agent_config(u, id);
+                if m > 1 {
+                    Agent::keeping_fee(config)
+                } else {
+                    Agent::new(config)
+                }
+            })
             .collect();
         Self {
             shared: Rc::new(RefCell::new(Shared {
