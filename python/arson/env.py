@@ -248,12 +248,14 @@ class VectorSearchEnv(gymnasium.vector.VectorEnv):
     ``infos["run"]`` each env's run.
 
     The observations are fresh arrays at each step; with ``copy=False`` they are the env's
-    own arrays, changed in place by the next step (faster: no copy of every belief)."""
+    own arrays, changed in place by the next step (faster: no copy of every belief). The envs
+    are stepped on ``threads`` threads (``None``: every CPU, each with at least 128 envs);
+    the results do not depend on it."""
 
     metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs=1, copy=True, **options):
-        self._worlds = _arson.VectorStepper(num_envs, **options)
+    def __init__(self, num_envs=1, copy=True, threads=None, **options):
+        self._worlds = _arson.VectorStepper(num_envs, threads=threads, **options)
         probe = SearchWorld(**options)
         self.num_envs = num_envs
         self.copy = copy

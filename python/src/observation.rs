@@ -94,25 +94,32 @@ pub(crate) fn numpy<'py>(
     a.call_method1("reshape", (pyo3::types::PyTuple::new(py, shape)?,))
 }
 
-/// The observation of a UAV that sees `ctx` at `t_s`, among `agents` UAVs.
+/// The observation of a UAV that sees `ctx` at `t_s`, among `agents` UAVs (its arrays made
+/// through numpy's C API: the environments make one at each step).
 pub(crate) fn observation<'py>(
     py: Python<'py>,
     ctx: &DecisionContext<'_>,
     agents: u32,
     t_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut buffers = Buffers::default();
-    buffers.push(ctx);
-    let dict = PyDict::new(py);
+    use numpy::{PyArray1, PyArrayMethods as _};
+    let belief = ctx.belief;
     let (a, b) = (ctx.grid.a as usize, ctx.grid.b as usize);
     let depth = ctx.claims.len() / agents.max(1) as usize;
-    dict.set_item("belief", array(py, &buffers.belief, "<f4", Some((b, a)))?)?;
+    let dict = PyDict::new(py);
+    let posteriors = belief.posteriors().iter().map(|&p| p as f32);
+    dict.set_item(
+        "belief",
+        PyArray1::from_iter(py, posteriors).reshape([b, a])?,
+    )?;
     dict.set_item("position", ctx.position)?;
-    dict.set_item("t_s", array(py, &t_s.to_le_bytes(), "<f8", None)?)?;
+    dict.set_item("t_s", PyArray1::from_slice(py, &[t_s]))?;
+    let plans = ctx.claims.iter().map(|c| c.map_or(-1, i64::from));
     dict.set_item(
         "plans",
-        array(py, &buffers.plans, "<i8", Some((agents as usize, depth)))?,
+        PyArray1::from_iter(py, plans).reshape([agents as usize, depth])?,
     )?;
-    dict.set_item("action_mask", array(py, &buffers.mask, "i1", None)?)?;
+    let mask = belief.target_weights().iter().map(|&w| i8::from(w >= 0.0));
+    dict.set_item("action_mask", PyArray1::from_iter(py, mask))?;
     Ok(dict)
 }

@@ -138,14 +138,23 @@ def test_render_draws_the_projects_picture_of_the_run():
     assert aec.render().shape[2] == 3
 
 
-def test_the_vector_envs_observations_stay_the_engines_under_random_actions():
-    venv = arson.env.VectorSearchEnv(num_envs=8, grid="4x4", max_time_h=0.05)
+@pytest.mark.parametrize("threads", [1, 3])
+def test_the_vector_envs_observations_stay_the_engines_under_random_actions(threads):
+    venv = arson.env.VectorSearchEnv(num_envs=8, grid="4x4", max_time_h=0.05, threads=threads)
     obs, _ = venv.reset(seed=5)
     rng = np.random.default_rng(0)
-    ended = 0
+    ended, rewards = 0, []
     for _ in range(300):
-        obs, _, terminated, truncated, _ = venv.step(rng.integers(16, size=8))
+        obs, reward, terminated, truncated, infos = venv.step(rng.integers(16, size=8))
+        rewards.append(reward)
         ended += int((terminated | truncated).sum())
         belief, mask = venv.full_observation()
         assert np.array_equal(obs["belief"], belief) and np.array_equal(obs["action_mask"], mask)
     assert ended > 8  # autoresets happened
+    # The same on any number of threads: compared with one thread's.
+    if threads > 1:
+        one = arson.env.VectorSearchEnv(num_envs=8, grid="4x4", max_time_h=0.05, threads=1)
+        one.reset(seed=5)
+        rng = np.random.default_rng(0)
+        for reward in rewards:
+            assert np.array_equal(one.step(rng.integers(16, size=8))[1], reward)
