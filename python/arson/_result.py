@@ -8,14 +8,16 @@ class Runs(Mapping):
     """The runs of an experiment as columns: ``runs["search_time_s"]`` is a numpy array with
     one value per run; a field with one value per UAV (``distance_m``) is a 2-D array, runs by
     UAVs. Nested fields are joined with ``_`` (``messages_delivered``). Fields of varying
-    length (``lost``, ``restarted``) are object arrays of lists."""
+    length (``lost``, ``restarted``) are object arrays of tuples (of ``{"uav", "t_s"}``)."""
 
     def __init__(self, columns):
         import numpy as np
 
         self._columns = {}
         for name, dtype, shape, data in columns:
-            if dtype == "O":
+            if dtype == "array":
+                array = data
+            elif dtype == "O":
                 array = np.empty(len(data), dtype=object)
                 array[:] = data
             else:

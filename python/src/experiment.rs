@@ -11,9 +11,10 @@ use arson_orchestrator::engine::ipc::IpcOptions;
 use arson_orchestrator::experiment::{
     ExperimentError, ExperimentResult, clear_interrupt, interrupt, run_experiment,
 };
+use numpy::{PyArray1, PyArrayMethods as _};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::options::{configured, refused};
 
@@ -180,9 +181,9 @@ impl Experiment {
     }
 
     /// The runs as columns, one per field of a run's record (nested fields joined with `_`:
-    /// `messages_delivered`), in the record's order: `(name, dtype, shape, data)` with `data`
-    /// the little-endian bytes of a numpy array of that dtype and shape, or, for a field of
-    /// varying length (`lost`, `restarted`), a list of its values run by run.
+    /// `messages_delivered`): `(name, kind, shape, data)`, `data` a numpy array (kind
+    /// `array`) or, for a field of varying length (`lost`, `restarted`), a list of its values
+    /// run by run (kind `O`).
     /// (`python/tests/test_run.py` holds the names to the JSON record's fields.)
     fn columns<'py>(&self, py: Python<'py>) -> PyResult<Vec<Column>> {
         let runs = &self.result.runs;
@@ -192,67 +193,137 @@ impl Experiment {
             n,
             out: Vec::new(),
         };
-        out.uint("run", runs.iter().map(|r| r.run));
-        out.uint("seed", runs.iter().map(|r| r.seed));
+        // The scalar fields in one pass over the records (a pass per field reads every
+        // record again: slower by the number of fields at 100 000 runs).
+        let names = scalar_names();
+        let mut buffers: Vec<Buffer> = names
+            .iter()
+            .map(|(_, kind)| match kind {
+                Scalar::U(_) => Buffer::U(Vec::with_capacity(n)),
+                Scalar::F(_) => Buffer::F(Vec::with_capacity(n)),
+                Scalar::B(_) => Buffer::B(Vec::with_capacity(n)),
+            })
+            .collect();
+        for r in runs {
+            for (buffer, value) in buffers.iter_mut().zip(scalars(r)) {
+                match (buffer, value) {
+                    (Buffer::U(b), Scalar::U(v)) => b.push(v),
+                    (Buffer::F(b), Scalar::F(v)) => b.push(v),
+                    (Buffer::B(b), Scalar::B(v)) => b.push(v),
+                    _ => {}
+                }
+            }
+        }
+        for ((name, _), buffer) in names.iter().zip(buffers) {
+            let array = match buffer {
+                Buffer::U(v) => PyArray1::from_vec(py, v).into_any(),
+                Buffer::F(v) => PyArray1::from_vec(py, v).into_any(),
+                Buffer::B(v) => PyArray1::from_vec(py, v).into_any(),
+            };
+            out.array(name, array);
+        }
         let fires = runs.first().map_or(0, |r| r.fires.len());
         if runs.iter().all(|r| r.fires.len() == fires) {
-            let cells = runs
+            let cells: Vec<u64> = runs
                 .iter()
-                .flat_map(|r| r.fires.iter().flatten().map(|&c| u64::from(c)));
-            out.array(
-                "fires",
-                "<u8",
-                vec![n, fires, 2],
-                cells.flat_map(u64::to_le_bytes),
-            );
+                .flat_map(|r| r.fires.iter().flatten().map(|&c| u64::from(c)))
+                .collect();
+            let cells = PyArray1::from_vec(py, cells).reshape([n, fires, 2])?;
+            out.array("fires", cells.into_any());
         } else {
             out.objects("fires", runs.iter().map(|r| &r.fires))?;
         }
-        out.flag("found", runs.iter().map(|r| r.found));
-        out.uint("fires_found", runs.iter().map(|r| u64::from(r.fires_found)));
-        out.flag("censored", runs.iter().map(|r| r.censored));
-        out.float("search_time_s", runs.iter().map(|r| r.search_time_s));
-        out.uint("errors", runs.iter().map(|r| u64::from(r.errors)));
-        out.uint("samples", runs.iter().map(|r| r.samples));
         let m = self.result.config.agents as usize;
-        let distances = runs
+        let distances: Vec<f64> = runs
             .iter()
-            .flat_map(|r| (0..m).map(move |u| r.distance_m.get(u).copied().unwrap_or(f64::NAN)));
-        out.array(
-            "distance_m",
-            "<f8",
-            vec![n, m],
-            distances.flat_map(f64::to_le_bytes),
-        );
-        out.objects("lost", runs.iter().map(|r| &r.lost))?;
-        out.objects("restarted", runs.iter().map(|r| &r.restarted))?;
-        for kind in arson_protocol::rejection::Rejection::ALL {
-            out.uint(
-                &format!("rejected_messages_{}", kind.key()),
-                runs.iter().map(|r| r.rejected_messages.0[kind.index()]),
-            );
-        }
-        let messages = |f: fn(&arson_orchestrator::scoring::MessageCounts) -> u64| {
-            runs.iter().map(move |r| f(&r.messages))
-        };
-        out.uint("messages_sent", messages(|m| m.sent));
-        out.uint("messages_delivered", messages(|m| m.delivered));
-        out.uint("messages_dropped", messages(|m| m.dropped));
-        out.uint("messages_delayed", messages(|m| m.delayed));
-        out.uint("messages_queued", messages(|m| m.queued));
-        out.uint("messages_queue_dropped", messages(|m| m.queue_dropped));
-        out.uint("duplicate_looks", runs.iter().map(|r| r.duplicate_looks));
-        out.float(
-            "belief_spread_max_log_odds_gap",
-            runs.iter().map(|r| r.belief_spread.max_log_odds_gap),
-        );
-        out.uint(
-            "belief_spread_confirmation_disagreements",
-            runs.iter()
-                .map(|r| r.belief_spread.confirmation_disagreements),
-        );
+            .flat_map(|r| (0..m).map(move |u| r.distance_m.get(u).copied().unwrap_or(f64::NAN)))
+            .collect();
+        let distances = PyArray1::from_vec(py, distances).reshape([n, m])?;
+        out.array("distance_m", distances.into_any());
+        out.events("lost", runs.iter().map(|r| &r.lost[..]))?;
+        out.events("restarted", runs.iter().map(|r| &r.restarted[..]))?;
         Ok(out.out)
     }
+}
+
+/// The values of one scalar column.
+enum Buffer {
+    U(Vec<u64>),
+    F(Vec<f64>),
+    B(Vec<bool>),
+}
+
+/// A scalar field of a run's record.
+#[derive(Debug, Clone, Copy)]
+enum Scalar {
+    U(u64),
+    F(f64),
+    B(bool),
+}
+
+/// The scalar fields of a record, in [`scalar_names`]' order.
+fn scalars(r: &arson_orchestrator::scoring::RunRecord) -> Vec<Scalar> {
+    use Scalar::{B, F, U};
+    let m = &r.messages;
+    let mut v = vec![
+        U(r.run),
+        U(r.seed),
+        B(r.found),
+        U(u64::from(r.fires_found)),
+        B(r.censored),
+        F(r.search_time_s),
+        U(u64::from(r.errors)),
+        U(r.samples),
+        U(m.sent),
+        U(m.delivered),
+        U(m.dropped),
+        U(m.delayed),
+        U(m.queued),
+        U(m.queue_dropped),
+        U(r.duplicate_looks),
+        F(r.belief_spread.max_log_odds_gap),
+        U(r.belief_spread.confirmation_disagreements),
+    ];
+    v.extend(
+        arson_protocol::rejection::Rejection::ALL
+            .into_iter()
+            .map(|kind| U(r.rejected_messages.0[kind.index()])),
+    );
+    v
+}
+
+/// The names of [`scalars`]' fields (nested ones joined with `_`), each with a value of its
+/// kind.
+fn scalar_names() -> Vec<(String, Scalar)> {
+    use Scalar::{B, F, U};
+    let fixed = [
+        ("run", U(0)),
+        ("seed", U(0)),
+        ("found", B(false)),
+        ("fires_found", U(0)),
+        ("censored", B(false)),
+        ("search_time_s", F(0.0)),
+        ("errors", U(0)),
+        ("samples", U(0)),
+        ("messages_sent", U(0)),
+        ("messages_delivered", U(0)),
+        ("messages_dropped", U(0)),
+        ("messages_delayed", U(0)),
+        ("messages_queued", U(0)),
+        ("messages_queue_dropped", U(0)),
+        ("duplicate_looks", U(0)),
+        ("belief_spread_max_log_odds_gap", F(0.0)),
+        ("belief_spread_confirmation_disagreements", U(0)),
+    ];
+    fixed
+        .into_iter()
+        .map(|(n, k)| (n.to_string(), k))
+        .chain(
+            arson_protocol::rejection::Rejection::ALL
+                .into_iter()
+                .map(|kind| (format!("rejected_messages_{}", kind.key()), U(0))),
+        )
+        .collect()
 }
 
 /// The columns being made.
@@ -263,32 +334,46 @@ struct Columns<'py> {
 }
 
 impl Columns<'_> {
-    fn array(
+    /// A column made as a numpy array.
+    fn array(&mut self, name: &str, array: Bound<'_, PyAny>) {
+        let shape = vec![self.n];
+        self.out
+            .push((name.to_string(), "array".into(), shape, array.unbind()));
+    }
+
+    /// Losses or restarts: per run a tuple of `{"uav": .., "t_s": ..}` (the JSON's list), the
+    /// runs without any sharing one empty tuple (no object a run: 100 000 lists would cost
+    /// the garbage collector more than the rest of the columns).
+    fn events<'a>(
         &mut self,
         name: &str,
-        dtype: &str,
-        shape: Vec<usize>,
-        bytes: impl Iterator<Item = u8>,
-    ) {
-        let bytes: Vec<u8> = bytes.collect();
-        let data = PyBytes::new(self.py, &bytes).into_any().unbind();
-        self.out
-            .push((name.to_string(), dtype.to_string(), shape, data));
-    }
-
-    fn uint(&mut self, name: &str, values: impl Iterator<Item = u64>) {
+        values: impl Iterator<Item = &'a [arson_orchestrator::scoring::LostUav]>,
+    ) -> PyResult<()> {
+        let py = self.py;
+        let none = PyTuple::empty(py);
+        let list = PyList::empty(py);
+        for events in values {
+            if events.is_empty() {
+                list.append(&none)?;
+                continue;
+            }
+            let mut items = Vec::with_capacity(events.len());
+            for e in events {
+                let d = PyDict::new(py);
+                d.set_item("uav", e.uav)?;
+                d.set_item("t_s", e.t_s)?;
+                items.push(d);
+            }
+            list.append(PyTuple::new(py, items)?)?;
+        }
         let n = self.n;
-        self.array(name, "<u8", vec![n], values.flat_map(u64::to_le_bytes));
-    }
-
-    fn float(&mut self, name: &str, values: impl Iterator<Item = f64>) {
-        let n = self.n;
-        self.array(name, "<f8", vec![n], values.flat_map(f64::to_le_bytes));
-    }
-
-    fn flag(&mut self, name: &str, values: impl Iterator<Item = bool>) {
-        let n = self.n;
-        self.array(name, "|b1", vec![n], values.map(u8::from));
+        self.out.push((
+            name.to_string(),
+            "O".into(),
+            vec![n],
+            list.into_any().unbind(),
+        ));
+        Ok(())
     }
 
     /// A field of varying length: its values as Python objects (through their JSON).

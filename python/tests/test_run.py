@@ -120,6 +120,7 @@ def test_the_columns_are_every_field_of_the_json_runs_with_their_values():
     for name, column in result.runs.items():
         for i, record in enumerate(records):
             got = column[i].tolist() if hasattr(column[i], "tolist") else column[i]
+            got = list(got) if isinstance(got, tuple) else got
             assert got == record[name], (name, i)
     assert result.runs["fires"].shape == (10, 2, 2)
     assert any(result.runs["lost"])
