@@ -341,6 +341,17 @@ impl Columns<'_> {
             .push((name.to_string(), "array".into(), shape, array.unbind()));
     }
 
+    /// A column of Python objects, run by run.
+    fn listed(&mut self, name: &str, list: Bound<'_, PyList>) {
+        let shape = vec![self.n];
+        self.out.push((
+            name.to_string(),
+            "O".into(),
+            shape,
+            list.into_any().unbind(),
+        ));
+    }
+
     /// Losses or restarts: per run a tuple of `{"uav": .., "t_s": ..}` (the JSON's list), the
     /// runs without any sharing one empty tuple (no object a run: 100 000 lists would cost
     /// the garbage collector more than the rest of the columns).
@@ -366,13 +377,7 @@ impl Columns<'_> {
             }
             list.append(PyTuple::new(py, items)?)?;
         }
-        let n = self.n;
-        self.out.push((
-            name.to_string(),
-            "O".into(),
-            vec![n],
-            list.into_any().unbind(),
-        ));
+        self.listed(name, list);
         Ok(())
     }
 
@@ -386,13 +391,7 @@ impl Columns<'_> {
         let text =
             serde_json::to_string(&values).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         let list = loads(self.py, &text)?.cast_into::<PyList>()?;
-        let n = self.n;
-        self.out.push((
-            name.to_string(),
-            "O".into(),
-            vec![n],
-            list.into_any().unbind(),
-        ));
+        self.listed(name, list);
         Ok(())
     }
 }
