@@ -17,7 +17,7 @@ fn workspace() -> PathBuf {
 }
 
 /// Each crate's folder, package name, and the ARSOn crates it may depend on.
-const LAYERS: [(&str, &str, &[&str]); 9] = [
+const LAYERS: [(&str, &str, &[&str]); 10] = [
     ("protocol", "arson-protocol", &[]),
     ("transport", "arson-transport", &["arson-protocol"]),
     ("coverage", "arson-coverage", &[]),
@@ -49,6 +49,18 @@ const LAYERS: [(&str, &str, &[&str]); 9] = [
             "arson-agents",
             "arson-coverage",
             "arson-field",
+            "arson-lab",
+            "arson-orchestrator",
+            "arson-protocol",
+            "arson-transport",
+        ],
+    ),
+    (
+        "python",
+        "arson-python",
+        &[
+            "arson-agents",
+            "arson-cli",
             "arson-lab",
             "arson-orchestrator",
             "arson-protocol",
