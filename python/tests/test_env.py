@@ -158,3 +158,33 @@ def test_the_vector_envs_observations_stay_the_engines_under_random_actions(thre
         rng = np.random.default_rng(0)
         for reward in rewards:
             assert np.array_equal(one.step(rng.integers(16, size=8))[1], reward)
+
+
+@pytest.mark.parametrize("policy", ["greedy-fee", "odds-time-claim"])
+def test_the_env_is_the_engines_world_with_a_channel_and_a_prior_map(cli, tmp_path, policy):
+    # A prior map (a column of prior 0 never flown to), a lossy, late channel: stepping with
+    # the policy's suggestions still gives arson run's search times, run for run.
+    rows = []
+    for b in range(5):
+        rows.append(",".join("0" if a == 0 else f"{0.02 + 0.01 * ((a + b) % 3):.2f}"
+                             for a in range(6)))
+    prior = tmp_path / "prior.csv"
+    prior.write_text("\n".join(rows) + "\n")
+    options = dict(agents=3, grid="6x5", drop=0.2, latency_s=3, prior_map=str(prior))
+    flags = [f"--{k.replace('_', '-')}={v}" for k, v in options.items()]
+    want = json.loads(cli("run", "--json", f"--policy={policy}", "--runs=10", "--seed=4",
+                          "--transport=inproc", *flags))["runs"]
+    env = arson.env.aec_env(**options)
+    for run in range(10):
+        env.reset(seed=4) if run == 0 else env.reset()
+        info = None
+        for agent in env.agent_iter():
+            obs, _, terminated, truncated, info = env.last()
+            if terminated or truncated:
+                env.step(None)
+                continue
+            # Never a cell of prior 0 in the mask.
+            assert not obs["action_mask"].reshape(5, 6)[:, 0].any()
+            env.step(env.suggest(agent, policy))
+        assert info["search_time_s"] == want[run]["search_time_s"], (policy, run)
+        assert info["errors"] == want[run]["errors"]
