@@ -84,7 +84,10 @@ impl SensorModel {
             return Err(refuse(
                 "ptp",
                 self.p_tp,
-                format!("above pfp = {} (a sensor must be informative)", self.p_fp),
+                format!(
+                    "it must be above pfp = {} (a sensor must be informative)",
+                    self.p_fp
+                ),
             ));
         }
         if !(self.prior > 0.0 && self.prior < 1.0) {
@@ -94,7 +97,7 @@ impl SensorModel {
             return Err(refuse(
                 "p-sure",
                 self.p_sure,
-                format!("above the prior ({}) and below 1", self.prior),
+                format!("it must be above the prior ({}) and below 1", self.prior),
             ));
         }
         Ok(())
@@ -234,6 +237,24 @@ mod tests {
         prior: 0.01,
         p_sure: 0.95,
     };
+
+    /// Regression (issue 35, item 9): "invalid ptp = 0.05: above pfp = 0.1" read as if ptp
+    /// were above pfp; the message says what it must be.
+    #[test]
+    fn a_sensor_no_better_than_its_false_positives_is_told_what_it_must_be() {
+        let e = SensorModel {
+            p_tp: 0.05,
+            p_fp: 0.1,
+            ..SENSOR
+        }
+        .check()
+        .err()
+        .map(|e| e.allowed);
+        assert_eq!(
+            e.as_deref(),
+            Some("it must be above pfp = 0.1 (a sensor must be informative)")
+        );
+    }
 
     #[test]
     fn each_check_names_the_option_it_refuses() {

@@ -393,6 +393,14 @@ fn completions_and_the_man_page_come_from_the_command_definitions() {
         for option in ["plot-run", "allow-partial", "baselines", "wait-for-agents"] {
             assert!(text.contains(option), "{shell} completions lack {option}");
         }
+        // Regression (issue 35, item 9): --policy and --transport were completed with file
+        // names; they offer their values.
+        for value in ["greedy-fee", "odds-time-claim", "inproc", "zenoh"] {
+            assert!(
+                text.contains(value),
+                "{shell} completions do not offer {value}"
+            );
+        }
     }
     refused(d, &["completions", "tcsh"], "bash");
     let man = stdout(&arson_in(d, &["man"]));

@@ -632,7 +632,7 @@ fn validate_prior(raw: &RawConfig, grid: &Grid) -> Result<Prior, ConfigError> {
             "p-sure",
             sensor.p_sure,
             format!(
-                "above every cell's prior (the prior map's largest is {}) and below 1",
+                "it must be above every cell's prior (the prior map's largest is {}) and below 1",
                 m.map.max()
             ),
         ));

@@ -31,7 +31,9 @@ pub struct RawConfig {
     #[arg(
         long,
         value_name = "NAME",
-        help = policy_help()
+        help = policy_help(),
+        value_parser = Offered(policy_names),
+        hide_possible_values = true
     )]
     /// The policy's name (the help lists the registered ones).
     pub policy: Option<String>,
@@ -106,7 +108,12 @@ pub struct RawConfig {
     pub max_time_h: Option<f64>,
     /// Engine: ipc (one process per UAV, iceoryx2), zenoh (one process per UAV, over Zenoh;
     /// see --listen) or inproc [default: ipc].
-    #[arg(long, value_name = "NAME")]
+    #[arg(
+        long,
+        value_name = "NAME",
+        value_parser = Offered(transport_names),
+        hide_possible_values = true
+    )]
     pub transport: Option<String>,
     /// Lose UAVs at simulation times, e.g. 2@300s,5@20min (under ipc: SIGKILL to the agent).
     #[arg(long, value_name = "UAV@T,...")]
@@ -167,6 +174,45 @@ pub fn policy_help() -> String {
         "Policy: {} [default: greedy] (`arson policies` says what each does)",
         registry::names()
     )
+}
+
+/// Any text, with the values a shell's completion offers (the registered policies, the
+/// engines): the value itself is checked by `validate`, with the words of every refusal, for
+/// flags and config files alike.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Offered(pub(crate) fn() -> Vec<&'static str>);
+
+impl clap::builder::TypedValueParser for Offered {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(
+            (self.0)()
+                .into_iter()
+                .map(clap::builder::PossibleValue::new),
+        ))
+    }
+}
+
+/// The registered policies' names.
+fn policy_names() -> Vec<&'static str> {
+    registry::policies().map(|p| p.name()).collect()
+}
+
+/// The engines' names.
+fn transport_names() -> Vec<&'static str> {
+    vec!["ipc", "zenoh", "inproc"]
 }
 
 /// A time option named in hours (`--max-time-h`): hours, or a duration with a unit.
