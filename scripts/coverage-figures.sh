@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Redraws thesis chapter 3's figures (SPEC section 11): Fig 3-3 (overlap ratio), Fig 3-14 and
+# Redraws thesis chapter 3's figures (MODEL section 11): Fig 3-3 (overlap ratio), Fig 3-14 and
 # 3-15 (best multi-UAV method and its loss ratio over M and sqrt(N)) from the thesis's formulas
 # and from built, certified paths, and a picture of each method's paths.
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates chapter 4's experiments (SPEC section 10): one folder per figure with runs.csv,
+# Regenerates chapter 4's experiments (docs/RESULTS.md): one folder per figure with runs.csv,
 # summary.csv, manifest.json and figures/*.svg.
 #
 # Fig 4-8's "theoretical individual" line is made as the thesis made it, from the grid-size data

@@ -1,4 +1,4 @@
-//! The thesis's occupancy grid (SPEC section 4): an independent fire posterior per cell.
+//! The thesis's occupancy grid (MODEL section 4): an independent fire posterior per cell.
 //!
 //! A cell's posterior depends only on how many positive and negative samples of it were seen,
 //! so the belief stores those two counts and computes the posterior from them in closed form:

@@ -1,4 +1,4 @@
-//! Future evidence estimation (thesis 4-3-6, SPEC section 5).
+//! Future evidence estimation (thesis 4-3-6, MODEL section 5).
 //!
 //! For every cell, `K` is the number of visits still planned by the other UAVs' latest announced
 //! plans. The estimated future evidence is `round(O K)` positives and `K - round(O K)` negatives,

@@ -1,4 +1,4 @@
-//! The search grid (SPEC section 1): `A x B` square cells, waypoints at cell centres.
+//! The search grid (MODEL section 1): `A x B` square cells, waypoints at cell centres.
 //!
 //! Cells are addressed by their linear index `i = b * A + a` with 0-based `a` along x and `b`
 //! along y (the thesis's 1-based `(a, b)` is `(a + 1, b + 1)`). Distances are exact functions of

@@ -5,8 +5,8 @@
 //! (from [`arson_protocol`]) and answers with messages, so the in-process engine and the
 //! multi-process engine drive the very same code.
 //!
-//! - [`grid`]: the cell grid, waypoints and exact distances (SPEC section 1).
-//! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (SPEC section 4).
+//! - [`grid`]: the cell grid, waypoints and exact distances (MODEL section 1).
+//! - [`belief`]: the per-cell Bayesian posterior, kept as exact evidence counts (MODEL section 4).
 //! - [`prior`]: a per-cell prior map, and the nearest cell above 0 of every cell.
 //! - [`fee`]: future evidence estimation from the other UAVs' plans (thesis 4-3-6).
 //! - [`policy`]: the policy seam ([`policy::SearchPolicy`], [`policy::PolicySpec`]), the

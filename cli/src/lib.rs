@@ -48,7 +48,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run Monte Carlo searches of one configuration and print their statistics.
+    /// Run Monte Carlo searches of one configuration and print their statistics (a run's search
+    /// time is the time of the sample that confirms its last fire: docs/MODEL.md).
     Run(Box<run::RunArgs>),
     /// Estimate a lower bound on the mean search time of any policy that acts on the evidence
     /// (not psychic, which is told the fires) for a configuration (the

@@ -1,6 +1,6 @@
 //! The validity check of a coverage plan, written apart from the code that builds plans: it reads
 //! only the paths in metres and the grid's size and radius, and re-derives the observation points
-//! from SPEC section 11's formula.
+//! from MODEL section 11's formula.
 //!
 //! A plan is valid when every path starts and ends at the depot `W_hexa(1,1)`, every position is an
 //! observation point, every step is one T-graph edge (length `sqrt(3) r`), and every point is

@@ -1,4 +1,4 @@
-//! The hexagonal observation points of thesis section 3-2 (SPEC section 11) and their T-graph.
+//! The hexagonal observation points of thesis section 3-2 (MODEL section 11) and their T-graph.
 //!
 //! Point `(i, j)` (0-based; the thesis's `W_hexa(i + 1, j + 1)`) sits at
 //! `x = sqrt(3) r i + sqrt(3) r / 2` in even rows `j` (the thesis's odd `b`), `x = sqrt(3) r i` in odd

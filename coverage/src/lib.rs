@@ -1,5 +1,5 @@
 //! Deterministic coverage of a rectangle (or of a polygonal area with no-fly holes) by UAVs with perfect sensors (the thesis's chapter 3,
-//! SPEC section 11): the hexagonal observation points, the single-UAV Hamiltonian cycle, and
+//! MODEL section 11): the hexagonal observation points, the single-UAV Hamiltonian cycle, and
 //! closed paths for M UAVs from a common depot (Boxes, Flower, Lanes, and a general routing
 //! baseline), each plan checked by an independent validator ([`certify`]) and reported as a
 //! [`Certificate`].

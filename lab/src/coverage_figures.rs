@@ -1,4 +1,4 @@
-//! Chapter 3's figures (SPEC section 11): Fig 3-3 (the overlap ratio), Fig 3-14 and 3-15 (the
+//! Chapter 3's figures (MODEL section 11): Fig 3-3 (the overlap ratio), Fig 3-14 and 3-15 (the
 //! best multi-UAV method and its loss ratio over M and sqrt(N)) from the thesis's formulas and
 //! from built, certified paths, the built map as CSV, and a picture of each method's paths; and
 //! the waypoints of one plan as CSV.

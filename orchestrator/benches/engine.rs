@@ -1,4 +1,4 @@
-//! Benchmarks of the engine: one whole run per policy at SPEC section 9's defaults (one thread),
+//! Benchmarks of the engine: one whole run per policy at MODEL section 9's defaults (one thread),
 //! Monte Carlo experiments on all cores, and the Fig 4-5 workload (16 sensor settings x 4 policies
 //! x 100 runs).
 //!

@@ -8,7 +8,7 @@
 //! discrete locations and random acceptance errors", NRLQ 18, 1971). So for one UAV
 //! `E[T] >= c_s E[S*]`, and for M UAVs, which take at most M samples per `c_s`,
 //! `E[T] >= c_s E[S*] / M`, where `S*` is the number of samples max posterior takes until it has
-//! confirmed every fire (SPEC's confirmation rule, confirmed cells no longer sampled).
+//! confirmed every fire (the model's confirmation rule, confirmed cells no longer sampled).
 //!
 //! The estimate uses the runs' own seeds, so max posterior meets the same fires and, cell by
 //! cell and sample by sample, the same sensor draws as every policy (common random numbers).

@@ -1,4 +1,4 @@
-//! Exact travel time (SPEC section 2).
+//! Exact travel time (MODEL section 2).
 //!
 //! A UAV's clock is the sum of its legs: straight moves of integer cell offsets `(dx, dy)`, which
 //! take `d_cell sqrt(dx^2 + dy^2) / v`, and loiter circles, which take `d_circle / v`. Summing

@@ -1,4 +1,4 @@
-//! Scoring (SPEC section 8): what one run found and when, and the statistics of an experiment.
+//! Scoring (MODEL section 8): what one run found and when, and the statistics of an experiment.
 
 use std::collections::BTreeSet;
 

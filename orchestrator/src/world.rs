@@ -1,4 +1,4 @@
-//! The fire world and the sensor (SPEC sections 1 and 3).
+//! The fire world and the sensor (MODEL section 1 and 3).
 //!
 //! The fires of a run are a pure function of the run seed, the same for every policy and
 //! transport. The sensor uses common random numbers: the uniform draw behind the k-th sample of a

@@ -1,4 +1,4 @@
-//! The channel between UAVs (SPEC section 7): one pure function decides, per message and receiver,
+//! The channel between UAVs (MODEL section 7): one pure function decides, per message and receiver,
 //! whether and when a message is delivered.
 //!
 //! Each receiving agent applies [`delivery_time`] to every message it hears (its radio), and the

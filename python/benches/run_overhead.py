@@ -6,7 +6,7 @@ Python per decision, side by side in one run.
 1. `arson run --transport inproc --runs N` (the release binary, its human summary) against
    `arson.run(transport="inproc", runs=N)` with its columns made (`result.runs`), pair by
    pair, three pairs: the ratio of their wall times.
-2. A policy written in Python (SPEC's greedy in numpy, `tests/pypolicies.py`), against the
+2. A policy written in Python (the model's greedy in numpy, `tests/pypolicies.py`), against the
    engine's greedy over the same runs (the same decisions, checked): the time per decision
    that is neither the engine's nor the policy's own (`decide` timed inside).
 """

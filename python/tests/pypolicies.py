@@ -5,7 +5,7 @@ import numpy as np
 
 
 class Greedy:
-    """SPEC's greedy (thesis 4-3-4) in numpy: the unconfirmed cell maximising
+    """the model's greedy (thesis 4-3-4) in numpy: the unconfirmed cell maximising
     ``(l_max - |W - W_cur|) / l_max * P(W)``, ties to the lowest index; loiter when nothing is
     left. The distances are in cells (the factor does not depend on the cell width)."""
 

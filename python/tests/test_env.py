@@ -101,7 +101,7 @@ def test_the_vector_env_steps_the_engines_runs_in_order(cli):
     assert venv.observation_space["belief"].shape == (n, 5, 6)
     obs, infos = venv.reset(seed=seed)
     assert obs in venv.observation_space
-    # The vector's env i, stepped with the engine's own greedy (a Python greedy: SPEC's), ends
+    # The vector's env i, stepped with the engine's own greedy (a Python greedy: the model's), ends
     # its episodes with the search times of runs i, i + n, ...
     import pypolicies
 

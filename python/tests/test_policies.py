@@ -1,5 +1,5 @@
 """Policies written in Python: in-process and in agent processes, the same runs; their
-errors are raised, not lost; a greedy from SPEC agrees with the engine's."""
+errors are raised, not lost; a greedy from the model's statement agrees with the engine's."""
 
 import os
 import sys

@@ -1,4 +1,4 @@
-//! The channel between UAVs (SPEC section 7): its contracts, and the multi-process engine (real
+//! The channel between UAVs (MODEL section 7): its contracts, and the multi-process engine (real
 //! `arson-agent` processes, each applying the channel in its own radio) giving the in-process
 //! engine's results under every setting.
 

@@ -11,7 +11,7 @@
 //!    lets the policy choose and returns the [`Outbox`]: the evidence to share, the
 //!    confirmations, and the announced plan (the remaining route, the next waypoint first).
 //!
-//! The radio (SPEC section 7) is part of the state machine, so it is the same in every engine:
+//! The radio (MODEL section 7) is part of the state machine, so it is the same in every engine:
 //! a held message from `s` made at `t_c` is judged once this UAV's own track is known up to
 //! `(t_c, s)` in event order (every own decision before it), by
 //! [`arson_protocol::channel::delivery_time`] with the distance between the sender's cell (in the

@@ -1,4 +1,4 @@
-//! The agent's radio (SPEC section 7): which held messages the channel has delivered to this UAV
+//! The agent's radio (MODEL section 7): which held messages the channel has delivered to this UAV
 //! by a decision, judged from its own track of decisions, and when its own messages leave its
 //! send queue.
 

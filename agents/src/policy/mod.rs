@@ -1,4 +1,4 @@
-//! The search policies of thesis section 4-3 (SPEC section 5).
+//! The search policies of thesis section 4-3 (MODEL section 5).
 //!
 //! Every policy decides at the UAV's arrival, after the sample there and all evidence delivered
 //! by then, and appends the waypoints it chose to the UAV's route. Ties are broken by the lowest

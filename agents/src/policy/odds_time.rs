@@ -4,7 +4,7 @@
 //! for a loiter); ties go to the lowest index. The speed only shifts every score by `ln v`, so
 //! it is left out. `odds-time-claim` scores only the cells no other UAV has announced as its
 //! next target (its last plan heard; a lost UAV's claim is released), and drops the exclusion
-//! when it leaves no cell. Confirmation is SPEC's, unchanged.
+//! when it leaves no cell. Confirmation is the model's, unchanged.
 //!
 //! `odds-time-pair` looks one sample further: of the [`PAIR_CANDIDATES`] cells of highest score,
 //! it flies to the first cell `i` of the pair `(i, j)` of highest odds per time,

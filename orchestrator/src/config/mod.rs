@@ -115,7 +115,7 @@ pub struct RunConfig {
     pub transport: Transport,
     /// Scheduled and random losses of UAVs, and restarts. Default none.
     pub faults: FaultPlan,
-    /// The radio link between UAVs (SPEC section 7). Default perfect: no loss, unlimited range
+    /// The radio link between UAVs (MODEL section 7). Default perfect: no loss, unlimited range
     /// and bandwidth, no latency, a queue of 64.
     pub channel: ChannelParams,
     /// Take the UAVs' decisions one at a time even when the latency would let several run at
@@ -216,7 +216,7 @@ impl RunConfig {
         toml::to_string(&self.to_raw()).unwrap_or_else(|e| unreachable!("flat table: {e}"))
     }
 
-    /// SPEC section 9's defaults.
+    /// MODEL section 9's defaults.
     pub fn defaults() -> RunConfig {
         validate(&RawConfig::default()).unwrap_or_else(|_| unreachable!("the defaults are valid"))
     }

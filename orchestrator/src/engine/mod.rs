@@ -1,4 +1,4 @@
-//! The event loop of one run (SPEC section 6), written once for every engine.
+//! The event loop of one run (MODEL section 6), written once for every engine.
 //!
 //! An engine is a [`Fleet`]: something that holds the M agent state machines (in this process,
 //! or one per OS process) and lets the loop call them. The loop owns the world, the sensor, the
@@ -11,7 +11,7 @@
 //! applies every message the channel delivered to it by then and its own sample, decides, and
 //! broadcasts its evidence and plan; it reports its confirmations.
 //!
-//! The channel (SPEC section 7) is applied by each receiving agent's radio (see
+//! The channel (MODEL section 7) is applied by each receiving agent's radio (see
 //! [`arson_agents::agent`]); the loop applies the same function to the same arguments to know how
 //! many messages each decision takes (the multi-process engine checks every agent against it), to
 //! count what the channel did, and to know which samples each UAV holds (for the spread between

@@ -8,7 +8,7 @@
 //! channel delivered to it by then ([`Agent::arrive`]). The caller looks at it
 //! ([`Stepped::agent`], [`Agent::context`]), may ask any registered policy what it would choose
 //! ([`Stepped::suggest`]), and gives the route ([`Stepped::choose`]); the loop then goes on to
-//! the next turn, in the loop's event order (SPEC's: time, ties by UAV id). A turn chosen as a
+//! the next turn, in the loop's event order (the model's: time, ties by UAV id). A turn chosen as a
 //! policy would choose gives that policy's run, run for run.
 //!
 //! The run's future is polled by hand with a no-op waker: it is pending exactly while a turn
