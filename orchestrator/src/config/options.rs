@@ -106,8 +106,9 @@ pub struct RawConfig {
     #[arg(long, value_name = "T", allow_hyphen_values = true, value_parser = hours)]
     #[serde(default, deserialize_with = "de_hours")]
     pub max_time_h: Option<f64>,
-    /// Engine: ipc (one process per UAV, iceoryx2), zenoh (one process per UAV, over Zenoh;
-    /// see --listen) or inproc [default: ipc].
+    /// Engine: ipc (one process per UAV, iceoryx2: for faults and real processes), zenoh (one
+    /// process per UAV, over Zenoh, across hosts; see --listen) or inproc (one process, every
+    /// core: the same runs, several times faster) [default: ipc].
     #[arg(
         long,
         value_name = "NAME",
