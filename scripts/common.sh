@@ -7,8 +7,9 @@
 #   --transport T     ipc or inproc (the same numbers; inproc is fastest)
 #   --runs N          every sweep's runs per cell set to N: a quick smoke run, not the figures
 #   --built-sqrt-n K  (coverage-figures.sh) the built maps up to sqrt(N) = K
-# Environment: ARSON_BIN, the arson to run (default: this checkout's release build, built first;
-# give ARSON_BIN when the checkout's target/ cannot be written).
+# Environment: ARSON_BIN, the arson to run (default: this checkout's release build, built first
+# with `cargo build --release`, which the script says; give ARSON_BIN, e.g. ARSON_BIN=$(command -v
+# arson) for the one on the path, when the checkout's target/ cannot be written).
 #
 # After `parse_options "$@"`: $checkout (the repository, absolute), $out (the --out folder,
 # absolute, or empty), $transport, $runs_args (an array: --runs N or nothing), $extra_args (an
@@ -67,6 +68,7 @@ parse_options() {
 find_arson_and_agent() {
     if [[ -z "${ARSON_BIN:-}" ]]; then
         if [[ ! -x $checkout/target/release/arson || ! -x $checkout/target/release/arson-agent ]]; then
+            echo "$(basename "$0"): building this checkout's arson and arson-agent (cargo build --release; set ARSON_BIN to run another)" >&2
             (cd "$checkout" && cargo build --release --quiet --bins)
         fi
         ARSON_BIN=$checkout/target/release/arson
@@ -80,6 +82,7 @@ find_arson() {
     if [[ -n ${ARSON_BIN:-} ]]; then
         arson=$(realpath -- "$ARSON_BIN")
     else
+        echo "$(basename "$0"): building this checkout's arson (cargo build --release; set ARSON_BIN to run another, e.g. ARSON_BIN=\$(command -v arson))" >&2
         (cd "$checkout" && cargo build --release --bins --quiet)
         arson=$checkout/target/release/arson
     fi

@@ -102,6 +102,30 @@ fn the_scripts_write_only_into_the_folder_out_names() {
     );
     assert!(cwd.join("thesis/fig4-8/references.csv").is_file());
 
+    // Regression (issue 35, item 9): one figure could not be made alone. fig4-8 alone makes
+    // fig4-7 too (its theoretical individual comes from it), and nothing else.
+    let said = succeeded(
+        &script(
+            &copy,
+            &cwd,
+            "reproduce-thesis.sh",
+            &["--out", "one", "--runs", "1", "--only", "fig4-8"],
+        ),
+        "reproduce-thesis.sh --only fig4-8",
+    );
+    assert!(
+        said.contains("fig4-8 of chapter 4 reproduced into"),
+        "{said}"
+    );
+    let mut made: Vec<String> = std::fs::read_dir(cwd.join("one"))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .map(|e| e.map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("{e}"));
+    made.sort();
+    assert_eq!(made, ["fig4-7", "fig4-8"]);
+    assert!(cwd.join("one/fig4-8/theoretical_individual.csv").is_file());
+
     let said = succeeded(
         &script(
             &copy,
@@ -156,6 +180,11 @@ fn the_scripts_write_only_into_the_folder_out_names() {
             "--transport tcp: ipc or inproc",
         ),
         ("cooperation.sh", &["--out"][..], "--out needs a value"),
+        (
+            "reproduce-thesis.sh",
+            &["--only", "fig4-10"][..],
+            "--only fig4-10: one of fig4-5",
+        ),
     ] {
         let out = script(&copy, &cwd, name, args);
         assert_eq!(out.status.code(), Some(2), "{name} {args:?}");
