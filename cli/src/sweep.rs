@@ -202,6 +202,97 @@ fn run_job(
     Ok(runs)
 }
 
+/// The manifests of the shards' folders, each with its folder (`None` for a folder without
+/// one: written by an older arson, or a shard not finished).
+fn shard_manifests(
+    inputs: &[PathBuf],
+) -> Result<Vec<(PathBuf, Option<serde_json::Value>)>, String> {
+    inputs
+        .iter()
+        .map(|dir| {
+            let path = dir.join("manifest.json");
+            if !path.is_file() {
+                return Ok((dir.clone(), None));
+            }
+            let text = arson_orchestrator::input::read_text(
+                &path,
+                arson_orchestrator::input::MAX_SWEEP_BYTES * 64,
+                "manifest",
+            )
+            .map_err(|e| e.to_string())?;
+            let value: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not a manifest: {e}", path.display()))?;
+            Ok((dir.clone(), Some(value)))
+        })
+        .collect()
+}
+
+/// What a merged folder keeps of its shards' provenance, as an unsharded sweep's manifest has
+/// it: the sweep's source, file, fingerprint, overrides and job count (one sweep's, taken from
+/// the first shard: the job files were checked to be of one sweep), every job's configuration
+/// (the union, by job), the start (the earliest) and `wall_s` (the shards' walls added: the
+/// work it took), and per shard its folder, shard, wall and times.
+fn merge_provenance(
+    manifest: &mut serde_json::Value,
+    shards: &[(PathBuf, Option<serde_json::Value>)],
+) {
+    let found: Vec<&serde_json::Value> = shards.iter().filter_map(|(_, m)| m.as_ref()).collect();
+    if let Some(first) = found.first() {
+        for key in [
+            "sweep_file",
+            "sweep_source",
+            "overrides",
+            "fingerprint",
+            "jobs_in_sweep",
+        ] {
+            if let Some(v) = first.get(key) {
+                manifest[key] = v.clone();
+            }
+        }
+    }
+    let mut configs: BTreeMap<u64, serde_json::Value> = BTreeMap::new();
+    for m in &found {
+        for c in m
+            .get("configs")
+            .and_then(|c| c.as_array())
+            .into_iter()
+            .flatten()
+        {
+            if let Some(job) = c.get("job").and_then(serde_json::Value::as_u64) {
+                configs.entry(job).or_insert_with(|| c.clone());
+            }
+        }
+    }
+    manifest["configs"] = serde_json::Value::Array(configs.into_values().collect());
+    let start = found
+        .iter()
+        .filter_map(|m| m.get("start_unix_s").and_then(serde_json::Value::as_f64))
+        .fold(f64::INFINITY, f64::min);
+    if start.is_finite() {
+        manifest["start_unix_s"] = start.into();
+    }
+    let wall_s: f64 = found
+        .iter()
+        .filter_map(|m| m.get("wall_s").and_then(serde_json::Value::as_f64))
+        .sum();
+    manifest["wall_s"] = wall_s.into();
+    manifest["shards"] = shards
+        .iter()
+        .map(|(dir, m)| {
+            let field = |k: &str| m.as_ref().and_then(|m| m.get(k)).cloned();
+            json!({
+                "folder": dir.display().to_string(),
+                "manifest": m.is_some(),
+                "shard": field("shard"),
+                "wall_s": field("wall_s"),
+                "start_unix_s": field("start_unix_s"),
+                "end_unix_s": field("end_unix_s"),
+                "machine": field("machine"),
+            })
+        })
+        .collect();
+}
+
 /// Runs `arson merge`.
 pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
     let references = match read_references(&args.reference) {
@@ -243,10 +334,15 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
              older arson): whether the merge is complete is not checked"
         ),
     }
+    let shards = match shard_manifests(&args.inputs) {
+        Ok(m) => m,
+        Err(e) => return Ok(refuse(&e)),
+    };
     write_merged(&args.out, &jobs).context("writing the merged folder")?;
     let references = store_references(&args.out, &references)?;
-    draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
-    let manifest = json!({
+    let (figures, _) = draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
+    let mut manifest = json!({
+        "figures": figures,
         "arson": provenance(),
         "arson_version": crate::build_info::VERSION,
         "git_commit": crate::build_info::COMMIT,
@@ -257,6 +353,7 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         "end_unix_s": unix_s(),
         "machine": machine(),
     });
+    merge_provenance(&mut manifest, &shards);
     write_manifest(&args.out, &manifest)?;
     eprintln!("merge: {} job(s) into {}", jobs.len(), args.out.display());
     Ok(ExitCode::SUCCESS)

@@ -138,6 +138,44 @@ fn shards_merged_equal_the_unsharded_sweep() {
     ] {
         assert!(manifest.get(key).is_some(), "manifest lacks {key}");
     }
+    // Regression (issue 35, item 6): the merged manifest dropped the sweep's provenance. It
+    // keeps what the unsharded one records, and each shard's wall.
+    let merged_manifest: serde_json::Value =
+        serde_json::from_str(&read(&merged, "manifest.json")).unwrap_or_else(|e| panic!("{e}"));
+    for key in ["configs", "sweep_source", "fingerprint", "jobs_in_sweep"] {
+        assert_eq!(
+            merged_manifest[key], manifest[key],
+            "merged manifest's {key}"
+        );
+    }
+    let names = |m: &serde_json::Value| -> Vec<String> {
+        m["figures"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|f| f.as_str())
+            .filter_map(|f| {
+                Path::new(f)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+            })
+            .collect()
+    };
+    assert_eq!(names(&merged_manifest), names(&manifest));
+    assert!(!names(&manifest).is_empty());
+    let walls: Vec<f64> = (0..3)
+        .map(|i| {
+            let m: serde_json::Value = serde_json::from_str(&read(&shards[i], "manifest.json"))
+                .unwrap_or_else(|e| panic!("{e}"));
+            m["wall_s"].as_f64().unwrap_or(f64::NAN)
+        })
+        .collect();
+    let total = merged_manifest["wall_s"].as_f64().unwrap_or(f64::NAN);
+    assert!(
+        (total - walls.iter().sum::<f64>()).abs() < 1e-9,
+        "{total} {walls:?}"
+    );
+    assert_eq!(merged_manifest["shards"].as_array().map(Vec::len), Some(3));
 }
 
 #[test]
