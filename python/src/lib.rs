@@ -48,7 +48,13 @@ fn policies() -> Vec<(&'static str, &'static str)> {
 fn agent_main(py: Python<'_>, argv: Vec<String>) -> u8 {
     let argv = argv.into_iter().map(Into::into).collect();
     policy::in_agent_process();
-    py.detach(|| arson_agents::process::entry::main_from(&[&policy::PYTHON], argv))
+    py.detach(|| {
+        arson_agents::process::entry::main_from(
+            &[&policy::PYTHON],
+            argv,
+            Some(arson_cli::build_info::LONG_VERSION),
+        )
+    })
 }
 
 #[pymodule]

@@ -70,6 +70,17 @@ fn version_and_commit_are_the_builds_wherever_arson_runs() {
         version.contains(env!("CARGO_PKG_VERSION")) && version.contains(&built_from),
         "{version}"
     );
+    // Regression (issue 35, item 2): arson-agent --version named no commit.
+    let agent = std::process::Command::new(arson_tests::agent_bin())
+        .arg("--version")
+        .current_dir(paper.path())
+        .output()
+        .unwrap_or_else(|e| panic!("arson-agent: {e}"));
+    let agent_version = String::from_utf8_lossy(&agent.stdout);
+    assert!(
+        agent.status.success() && agent_version.contains(&built_from),
+        "{agent_version}"
+    );
     for args in [
         vec![
             "run",

@@ -23,13 +23,28 @@ struct AgentCli {
 /// exit codes). `arson-agent` is `main_with(&[])`; an agent program that runs more policies
 /// must be given the same ones as the `arson` program that starts it.
 pub fn main_with(policies: &[&'static PolicySpec]) -> ExitCode {
-    ExitCode::from(main_from(policies, std::env::args_os().collect()))
+    ExitCode::from(main_from(policies, std::env::args_os().collect(), None))
+}
+
+/// [`main_with`], `--version` printing `version` (the binary's own: `arson-agent`'s names its
+/// commit, as `arson --version` does).
+pub fn main_with_version(policies: &[&'static PolicySpec], version: &'static str) -> ExitCode {
+    ExitCode::from(main_from(
+        policies,
+        std::env::args_os().collect(),
+        Some(version),
+    ))
 }
 
 /// [`main_with`] for an agent hosted by another runtime (ARSOn's Python package: `python -m
-/// arson.agent`): `argv` is the command line (the program's name first), the exit code is
-/// returned as a number for the host to exit with.
-pub fn main_from(policies: &[&'static PolicySpec], argv: Vec<std::ffi::OsString>) -> u8 {
+/// arson.agent`): `argv` is the command line (the program's name first), `version` what
+/// `--version` prints (`None`: the crate's version), and the exit code is returned as a number
+/// for the host to exit with.
+pub fn main_from(
+    policies: &[&'static PolicySpec],
+    argv: Vec<std::ffi::OsString>,
+    version: Option<&'static str>,
+) -> u8 {
     let program = argv
         .first()
         .map(std::path::PathBuf::from)
@@ -51,10 +66,11 @@ pub fn main_from(policies: &[&'static PolicySpec], argv: Vec<std::ffi::OsString>
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
         .try_init();
-    let matches = match AgentCli::command()
-        .bin_name(&program)
-        .try_get_matches_from(argv)
-    {
+    let mut command = AgentCli::command().bin_name(&program);
+    if let Some(version) = version {
+        command = command.version(version);
+    }
+    let matches = match command.try_get_matches_from(argv) {
         Ok(m) => m,
         Err(e) => {
             let _ = e.print();
