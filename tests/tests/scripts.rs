@@ -155,6 +155,18 @@ fn the_scripts_write_only_into_the_folder_out_names() {
     );
     assert!(figures.join("fig3-14-built.svg").is_file());
 
+    // The README's demo pictures (issue 35, item 8: the demo's fire is no longer in the start
+    // cell), redrawn by a script into --out only.
+    let said = succeeded(
+        &script(&copy, &cwd, "replay-demo.sh", &["--out", "demo"]),
+        "replay-demo.sh",
+    );
+    assert!(said.contains("replay-demo-late.png"), "{said}");
+    for name in ["replay-demo-early.png", "replay-demo-late.png"] {
+        let png = std::fs::read(cwd.join("demo").join(name)).unwrap_or_else(|e| panic!("{e}"));
+        assert!(png.starts_with(b"\x89PNG"), "{name} is not a PNG");
+    }
+
     assert!(
         contents(&copy) == before,
         "a script wrote into the checkout"
