@@ -450,7 +450,10 @@ pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
             }
         );
     }
-    let picture = arson_lab::replay::picture::run_picture(&traced);
+    let mut picture = arson_lab::replay::picture::run_picture(&traced);
+    if let Some(title) = &args.title {
+        picture.title.clone_from(title);
+    }
     if extension == "svg" {
         arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
         let png = args.out.with_extension("png");
@@ -533,6 +536,9 @@ pub struct PlotRunArgs {
     /// Which run of the trace.
     #[arg(long, default_value_t = 0)]
     pub run: u64,
+    /// The figure's title ("" for none) [default: the trace's run, seed and outcome].
+    #[arg(long, value_name = "TEXT")]
+    pub title: Option<String>,
 }
 
 /// Options of `arson merge`.

@@ -160,3 +160,29 @@ pub fn rogue_bin() -> PathBuf {
 pub fn agent_bin() -> PathBuf {
     binary("ARSON_AGENT_BIN", "arson-agent")
 }
+
+/// The `y` of the SVG `<text>` element whose text is `text` (plotters' SVG: one element per
+/// text, its content on a line of its own); panics when there is none.
+pub fn svg_text_y(svg: &str, text: &str) -> f64 {
+    let mut rest = svg;
+    while let Some(start) = rest.find("<text") {
+        let tail = &rest[start..];
+        let Some(open_end) = tail.find('>') else {
+            break;
+        };
+        let Some(close) = tail.find("</text>") else {
+            break;
+        };
+        let attributes = &tail[..open_end];
+        if tail[open_end + 1..close].trim() == text {
+            let y = attributes
+                .split(" y=\"")
+                .nth(1)
+                .and_then(|v| v.split('"').next())
+                .and_then(|v| v.parse().ok());
+            return y.unwrap_or_else(|| panic!("<text> of {text:?} without a y"));
+        }
+        rest = &tail[close..];
+    }
+    panic!("no <text> {text:?} in the SVG")
+}

@@ -422,6 +422,35 @@ fn a_traced_run_is_the_same_run_and_can_be_drawn() {
     let drawn = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"));
     assert!(drawn.contains("UAV 2") && drawn.contains("run 2"));
     assert!(svg.with_extension("png").exists());
+    // Regression (issue 35, item 7): plot-run had no --title, and an empty title kept its band.
+    let titled = |title: &str| {
+        let out = arson(
+            &[
+                "plot-run",
+                t,
+                "--out",
+                svg.to_str().unwrap_or_default(),
+                "--run",
+                "2",
+                "--title",
+                title,
+            ],
+            None,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert!(titled("Fig. 2: a greedy run").contains("Fig. 2: a greedy run"));
+    // Without the band the map starts higher: its y description, centred on it, too.
+    let y_desc = |svg: &str| arson_tests::svg_text_y(svg, "b (cell row)");
+    assert!(
+        y_desc(&titled("")) < y_desc(&drawn),
+        "an empty title kept its band"
+    );
     let missing = arson(
         &[
             "plot-run",

@@ -103,6 +103,36 @@ fn plot_redraws_a_sweep_with_other_choices_and_every_format() {
         std::fs::read_to_string(redrawn.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
     assert!(has(&mean, "Sensor quality"), "{:?}", texts(&mean));
     assert!(has(&mean, "mean search time (s), 95% CI"));
+    // Regression (issue 35, item 7): `--title ""` left an empty band above every figure.
+    // Without the band the panels start higher: so does the mean figure's y description.
+    let mean_with_title = |title: &str| {
+        let dir = tmp
+            .path()
+            .join(if title.is_empty() { "bare" } else { "titled" });
+        let out = arson_output(&[
+            "plot",
+            path(&two),
+            "--title",
+            title,
+            "--unit",
+            "s",
+            "--format",
+            "svg",
+            "--out",
+            path(&dir),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(dir.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let y_desc = |svg: &str| arson_tests::svg_text_y(svg, "mean search time (s), 95% CI");
+    assert!(
+        y_desc(&mean_with_title("")) < y_desc(&mean_with_title("T")),
+        "an empty title kept its band"
+    );
     assert!(
         has(&mean, "greedy") && has(&mean, "P_FP = 0.1"),
         "facets by policy, lines by P_FP: {:?}",

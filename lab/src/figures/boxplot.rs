@@ -46,12 +46,12 @@ pub fn boxplots(
     let root =
         SVGBackend::new(path, (300 * columns as u32, 250 * rows as u32 + 44)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
-    let title = if all_zero {
+    let title = if all_zero && !title.trim().is_empty() {
         format!("{title} (every value is 0)")
     } else {
         title.to_string()
     };
-    let root = root.titled(&title, ("sans-serif", 22)).map_err(&e)?;
+    let root = super::common::title_band(root, &title, 22).map_err(&e)?;
     let areas = root.split_evenly((rows, columns));
     let y_min = values().fold(f64::INFINITY, f64::min);
     for (k, (panel, area)) in panels.iter().zip(areas.iter()).enumerate() {

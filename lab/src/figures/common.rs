@@ -100,6 +100,20 @@ pub fn box_stats(values: &[f64]) -> (f64, f64, f64, f64, f64, Vec<f64>) {
     (q1, med, q3, w_lo, w_hi, outliers)
 }
 
+/// `root` under a title band of `title` in sans-serif of `size` points; a title of nothing but
+/// spaces takes no band (`--title ""`: the figure keeps the room).
+pub(crate) fn title_band<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    size: u32,
+) -> Result<DrawingArea<DB, plotters::coord::Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    if title.trim().is_empty() {
+        Ok(root)
+    } else {
+        root.titled(title, ("sans-serif", size))
+    }
+}
+
 /// The system's fonts, loaded once, with `sans-serif` mapped to the first sans family found.
 fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
     static DB: std::sync::OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> =

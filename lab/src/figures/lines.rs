@@ -117,14 +117,12 @@ pub fn line_figure(path: &Path, figure: &LineFigure) -> Result<(), FigureError> 
     );
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err(path))?;
-    let title = if all_zero {
+    let title = if all_zero && !figure.title.trim().is_empty() {
         format!("{} (every value is 0)", figure.title)
     } else {
         figure.title.clone()
     };
-    let root = root
-        .titled(&title, ("sans-serif", 22))
-        .map_err(draw_err(path))?;
+    let root = super::common::title_band(root, &title, 22).map_err(draw_err(path))?;
     let (plots, legend_area) = root.split_horizontally(PANEL.0 * columns as u32);
     let areas = plots.split_evenly((rows, columns));
     let (x_lo, x_hi) = x.padded();

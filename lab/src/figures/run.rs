@@ -110,7 +110,7 @@ fn draw_run(pic: &RunPicture, path: &Path) -> Result<String, FigureError> {
     {
         let root = SVGBackend::with_string(&mut svg, (w + side, h.max(420))).into_drawing_area();
         root.fill(&WHITE).map_err(&e)?;
-        let root = root.titled(&pic.title, ("sans-serif", 18)).map_err(&e)?;
+        let root = super::common::title_band(root, &pic.title, 18).map_err(&e)?;
         let (map, panel) = root.split_horizontally(w);
         let mut chart = ChartBuilder::on(&map)
             .margin(10)
