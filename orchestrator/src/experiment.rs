@@ -254,8 +254,9 @@ pub fn clear_interrupt() {
     crate::engine::ipc::clear_interrupt();
 }
 
-/// [`run_inproc_reporting`], starting no more runs once [`interrupt`] is called: the runs
-/// before the first one not finished, and the stop.
+/// Every run of `cfg` on the in-process engine, in parallel, calling `on_run` as each run
+/// finishes and starting no more runs once [`interrupt`] is called: the runs before the first
+/// one not finished, and the stop.
 pub fn run_inproc_interruptible(
     cfg: &RunConfig,
     on_run: OnRun<'_>,
@@ -283,25 +284,13 @@ pub fn run_inproc_interruptible(
     Ok((outcomes.into_iter().map_while(|o| o).collect(), stopped))
 }
 
-/// Every run of `cfg` on the in-process engine, in parallel.
+/// Every run of `cfg` on the in-process engine, in parallel (never interrupted).
 pub fn run_inproc(cfg: &RunConfig) -> Result<Vec<RunRecord>, InprocError> {
-    run_inproc_reporting(cfg, NO_PROGRESS)
-}
-
-/// [`run_inproc`], calling `on_run` as each run finishes.
-pub fn run_inproc_reporting(
-    cfg: &RunConfig,
-    on_run: OnRun<'_>,
-) -> Result<Vec<RunRecord>, InprocError> {
     (0..cfg.runs)
         .into_par_iter()
         .map_init(
             || InprocFleet::new(cfg),
-            |fleet, run| {
-                let record = run_one(cfg, fleet, run);
-                on_run();
-                record
-            },
+            |fleet, run| run_one(cfg, fleet, run),
         )
         .collect()
 }
