@@ -34,6 +34,24 @@ use crate::grid::OffsetTable;
 use crate::policy::odds_time::CLAIM_DEPTH;
 use crate::policy::{DecisionContext, DynPolicy, RunInfo};
 
+/// What a policy is shown, made from the agent's fields one by one: a macro, not a method, so
+/// that the agent's policy and route can be borrowed mutably beside it (`decide_checked`).
+macro_rules! context_of {
+    ($agent:expr) => {
+        DecisionContext {
+            grid: &$agent.config.grid,
+            offsets: &$agent.offsets,
+            belief: &$agent.belief,
+            fee: $agent.fee.as_ref(),
+            claims: &$agent.claims,
+            circle_m: $agent.config.circle_m,
+            position: $agent.position,
+            arrived: $agent.pending.is_some_and(|p| p.arrived),
+            t_s: $agent.pending.map_or(0.0, |p| p.t_s),
+        }
+    };
+}
+
 pub mod checkpoint;
 mod radio;
 
@@ -102,14 +120,6 @@ pub enum Turn {
     Asks,
     /// A resumed UAV goes on along the route it had: nobody is asked.
     Goes,
-}
-
-/// What holds an agent's policy's place while the policy decides: nothing.
-#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
-struct Idle;
-
-impl crate::policy::SearchPolicy for Idle {
-    fn decide(&mut self, _ctx: &DecisionContext<'_>, _route: &mut VecDeque<u32>) {}
 }
 
 /// A decision between [`Agent::arrive`] and [`Agent::complete`].
@@ -510,13 +520,8 @@ impl Agent {
         expected: Option<u64>,
     ) -> Result<&Outbox, ArrivalError> {
         if self.arrive(obs, expected)? == Turn::Asks {
-            // The policy and the route out for the call, so that the context can borrow the
-            // rest (a box of `Idle` takes no allocation).
-            let mut policy = std::mem::replace(&mut self.policy, Box::new(Idle));
-            let mut route = std::mem::take(&mut self.route);
-            policy.decide(&self.context(), &mut route);
-            self.route = route;
-            self.policy = policy;
+            let ctx = context_of!(self);
+            self.policy.decide(&ctx, &mut self.route);
         }
         self.complete()
     }
@@ -637,17 +642,7 @@ impl Agent {
     /// What a policy deciding now would be shown: between [`Agent::arrive`] and
     /// [`Agent::complete`] (at other times, what it would be shown were it asked now).
     pub fn context(&self) -> DecisionContext<'_> {
-        DecisionContext {
-            grid: &self.config.grid,
-            offsets: &self.offsets,
-            belief: &self.belief,
-            fee: self.fee.as_ref(),
-            claims: &self.claims,
-            circle_m: self.config.circle_m,
-            position: self.position,
-            arrived: self.pending.is_some_and(|p| p.arrived),
-            t_s: self.pending.map_or(0.0, |p| p.t_s),
-        }
+        context_of!(self)
     }
 
     /// The route flown after this one's waypoint, as a policy finds it on entry (what is left
