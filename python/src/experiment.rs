@@ -439,23 +439,23 @@ pub(crate) fn compare<'py>(
             "compare takes its two policies as arguments (compare(a, b, ...)), not policy=",
         ));
     }
-    let mut results = Vec::with_capacity(3);
-    let mut first: Option<RunConfig> = None;
+    // All three validated before any runs, as `arson compare` does.
+    let mut configs = Vec::with_capacity(3);
     for policy in [a, b, "psychic"] {
         let with = PyDict::new(py);
         if let Some(k) = kwargs {
             with.update(k.as_mapping())?;
         }
         with.set_item("policy", policy)?;
-        let (cfg, options) = configured(py, Some(&with))?;
-        results.push(experiment(py, &cfg, &options, progress)?);
-        first.get_or_insert(cfg);
+        configs.push(configured(py, Some(&with))?);
     }
-    let Some(cfg) = first else {
-        return Err(PyRuntimeError::new_err("no configuration"));
-    };
+    let mut results = Vec::with_capacity(3);
+    for (cfg, options) in &configs {
+        results.push(experiment(py, cfg, options, progress)?);
+    }
+    let cfg = &configs[0].0;
     let bound = blocking(py, cfg.runs, None, |_| {
-        arson_orchestrator::bound::bound(&cfg)
+        arson_orchestrator::bound::bound(cfg)
     })?;
     let c = arson_lab::compare::compare(
         (a, &results[0].runs),

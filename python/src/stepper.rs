@@ -222,11 +222,6 @@ impl Stepper {
         Ok((self.due(), self.world.confirmed(uav)))
     }
 
-    /// The cells UAV `uav`'s last decision confirmed.
-    fn confirmed(&self, uav: u32) -> Vec<u32> {
-        self.world.confirmed(uav)
-    }
-
     /// The fire cells of the run.
     fn fires(&self) -> Vec<u32> {
         self.world.fires().to_vec()

@@ -2,6 +2,7 @@
 down."""
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -40,6 +41,9 @@ def test_ctrl_c_interrupts_a_run(options):
         [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     try:
+        # At most 60 s for the experiment to start.
+        ready, _, _ = select.select([child.stdout], [], [], 60)
+        assert ready, "the child did not start its experiment within 60 s"
         assert child.stdout.readline().strip() == "running"
         child.send_signal(signal.SIGINT)
         out, err = child.communicate(timeout=60)
