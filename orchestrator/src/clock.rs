@@ -9,18 +9,21 @@
 //! square-free `s` with integer coefficients `c_s`, plus the number of loiters, and evaluates it
 //! the same way every time. Equal exact times give equal floats.
 
-use std::collections::BTreeMap;
-
 /// `n = k^2 s` with `s` square-free: returns `(k, s)`.
 pub fn square_free_split(mut n: u64) -> (u64, u64) {
     let mut k = 1u64;
-    let mut p = 2u64;
+    while n.is_multiple_of(4) {
+        n /= 4;
+        k *= 2;
+    }
+    // Odd factors only from here (a square of an even number has left with the 4s).
+    let mut p = 3u64;
     while p * p <= n {
         while n.is_multiple_of(p * p) {
             n /= p * p;
             k *= p;
         }
-        p += 1;
+        p += 2;
     }
     (k, n)
 }
@@ -28,8 +31,11 @@ pub fn square_free_split(mut n: u64) -> (u64, u64) {
 /// The legs a UAV has flown, in canonical exact form.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct TravelLedger {
-    /// Coefficient of `sqrt(s)`, in units of `d_cell`, per square-free `s`.
-    radicals: BTreeMap<u64, u64>,
+    /// `(s, c_s)`: the coefficient of `sqrt(s)`, in units of `d_cell`, per square-free `s`, by
+    /// ascending `s`, none zero. A sorted vector rather than a map: the walk of every
+    /// evaluation reads it in one pass (issue 34: the map's nodes were a tenth of a vector
+    /// env's step).
+    radicals: Vec<(u64, u64)>,
     /// Number of loiter circles.
     loiters: u64,
 }
@@ -53,7 +59,10 @@ impl TravelLedger {
             self.loiters += 1;
         } else {
             let (k, s) = square_free_split(n);
-            *self.radicals.entry(s).or_insert(0) += k;
+            match self.radicals.binary_search_by_key(&s, |&(s, _)| s) {
+                Ok(i) => self.radicals[i].1 += k,
+                Err(i) => self.radicals.insert(i, (s, k)),
+            }
         }
     }
 
@@ -66,10 +75,11 @@ impl TravelLedger {
             return;
         }
         let (k, s) = square_free_split(n);
-        if let Some(c) = self.radicals.get_mut(&s) {
+        if let Ok(i) = self.radicals.binary_search_by_key(&s, |&(s, _)| s) {
+            let c = &mut self.radicals[i].1;
             *c = c.saturating_sub(k);
             if *c == 0 {
-                self.radicals.remove(&s);
+                self.radicals.remove(i);
             }
         }
     }
@@ -78,7 +88,7 @@ impl TravelLedger {
     pub fn distance_m(&self, kin: &Kinematics) -> f64 {
         let mut rational = 0.0;
         let mut irrational = 0.0;
-        for (&s, &c) in &self.radicals {
+        for &(s, c) in &self.radicals {
             if s == 1 {
                 rational = c as f64;
             } else {
@@ -117,6 +127,16 @@ mod tests {
         assert_eq!(square_free_split(72), (6, 2));
         assert_eq!(square_free_split(13), (1, 13));
         assert_eq!(square_free_split(4 * 9 * 5), (6, 5));
+        // Against the definition, for every n up to 20 000 (an odd-only trial division that
+        // skipped a factor would leave a square in s).
+        for n in 1..=20_000u64 {
+            let (k, s) = square_free_split(n);
+            assert_eq!(k * k * s, n, "{n}");
+            assert!(
+                (2..=s).all(|p| p * p > s || !s.is_multiple_of(p * p)),
+                "{n}: {s}"
+            );
+        }
     }
 
     #[test]
@@ -177,6 +197,25 @@ mod properties {
                 backward.add_leg(dx, dy);
             }
             prop_assert_eq!(forward.time_s(&kin), backward.time_s(&kin));
+            // The same float, bit for bit, as the map the ledger was before issue 34 (a
+            // change of representation must not move any recorded time).
+            let mut map = std::collections::BTreeMap::<u64, u64>::new();
+            let mut loiters = 0u64;
+            for &(dx, dy) in &legs {
+                let n = u64::from(dx * dx + dy * dy);
+                if n == 0 {
+                    loiters += 1;
+                } else {
+                    let (k, s) = square_free_split(n);
+                    *map.entry(s).or_insert(0) += k;
+                }
+            }
+            let (mut rational, mut irrational) = (0.0, 0.0);
+            for (&s, &c) in &map {
+                if s == 1 { rational = c as f64 } else { irrational += c as f64 * (s as f64).sqrt() }
+            }
+            let by_map = ((rational * 73.0 + loiters as f64 * 41.0) + irrational * 73.0) / 17.0;
+            prop_assert_eq!(forward.time_s(&kin).to_bits(), by_map.to_bits());
             let naive: f64 = legs.iter().map(|&(dx, dy)| {
                 if dx == 0 && dy == 0 { 41.0 } else { f64::from(dx * dx + dy * dy).sqrt() * 73.0 }
             }).sum::<f64>() / 17.0;

@@ -152,7 +152,9 @@ impl Fleet for SteppedFleet {
             .complete()
             .map_err(|source| decide_error(uav, source))?;
         out.clone_from(outbox);
-        s.confirmed[uav as usize] = out.confirmations.iter().map(|c| c.cell).collect();
+        let confirmed = &mut s.confirmed[uav as usize];
+        confirmed.clear();
+        confirmed.extend(out.confirmations.iter().map(|c| c.cell));
         Ok(Outcome::Done)
     }
 
