@@ -1,11 +1,15 @@
 """Agent-steps per second of ARSOn's environments against DSSE's, side by side in one run.
 
     python python/benches/envs.py [--seconds S]
+    python python/benches/envs.py --vector-steps N
+
 
 Needs the `arson` package (pip install ./python: a release build) and `dsse` (pip install
 dsse). Every environment is stepped with random actions drawn up front; an agent-step is one
 UAV's action taken (DSSE's parallel step of 4 drones is 4). Each figure is the best of three
-rounds of S seconds (default 3), the environments taking turns.
+rounds of S seconds (default 3), the environments taking turns. With --vector-steps, it only
+steps VectorSearchEnv(1024) N times and exits: a fixed amount of work, to time two builds as
+whole processes in turn (/usr/bin/time -v of each).
 """
 
 import argparse
@@ -68,7 +72,17 @@ def vector_steps(seconds, n=1024):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--vector-steps", type=int, default=None)
     args = parser.parse_args()
+    if args.vector_steps is not None:
+        import arson.env
+
+        env = arson.env.VectorSearchEnv(num_envs=1024, grid="20x20")
+        env.reset(seed=0)
+        batches = np.random.default_rng(0).integers(400, size=(64, 1024))
+        for k in range(args.vector_steps):
+            env.step(batches[k % 64])
+        return
     import arson
 
     benches = {"dsse DroneSwarmSearch(20, 4 drones)": dsse_steps,
