@@ -58,8 +58,8 @@ def main():
                     mean, errors, change = run["mean_search_time_s"], run["error_ratio"], "(reference)"
                 else:
                     c = arson("compare", policy, ref, *base)
-                    lo, hi = c["diff_ci95_s"]
-                    mean, errors = c["mean_a_s"], c["error_ratio_a"]
+                    lo, hi = c["diff_ci95_lo_s"], c["diff_ci95_hi_s"]
+                    mean, errors = c["mean_search_time_a_s"], c["error_ratio_a"]
                     change = f"{100 * c['rel_change']:+.1f} % ([{lo:.1f}, {hi:.1f}] s)"
                 print(f"| ({ptp}, {pfp}) | {m} | {policy} | {mean:.1f} | {mean / bound:.2f} | "
                       f"{change} | {errors:.3f} |", flush=True)

@@ -49,9 +49,9 @@ done
 if wanted fig4-8; then
 awk -F, '
   FNR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
-  $col["policy"] == "greedy" { split($col["grid"], ab, "x"); n++; c[n] = ab[1] * ab[2]; m[n] = $col["mean_s"] }
+  $col["policy"] == "greedy" { split($col["grid"], ab, "x"); n++; c[n] = ab[1] * ab[2]; m[n] = $col["mean_search_time_s"] }
   END {
-    print "agents,cells_per_uav,mean_s"
+    print "agents,cells_per_uav,mean_search_time_s"
     for (agents = 1; agents <= 10; agents++) {
       x = 100 / agents
       for (i = 1; i < n; i++) if (c[i] <= x && x <= c[i + 1]) break

@@ -53,7 +53,7 @@ pub struct PlotArgs {
     #[arg(long, value_name = "OUT")]
     pub out: Option<PathBuf>,
     /// An extra line for the mean search time figure: LABEL=FILE.csv, x in the first column and
-    /// the mean search time in seconds in a column `mean_s` (repeatable; drawn beside those the
+    /// the mean search time in seconds in a column `mean_search_time_s` (repeatable; drawn beside those the
     /// sweep was given, which DIR/references.csv keeps).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,

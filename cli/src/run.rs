@@ -94,9 +94,9 @@ pub(crate) fn bound_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
              max posterior took {:.1} samples a run on average over {} runs ({} censored), at \
              {:.3} s a sample, shared by {} UAV(s)\n",
             b.bound_s,
-            b.se_s
+            b.bound_se_s
                 .map_or_else(|| "n/a: one run".to_string(), |se| format!("{se:.1} s")),
-            b.samples_mean,
+            b.mean_samples,
             b.runs,
             b.censored,
             b.sample_cost_s,

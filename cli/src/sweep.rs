@@ -125,14 +125,12 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
     let manifest = json!({
         "figures": figures,
         "arson": provenance(),
-        "arson_version": crate::build_info::VERSION,
-        "git_commit": crate::build_info::COMMIT,
         "command": std::env::args().collect::<Vec<_>>(),
         "sweep_file": args.file.display().to_string(),
         "sweep_source": sweep.source,
         "overrides": {"runs": args.runs, "seed": args.seed, "set": args.set},
         "fingerprint": sweep.fingerprint,
-        "shard": [shard, shards],
+        "shard": format!("{shard}/{shards}"),
         "jobs_in_sweep": sweep.jobs.len(),
         "jobs_in_folder": jobs.len(),
         "jobs_run_now": todo.len(),
@@ -338,14 +336,30 @@ pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
         Ok(m) => m,
         Err(e) => return Ok(refuse(&e)),
     };
+    // Without --reference, the shards' own reference lines (each shard keeps what its sweep
+    // was given), so the merged figures draw what the unsharded sweep's draw.
+    let references = if references.is_empty() {
+        let mut kept = Vec::new();
+        for dir in &args.inputs {
+            match arson_lab::references::read_stored(dir) {
+                Ok(lines) if !lines.is_empty() => {
+                    kept = lines;
+                    break;
+                }
+                Ok(_) => {}
+                Err(e) => return Ok(refuse(&e)),
+            }
+        }
+        kept
+    } else {
+        references
+    };
     write_merged(&args.out, &jobs).context("writing the merged folder")?;
     let references = store_references(&args.out, &references)?;
     let (figures, _) = draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
     let mut manifest = json!({
         "figures": figures,
         "arson": provenance(),
-        "arson_version": crate::build_info::VERSION,
-        "git_commit": crate::build_info::COMMIT,
         "command": std::env::args().collect::<Vec<_>>(),
         "merged_from": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "jobs_in_folder": jobs.len(),
@@ -519,7 +533,7 @@ pub struct SweepArgs {
     #[arg(skip)]
     pub agent_command: Option<AgentCommand>,
     /// An extra line for the mean plot: LABEL=FILE.csv, x in the first column and the mean search
-    /// time in seconds in a column `mean_s` (repeatable).
+    /// time in seconds in a column `mean_search_time_s` (repeatable).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
 }
@@ -550,7 +564,8 @@ pub struct MergeArgs {
     /// The merged output folder.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// As for `arson sweep`.
+    /// As for `arson sweep` [default: the lines the shards were given, kept in their
+    /// references.csv].
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
     /// Merge even when jobs of the sweep are missing (a shard not run yet); they are named

@@ -23,7 +23,7 @@ result = arson.run(policy="greedy-fee", agents=4, ptp=0.75, pfp=0.1, runs=500, s
 print(result)
 times = result.runs["search_time_s"]  # numpy, one value per run
 print(f"mean {times.mean():.1f} s, median {np.median(times):.1f} s")
-print(result.summary["mean_search_time_s"], result.summary["ci95_mean_s"])
+print(result.summary["mean_search_time_s"], result.summary["ci95_lo_s"], result.summary["ci95_hi_s"])
 
 # %% [markdown]
 # ## 2. A DataFrame, a plot
@@ -55,7 +55,7 @@ except ImportError:
 options = dict(agents=4, ptp=0.75, pfp=0.1, runs=500, seed=0, transport="inproc")
 print("bound", arson.bound(**options)["bound_s"])
 c = arson.compare("greedy-fee", "greedy", **options)
-print({k: c[k] for k in ("diff_s", "diff_ci95_s", "a_faster_share")})
+print({k: c[k] for k in ("diff_s", "diff_ci95_lo_s", "diff_ci95_hi_s", "a_faster_share")})
 
 # %% [markdown]
 # ## 4. A policy written in Python

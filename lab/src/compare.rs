@@ -17,16 +17,18 @@ pub struct Comparison {
     /// Runs paired.
     pub runs: u64,
     /// Mean search time of A, seconds.
-    pub mean_a_s: f64,
+    pub mean_search_time_a_s: f64,
     /// Mean search time of B, seconds.
-    pub mean_b_s: f64,
+    pub mean_search_time_b_s: f64,
     /// Mean of the paired differences A - B, seconds.
     pub diff_s: f64,
     /// Its standard error, seconds.
     pub diff_se_s: Option<f64>,
-    /// Its 95% confidence interval (Student's t), seconds; `None` below two runs.
-    pub diff_ci95_s: Option<[f64; 2]>,
-    /// `diff_s / mean_b_s`.
+    /// Low end of its 95% confidence interval (Student's t), seconds; `None` below two runs.
+    pub diff_ci95_lo_s: Option<f64>,
+    /// High end of that interval, seconds; `None` below two runs.
+    pub diff_ci95_hi_s: Option<f64>,
+    /// `diff_s / mean_search_time_b_s`.
     pub rel_change: f64,
     /// Share of the runs in which A was strictly faster.
     pub a_faster_share: f64,
@@ -34,12 +36,31 @@ pub struct Comparison {
     pub error_ratio_a: f64,
     /// False confirmations per run of B.
     pub error_ratio_b: f64,
-    /// 95% confidence interval of the paired difference of false confirmations per run.
-    pub error_ratio_diff_ci95: Option<[f64; 2]>,
+    /// Low end of the 95% confidence interval of the paired difference of false
+    /// confirmations per run (A - B).
+    pub error_ratio_diff_ci95_lo: Option<f64>,
+    /// High end of that interval.
+    pub error_ratio_diff_ci95_hi: Option<f64>,
     /// The lower bound on any policy's mean (`arson bound`), seconds.
     pub bound_s: f64,
-    /// The psychic policy's mean over the same runs, seconds.
-    pub psychic_s: f64,
+    /// The psychic policy's mean search time over the same runs, seconds.
+    pub psychic_mean_search_time_s: f64,
+}
+
+impl Comparison {
+    /// The 95% confidence interval of the mean difference, `[lo, hi]` seconds.
+    pub fn diff_ci95_s(&self) -> Option<[f64; 2]> {
+        self.diff_ci95_lo_s
+            .zip(self.diff_ci95_hi_s)
+            .map(|(lo, hi)| [lo, hi])
+    }
+
+    /// The 95% confidence interval of the error ratios' difference, `[lo, hi]`.
+    pub fn error_ratio_diff_ci95(&self) -> Option<[f64; 2]> {
+        self.error_ratio_diff_ci95_lo
+            .zip(self.error_ratio_diff_ci95_hi)
+            .map(|(lo, hi)| [lo, hi])
+    }
 }
 
 /// Why two sets of runs cannot be paired.
@@ -62,10 +83,13 @@ pub fn compare(
     (name_a, a): (&str, &[RunRecord]),
     (name_b, b): (&str, &[RunRecord]),
     bound_s: f64,
-    psychic_s: f64,
+    psychic_mean_search_time_s: f64,
 ) -> Result<Comparison, PairError> {
     for run in 0..a.len().max(b.len()) {
-        let (sa, sb) = (a.get(run).map(|r| r.seed), b.get(run).map(|r| r.seed));
+        let (sa, sb) = (
+            a.get(run).map(|r| r.run_seed),
+            b.get(run).map(|r| r.run_seed),
+        );
         if sa != sb {
             return Err(PairError::Unpaired {
                 run,
@@ -81,26 +105,29 @@ pub fn compare(
     let (diff_s, diff_ci95_s) = mean_ci95(&diffs);
     let diff_se_s = mean_se(&diffs).1;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let (mean_a_s, mean_b_s) = (mean(&ta), mean(&tb));
+    let (mean_search_time_a_s, mean_search_time_b_s) = (mean(&ta), mean(&tb));
     let errors = |r: &[RunRecord]| -> Vec<f64> { r.iter().map(|x| f64::from(x.errors)).collect() };
     let (ea, eb) = (errors(a), errors(b));
     let error_diffs: Vec<f64> = ea.iter().zip(&eb).map(|(x, y)| x - y).collect();
+    let error_ci = mean_ci95(&error_diffs).1;
     Ok(Comparison {
         a: name_a.to_string(),
         b: name_b.to_string(),
         runs: n as u64,
-        mean_a_s,
-        mean_b_s,
+        mean_search_time_a_s,
+        mean_search_time_b_s,
         diff_s,
         diff_se_s,
-        diff_ci95_s,
-        rel_change: diff_s / mean_b_s,
+        diff_ci95_lo_s: diff_ci95_s.map(|[lo, _]| lo),
+        diff_ci95_hi_s: diff_ci95_s.map(|[_, hi]| hi),
+        rel_change: diff_s / mean_search_time_b_s,
         a_faster_share: ta.iter().zip(&tb).filter(|(x, y)| x < y).count() as f64 / n as f64,
         error_ratio_a: mean(&ea),
         error_ratio_b: mean(&eb),
-        error_ratio_diff_ci95: mean_ci95(&error_diffs).1,
+        error_ratio_diff_ci95_lo: error_ci.map(|[lo, _]| lo),
+        error_ratio_diff_ci95_hi: error_ci.map(|[_, hi]| hi),
         bound_s,
-        psychic_s,
+        psychic_mean_search_time_s,
     })
 }
 
@@ -120,20 +147,20 @@ pub fn summary(c: &Comparison) -> String {
         a = c.a,
         b = c.b,
         n = c.runs,
-        ma = c.mean_a_s,
-        mb = c.mean_b_s,
+        ma = c.mean_search_time_a_s,
+        mb = c.mean_search_time_b_s,
         d = c.diff_s,
         se = c
             .diff_se_s
             .map_or_else(|| "n/a".to_string(), |se| format!("{se:.1}")),
-        dci = ci(c.diff_ci95_s, " s"),
+        dci = ci(c.diff_ci95_s(), " s"),
         rel = 100.0 * c.rel_change,
         share = 100.0 * c.a_faster_share,
         ea = c.error_ratio_a,
         eb = c.error_ratio_b,
-        eci = ci(c.error_ratio_diff_ci95, ""),
+        eci = ci(c.error_ratio_diff_ci95(), ""),
         bound = c.bound_s,
-        psy = c.psychic_s,
+        psy = c.psychic_mean_search_time_s,
     )
 }
 
@@ -144,7 +171,7 @@ mod tests {
     fn record(run: u64, t: f64, errors: u32) -> RunRecord {
         RunRecord {
             run,
-            seed: 100 + run,
+            run_seed: 100 + run,
             fires: Vec::new(),
             found: true,
             fires_found: 1,
@@ -174,14 +201,17 @@ mod tests {
             c.diff_se_s
                 .is_some_and(|se| (se - (37.0_f64 / 9.0).sqrt()).abs() < 1e-12)
         );
-        let [lo, hi] = c.diff_ci95_s.unwrap_or([f64::NAN; 2]);
+        let [lo, hi] = c.diff_ci95_s().unwrap_or([f64::NAN; 2]);
         // t(0.975, 2 d.o.f.) = 4.3027.
         assert!((hi - lo - 2.0 * 4.302_652_7 * (37.0_f64 / 9.0).sqrt()).abs() < 1e-5);
-        assert!((c.mean_a_s - 20.0).abs() < 1e-12 && (c.mean_b_s - 67.0 / 3.0).abs() < 1e-12);
+        assert!(
+            (c.mean_search_time_a_s - 20.0).abs() < 1e-12
+                && (c.mean_search_time_b_s - 67.0 / 3.0).abs() < 1e-12
+        );
         assert!((c.rel_change - (-7.0 / 3.0) / (67.0 / 3.0)).abs() < 1e-12);
         assert!((c.a_faster_share - 2.0 / 3.0).abs() < 1e-12);
         assert!((c.error_ratio_a - 1.0 / 3.0).abs() < 1e-12 && c.error_ratio_b == 0.0);
-        assert_eq!((c.bound_s, c.psychic_s), (5.0, 4.0));
+        assert_eq!((c.bound_s, c.psychic_mean_search_time_s), (5.0, 4.0));
         assert!(summary(&c).contains("x faster in 66.7 % of the runs"));
     }
 
@@ -189,7 +219,7 @@ mod tests {
     fn runs_of_other_seeds_are_not_paired() {
         let a = [record(0, 10.0, 0)];
         let mut b = [record(0, 10.0, 0)];
-        b[0].seed = 7;
+        b[0].run_seed = 7;
         assert!(matches!(
             compare(("x", &a), ("y", &b), 0.0, 0.0),
             Err(PairError::Unpaired { run: 0, .. })

@@ -1,5 +1,6 @@
 //! Reference lines for the mean plots: `LABEL=FILE.csv`, x in the first column and the mean
-//! search time in seconds in a column `mean_s` (e.g. the thesis's printed values).
+//! search time in seconds in a column `mean_search_time_s` (e.g. the thesis's printed values;
+//! `mean_s`, its name before issue 35, is read too).
 //!
 //! The references a sweep (or merge) was given are kept in its folder as [`STORED`], so
 //! `arson plot` redraws them without being told again.
@@ -8,7 +9,8 @@ use std::path::Path;
 
 use crate::figures::Line;
 
-/// The file of a sweep's folder that keeps the references it was given: `label,x,mean_s`.
+/// The file of a sweep's folder that keeps the references it was given:
+/// `label,x,mean_search_time_s`.
 pub const STORED: &str = "references.csv";
 
 /// Why a reference line was refused.
@@ -42,8 +44,9 @@ pub fn read_references(specs: &[String]) -> Result<Vec<Line>, ReferenceError> {
         let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
         let col = headers
             .iter()
-            .position(|h| h == "mean_s")
-            .ok_or_else(|| bad("no column mean_s".into()))?;
+            .position(|h| h == "mean_search_time_s")
+            .or_else(|| headers.iter().position(|h| h == "mean_s"))
+            .ok_or_else(|| bad("no column mean_search_time_s".into()))?;
         let mut points = Vec::new();
         for row in r.records() {
             let row = row.map_err(|e| bad(e.to_string()))?;
@@ -56,7 +59,7 @@ pub fn read_references(specs: &[String]) -> Result<Vec<Line>, ReferenceError> {
                 .get(col)
                 .unwrap_or("")
                 .parse()
-                .map_err(|_| bad(format!("bad mean_s in {row:?}")))?;
+                .map_err(|_| bad(format!("bad mean_search_time_s in {row:?}")))?;
             points.push((x, y, y, y));
         }
         lines.push(Line {
@@ -88,8 +91,9 @@ pub fn read_stored(dir: &Path) -> Result<Vec<Line>, ReferenceError> {
         }
     };
     let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
-    if headers.iter().ne(["label", "x", "mean_s"]) {
-        return Err(bad("its columns are not label,x,mean_s".into()));
+    let ours = ["label", "x", "mean_search_time_s"];
+    if headers.iter().ne(ours) && headers.iter().ne(["label", "x", "mean_s"]) {
+        return Err(bad("its columns are not label,x,mean_search_time_s".into()));
     }
     let mut lines: Vec<Line> = Vec::new();
     for row in r.records() {
@@ -134,7 +138,7 @@ pub fn store(dir: &Path, given: &[Line]) -> Result<Vec<Line>, ReferenceError> {
         problem: e.to_string(),
     };
     let mut w = csv::Writer::from_path(&path).map_err(|e| bad(&e))?;
-    w.write_record(["label", "x", "mean_s"])
+    w.write_record(["label", "x", "mean_search_time_s"])
         .map_err(|e| bad(&e))?;
     for l in &all {
         for p in &l.points {
@@ -176,6 +180,6 @@ mod tests {
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default();
-        assert!(e.contains("label,x,mean_s"), "{e}");
+        assert!(e.contains("label,x,mean_search_time_s"), "{e}");
     }
 }

@@ -51,7 +51,7 @@ pub fn human_summary(result: &ExperimentResult) -> String {
     // One unit for every time of the line, chosen from the largest of them.
     let largest = [s.mean_search_time_s, s.q3_s]
         .into_iter()
-        .chain(s.ci95_mean_s.map(|[_, hi]| hi))
+        .chain(s.ci95_s().map(|[_, hi]| hi))
         .fold(0.0, f64::max);
     let unit = crate::figures::axis::TimeUnit::for_max_s(largest);
     let t = |v: f64| {
@@ -67,7 +67,7 @@ pub fn human_summary(result: &ExperimentResult) -> String {
         }
     };
     let u = unit.symbol();
-    let ci = match s.ci95_mean_s {
+    let ci = match s.ci95_s() {
         Some([lo, hi]) if s.runs < FEW_RUNS => format!(
             "[{}, {}] {u} (only {} runs: too few for this interval to mean much; it rests on a \
              nearly normal mean, use {FEW_RUNS} runs or more)",

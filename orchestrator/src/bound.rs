@@ -40,11 +40,11 @@ pub struct Bound {
     /// `c_s E[S*] / M`, seconds.
     pub bound_s: f64,
     /// Its standard error, seconds; `None` (JSON `null`) for a single run.
-    pub se_s: Option<f64>,
+    pub bound_se_s: Option<f64>,
     /// Runs.
     pub runs: u64,
     /// Mean samples of max posterior per run.
-    pub samples_mean: f64,
+    pub mean_samples: f64,
     /// Runs counted at the censoring time.
     pub censored: u64,
     /// The cost of one sample, seconds.
@@ -113,9 +113,9 @@ pub fn bound(cfg: &RunConfig) -> Bound {
     let per_uav = c_s / f64::from(cfg.agents);
     Bound {
         bound_s: per_uav * mean,
-        se_s: se.map(|se| per_uav * se),
+        bound_se_s: se.map(|se| per_uav * se),
         runs: cfg.runs,
-        samples_mean: mean,
+        mean_samples: mean,
         censored: runs.iter().filter(|r| r.censored).count() as u64,
         sample_cost_s: c_s,
     }
@@ -154,7 +154,7 @@ mod tests {
         let b = bound(&c);
         // 100 m cells and circles at 22 m/s: 4.545 s a sample.
         assert!((b.sample_cost_s - 100.0 / 22.0).abs() < 1e-12);
-        assert!((b.bound_s - b.samples_mean * 100.0 / 22.0).abs() < 1e-9);
+        assert!((b.bound_s - b.mean_samples * 100.0 / 22.0).abs() < 1e-9);
     }
 
     /// M UAVs divide it by M; the same seeds give the same samples.
@@ -176,9 +176,9 @@ mod tests {
             }
         });
         let (b1, b4) = (bound(&one), bound(&four));
-        assert_eq!(b1.samples_mean, b4.samples_mean);
+        assert_eq!(b1.mean_samples, b4.mean_samples);
         assert!((b1.bound_s / 4.0 - b4.bound_s).abs() < 1e-9);
-        assert!(b1.se_s.is_some_and(|se| se > 0.0) && b1.censored == 0);
+        assert!(b1.bound_se_s.is_some_and(|se| se > 0.0) && b1.censored == 0);
         assert_eq!(bound(&one), b1);
     }
 

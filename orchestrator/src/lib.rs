@@ -25,6 +25,7 @@ pub mod experiment;
 pub mod faults;
 pub mod input;
 pub mod ipc_limits;
+pub mod output;
 pub mod prior_map;
 pub mod scoring;
 pub mod world;

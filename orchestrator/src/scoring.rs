@@ -5,6 +5,7 @@ use std::collections::BTreeSet;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
+use crate::output::Ab;
 use crate::world::World;
 
 /// A UAV lost (or restarted) during a run.
@@ -21,10 +22,11 @@ pub struct LostUav {
 pub struct RunRecord {
     /// Index of the run in the experiment.
     pub run: u64,
-    /// The run's seed.
-    pub seed: u64,
-    /// The fire cells, 1-based `[a, b]` as in the thesis.
-    pub fires: Vec<[u32; 2]>,
+    /// The run's seed (drawn from the experiment's `seed` and `run`).
+    #[serde(alias = "seed")]
+    pub run_seed: u64,
+    /// The fire cells (1-based, as in the thesis).
+    pub fires: Vec<Ab>,
     /// Whether every fire was found.
     pub found: bool,
     /// How many fires were found.
@@ -191,8 +193,10 @@ impl Score {
 }
 
 /// Statistics of an experiment's search times. Censored runs count at their censoring time, so
-/// with censored runs the mean and quantiles are lower bounds.
+/// with censored runs the mean and quantiles are lower bounds. Its names are `summary.csv`'s
+/// columns too (docs/OUTPUTS.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "SummaryFields")]
 pub struct Summary {
     /// Runs.
     pub runs: u64,
@@ -204,14 +208,65 @@ pub struct Summary {
     pub mean_search_time_s: f64,
     /// Median search time, seconds.
     pub median_search_time_s: f64,
-    /// 95% confidence interval of the mean (Student's t), seconds; `null` for fewer than 2 runs.
-    pub ci95_mean_s: Option<[f64; 2]>,
-    /// First quartile, seconds (linear interpolation between order statistics).
+    /// Low end of the 95% confidence interval of the mean search time (Student's t, clipped
+    /// at 0), seconds; `null` for fewer than 2 runs.
+    pub ci95_lo_s: Option<f64>,
+    /// High end of that interval, seconds; `null` for fewer than 2 runs.
+    pub ci95_hi_s: Option<f64>,
+    /// First quartile of the search time, seconds (linear interpolation between order
+    /// statistics).
     pub q1_s: f64,
-    /// Third quartile, seconds.
+    /// Third quartile of the search time, seconds.
     pub q3_s: f64,
     /// False confirmations per run (the thesis's error ratio, 4-4-2).
     pub error_ratio: f64,
+}
+
+impl Summary {
+    /// The 95% confidence interval of the mean search time, `[lo, hi]` seconds.
+    pub fn ci95_s(&self) -> Option<[f64; 2]> {
+        self.ci95_lo_s.zip(self.ci95_hi_s).map(|(lo, hi)| [lo, hi])
+    }
+}
+
+/// A [`Summary`] as read: also as job files written before issue 35 hold it (the interval as
+/// one pair, `ci95_mean_s`).
+#[derive(Deserialize)]
+struct SummaryFields {
+    runs: u64,
+    found: u64,
+    censored: u64,
+    mean_search_time_s: f64,
+    median_search_time_s: f64,
+    #[serde(default)]
+    ci95_lo_s: Option<f64>,
+    #[serde(default)]
+    ci95_hi_s: Option<f64>,
+    #[serde(default)]
+    ci95_mean_s: Option<[f64; 2]>,
+    q1_s: f64,
+    q3_s: f64,
+    error_ratio: f64,
+}
+
+impl From<SummaryFields> for Summary {
+    fn from(f: SummaryFields) -> Self {
+        let [lo, hi] = f
+            .ci95_mean_s
+            .map_or([f.ci95_lo_s, f.ci95_hi_s], |[lo, hi]| [Some(lo), Some(hi)]);
+        Self {
+            runs: f.runs,
+            found: f.found,
+            censored: f.censored,
+            mean_search_time_s: f.mean_search_time_s,
+            median_search_time_s: f.median_search_time_s,
+            ci95_lo_s: lo,
+            ci95_hi_s: hi,
+            q1_s: f.q1_s,
+            q3_s: f.q3_s,
+            error_ratio: f.error_ratio,
+        }
+    }
 }
 
 /// The `p`-quantile of ascending `sorted` by linear interpolation (Hyndman-Fan type 7).
@@ -269,7 +324,8 @@ pub fn summarize(records: &[RunRecord]) -> Summary {
         censored: records.iter().filter(|r| r.censored).count() as u64,
         mean_search_time_s: mean,
         median_search_time_s: quantile(&times, 0.5),
-        ci95_mean_s: ci,
+        ci95_lo_s: ci.map(|[lo, _]| lo),
+        ci95_hi_s: ci.map(|[_, hi]| hi),
         q1_s: quantile(&times, 0.25),
         q3_s: quantile(&times, 0.75),
         error_ratio: if records.is_empty() {

@@ -145,7 +145,7 @@ def coverage(**options):
 
 def bound(**options):
     """The lower bound on the mean search time of any policy that acts on the evidence, for
-    the options (``arson bound --json``), as a dict (``bound_s``, ``se_s``, ...)."""
+    the options (``arson bound --json``), as a dict (``bound_s``, ``bound_se_s``, ...)."""
     return _arson.bound(**options)
 
 

@@ -226,7 +226,7 @@ impl Experiment {
         if runs.iter().all(|r| r.fires.len() == fires) {
             let cells: Vec<u64> = runs
                 .iter()
-                .flat_map(|r| r.fires.iter().flatten().map(|&c| u64::from(c)))
+                .flat_map(|r| r.fires.iter().flat_map(|c| c.pair()).map(u64::from))
                 .collect();
             let cells = PyArray1::from_vec(py, cells).reshape([n, fires, 2])?;
             out.array("fires", cells.into_any());
@@ -267,7 +267,7 @@ fn scalars(r: &arson_orchestrator::scoring::RunRecord) -> Vec<Scalar> {
     let m = &r.messages;
     let mut v = vec![
         U(r.run),
-        U(r.seed),
+        U(r.run_seed),
         B(r.found),
         U(u64::from(r.fires_found)),
         B(r.censored),
@@ -298,7 +298,7 @@ fn scalar_names() -> Vec<(String, Scalar)> {
     use Scalar::{B, F, U};
     let fixed = [
         ("run", U(0)),
-        ("seed", U(0)),
+        ("run_seed", U(0)),
         ("found", B(false)),
         ("fires_found", U(0)),
         ("censored", B(false)),

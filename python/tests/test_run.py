@@ -121,6 +121,10 @@ def test_the_columns_are_every_field_of_the_json_runs_with_their_values():
         for i, record in enumerate(records):
             got = column[i].tolist() if hasattr(column[i], "tolist") else column[i]
             got = list(got) if isinstance(got, tuple) else got
-            assert got == record[name], (name, i)
+            want = record[name]
+            if name == "fires":
+                # The column holds each fire's (a, b); the record names them.
+                want = [[f["a"], f["b"]] for f in want]
+            assert got == want, (name, i)
     assert result.runs["fires"].shape == (10, 2, 2)
     assert any(result.runs["lost"])

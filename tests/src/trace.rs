@@ -6,8 +6,8 @@ use serde_json::Value;
 /// on a grid `grid_a` cells wide: what that sample adds to the digest of every belief holding it.
 pub fn sample_term(decision: &Value, grid_a: u64) -> Option<u64> {
     let positive = decision["sample"].as_bool()?;
-    let a = decision["cell"][0].as_u64()?;
-    let b = decision["cell"][1].as_u64()?;
+    let a = decision["cell"]["a"].as_u64()?;
+    let b = decision["cell"]["b"].as_u64()?;
     let cell = (b.checked_sub(1)? * grid_a + a.checked_sub(1)?) as u32;
     Some(arson_agents::agent::digest_term(cell, positive))
 }

@@ -46,7 +46,7 @@ fn every_uav_holds_only_its_own_samples(events: &[Value]) -> usize {
     for e in events {
         match e["type"].as_str() {
             Some("start") => {
-                a = e["grid"][0].as_u64().unwrap_or(0);
+                a = e["grid"]["a"].as_u64().unwrap_or(0);
                 own.clear();
             }
             Some("decision") => {
@@ -107,7 +107,7 @@ fn latency_delays_evidence_and_drops_are_keyed_per_link() {
     for e in &events {
         match e["type"].as_str() {
             Some("start") => {
-                a = e["grid"][0].as_u64().unwrap_or(0);
+                a = e["grid"]["a"].as_u64().unwrap_or(0);
                 samples.clear();
             }
             Some("decision") => {

@@ -77,7 +77,7 @@ fn json_follows_the_schema_for_every_policy() {
         for (i, r) in runs.iter().enumerate() {
             for key in [
                 "run",
-                "seed",
+                "run_seed",
                 "fires",
                 "found",
                 "censored",
@@ -95,11 +95,9 @@ fn json_follows_the_schema_for_every_policy() {
             assert_eq!(r["run"], i);
             let fires = r["fires"].as_array().unwrap_or_else(|| panic!("fires"));
             assert_eq!(fires.len(), 1);
-            let ab: Vec<u64> = fires[0]
-                .as_array()
-                .unwrap_or_else(|| panic!("fire"))
+            let ab: Vec<u64> = ["a", "b"]
                 .iter()
-                .map(|x| x.as_u64().unwrap_or(0))
+                .map(|k| fires[0][k].as_u64().unwrap_or(0))
                 .collect();
             assert!(
                 ab.len() == 2 && (1..=10).contains(&ab[0]) && (1..=10).contains(&ab[1]),
@@ -131,7 +129,8 @@ fn json_follows_the_schema_for_every_policy() {
             keys(s),
             [
                 "censored",
-                "ci95_mean_s",
+                "ci95_hi_s",
+                "ci95_lo_s",
                 "error_ratio",
                 "found",
                 "mean_search_time_s",
@@ -142,11 +141,10 @@ fn json_follows_the_schema_for_every_policy() {
             ]
         );
         assert_eq!(s["runs"], 6);
-        let ci = s["ci95_mean_s"].as_array().unwrap_or_else(|| panic!("ci"));
         let mean = s["mean_search_time_s"].as_f64().unwrap_or(f64::NAN);
         assert!(
-            ci[0].as_f64().unwrap_or(f64::NAN) <= mean
-                && mean <= ci[1].as_f64().unwrap_or(f64::NAN)
+            s["ci95_lo_s"].as_f64().unwrap_or(f64::NAN) <= mean
+                && mean <= s["ci95_hi_s"].as_f64().unwrap_or(f64::NAN)
         );
     }
 }
@@ -222,7 +220,7 @@ fn run_seed_is_a_function_of_seed_and_index_only() {
         "run", "--runs", "9", "--seed", "3", "--json", "--policy", "random",
     ]);
     for i in 0..5 {
-        assert_eq!(a["runs"][i]["seed"], b["runs"][i]["seed"]);
+        assert_eq!(a["runs"][i]["run_seed"], b["runs"][i]["run_seed"]);
         assert_eq!(
             a["runs"][i]["fires"], b["runs"][i]["fires"],
             "same seed, same fires, any policy"
@@ -486,21 +484,21 @@ fn the_bound_is_a_function_of_the_configuration_and_refuses_bad_input() {
         [
             "arson",
             "bound_s",
+            "bound_se_s",
             "censored",
+            "mean_samples",
             "runs",
-            "sample_cost_s",
-            "samples_mean",
-            "se_s"
+            "sample_cost_s"
         ]
     );
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     assert!((f("sample_cost_s") - 100.0 / 22.0).abs() < 1e-12);
-    assert!((f("bound_s") - f("sample_cost_s") * f("samples_mean")).abs() < 1e-9);
-    assert!(f("se_s") > 0.0 && f("se_s") < f("bound_s") / 10.0);
+    assert!((f("bound_s") - f("sample_cost_s") * f("mean_samples")).abs() < 1e-9);
+    assert!(f("bound_se_s") > 0.0 && f("bound_se_s") < f("bound_s") / 10.0);
     let mut four = args.to_vec();
     four.extend(["--agents", "4"]);
     let v4 = json_of(&four);
-    assert_eq!(v4["samples_mean"], v["samples_mean"]);
+    assert_eq!(v4["mean_samples"], v["mean_samples"]);
     assert!((v4["bound_s"].as_f64().unwrap_or(f64::NAN) * 4.0 - f("bound_s")).abs() < 1e-9);
     refused(&["bound", "--ptp", "1.5"], "ptp");
     refused(&["bound", "--runs", "0"], "runs");
@@ -529,29 +527,31 @@ fn compare_pairs_two_policies_run_by_run_and_refuses_bad_input() {
             "arson",
             "b",
             "bound_s",
-            "diff_ci95_s",
+            "diff_ci95_hi_s",
+            "diff_ci95_lo_s",
             "diff_s",
             "diff_se_s",
             "error_ratio_a",
             "error_ratio_b",
-            "error_ratio_diff_ci95",
-            "mean_a_s",
-            "mean_b_s",
-            "psychic_s",
+            "error_ratio_diff_ci95_hi",
+            "error_ratio_diff_ci95_lo",
+            "mean_search_time_a_s",
+            "mean_search_time_b_s",
+            "psychic_mean_search_time_s",
             "rel_change",
             "runs"
         ]
     );
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-    assert!((f("diff_s") - (f("mean_a_s") - f("mean_b_s"))).abs() < 1e-6);
+    assert!((f("diff_s") - (f("mean_search_time_a_s") - f("mean_search_time_b_s"))).abs() < 1e-6);
     // The same runs as `arson run` gives for each.
     let mean_of = |policy: &str| {
         let mut args = vec!["run", "--policy", policy];
         args.extend_from_slice(&base);
         json_of(&args)["summary"]["mean_search_time_s"].as_f64()
     };
-    assert_eq!(mean_of("greedy"), v["mean_a_s"].as_f64());
-    assert_eq!(mean_of("psychic"), v["psychic_s"].as_f64());
+    assert_eq!(mean_of("greedy"), v["mean_search_time_a_s"].as_f64());
+    assert_eq!(mean_of("psychic"), v["psychic_mean_search_time_s"].as_f64());
     refused(&["compare", "greedy", "clever"], "policy");
     refused(
         &["compare", "greedy", "random", "--policy", "greedy"],

@@ -114,7 +114,6 @@ fn version_and_commit_are_the_builds_wherever_arson_runs() {
             .unwrap_or_else(|e| panic!("{e}")),
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(manifest["git_commit"], built_from.as_str());
     assert_eq!(manifest["arson"]["git_commit"], built_from.as_str());
 
     // A trace starts with the build, and replay and plot-run still read it.
@@ -455,7 +454,7 @@ fn an_interval_never_leaves_what_is_possible_and_few_runs_are_said() {
         mean - 12.706 * se < 0.0,
         "these runs need the clip: {times:?}"
     );
-    let lo = v["summary"]["ci95_mean_s"][0].as_f64().unwrap_or(f64::NAN);
+    let lo = v["summary"]["ci95_lo_s"].as_f64().unwrap_or(f64::NAN);
     assert_eq!(lo, 0.0, "clipped at the least possible time");
     let text = stdout(&arson_in(d, &args));
     assert!(text.contains("95% CI of mean [0, "), "{text}");
@@ -925,7 +924,7 @@ fn one_run_cells_have_no_standard_error_and_their_job_files_read_back() {
     let v: Value = serde_json::from_str(&stdout(&arson_in(d, &["bound", "--runs", "1", "--json"])))
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(
-        v["se_s"].is_null() && v["bound_s"].as_f64().is_some_and(|b| b > 0.0),
+        v["bound_se_s"].is_null() && v["bound_s"].as_f64().is_some_and(|b| b > 0.0),
         "{v}"
     );
     let text = stdout(&arson_in(d, &["bound", "--runs", "1"]));
@@ -936,7 +935,10 @@ fn one_run_cells_have_no_standard_error_and_their_job_files_read_back() {
     let two: Value =
         serde_json::from_str(&stdout(&arson_in(d, &["bound", "--runs", "2", "--json"])))
             .unwrap_or_else(|e| panic!("{e}"));
-    assert!(two["se_s"].as_f64().is_some_and(|se| se > 0.0), "{two}");
+    assert!(
+        two["bound_se_s"].as_f64().is_some_and(|se| se > 0.0),
+        "{two}"
+    );
 }
 
 /// Issue 30: the README's list of the options that are flags only (not config keys) missed

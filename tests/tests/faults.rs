@@ -23,7 +23,7 @@ fn every_belief_holds_every_sample(events: &[Value]) -> usize {
     for e in events {
         match e["type"].as_str() {
             Some("start") => {
-                a = e["grid"][0].as_u64().unwrap_or(0);
+                a = e["grid"]["a"].as_u64().unwrap_or(0);
                 digest = 0;
                 restarted.clear();
             }

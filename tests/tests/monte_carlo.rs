@@ -65,7 +65,7 @@ fn perfect_sensor_coverage_is_exact_for_every_run() {
     let c = config("coverage", 1, "10x10", 1.0, 0.0, 200, 9);
     let runs = run_inproc(&c).unwrap_or_else(|e| panic!("{e}"));
     for r in &runs {
-        let [a, b] = r.fires[0];
+        let [a, b] = r.fires[0].pair();
         let row = b - 1;
         let pos = if row.is_multiple_of(2) {
             row * 10 + (a - 1)

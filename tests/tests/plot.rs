@@ -268,8 +268,11 @@ fn m_figures_draw_each_cells_psychic_time_and_lower_bound_and_kept_references() 
                  [base]\ngrid = \"6x6\"\n[axes]\nagents = [1, 2, 3]\n";
     std::fs::write(&file, sweep).unwrap_or_else(|e| panic!("{e}"));
     let reference = tmp.path().join("thesis.csv");
-    std::fs::write(&reference, "agents,mean_s\n1,900\n2,500\n3,400\n")
-        .unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        &reference,
+        "agents,mean_search_time_s\n1,900\n2,500\n3,400\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let out = tmp.path().join("m");
     let spec = format!("printed line={}", path(&reference));
     let o = arson_output(&[
@@ -291,7 +294,7 @@ fn m_figures_draw_each_cells_psychic_time_and_lower_bound_and_kept_references() 
     assert_eq!(column(&baselines, "agents"), ["1", "2", "3"]);
     let summary =
         std::fs::read_to_string(out.join("summary.csv")).unwrap_or_else(|e| panic!("{e}"));
-    let means = column(&summary, "mean_s");
+    let means = column(&summary, "mean_search_time_s");
     for (cell, agents) in ["1", "2", "3"].iter().enumerate() {
         let run = arson_output(&[
             "run",
@@ -319,7 +322,10 @@ fn m_figures_draw_each_cells_psychic_time_and_lower_bound_and_kept_references() 
         let psychic = v["summary"]["mean_search_time_s"]
             .as_f64()
             .unwrap_or(f64::NAN);
-        assert_eq!(number(&column(&baselines, "psychic_mean_s")[cell]), psychic);
+        assert_eq!(
+            number(&column(&baselines, "psychic_mean_search_time_s")[cell]),
+            psychic
+        );
         let greedy = number(&means[2 * cell]);
         assert!(
             psychic < greedy,

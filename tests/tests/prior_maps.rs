@@ -73,7 +73,7 @@ fn psychic_and_coverage_means_match_exact_expectations_under_a_map() {
     let runs = run_inproc(&c).unwrap_or_else(|e| panic!("{e}"));
     let mut per_column = [0u32; A as usize];
     for r in &runs {
-        let [a, b] = r.fires[0];
+        let [a, b] = r.fires[0].pair();
         assert!(!in_lake(A, B, a - 1, b - 1), "a fire in the lake: {r:?}");
         per_column[(a - 1) as usize] += 1;
     }
@@ -112,7 +112,7 @@ fn no_policy_flies_to_a_cell_of_prior_zero() {
         let mut decisions = 0;
         for e in events.iter().filter(|e| e["type"] == "decision") {
             let next = &e["next"];
-            let (a, b) = (next[0].as_u64(), next[1].as_u64());
+            let (a, b) = (next["a"].as_u64(), next["b"].as_u64());
             let (Some(a), Some(b)) = (a, b) else {
                 panic!("{e}")
             };

@@ -58,7 +58,7 @@ proptest! {
         prop_assert!(rec.search_time_s <= cfg.max_time_s());
         prop_assert_eq!(rec.distance_m.len(), cfg.agents as usize);
         prop_assert_eq!(rec.fires.len(), cfg.fires as usize);
-        prop_assert!(rec.fires.iter().all(|&[x, y]| (1..=a).contains(&x) && (1..=b).contains(&y)));
+        prop_assert!(rec.fires.iter().all(|f| (1..=a).contains(&f.a) && (1..=b).contains(&f.b)));
         if rec.found {
             prop_assert_eq!(rec.fires_found, cfg.fires);
         }

@@ -411,7 +411,7 @@ fn a_trace_that_names_cells_or_uavs_its_run_does_not_have_is_refused() {
     };
     let cases = [
         (
-            spoilt("\"cell\":[", "\"cell\":[0,1],\"was\":[", true),
+            spoilt("\"cell\":{", "\"cell\":{\"a\":0,\"b\":1},\"was\":{", true),
             format!("line {first_decision}: cell [0, 1] outside the 12 x 12 grid"),
         ),
         (
@@ -419,7 +419,11 @@ fn a_trace_that_names_cells_or_uavs_its_run_does_not_have_is_refused() {
             format!("line {first_decision}: UAV 7 in a run of 3 UAVs"),
         ),
         (
-            spoilt("\"grid\":[12,12]", "\"grid\":[65536,65536]", false),
+            spoilt(
+                "\"grid\":{\"a\":12,\"b\":12}",
+                "\"grid\":{\"a\":65536,\"b\":65536}",
+                false,
+            ),
             "line 2: grid 65536 x 65536: allowed at least 1 x 1 and at most".to_string(),
         ),
     ];

@@ -68,10 +68,16 @@ fn shards_merged_equal_the_unsharded_sweep() {
         assert_eq!(read(&whole, name), read(&merged, name), "{name}");
     }
     // The time unit follows the data: seconds below 2 min, minutes below 2 h, else hours.
-    let longest_s = read(&whole, "runs.csv")
+    let runs_csv = read(&whole, "runs.csv");
+    let column = runs_csv
+        .lines()
+        .next()
+        .and_then(|h| h.split(',').position(|c| c == "search_time_s"))
+        .unwrap_or_else(|| panic!("runs.csv has no search_time_s"));
+    let longest_s = runs_csv
         .lines()
         .skip(1)
-        .filter_map(|l| l.split(',').nth(9).and_then(|t| t.parse::<f64>().ok()))
+        .filter_map(|l| l.split(',').nth(column).and_then(|t| t.parse::<f64>().ok()))
         .fold(0.0, f64::max);
     let unit = match longest_s {
         t if t < 120.0 => "s",
@@ -92,7 +98,7 @@ fn shards_merged_equal_the_unsharded_sweep() {
         .split(',')
         .collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or(usize::MAX);
-    let (mean_col, hi_col) = (col("mean_s"), col("ci95_hi_s"));
+    let (mean_col, hi_col) = (col("mean_search_time_s"), col("ci95_hi_s"));
     let highest_s = summary
         .lines()
         .skip(1)
@@ -122,13 +128,27 @@ fn shards_merged_equal_the_unsharded_sweep() {
         .unwrap_or_default()
         .to_string();
     assert!(
-        header.starts_with("job,cell,policy,ptp,pfp,run,seed,found,censored,search_time_s"),
+        header.starts_with("job,cell,policy,ptp,pfp,")
+            && header.contains(",run,run_seed,found,censored,search_time_s,"),
         "{header}"
     );
+    // Issue 35: every setting of the job beside its runs (the axes' once), so a table joins
+    // others without the manifest.
+    for setting in [
+        ",grid,",
+        ",agents,",
+        ",seed,",
+        ",transport,",
+        ",p-sure,",
+        ",runs,",
+    ] {
+        assert!(header.contains(setting), "{setting}: {header}");
+    }
+    assert_eq!(header.matches(",ptp,").count(), 1, "{header}");
     let manifest: serde_json::Value =
         serde_json::from_str(&read(&whole, "manifest.json")).unwrap_or_else(|e| panic!("{e}"));
     for key in [
-        "arson_version",
+        "arson",
         "command",
         "sweep_source",
         "configs",

@@ -248,11 +248,11 @@ fn fits(event: &TraceEvent, grid: [u32; 2], agents: u32) -> Result<(), String> {
             ..
         } => {
             uav(*u)?;
-            cell(*c, "cell")?;
-            cell(*next, "next cell")?;
+            cell(c.pair(), "cell")?;
+            cell(next.pair(), "next cell")?;
             confirmed
                 .iter()
-                .try_for_each(|c| cell(*c, "confirmed cell"))
+                .try_for_each(|c| cell(c.pair(), "confirmed cell"))
         }
         TraceEvent::Message {
             uav: u,
@@ -263,7 +263,7 @@ fn fits(event: &TraceEvent, grid: [u32; 2], agents: u32) -> Result<(), String> {
         } => {
             uav(*u)?;
             if let Some(c) = c {
-                cell(*c, "cell")?;
+                cell(c.pair(), "cell")?;
             }
             to.iter().chain(dropped).try_for_each(|u| uav(*u))
         }
@@ -351,7 +351,7 @@ impl TracedRun {
     fn started(line: usize, start: TraceEvent) -> Result<Self, ReplayError> {
         let TraceEvent::Start {
             run,
-            seed,
+            run_seed: seed,
             fires,
             grid,
             agents,
@@ -364,6 +364,8 @@ impl TracedRun {
                 what: "not a run's start".into(),
             });
         };
+        let grid = grid.pair();
+        let fires: Vec<[u32; 2]> = fires.iter().map(|c| c.pair()).collect();
         start_fits(grid, &fires).map_err(|what| ReplayError::OutOfRun { line, what })?;
         let cells = grid[0] as usize * grid[1] as usize;
         if let Some(got) = prior_map.as_ref().map(Vec::len).filter(|&n| n != cells) {
@@ -375,10 +377,10 @@ impl TracedRun {
             grid,
             agents,
             model: arson_agents::SensorModel {
-                p_tp: sensor[0],
-                p_fp: sensor[1],
-                prior: sensor[2],
-                p_sure: sensor[3],
+                p_tp: sensor.ptp,
+                p_fp: sensor.pfp,
+                prior: sensor.prior,
+                p_sure: sensor.p_sure,
             },
             prior_map,
             fires,
@@ -407,10 +409,10 @@ impl TracedRun {
             } => self.decisions.push(TracedDecision {
                 t_s,
                 uav,
-                cell,
+                cell: cell.pair(),
                 sample,
-                next,
-                confirmed,
+                next: next.pair(),
+                confirmed: confirmed.iter().map(|c| c.pair()).collect(),
             }),
             TraceEvent::Message {
                 t_s,
@@ -430,7 +432,7 @@ impl TracedRun {
                         t_s,
                         uav,
                         kind,
-                        evidence: cell.zip(positive),
+                        evidence: cell.map(|c| c.pair()).zip(positive),
                         sent_s,
                         delivered: to.iter().enumerate().map(|(i, &u)| (u, due(i))).collect(),
                         dropped,

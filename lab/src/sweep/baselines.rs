@@ -15,19 +15,56 @@ use arson_orchestrator::config::{RunConfig, Transport};
 use arson_orchestrator::experiment::run_inproc;
 use arson_orchestrator::scoring::summarize;
 
-/// The baselines of one cell, seconds.
+/// The baselines of one cell, seconds (`baselines.csv`'s names).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "BaselineFields")]
 pub struct Baselines {
     /// Psychic's mean search time over the cell's runs.
-    pub psychic_mean_s: f64,
-    /// Its 95% confidence interval (Student's t); `None` for fewer than 2 runs.
-    pub psychic_ci95_s: Option<[f64; 2]>,
+    pub psychic_mean_search_time_s: f64,
+    /// Low end of its 95% confidence interval (Student's t); `None` for fewer than 2 runs.
+    pub psychic_ci95_lo_s: Option<f64>,
+    /// High end of that interval; `None` for fewer than 2 runs.
+    pub psychic_ci95_hi_s: Option<f64>,
     /// The lower bound on the mean search time of any policy acting on the evidence.
     pub bound_s: f64,
     /// The bound's standard error (it is a Monte Carlo estimate over the same seeds); `None`
     /// for a one-run cell (job files of such cells written before it was an option hold `null`,
     /// which reads as `None`).
     pub bound_se_s: Option<f64>,
+}
+
+/// [`Baselines`] as read: also as job files written before issue 35 hold them
+/// (`psychic_mean_s`, the interval as one pair `psychic_ci95_s`).
+#[derive(Deserialize)]
+struct BaselineFields {
+    #[serde(alias = "psychic_mean_s")]
+    psychic_mean_search_time_s: f64,
+    #[serde(default)]
+    psychic_ci95_lo_s: Option<f64>,
+    #[serde(default)]
+    psychic_ci95_hi_s: Option<f64>,
+    #[serde(default)]
+    psychic_ci95_s: Option<[f64; 2]>,
+    bound_s: f64,
+    #[serde(default)]
+    bound_se_s: Option<f64>,
+}
+
+impl From<BaselineFields> for Baselines {
+    fn from(f: BaselineFields) -> Self {
+        let [lo, hi] = f
+            .psychic_ci95_s
+            .map_or([f.psychic_ci95_lo_s, f.psychic_ci95_hi_s], |[lo, hi]| {
+                [Some(lo), Some(hi)]
+            });
+        Self {
+            psychic_mean_search_time_s: f.psychic_mean_search_time_s,
+            psychic_ci95_lo_s: lo,
+            psychic_ci95_hi_s: hi,
+            bound_s: f.bound_s,
+            bound_se_s: f.bound_se_s,
+        }
+    }
 }
 
 /// Why the baselines of a cell could not be computed.
@@ -47,10 +84,11 @@ pub fn baselines(cfg: &RunConfig) -> Result<Baselines, BaselineError> {
     let summary = summarize(&runs);
     let bound = arson_orchestrator::bound::bound(cfg);
     Ok(Baselines {
-        psychic_mean_s: summary.mean_search_time_s,
-        psychic_ci95_s: summary.ci95_mean_s,
+        psychic_mean_search_time_s: summary.mean_search_time_s,
+        psychic_ci95_lo_s: summary.ci95_lo_s,
+        psychic_ci95_hi_s: summary.ci95_hi_s,
         bound_s: bound.bound_s,
-        bound_se_s: bound.se_s,
+        bound_se_s: bound.bound_se_s,
     })
 }
 
@@ -78,7 +116,10 @@ mod tests {
         let b = baselines(&greedy).unwrap_or_else(|e| panic!("{e}"));
         // The psychic baseline is exactly what `arson run --policy psychic` gives.
         let psychic = run_inproc(&config(2, "psychic")).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(b.psychic_mean_s, summarize(&psychic).mean_search_time_s);
+        assert_eq!(
+            b.psychic_mean_search_time_s,
+            summarize(&psychic).mean_search_time_s
+        );
         // And the bound is the bound of the same configuration, whatever its policy.
         assert_eq!(b.bound_s, arson_orchestrator::bound::bound(&greedy).bound_s);
         let greedy_mean =
@@ -87,6 +128,9 @@ mod tests {
             b.bound_s > 0.0 && b.bound_s < greedy_mean,
             "{b:?} {greedy_mean}"
         );
-        assert!(b.psychic_mean_s < greedy_mean, "{b:?} {greedy_mean}");
+        assert!(
+            b.psychic_mean_search_time_s < greedy_mean,
+            "{b:?} {greedy_mean}"
+        );
     }
 }

@@ -433,7 +433,7 @@ pub fn write_figures(
             .values()
             .map(|j| {
                 let s = &j.summary;
-                s.ci95_mean_s.map_or(s.mean_search_time_s, |[_, hi]| hi)
+                s.ci95_s().map_or(s.mean_search_time_s, |[_, hi]| hi)
             })
             .fold(0.0, f64::max);
         TimeUnit::for_max_s(max_s)
@@ -608,7 +608,11 @@ fn add_baselines(
         seen_cells.push(j.cell);
         let x = numeric(&j.axes[x_axis].1).unwrap_or(f64::NAN);
         let lines = [
-            ("psychic (told the fires)", b.psychic_mean_s, !has_psychic),
+            (
+                "psychic (told the fires)",
+                b.psychic_mean_search_time_s,
+                !has_psychic,
+            ),
             ("lower bound (any policy on the evidence)", b.bound_s, true),
         ];
         for (what, value_s, drawn) in lines {
@@ -714,6 +718,7 @@ mod tests {
                     runs,
                     baselines: None,
                     jobs_in_sweep: Some(2),
+                    settings: Some(cfg.to_raw()),
                 },
             );
         }

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::baselines::Baselines;
 use super::{Job, Sweep, value_text};
+use arson_orchestrator::config::RawConfig;
 use arson_orchestrator::scoring::{RunRecord, Summary, summarize};
 
 /// The result of one job, as stored.
@@ -42,6 +43,10 @@ pub struct JobResult {
     /// files written before it was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jobs_in_sweep: Option<usize>,
+    /// Every setting of the job, as options ([`arson_orchestrator::config::RunConfig::to_raw`]);
+    /// absent in job files written before issue 35 (their tables leave those columns empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<RawConfig>,
 }
 
 impl JobResult {
@@ -68,6 +73,7 @@ impl JobResult {
             runs,
             baselines,
             jobs_in_sweep: Some(sweep.jobs.len()),
+            settings: Some(job.config.to_raw()),
         }
     }
 }
@@ -177,41 +183,41 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
     }
     std::fs::create_dir_all(out).map_err(io(out))?;
 
+    // Every setting of a job beside its results, named as the option (the axes' and the
+    // policy's columns are already there; summary.csv's `runs` is the count of runs).
+    let setting_keys: Vec<String> = setting_values(&RawConfig::default())?
+        .into_iter()
+        .map(|(k, _)| k)
+        .filter(|k| k != "policy" && !axis_keys.contains(k))
+        .collect();
+    let settings_of = |j: &JobResult, skip: &[&str]| -> Result<Vec<String>, StoreError> {
+        let values: BTreeMap<String, String> = match &j.settings {
+            Some(raw) => setting_values(raw)?.into_iter().collect(),
+            None => BTreeMap::new(),
+        };
+        Ok(setting_keys
+            .iter()
+            .filter(|k| !skip.contains(&k.as_str()))
+            .map(|k| values.get(k).cloned().unwrap_or_default())
+            .collect())
+    };
+
     let path = out.join("runs.csv");
     let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
     let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
     header.extend(axis_keys.iter().cloned());
-    header.extend(
-        [
-            "run",
-            "seed",
-            "found",
-            "censored",
-            "search_time_s",
-            "errors",
-            "samples",
-            "fires_found",
-            "distance_m_total",
-            "messages_sent",
-            "messages_delivered",
-            "messages_dropped",
-            "messages_delayed",
-            "messages_queued",
-            "messages_queue_dropped",
-            "duplicate_looks",
-            "max_log_odds_gap",
-            "confirmation_disagreements",
-        ]
-        .map(String::from),
-    );
+    header.extend(setting_keys.iter().cloned());
+    header.extend(RUN_COLUMNS.map(String::from));
     w.write_record(&header).map_err(csv_err(&path))?;
     for j in jobs.values() {
+        let settings = settings_of(j, &[])?;
         for r in &j.runs {
             let mut row = vec![j.job.to_string(), j.cell.to_string(), j.policy.clone()];
             row.extend(j.axes.iter().map(|(_, v)| v.clone()));
+            row.extend(settings.iter().cloned());
             row.extend([
                 r.run.to_string(),
-                r.seed.to_string(),
+                r.run_seed.to_string(),
                 r.found.to_string(),
                 r.censored.to_string(),
                 r.search_time_s.to_string(),
@@ -238,35 +244,15 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
     let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
     let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
     header.extend(axis_keys.iter().cloned());
-    header.extend(
-        [
-            "n",
-            "found",
-            "censored",
-            "mean_s",
-            "median_s",
-            "q1_s",
-            "q3_s",
-            "ci95_lo_s",
-            "ci95_hi_s",
-            "error_ratio",
-            "delivered_share",
-            "mean_duplicate_looks",
-            "mean_max_log_odds_gap",
-            "mean_confirmation_disagreements",
-        ]
-        .map(String::from),
-    );
+    header.extend(setting_keys.iter().filter(|k| *k != "runs").cloned());
+    header.extend(SUMMARY_COLUMNS.map(String::from));
     w.write_record(&header).map_err(csv_err(&path))?;
     for j in jobs.values() {
         let s = &j.summary;
-        let (lo, hi) = s
-            .ci95_mean_s
-            .map_or((String::new(), String::new()), |[a, b]| {
-                (a.to_string(), b.to_string())
-            });
+        let text = |v: Option<f64>| v.map_or_else(String::new, |v| v.to_string());
         let mut row = vec![j.job.to_string(), j.cell.to_string(), j.policy.clone()];
         row.extend(j.axes.iter().map(|(_, v)| v.clone()));
+        row.extend(settings_of(j, &["runs"])?);
         row.extend([
             s.runs.to_string(),
             s.found.to_string(),
@@ -275,8 +261,8 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             s.median_search_time_s.to_string(),
             s.q1_s.to_string(),
             s.q3_s.to_string(),
-            lo,
-            hi,
+            text(s.ci95_lo_s),
+            text(s.ci95_hi_s),
             s.error_ratio.to_string(),
         ]);
         // Cooperation: what share of the messages sent was delivered, and the means per run.
@@ -299,6 +285,72 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
     }
     w.flush().map_err(io(&path))?;
     write_baselines(out, jobs, &axis_keys)
+}
+
+/// `runs.csv`'s columns after the job's and its settings': a run's record (docs/OUTPUTS.md).
+/// A nested field of the record is its path joined by `_` (`messages.sent` is
+/// `messages_sent`); `total_distance_m` is the sum of its UAVs' `distance_m`.
+pub const RUN_COLUMNS: [&str; 18] = [
+    "run",
+    "run_seed",
+    "found",
+    "censored",
+    "search_time_s",
+    "errors",
+    "samples",
+    "fires_found",
+    "total_distance_m",
+    "messages_sent",
+    "messages_delivered",
+    "messages_dropped",
+    "messages_delayed",
+    "messages_queued",
+    "messages_queue_dropped",
+    "duplicate_looks",
+    "belief_spread_max_log_odds_gap",
+    "belief_spread_confirmation_disagreements",
+];
+
+/// `summary.csv`'s columns after the job's and its settings': the job's [`Summary`] (the
+/// names of `arson run --json`'s `summary`), then the cooperation's means.
+pub const SUMMARY_COLUMNS: [&str; 14] = [
+    "runs",
+    "found",
+    "censored",
+    "mean_search_time_s",
+    "median_search_time_s",
+    "q1_s",
+    "q3_s",
+    "ci95_lo_s",
+    "ci95_hi_s",
+    "error_ratio",
+    "delivered_share",
+    "mean_duplicate_looks",
+    "mean_belief_spread_max_log_odds_gap",
+    "mean_belief_spread_confirmation_disagreements",
+];
+
+/// The options of `raw` as `(name, text)` in name order: a string as it is, a number or a
+/// flag as JSON writes it, an unset option empty.
+fn setting_values(raw: &RawConfig) -> Result<Vec<(String, String)>, StoreError> {
+    let value = serde_json::to_value(raw)
+        .map_err(|e| StoreError::Mismatch(format!("a job's settings: {e}")))?;
+    let serde_json::Value::Object(map) = value else {
+        return Err(StoreError::Mismatch(
+            "a job's settings are not a table".into(),
+        ));
+    };
+    Ok(map
+        .into_iter()
+        .map(|(k, v)| {
+            let text = match v {
+                serde_json::Value::Null => String::new(),
+                serde_json::Value::String(s) => s,
+                other => other.to_string(),
+            };
+            (k, text)
+        })
+        .collect())
 }
 
 /// Writes `baselines.csv`: a row per cell whose job files hold its baselines (the first job of
@@ -326,7 +378,7 @@ fn write_baselines(
     header.extend(axis_keys.iter().cloned());
     header.extend(
         [
-            "psychic_mean_s",
+            "psychic_mean_search_time_s",
             "psychic_ci95_lo_s",
             "psychic_ci95_hi_s",
             "bound_s",
@@ -336,17 +388,13 @@ fn write_baselines(
     );
     w.write_record(&header).map_err(csv_err(&path))?;
     for (cell, (j, b)) in cells {
-        let (lo, hi) = b
-            .psychic_ci95_s
-            .map_or((String::new(), String::new()), |[a, b]| {
-                (a.to_string(), b.to_string())
-            });
+        let text = |v: Option<f64>| v.map_or_else(String::new, |v| v.to_string());
         let mut row = vec![cell.to_string()];
         row.extend(j.axes.iter().map(|(_, v)| v.clone()));
         row.extend([
-            b.psychic_mean_s.to_string(),
-            lo,
-            hi,
+            b.psychic_mean_search_time_s.to_string(),
+            text(b.psychic_ci95_lo_s),
+            text(b.psychic_ci95_hi_s),
             b.bound_s.to_string(),
             b.bound_se_s.map_or_else(String::new, |se| se.to_string()),
         ]);

@@ -745,7 +745,7 @@ impl<'c> Run<'c> {
             let (kind, cell, positive) = match &msg {
                 PeerMessage::Evidence(e) => (
                     MessageKind::Evidence,
-                    Some(self.grid.one_based(e.cell)),
+                    Some(self.grid.one_based(e.cell).into()),
                     Some(e.positive != 0),
                 ),
                 PeerMessage::Plan(_) => (MessageKind::Plan, None, None),
@@ -876,12 +876,12 @@ impl<'c> Run<'c> {
             .collect();
         RunRecord {
             run: u64::from(self.run),
-            seed: self.run_seed,
+            run_seed: self.run_seed,
             fires: self
                 .world
                 .fires()
                 .iter()
-                .map(|&c| grid.one_based(c))
+                .map(|&c| grid.one_based(c).into())
                 .collect(),
             found: self.score.all_found(),
             fires_found: self.score.fires_found(),
@@ -1008,21 +1008,16 @@ pub async fn drive_run<F: Fleet>(
 fn start_event(cfg: &RunConfig, r: &Run<'_>) -> TraceEvent {
     TraceEvent::Start {
         run: u64::from(r.run),
-        seed: r.run_seed,
+        run_seed: r.run_seed,
         fires: r
             .world
             .fires()
             .iter()
-            .map(|&c| r.grid.one_based(c))
+            .map(|&c| r.grid.one_based(c).into())
             .collect(),
-        grid: [r.grid.a, r.grid.b],
+        grid: [r.grid.a, r.grid.b].into(),
         agents: cfg.agents,
-        sensor: [
-            cfg.sensor.p_tp,
-            cfg.sensor.p_fp,
-            cfg.sensor.prior,
-            cfg.sensor.p_sure,
-        ],
+        sensor: (&cfg.sensor).into(),
         prior_map: cfg.prior_map.as_ref().map(|m| m.map.values().to_vec()),
     }
 }

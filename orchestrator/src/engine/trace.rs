@@ -5,7 +5,10 @@ use arson_protocol::orchestrator_to_agent::sample;
 
 use arson_agents::{Grid, Outbox};
 
-/// What happened in a run, one JSON line each in `arson run --trace` (cells 1-based).
+use crate::output::{Ab, SensorOptions};
+
+/// What happened in a run, one JSON line each in `arson run --trace` (cells `{"a", "b"}`,
+/// 1-based; docs/OUTPUTS.md).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum TraceEvent {
@@ -24,15 +27,16 @@ pub enum TraceEvent {
         /// The run.
         run: u64,
         /// Its seed.
-        seed: u64,
+        #[serde(alias = "seed")]
+        run_seed: u64,
         /// The fire cells.
-        fires: Vec<[u32; 2]>,
-        /// `[A, B]`.
-        grid: [u32; 2],
+        fires: Vec<Ab>,
+        /// The grid's size: `a` columns, `b` rows.
+        grid: Ab,
         /// Number of UAVs.
         agents: u32,
-        /// The sensor model `[P_TP, P_FP, prior, p_sure]` (with a prior map, `prior` is its mean).
-        sensor: [f64; 4],
+        /// The sensor model (with a prior map, `prior` is the map's mean).
+        sensor: SensorOptions,
         /// The per-cell prior by linear index (`(b - 1) A + (a - 1)`), with `--prior-map`.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         prior_map: Option<Vec<f64>>,
@@ -46,15 +50,15 @@ pub enum TraceEvent {
         /// The UAV.
         uav: u32,
         /// Its waypoint.
-        cell: [u32; 2],
+        cell: Ab,
         /// Its sample there (none at `t = 0`).
         sample: Option<bool>,
         /// Its posterior of that cell after the decision's updates.
         posterior: Option<f64>,
         /// The waypoint it flies to next.
-        next: [u32; 2],
+        next: Ab,
         /// Cells it confirmed in this decision.
-        confirmed: Vec<[u32; 2]>,
+        confirmed: Vec<Ab>,
         /// A digest of its whole belief after the decision (equal digests: equal evidence).
         belief_digest: u64,
     },
@@ -71,7 +75,7 @@ pub enum TraceEvent {
         kind: MessageKind,
         /// The sampled cell, for evidence.
         #[serde(default, skip_serializing_if = "Option::is_none")]
-        cell: Option<[u32; 2]>,
+        cell: Option<Ab>,
         /// The sample, for evidence.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         positive: Option<bool>,
@@ -144,7 +148,7 @@ impl TraceEvent {
             run: u64::from(run),
             t_s,
             uav: uav as u32,
-            cell: grid.one_based(cell),
+            cell: grid.one_based(cell).into(),
             sample: match sample_code {
                 sample::POSITIVE => Some(true),
                 sample::NEGATIVE => Some(false),
@@ -152,11 +156,11 @@ impl TraceEvent {
             },
             belief_digest: out.belief_digest,
             posterior: out.posterior,
-            next: grid.one_based(out.next_cell()),
+            next: grid.one_based(out.next_cell()).into(),
             confirmed: out
                 .confirmations
                 .iter()
-                .map(|c| grid.one_based(c.cell))
+                .map(|c| grid.one_based(c.cell).into())
                 .collect(),
         }
     }
