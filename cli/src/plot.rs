@@ -6,8 +6,9 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use arson_lab::figures::Format;
 use arson_lab::figures::axis::TimeUnit;
+use arson_lab::figures::style::{parse_font_px, parse_size};
+use arson_lab::figures::{FigureStyle, Format, LegendPlace};
 use arson_lab::references::{read_references, read_stored};
 use arson_lab::sweep::plots::{BaselineLines, Metric, PlotError, PlotOptions};
 use arson_lab::sweep::store::read_jobs;
@@ -53,14 +54,31 @@ pub struct PlotArgs {
     #[arg(long, value_name = "OUT")]
     pub out: Option<PathBuf>,
     /// An extra line for the mean search time figure: LABEL=FILE.csv, x in the first column and
-    /// the mean search time in seconds in a column `mean_search_time_s` (repeatable; drawn beside those the
-    /// sweep was given, which DIR/references.csv keeps).
+    /// the mean search time in seconds in a column `mean_search_time_s` (repeatable; drawn
+    /// beside those the sweep was given, which DIR/references.csv keeps).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
     /// When the mean search time figure draws each cell's psychic time and lower bound (dashed):
     /// auto (on the figures against M), always or never [default: auto].
     #[arg(long, value_name = "WHEN", value_parser = parse_baselines)]
     pub baselines: Option<BaselineLines>,
+    /// Every figure's width and height in pixels, WxH (200 to 8000 each; a PDF keeps the
+    /// proportions) [default: from its panels, 520x360 each].
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// The text size of tick labels and legends, pixels (6 to 48); titles, captions and axis
+    /// descriptions scale with it [default: 13].
+    #[arg(long, value_name = "PX", value_parser = parse_font_px)]
+    pub font_size: Option<u32>,
+    /// Where the line figures' legend goes: below (under the panels), right (beside them) or
+    /// none [default: below].
+    #[arg(long, value_name = "WHERE", value_parser = parse_legend)]
+    pub legend: Option<LegendPlace>,
+}
+
+fn parse_legend(text: &str) -> Result<LegendPlace, String> {
+    LegendPlace::parse(text)
+        .ok_or_else(|| format!("{text:?} is not a place: {}", LegendPlace::ALLOWED))
 }
 
 fn parse_baselines(text: &str) -> Result<BaselineLines, String> {
@@ -128,6 +146,11 @@ pub(crate) fn plot_command(args: &PlotArgs) -> anyhow::Result<ExitCode> {
         unit: args.unit,
         formats,
         baselines: args.baselines.unwrap_or(BaselineLines::Auto),
+        style: FigureStyle {
+            size_px: args.size,
+            font_px: args.font_size.unwrap_or(FigureStyle::default().font_px),
+            legend: args.legend.unwrap_or(FigureStyle::default().legend),
+        },
     };
     match crate::sweep::draw_figures(&out, &jobs, &references, &opts) {
         Ok((written, not_drawn)) => {

@@ -221,6 +221,18 @@ fn plot_says_what_it_cannot_draw_and_refuses_bad_input() {
             vec!["plot", d, "--y", "speed", "--out", o],
             "is not a metric: search-time, errors",
         ),
+        (
+            vec!["plot", d, "--size", "100x80", "--out", o],
+            "\"100x80\" is not a size: WxH in pixels, each from 200 to 8000",
+        ),
+        (
+            vec!["plot", d, "--font-size", "60", "--out", o],
+            "\"60\" is not a font size: whole pixels from 6 to 48",
+        ),
+        (
+            vec!["plot", d, "--legend", "left", "--out", o],
+            "\"left\" is not a place: below, right or none",
+        ),
         (vec!["plot", path(&empty)], "holds no job files"),
         (
             vec!["plot", path(&tmp.path().join("none"))],
@@ -408,4 +420,76 @@ fn m_figures_draw_each_cells_psychic_time_and_lower_bound_and_kept_references() 
         stderr.contains("mean: no baselines in the job files"),
         "{stderr}"
     );
+}
+
+/// Issue 35 item 7: a figure for a paper is sized, lettered and its legend placed as asked
+/// (`--size`, `--font-size`, `--legend`), PNG and PDF from the same drawing.
+#[test]
+fn plot_sets_the_size_text_and_legend_asked_for() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (two, _) = sweeps(tmp.path());
+    let out = tmp.path().join("paper");
+    let args = [
+        "plot",
+        path(&two),
+        "--y",
+        "search-time",
+        "--size",
+        "900x600",
+        "--font-size",
+        "18",
+        "--legend",
+        "right",
+        "--format",
+        "svg,pdf",
+        "--out",
+        path(&out),
+    ];
+    let o = arson_output(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg =
+        std::fs::read_to_string(out.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        svg.starts_with("<svg width=\"900\" height=\"600\""),
+        "{}",
+        &svg[..80.min(svg.len())]
+    );
+    // Every text scaled from the base size: 18 against the default's 13.
+    let plain = tmp.path().join("plain");
+    let o = arson_output(&[
+        "plot",
+        path(&two),
+        "--y",
+        "search-time",
+        "--out",
+        path(&plain),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let default =
+        std::fs::read_to_string(plain.join("figures/mean.svg")).unwrap_or_else(|e| panic!("{e}"));
+    let sizes = |svg: &str| -> Vec<f64> {
+        let mut v: Vec<f64> = svg
+            .split("font-size=\"")
+            .skip(1)
+            .filter_map(|rest| rest.split('"').next()?.parse().ok())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (big, small) = (sizes(&svg), sizes(&default));
+    assert!(
+        !small.is_empty() && big.len() == small.len(),
+        "{big:?} {small:?}"
+    );
+    for (b, s) in big.iter().zip(&small) {
+        assert!(
+            (b / s - 18.0 / 13.0).abs() < 0.08,
+            "{big:?} against {small:?}"
+        );
+    }
+    assert!(out.join("figures/mean.pdf").is_file());
+    let boxes =
+        std::fs::read_to_string(out.join("figures/boxplots.svg")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(boxes.starts_with("<svg width=\"900\" height=\"600\""));
 }

@@ -8,6 +8,7 @@ use plotters::prelude::*;
 
 use super::axis::{from_zero, tick};
 use super::common::{COLOURS, FigureError, PALETTE, box_stats, draw_err};
+use super::style::FigureStyle;
 
 /// One panel of boxplots: a title and, per policy, the values (in the figure's unit).
 #[derive(Debug, Clone, PartialEq)]
@@ -23,7 +24,7 @@ pub const MAX_COLUMNS: usize = 6;
 
 /// Draws `panels` in rows of `columns` (at most [`MAX_COLUMNS`]) to `path`, on one y scale
 /// described by `y_desc`: linear from 0, or logarithmic when `log_y` and every value is above 0
-/// (else linear: check with [`log_possible`] to say so).
+/// (else linear: check with [`log_possible`] to say so), sized and lettered as `style` says.
 pub fn boxplots(
     path: &Path,
     title: &str,
@@ -31,6 +32,7 @@ pub fn boxplots(
     panels: &[Panel],
     columns: usize,
     log_y: bool,
+    style: &FigureStyle,
 ) -> Result<(), FigureError> {
     let e = draw_err(path);
     let columns = columns.clamp(1, panels.len().clamp(1, MAX_COLUMNS));
@@ -43,15 +45,22 @@ pub fn boxplots(
     let y_max = values().fold(0.0f64, f64::max);
     let (y_top, all_zero) = from_zero(y_max);
     let log_y = log_y && log_possible(panels);
-    let root =
-        SVGBackend::new(path, (300 * columns as u32, 250 * rows as u32 + 44)).into_drawing_area();
+    let title_h = if title.trim().is_empty() {
+        0
+    } else {
+        style.title_px() * 2
+    };
+    let size = style
+        .size_px
+        .unwrap_or((300 * columns as u32, 250 * rows as u32 + title_h));
+    let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
     let title = if all_zero && !title.trim().is_empty() {
         format!("{title} (every value is 0)")
     } else {
         title.to_string()
     };
-    let root = super::common::title_band(root, &title, 22).map_err(&e)?;
+    let root = super::common::title_band(root, &title, style.title_px()).map_err(&e)?;
     let areas = root.split_evenly((rows, columns));
     let y_min = values().fold(f64::INFINITY, f64::min);
     for (k, (panel, area)) in panels.iter().zip(areas.iter()).enumerate() {
@@ -60,17 +69,29 @@ pub fn boxplots(
         let first_in_row = k % columns == 0;
         let mut builder = ChartBuilder::on(area);
         builder
-            .caption(&panel.title, ("sans-serif", 14))
+            .caption(&panel.title, ("sans-serif", style.axis_px()))
             .margin(8)
-            .x_label_area_size(26)
-            .y_label_area_size(if first_in_row { 60 } else { 44 });
+            .x_label_area_size(style.font_px * 2 + 2)
+            .y_label_area_size(if first_in_row {
+                style.font_px * 5
+            } else {
+                style.font_px * 4
+            });
         let x_range = -0.5f64..(n as f64 - 0.5);
         let y_desc = first_in_row.then_some(y_desc);
         if log_y {
             let range = (y_min * 0.8)..(y_max * 1.25);
-            draw_panel(path, builder, x_range, range.log_scale(), panel, y_desc)?;
+            draw_panel(
+                path,
+                builder,
+                x_range,
+                range.log_scale(),
+                panel,
+                y_desc,
+                style,
+            )?;
         } else {
-            draw_panel(path, builder, x_range, 0f64..y_top, panel, y_desc)?;
+            draw_panel(path, builder, x_range, 0f64..y_top, panel, y_desc, style)?;
         }
     }
     root.present().map_err(&e)
@@ -91,6 +112,7 @@ fn draw_panel<Y>(
     y_range: Y,
     panel: &Panel,
     y_desc: Option<&str>,
+    style: &FigureStyle,
 ) -> Result<(), FigureError>
 where
     Y: AsRangedCoord<Value = f64>,
@@ -117,7 +139,8 @@ where
         .y_labels(6)
         .x_label_formatter(&x_label)
         .y_label_formatter(&y_label)
-        .label_style(("sans-serif", 12));
+        .label_style(("sans-serif", style.font_px * 12 / 13))
+        .axis_desc_style(("sans-serif", style.axis_px()));
     if let Some(desc) = y_desc {
         mesh.y_desc(desc);
     }

@@ -16,6 +16,7 @@ pub mod common;
 pub mod coverage;
 pub mod lines;
 pub mod run;
+pub mod style;
 
 pub use area::{AreaPicture, area_picture};
 pub use boxplot::{Panel, boxplots, log_possible};
@@ -25,3 +26,4 @@ pub use common::{
 pub use coverage::coverage_picture;
 pub use lines::{Facet, LineFigure, line_figure};
 pub use run::{RunPicture, run_picture};
+pub use style::{FigureStyle, LegendPlace, Marker};

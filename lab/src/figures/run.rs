@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::common::{COLOURS, FigureError, PALETTE, draw_err};
+use super::common::{FigureError, draw_err, uav_colour};
 
 /// One traced run, ready to draw.
 #[derive(Debug, Clone, PartialEq)]
@@ -173,7 +173,7 @@ fn centre(c: [u32; 2]) -> (f64, f64) {
 fn draw_paths(chart: &mut GridChart<'_, '_>, pic: &RunPicture) -> Result<(), DrawError> {
     let m = pic.paths.len().max(1) as f64;
     for (uav, waypoints) in pic.paths.iter().enumerate() {
-        let colour = PALETTE[uav % COLOURS];
+        let colour = uav_colour(uav, pic.paths.len());
         let nudge = if m > 1.0 {
             (uav as f64 / (m - 1.0) - 0.5) * 0.3
         } else {
@@ -341,7 +341,7 @@ fn draw_legend(panel: &SidePanel<'_>, uavs: usize) -> Result<(), DrawError> {
     y += 24;
     let shown = uavs.min(12);
     for uav in 0..shown {
-        let c = PALETTE[uav % COLOURS];
+        let c = uav_colour(uav, uavs);
         panel.draw(&PathElement::new(vec![(10, y), (32, y)], c.stroke_width(2)))?;
         row(y, &format!("UAV {uav}"))?;
         y += 20;

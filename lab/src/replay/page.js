@@ -22,12 +22,10 @@
   const duration = Math.max(D.duration_s, 1e-9);
 
   // ---- colours -------------------------------------------------------------------------------
-  // One hue per UAV, spread round the wheel; dark enough to read on the light belief colours.
+  // Each UAV's colour as the page's data gives it: plot-run's for the same run.
   function uavColour(u, alpha) {
-    const golden = 0.618033988749895;
-    const hue = Math.round(((u * golden) % 1) * 360);
-    const light = M <= 10 ? 38 : 32 + (u % 3) * 8;
-    return "hsla(" + hue + ", 85%, " + light + "%, " + (alpha === undefined ? 1 : alpha) + ")";
+    const c = D.uav_colours[u] || [0, 0, 0];
+    return "rgba(" + c[0] + "," + c[1] + "," + c[2] + "," + (alpha === undefined ? 1 : alpha) + ")";
   }
   // The belief on a log scale, white at the prior: blue below it (searched and not seen),
   // yellow to dark red above it (seen).

@@ -29,6 +29,8 @@ struct PageData<'a> {
     seed: String,
     grid: [u32; 2],
     agents: u32,
+    /// Each UAV's colour, `[r, g, b]`: those of `arson plot-run`'s picture of the run.
+    uav_colours: Vec<[u8; 3]>,
     model: Model,
     fires: Vec<u32>,
     end: Option<End>,
@@ -139,6 +141,12 @@ pub fn replay_page(run: &TracedRun, title: &str) -> String {
         seed: run.seed.to_string(),
         grid: run.grid,
         agents: run.agents,
+        uav_colours: (0..run.agents as usize)
+            .map(|u| {
+                let c = crate::figures::common::uav_colour(u, run.agents as usize);
+                [c.0, c.1, c.2]
+            })
+            .collect(),
         model: Model {
             p_tp: run.model.p_tp,
             p_fp: run.model.p_fp,
@@ -205,6 +213,44 @@ fn html_escape(text: &str) -> String {
 mod tests {
     use super::*;
     use crate::replay::read_run;
+
+    /// Issue 35 item 7: the UAVs' colours differed between `plot-run` and the replay page of
+    /// the same run. The page is given the picture's colours, for few UAVs and for many.
+    #[test]
+    fn the_page_colours_each_uav_as_plot_run_does() {
+        for agents in [3u32, 14] {
+            let mut trace = format!(
+                r#"{{"type":"start","run":0,"seed":1,"fires":[[2,1]],"grid":[4,4],"agents":{agents},"sensor":[0.9,0.1,0.25,0.95]}}"#
+            );
+            for u in 0..agents {
+                trace.push_str(&format!(
+                    "\n{{\"type\":\"decision\",\"run\":0,\"t_s\":0.0,\"uav\":{u},\"cell\":[1,1],\"sample\":null,\"posterior\":null,\"next\":[{},1],\"confirmed\":[],\"belief_digest\":0}}",
+                    1 + u % 4
+                ));
+            }
+            trace.push('\n');
+            let run = read_run(&trace, 0).unwrap_or_else(|e| panic!("{e}"));
+            let page = replay_page(&run, "colours");
+            let svg =
+                crate::figures::run::run_picture_svg(&crate::replay::picture::run_picture(&run))
+                    .unwrap_or_else(|e| panic!("{e}"));
+            let shown = agents.min(12);
+            for u in 0..shown as usize {
+                let c = crate::figures::common::uav_colour(u, agents as usize);
+                let rgb = format!("[{},{},{}]", c.0, c.1, c.2);
+                let hex = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+                assert!(
+                    page.contains(&rgb),
+                    "UAV {u} of {agents}: {rgb} not in the page"
+                );
+                assert!(
+                    svg.contains(&hex),
+                    "UAV {u} of {agents}: {hex} not in the picture"
+                );
+            }
+            assert!(SCRIPT.contains("D.uav_colours[u]"));
+        }
+    }
 
     #[test]
     fn the_page_is_self_contained_and_holds_the_run() {

@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use super::store::JobResult;
 use crate::figures::axis::TimeUnit;
 use crate::figures::{
-    COLOURS, Facet, FigureError, Format, Line, LineFigure, Panel, boxplots, export, line_figure,
-    log_possible, mean_with_ci,
+    COLOURS, Facet, FigureError, FigureStyle, Format, Line, LineFigure, Panel, boxplots, export,
+    line_figure, log_possible, mean_with_ci,
 };
 use arson_orchestrator::scoring::RunRecord;
 
@@ -120,6 +120,8 @@ pub struct PlotOptions {
     pub formats: Vec<Format>,
     /// When the mean search time figure draws the cells' baselines.
     pub baselines: BaselineLines,
+    /// The figures' size, text size and legend.
+    pub style: FigureStyle,
 }
 
 /// When the mean search time figure draws each cell's psychic time and lower bound
@@ -161,6 +163,7 @@ impl Default for PlotOptions {
             unit: None,
             formats: vec![Format::Svg, Format::Png],
             baselines: BaselineLines::Auto,
+            style: FigureStyle::default(),
         }
     }
 }
@@ -560,6 +563,7 @@ fn write_boxplots(
         &panels,
         columns,
         opts.log_y,
+        &opts.style,
     )?;
     figures.written.extend(export(&path, &opts.formats)?);
     Ok(())
@@ -676,7 +680,7 @@ fn write_line_figure(
         ));
     }
     let path = dir.join(format!("{}.svg", metric.stem()));
-    line_figure(&path, figure)?;
+    line_figure(&path, figure, &opts.style)?;
     figures.written.extend(export(&path, &opts.formats)?);
     Ok(())
 }
