@@ -832,6 +832,17 @@ impl IpcFleet {
                 }
             }
         }
+        // A hand-started agent cannot be waited on as a process: its session is, within the
+        // link's bound, before ours closes. Closing at once could lose the shutdown in flight,
+        // and the agent would take the orchestrator for vanished and exit with 3 (seen in CI,
+        // 2026-12-25: hand_started_agents_are_waited_for_and_give_the_runs_of_inproc).
+        if let Some(ports) = &self.ports {
+            for (uav, agent) in self.children.iter().enumerate() {
+                if agent.as_ref().is_some_and(|a| !a.is_child()) && !ports.await_gone(uav as u32) {
+                    tracing::warn!(uav, "a hand-started agent is still seen after its shutdown");
+                }
+            }
+        }
         self.children.clear();
         drop(self.ports.take());
         self.clean("dead agents left", true);
