@@ -137,11 +137,11 @@ pub fn line_figure(
     });
     // Below: entries in rows as wide as the plots.
     let below_rows = match style.legend {
-        LegendPlace::Below => legend_rows(&legend, plots_w, &entry_w).len() as u32,
-        _ => 0,
+        LegendPlace::Below => legend_rows(&legend, plots_w, &entry_w),
+        _ => Vec::new(),
     };
-    let below_h = if below_rows > 0 {
-        below_rows * style.line_px() + 16
+    let below_h = if !below_rows.is_empty() {
+        below_rows.len() as u32 * style.line_px() + 16
     } else {
         0
     };
@@ -209,7 +209,7 @@ pub fn line_figure(
         }
         LegendPlace::Below => {
             let mut at = Vec::new();
-            for (row, entries) in legend_rows(&legend, plots_w, &entry_w).iter().enumerate() {
+            for (row, entries) in below_rows.iter().enumerate() {
                 let y = 8 + (row as u32 * style.line_px() + style.line_px() / 2) as i32;
                 let mut x0 = 8i32;
                 for &i in entries {
