@@ -149,6 +149,23 @@ impl Belief {
         }
     }
 
+    /// Reads every per-cell entry an update of `cell` reads or writes and returns a value made
+    /// of them, for [`std::hint::black_box`]. A caller about to update many beliefs in turn
+    /// (the vector environment's worlds) reads them all first, so that their cache misses
+    /// overlap instead of each update waiting for its own (issue 34). Changes nothing.
+    pub fn warm(&self, cell: u32) -> f64 {
+        let i = cell as usize;
+        let (Some(c), Some(p), Some(w), Some(k)) = (
+            self.counts.get(i),
+            self.posterior.get(i),
+            self.target_weight.get(i),
+            self.confirmed.get(i),
+        ) else {
+            return 0.0;
+        };
+        f64::from(c[0]) + p + w + f64::from(u8::from(*k))
+    }
+
     /// The posterior `O` of `cell`.
     pub fn posterior(&self, cell: u32) -> f64 {
         self.posterior[cell as usize]

@@ -31,14 +31,42 @@ pub fn square_free_split(mut n: u64) -> (u64, u64) {
 /// The legs a UAV has flown, in canonical exact form.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct TravelLedger {
-    /// `(s, c_s)`: the coefficient of `sqrt(s)`, in units of `d_cell`, per square-free `s`, by
-    /// ascending `s`, none zero. A sorted vector rather than a map: the walk of every
-    /// evaluation reads it in one pass (issue 34: the map's nodes were a tenth of a vector
-    /// env's step).
-    radicals: Vec<(u64, u64)>,
+    /// The coefficient of `sqrt(s)`, in units of `d_cell`, per square-free `s`, by ascending
+    /// `s`, none zero. A sorted vector rather than a map: the walk of every evaluation reads
+    /// it in one pass (issue 34: the map's nodes were a tenth of a vector env's step).
+    radicals: Vec<Radical>,
     /// Number of loiter circles.
     loiters: u64,
 }
+
+/// One square-free part of a ledger: `c sqrt(s)`, with the product kept so that an evaluation
+/// sums without a square root per part (issue 34). The product is a function of `(s, c)`, so
+/// two ledgers are equal when their parts are.
+#[derive(Debug, Clone, Copy)]
+struct Radical {
+    s: u64,
+    c: u64,
+    /// `c as f64 * (s as f64).sqrt()`, the very float the sum adds.
+    term: f64,
+}
+
+impl Radical {
+    fn new(s: u64, c: u64) -> Self {
+        Self {
+            s,
+            c,
+            term: c as f64 * (s as f64).sqrt(),
+        }
+    }
+}
+
+impl PartialEq for Radical {
+    fn eq(&self, other: &Self) -> bool {
+        (self.s, self.c) == (other.s, other.c)
+    }
+}
+
+impl Eq for Radical {}
 
 /// Speeds and lengths the ledger converts with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,9 +87,12 @@ impl TravelLedger {
             self.loiters += 1;
         } else {
             let (k, s) = square_free_split(n);
-            match self.radicals.binary_search_by_key(&s, |&(s, _)| s) {
-                Ok(i) => self.radicals[i].1 += k,
-                Err(i) => self.radicals.insert(i, (s, k)),
+            match self.radicals.binary_search_by_key(&s, |r| r.s) {
+                Ok(i) => {
+                    let r = &mut self.radicals[i];
+                    *r = Radical::new(s, r.c + k);
+                }
+                Err(i) => self.radicals.insert(i, Radical::new(s, k)),
             }
         }
     }
@@ -75,11 +106,12 @@ impl TravelLedger {
             return;
         }
         let (k, s) = square_free_split(n);
-        if let Ok(i) = self.radicals.binary_search_by_key(&s, |&(s, _)| s) {
-            let c = &mut self.radicals[i].1;
-            *c = c.saturating_sub(k);
-            if *c == 0 {
+        if let Ok(i) = self.radicals.binary_search_by_key(&s, |r| r.s) {
+            let c = self.radicals[i].c.saturating_sub(k);
+            if c == 0 {
                 self.radicals.remove(i);
+            } else {
+                self.radicals[i] = Radical::new(s, c);
             }
         }
     }
@@ -88,11 +120,11 @@ impl TravelLedger {
     pub fn distance_m(&self, kin: &Kinematics) -> f64 {
         let mut rational = 0.0;
         let mut irrational = 0.0;
-        for &(s, c) in &self.radicals {
-            if s == 1 {
-                rational = c as f64;
+        for r in &self.radicals {
+            if r.s == 1 {
+                rational = r.c as f64;
             } else {
-                irrational += c as f64 * (s as f64).sqrt();
+                irrational += r.term;
             }
         }
         (rational * kin.cell_m + self.loiters as f64 * kin.circle_m) + irrational * kin.cell_m

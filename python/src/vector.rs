@@ -188,6 +188,13 @@ impl Shard {
 
     /// One step of every env of the shard, `actions` its cells (checked).
     fn step(&mut self, actions: &[i64]) -> Result<Outcomes, String> {
+        // Every world's belief entries of its cell first, their cache misses together: at
+        // 1024 worlds no world's state is still cached when its turn comes (issue 34).
+        let warmed: f64 = (self.slots.iter().zip(actions))
+            .filter(|(slot, _)| !slot.ended)
+            .map(|(slot, &cell)| u32::try_from(cell).map_or(0.0, |c| slot.world.warm(c)))
+            .sum();
+        std::hint::black_box(warmed);
         let mut out = Outcomes::default();
         for (i, &cell) in actions.iter().enumerate() {
             if self.slots[i].ended {

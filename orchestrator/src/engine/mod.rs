@@ -297,7 +297,8 @@ struct Run<'c> {
     /// The losses and returns told to the live UAVs, in order.
     notices: Vec<Notice>,
     messages: MessageCounts,
-    /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first.
+    /// Per cell: the latest samples by two different UAVs `(t_s, uav)`, newest first. Empty for
+    /// one UAV, which cannot look twice with another.
     looks: Vec<[(f64, u32); 2]>,
     duplicate_looks: u64,
     /// One step: the time of a move to a neighbouring cell, seconds.
@@ -344,7 +345,7 @@ impl<'c> Run<'c> {
             restarted: Vec::new(),
             notices: Vec::new(),
             messages: MessageCounts::default(),
-            looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; grid.cells()],
+            looks: vec![[(f64::NEG_INFINITY, u32::MAX); 2]; if m < 2 { 0 } else { grid.cells() }],
             duplicate_looks: 0,
             step_s: cfg.cell_m / cfg.speed_mps,
             now_t_s: 0.0,
@@ -464,7 +465,9 @@ impl<'c> Run<'c> {
     /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
     /// it within one step before.
     fn look(&mut self, uav: u32, cell: u32, t_s: f64) {
-        let entry = &mut self.looks[cell as usize];
+        let Some(entry) = self.looks.get_mut(cell as usize) else {
+            return;
+        };
         let other = entry.iter().find(|(_, u)| *u != uav && *u != u32::MAX);
         if other.is_some_and(|(t, _)| t_s - *t <= self.step_s) {
             self.duplicate_looks += 1;

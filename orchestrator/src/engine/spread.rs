@@ -9,7 +9,9 @@ use arson_agents::belief::SensorModel;
 
 use crate::scoring::{BeliefSpread, LOG_ODDS_BOUND};
 
-/// Per UAV and cell: positive and negative samples held, and whether it is confirmed.
+/// Per UAV and cell: positive and negative samples held, and whether it is confirmed. A UAV
+/// alone has no spread, so for one UAV only the digest is kept (the per-cell tables are empty:
+/// they would be touched at every sample for nothing).
 #[derive(Debug, Clone)]
 pub(crate) struct Knowledge {
     cells: usize,
@@ -21,23 +23,28 @@ pub(crate) struct Knowledge {
 impl Knowledge {
     /// Nothing known by any of `agents` UAVs over `cells` cells.
     pub(crate) fn new(agents: usize, cells: usize) -> Self {
+        let tables = if agents < 2 { 0 } else { agents * cells };
         Self {
             cells,
-            counts: vec![[0; 2]; agents * cells],
-            confirmed: vec![false; agents * cells],
+            counts: vec![[0; 2]; tables],
+            confirmed: vec![false; tables],
             digest: vec![0; agents],
         }
     }
 
     /// UAV `uav` now holds a sample of `cell`.
     pub(crate) fn sample(&mut self, uav: usize, cell: u32, positive: bool) {
-        self.counts[uav * self.cells + cell as usize][usize::from(positive)] += 1;
+        if let Some(c) = self.counts.get_mut(uav * self.cells + cell as usize) {
+            c[usize::from(positive)] += 1;
+        }
         self.digest[uav] = self.digest[uav].wrapping_add(digest_term(cell, positive));
     }
 
     /// UAV `uav` confirmed `cell`.
     pub(crate) fn confirm(&mut self, uav: usize, cell: u32) {
-        self.confirmed[uav * self.cells + cell as usize] = true;
+        if let Some(c) = self.confirmed.get_mut(uav * self.cells + cell as usize) {
+            *c = true;
+        }
     }
 
     /// The digest of the samples UAV `uav` holds (as [`arson_agents::Agent::belief_digest`]).
@@ -56,7 +63,7 @@ impl Knowledge {
         uavs: &[usize],
     ) -> BeliefSpread {
         let mut out = BeliefSpread::default();
-        if uavs.len() < 2 {
+        if uavs.len() < 2 || self.counts.is_empty() {
             return out;
         }
         let logit = |p: f64| (p / (1.0 - p)).ln().clamp(-LOG_ODDS_BOUND, LOG_ODDS_BOUND);

@@ -341,6 +341,16 @@ impl Stepped {
             .ok()
     }
 
+    /// Reads what the UAV whose turn it is will read of its belief when it samples `cell`
+    /// ([`arson_agents::belief::Belief::warm`]), so that a caller stepping many runs in turn
+    /// can have their memory fetched together. Changes nothing.
+    pub fn warm(&self, cell: u32) -> f64 {
+        let s = self.shared.borrow();
+        s.due
+            .and_then(|due| s.fleet.agents().get(due.uav as usize))
+            .map_or(0.0, |agent| agent.belief().warm(cell))
+    }
+
     /// The cells UAV `uav`'s last completed decision confirmed, in order.
     pub fn confirmed(&self, uav: u32) -> Vec<u32> {
         self.shared
