@@ -18,13 +18,16 @@ pub mod coverage;
 pub mod coverage_area;
 pub mod export;
 pub mod keygen;
+pub mod merge;
 pub mod plot;
+pub mod plot_run;
 pub mod policies;
 pub mod prior_map;
 pub mod refuse;
 pub mod replay;
 pub mod run;
 pub mod shell;
+pub mod slurm;
 pub mod sweep;
 pub mod ui;
 
@@ -62,14 +65,15 @@ pub enum Command {
     Compare(Box<compare::CompareArgs>),
     /// Run a sweep file: every cell of its axes for every policy, into an output folder.
     Sweep(sweep::SweepArgs),
-    /// Join the output folders of a sharded sweep into what an unsharded sweep writes.
-    Merge(sweep::MergeArgs),
+    /// Join the output folders of a sharded sweep into what an unsharded sweep writes, or
+    /// complete in place the one folder its shards shared (naming what is missing).
+    Merge(merge::MergeArgs),
     /// Redraw a sweep's figures from its output folder, with another x axis, facet, scale, unit,
     /// title or format (svg, png, pdf), without running anything.
     Plot(plot::PlotArgs),
     /// Draw one traced run: the grid, each UAV's path, the final belief, fires and false
     /// confirmations.
-    PlotRun(sweep::PlotRunArgs),
+    PlotRun(plot_run::PlotRunArgs),
     /// Write a page that plays one traced run (one self-contained HTML file): a time slider,
     /// every UAV's path, the belief at that time (shared or one UAV's), fires, confirmations,
     /// messages delivered and dropped, lost and restarted UAVs.
@@ -133,9 +137,9 @@ pub fn run_cli(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bound(args) => run::bound_command(&args),
         Command::Compare(args) => compare::compare_command(&args, &ui),
         Command::Sweep(args) => sweep::sweep_command(&args, &ui),
-        Command::Merge(args) => sweep::merge_command(&args),
+        Command::Merge(args) => merge::merge_command(&args),
         Command::Plot(args) => plot::plot_command(&args),
-        Command::PlotRun(args) => sweep::plot_run_command(&args),
+        Command::PlotRun(args) => plot_run::plot_run_command(&args),
         Command::Replay(args) => replay::replay_command(&args),
         Command::Coverage(args) => match &args.area_file {
             Some(file) => coverage_area::area_command(&args, file),

@@ -1,5 +1,6 @@
-//! `arson sweep`, `arson merge` and `arson plot-run`: the parts of the command line that write an
-//! output folder or a figure.
+//! `arson sweep`: a sweep file's jobs run into an output folder, whole or one shard of them,
+//! alone or beside other processes sharing the folder (see [`crate::merge`] for what completes
+//! a folder and [`crate::slurm`] for a sweep submitted to Slurm).
 
 use std::collections::BTreeMap;
 use std::collections::btree_map::Entry;
@@ -11,26 +12,63 @@ use anyhow::Context as _;
 use clap::Args;
 use serde_json::json;
 
-use arson_lab::manifest::{machine, unix_s, write_manifest};
+use arson_lab::manifest::{machine, unix_s};
 
 use crate::build_info::provenance;
 use arson_lab::references::read_references;
 use arson_lab::sweep::baselines::{Baselines, baselines};
+use arson_lab::sweep::claim::{Claimed, claim};
 use arson_lab::sweep::plots::{PlotOptions, write_figures};
-use arson_lab::sweep::store::{
-    JobResult, completed, gather, id_ranges, missing_jobs, read_jobs, write_job, write_merged,
-    write_tables,
-};
-use arson_lab::sweep::{Overrides, Sweep, parse_shard};
+use arson_lab::sweep::store::{JobResult, completed, write_job};
+use arson_lab::sweep::{Overrides, Sweep, Unit, parse_shard, parse_task, shard_units};
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
-use arson_orchestrator::experiment::{run_inproc_interruptible, run_ipc};
+use arson_orchestrator::experiment::{run_inproc_runs, run_ipc_runs};
+use arson_orchestrator::scoring::RunRecord;
 
-use crate::refuse::{Stop, exit_of, refuse};
+use crate::merge::{finish_folder, merge_provenance, write_shard_record};
+use crate::refuse::{EXIT_INTERRUPTED, Stop, exit_of};
 
-/// Runs `arson sweep`.
+/// Runs `arson sweep`: Ctrl-C (or Slurm's SIGTERM) stops it after the runs under way, with
+/// the finished units kept and its claims given back.
 pub(crate) fn sweep_command(args: &SweepArgs, ui: &crate::ui::Ui) -> anyhow::Result<ExitCode> {
-    exit_of(run_sweep(args, ui).map(|()| ExitCode::SUCCESS))
+    if let Err(e) = ctrlc::set_handler(arson_orchestrator::experiment::interrupt) {
+        tracing::warn!("cannot install the Ctrl-C handler: {e}");
+    }
+    match run_sweep(args, ui) {
+        Err(Stop::Failed(e)) if interrupted(&e) => {
+            eprintln!("error: {e:#}");
+            Ok(ExitCode::from(EXIT_INTERRUPTED))
+        }
+        end => exit_of(end.map(|()| ExitCode::SUCCESS)),
+    }
+}
+
+/// Why a sweep stopped when it was interrupted.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted: {0}")]
+struct Interrupted(String);
+
+fn interrupted(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| c.is::<Interrupted>())
+}
+
+/// Most runs a unit may hold with `--chunk-runs`.
+const MAX_CHUNK_RUNS: u64 = 1_000_000_000;
+
+/// Most threads `--threads` may ask for.
+const MAX_THREADS: usize = 1024;
+
+/// The shard of `args` (`--shard` from 0 or `--task` from 1), `(0, 1)` without either.
+fn shard_of(args: &SweepArgs) -> Result<(usize, usize), Stop> {
+    match (&args.shard, &args.task) {
+        (Some(_), Some(_)) => Err(Stop::refused(
+            "--shard and --task name the same thing (from 0 and from 1): give one",
+        )),
+        (Some(s), None) => parse_shard(s).map_err(Stop::refused),
+        (None, Some(t)) => parse_task(t).map_err(Stop::refused),
+        (None, None) => Ok((0, 1)),
+    }
 }
 
 /// `arson sweep` (for a program embedding ARSOn, the Python package): runs the sweep of
@@ -56,38 +94,72 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
         Ok(s) => s,
         Err(e) => return Err(Stop::refused(e)),
     };
-    let (shard, shards) = match args.shard.as_deref().map(parse_shard).transpose() {
-        Ok(s) => s.unwrap_or((0, 1)),
-        Err(e) => return Err(Stop::refused(e)),
-    };
+    let (shard, shards) = shard_of(args)?;
+    if let Some(c) = args.chunk_runs
+        && !(1..=MAX_CHUNK_RUNS).contains(&c)
+    {
+        return Err(Stop::refused(format!(
+            "invalid chunk-runs = {c}: runs per unit of work, 1 to {MAX_CHUNK_RUNS}"
+        )));
+    }
+    if let Some(t) = args.threads
+        && !(1..=MAX_THREADS).contains(&t)
+    {
+        return Err(Stop::refused(format!(
+            "invalid threads = {t}: 1 to {MAX_THREADS} worker threads for the in-process engine"
+        )));
+    }
     let references = match read_references(&args.reference) {
         Ok(r) => r,
         Err(e) => return Err(Stop::refused(e)),
     };
+    let units = sweep.units(args.chunk_runs);
+    if let Some(tasks) = args.slurm {
+        return crate::slurm::submit(args, &sweep, &units, tasks);
+    }
+    if args.slurm_dry_run || !args.sbatch_arg.is_empty() {
+        return Err(Stop::refused(
+            "--slurm-dry-run and --sbatch-arg go with --slurm TASKS",
+        ));
+    }
+    let mine = shard_units(&units, shard, shards);
     if args.dry_run {
-        print_jobs(&sweep, shard, shards);
+        print_units(&sweep, &mine);
         return Ok(());
     }
     let Some(out) = &args.out else {
         return Err(Stop::refused("--out DIR is required to run a sweep"));
     };
+    if let Some(t) = args.threads {
+        // The engine's pool, made once for the process (a program embedding ARSOn may have
+        // made it already: then its size stands).
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+        {
+            tracing::warn!("--threads {t}: the thread pool was made already ({e})");
+        }
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let done = match completed(out, &sweep) {
         Ok(d) => d,
         Err(e) => return Err(Stop::refused(e)),
     };
-    if !done.is_empty() && !args.resume {
+    let mine_done = mine.iter().filter(|u| done.has(u)).count();
+    if mine_done > 0 && !args.resume {
+        let whose = if shards > 1 {
+            format!(" of shard {shard}/{shards}")
+        } else {
+            String::new()
+        };
         return Err(Stop::refused(format!(
-            "{} already holds {} finished job(s) of this sweep: add --resume to complete it, or use another --out",
+            "{} already holds {mine_done} finished unit(s){whose} of this sweep: add --resume to \
+             complete it, or use another --out",
             out.display(),
-            done.len()
         )));
     }
-    let todo: Vec<_> = sweep
-        .shard(shard, shards)
-        .filter(|j| !done.contains(&j.id))
-        .collect();
-    let total_runs: u64 = todo.iter().map(|j| j.config.runs).sum();
+    let todo: Vec<Unit> = mine.iter().filter(|u| !done.has(u)).copied().collect();
+    let total_runs: u64 = todo.iter().map(|u| u.runs).sum();
     let started = unix_s();
     let clock = Instant::now();
     let bar = ui.bar(
@@ -95,11 +167,40 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
         "{elapsed_precise} [{bar:40}] {pos}/{len} runs, job {msg}, ETA {eta}",
     );
     let on_run = || bar.inc(1);
-    tracing::info!(jobs = todo.len(), runs = total_runs, "sweep starts");
-    // Every job of a cell has the same baselines: computed once per cell.
+    tracing::info!(units = todo.len(), runs = total_runs, "sweep starts");
+    // Every job of a cell has the same baselines: computed once per cell, by the unit that
+    // holds a job's first run.
     let mut cell_baselines: BTreeMap<usize, Baselines> = BTreeMap::new();
-    for job in &todo {
-        let baselines = if sweep.baselines {
+    let mut held = Vec::new();
+    let mut ran = 0usize;
+    let mut runs_now = 0u64;
+    let mut jobs_ran: Vec<usize> = Vec::new();
+    for unit in &todo {
+        let job = &sweep.jobs[unit.job];
+        let claimed = match claim(out, unit) {
+            Ok(Claimed::Mine(c)) => c,
+            Ok(Claimed::Held(holder, path)) => {
+                held.push(format!(
+                    "{} ({}, {})",
+                    describe(unit),
+                    holder.describe(),
+                    path.display()
+                ));
+                continue;
+            }
+            Err(e) => {
+                return Err(Stop::Failed(anyhow::anyhow!(
+                    "claiming {}: {e}",
+                    describe(unit)
+                )));
+            }
+        };
+        // Done meanwhile by another process (it wrote the unit and gave its claim back).
+        if completed(out, &sweep).is_ok_and(|d| d.has(unit)) {
+            drop(claimed);
+            continue;
+        }
+        let baselines = if sweep.baselines && unit.first_run == 0 {
             if let Entry::Vacant(e) = cell_baselines.entry(job.cell) {
                 bar.set_message(format!("{} (psychic and lower bound)", job.id));
                 e.insert(
@@ -112,59 +213,134 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
             None
         };
         bar.set_message(job.id.to_string());
-        let runs = run_job(job, args, &on_run, &bar)?;
-        write_job(out, &JobResult::new(&sweep, job, runs, baselines))
+        let runs = run_unit(job, unit, args, &on_run, &bar)?;
+        write_job(out, &JobResult::of_unit(&sweep, job, unit, runs, baselines))
             .context("writing a job file")?;
-        tracing::debug!(job = job.id, "job done");
+        drop(claimed);
+        ran += 1;
+        runs_now += unit.runs;
+        if jobs_ran.last() != Some(&job.id) {
+            jobs_ran.push(job.id);
+        }
+        tracing::debug!(job = job.id, first_run = unit.first_run, "unit done");
     }
     bar.finish_and_clear();
-    let jobs = read_jobs(out).context("reading the job files")?;
-    write_tables(out, &jobs).context("writing the tables")?;
-    let references = store_references(out, &references)?;
-    let (figures, _) = draw_figures(out, &jobs, &references, &PlotOptions::default())?;
+    let record = json!({
+        "host": arson_lab::sweep::claim::host_name(),
+        "pid": std::process::id(),
+        "chunk_runs": args.chunk_runs,
+        "units_run": ran,
+        "runs_run": runs_now,
+        "units_held_elsewhere": held,
+        "configs": jobs_ran.iter().map(|&j| json!({"job": j, "config": sweep.jobs[j].config})).collect::<Vec<_>>(),
+        "start_unix_s": started,
+        "end_unix_s": unix_s(),
+        "wall_s": clock.elapsed().as_secs_f64(),
+        "machine": machine(),
+    });
+    let record = merged(record, provenance_of(args, &sweep, shard, shards));
+    write_shard_record(out, shard, shards, &record)?;
+    // The reference lines given stay with the folder (a merge of shards' folders draws them).
+    let references = arson_lab::references::combined(out, &references)
+        .context("reading the reference lines kept")?;
+    arson_lab::references::write_lines(out, &references).context("keeping the reference lines")?;
+    for h in &held {
+        eprintln!("note: not run here, another process holds it: {h}");
+    }
+    let gathered = completed(out, &sweep).map_err(|e| Stop::Failed(e.into()))?;
+    let complete = gathered.jobs.len() == sweep.jobs.len();
+    eprintln!(
+        "sweep: ran {ran} unit(s), {runs_now} runs in {:.2} s; {} of {} jobs complete in {}",
+        clock.elapsed().as_secs_f64(),
+        gathered.jobs.len(),
+        sweep.jobs.len(),
+        out.display()
+    );
+    if !complete {
+        eprintln!(
+            "sweep: the tables are written when every job is there: by the last process to \
+             finish in {dir}, or by `arson merge {dir}` (and `arson merge DIR... --out DIR` for \
+             shards in folders of their own)",
+            dir = out.display()
+        );
+        return Ok(());
+    }
+    let records = crate::merge::records_of(out)?;
     let manifest = json!({
-        "figures": figures,
+        "jobs_in_folder": gathered.jobs.len(),
+        "jobs_run_now": jobs_ran.len(),
+        "configs": sweep.jobs.iter().map(|j| json!({"job": j.id, "config": j.config})).collect::<Vec<_>>(),
+        "end_unix_s": unix_s(),
+        "machine": machine(),
+    });
+    let mut manifest = merged(manifest, provenance_of(args, &sweep, shard, shards));
+    merge_provenance(&mut manifest, &records);
+    finish_folder(out, &gathered.jobs, &references, manifest)?;
+    Ok(())
+}
+
+/// What a shard's record and a complete folder's manifest both say of the sweep and of the
+/// process that wrote them.
+fn provenance_of(
+    args: &SweepArgs,
+    sweep: &Sweep,
+    shard: usize,
+    shards: usize,
+) -> serde_json::Map<String, serde_json::Value> {
+    let value = json!({
+        "shard": format!("{shard}/{shards}"),
         "arson": provenance(),
         "command": std::env::args().collect::<Vec<_>>(),
         "sweep_file": args.file.display().to_string(),
         "sweep_source": sweep.source,
         "overrides": {"runs": args.runs, "seed": args.seed, "set": args.set},
         "fingerprint": sweep.fingerprint,
-        "shard": format!("{shard}/{shards}"),
         "jobs_in_sweep": sweep.jobs.len(),
-        "jobs_in_folder": jobs.len(),
-        "jobs_run_now": todo.len(),
-        "configs": sweep.jobs.iter().map(|j| json!({"job": j.id, "config": j.config})).collect::<Vec<_>>(),
-        "start_unix_s": started,
-        "end_unix_s": unix_s(),
-        "wall_s": clock.elapsed().as_secs_f64(),
-        "machine": machine(),
     });
-    write_manifest(out, &manifest).context("writing the manifest")?;
-    eprintln!(
-        "sweep: ran {} job(s), {} runs in {:.2} s; {} of {} jobs complete in {}",
-        todo.len(),
-        total_runs,
-        clock.elapsed().as_secs_f64(),
-        jobs.len(),
-        sweep.jobs.len(),
-        out.display()
-    );
-    Ok(())
+    match value {
+        serde_json::Value::Object(map) => map,
+        _ => serde_json::Map::new(),
+    }
 }
 
-/// The runs of one job on the engine its configuration names (its agents from `--agent-bin`
-/// under ipc); an experiment of processes that stops early ends the sweep, the jobs finished
+/// `value` (an object) with the fields of `more` added.
+fn merged(
+    mut value: serde_json::Value,
+    more: serde_json::Map<String, serde_json::Value>,
+) -> serde_json::Value {
+    if let serde_json::Value::Object(map) = &mut value {
+        map.extend(more);
+    }
+    value
+}
+
+/// A unit as a message names it.
+fn describe(unit: &Unit) -> String {
+    if unit.whole {
+        format!("job {}", unit.job)
+    } else {
+        format!(
+            "job {} runs {}-{}",
+            unit.job,
+            unit.first_run,
+            unit.first_run + unit.runs - 1
+        )
+    }
+}
+
+/// The runs of one unit on the engine its job's configuration names (its agents from
+/// `--agent-bin` under ipc); an experiment that stops early ends the sweep, the units finished
 /// before it kept.
-fn run_job(
+fn run_unit(
     job: &arson_lab::sweep::Job,
+    unit: &Unit,
     args: &SweepArgs,
     on_run: &(dyn Fn() + Sync),
     bar: &indicatif::ProgressBar,
-) -> anyhow::Result<Vec<arson_orchestrator::scoring::RunRecord>> {
+) -> anyhow::Result<Vec<RunRecord>> {
     let (runs, stopped) = match job.config.transport {
         Transport::Inproc => {
-            run_inproc_interruptible(&job.config, on_run).context("in-process engine")?
+            run_inproc_runs(&job.config, unit.run_range(), on_run).context("in-process engine")?
         }
         Transport::Ipc | Transport::Zenoh => {
             let agent = args
@@ -172,8 +348,9 @@ fn run_job(
                 .clone()
                 .unwrap_or_else(|| AgentCommand::resolve(args.agent_bin.clone()));
             let options = IpcOptions::new(agent, job.config.agents);
-            let (runs, incidents, stopped) = run_ipc(&job.config, &options, on_run)
-                .with_context(|| format!("job {}", job.id))?;
+            let (runs, incidents, stopped) =
+                run_ipc_runs(&job.config, &options, unit.run_range(), on_run)
+                    .with_context(|| format!("job {}", job.id))?;
             for i in &incidents {
                 tracing::warn!(
                     job = job.id,
@@ -189,195 +366,26 @@ fn run_job(
     };
     if let Some(stop) = stopped {
         bar.finish_and_clear();
-        anyhow::bail!(
-            "job {} stopped at its run {}: {} (the jobs finished before it are kept: \
-             `--resume` completes the sweep)",
-            job.id,
+        let what = format!(
+            "{} stopped at its run {}: {} (the units finished before it are kept: `--resume` \
+             completes the sweep)",
+            describe(unit),
             stop.run,
             stop.reason
         );
+        if stop.interrupted {
+            return Err(Interrupted(what).into());
+        }
+        anyhow::bail!(what);
     }
     Ok(runs)
 }
 
-/// The manifests of the shards' folders, each with its folder (`None` for a folder without
-/// one: written by an older arson, or a shard not finished).
-fn shard_manifests(
-    inputs: &[PathBuf],
-) -> Result<Vec<(PathBuf, Option<serde_json::Value>)>, String> {
-    inputs
-        .iter()
-        .map(|dir| {
-            let path = dir.join("manifest.json");
-            if !path.is_file() {
-                return Ok((dir.clone(), None));
-            }
-            let text = arson_orchestrator::input::read_text(
-                &path,
-                arson_orchestrator::input::MAX_SWEEP_BYTES * 64,
-                "manifest",
-            )
-            .map_err(|e| e.to_string())?;
-            let value: serde_json::Value = serde_json::from_str(&text)
-                .map_err(|e| format!("{}: not a manifest: {e}", path.display()))?;
-            Ok((dir.clone(), Some(value)))
-        })
-        .collect()
-}
-
-/// What a merged folder keeps of its shards' provenance, as an unsharded sweep's manifest has
-/// it: the sweep's source, file, fingerprint, overrides and job count (one sweep's, taken from
-/// the first shard: the job files were checked to be of one sweep), every job's configuration
-/// (the union, by job), the start (the earliest) and `wall_s` (the shards' walls added: the
-/// work it took), and per shard its folder, shard, wall and times.
-fn merge_provenance(
-    manifest: &mut serde_json::Value,
-    shards: &[(PathBuf, Option<serde_json::Value>)],
-) {
-    let found: Vec<&serde_json::Value> = shards.iter().filter_map(|(_, m)| m.as_ref()).collect();
-    if let Some(first) = found.first() {
-        for key in [
-            "sweep_file",
-            "sweep_source",
-            "overrides",
-            "fingerprint",
-            "jobs_in_sweep",
-        ] {
-            if let Some(v) = first.get(key) {
-                manifest[key] = v.clone();
-            }
-        }
-    }
-    let mut configs: BTreeMap<u64, serde_json::Value> = BTreeMap::new();
-    for m in &found {
-        for c in m
-            .get("configs")
-            .and_then(|c| c.as_array())
-            .into_iter()
-            .flatten()
-        {
-            if let Some(job) = c.get("job").and_then(serde_json::Value::as_u64) {
-                configs.entry(job).or_insert_with(|| c.clone());
-            }
-        }
-    }
-    manifest["configs"] = serde_json::Value::Array(configs.into_values().collect());
-    let start = found
-        .iter()
-        .filter_map(|m| m.get("start_unix_s").and_then(serde_json::Value::as_f64))
-        .fold(f64::INFINITY, f64::min);
-    if start.is_finite() {
-        manifest["start_unix_s"] = start.into();
-    }
-    let wall_s: f64 = found
-        .iter()
-        .filter_map(|m| m.get("wall_s").and_then(serde_json::Value::as_f64))
-        .sum();
-    manifest["wall_s"] = wall_s.into();
-    manifest["shards"] = shards
-        .iter()
-        .map(|(dir, m)| {
-            let field = |k: &str| m.as_ref().and_then(|m| m.get(k)).cloned();
-            json!({
-                "folder": dir.display().to_string(),
-                "manifest": m.is_some(),
-                "shard": field("shard"),
-                "wall_s": field("wall_s"),
-                "start_unix_s": field("start_unix_s"),
-                "end_unix_s": field("end_unix_s"),
-                "machine": field("machine"),
-            })
-        })
-        .collect();
-}
-
-/// Runs `arson merge`.
-pub(crate) fn merge_command(args: &MergeArgs) -> anyhow::Result<ExitCode> {
-    let references = match read_references(&args.reference) {
-        Ok(r) => r,
-        Err(e) => return Ok(refuse(&e)),
-    };
-    for dir in &args.inputs {
-        if !dir.is_dir() {
-            return Ok(refuse(&format!("{} is not a folder", dir.display())));
-        }
-    }
-    let jobs = match gather(&args.inputs) {
-        Ok(j) => j,
-        Err(e) => return Ok(refuse(&e)),
-    };
-    if jobs.is_empty() {
-        return Ok(refuse(&"the folders hold no job files (jobs/job-*.json)"));
-    }
-    let missing = missing_jobs(&jobs);
-    match &missing {
-        Some(ids) if !ids.is_empty() => {
-            let which = format!(
-                "{} of the sweep's {} jobs are missing: {}",
-                ids.len(),
-                ids.len() + jobs.len(),
-                id_ranges(ids, 12)
-            );
-            if !args.allow_partial {
-                return Ok(refuse(&format!(
-                    "{which} (a shard not given or not finished); give every shard's folder, \
-                     or --allow-partial to merge what there is"
-                )));
-            }
-            eprintln!("warning: merging a partial sweep: {which}");
-        }
-        Some(_) => {}
-        None => eprintln!(
-            "warning: these job files do not record how many jobs the sweep has (written by an \
-             older arson): whether the merge is complete is not checked"
-        ),
-    }
-    let shards = match shard_manifests(&args.inputs) {
-        Ok(m) => m,
-        Err(e) => return Ok(refuse(&e)),
-    };
-    // Without --reference, the shards' own reference lines (each shard keeps what its sweep
-    // was given), so the merged figures draw what the unsharded sweep's draw.
-    let references = if references.is_empty() {
-        let mut kept = Vec::new();
-        for dir in &args.inputs {
-            match arson_lab::references::read_stored(dir) {
-                Ok(lines) if !lines.is_empty() => {
-                    kept = lines;
-                    break;
-                }
-                Ok(_) => {}
-                Err(e) => return Ok(refuse(&e)),
-            }
-        }
-        kept
-    } else {
-        references
-    };
-    write_merged(&args.out, &jobs).context("writing the merged folder")?;
-    let references = store_references(&args.out, &references)?;
-    let (figures, _) = draw_figures(&args.out, &jobs, &references, &PlotOptions::default())?;
-    let mut manifest = json!({
-        "figures": figures,
-        "arson": provenance(),
-        "command": std::env::args().collect::<Vec<_>>(),
-        "merged_from": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "jobs_in_folder": jobs.len(),
-        "missing_jobs": missing,
-        "end_unix_s": unix_s(),
-        "machine": machine(),
-    });
-    merge_provenance(&mut manifest, &shards);
-    write_manifest(&args.out, &manifest)?;
-    eprintln!("merge: {} job(s) into {}", jobs.len(), args.out.display());
-    Ok(ExitCode::SUCCESS)
-}
-
-/// `sweep --dry-run`: one line per job of the shard, then the totals.
-fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
-    let mut jobs = 0usize;
+/// `sweep --dry-run`: one line per unit of the shard, then the totals.
+fn print_units(sweep: &Sweep, units: &[Unit]) {
     let mut runs = 0u64;
-    for job in sweep.shard(shard, shards) {
+    for unit in units {
+        let job = &sweep.jobs[unit.job];
         let mut parts: Vec<String> = sweep
             .axes
             .iter()
@@ -385,24 +393,25 @@ fn print_jobs(sweep: &Sweep, shard: usize, shards: usize) {
             .map(|(a, v)| format!("{} = {}", a.key, arson_lab::sweep::value_text(v)))
             .collect();
         parts.push(format!("policy = {}", job.config.policy.name()));
-        println!(
-            "job {}: {} ({} runs)",
-            job.id,
-            parts.join(", "),
-            job.config.runs
-        );
-        jobs += 1;
-        runs += job.config.runs;
+        let range = if unit.whole {
+            format!("{} runs", unit.runs)
+        } else {
+            format!(
+                "runs {}-{} of {}",
+                unit.first_run,
+                unit.first_run + unit.runs - 1,
+                job.config.runs
+            )
+        };
+        println!("job {}: {} ({range})", job.id, parts.join(", "));
+        runs += unit.runs;
     }
-    println!("{jobs} job(s), {runs} run(s) in all");
-}
-
-/// Keeps the references given in the folder `out` beside those it keeps; returns them all.
-fn store_references(
-    out: &std::path::Path,
-    given: &[arson_lab::figures::Line],
-) -> anyhow::Result<Vec<arson_lab::figures::Line>> {
-    arson_lab::references::store(out, given).context("keeping the reference lines")
+    let what = if units.iter().all(|u| u.whole) {
+        "job(s)"
+    } else {
+        "unit(s)"
+    };
+    println!("{} {what}, {runs} run(s) in all", units.len());
 }
 
 /// Draws the figures of the sweep in `out` (its jobs `jobs`), saying on standard error why any
@@ -425,84 +434,18 @@ pub(crate) fn draw_figures(
     Ok((written, figures.notes.len()))
 }
 
-/// Runs `arson plot-run`: rebuilds one traced run and draws it.
-pub(crate) fn plot_run_command(args: &PlotRunArgs) -> anyhow::Result<ExitCode> {
-    let extension = args
-        .out
-        .extension()
-        .and_then(|x| x.to_str())
-        .map(str::to_ascii_lowercase);
-    let Some(extension) = extension.filter(|x| ["svg", "png", "pdf"].contains(&x.as_str())) else {
-        return Ok(refuse(&format!(
-            "--out {}: name the figure FILE.svg (a PNG is written beside it), FILE.png or \
-             FILE.pdf",
-            args.out.display()
-        )));
-    };
-    let trace = match crate::replay::open_trace(&args.trace) {
-        Ok(t) => t,
-        Err(refused) => return Ok(refused),
-    };
-    let traced = match arson_lab::replay::read_run_from(
-        trace,
-        Some(args.run),
-        arson_lab::replay::Parts::NoMessages,
-    ) {
-        Ok(t) => t,
-        Err(e) => return Ok(refuse(&format!("{} {e}", args.trace.display()))),
-    };
-    if traced.end.is_none() {
-        eprintln!(
-            "warning: trace {} stops before run {} ends{}: the picture shows it up to its last \
-             event",
-            args.trace.display(),
-            args.run,
-            if traced.cut_line {
-                " (its last line is cut)"
-            } else {
-                ""
-            }
-        );
-    }
-    let mut picture = arson_lab::replay::picture::run_picture(&traced);
-    if let Some(title) = &args.title {
-        picture.title.clone_from(title);
-    }
-    if extension == "svg" {
-        arson_lab::figures::run_picture(&args.out, &picture).context("drawing the run")?;
-        let png = args.out.with_extension("png");
-        arson_lab::figures::svg_to_png(&args.out, &png).context("rendering the PNG")?;
-        eprintln!("plot-run: {} and {}", args.out.display(), png.display());
-        return Ok(ExitCode::SUCCESS);
-    }
-    // PNG or PDF alone: drawn through an SVG of a name of its own, removed after.
-    let mut name = args.out.as_os_str().to_owned();
-    name.push(".drawing.svg");
-    let svg = PathBuf::from(name);
-    arson_lab::figures::run_picture(&svg, &picture).context("drawing the run")?;
-    let rendered = if extension == "png" {
-        arson_lab::figures::svg_to_png(&svg, &args.out).context("rendering the PNG")
-    } else {
-        arson_lab::figures::svg_to_pdf(&svg, &args.out).context("rendering the PDF")
-    };
-    let removed = std::fs::remove_file(&svg).with_context(|| format!("removing {}", svg.display()));
-    rendered?;
-    removed?;
-    eprintln!("plot-run: {}", args.out.display());
-    Ok(ExitCode::SUCCESS)
-}
-
 /// Options of `arson sweep`.
-#[derive(Debug, Args)]
+#[derive(Debug, Default, Args)]
 pub struct SweepArgs {
     /// The sweep file (TOML): `runs`, `seed`, `policies`, `[base]`, `[axes]`.
     #[arg(value_name = "FILE.toml")]
     pub file: PathBuf,
-    /// Output folder (required unless --dry-run).
+    /// Output folder (required unless --dry-run). Any number of processes may share it, on one
+    /// host or several (a network file system): each runs only units no other one holds.
     #[arg(long, value_name = "DIR", required_unless_present = "dry_run")]
     pub out: Option<PathBuf>,
-    /// Print every job (its number, axis values and policy) and the number of jobs and runs,
-    /// then stop: nothing is run or written.
+    /// Print every unit of work (job number, axis values, policy, runs) and the totals, then
+    /// stop: nothing is run or written.
     #[arg(long)]
     pub dry_run: bool,
     /// Engine for every job: inproc or ipc [default: the file's, else inproc].
@@ -519,12 +462,36 @@ pub struct SweepArgs {
     /// (repeatable; not an axis of the sweep).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Run only the jobs not yet complete in DIR.
+    /// Run only the units not yet complete in DIR.
     #[arg(long)]
     pub resume: bool,
-    /// Run only shard i of n (jobs whose number is i modulo n), e.g. 0/4.
-    #[arg(long, value_name = "i/n")]
+    /// Run only shard i of n, numbered from 0 (the units whose number is i modulo n), e.g. 0/4.
+    #[arg(long, value_name = "i/n", conflicts_with = "task")]
     pub shard: Option<String>,
+    /// Run only task t of n, numbered from 1 as Slurm's array ids (--array=1-n): shard t-1 of
+    /// n, e.g. --task $SLURM_ARRAY_TASK_ID/4.
+    #[arg(long, value_name = "t/n")]
+    pub task: Option<String>,
+    /// Split each job into units of at most R runs (run i keeps its seed; the units of a job
+    /// together are the job), so that a few large jobs spread over many shards.
+    #[arg(long, value_name = "R")]
+    pub chunk_runs: Option<u64>,
+    /// Worker threads of the in-process engine, 1 to 1024 [default: one per CPU] (a Slurm
+    /// task's: $SLURM_CPUS_PER_TASK).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Submit the sweep to Slurm as an array job of TASKS tasks (each `--task t/TASKS` into
+    /// --out, a folder every node reaches) and a merge job after them; print their ids.
+    #[arg(long, value_name = "TASKS")]
+    pub slurm: Option<usize>,
+    /// With --slurm: an option for both jobs' #SBATCH lines, e.g. --sbatch-arg=--partition=big
+    /// or --sbatch-arg=--cpus-per-task=8 (repeatable).
+    #[arg(long, value_name = "ARG", allow_hyphen_values = true)]
+    pub sbatch_arg: Vec<String>,
+    /// With --slurm: write the job scripts into DIR/slurm and print how to submit them, without
+    /// submitting.
+    #[arg(long)]
+    pub slurm_dry_run: bool,
     /// Agent program for ipc jobs (as for `arson run`).
     #[arg(long, value_name = "PATH")]
     pub agent_bin: Option<PathBuf>,
@@ -536,40 +503,4 @@ pub struct SweepArgs {
     /// time in seconds in a column `mean_search_time_s` (repeatable).
     #[arg(long, value_name = "LABEL=FILE.csv")]
     pub reference: Vec<String>,
-}
-
-/// Options of `arson plot-run`.
-#[derive(Debug, Args)]
-pub struct PlotRunArgs {
-    /// A trace written by `arson run --trace`.
-    #[arg(value_name = "FILE.jsonl")]
-    pub trace: PathBuf,
-    /// The figure: FILE.svg (a PNG is written beside it), FILE.png or FILE.pdf.
-    #[arg(long, value_name = "FILE.svg|png|pdf")]
-    pub out: PathBuf,
-    /// Which run of the trace.
-    #[arg(long, default_value_t = 0)]
-    pub run: u64,
-    /// The figure's title ("" for none) [default: the trace's run, seed and outcome].
-    #[arg(long, value_name = "TEXT")]
-    pub title: Option<String>,
-}
-
-/// Options of `arson merge`.
-#[derive(Debug, Args)]
-pub struct MergeArgs {
-    /// The shards' output folders.
-    #[arg(value_name = "DIR", required = true)]
-    pub inputs: Vec<PathBuf>,
-    /// The merged output folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// As for `arson sweep` [default: the lines the shards were given, kept in their
-    /// references.csv].
-    #[arg(long, value_name = "LABEL=FILE.csv")]
-    pub reference: Vec<String>,
-    /// Merge even when jobs of the sweep are missing (a shard not run yet); they are named
-    /// [default: refuse, naming them].
-    #[arg(long)]
-    pub allow_partial: bool,
 }

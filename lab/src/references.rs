@@ -121,6 +121,17 @@ pub fn read_stored(dir: &Path) -> Result<Vec<Line>, ReferenceError> {
 /// Keeps `given` in the sweep folder `dir` beside the references it already keeps (a label
 /// given again replaces the kept one); returns them all, kept first.
 pub fn store(dir: &Path, given: &[Line]) -> Result<Vec<Line>, ReferenceError> {
+    let all = combined(dir, given)?;
+    if given.is_empty() {
+        return Ok(all);
+    }
+    write_lines(dir, &all)?;
+    Ok(all)
+}
+
+/// The lines kept in `dir` with `given` over them (a label given again replaces its line):
+/// what [`store`] keeps, without writing.
+pub fn combined(dir: &Path, given: &[Line]) -> Result<Vec<Line>, ReferenceError> {
     let mut all = read_stored(dir)?;
     for line in given {
         match all.iter_mut().find(|l| l.label == line.label) {
@@ -128,8 +139,13 @@ pub fn store(dir: &Path, given: &[Line]) -> Result<Vec<Line>, ReferenceError> {
             None => all.push(line.clone()),
         }
     }
-    if given.is_empty() {
-        return Ok(all);
+    Ok(all)
+}
+
+/// Writes `lines` as the references kept in `dir` (nothing when there are none), atomically.
+pub fn write_lines(dir: &Path, lines: &[Line]) -> Result<(), ReferenceError> {
+    if lines.is_empty() {
+        return Ok(());
     }
     let path = dir.join(STORED);
     let file = path.display().to_string();
@@ -137,17 +153,18 @@ pub fn store(dir: &Path, given: &[Line]) -> Result<Vec<Line>, ReferenceError> {
         file: file.clone(),
         problem: e.to_string(),
     };
-    let mut w = csv::Writer::from_path(&path).map_err(|e| bad(&e))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(["label", "x", "mean_search_time_s"])
         .map_err(|e| bad(&e))?;
-    for l in &all {
+    for l in lines {
         for p in &l.points {
             w.write_record([l.label.clone(), p.0.to_string(), p.1.to_string()])
                 .map_err(|e| bad(&e))?;
         }
     }
-    w.flush().map_err(|e| bad(&e))?;
-    Ok(all)
+    let bytes = w.into_inner().map_err(|e| bad(&e))?;
+    // Through a temporary file: shards sharing a folder each keep the lines they were given.
+    crate::sweep::store::write_atomic(&path, &bytes).map_err(|e| bad(&e))
 }
 
 #[cfg(test)]

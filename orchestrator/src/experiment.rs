@@ -7,6 +7,7 @@
 
 #[cfg(feature = "process")]
 use arson_transport::zenoh_link::{Refusals, refused_links};
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
@@ -147,14 +148,15 @@ pub type IpcRuns = (Vec<RunRecord>, Vec<RunIncident>, Option<Stopped>);
 fn runs_in_order(
     cfg: &RunConfig,
     fleet: &mut IpcFleet,
+    runs: Range<u64>,
     on_run: OnRun<'_>,
     run: &mut dyn FnMut(&RunConfig, &mut IpcFleet, u64) -> Result<RunRecord, IpcError>,
     side_failure: &dyn Fn() -> Option<String>,
 ) -> IpcRuns {
-    let mut records = Vec::with_capacity(cfg.runs as usize);
+    let mut records = Vec::with_capacity(runs.end.saturating_sub(runs.start) as usize);
     let mut incidents = Vec::new();
     let mut stopped = None;
-    for index in 0..cfg.runs {
+    for index in runs {
         let outcome = run(cfg, fleet, index);
         incidents.extend(
             fleet
@@ -261,7 +263,19 @@ pub fn run_inproc_interruptible(
     cfg: &RunConfig,
     on_run: OnRun<'_>,
 ) -> Result<(Vec<RunRecord>, Option<Stopped>), InprocError> {
-    let outcomes = (0..cfg.runs)
+    run_inproc_runs(cfg, 0..cfg.runs, on_run)
+}
+
+/// Runs `runs` of `cfg` (numbers of the experiment's runs: run `i` has the seed it has in the
+/// whole experiment, so the runs of one machine split into ranges give the same records) on the
+/// in-process engine, as [`run_inproc_interruptible`].
+pub fn run_inproc_runs(
+    cfg: &RunConfig,
+    runs: Range<u64>,
+    on_run: OnRun<'_>,
+) -> Result<(Vec<RunRecord>, Option<Stopped>), InprocError> {
+    let first = runs.start;
+    let outcomes = runs
         .into_par_iter()
         .map_init(
             || InprocFleet::new(cfg),
@@ -277,7 +291,7 @@ pub fn run_inproc_interruptible(
         .collect::<Result<Vec<Option<RunRecord>>, InprocError>>()?;
     let finished = outcomes.iter().take_while(|o| o.is_some()).count();
     let stopped = (finished < outcomes.len()).then(|| Stopped {
-        run: finished as u64,
+        run: first + finished as u64,
         interrupted: true,
         reason: "interrupted".to_string(),
     });
@@ -304,18 +318,32 @@ pub fn run_ipc(
     options: &IpcOptions,
     on_run: OnRun<'_>,
 ) -> Result<IpcRuns, IpcError> {
+    run_ipc_runs(cfg, options, 0..cfg.runs, on_run)
+}
+
+#[cfg(feature = "process")]
+/// Runs `runs` of `cfg` (numbers of the experiment's runs, as [`run_inproc_runs`]) on one
+/// fleet of agent processes, as [`run_ipc`].
+pub fn run_ipc_runs(
+    cfg: &RunConfig,
+    options: &IpcOptions,
+    runs: Range<u64>,
+    on_run: OnRun<'_>,
+) -> Result<IpcRuns, IpcError> {
     let mut fleet = IpcFleet::start(cfg, options.clone())?;
     if cfg.in_flight <= 1 {
         return Ok(runs_in_order(
             cfg,
             &mut fleet,
+            runs,
             on_run,
             &mut |cfg, fleet, run| run_one(cfg, fleet, run),
             &|| None,
         ));
     }
-    let (outcomes, incidents) = run_in_flight(cfg, fleet, 0..cfg.runs, on_run);
-    let mut records = Vec::with_capacity(cfg.runs as usize);
+    let count = runs.end.saturating_sub(runs.start);
+    let (outcomes, incidents) = run_in_flight(cfg, fleet, runs, on_run);
+    let mut records = Vec::with_capacity(count as usize);
     let mut stopped = None;
     for (run, outcome) in outcomes {
         match outcome {
@@ -384,6 +412,7 @@ pub fn run_experiment_traced(
             runs_in_order(
                 cfg,
                 &mut fleet,
+                0..cfg.runs,
                 on_run,
                 &mut |cfg, fleet, run| run_one_traced(cfg, fleet, run, Some(&mut sink)),
                 &side_failure,

@@ -102,6 +102,7 @@ pub(crate) fn sweep(
             leading_args: vec!["-m".into(), "arson.agent".into()],
         }),
         reference: Vec::new(),
+        ..SweepArgs::default()
     };
     let ui = Ui {
         quiet: true,

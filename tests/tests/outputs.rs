@@ -281,20 +281,73 @@ fn every_field_written_is_described_in_outputs_md() {
         d,
         &["--quiet", "merge", "shard0", "shard1", "--out", "merged"],
     );
-    for folder in ["shard0", "merged"] {
+    // The same sweep in two tasks sharing one folder, its jobs in ranges of runs; the second
+    // task completes the folder. And the Slurm scripts of it, not submitted.
+    for task in ["1/2", "2/2"] {
+        arson(
+            d,
+            &[
+                "--quiet",
+                "sweep",
+                "s.toml",
+                "--out",
+                "shared",
+                "--task",
+                task,
+                "--chunk-runs",
+                "3",
+                "--reference",
+                "thesis=ref.csv",
+            ],
+        );
+    }
+    arson(
+        d,
+        &[
+            "--quiet",
+            "sweep",
+            "s.toml",
+            "--out",
+            "slurm",
+            "--slurm",
+            "2",
+            "--slurm-dry-run",
+        ],
+    );
+    for folder in ["shared", "merged"] {
         let manifest = json(
             &std::fs::read(d.join(folder).join("manifest.json")).unwrap_or_else(|e| panic!("{e}")),
         );
         let own = section(&doc, "### `manifest.json`");
         check_document(&doc, &help, "manifest.json", own, &manifest, &mut missing);
     }
-    let jobs = d.join("merged/jobs");
     let own = section(&doc, "### `jobs/job-NNNNNN.json`");
-    for entry in std::fs::read_dir(&jobs).unwrap_or_else(|e| panic!("{e}")) {
-        let path = entry.unwrap_or_else(|e| panic!("{e}")).path();
-        let job = json(&std::fs::read(&path).unwrap_or_else(|e| panic!("{e}")));
-        check_document(&doc, &help, "job file", own, &job, &mut missing);
+    let mut parts = 0;
+    for folder in ["merged/jobs", "shared/jobs"] {
+        for entry in std::fs::read_dir(d.join(folder)).unwrap_or_else(|e| panic!("{e}")) {
+            let path = entry.unwrap_or_else(|e| panic!("{e}")).path();
+            let job = json(&std::fs::read(&path).unwrap_or_else(|e| panic!("{e}")));
+            parts += usize::from(job.get("first_run").is_some());
+            check_document(&doc, &help, "job file", own, &job, &mut missing);
+        }
     }
+    assert!(parts > 0, "no job file in ranges of runs");
+    let own = section(&doc, "### `shards/shard-I-of-N.HOST-PID.MS.json`");
+    for entry in std::fs::read_dir(d.join("shared/shards")).unwrap_or_else(|e| panic!("{e}")) {
+        let path = entry.unwrap_or_else(|e| panic!("{e}")).path();
+        let record = json(&std::fs::read(&path).unwrap_or_else(|e| panic!("{e}")));
+        check_document(&doc, &help, "shard record", own, &record, &mut missing);
+    }
+    let plan =
+        json(&std::fs::read(d.join("slurm/slurm/plan.json")).unwrap_or_else(|e| panic!("{e}")));
+    check_document(
+        &doc,
+        &help,
+        "slurm plan",
+        section(&doc, "### `slurm/`"),
+        &plan,
+        &mut missing,
+    );
     for file in ["runs.csv", "summary.csv", "baselines.csv", "references.csv"] {
         let own = section(&doc, &format!("### `{file}`"));
         for column in csv_header(&d.join("merged").join(file)) {

@@ -183,11 +183,21 @@ fn shards_merged_equal_the_unsharded_sweep() {
     };
     assert_eq!(names(&merged_manifest), names(&manifest));
     assert!(!names(&manifest).is_empty());
+    // Each shard's process left its record in its folder's `shards/` (a shard folder alone is
+    // not a complete sweep: it has no tables or manifest of its own).
     let walls: Vec<f64> = (0..3)
         .map(|i| {
-            let m: serde_json::Value = serde_json::from_str(&read(&shards[i], "manifest.json"))
-                .unwrap_or_else(|e| panic!("{e}"));
-            m["wall_s"].as_f64().unwrap_or(f64::NAN)
+            let records: Vec<serde_json::Value> = std::fs::read_dir(shards[i].join("shards"))
+                .unwrap_or_else(|e| panic!("{e}"))
+                .flatten()
+                .map(|e| {
+                    serde_json::from_str(&std::fs::read_to_string(e.path()).unwrap_or_default())
+                        .unwrap_or_else(|e| panic!("{e}"))
+                })
+                .collect();
+            assert_eq!(records.len(), 1, "shard {i}");
+            assert!(!shards[i].join("manifest.json").exists(), "shard {i}");
+            records[0]["wall_s"].as_f64().unwrap_or(f64::NAN)
         })
         .collect();
     let total = merged_manifest["wall_s"].as_f64().unwrap_or(f64::NAN);
@@ -381,4 +391,126 @@ fn a_dry_run_lists_every_job_and_the_run_count_and_runs_nothing() {
         Some(1),
         "a dry run wrote something"
     );
+}
+
+/// Issue 36: eight shard processes at once into one folder (each `--shard i/8`, started
+/// together), and five `--task t/5` processes splitting the jobs' runs (`--chunk-runs`) into
+/// another: whichever finishes last writes the tables and figures, byte for byte those of one
+/// machine's sweep; no unit is run twice (every unit's file is there once, no claim is left).
+#[test]
+fn concurrent_shards_into_one_folder_equal_one_machines_sweep() {
+    let (tmp, file, whole) = whole_sweep(SWEEP);
+    for (folder, processes, option, chunk) in [
+        ("shared", 8usize, "--shard", None),
+        ("chunked", 5, "--task", Some("3")),
+    ] {
+        let out = tmp.path().join(folder);
+        let mut children: Vec<arson_tests::ipc::Guard> = (0..processes)
+            .map(|i| {
+                let mut cmd = arson_tests::ipc::arson_command();
+                let part = if option == "--task" {
+                    format!("{}/{processes}", i + 1)
+                } else {
+                    format!("{i}/{processes}")
+                };
+                cmd.args([
+                    "sweep",
+                    path(&file),
+                    "--out",
+                    path(&out),
+                    option,
+                    &part,
+                    "--quiet",
+                ]);
+                if let Some(c) = chunk {
+                    cmd.args(["--chunk-runs", c]);
+                }
+                cmd.stderr(std::process::Stdio::null());
+                arson_tests::ipc::Guard::spawn(cmd)
+            })
+            .collect();
+        for child in &mut children {
+            let status = child.wait_for(std::time::Duration::from_secs(120));
+            assert!(
+                status.is_some_and(|s| s.success()),
+                "{folder}: a shard failed"
+            );
+        }
+        for name in ["runs.csv", "summary.csv", "baselines.csv"] {
+            assert_eq!(read(&whole, name), read(&out, name), "{folder}: {name}");
+        }
+        let figures = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+            let mut all: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("figures"))
+                .unwrap_or_else(|e| panic!("{e}"))
+                .flatten()
+                .map(|e| {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    (name, std::fs::read(e.path()).unwrap_or_default())
+                })
+                .collect();
+            all.sort();
+            all
+        };
+        assert_eq!(figures(&whole), figures(&out), "{folder}: figures");
+        let names: Vec<String> = std::fs::read_dir(out.join("jobs"))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names.iter().all(|n| n.ends_with(".json")),
+            "{folder}: a claim or temporary file left: {names:?}"
+        );
+        // 12 jobs of 7 runs: whole, or in ranges of 3 runs (0-2, 3-5, 6).
+        let expected = if chunk.is_some() { 36 } else { 12 };
+        assert_eq!(names.len(), expected, "{folder}: {names:?}");
+        let manifest: serde_json::Value =
+            serde_json::from_str(&read(&out, "manifest.json")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(manifest["jobs_in_folder"], 12, "{folder}");
+    }
+}
+
+/// Issue 36: two processes given the same shard never run a unit twice: they split it (each
+/// runs what the other does not hold), and `--shard n/n` and `--task 0/n` are refused naming
+/// the other option.
+#[test]
+fn two_processes_of_one_shard_split_it_and_the_bases_are_refused_clearly() {
+    let (tmp, file, whole) = whole_sweep(SWEEP);
+    let out = tmp.path().join("twice");
+    let mut children: Vec<arson_tests::ipc::Guard> = (0..2)
+        .map(|_| {
+            let mut cmd = arson_tests::ipc::arson_command();
+            cmd.args(["sweep", path(&file), "--out", path(&out), "--quiet"]);
+            cmd.stderr(std::process::Stdio::null());
+            arson_tests::ipc::Guard::spawn(cmd)
+        })
+        .collect();
+    for child in &mut children {
+        let status = child.wait_for(std::time::Duration::from_secs(120));
+        assert!(status.is_some_and(|s| s.success()));
+    }
+    let records: Vec<serde_json::Value> = std::fs::read_dir(out.join("shards"))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .flatten()
+        .map(|e| {
+            serde_json::from_str(&std::fs::read_to_string(e.path()).unwrap_or_default())
+                .unwrap_or_default()
+        })
+        .collect();
+    let ran: u64 = records.iter().filter_map(|r| r["units_run"].as_u64()).sum();
+    assert_eq!(records.len(), 2);
+    assert_eq!(
+        ran, 12,
+        "every unit run exactly once between them: {records:?}"
+    );
+    assert_eq!(read(&whole, "summary.csv"), read(&out, "summary.csv"));
+    for (option, value, other) in [
+        ("--shard", "4/4", "--task 4/4"),
+        ("--task", "0/4", "--shard 0/4"),
+    ] {
+        let refused = arson_output(&["sweep", path(&file), "--out", path(&out), option, value]);
+        assert_eq!(refused.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&refused.stderr);
+        assert!(err.contains(other), "{option} {value}: {err}");
+    }
 }

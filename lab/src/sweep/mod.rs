@@ -9,6 +9,7 @@
 //! configuration is validated before any run, and a bad one is refused naming its key.
 
 pub mod baselines;
+pub mod claim;
 pub mod plots;
 pub mod store;
 
@@ -292,6 +293,70 @@ impl Sweep {
     pub fn shard(&self, index: usize, count: usize) -> impl Iterator<Item = &Job> {
         self.jobs.iter().filter(move |j| j.id % count == index)
     }
+
+    /// The sweep's units of work: each job whole, or with `chunk_runs`, each job's runs in
+    /// ranges of at most that many (job after job, the ranges in run order). Run `i` of a job
+    /// has the seed it has in the whole job, so the ranges' runs together are the job's.
+    pub fn units(&self, chunk_runs: Option<u64>) -> Vec<Unit> {
+        let mut units = Vec::with_capacity(self.jobs.len());
+        for job in &self.jobs {
+            let runs = job.config.runs;
+            match chunk_runs.filter(|&c| c > 0 && c < runs) {
+                None => units.push(Unit {
+                    job: job.id,
+                    first_run: 0,
+                    runs,
+                    whole: true,
+                }),
+                Some(chunk) => {
+                    let mut first = 0;
+                    while first < runs {
+                        let n = chunk.min(runs - first);
+                        units.push(Unit {
+                            job: job.id,
+                            first_run: first,
+                            runs: n,
+                            whole: false,
+                        });
+                        first += n;
+                    }
+                }
+            }
+        }
+        units
+    }
+}
+
+/// A unit of a sweep's work: runs `first_run..first_run + runs` of one job ([`Sweep::units`]).
+/// Shard `i` of `n` runs the units whose index in [`Sweep::units`] is `i` modulo `n`; without
+/// chunks a unit is a job and its index is the job's number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Unit {
+    /// The job.
+    pub job: usize,
+    /// Its first run.
+    pub first_run: u64,
+    /// How many runs.
+    pub runs: u64,
+    /// Whether it is the whole job.
+    pub whole: bool,
+}
+
+impl Unit {
+    /// Its runs, as run numbers of the job.
+    pub fn run_range(&self) -> std::ops::Range<u64> {
+        self.first_run..self.first_run + self.runs
+    }
+}
+
+/// The units of shard `index` of `count` (`index` 0-based).
+pub fn shard_units(units: &[Unit], index: usize, count: usize) -> Vec<Unit> {
+    units
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % count == index)
+        .map(|(_, u)| *u)
+        .collect()
 }
 
 /// A refusal of the sweep file at `path`, naming `what` is wrong.
@@ -506,20 +571,85 @@ impl JobPlan<'_> {
     }
 }
 
-/// Parses `i/n` (0 <= i < n).
+/// Most shards (or tasks) a sweep may be split into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// Parses `--shard i/n`: shard `i` of `n`, numbered from 0 (0 <= i < n). `n/n` is refused
+/// with a pointer to `--task`, whose numbers start at 1 as Slurm's array ids do.
 pub fn parse_shard(text: &str) -> Result<(usize, usize), ConfigError> {
-    let bad = || ConfigError::Invalid {
-        key: "shard",
-        value: format!("{text:?}"),
-        allowed: "i/n with whole numbers 0 <= i < n, e.g. 0/4".into(),
-    };
-    let (i, n) = text.split_once('/').ok_or_else(bad)?;
-    let i: usize = i.trim().parse().map_err(|_| bad())?;
-    let n: usize = n.trim().parse().map_err(|_| bad())?;
-    if n == 0 || i >= n {
-        return Err(bad());
+    let (i, n) = parse_fraction(
+        text,
+        "shard",
+        "i/n with whole numbers 0 <= i < n, e.g. 0/4 (numbered from 0)",
+    )?;
+    if i == n {
+        return Err(ConfigError::Invalid {
+            key: "shard",
+            value: format!("{text:?}"),
+            allowed: format!(
+                "i/n numbered from 0, 0 <= i < n (shard {n}/{n} does not exist); for numbers from 1, as Slurm's $SLURM_ARRAY_TASK_ID of --array=1-{n}, give --task {n}/{n}"
+            ),
+        });
+    }
+    if i > n {
+        return Err(ConfigError::Invalid {
+            key: "shard",
+            value: format!("{text:?}"),
+            allowed: "i/n with whole numbers 0 <= i < n, e.g. 0/4 (numbered from 0)".into(),
+        });
     }
     Ok((i, n))
+}
+
+/// Parses `--task t/n`: task `t` of `n`, numbered from 1 as Slurm's array ids of
+/// `--array=1-n` (1 <= t <= n); shard `t - 1`. `0/n` is refused with a pointer to `--shard`.
+pub fn parse_task(text: &str) -> Result<(usize, usize), ConfigError> {
+    let (t, n) = parse_fraction(
+        text,
+        "task",
+        "t/n with whole numbers 1 <= t <= n, e.g. 1/4 (numbered from 1)",
+    )?;
+    if t == 0 {
+        return Err(ConfigError::Invalid {
+            key: "task",
+            value: format!("{text:?}"),
+            allowed: format!(
+                "t/n numbered from 1, 1 <= t <= n (as Slurm's --array=1-{n}; task 0 does not exist); for numbers from 0 give --shard 0/{n}"
+            ),
+        });
+    }
+    if t > n {
+        return Err(ConfigError::Invalid {
+            key: "task",
+            value: format!("{text:?}"),
+            allowed: "t/n with whole numbers 1 <= t <= n, e.g. 1/4 (numbered from 1)".into(),
+        });
+    }
+    Ok((t - 1, n))
+}
+
+/// `a/b` as two whole numbers, `b` from 1 to [`MAX_SHARDS`].
+fn parse_fraction(
+    text: &str,
+    key: &'static str,
+    allowed: &str,
+) -> Result<(usize, usize), ConfigError> {
+    let bad = || ConfigError::Invalid {
+        key,
+        value: format!("{text:?}"),
+        allowed: allowed.into(),
+    };
+    let (a, b) = text.split_once('/').ok_or_else(bad)?;
+    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let b: usize = b.trim().parse().map_err(|_| bad())?;
+    if b == 0 || b > MAX_SHARDS {
+        return Err(ConfigError::Invalid {
+            key,
+            value: format!("{text:?}"),
+            allowed: format!("{allowed}, with n from 1 to {MAX_SHARDS}"),
+        });
+    }
+    Ok((a, b))
 }
 
 #[cfg(test)]
@@ -528,6 +658,60 @@ mod tests {
 
     fn parse(text: &str) -> Result<Sweep, SweepError> {
         Sweep::parse(Path::new("t.toml"), text, None)
+    }
+
+    #[test]
+    fn shards_count_from_0_and_tasks_from_1_and_each_refuses_the_other() {
+        assert_eq!(parse_shard("0/4").ok(), Some((0, 4)));
+        assert_eq!(parse_shard("3/4").ok(), Some((3, 4)));
+        assert_eq!(parse_task("1/4").ok(), Some((0, 4)));
+        assert_eq!(parse_task("4/4").ok(), Some((3, 4)));
+        let e = parse_shard("4/4")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("--task 4/4"), "{e}");
+        let e = parse_task("0/4")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("--shard 0/4"), "{e}");
+        for bad in ["5/4", "1/0", "x/4", "1", "-1/4"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+        for bad in ["5/4", "1/0", "x/4", "1"] {
+            assert!(parse_task(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn chunks_tile_every_job_in_run_order() {
+        let sweep =
+            parse("runs = 10\npolicies = [\"random\", \"greedy\"]\n[axes]\nptp = [0.6, 0.9]\n")
+                .unwrap_or_else(|e| panic!("{e}"));
+        let whole = sweep.units(None);
+        assert_eq!(whole.len(), 4);
+        assert!(
+            whole
+                .iter()
+                .enumerate()
+                .all(|(k, u)| u.job == k && u.whole && u.runs == 10)
+        );
+        assert_eq!(sweep.units(Some(10)), whole);
+        let chunks = sweep.units(Some(4));
+        assert_eq!(chunks.len(), 12);
+        for job in 0..4 {
+            let ranges: Vec<_> = chunks
+                .iter()
+                .filter(|u| u.job == job)
+                .map(Unit::run_range)
+                .collect();
+            assert_eq!(ranges, vec![0..4, 4..8, 8..10], "job {job}");
+        }
+        // Shards split the units and together hold each once.
+        let mut seen: Vec<Unit> = (0..5).flat_map(|i| shard_units(&chunks, i, 5)).collect();
+        seen.sort_by_key(|u| (u.job, u.first_run));
+        assert_eq!(seen, chunks);
     }
 
     /// Regression: a sweep whose axes multiply to 10^9 jobs aborted in `Sweep::parse` with

@@ -723,6 +723,8 @@ mod tests {
                     baselines: None,
                     jobs_in_sweep: Some(2),
                     settings: Some(cfg.to_raw()),
+                    first_run: None,
+                    runs_in_job: None,
                 },
             );
         }

@@ -1,10 +1,16 @@
 //! A sweep's output folder.
 //!
-//! Every finished job is one file `jobs/job-NNNNNN.json`, written to a temporary name and renamed,
-//! so an interrupted sweep leaves only whole job files: `--resume` runs exactly the jobs that have
-//! none, and no row is lost or written twice. `runs.csv` and `summary.csv` are always derived from
-//! the job files, in job order, so a sharded sweep merged with `arson merge` writes the very bytes
-//! an unsharded one writes.
+//! Every finished unit of work is one file in `jobs/`: a whole job `job-NNNNNN.json`, or a range
+//! of its runs `job-NNNNNN.runs-F-E.json` (runs `F..E`, with `arson sweep --chunk-runs`). Each
+//! is written to a temporary name of its writer's own and renamed, so an interrupted sweep
+//! leaves only whole files, and processes sharing the folder (shards on several hosts over a
+//! network file system) never write each other's: `--resume` runs exactly the units that have
+//! none, and no row is lost or written twice. A job's ranges are put together when read
+//! ([`gather`]): its runs in run order, its statistics over all of them, as one machine has
+//! them. `runs.csv`, `summary.csv` and `baselines.csv` are always derived from the jobs, in job
+//! order, and written only of a complete sweep into a shared folder ([`write_tables`], each
+//! through a temporary file), so whoever writes them writes the bytes an unsharded sweep
+//! writes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -12,7 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::baselines::Baselines;
-use super::{Job, Sweep, value_text};
+use super::{Job, Sweep, Unit, value_text};
 use arson_orchestrator::config::RawConfig;
 use arson_orchestrator::scoring::{RunRecord, Summary, summarize};
 
@@ -47,6 +53,13 @@ pub struct JobResult {
     /// absent in job files written before issue 35 (their tables leave those columns empty).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings: Option<RawConfig>,
+    /// Of a file holding a range of the job's runs (`--chunk-runs`): its first run; absent for
+    /// a whole job. `runs` and `summary` are then the range's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_run: Option<u64>,
+    /// Of a range of runs: how many runs the whole job has.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs_in_job: Option<u64>,
 }
 
 impl JobResult {
@@ -74,7 +87,36 @@ impl JobResult {
             baselines,
             jobs_in_sweep: Some(sweep.jobs.len()),
             settings: Some(job.config.to_raw()),
+            first_run: None,
+            runs_in_job: None,
         }
+    }
+
+    /// The result of `unit` of `sweep` (a whole job, or a range of its runs) from its runs.
+    pub fn of_unit(
+        sweep: &Sweep,
+        job: &Job,
+        unit: &Unit,
+        runs: Vec<RunRecord>,
+        baselines: Option<Baselines>,
+    ) -> Self {
+        let mut result = Self::new(sweep, job, runs, baselines);
+        if !unit.whole {
+            result.first_run = Some(unit.first_run);
+            result.runs_in_job = Some(job.config.runs);
+        }
+        result
+    }
+
+    /// Whether it holds a range of its job's runs, not the whole job.
+    pub fn is_part(&self) -> bool {
+        self.first_run.is_some()
+    }
+
+    /// The job's runs it holds.
+    fn run_range(&self) -> std::ops::Range<u64> {
+        let first = self.first_run.unwrap_or(0);
+        first..first + self.runs.len() as u64
     }
 }
 
@@ -111,51 +153,153 @@ pub fn job_path(out: &Path, id: usize) -> PathBuf {
     jobs_dir(out).join(format!("job-{id:06}.json"))
 }
 
-/// Writes a job's result atomically (temporary file, then rename).
-pub fn write_job(out: &Path, result: &JobResult) -> Result<(), StoreError> {
-    let dir = jobs_dir(out);
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    let path = job_path(out, result.job);
-    let tmp = path.with_extension("json.tmp");
-    let text = serde_json::to_string(result).map_err(|e| StoreError::Mismatch(e.to_string()))?;
+/// The file of `unit`: its job's ([`job_path`]), or of a range of runs `job-NNNNNN.runs-F-E.json`.
+pub fn unit_path(out: &Path, unit: &Unit) -> PathBuf {
+    if unit.whole {
+        return job_path(out, unit.job);
+    }
+    let range = unit.run_range();
+    jobs_dir(out).join(format!(
+        "job-{:06}.runs-{}-{}.json",
+        unit.job, range.start, range.end
+    ))
+}
+
+/// This process's mark on a temporary file: its host and process id (two writers of one folder
+/// never share a temporary name).
+pub fn writer_tag() -> String {
+    let host: String = super::claim::host_name()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{host}-{}", std::process::id())
+}
+
+/// Writes `text` to `path` atomically: a temporary file of this process's beside it, then a
+/// rename over `path`.
+pub fn write_atomic(path: &Path, text: &[u8]) -> Result<(), StoreError> {
+    let mut name = path.as_os_str().to_owned();
+    name.push(format!(".tmp-{}", writer_tag()));
+    let tmp = PathBuf::from(name);
     std::fs::write(&tmp, text).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    std::fs::rename(&tmp, path).map_err(io(path))?;
     Ok(())
 }
 
-/// Every whole job file in `out`, by job id (temporary files of an interrupted write are ignored).
-pub fn read_jobs(out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
-    let mut jobs = BTreeMap::new();
+/// Writes a job's (or a range's) result atomically.
+pub fn write_job(out: &Path, result: &JobResult) -> Result<(), StoreError> {
     let dir = jobs_dir(out);
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return Ok(jobs);
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let path = match (result.first_run, result.runs_in_job) {
+        (Some(first_run), Some(_)) => unit_path(
+            out,
+            &Unit {
+                job: result.job,
+                first_run,
+                runs: result.runs.len() as u64,
+                whole: false,
+            },
+        ),
+        _ => job_path(out, result.job),
     };
-    for e in entries.flatten() {
-        let path = e.path();
-        if path.extension().and_then(|x| x.to_str()) != Some("json") {
-            continue;
-        }
+    let text = serde_json::to_string(result).map_err(|e| StoreError::Mismatch(e.to_string()))?;
+    write_atomic(&path, text.as_bytes())
+}
+
+/// The `.json` files of `dir`, in name order (none when there is no such folder).
+pub fn json_files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut paths: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().and_then(|x| x.to_str()) == Some("json"))
+        .collect();
+    paths.sort();
+    paths
+}
+
+/// Every whole file in `jobs/` of `out`, as written (whole jobs and ranges of runs; temporary
+/// files of a write under way are ignored).
+pub fn read_files(out: &Path) -> Result<Vec<JobResult>, StoreError> {
+    let mut files = Vec::new();
+    for path in json_files(&jobs_dir(out)) {
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;
         let result: JobResult = serde_json::from_str(&text).map_err(|err| StoreError::Io {
             path: path.clone(),
             message: format!("not a job file: {err}"),
         })?;
-        jobs.insert(result.job, result);
+        files.push(result);
     }
-    Ok(jobs)
+    Ok(files)
 }
 
-/// Ids of the jobs of `sweep` already complete in `out`; a job file of another sweep is an error.
-pub fn completed(out: &Path, sweep: &Sweep) -> Result<Vec<usize>, StoreError> {
-    let jobs = read_jobs(out)?;
-    if let Some(other) = jobs.values().find(|j| j.fingerprint != sweep.fingerprint) {
+/// Every complete job in `out`, by job id: its whole file, or its ranges of runs put together.
+pub fn read_jobs(out: &Path) -> Result<BTreeMap<usize, JobResult>, StoreError> {
+    Ok(gather(&[out.to_path_buf()])?.jobs)
+}
+
+/// What folders hold of one sweep: its complete jobs, and the runs there are of the others.
+#[derive(Debug, Default)]
+pub struct Gathered {
+    /// Every complete job, by id, whole ([`JobResult::is_part`] false).
+    pub jobs: BTreeMap<usize, JobResult>,
+    /// Of each job only partly there: its run count and the runs there are, as ranges.
+    pub partial: BTreeMap<usize, (u64, Vec<std::ops::Range<u64>>)>,
+}
+
+impl Gathered {
+    /// Whether `unit`'s runs are all there.
+    pub fn has(&self, unit: &Unit) -> bool {
+        if self.jobs.contains_key(&unit.job) {
+            return true;
+        }
+        let range = unit.run_range();
+        self.partial.get(&unit.job).is_some_and(|(_, present)| {
+            present
+                .iter()
+                .any(|r| r.start <= range.start && range.end <= r.end)
+        })
+    }
+
+    /// How many jobs the sweep has, as its files say.
+    pub fn jobs_in_sweep(&self) -> Option<usize> {
+        self.jobs.values().find_map(|j| j.jobs_in_sweep)
+    }
+}
+
+/// Ids of the jobs of `sweep` complete in `out` and what there is of the others; a file of
+/// another sweep is an error.
+pub fn completed(out: &Path, sweep: &Sweep) -> Result<Gathered, StoreError> {
+    let gathered = gather(&[out.to_path_buf()])?;
+    let other = gathered
+        .jobs
+        .values()
+        .find(|j| j.fingerprint != sweep.fingerprint)
+        .map(|j| j.job);
+    if let Some(job) = other {
         return Err(StoreError::Mismatch(format!(
-            "{} holds job {} of another sweep file; use another --out folder",
-            out.display(),
-            other.job
+            "{} holds job {job} of another sweep file; use another --out folder",
+            out.display()
         )));
     }
-    Ok(jobs.keys().copied().collect())
+    Ok(gathered)
+}
+
+/// Writes a table made in memory to `path` atomically.
+fn finish_csv(path: &Path, w: csv::Writer<Vec<u8>>) -> Result<(), StoreError> {
+    let bytes = w.into_inner().map_err(|e| StoreError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &bytes)
 }
 
 fn csv_err(path: &Path) -> impl Fn(csv::Error) -> StoreError + '_ {
@@ -203,7 +347,7 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
     };
 
     let path = out.join("runs.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
     header.extend(axis_keys.iter().cloned());
     header.extend(setting_keys.iter().cloned());
@@ -238,10 +382,10 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
             w.write_record(&row).map_err(csv_err(&path))?;
         }
     }
-    w.flush().map_err(io(&path))?;
+    finish_csv(&path, w)?;
 
     let path = out.join("summary.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["job".to_string(), "cell".into(), "policy".into()];
     header.extend(axis_keys.iter().cloned());
     header.extend(setting_keys.iter().filter(|k| *k != "runs").cloned());
@@ -283,7 +427,7 @@ pub fn write_tables(out: &Path, jobs: &BTreeMap<usize, JobResult>) -> Result<(),
         ]);
         w.write_record(&row).map_err(csv_err(&path))?;
     }
-    w.flush().map_err(io(&path))?;
+    finish_csv(&path, w)?;
     write_baselines(out, jobs, &axis_keys)
 }
 
@@ -373,7 +517,7 @@ fn write_baselines(
             _ => Ok(()),
         };
     }
-    let mut w = csv::Writer::from_path(&path).map_err(csv_err(&path))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["cell".to_string()];
     header.extend(axis_keys.iter().cloned());
     header.extend(
@@ -400,7 +544,7 @@ fn write_baselines(
         ]);
         w.write_record(&row).map_err(csv_err(&path))?;
     }
-    w.flush().map_err(io(&path))?;
+    finish_csv(&path, w)?;
     Ok(())
 }
 
@@ -436,33 +580,116 @@ pub fn id_ranges(ids: &[usize], most: usize) -> String {
     parts.join(", ")
 }
 
-/// The job files of shard folders, checked to belong together: every job from the same sweep
-/// file, and a job found twice the same.
-pub fn gather(inputs: &[PathBuf]) -> Result<BTreeMap<usize, JobResult>, StoreError> {
-    let mut all: BTreeMap<usize, JobResult> = BTreeMap::new();
+/// The job files of shard folders (or of one folder the shards shared), checked to belong
+/// together: every file from the same sweep file, a job found twice the same, a run found twice
+/// the same. A job in ranges of runs is complete when its ranges hold every run: it is then put
+/// together as one machine has it (its runs in run order, their statistics, the baselines its
+/// first range computed).
+pub fn gather(inputs: &[PathBuf]) -> Result<Gathered, StoreError> {
+    let mut whole: BTreeMap<usize, JobResult> = BTreeMap::new();
+    let mut parts: BTreeMap<usize, Vec<JobResult>> = BTreeMap::new();
+    let mut fingerprint: Option<u64> = None;
     for dir in inputs {
-        for (id, job) in read_jobs(dir)? {
-            if let Some(first) = all.values().next()
-                && first.fingerprint != job.fingerprint
-            {
-                return Err(StoreError::Mismatch(format!(
-                    "{} holds job {id} of another sweep file than the other folders",
-                    dir.display()
-                )));
+        for file in read_files(dir)? {
+            let id = file.job;
+            match fingerprint {
+                Some(f) if f != file.fingerprint => {
+                    return Err(StoreError::Mismatch(format!(
+                        "{} holds job {id} of another sweep file than the other files",
+                        dir.display()
+                    )));
+                }
+                _ => fingerprint = Some(file.fingerprint),
             }
-            match all.get(&id) {
-                Some(existing) if *existing != job => {
+            if file.is_part() {
+                parts.entry(id).or_default().push(file);
+                continue;
+            }
+            match whole.get(&id) {
+                Some(existing) if *existing != file => {
                     return Err(StoreError::Mismatch(format!(
                         "job {id} differs between two folders"
                     )));
                 }
                 _ => {
-                    all.insert(id, job);
+                    whole.insert(id, file);
                 }
             }
         }
     }
-    Ok(all)
+    let mut gathered = Gathered {
+        jobs: whole,
+        partial: BTreeMap::new(),
+    };
+    for (id, files) in parts {
+        if gathered.jobs.contains_key(&id) {
+            continue;
+        }
+        let total = files.iter().find_map(|f| f.runs_in_job).unwrap_or(0);
+        let mut by_run: BTreeMap<u64, &RunRecord> = BTreeMap::new();
+        for f in &files {
+            for (run, record) in f.run_range().zip(&f.runs) {
+                if record.run != run {
+                    return Err(StoreError::Mismatch(format!(
+                        "job {id}: a file of its runs from {} holds run {} where run {run} \
+                         belongs",
+                        f.first_run.unwrap_or(0),
+                        record.run
+                    )));
+                }
+                match by_run.get(&run) {
+                    Some(seen) if *seen != record => {
+                        return Err(StoreError::Mismatch(format!(
+                            "job {id}: run {run} differs between two files"
+                        )));
+                    }
+                    _ => {
+                        by_run.insert(run, record);
+                    }
+                }
+            }
+        }
+        let complete = total > 0 && (0..total).all(|run| by_run.contains_key(&run));
+        if !complete {
+            gathered
+                .partial
+                .insert(id, (total, ranges_of(by_run.keys().copied())));
+            continue;
+        }
+        let runs: Vec<RunRecord> = by_run.into_values().cloned().collect();
+        // The first range computes the cell's baselines; a later range has none.
+        let baselines = files
+            .iter()
+            .filter(|f| f.first_run == Some(0))
+            .find_map(|f| f.baselines.clone());
+        let Some(first) = files.first() else {
+            continue;
+        };
+        gathered.jobs.insert(
+            id,
+            JobResult {
+                summary: summarize(&runs),
+                runs,
+                baselines,
+                first_run: None,
+                runs_in_job: None,
+                ..first.clone()
+            },
+        );
+    }
+    Ok(gathered)
+}
+
+/// Sorted run numbers as ranges of consecutive ones.
+fn ranges_of(runs: impl Iterator<Item = u64>) -> Vec<std::ops::Range<u64>> {
+    let mut out: Vec<std::ops::Range<u64>> = Vec::new();
+    for run in runs {
+        match out.last_mut() {
+            Some(r) if r.end == run => r.end += 1,
+            _ => out.push(run..run + 1),
+        }
+    }
+    out
 }
 
 /// Writes gathered jobs into `out` with their tables.
