@@ -9,6 +9,8 @@
 # What it may install, each only when missing (docs/TESTING.md says which tests need what):
 #   Debian's chromium        tests/replay.rs opens the replay page in a real headless browser
 #   Debian's iproute2        tests/netns.rs makes hosts in network namespaces (`ip netns`, root)
+#   Debian's slurmctld, slurmd, slurm-client, munge
+#                            tests/slurm.rs starts a one-node Slurm of its own (root)
 #   Debian's python3-venv    the virtual environment below
 #   PyPI into target/py      tests/field.rs checks missions with pymavlink, shapely and geojson;
 #                            python/tests needs pytest, numpy, pandas, Gymnasium, PettingZoo
@@ -23,7 +25,7 @@ for arg in "$@"; do
     case "$arg" in
         --no-install) install=no ;;
         -h | --help)
-            sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
+            sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
             exit 0
             ;;
         *) nextest_args+=("$arg") ;;
@@ -57,6 +59,14 @@ fi
 if ! command -v ip >/dev/null 2>&1; then
     debs+=(iproute2)
     why+=("iproute2: tests/netns.rs makes network namespaces with ip")
+fi
+slurm_missing=()
+for program in slurmctld slurmd sbatch munged; do
+    command -v "$program" >/dev/null 2>&1 || slurm_missing+=("$program")
+done
+if [ ${#slurm_missing[@]} -gt 0 ]; then
+    debs+=(slurmctld slurmd slurm-client munge)
+    why+=("slurmctld, slurmd, slurm-client, munge: tests/slurm.rs runs a sweep on a one-node Slurm of its own (missing: ${slurm_missing[*]})")
 fi
 if [ -z "${ARSON_TEST_PYTHON:-}" ]; then
     if ! command -v python3 >/dev/null 2>&1; then
