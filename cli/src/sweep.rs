@@ -19,7 +19,7 @@ use arson_lab::references::read_references;
 use arson_lab::sweep::baselines::{Baselines, baselines};
 use arson_lab::sweep::claim::{Claimed, claim};
 use arson_lab::sweep::plots::{PlotOptions, write_figures};
-use arson_lab::sweep::store::{JobResult, completed, write_job};
+use arson_lab::sweep::store::{JobResult, completed, job_path, unit_path, write_job};
 use arson_lab::sweep::{Overrides, Sweep, Unit, parse_shard, parse_task, shard_units};
 use arson_orchestrator::config::Transport;
 use arson_orchestrator::engine::ipc::{AgentCommand, IpcOptions};
@@ -195,8 +195,9 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
                 )));
             }
         };
-        // Done meanwhile by another process (it wrote the unit and gave its claim back).
-        if completed(out, &sweep).is_ok_and(|d| d.has(unit)) {
+        // Done meanwhile by another process (it wrote the unit and gave its claim back): its
+        // file, or its whole job's, is there.
+        if unit_path(out, unit).exists() || job_path(out, unit.job).exists() {
             drop(claimed);
             continue;
         }

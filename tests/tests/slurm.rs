@@ -5,7 +5,7 @@
 //! packages. Needs root (the daemons run as root, as in CI).
 //!
 //! A sweep submitted as 4 array tasks and a merge job gives the `summary.csv` of the same sweep
-//! on one machine; a sweep whose task 3 is cancelled (`scancel`) is named by the merge job, and
+//! on one machine, in-process and as agent processes; a sweep whose task 3 is cancelled (`scancel`) is named by the merge job, and
 //! `--slurm 4 --resume` completes it.
 
 use std::path::{Path, PathBuf};
@@ -45,6 +45,18 @@ struct Cluster {
 
 impl Cluster {
     fn start(dir: &Path) -> Self {
+        let uid = std::fs::read_to_string("/proc/self/status")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("Uid:"))
+                    .and_then(|l| l.split_whitespace().nth(2).map(str::to_string))
+            })
+            .unwrap_or_default();
+        assert_eq!(
+            uid, "0",
+            "the Slurm test needs root (its daemons run as root)"
+        );
         for program in [
             "munged",
             "mungekey",
@@ -255,6 +267,27 @@ fn a_sweep_on_slurm_equals_one_machines_and_a_cancelled_task_is_named_and_resume
             "task {t}'s log"
         );
     }
+
+    // The process swarm: every task's jobs run as agent processes, the tasks side by side on
+    // the node (each experiment in a slot of its own).
+    let ipc_whole = dir.join("ipc-whole");
+    let one = cluster.arson(&[
+        "sweep",
+        path(&file),
+        "--out",
+        path(&ipc_whole),
+        "--transport",
+        "ipc",
+        "--quiet",
+    ]);
+    assert!(one.status.success(), "{}", text(&one));
+    let ipc = dir.join("ipc");
+    finish(
+        &cluster,
+        submit(&cluster, &file, &ipc, &["--transport", "ipc"]),
+    );
+    let merged = std::fs::read_to_string(ipc.join("slurm/merge.out")).unwrap_or_default();
+    assert_eq!(summary(&ipc), summary(&ipc_whole), "merge job: {merged}");
 
     // Held, task 3 cancelled, released: the merge job names task 3 and fails.
     let failing = dir.join("failing");
