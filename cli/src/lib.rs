@@ -29,6 +29,7 @@ pub mod run;
 pub mod shell;
 pub mod slurm;
 pub mod sweep;
+pub mod sweep_args;
 pub mod ui;
 
 use std::process::ExitCode;

@@ -18,14 +18,14 @@ use serde_json::json;
 use arson_lab::figures::Line;
 use arson_lab::manifest::{machine, unix_s, write_manifest};
 use arson_lab::references::{combined, read_references, write_lines};
-use arson_lab::sweep::plots::PlotOptions;
+use arson_lab::sweep::host::writer_tag;
+use arson_lab::sweep::plots::{PlotOptions, write_figures};
 use arson_lab::sweep::store::{
-    Gathered, JobResult, gather, id_ranges, json_files, write_atomic, write_job, writer_tag,
+    Gathered, JobResult, gather, id_ranges, json_files, write_atomic, write_job,
 };
 
 use crate::build_info::provenance;
 use crate::refuse::refuse;
-use crate::sweep::draw_figures;
 
 /// The folder of the records of the processes that ran parts of a sweep.
 pub(crate) fn shards_dir(out: &Path) -> PathBuf {
@@ -325,6 +325,26 @@ fn missing_report(gathered: &Gathered, total: usize, plan: Option<&SlurmPlan>) -
         }
     }
     text
+}
+
+/// Draws the figures of the sweep in `out` (its jobs `jobs`), saying on standard error why any
+/// figure was not drawn; returns the files written and how many figures were not drawn.
+pub(crate) fn draw_figures(
+    out: &std::path::Path,
+    jobs: &std::collections::BTreeMap<usize, JobResult>,
+    references: &[arson_lab::figures::Line],
+    opts: &PlotOptions,
+) -> anyhow::Result<(Vec<String>, usize)> {
+    let figures = write_figures(out, jobs, references, opts).context("drawing the figures")?;
+    for note in figures.notes.iter().chain(&figures.remarks) {
+        eprintln!("note: {note}");
+    }
+    let written = figures
+        .written
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    Ok((written, figures.notes.len()))
 }
 
 /// Runs `arson merge`.

@@ -152,7 +152,7 @@ pub(crate) fn plot_command(args: &PlotArgs) -> anyhow::Result<ExitCode> {
             legend: args.legend.unwrap_or(FigureStyle::default().legend),
         },
     };
-    match crate::sweep::draw_figures(&out, &jobs, &references, &opts) {
+    match crate::merge::draw_figures(&out, &jobs, &references, &opts) {
         Ok((written, not_drawn)) => {
             for w in &written {
                 println!("{w}");

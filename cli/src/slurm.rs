@@ -18,7 +18,7 @@ use arson_lab::sweep::store::{completed, write_atomic};
 use arson_lab::sweep::{MAX_SHARDS, Sweep, Unit};
 
 use crate::refuse::Stop;
-use crate::sweep::SweepArgs;
+use crate::sweep_args::SweepArgs;
 
 /// Longest wait for one `sbatch` to answer.
 const SBATCH_WAIT: Duration = Duration::from_secs(60);

@@ -169,8 +169,14 @@ class SweepResult:
         import pathlib
 
         self.out = pathlib.Path(out)
-        with open(self.out / "manifest.json", encoding="utf-8") as f:
-            self.manifest = json.load(f)
+        manifest = self.out / "manifest.json"
+        #: Whether every job of the sweep is in the folder (a shard's folder alone is not:
+        #: its tables are written once the last shard ends, or by ``arson merge``).
+        self.complete = manifest.exists()
+        self.manifest = {}
+        if self.complete:
+            with open(manifest, encoding="utf-8") as f:
+                self.manifest = json.load(f)
         self.figures = [self.out / p for p in self.manifest.get("figures", [])]
 
     def _table(self, name):
@@ -178,6 +184,12 @@ class SweepResult:
             import pandas as pd
         except ImportError as e:
             raise ImportError(f"the sweep's {name}.csv as a DataFrame needs pandas") from e
+        if not self.complete:
+            raise FileNotFoundError(
+                f"{self.out}: the sweep is not complete here (the folder of a shard): its "
+                f"tables are written when every job is there, by the last shard to finish or "
+                f"by `arson merge`"
+            )
         return pd.read_csv(self.out / f"{name}.csv")
 
     def summary(self):

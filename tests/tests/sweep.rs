@@ -230,16 +230,21 @@ fn an_interrupted_sweep_is_completed_by_resume() {
         Some(2),
         "rerunning into a used folder needs --resume"
     );
+    resume_to_whole(&file, &part, &whole);
+}
+
+/// `--resume` into `part` completes it to the tables of the whole sweep `whole`.
+fn resume_to_whole(file: &Path, part: &Path, whole: &Path) {
     ok(&arson_output(&[
         "sweep",
-        path(&file),
+        path(file),
         "--out",
-        path(&part),
+        path(part),
         "--resume",
         "--quiet",
     ]));
     for name in ["runs.csv", "summary.csv"] {
-        assert_eq!(read(&whole, name), read(&part, name), "{name}");
+        assert_eq!(read(whole, name), read(part, name), "{name}");
     }
 }
 
@@ -305,17 +310,7 @@ fn a_sweep_killed_mid_way_is_completed_by_resume() {
     assert!(started, "no job finished");
     arson_tests::ipc::kill_9(child.pid());
     assert!(child.wait_for(Duration::from_secs(10)).is_some());
-    ok(&arson_output(&[
-        "sweep",
-        path(&file),
-        "--out",
-        path(&part),
-        "--resume",
-        "--quiet",
-    ]));
-    for name in ["runs.csv", "summary.csv"] {
-        assert_eq!(read(&whole, name), read(&part, name), "{name}");
-    }
+    resume_to_whole(&file, &part, &whole);
 }
 
 /// Every channel setting is a sweep axis; the summary says what cooperation did in each cell, and
@@ -470,8 +465,8 @@ fn concurrent_shards_into_one_folder_equal_one_machines_sweep() {
     }
 }
 
-/// Issue 36: two processes given the same shard never run a unit twice: they split it (each
-/// runs what the other does not hold), and `--shard n/n` and `--task 0/n` are refused naming
+/// Issue 36: two processes given the same shard (both with `--resume`) never run a unit twice:
+/// they split it (each runs what the other does not hold), and `--shard n/n` and `--task 0/n` are refused naming
 /// the other option.
 #[test]
 fn two_processes_of_one_shard_split_it_and_the_bases_are_refused_clearly() {
@@ -480,7 +475,16 @@ fn two_processes_of_one_shard_split_it_and_the_bases_are_refused_clearly() {
     let mut children: Vec<arson_tests::ipc::Guard> = (0..2)
         .map(|_| {
             let mut cmd = arson_tests::ipc::arson_command();
-            cmd.args(["sweep", path(&file), "--out", path(&out), "--quiet"]);
+            // --resume: whichever starts second may find units of its shard done already
+            // (without it, a folder with finished units of its shard is refused).
+            cmd.args([
+                "sweep",
+                path(&file),
+                "--out",
+                path(&out),
+                "--resume",
+                "--quiet",
+            ]);
             cmd.stderr(std::process::Stdio::null());
             arson_tests::ipc::Guard::spawn(cmd)
         })
@@ -513,4 +517,46 @@ fn two_processes_of_one_shard_split_it_and_the_bases_are_refused_clearly() {
         let err = String::from_utf8_lossy(&refused.stderr);
         assert!(err.contains(other), "{option} {value}: {err}");
     }
+}
+
+/// Issue 36: SIGTERM (what Slurm's `scancel` and time limits send) stops a sweep after the runs
+/// under way with exit 130, its finished units kept and no claim left behind; `--resume`
+/// completes it to the unsharded sweep's bytes.
+#[test]
+fn a_sweep_stopped_by_sigterm_gives_its_claims_back_and_resume_completes_it() {
+    use std::time::Duration;
+    let text = "runs = 6\nseed = 4\npolicies = [\"planned\", \"greedy\"]\n[base]\ngrid = \"6x6\"\n[axes]\nplan-len = [2, 3, 4, 5, 6, 7]\n";
+    let (tmp, file, whole) = whole_sweep(text);
+    let part = tmp.path().join("part");
+    let mut cmd = arson_tests::ipc::arson_command();
+    cmd.args(["sweep", path(&file), "--out", path(&part), "--quiet"]);
+    cmd.stderr(std::process::Stdio::null());
+    let mut child = arson_tests::ipc::Guard::spawn(cmd);
+    let jobs = part.join("jobs");
+    let started = arson_tests::ipc::eventually(Duration::from_secs(60), || {
+        std::fs::read_dir(&jobs)
+            .map(|d| {
+                d.flatten()
+                    .any(|e| e.path().extension().is_some_and(|x| x == "json"))
+            })
+            .unwrap_or(false)
+    });
+    assert!(started, "no job finished");
+    let _ = std::process::Command::new("kill")
+        .args(["-TERM", &child.pid().to_string()])
+        .status();
+    let status = child.wait_for(Duration::from_secs(30));
+    let names: Vec<String> = std::fs::read_dir(&jobs)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    match status.and_then(|s| s.code()) {
+        // Stopped mid-way: interrupted, and its claim given back.
+        Some(130) => assert!(names.iter().all(|n| n.ends_with(".json")), "{names:?}"),
+        // The sweep had ended before the signal came.
+        Some(0) => {}
+        other => panic!("exit {other:?}"),
+    }
+    resume_to_whole(&file, &part, &whole);
 }

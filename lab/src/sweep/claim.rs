@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::Unit;
+use super::host::{host_name, writer_tag};
 use super::store::{StoreError, unit_path};
 
 /// Who holds a claim.
@@ -69,16 +70,6 @@ impl Holder {
             self.pid, self.host, self.since_unix_s
         )
     }
-}
-
-/// This host's name (Linux's `kernel.hostname`, else `$HOSTNAME`).
-pub fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .ok()
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .or_else(|| std::env::var("HOSTNAME").ok().filter(|s| !s.is_empty()))
-        .unwrap_or_else(|| "unknown-host".to_string())
 }
 
 fn boot_id() -> String {
@@ -203,7 +194,7 @@ fn read_holder(path: &Path) -> Result<Option<Holder>, StoreError> {
 /// live one made in between), it is put back.
 fn take_over(path: &Path, holder: &Holder) -> Result<(), StoreError> {
     let mut aside = path.as_os_str().to_owned();
-    aside.push(format!(".stale-{}", super::store::writer_tag()));
+    aside.push(format!(".stale-{}", writer_tag()));
     let aside = PathBuf::from(aside);
     match std::fs::rename(path, &aside) {
         Ok(()) => {}

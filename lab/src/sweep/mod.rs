@@ -10,6 +10,7 @@
 
 pub mod baselines;
 pub mod claim;
+pub mod host;
 pub mod plots;
 pub mod store;
 

@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::baselines::Baselines;
+use super::host::writer_tag;
 use super::{Job, Sweep, Unit, value_text};
 use arson_orchestrator::config::RawConfig;
 use arson_orchestrator::scoring::{RunRecord, Summary, summarize};
@@ -163,22 +164,6 @@ pub fn unit_path(out: &Path, unit: &Unit) -> PathBuf {
         "job-{:06}.runs-{}-{}.json",
         unit.job, range.start, range.end
     ))
-}
-
-/// This process's mark on a temporary file: its host and process id (two writers of one folder
-/// never share a temporary name).
-pub fn writer_tag() -> String {
-    let host: String = super::claim::host_name()
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    format!("{host}-{}", std::process::id())
 }
 
 /// Writes `text` to `path` atomically: a temporary file of this process's beside it, then a
