@@ -238,6 +238,8 @@ pub struct Gathered {
     pub jobs: BTreeMap<usize, JobResult>,
     /// Of each job only partly there: its run count and the runs there are, as ranges.
     pub partial: BTreeMap<usize, (u64, Vec<std::ops::Range<u64>>)>,
+    /// The sweep's fingerprint, as every file has it (none without files).
+    pub fingerprint: Option<u64>,
 }
 
 impl Gathered {
@@ -264,12 +266,14 @@ impl Gathered {
 /// another sweep is an error.
 pub fn completed(out: &Path, sweep: &Sweep) -> Result<Gathered, StoreError> {
     let gathered = gather(&[out.to_path_buf()])?;
-    let other = gathered
-        .jobs
-        .values()
-        .find(|j| j.fingerprint != sweep.fingerprint)
-        .map(|j| j.job);
-    if let Some(job) = other {
+    if gathered.fingerprint.is_some_and(|f| f != sweep.fingerprint) {
+        let job = gathered
+            .jobs
+            .keys()
+            .chain(gathered.partial.keys())
+            .next()
+            .copied()
+            .unwrap_or(0);
         return Err(StoreError::Mismatch(format!(
             "{} holds job {job} of another sweep file; use another --out folder",
             out.display()
@@ -605,6 +609,7 @@ pub fn gather(inputs: &[PathBuf]) -> Result<Gathered, StoreError> {
     let mut gathered = Gathered {
         jobs: whole,
         partial: BTreeMap::new(),
+        fingerprint,
     };
     for (id, files) in parts {
         if gathered.jobs.contains_key(&id) {
@@ -687,6 +692,61 @@ pub fn write_merged(out: &Path, all: &BTreeMap<usize, JobResult>) -> Result<(), 
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// Issue 36: a job written in ranges of runs reads back as the job one machine writes
+    /// (runs in run order, the summary over all of them); a range missing leaves it partial,
+    /// and a folder of another sweep is refused even when it holds only ranges.
+    #[test]
+    fn ranges_of_runs_read_back_as_the_whole_job() {
+        let text = "runs = 7\nseed = 2\npolicies = [\"greedy\"]\n[base]\ngrid = \"5x5\"\n";
+        let sweep = Sweep::parse(Path::new("t.toml"), text, None).unwrap_or_else(|e| panic!("{e}"));
+        let job = &sweep.jobs[0];
+        let run = |range: std::ops::Range<u64>| {
+            arson_orchestrator::experiment::run_inproc_runs(
+                &job.config,
+                range,
+                arson_orchestrator::experiment::NO_PROGRESS,
+            )
+            .unwrap_or_else(|e| panic!("{e}"))
+            .0
+        };
+        let whole_dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let whole = JobResult::new(&sweep, job, run(0..7), None);
+        write_job(whole_dir.path(), &whole).unwrap_or_else(|e| panic!("{e}"));
+        let parts_dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let units = sweep.units(Some(3));
+        // Written out of order: the last range first.
+        for unit in units.iter().skip(1).rev() {
+            let part = JobResult::of_unit(&sweep, job, unit, run(unit.run_range()), None);
+            write_job(parts_dir.path(), &part).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let partial = completed(parts_dir.path(), &sweep).unwrap_or_else(|e| panic!("{e}"));
+        assert!(partial.jobs.is_empty());
+        assert_eq!(partial.partial.get(&0), Some(&(7, vec![3..7])));
+        assert!(partial.has(&units[1]) && !partial.has(&units[0]));
+        let first = &units[0];
+        let part = JobResult::of_unit(&sweep, job, first, run(first.run_range()), None);
+        write_job(parts_dir.path(), &part).unwrap_or_else(|e| panic!("{e}"));
+        let read = read_jobs(parts_dir.path()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(read.get(&0), Some(&whole));
+        assert_eq!(
+            read_jobs(whole_dir.path())
+                .unwrap_or_else(|e| panic!("{e}"))
+                .get(&0),
+            Some(&whole)
+        );
+        let other = Sweep::parse(
+            Path::new("t.toml"),
+            &text.replace("seed = 2", "seed = 3"),
+            None,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let only_ranges = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        write_job(only_ranges.path(), &part).unwrap_or_else(|e| panic!("{e}"));
+        assert!(completed(only_ranges.path(), &other).is_err());
+    }
+
     /// Regression: serde_json's default float parser read about one f64 in eight back an ulp
     /// off (100.47215172171107 came back as 100.47215172171109), so a resumed or merged
     /// sweep's job files could differ from the runs that wrote them. These values are some it
