@@ -723,7 +723,8 @@ mod tests {
         }
         let partial = completed(parts_dir.path(), &sweep).unwrap_or_else(|e| panic!("{e}"));
         assert!(partial.jobs.is_empty());
-        assert_eq!(partial.partial.get(&0), Some(&(7, vec![3..7])));
+        let present: Vec<std::ops::Range<u64>> = std::iter::once(3..7).collect();
+        assert_eq!(partial.partial.get(&0), Some(&(7, present)));
         assert!(partial.has(&units[1]) && !partial.has(&units[0]));
         let first = &units[0];
         let part = JobResult::of_unit(&sweep, job, first, run(first.run_range()), None);
