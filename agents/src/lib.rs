@@ -21,6 +21,7 @@
 pub mod agent;
 pub mod belief;
 pub mod config;
+pub mod dubins;
 pub mod duration;
 pub mod fee;
 pub mod grid;
