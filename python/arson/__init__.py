@@ -215,7 +215,8 @@ def sweep(sweep, out, *, runs=None, seed=None, transport=None, resume=False, sha
     path, or the same as a dict (``{"runs": 100, "policies": [...], "base": {...},
     "axes": {...}}``, written to ``out/sweep.toml``). ``runs``, ``seed``, ``transport``,
     ``resume``, ``shard`` (``"0/4"``) and ``set`` (``["grid=10x10"]``) are ``arson sweep``'s
-    options. Returns a :class:`SweepResult`."""
+    options. Returns a :class:`SweepResult`; with ``shard``, its tables are there only once
+    every shard's jobs are in ``out`` (``SweepResult.complete``)."""
     import os
 
     if isinstance(sweep, dict):
