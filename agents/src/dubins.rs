@@ -4,6 +4,10 @@
 //! a straight line (S): LSL, RSR, LSR, RSL, RLR, LRL. This module computes each word's length
 //! in closed form and takes the shortest.
 //!
+//! [`shortest_to_point`] is the path to a waypoint whose arrival heading is free (turn then
+//! straight, or two turns when the waypoint lies inside a turning circle), checked against the
+//! pose-to-pose paths over every arrival heading.
+//!
 //! Groundwork of issue 37's turning UAVs (`--turn-radius-m`): not yet used by the travel times,
 //! the policies or the missions. Pure: no I/O.
 //!
@@ -159,6 +163,93 @@ pub fn shortest(from: Pose, to: Pose, radius_m: f64) -> Option<DubinsPath> {
         })
 }
 
+/// A path to a point whose heading on arrival is free: a turn of the minimum radius then a
+/// straight line (`LS`, `RS`), or two turns (`LR`, `RL`) when the point lies inside the circle
+/// the UAV would turn on first. Its length (metres) and the heading it arrives with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToPoint {
+    /// Its length, metres.
+    pub length_m: f64,
+    /// The heading on arrival, radians.
+    pub heading_rad: f64,
+}
+
+/// The shortest path from `from` to the point `(x_m, y_m)` turning no tighter than `radius_m`
+/// (> 0), the arrival heading free (what a UAV flies to its next waypoint when only the
+/// waypoint is given): the shortest of the turn-then-straight and turn-then-turn paths.
+pub fn shortest_to_point(from: Pose, x_m: f64, y_m: f64, radius_m: f64) -> ToPoint {
+    let left = to_point_turning_left(from, x_m, y_m, radius_m);
+    // Turning right is turning left in the mirror image (y and headings negated).
+    let mirror = Pose {
+        x_m: from.x_m,
+        y_m: -from.y_m,
+        heading_rad: -from.heading_rad,
+    };
+    let right = to_point_turning_left(mirror, x_m, -y_m, radius_m);
+    let right = ToPoint {
+        length_m: right.length_m,
+        heading_rad: wrap(-right.heading_rad),
+    };
+    if left.length_m <= right.length_m {
+        left
+    } else {
+        right
+    }
+}
+
+/// The shortest path to the point that starts by turning left: `LS` (when the point lies
+/// outside the left circle: leave it along the tangent through the point) or `LR` (left until
+/// touching a right circle through the point: there is one when the point is 1 to 3 radii from
+/// the left circle's centre), whichever is shorter. A point inside the left circle is reached
+/// by turning right first (the mirror image's `LR`).
+fn to_point_turning_left(from: Pose, x_m: f64, y_m: f64, r: f64) -> ToPoint {
+    let (s, c) = from.heading_rad.sin_cos();
+    let (cx, cy) = (from.x_m - r * s, from.y_m + r * c);
+    // Where on the left circle the UAV starts, as an angle about its centre.
+    let start = from.heading_rad - std::f64::consts::FRAC_PI_2;
+    let (px, py) = (x_m - cx, y_m - cy);
+    let dc = px.hypot(py);
+    let mut best = ToPoint {
+        length_m: f64::INFINITY,
+        heading_rad: from.heading_rad,
+    };
+    if dc >= r {
+        let leave = py.atan2(px) - (r / dc).min(1.0).acos();
+        let arc = wrap(leave - start);
+        let straight = (dc * dc - r * r).max(0.0).sqrt();
+        best = ToPoint {
+            length_m: r * arc + straight,
+            heading_rad: wrap(leave + std::f64::consts::FRAC_PI_2),
+        };
+    }
+    if (r..=3.0 * r).contains(&dc) {
+        // The triangle of the two centres (2r apart), the point (r from the right centre, dc
+        // from the left one): the angle at the left centre between the point and the right
+        // centre, either side.
+        let gamma = py.atan2(px);
+        let cos_angle = ((3.0 * r * r + dc * dc) / (4.0 * r * dc)).clamp(-1.0, 1.0);
+        let spread = cos_angle.acos();
+        for side in [-1.0, 1.0] {
+            let towards = gamma + side * spread;
+            let (qx, qy) = (2.0 * r * towards.cos(), 2.0 * r * towards.sin());
+            let first = wrap(towards - start);
+            // The circles touch at angle `towards` about the left centre, `towards + pi` about
+            // the right one, which the UAV follows clockwise to the point.
+            let enter = towards + std::f64::consts::PI;
+            let at_point = (py - qy).atan2(px - qx);
+            let second = wrap(enter - at_point);
+            let length_m = r * (first + second);
+            if length_m < best.length_m {
+                best = ToPoint {
+                    length_m,
+                    heading_rad: wrap(at_point - std::f64::consts::FRAC_PI_2),
+                };
+            }
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,6 +347,72 @@ mod tests {
             assert!(
                 p.is_some_and(|p| (p.length_m - angle * 50.0).abs() < 1e-6),
                 "{quarter}: {p:?}"
+            );
+        }
+    }
+
+    /// The path to a point, checked against the pose-to-pose paths (themselves checked against
+    /// an independent implementation, below): the full path to the point with the free path's
+    /// arrival heading has its length; no arrival heading gives a shorter one (720 sampled);
+    /// and the least over headings (the best sample refined) equals it. Points near the start,
+    /// inside its turning circles, are a third of them.
+    #[test]
+    fn a_path_to_a_point_is_the_shortest_over_every_arrival_heading() {
+        let mut state = 0x51_7cc1_b727_220au64;
+        let mut next = || {
+            state = arson_protocol::keys::mix64(state);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..300 {
+            let from = pose(next() * 1000.0, next() * 1000.0, next() * TAU);
+            // Points near the start too, inside its turning circles.
+            let near = next() < 0.3;
+            let span = if near { 150.0 } else { 1000.0 };
+            let (x, y) = (
+                from.x_m + (next() - 0.5) * span,
+                from.y_m + (next() - 0.5) * span,
+            );
+            let r = 30.0 + next() * 100.0;
+            let free = shortest_to_point(from, x, y, r);
+            let full =
+                |h: f64| shortest(from, pose(x, y, h), r).map_or(f64::INFINITY, |p| p.length_m);
+            // Its own arrival heading gives a full path of the same length.
+            let at_own = full(free.heading_rad);
+            assert!(
+                (at_own - free.length_m).abs() <= 1e-9 * at_own.max(1.0),
+                "{from:?} ({x}, {y}) {r}: free {free:?}, full at its heading {at_own}"
+            );
+            let samples = 720;
+            let (mut best_h, mut best) = (0.0, f64::INFINITY);
+            for k in 0..samples {
+                let h = TAU * f64::from(k) / f64::from(samples);
+                let l = full(h);
+                assert!(
+                    free.length_m <= l + 1e-9 * l.max(1.0),
+                    "{from:?} ({x}, {y}) {r}: free {} longer than at heading {h}: {l}",
+                    free.length_m
+                );
+                if l < best {
+                    (best_h, best) = (h, l);
+                }
+            }
+            // Golden-section refinement around the best sample.
+            let step = TAU / f64::from(samples);
+            let (mut lo, mut hi) = (best_h - step, best_h + step);
+            let g = (5f64.sqrt() - 1.0) / 2.0;
+            for _ in 0..80 {
+                let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+                if full(a) < full(b) {
+                    hi = b;
+                } else {
+                    lo = a;
+                }
+            }
+            let refined = full((lo + hi) / 2.0).min(best);
+            assert!(
+                (refined - free.length_m).abs() <= 1e-6 * refined.max(1.0),
+                "{from:?} ({x}, {y}) {r}: free {}, least full {refined}",
+                free.length_m
             );
         }
     }
