@@ -64,26 +64,10 @@ pub fn uav_colour(uav: usize, agents: usize) -> RGBColor {
     if agents <= UAV_PALETTE.len() {
         return UAV_PALETTE[uav % UAV_PALETTE.len()];
     }
-    let hue = ((uav as f64 * 0.618_033_988_749_895) % 1.0) * 360.0;
+    let hue = (uav as f64 * 0.618_033_988_749_895) % 1.0;
     let light = (32 + (uav % 3) * 8) as f64 / 100.0;
-    hsl(hue, 0.85, light)
-}
-
-/// The colour of hue `h` (degrees), saturation `s` and lightness `l` (0 to 1).
-fn hsl(h: f64, s: f64, l: f64) -> RGBColor {
-    let c = (1.0 - (2.0 * l - 1.0).abs()) * s;
-    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
-    let m = l - c / 2.0;
-    let (r, g, b) = match (h / 60.0) as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let byte = |v: f64| ((v + m) * 255.0).round().clamp(0.0, 255.0) as u8;
-    RGBColor(byte(r), byte(g), byte(b))
+    let (r, g, b) = HSLColor(hue, 0.85, light).to_backend_color().rgb;
+    RGBColor(r, g, b)
 }
 
 /// The error maker for plotters' errors drawing the figure at `path`.
