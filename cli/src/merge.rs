@@ -289,21 +289,24 @@ fn missing_report(gathered: &Gathered, total: usize, plan: Option<&SlurmPlan>) -
         ));
     }
     if let Some(plan) = plan {
+        // A job of one unit is whole; counted in one pass.
+        let mut units_of: BTreeMap<usize, usize> = BTreeMap::new();
+        for &(job, _, _) in &plan.units {
+            *units_of.entry(job).or_default() += 1;
+        }
         let mut tasks: BTreeMap<usize, Vec<String>> = BTreeMap::new();
         for (k, &(job, first, runs)) in plan.units.iter().enumerate() {
             let unit = arson_lab::sweep::Unit {
                 job,
                 first_run: first,
                 runs,
-                whole: plan.units.iter().filter(|u| u.0 == job).count() == 1,
+                whole: units_of.get(&job) == Some(&1),
             };
             if !gathered.has(&unit) {
-                let what = if unit.whole {
-                    format!("job {job}")
-                } else {
-                    format!("job {job} runs {first}-{}", first + runs - 1)
-                };
-                tasks.entry(k % plan.tasks + 1).or_default().push(what);
+                tasks
+                    .entry(k % plan.tasks + 1)
+                    .or_default()
+                    .push(unit.to_string());
             }
         }
         for (task, units) in &tasks {

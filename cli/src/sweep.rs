@@ -180,17 +180,14 @@ pub fn run_sweep(args: &SweepArgs, ui: &crate::ui::Ui) -> Result<(), Stop> {
             Ok(Claimed::Held(holder, path)) => {
                 held.push(format!(
                     "{} ({}, {})",
-                    describe(unit),
+                    unit,
                     holder.describe(),
                     path.display()
                 ));
                 continue;
             }
             Err(e) => {
-                return Err(Stop::Failed(anyhow::anyhow!(
-                    "claiming {}: {e}",
-                    describe(unit)
-                )));
+                return Err(Stop::Failed(anyhow::anyhow!("claiming {}: {e}", unit)));
             }
         };
         // Done meanwhile by another process (it wrote the unit and gave its claim back): its
@@ -313,20 +310,6 @@ fn merged(
     value
 }
 
-/// A unit as a message names it.
-fn describe(unit: &Unit) -> String {
-    if unit.whole {
-        format!("job {}", unit.job)
-    } else {
-        format!(
-            "job {} runs {}-{}",
-            unit.job,
-            unit.first_run,
-            unit.first_run + unit.runs - 1
-        )
-    }
-}
-
 /// The runs of one unit on the engine its job's configuration names (its agents from
 /// `--agent-bin` under ipc); an experiment that stops early ends the sweep, the units finished
 /// before it kept.
@@ -368,9 +351,7 @@ fn run_unit(
         let what = format!(
             "{} stopped at its run {}: {} (the units finished before it are kept: `--resume` \
              completes the sweep)",
-            describe(unit),
-            stop.run,
-            stop.reason
+            unit, stop.run, stop.reason
         );
         if stop.interrupted {
             return Err(Interrupted(what).into());

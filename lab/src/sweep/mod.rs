@@ -343,6 +343,23 @@ pub struct Unit {
     pub whole: bool,
 }
 
+impl std::fmt::Display for Unit {
+    /// `job 3`, or `job 3 runs 500-999` for a range of its runs.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.whole {
+            write!(f, "job {}", self.job)
+        } else {
+            write!(
+                f,
+                "job {} runs {}-{}",
+                self.job,
+                self.first_run,
+                (self.first_run + self.runs).saturating_sub(1)
+            )
+        }
+    }
+}
+
 impl Unit {
     /// Its runs, as run numbers of the job.
     pub fn run_range(&self) -> std::ops::Range<u64> {

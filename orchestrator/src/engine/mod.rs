@@ -465,9 +465,10 @@ impl<'c> Run<'c> {
     /// Notes that `uav` samples `cell` at `t_s`; counts a duplicate look when another UAV sampled
     /// it within one step before.
     fn look(&mut self, uav: u32, cell: u32, t_s: f64) {
-        let Some(entry) = self.looks.get_mut(cell as usize) else {
+        if self.looks.is_empty() {
             return;
-        };
+        }
+        let entry = &mut self.looks[cell as usize];
         let other = entry.iter().find(|(_, u)| *u != uav && *u != u32::MAX);
         if other.is_some_and(|(t, _)| t_s - *t <= self.step_s) {
             self.duplicate_looks += 1;

@@ -34,16 +34,16 @@ impl Knowledge {
 
     /// UAV `uav` now holds a sample of `cell`.
     pub(crate) fn sample(&mut self, uav: usize, cell: u32, positive: bool) {
-        if let Some(c) = self.counts.get_mut(uav * self.cells + cell as usize) {
-            c[usize::from(positive)] += 1;
+        if !self.counts.is_empty() {
+            self.counts[uav * self.cells + cell as usize][usize::from(positive)] += 1;
         }
         self.digest[uav] = self.digest[uav].wrapping_add(digest_term(cell, positive));
     }
 
     /// UAV `uav` confirmed `cell`.
     pub(crate) fn confirm(&mut self, uav: usize, cell: u32) {
-        if let Some(c) = self.confirmed.get_mut(uav * self.cells + cell as usize) {
-            *c = true;
+        if !self.confirmed.is_empty() {
+            self.confirmed[uav * self.cells + cell as usize] = true;
         }
     }
 
