@@ -255,6 +255,14 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    /// Uniform draws in [0, 1) from `seed`, one after the other.
+    fn uniforms(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state = arson_protocol::keys::mix64(state);
+            arson_protocol::keys::unit_f64(state)
+        }
+    }
+
     fn pose(x_m: f64, y_m: f64, heading_rad: f64) -> Pose {
         Pose {
             x_m,
@@ -288,11 +296,7 @@ mod tests {
     #[test]
     fn every_path_ends_at_its_goal() {
         // Fly each path's segments and land on the goal pose.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state = arson_protocol::keys::mix64(state);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniforms(0x2545_f491_4f6c_dd1du64);
         for _ in 0..2000 {
             let from = pose(next() * 2000.0, next() * 2000.0, next() * TAU);
             let to = pose(next() * 2000.0, next() * 2000.0, next() * TAU);
@@ -358,11 +362,7 @@ mod tests {
     /// inside its turning circles, are a third of them.
     #[test]
     fn a_path_to_a_point_is_the_shortest_over_every_arrival_heading() {
-        let mut state = 0x51_7cc1_b727_220au64;
-        let mut next = || {
-            state = arson_protocol::keys::mix64(state);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniforms(0x51_7cc1_b727_220au64);
         for _ in 0..300 {
             let from = pose(next() * 1000.0, next() * 1000.0, next() * TAU);
             // Points near the start too, inside its turning circles.
@@ -423,11 +423,7 @@ mod tests {
     #[test]
     fn lengths_equal_an_independent_implementations() {
         use dubins_paths::f64::{DubinsPath as Theirs, PosRot};
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state = arson_protocol::keys::mix64(state);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniforms(0x9e37_79b9_7f4a_7c15u64);
         let mut checked = 0;
         for _ in 0..5000 {
             let from = pose(next() * 2000.0, next() * 2000.0, next() * TAU);
